@@ -1,0 +1,36 @@
+"""``fxp-bilateral config init FILE``: write the full default configuration."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..config import config_to_toml, load_config
+from ..fileio import write_atomic
+from .options import force_option
+
+
+@click.group()
+def config() -> None:
+    """Configuration files."""
+
+
+@config.command("init")
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@force_option
+def init(file: Path, force: bool) -> None:
+    """Write the full default configuration (the paper's parameters) to FILE."""
+    text = config_to_toml(load_config(None), header=(
+        "fxp-bilateral configuration: the built-in default (paper Tables 1-2, SPEC 3-4).\n"
+        "Every key may be changed; delete the keys you keep at their defaults."))
+    write_atomic(file, text, force=force)
+    click.echo(f"wrote {file}")
+
+
+@config.command("show")
+@click.option("--config", "config_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="TOML config to merge onto the defaults.")
+def show(config_path: Path | None) -> None:
+    """Print the effective configuration (defaults merged with --config)."""
+    click.echo(config_to_toml(load_config(config_path)), nl=False)

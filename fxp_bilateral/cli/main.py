@@ -1,0 +1,80 @@
+"""``fxp-bilateral``: the click command line, a thin layer over :mod:`fxp_bilateral.api`.
+
+Every user error ends as one line on stderr (``error: …``), exit status 2, no traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+import click
+
+from .. import __version__
+from ..errors import UserError
+
+
+class FxpGroup(click.Group):
+    """A group whose errors are one line: ``error: <message>`` and exit status 2."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except UserError as e:
+            raise click.ClickException(str(e)) from None
+
+    def main(self, *args: Any, **kwargs: Any) -> Any:  # type: ignore[override]
+        standalone = kwargs.pop("standalone_mode", True)
+        try:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        except click.exceptions.Exit as e:
+            if standalone:
+                sys.exit(e.exit_code)
+            raise
+        except click.Abort:
+            click.echo("error: aborted", err=True)
+            sys.exit(130)
+        except click.ClickException as e:
+            if not standalone:
+                raise
+            msg = e.format_message().replace("\n", " ")
+            hint = ""
+            if isinstance(e, click.UsageError) and e.ctx is not None:
+                hint = f" (see '{e.ctx.command_path} --help')"
+            click.echo(f"error: {msg}{hint}", err=True)
+            sys.exit(2)
+
+
+@click.group(cls=FxpGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="fxp-bilateral")
+def cli() -> None:
+    """Bit-exact fixed-point FPGA flow for the robust bilateral controller.
+
+    Simulates the paper's teleoperator in float (the reference), models the controller
+    bit-accurately in fixed point (LabVIEW FPGA semantics), generates verified C, HLS C++,
+    VHDL and Verilog, and explores the design space.
+    """
+
+
+def _register() -> None:
+    from . import config_cmd, flow_cmd, simulate_cmd
+
+    cli.add_command(config_cmd.config)
+    cli.add_command(simulate_cmd.simulate)
+    cli.add_command(flow_cmd.flow)
+    for mod in ("design_cmd", "ranges_cmd", "quantize_cmd", "vectors_cmd", "generate_cmd",
+                "verify_cmd"):
+        try:
+            m = __import__(f"fxp_bilateral.cli.{mod}", fromlist=["register"])
+        except ModuleNotFoundError as e:
+            if e.name != f"fxp_bilateral.cli.{mod}":
+                raise
+            continue
+        m.register(cli)
+
+
+_register()
+
+
+def main() -> None:
+    cli.main(prog_name="fxp-bilateral")

@@ -1,0 +1,27 @@
+"""Options shared by several commands."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+import click
+
+from ..config import Config, load_config
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def config_option(f: F) -> F:
+    return click.option(
+        "--config", "config_path", type=click.Path(dir_okay=False, path_type=Path),
+        default=None, help="TOML config overriding the built-in default (the paper's).")(f)
+
+
+def force_option(f: F) -> F:
+    return click.option("--force", is_flag=True, help="Overwrite existing output files.")(f)
+
+
+def get_config(path: Path | None) -> Config:
+    return load_config(path)

@@ -1,0 +1,275 @@
+"""TOML configuration: load, validate, merge with the built-in defaults, write (SPEC §3, §9).
+
+A user file overrides the built-in values key by key; its ``[scenarios.NAME]`` tables are
+added to the built-in scenarios (same name: the built-in one is replaced as a whole).
+Unknown keys and invalid values are rejected with a one-line :class:`UserError` naming the
+file, the key and the fix, before any work starts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from .errors import UserError
+from .params import DEFAULT_SCENARIOS, Controller, Params, Plant, Scenario, Sensors, TrajPoint
+
+#: the [types] table, validated here for keys and shapes; interpreted by fxp_bilateral.design
+TypesTable = dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Config:
+    """A validated configuration: the parameters and the raw ``[types]`` table."""
+
+    params: Params = field(default_factory=Params)
+    types: TypesTable = field(default_factory=dict)
+    source: str = "<built-in default>"  #: file name (as the user gave it) for messages
+
+
+_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
+
+
+def _where(src: str, key: str) -> str:
+    return f"{src}: [{key}]" if "." not in key else f"{src}: {key}"
+
+
+def _number(src: str, key: str, v: Any, *, positive: bool = True, allow_zero: bool = False
+            ) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise UserError(f"{src}: {key} = {v!r} is not a number; give a real number (SI units)")
+    x = float(v)
+    if not math.isfinite(x):
+        raise UserError(f"{src}: {key} = {v!r} is not finite; give a finite number")
+    if positive and not (x > 0 or (allow_zero and x == 0)):
+        need = "≥ 0" if allow_zero else "> 0"
+        raise UserError(f"{src}: {key} = {v!r} must be {need}")
+    return x
+
+
+def _integer(src: str, key: str, v: Any, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise UserError(f"{src}: {key} = {v!r} is not an integer; give an integer in {lo}..{hi}")
+    if not lo <= v <= hi:
+        raise UserError(f"{src}: {key} = {v} is out of range; give an integer in {lo}..{hi}")
+    return v
+
+
+def _check_keys(src: str, table: str, got: dict[str, Any], allowed: list[str]) -> None:
+    for k in got:
+        if k not in allowed:
+            raise UserError(
+                f"{src}: unknown key '{k}' in [{table}]; valid keys: {', '.join(allowed)}")
+
+
+def _section(src: str, name: str, data: dict[str, Any], cls: type, base: Any) -> Any:
+    """Override the dataclass ``base`` key by key from ``data`` (validated)."""
+    if not isinstance(data, dict):
+        raise UserError(f"{src}: [{name}] must be a table")
+    allowed = [f.name for f in fields(cls)]
+    _check_keys(src, name, data, allowed)
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        key = f"[{name}].{k}"
+        if name == "controller" and k == "delay_steps":
+            out[k] = _integer(src, key, v, 0, 1)
+        elif name == "sensors" and k in ("adc_bits", "dac_bits"):
+            out[k] = _integer(src, key, v, 2, 32)
+        else:
+            out[k] = _number(src, key, v)
+    return replace(base, **out)
+
+
+_SCENARIO_KEYS = [f.name for f in fields(Scenario) if f.name != "name"]
+
+
+def _trajectory(src: str, key: str, v: Any) -> tuple[TrajPoint, ...]:
+    hint = 'give a list of [duration_s, target_m] pairs, target a number or "hold"'
+    if not isinstance(v, list) or not v:
+        raise UserError(f"{src}: {key} must be a non-empty list; {hint}")
+    pts: list[TrajPoint] = []
+    for i, p in enumerate(v):
+        if not isinstance(p, list) or len(p) != 2:
+            raise UserError(f"{src}: {key}[{i}] = {p!r} is not a pair; {hint}")
+        d = _number(src, f"{key}[{i}] duration", p[0])
+        if p[1] == "hold":
+            tgt: float | None = None
+        else:
+            tgt = _number(src, f"{key}[{i}] target", p[1], positive=False)
+        pts.append((d, tgt))
+    return tuple(pts)
+
+
+def _scenario(src: str, name: str, data: Any) -> Scenario:
+    table = f"scenarios.{name}"
+    if not _NAME_RE.match(name):
+        raise UserError(f"{src}: scenario name '{name}' is invalid; use letters, digits, _ and -")
+    if name == "all":
+        raise UserError(f"{src}: scenario name 'all' is reserved; choose another name")
+    if not isinstance(data, dict):
+        raise UserError(f"{src}: [{table}] must be a table")
+    _check_keys(src, table, data, _SCENARIO_KEYS)
+    if "trajectory" not in data:
+        raise UserError(f"{src}: [{table}] has no trajectory; add trajectory = [[0.5, 0.01], ...]")
+    kw: dict[str, Any] = {"name": name, "trajectory": _trajectory(
+        src, f"[{table}].trajectory", data["trajectory"])}
+    for k, v in data.items():
+        key = f"[{table}].{k}"
+        if k == "trajectory":
+            continue
+        if k == "seed":
+            kw[k] = _integer(src, key, v, 0, 2**63 - 1)
+        elif k == "x_w":
+            kw[k] = _number(src, key, v, positive=False)
+        elif k in ("K_h",):
+            kw[k] = _number(src, key, v)
+        else:  # B_h, K_e, B_e, noise_lsb
+            kw[k] = _number(src, key, v, allow_zero=True)
+    sc = Scenario(**kw)
+    if sc.x_w is not None and sc.K_e <= 0:
+        raise UserError(f"{src}: [{table}] has a wall (x_w) but K_e is not > 0; set K_e")
+    return sc
+
+
+def config_from_dict(data: dict[str, Any], src: str = "<dict>") -> Config:
+    """Validate a parsed TOML document and merge it onto the defaults."""
+    allowed = ["plant", "controller", "sensors", "scenarios", "types"]
+    for k in data:
+        if k not in allowed:
+            raise UserError(f"{src}: unknown table [{k}]; valid tables: {', '.join(allowed)}")
+    p = Params()
+    plant = _section(src, "plant", data.get("plant", {}), Plant, p.plant)
+    ctrl = _section(src, "controller", data.get("controller", {}), Controller, p.controller)
+    sens = _section(src, "sensors", data.get("sensors", {}), Sensors, p.sensors)
+    scen = {s.name: s for s in DEFAULT_SCENARIOS}
+    user_sc = data.get("scenarios", {})
+    if not isinstance(user_sc, dict):
+        raise UserError(f"{src}: [scenarios] must be a table of [scenarios.NAME] tables")
+    for name, sd in user_sc.items():
+        scen[name] = _scenario(src, name, sd)
+    for s in scen.values():
+        n = s.steps(ctrl.Ts)
+        if n < 1:
+            raise UserError(f"{src}: scenario '{s.name}' is shorter than one period Ts")
+        if n > 50_000_000:
+            raise UserError(f"{src}: scenario '{s.name}' has {n} steps (> 5e7); shorten it")
+    types = data.get("types", {})
+    if not isinstance(types, dict):
+        raise UserError(f"{src}: [types] must be a table")
+    params = Params(plant=plant, controller=ctrl, sensors=sens, scenarios=tuple(scen.values()))
+    return Config(params=params, types=types, source=src)
+
+
+def load_config(path: str | Path | None) -> Config:
+    """The built-in default, or the default overridden by the TOML file at ``path``."""
+    if path is None:
+        from .design import default_types_table  # the committed default design
+
+        return Config(types=default_types_table())
+    p = Path(path)
+    src = str(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise UserError(f"{src}: config file not found; check the path") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise UserError(f"{src}: cannot read config file ({e.__class__.__name__})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise UserError(f"{src}: invalid TOML ({e}); fix the syntax") from None
+    cfg = config_from_dict(data, src)
+    if "types" not in data:
+        from .design import default_types_table
+
+        cfg = dataclasses.replace(cfg, types=default_types_table())
+    return cfg
+
+
+# --------------------------------------------------------------------------------------
+# writing
+# --------------------------------------------------------------------------------------
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def _toml_key(k: str) -> str:
+    return k if re.match(r"^[A-Za-z0-9_-]+$", k) else _toml_value(k)
+
+
+def config_to_toml(cfg: Config, header: str = "") -> str:
+    """The full configuration as TOML text (deterministic; comments give units)."""
+    p = cfg.params
+    lines: list[str] = []
+    if header:
+        lines += [f"# {h}" if h else "#" for h in header.splitlines()] + [""]
+    units = {"m_m": "kg", "m_s": "kg", "f_max": "N", "D": "1/s", "k_p": "1/s^2", "k_v": "1/s",
+             "M_c": "kg", "g": "rad/s", "omega_v": "rad/s", "Ts": "s", "m_m_nom": "kg",
+             "m_s_nom": "kg", "adc_range": "m (half range)", "x_w": "m", "K_h": "N/m",
+             "B_h": "N*s/m", "K_e": "N/m", "B_e": "N*s/m", "noise_lsb": "LSB_x (sigma)"}
+
+    def section(name: str, obj: Any) -> None:
+        lines.append(f"[{name}]")
+        for f in fields(obj):
+            v = getattr(obj, f.name)
+            if v is None:
+                lines.append(f"# {f.name} = (default: the plant's value)")
+                continue
+            u = units.get(f.name)
+            lines.append(f"{f.name} = {_toml_value(v)}" + (f"  # {u}" if u else ""))
+        lines.append("")
+
+    section("plant", p.plant)
+    section("controller", p.controller)
+    section("sensors", p.sensors)
+    for s in p.scenarios:
+        lines.append(f"[scenarios.{_toml_key(s.name)}]")
+        for f in fields(s):
+            if f.name in ("name", "trajectory"):
+                continue
+            v = getattr(s, f.name)
+            if v is None:
+                lines.append(f"# {f.name} = (no wall)")
+                continue
+            u = units.get(f.name)
+            lines.append(f"{f.name} = {_toml_value(v)}" + (f"  # {u}" if u else ""))
+        traj = ", ".join(
+            f"[{_toml_value(d)}, {_toml_value('hold' if x is None else x)}]"
+            for d, x in s.trajectory)
+        lines.append(f"trajectory = [{traj}]  # [duration_s, target_m or \"hold\"]")
+        lines.append("")
+    if cfg.types:
+        lines += types_to_toml(cfg.types)
+    return "\n".join(lines).rstrip("\n") + "\n"
+
+
+def types_to_toml(types: TypesTable) -> list[str]:
+    """The [types] table as TOML lines: [types.default], [types.groups], [types.nodes]."""
+    lines: list[str] = []
+    for sub in ("default", "groups", "nodes"):
+        t = types.get(sub)
+        if not t:
+            continue
+        lines.append(f"[types.{sub}]")
+        for k, v in t.items():
+            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
+        lines.append("")
+    return lines

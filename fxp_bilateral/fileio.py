@@ -1,0 +1,94 @@
+"""Atomic, non-clobbering output (DEVELOPERS "The bar": no partial or overwritten files)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+from .errors import UserError
+
+#: marker file placed in folders this tool creates and may later replace as a whole
+MARKER = ".fxp-bilateral"
+
+
+def check_writable(path: Path, force: bool, what: str = "output") -> None:
+    """Refuse (UserError) to overwrite an existing file without --force; parent must exist."""
+    path = Path(path)
+    if path.exists() and not force:
+        raise UserError(f"{path}: {what} exists; pass --force to overwrite it")
+    if path.exists() and path.is_dir():
+        raise UserError(f"{path}: is a directory; give a file name")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise UserError(f"{path}: folder {parent} does not exist; create it first")
+
+
+def write_atomic(path: Path, data: bytes | str, force: bool = False) -> None:
+    """Write a file via a temporary sibling and rename (never a partial file)."""
+    path = Path(path)
+    check_writable(path, force)
+    raw = data.encode() if isinstance(data, str) else data
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=str(path.parent or "."))
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(raw)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_with(path: Path, writer: Callable[[Path], None], force: bool = False) -> None:
+    """Let ``writer`` produce the file at a temporary path, then rename it into place."""
+    path = Path(path)
+    check_writable(path, force)
+    tmpdir = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=str(path.parent or ".")))
+    try:
+        tmp = tmpdir / path.name
+        writer(tmp)
+        os.replace(tmp, path)
+    finally:
+        shutil.rmtree(tmpdir, ignore_errors=True)
+
+
+def check_out_dir(out: Path, force: bool) -> None:
+    """An output folder may be replaced if this tool made it (marker) or with --force."""
+    out = Path(out)
+    if out.exists():
+        if not out.is_dir():
+            raise UserError(f"{out}: exists and is not a folder; choose another --out")
+        if not (out / MARKER).exists() and any(out.iterdir()) and not force:
+            raise UserError(
+                f"{out}: folder exists and was not made by fxp-bilateral; "
+                "pass --force to replace it or choose another --out")
+    parent = out.resolve().parent
+    if not parent.is_dir():
+        raise UserError(f"{out}: parent folder {parent} does not exist; create it first")
+
+
+def replace_dir(out: Path, builder: Callable[[Path], None], force: bool = False) -> None:
+    """Build a folder in a temporary sibling, then swap it in place of ``out`` as a whole."""
+    out = Path(out)
+    check_out_dir(out, force)
+    parent = out.resolve().parent
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=str(parent)))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)
+    try:
+        builder(tmp)
+        (tmp / MARKER).write_text("made by fxp-bilateral; replaced as a whole on each run\n")
+        old = None
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=str(parent)))
+            os.replace(out, old / out.name)
+        os.replace(tmp, out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)

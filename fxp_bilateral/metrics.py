@@ -1,0 +1,47 @@
+"""Per-scenario metrics (SPEC §4) from the kernels' accumulators and traces."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .sim import RunResult
+
+
+def scenario_metrics(r: RunResult) -> dict[str, Any]:
+    """The JSON metrics of one run: keys as the CLI documents them (SI-scaled units)."""
+    s, n = r.stats, r.steps
+    nc = s["n_contact"]
+    out: dict[str, Any] = {
+        "pos_err_rms_um": 1e6 * math.sqrt(s["sum_e2"] / n),
+        "pos_err_max_um": 1e6 * s["max_e"],
+        "force_err_rms_mN": 1e3 * math.sqrt(s["sum_ef2"] / n),
+        "force_err_max_mN": 1e3 * s["max_ef"],
+        "force_err_contact_rms_mN": 1e3 * math.sqrt(s["sum_efc2"] / nc) if nc else 0.0,
+        "force_err_contact_max_mN": 1e3 * s["max_efc"],
+        "contact_steps": int(nc),
+        "peak_fh_N": s["peak_fh"],
+        "peak_fe_N": s["peak_fe"],
+        "peak_fm_N": s["peak_fm"],
+        "peak_fs_N": s["peak_fs"],
+        "saturated_steps": int(s["sat_steps"]),
+        "steps": n,
+        "duration_s": round(n * r.run.params.controller.Ts, 9),
+    }
+    if r.run.model.dialect == "fixed":
+        out["overflow_count"] = r.overflow_total
+    return out
+
+
+def code_diff_max(a: np.ndarray, b: np.ndarray) -> int:
+    """Max |a − b| over two integer code traces of the same length (LSB)."""
+    if a.shape != b.shape:
+        raise ValueError("traces of different lengths")
+    return int(np.max(np.abs(a.astype(np.int64) - b.astype(np.int64)))) if a.size else 0
+
+
+def code_diff_rms(a: np.ndarray, b: np.ndarray) -> float:
+    d = a.astype(np.float64) - b.astype(np.float64)
+    return float(np.sqrt(np.mean(d * d))) if d.size else 0.0

@@ -1,0 +1,138 @@
+"""Parameters of the teleoperator, the controller, the sensors and the scenarios (SPEC §3–4).
+
+Defaults are the paper's Tables 1–2 and the three experiments of Fig. 7. Every value is
+overridable from a TOML config (see :mod:`fxp_bilateral.config`); all values are SI units.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+#: a trajectory point: (duration in s, target in m, or None for "hold the last point")
+TrajPoint = tuple[float, float | None]
+
+
+@dataclass(frozen=True)
+class Plant:
+    """Two linear motors (paper Table 1): shaft masses and the thrust limit."""
+
+    m_m: float = 0.035  #: master shaft mass [kg]
+    m_s: float = 0.035  #: slave shaft mass [kg]
+    f_max: float = 3.6  #: thrust limit of each motor [N]; also the DAC full scale
+
+
+@dataclass(frozen=True)
+class Controller:
+    """The controller's gains and model (paper Table 2, SPEC §2)."""
+
+    D: float = 250.0  #: robustness gain of the SMC (eqs. 50–51) [1/s]
+    k_p: float = 12000.0  #: position gain of the differential mode (eq. 35) [1/s²]
+    k_v: float = 200.0  #: velocity gain of the differential mode [1/s]
+    M_c: float = 0.035  #: virtual mass of the common mode (eq. 36) [kg]
+    g: float = 250.0  #: reaction-force observer cutoff (eq. 54) [rad/s]
+    omega_v: float = 250.0  #: velocity filter cutoff [rad/s]
+    Ts: float = 20e-6  #: control period (50 kHz) [s]
+    m_m_nom: float | None = None  #: controller's model of m_m (None: the plant's) [kg]
+    m_s_nom: float | None = None  #: controller's model of m_s (None: the plant's) [kg]
+    delay_steps: int = 0  #: 0: forces act in the same period; 1: one period of delay
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """ADC (positions) and DAC (force commands), 16-bit two's complement by default."""
+
+    adc_bits: int = 16
+    adc_range: float = 0.025  #: half range of the position ADC [m]: codes span ±adc_range
+    dac_bits: int = 16  #: the DAC spans ±f_max
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment: operator hand, environment, sensor noise and hand trajectory (SPEC §4)."""
+
+    name: str
+    trajectory: tuple[TrajPoint, ...]
+    K_h: float = 300.0  #: hand stiffness [N/m]
+    B_h: float = 4.0  #: hand damping [N·s/m]
+    x_w: float | None = None  #: wall position [m]; None: free motion
+    K_e: float = 0.0  #: wall stiffness [N/m]
+    B_e: float = 0.0  #: wall damping [N·s/m]
+    noise_lsb: float = 0.0  #: Gaussian position noise σ [LSB_x]
+    seed: int = 0  #: seed of numpy's Generator(PCG64(seed)) for the noise
+
+    @property
+    def duration(self) -> float:
+        """Simulated time [s]: the sum of the trajectory's durations."""
+        return math.fsum(d for d, _ in self.trajectory)
+
+    def steps(self, Ts: float) -> int:
+        """Number of control periods: round(T/Ts) (SPEC §2)."""
+        return int(round(self.duration / Ts))
+
+
+def _mm(points: list[tuple[float, float | None]]) -> tuple[TrajPoint, ...]:
+    return tuple((d, None if x is None else round(x * 1e-3, 12)) for d, x in points)
+
+
+#: the three experiments of Fig. 7 (SPEC §4), targets given in mm
+DEFAULT_SCENARIOS: tuple[Scenario, ...] = (
+    Scenario(
+        name="free",
+        trajectory=_mm([(0.1, None), (0.45, 10.0), (0.6, -10.0), (0.6, 10.0), (0.45, 0.0),
+                        (0.3, None)]),
+    ),
+    Scenario(
+        name="soft",
+        x_w=5e-3, K_e=300.0, B_e=1.0,
+        trajectory=_mm([(0.1, None), (0.5, 13.0), (0.3, None), (0.4, 2.0), (0.5, 17.0),
+                        (0.3, None), (0.5, 0.0), (0.2, None)]),
+    ),
+    Scenario(
+        name="hard",
+        x_w=5e-3, K_e=20000.0, B_e=10.0,
+        trajectory=_mm([(0.1, None), (0.5, 9.2), (0.3, None), (0.4, 2.0), (0.5, 11.8),
+                        (0.3, None), (0.5, 0.0), (0.2, None)]),
+    ),
+)
+
+
+@dataclass(frozen=True)
+class Params:
+    """Everything a run needs except the fixed-point types."""
+
+    plant: Plant = field(default_factory=Plant)
+    controller: Controller = field(default_factory=Controller)
+    sensors: Sensors = field(default_factory=Sensors)
+    scenarios: tuple[Scenario, ...] = DEFAULT_SCENARIOS
+
+    # --- derived quantities -------------------------------------------------------------
+    @property
+    def m_m_nom(self) -> float:
+        c = self.controller
+        return self.plant.m_m if c.m_m_nom is None else c.m_m_nom
+
+    @property
+    def m_s_nom(self) -> float:
+        c = self.controller
+        return self.plant.m_s if c.m_s_nom is None else c.m_s_nom
+
+    @property
+    def LSB_x(self) -> float:
+        """Position ADC resolution [m]: 2·adc_range / 2^adc_bits (≈ 0.763 µm)."""
+        return 2.0 * self.sensors.adc_range / 2.0 ** self.sensors.adc_bits
+
+    @property
+    def LSB_f(self) -> float:
+        """Force DAC resolution [N]: 2·f_max / 2^dac_bits (≈ 0.11 mN)."""
+        return 2.0 * self.plant.f_max / 2.0 ** self.sensors.dac_bits
+
+    def scenario(self, name: str) -> Scenario:
+        for s in self.scenarios:
+            if s.name == name:
+                return s
+        raise KeyError(name)
+
+    @property
+    def scenario_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.scenarios)

@@ -1,0 +1,62 @@
+"""Fig. 7-style figure: positions and forces, master solid, slave dashed, one column per
+scenario (paper §4). Optionally overlays a second engine's run (fixed vs float)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .sim import RunResult
+
+
+def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] | None = None,
+         title: str = "") -> None:
+    """Write a PNG: row 1 positions (mm), row 2 forces (N: f_h master, f_e slave)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cols = len(results)
+    fig, axes = plt.subplots(2, cols, figsize=(4.2 * cols, 5.6), squeeze=False,
+                             sharex="col", dpi=110)
+    fig.patch.set_facecolor("white")
+    for c, r in enumerate(results):
+        assert r.phys is not None, "plot needs recorded traces"
+        Ts = r.run.params.controller.Ts
+        t = np.arange(r.steps) * Ts
+        x_m, x_s, f_h, f_e = (r.phys[:, i] for i in range(4))
+        ax_x, ax_f = axes[0, c], axes[1, c]
+        label = "float" if r.run.model.dialect == "float" else "fixed"
+        ax_x.plot(t, 1e3 * x_m, "-", color="C0", lw=1.2, label=f"master x_m ({label})")
+        ax_x.plot(t, 1e3 * x_s, "--", color="C3", lw=1.2, label=f"slave x_s ({label})")
+        ax_f.plot(t, f_h, "-", color="C0", lw=1.2, label=f"operator f_h ({label})")
+        ax_f.plot(t, f_e, "--", color="C3", lw=1.2, label=f"environment f_e ({label})")
+        if overlay is not None:
+            o = overlay[c]
+            assert o.phys is not None
+            to = np.arange(o.steps) * Ts
+            lo = "float" if o.run.model.dialect == "float" else "fixed"
+            ax_x.plot(to, 1e3 * o.phys[:, 0], ":", color="k", lw=0.9, label=f"x_m ({lo})")
+            ax_f.plot(to, o.phys[:, 2], ":", color="k", lw=0.9, label=f"f_h ({lo})")
+        sc = r.run.scenario
+        if sc.x_w is not None:
+            ax_x.axhline(1e3 * sc.x_w, color="0.6", lw=0.8, ls="-.", label="wall x_w")
+        letter = "abcdefghijklmnopqrstuvwxyz"[c % 26]
+        ax_x.set_title(f"({letter}) {sc.name}")
+        ax_x.set_ylabel("position [mm]")
+        ax_f.set_ylabel("force [N]")
+        ax_f.set_xlabel("time [s]")
+        for ax in (ax_x, ax_f):
+            ax.grid(True, lw=0.4, alpha=0.6)
+            ax.legend(fontsize=7, loc="best")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    fig.savefig(tmp, format="png", metadata={"Software": None})
+    plt.close(fig)
+    tmp.replace(path)

@@ -1,0 +1,71 @@
+"""Time-series output of closed-loop runs: CSV or NPZ (by extension), deterministic bytes."""
+
+from __future__ import annotations
+
+import io
+import zipfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+from .fileio import write_with
+from .sim import PHYS_FIELDS, RunResult
+
+TRACE_COLUMNS = ("scenario", "step", "t_s", "code_m", "code_s", "dac_m", "dac_s",
+                 "f_m_N", "f_s_N") + PHYS_FIELDS
+
+
+def trace_format(path: Path) -> str:
+    ext = Path(path).suffix.lower()
+    if ext not in (".csv", ".npz"):
+        raise UserError(f"{path}: unknown trace format '{ext}'; use a .csv or .npz file name")
+    return ext[1:]
+
+
+def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Like numpy.savez, but with fixed zip timestamps so equal data give equal bytes."""
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(arrays):
+            buf = io.BytesIO()
+            np.lib.format.write_array(buf, np.ascontiguousarray(arrays[name]),
+                                      allow_pickle=False)
+            info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            zf.writestr(info, buf.getvalue())
+
+
+def write_traces(path: Path, results: Sequence[RunResult], force: bool = False) -> None:
+    fmt = trace_format(path)
+
+    def write(tmp: Path) -> None:
+        if fmt == "npz":
+            arrays: dict[str, np.ndarray] = {}
+            for r in results:
+                assert r.codes is not None and r.dac is not None and r.phys is not None
+                lsb_f = r.run.params.LSB_f
+                arrays[f"{r.name}/t_s"] = np.arange(r.steps) * r.run.params.controller.Ts
+                arrays[f"{r.name}/codes"] = r.codes
+                arrays[f"{r.name}/dac"] = r.dac
+                arrays[f"{r.name}/f_applied_N"] = r.dac * lsb_f
+                for i, f in enumerate(PHYS_FIELDS):
+                    arrays[f"{r.name}/{f}"] = r.phys[:, i]
+            write_npz(tmp, arrays)
+            return
+        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+            f.write(",".join(TRACE_COLUMNS) + "\n")
+            for r in results:
+                assert r.codes is not None and r.dac is not None and r.phys is not None
+                Ts, lsb_f = r.run.params.controller.Ts, r.run.params.LSB_f
+                n = r.steps
+                k = np.arange(n)
+                num = np.column_stack([k, k * Ts, r.codes, r.dac, r.dac * lsb_f, r.phys])
+                fmts = ["%d", "%.6f", "%d", "%d", "%d", "%d", "%.9g", "%.9g"] + \
+                    ["%.9g"] * len(PHYS_FIELDS)
+                buf = io.StringIO()
+                np.savetxt(buf, num, fmt=",".join(fmts))
+                prefix = r.name + ","
+                f.write("".join(prefix + line + "\n" for line in buf.getvalue().splitlines()))
+
+    write_with(path, write, force=force)

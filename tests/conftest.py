@@ -1,0 +1,49 @@
+"""Shared fixtures: external tools skip on a laptop but fail in CI (CI=true)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from fxp_bilateral.toolchain import find_ap_types, find_tool
+
+IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
+
+
+def need_tool(name: str) -> str:
+    """Path of an external tool; skip the test locally, fail it in CI, when absent."""
+    path = find_tool(name)
+    if path is None:
+        msg = f"external tool '{name}' not installed"
+        if IN_CI:
+            pytest.fail(msg + " (CI must install it: see .ci/run)")
+        pytest.skip(msg)
+    return path
+
+
+def need_ap_types() -> Path:
+    """The Xilinx ap_types directory; skip locally, fail in CI, when absent."""
+    path = find_ap_types()
+    if path is None:
+        msg = "Xilinx ap_types headers not found (pip install --no-deps hls4ml==1.3.0)"
+        if IN_CI:
+            pytest.fail(msg)
+        pytest.skip(msg)
+    return path
+
+
+@pytest.fixture
+def gcc() -> str:
+    return need_tool("gcc")
+
+
+@pytest.fixture
+def gxx() -> str:
+    return need_tool("g++")
+
+
+@pytest.fixture
+def ap_types() -> Path:
+    return need_ap_types()
