@@ -323,9 +323,7 @@ def requantize(raw: int, frac_in: int, t: FxType, rnd: Round, ovf: Overflow) -> 
     return _fit(q, t, ovf)
 
 
-def quantize_fraction(
-    value: Fraction, t: FxType, rnd: Round, ovf: Overflow
-) -> tuple[int, bool]:
+def quantize_fraction(value: Fraction, t: FxType, rnd: Round, ovf: Overflow) -> tuple[int, bool]:
     """Quantize an exact rational to type ``t`` (SPEC §5); (raw integer of t, overflowed)."""
     scaled = Fraction(value) * (Fraction(2) ** t.frac)
     q = _round_div(scaled.numerator, scaled.denominator, rnd)
@@ -465,7 +463,9 @@ def parse_decimal(s: str) -> Fraction:
         m = _DECIMAL.fullmatch(text)
         if m and (m.group(1) or (m.group(2) or "") not in ("", ".")):
             if m.group(3) and abs(int(m.group(3)[1:])) > _MAX_EXPONENT:
-                raise ValueError("exponent too large")
+                raise UserError(
+                    f"value '{s}': decimal exponent beyond ±{_MAX_EXPONENT}; give a plausible value"
+                )
             return Fraction(text)
     except (ValueError, ZeroDivisionError):
         pass

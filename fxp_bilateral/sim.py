@@ -1,23 +1,26 @@
 """Closed-loop simulation of the teleoperator under the controller (SPEC §4), batched.
 
 A batch is any list of runs — scenarios × parameter sets × designs. Runs that share a graph
-structure and an engine go to one call of a compiled kernel (:mod:`fxp_bilateral.kernels`),
-which loops over the steps inside and over the runs with ``prange``; per-step interpreter
-overhead is gone (SPEC §10).
+structure and an engine go to one call of a compiled kernel (:mod:`fxp_bilateral.vm`),
+which loops over the steps inside; the batch is split over threads (the kernels release the
+GIL). Per-step interpreter overhead is gone (SPEC §10).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
+from . import vm
 from .controller import build_graph
 from .graph import Graph
-from .kernels import load_kernels, graph_signature
 from .params import Params, Scenario
+from .program import Program
 
 #: layout of the per-run metric accumulators S[b, :] written by the kernels
 STAT_FIELDS = ("sum_e2", "max_e", "sum_ef2", "max_ef", "sum_efc2", "n_contact", "peak_fh",
@@ -67,7 +70,7 @@ class FloatController:
         return np.array([n.value for n in self.graph.consts], dtype=np.float64)
 
     def type_table(self) -> np.ndarray:
-        return np.zeros((len(self.graph.quantized), 7), dtype=np.int64)
+        return Program(self.graph).float_table()
 
 
 @dataclass(frozen=True)
@@ -129,26 +132,87 @@ def scenario_noise(sc: Scenario, n: int) -> np.ndarray:
     return rng.standard_normal(size=(n, 2))
 
 
+def _threads(B: int) -> int:
+    return max(1, min(os.cpu_count() or 1, B, 16))
+
+
+def _engine(model: ControllerModel) -> tuple[Any, bool]:
+    """The vm module to run a model on: compiled (int64/float64) or pure Python (exact)."""
+    if model.exact_int64:
+        return vm, True
+    return vm.pure(), False
+
+
+def _initial_values(models: Sequence[ControllerModel], prog: Program, exact64: bool,
+                    dialect: str) -> np.ndarray:
+    n = len(prog.graph)
+    dtype = np.float64 if dialect == "float" else (np.int64 if exact64 else object)
+    V0 = np.zeros((len(models), n), dtype=dtype)
+    if dtype is object:
+        V0[:] = 0
+    for b, m in enumerate(models):
+        row = m.const_row()
+        for slot, v in zip(prog.const_slots, row, strict=True):
+            V0[b, slot] = v if dtype is not object else int(v)
+    return V0
+
+
+def _type_tables(models: Sequence[ControllerModel], exact64: bool) -> np.ndarray:
+    T = np.stack([m.type_table() for m in models])
+    if not exact64:
+        T = T.astype(object)
+        T[:] = np.vectorize(int, otypes=[object])(T)
+    return T
+
+
+def _range_init(B: int, n: int, dialect: str, exact64: bool) -> np.ndarray:
+    if dialect == "float":
+        R = np.empty((B, n, 2))
+        R[:, :, 0], R[:, :, 1] = np.inf, -np.inf
+    elif exact64:
+        R = np.empty((B, n, 2), dtype=np.int64)
+        R[:, :, 0], R[:, :, 1] = np.iinfo(np.int64).max, np.iinfo(np.int64).min
+    else:
+        R = np.empty((B, n, 2), dtype=object)
+        R[:, :, 0], R[:, :, 1] = 2**300, -(2**300)
+    return R
+
+
 def simulate(runs: Sequence[Run], record: bool = True, nsub: int = 2,
              track_ranges: bool = False) -> list[RunResult]:
-    """Run every closed loop; groups of the same graph structure and engine share one call."""
+    """Run every closed loop; runs of one graph structure and engine share one kernel call."""
     results: list[RunResult | None] = [None] * len(runs)
-    groups: dict[tuple[str, str, bool], list[int]] = {}
+    groups: dict[tuple[int, str, bool], list[int]] = {}
     for i, r in enumerate(runs):
-        key = (graph_signature(r.model.graph), r.model.dialect, r.model.exact_int64)
+        key = (hash(_signature(r.model.graph)), r.model.dialect, r.model.exact_int64)
         groups.setdefault(key, []).append(i)
-    for (_, dialect, exact64), idx in groups.items():
-        part = _simulate_group([runs[i] for i in idx], dialect, exact64, record, nsub,
-                               track_ranges)
+    for idx in groups.values():
+        part = _simulate_group([runs[i] for i in idx], record, nsub, track_ranges)
         for i, res in zip(idx, part, strict=True):
             results[i] = res
     return [r for r in results if r is not None]
 
 
-def _simulate_group(runs: list[Run], dialect: str, exact64: bool, record: bool, nsub: int,
-                    track_ranges: bool) -> list[RunResult]:
-    graph = runs[0].model.graph
-    mod = load_kernels(graph, dialect, compiled=exact64)
+def _signature(graph: Graph) -> tuple[Any, ...]:
+    return tuple((n.name, n.op, n.args, n.prime, n.io) for n in graph) + (graph.outputs,)
+
+
+_programs: dict[tuple[Any, ...], Program] = {}
+
+
+def _program(graph: Graph) -> Program:
+    key = _signature(graph)
+    if key not in _programs:
+        _programs[key] = Program(graph)
+    return _programs[key]
+
+
+def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
+                    ) -> list[RunResult]:
+    model0 = runs[0].model
+    dialect = model0.dialect
+    prog = _program(model0.graph)
+    eng, exact64 = _engine(model0)
     B = len(runs)
     steps = np.array([r.scenario.steps(r.params.controller.Ts) for r in runs], dtype=np.int64)
     nmax = int(steps.max())
@@ -163,29 +227,23 @@ def _simulate_group(runs: list[Run], dialect: str, exact64: bool, record: bool, 
     NOISE = np.zeros((B, nmax if noisy else 1, 2))
     for b in noisy:
         NOISE[b, : steps[b]] = scenario_noise(runs[b].scenario, int(steps[b]))
-    cdtype = np.float64 if dialect == "float" else (np.int64 if exact64 else object)
-    C = np.stack([r.model.const_row() for r in runs]).astype(cdtype)
-    T = np.stack([r.model.type_table() for r in runs])
-    if not exact64:
-        T = T.astype(object)
+    models = [r.model for r in runs]
+    V0 = _initial_values(models, prog, exact64, dialect)
+    T = _type_tables(models, exact64)
     n = nmax if record else 0
     OUT_CODE = np.zeros((B, n, 2), dtype=np.int32)
     OUT_DAC = np.zeros((B, n, 2), dtype=np.int32)
     OUT_PHYS = np.zeros((B, n, len(PHYS_FIELDS)), dtype=np.float64)
     S = np.zeros((B, len(STAT_FIELDS)))
-    nq, nn = len(graph.quantized), len(graph)
+    nq, nn = len(prog.graph.quantized), len(prog.graph)
     OC = np.zeros((B, nq), dtype=np.int64)
     OF = np.full((B, nq), -1, dtype=np.int64)
-    rdtype = np.float64 if dialect == "float" else (np.int64 if exact64 else object)
-    R = np.zeros((B, nn, 2), dtype=rdtype)
-    if dialect == "float":
-        R[:, :, 0], R[:, :, 1] = np.inf, -np.inf
-    elif exact64:
-        R[:, :, 0], R[:, :, 1] = np.iinfo(np.int64).max, np.iinfo(np.int64).min
-    else:
-        R[:, :, 0], R[:, :, 1] = 2**200, -(2**200)
-    fn = mod.closed_loop_ranges if track_ranges else mod.closed_loop
-    fn(C, T, P, SEG, NSEG, NOISE, steps, nsub, record, OUT_CODE, OUT_DAC, OUT_PHYS, S, OC, OF, R)
+    R = _range_init(B, nn if track_ranges else 1, dialect, exact64)
+    fn = eng.closed_loop_float if dialect == "float" else eng.closed_loop_fixed
+    head = (prog.instructions, prog.updates, prog.io, V0, T, P, SEG, NSEG, NOISE, steps, nsub,
+            record, track_ranges)
+    tail = (OUT_CODE, OUT_DAC, OUT_PHYS, S, OC, OF, R)
+    _dispatch(fn, B, exact64, head, tail)
     out = []
     for b, r in enumerate(runs):
         nb = int(steps[b])
@@ -199,6 +257,21 @@ def _simulate_group(runs: list[Run], dialect: str, exact64: bool, record: bool, 
     return out
 
 
+def _dispatch(fn: Callable[..., None], B: int, parallel: bool, head: tuple[Any, ...],
+              tail: tuple[Any, ...]) -> None:
+    """Call a kernel over batch rows [b0, b1) — in threads when compiled (nogil)."""
+    n = _threads(B) if parallel else 1
+    if n == 1:
+        fn(*head, 0, B, *tail)
+        return
+    bounds = np.linspace(0, B, n + 1).astype(int)
+    with ThreadPoolExecutor(max_workers=n) as ex:
+        futs = [ex.submit(fn, *head, int(bounds[i]), int(bounds[i + 1]), *tail)
+                for i in range(n) if bounds[i + 1] > bounds[i]]
+        for f in futs:
+            f.result()
+
+
 def open_loop(model: ControllerModel, codes: Sequence[np.ndarray], track_ranges: bool = False
               ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray | None]:
     """Run the controller alone on recorded ADC codes: one (N, 2) array per run.
@@ -206,33 +279,33 @@ def open_loop(model: ControllerModel, codes: Sequence[np.ndarray], track_ranges:
     Returns the DAC codes per run, overflow counts (B, nq), first overflow steps (B, nq) and
     (optionally) node ranges (B, n_nodes, 2).
     """
-    graph = model.graph
-    mod = load_kernels(graph, model.dialect, compiled=model.exact_int64)
+    return open_loop_batch([model] * len(codes), codes, track_ranges)
+
+
+def open_loop_batch(models: Sequence[ControllerModel], codes: Sequence[np.ndarray],
+                    track_ranges: bool = False
+                    ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray | None]:
+    """Open loop over a batch: run b is models[b] fed codes[b] (same graph and engine)."""
+    prog = _program(models[0].graph)
+    dialect = models[0].dialect
+    eng, exact64 = _engine(models[0])
+    if any(m.exact_int64 != exact64 or m.dialect != dialect for m in models):
+        raise ValueError("open_loop_batch needs models of one engine")
     B = len(codes)
     steps = np.array([len(c) for c in codes], dtype=np.int64)
     nmax = int(steps.max()) if B else 0
     CODES = np.zeros((B, nmax, 2), dtype=np.int32)
     for b, c in enumerate(codes):
         CODES[b, : len(c)] = c
-    exact64 = model.exact_int64
-    cdtype = np.float64 if model.dialect == "float" else (np.int64 if exact64 else object)
-    C = np.tile(model.const_row().astype(cdtype), (B, 1))
-    T = np.tile(model.type_table(), (B, 1, 1))
-    if not exact64:
-        T = T.astype(object)
+    V0 = _initial_values(models, prog, exact64, dialect)
+    T = _type_tables(models, exact64)
     OUT = np.zeros((B, nmax, 2), dtype=np.int32)
-    nq, nn = len(graph.quantized), len(graph)
+    nq, nn = len(prog.graph.quantized), len(prog.graph)
     OC = np.zeros((B, nq), dtype=np.int64)
     OF = np.full((B, nq), -1, dtype=np.int64)
-    R = np.zeros((B, nn, 2), dtype=np.float64 if model.dialect == "float" else
-                 (np.int64 if exact64 else object))
-    if model.dialect == "float":
-        R[:, :, 0], R[:, :, 1] = np.inf, -np.inf
-    elif exact64:
-        R[:, :, 0], R[:, :, 1] = np.iinfo(np.int64).max, np.iinfo(np.int64).min
-    else:
-        R[:, :, 0], R[:, :, 1] = 2**200, -(2**200)
-    fn = mod.open_loop_ranges if track_ranges else mod.open_loop
-    fn(C, T, CODES, steps, OUT, OC, OF, R)
+    R = _range_init(B, nn if track_ranges else 1, dialect, exact64)
+    fn = eng.open_loop_float if dialect == "float" else eng.open_loop_fixed
+    head = (prog.instructions, prog.updates, prog.io, V0, T, CODES, steps, track_ranges)
+    _dispatch(fn, B, exact64, head, (OUT, OC, OF, R))
     return ([OUT[b, : steps[b]].copy() for b in range(B)], OC, OF,
             R if track_ranges else None)

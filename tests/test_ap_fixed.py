@@ -51,17 +51,10 @@ def cpp_type(t: FxType, q: str, o: str, extra: int = 0, signed: bool | None = No
     return f"{'ap_fixed' if s else 'ap_ufixed'}<{t.wl + extra},{t.iwl + extra},{q},{o}>"
 
 
-def program_source() -> str:
-    """The C++ program: one ``run<>`` instantiation per (type, rounding, overflow)."""
-    cases = []
-    for ti, t in enumerate(TYPES):
-        for mi, (rnd, ovf) in enumerate(MODES):
-            target = cpp_type(t, rnd.ap, ovf.ap)
-            wide = cpp_type(t, rnd.ap, "AP_WRAP", WIDE_EXTRA, signed=True)
-            idx = ti * len(MODES) + mi
-            cases.append(f"    case {idx}: run<{target}, {wide}, {t.wl}>(x); break;")
-    body = "\n".join(cases)
-    return f"""\
+#: the instantiations are split over this many translation units, compiled in parallel
+PARTS = 2
+
+COMMON_H = f"""\
 #include <ap_fixed.h>
 #include <iostream>
 #include <string>
@@ -75,7 +68,33 @@ void run(const In& x) {{
   bool ovf = ((Wide)y) != w;
   std::cout << y.range(W - 1, 0).to_uint64() << ' ' << (ovf ? 1 : 0) << '\\n';
 }}
+"""
 
+
+def program_sources() -> dict[str, str]:
+    """The C++ program: one ``run<>`` instantiation per (type, rounding, overflow), spread
+    over PARTS files ``part<k>.cpp`` (each a ``dispatch<k>(index, x)``), and ``main.cpp``."""
+    parts: list[list[str]] = [[] for _ in range(PARTS)]
+    for ti, t in enumerate(TYPES):
+        for mi, (rnd, ovf) in enumerate(MODES):
+            target = cpp_type(t, rnd.ap, ovf.ap)
+            wide = cpp_type(t, rnd.ap, "AP_WRAP", WIDE_EXTRA, signed=True)
+            idx = ti * len(MODES) + mi
+            parts[idx % PARTS].append(
+                f"    case {idx}: run<{target}, {wide}, {t.wl}>(x); return true;"
+            )
+    files = {"common.h": COMMON_H}
+    for k, cases in enumerate(parts):
+        body = "\n".join(cases)
+        files[f"part{k}.cpp"] = (
+            f'#include "common.h"\nbool dispatch{k}(int idx, const In& x) {{\n'
+            f"  switch (idx) {{\n{body}\n    default: return false;\n  }}\n}}\n"
+        )
+    decls = "".join(f"bool dispatch{k}(int idx, const In& x);\n" for k in range(PARTS))
+    calls = " || ".join(f"dispatch{k}(idx, x)" for k in range(PARTS))
+    files["main.cpp"] = f"""\
+#include "common.h"
+{decls}
 int main() {{
   std::ios::sync_with_stdio(false);
   int idx;
@@ -84,14 +103,40 @@ int main() {{
     ap_uint<{IN_W}> bits(hex.c_str(), 16);
     In x;
     x.range({IN_W - 1}, 0) = bits;
-    switch (idx) {{
-{body}
-      default: std::cerr << "bad index " << idx << '\\n'; return 1;
+    if (!({calls})) {{
+      std::cerr << "bad index " << idx << '\\n';
+      return 1;
     }}
   }}
   return 0;
 }}
 """
+    return files
+
+
+def compile_program(gxx: str, ap_types: Path, tmp: Path) -> Path:
+    """Compile the program's translation units in parallel and link it; the executable."""
+    for name, text in program_sources().items():
+        (tmp / name).write_text(text)
+    units = sorted(tmp.glob("*.cpp"))
+    flags = ["-std=c++14", "-O0", "-w", f"-I{ap_types}"]
+    procs = [
+        subprocess.Popen(
+            [gxx, *flags, "-c", str(u), "-o", str(u.with_suffix(".o"))],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for u in units
+    ]
+    for u, proc in zip(units, procs, strict=True):
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, f"g++ failed on {u.name}:\n{err[-4000:]}"
+    exe = tmp / "cast"
+    link = [gxx, *(str(u.with_suffix(".o")) for u in units), "-o", str(exe)]
+    done = subprocess.run(link, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, f"link failed:\n{done.stderr[-4000:]}"
+    return exe
 
 
 @pytest.fixture(scope="module")
@@ -108,12 +153,7 @@ def ap_fixed_oracle(
     def results(gxx: str, ap_types: Path) -> list[tuple[int, bool]]:
         key = (gxx, ap_types)
         if key not in cache:
-            tmp = tmp_path_factory.mktemp("ap_fixed")
-            src = tmp / "cast.cpp"
-            src.write_text(program_source())
-            exe = tmp / "cast"
-            cmd = [gxx, "-std=c++14", "-O0", "-w", f"-I{ap_types}", str(src), "-o", str(exe)]
-            subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=300)
+            exe = compile_program(gxx, ap_types, tmp_path_factory.mktemp("ap_fixed"))
             cache[key] = run_program(exe, CASES)
         return cache[key]
 

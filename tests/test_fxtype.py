@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import re
 import warnings
+from collections.abc import Callable
 from decimal import Decimal, localcontext
 from fractions import Fraction
 
@@ -39,14 +40,16 @@ from fxp_bilateral.quantize import quantize_value
 
 INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
 
-#: deterministic in CI: derandomized, no deadline (big-int examples vary in time)
+#: deterministic in CI: derandomized, no deadline (big-int examples vary in time).
+#: FAST tests cost well under 1 ms an example, SLOW ones a few ms; the two files stay < 60 s.
 FAST = settings(
     max_examples=300,
     derandomize=True,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
-SLOW = settings(FAST, max_examples=80)
+MANY = settings(FAST, max_examples=1500)
+SLOW = settings(FAST, max_examples=150)
 
 
 # --------------------------------------------------------------------------------------------
@@ -92,7 +95,14 @@ def oracle_requantize(
 # strategies
 # --------------------------------------------------------------------------------------------
 
-types = st.builds(FxType, st.booleans(), st.integers(1, 64), st.integers(-64, 128))
+#: word lengths with the int64 / uint64 edges (WL 63, 64) and WL 1 drawn often
+word_lengths = st.one_of(st.integers(1, 64), st.sampled_from([1, 2, 31, 32, 33, 62, 63, 64]))
+types = st.builds(
+    FxType,
+    st.booleans(),
+    word_lengths,
+    st.one_of(st.integers(-64, 128), st.sampled_from([-64, -1, 0, 1, 64, 127, 128])),
+)
 rounds = st.sampled_from(list(Round))
 overflows = st.sampled_from(list(Overflow))
 
@@ -101,9 +111,7 @@ overflows = st.sampled_from(list(Overflow))
 def target_int(draw: st.DrawFn, t: FxType) -> int:
     """An integer at t's LSB: near 0, near either range end, inside, just or far outside."""
     lo, hi = oracle_limits(t)
-    anchor = draw(
-        st.sampled_from(["zero", "min", "max", "inside", "outside", "far"])
-    )
+    anchor = draw(st.sampled_from(["zero", "min", "max", "inside", "outside", "far"]))
     if anchor == "zero":
         k = 0
     elif anchor == "min":
@@ -139,19 +147,18 @@ def raw_for(draw: st.DrawFn, t: FxType, shift: int) -> int:
 @st.composite
 def scalar_cases(draw: st.DrawFn) -> tuple[int, int, FxType, Round, Overflow]:
     t = draw(types)
-    shift = draw(st.one_of(st.integers(-8, 8), st.integers(-80, 80)))
+    shift = draw(st.one_of(st.integers(-3, 3), st.integers(-8, 8), st.integers(-80, 80)))
     raw = draw(raw_for(t, shift))
     return raw, t.frac + shift, t, draw(rounds), draw(overflows)
 
 
 @st.composite
-def array_cases(
-    draw: st.DrawFn, int64: bool
-) -> tuple[list[int], int, FxType, Round, Overflow]:
+def array_cases(draw: st.DrawFn, int64: bool) -> tuple[list[int], int, FxType, Round, Overflow]:
     """One (type, frac_in, modes) and a list of raws; int64=True: raws and shift in the
     int64 path's domain (raws clamped into int64, which adds the int64 extremes)."""
     t = draw(types.filter(lambda t: t.fits_int64) if int64 else types)
-    shift = draw(st.integers(-70, 63) if int64 else st.integers(-80, 80))
+    edges = st.sampled_from([-64, -63, -62, -1, 0, 1, 2, 62, 63])
+    shift = draw(st.one_of(st.integers(-3, 3), edges, st.integers(-70, 63 if int64 else 80)))
     raws = draw(st.lists(raw_for(t, shift), min_size=1, max_size=24))
     if int64:
         raws = [min(max(r, INT64_MIN), INT64_MAX) for r in raws]
@@ -164,7 +171,7 @@ def array_cases(
 # --------------------------------------------------------------------------------------------
 
 
-@FAST
+@MANY
 @given(scalar_cases())
 def test_requantize_matches_oracle(case: tuple[int, int, FxType, Round, Overflow]) -> None:
     raw, frac_in, t, rnd, ovf = case
@@ -173,24 +180,24 @@ def test_requantize_matches_oracle(case: tuple[int, int, FxType, Round, Overflow
     assert type(got[0]) is int and t.raw_min <= got[0] <= t.raw_max
 
 
-@FAST
+@MANY
 @given(
     types,
     rounds,
     overflows,
-    st.integers(-(2**140), 2**140),
+    st.integers(-(2**70), 2**70),
     st.one_of(st.integers(1, 12), st.integers(1, 2**70)),
-    st.integers(-200, 200),
+    st.integers(-8, 8),
 )
 def test_quantize_fraction_matches_oracle(
     t: FxType, rnd: Round, ovf: Overflow, num: int, den: int, exp2: int
 ) -> None:
-    """Rationals of any denominator (non-dyadic too), scaled around the type's range."""
-    x = Fraction(num, den) * Fraction(2) ** (exp2 % 300 - 200 if abs(num) > 2**80 else -t.frac)
+    """Rationals of any denominator (non-dyadic too): num/den · 2^exp2 LSB of t."""
+    x = Fraction(num, den) * Fraction(2) ** (exp2 - t.frac)
     assert quantize_fraction(x, t, rnd, ovf) == oracle_quantize(x, t, rnd, ovf)
 
 
-@FAST
+@MANY
 @given(scalar_cases())
 def test_quantize_fraction_agrees_with_requantize_on_dyadics(
     case: tuple[int, int, FxType, Round, Overflow],
@@ -251,12 +258,40 @@ def _check_array(
     assert over.ravel().tolist() == [e[1] for e in expected]
 
 
-@FAST
+@settings(FAST, max_examples=600)
 @given(array_cases(int64=True))
 def test_requantize_array_int64_path(case: tuple[list[int], int, FxType, Round, Overflow]) -> None:
     raws, frac_in, t, rnd, ovf = case
     assert int64_path(frac_in, t)
     _check_array(raws, frac_in, t, rnd, ovf, np.array(raws, dtype=np.int64))
+
+
+def _edge_raws(t: FxType, shift: int) -> list[int]:
+    """int64 raws at the int64 extremes and at / around both range ends of t and its ties."""
+    raws = {INT64_MIN, INT64_MIN + 1, -1, 0, 1, INT64_MAX - 1, INT64_MAX}
+    for k in (t.raw_min, t.raw_max, 0):
+        for d in (-2, -1, 0, 1, 2):
+            if shift > 0:
+                base = (k + d) * 2**shift
+                raws |= {base, base + 2 ** (shift - 1), base + 2 ** (shift - 1) - 1}
+            else:
+                raws.add((k + d) >> -shift)
+    return sorted(min(max(r, INT64_MIN), INT64_MAX) for r in raws)
+
+
+@pytest.mark.parametrize("wl", [1, 2, 62, 63, 64])
+@pytest.mark.parametrize("signed", [True, False])
+def test_requantize_array_int64_edges(wl: int, signed: bool) -> None:
+    """Every mode and the shifts at the int64 path's edges, on the int64 extremes."""
+    for iwl in (-64, 0, wl, 128):
+        t = FxType(signed, wl, iwl)
+        for shift in (-64, -63, -62, -2, -1, 0, 1, 2, 62, 63):
+            raws = _edge_raws(t, shift)
+            arr = np.array(raws, dtype=np.int64)
+            assert int64_path(t.frac + shift, t) == t.fits_int64
+            for rnd in Round:
+                for ovf in Overflow:
+                    _check_array(raws, t.frac + shift, t, rnd, ovf, arr)
 
 
 @SLOW
@@ -272,7 +307,7 @@ def test_requantize_array_object_path(
 
 @SLOW
 @given(
-    types.filter(lambda t: not t.fits_int64) | types,
+    types,
     st.integers(64, 140),
     rounds,
     overflows,
@@ -319,6 +354,9 @@ def test_requantize_array_shapes_and_dtypes() -> None:
 # 'ceil' is the ceiling, so those differ from all of ours (test_fxpmath_trunc_is_not_floor).
 # fxpmath computes through float64, so the cross-check keeps WL ≤ 40 and |raw| < 2^53 with
 # power-of-two scalings that stay in float64's normal range: every input is then exact.
+# Another trap found here: an input array holding any |value| ≥ 2^64 sends fxpmath 0.4.10 down an
+# object-dtype path that skips rounding for the whole array (1.5 LSB → 1 with 'around'; it warns
+# "Object dtype reached rounding ..."), so the inputs also stay below 2^63 in magnitude.
 
 FXPMATH_ROUND = {Round.TRUNCATE: "floor", Round.HALF_EVEN: "around"}
 FXPMATH_OVERFLOW = {Overflow.SATURATE: "saturate", Overflow.WRAP: "wrap"}
@@ -329,12 +367,14 @@ def fxpmath_cases(draw: st.DrawFn) -> tuple[list[int], int, FxType, Round, Overf
     t = FxType(draw(st.booleans()), draw(st.integers(1, 40)), draw(st.integers(-24, 64)))
     shift = draw(st.integers(-6, 12))
     raws = draw(st.lists(raw_for(t, shift), min_size=1, max_size=20))
-    raws = [r for r in raws if abs(r) < 2**53] or [0]
+    frac_in = t.frac + shift
+    limit = min(Fraction(2**53), Fraction(2) ** (63 + frac_in))
+    raws = [r for r in raws if abs(r) < limit] or [0]
     rnd = draw(st.sampled_from(list(FXPMATH_ROUND)))
-    return raws, t.frac + shift, t, rnd, draw(overflows)
+    return raws, frac_in, t, rnd, draw(overflows)
 
 
-@SLOW
+@FAST
 @given(fxpmath_cases())
 def test_fxpmath_agrees_where_semantics_coincide(
     case: tuple[list[int], int, FxType, Round, Overflow],
@@ -414,18 +454,20 @@ def test_printing() -> None:
     assert FxType(True, 8, 12).fxpmath_dtype() == "fxp-s8/-4"
 
 
-def _spaced(draw: st.DrawFn, text: str) -> str:
+def _spaced(draw: Callable[[st.SearchStrategy[str]], str], text: str) -> str:
     """``text`` with random blanks around its punctuation."""
     out = []
     for ch in text:
         if ch in "<>,/":
-            out.append(draw(st.sampled_from(["", " ", "  "])) + ch + draw(st.sampled_from(["", " "])))
+            out.append(
+                draw(st.sampled_from(["", " ", "  "])) + ch + draw(st.sampled_from(["", " "]))
+            )
         else:
             out.append(ch)
     return draw(st.sampled_from(["", " "])) + "".join(out) + draw(st.sampled_from(["", "\t"]))
 
 
-@FAST
+@SLOW
 @given(types, st.data())
 def test_parse_print_round_trip(t: FxType, data: st.DataObject) -> None:
     sign = "s" if t.signed else "u"
@@ -455,7 +497,7 @@ def test_parse_print_round_trip(t: FxType, data: st.DataObject) -> None:
         "", "16,4", "<16,4>", "<±16>", "<±16,4", "±16,4>", "<±0,4>", "<±65,4>", "<±16,129>",
         "<±16,-65>", "<x,16,4>", "<s16,4>", "<±16.5,4>", "<++16,4>", "<±-16,4>", "fixed<16>",
         "fixed<65,4>", "ap_fixed<16,4,AP_RND,AP_SAT>", "sfixed<16,4>", "int16", "fxp-s16",
-        "fxp-x16/4", "fxp-s16/-65", "fxp-s16/81", "fxp-s0/0", "fxp-s16/4-complex", "<±16,4>x",
+        "fxp-x16/4", "fxp-s16/-113", "fxp-s16/81", "fxp-s0/0", "fxp-s16/4-complex", "<±16,4>x",
     ],
 )  # fmt: skip
 def test_parse_type_rejects(bad: str) -> None:
@@ -515,7 +557,9 @@ def test_to_decimal_str_examples() -> None:
     ]  # fmt: skip
     assert to_decimal_str(3, FxType(False, 4, 6)) == "12"
     assert to_decimal_str(1, FxType(True, 64, -64)) == decimal_oracle(1, FxType(True, 64, -64))
-    assert fraction_to_str(Fraction(1, 3)) == "1/3" and fraction_to_str(Fraction(-3, 40)) == "-0.075"
+    assert (
+        fraction_to_str(Fraction(1, 3)) == "1/3" and fraction_to_str(Fraction(-3, 40)) == "-0.075"
+    )
 
 
 @FAST

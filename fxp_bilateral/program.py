@@ -1,0 +1,77 @@
+"""The controller graph lowered to a flat instruction table for the compiled engines.
+
+One instruction per operation node, in graph order: ``(opcode, dst, a, b, j)`` with node
+indices ``dst, a, b`` into the value vector ``V`` (one slot per graph node) and ``j`` the
+node's row in the per-node parameter table (its index among the quantized nodes, the order of
+the overflow flags, SPEC §6). Registers are slots of ``V`` that take their source's value at
+the end of each step; constants are slots written once. The engines in :mod:`fxp_bilateral.vm`
+interpret this table inside compiled code, so one compiled kernel serves every graph, every
+parameter set and every fixed-point design (no per-design compilation, SPEC §10).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from .graph import Graph, Op
+
+#: opcodes of the instruction table (see vm.py)
+OPCODE: dict[Op, int] = {Op.ADD: 0, Op.SUB: 1, Op.MUL: 2, Op.NEG: 3, Op.CLAMP: 4}
+OP_PRIME = 5  #: a primed register on the first step: V[dst] = V[a]
+
+#: columns of the per-node parameter table T: operand alignment shifts, rounding shift,
+#: raw range, rounding mode (0 truncate, 1 half-up, 2 half-even), overflow mode (0 sat, 1 wrap)
+TYPE_FIELDS = ("sa", "sb", "sh", "lo", "hi", "rm", "om")
+
+
+@dataclass(frozen=True)
+class Program:
+    graph: Graph
+
+    @cached_property
+    def instructions(self) -> np.ndarray:
+        g = self.graph
+        qidx = {n.name: j for j, n in enumerate(g.quantized)}
+        rows = []
+        for n in g:
+            if n.op is Op.DELAY and n.prime:
+                rows.append((OP_PRIME, g.index(n.name), g.index(n.args[0]), 0, -1))
+            elif n.quantizes:
+                a = g.index(n.args[0])
+                b = g.index(n.args[1]) if len(n.args) > 1 else 0
+                rows.append((OPCODE[n.op], g.index(n.name), a, b, qidx[n.name]))
+        return np.array(rows, dtype=np.int64).reshape(-1, 5)
+
+    @cached_property
+    def updates(self) -> np.ndarray:
+        """(n_registers, 2): register slot, source slot."""
+        g = self.graph
+        rows = [(g.index(d.name), g.index(d.args[0])) for d in g.delays]
+        return np.array(rows, dtype=np.int64).reshape(-1, 2)
+
+    @cached_property
+    def io(self) -> np.ndarray:
+        """Slots of the inputs (code_m, code_s) and outputs (dac_m, dac_s)."""
+        g = self.graph
+        ins = [g.index(n.name) for n in g.inputs]
+        outs = [g.index(o) for o in g.outputs]
+        return np.array(ins + outs, dtype=np.int64)
+
+    @cached_property
+    def const_slots(self) -> np.ndarray:
+        return np.array([self.graph.index(n.name) for n in self.graph.consts], dtype=np.int64)
+
+    def float_table(self) -> np.ndarray:
+        """Parameter table of the float reference: only the I/O outputs quantize, half up and
+        saturated to the code range (SPEC §2 step 9): rm = 1 marks them, lo/hi the range."""
+        rows = []
+        for n in self.graph.quantized:
+            if n.io is not None and n.io.float_quantize:
+                half = 2 ** (n.io.bits - 1)
+                rows.append((0, 0, 0, -half, half - 1, 1, 0))
+            else:
+                rows.append((0, 0, 0, 0, 0, 0, 0))
+        return np.array(rows, dtype=np.int64).reshape(-1, 7)
