@@ -81,8 +81,11 @@ def fixed_run(design: Design, codes: Sequence[tuple[int, int]]) -> tuple[
     return out, st
 
 
-def float_run(graph: Graph, codes: Sequence[tuple[int, int]]) -> list[tuple[int, int]]:
-    """The float64 reference controller on ADC codes (SPEC §2), DAC codes per step."""
+def float_run(graph: Graph, codes: Sequence[tuple[int, int]],
+              probe: dict[str, list[float]] | None = None) -> list[tuple[int, int]]:
+    """The float64 reference controller on ADC codes (SPEC §2), DAC codes per step.
+
+    ``probe`` maps node names to lists that receive the node's value at every step."""
     v: dict[str, float] = {}
     for n in graph.consts:
         assert n.value is not None
@@ -116,6 +119,9 @@ def float_run(graph: Graph, codes: Sequence[tuple[int, int]]) -> list[tuple[int,
                     r = float(min(max(math.floor(r + 0.5), -half), half - 1))
                 v[n.name] = r
         out.append((int(v[graph.outputs[0]]), int(v[graph.outputs[1]])))
+        if probe is not None:
+            for name, lst in probe.items():
+                lst.append(v[name])
         for d in graph.delays:
             v[d.name] = v[d.args[0]]
     return out

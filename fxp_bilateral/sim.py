@@ -35,7 +35,8 @@ PHYS_FIELDS = ("x_m", "x_s", "f_h", "f_e", "v_m", "v_s")
 class ControllerModel(Protocol):
     """What the kernels need from a controller implementation (float or a fixed design)."""
 
-    graph: Graph
+    @property
+    def graph(self) -> Graph: ...
 
     @property
     def dialect(self) -> str: ...  # "float" or "fixed"

@@ -1,4 +1,4 @@
-"""Locating the external tools (gcc, g++, GHDL, Icarus, Verilator, Yosys) and the ap_types headers."""
+"""Locating external tools (gcc, g++, GHDL, Icarus, Verilator, Yosys) and the ap_types headers."""
 
 from __future__ import annotations
 

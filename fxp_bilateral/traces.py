@@ -53,8 +53,8 @@ def write_traces(path: Path, results: Sequence[RunResult], force: bool = False) 
                     arrays[f"{r.name}/{f}"] = r.phys[:, i]
             write_npz(tmp, arrays)
             return
-        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
-            f.write(",".join(TRACE_COLUMNS) + "\n")
+        with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(",".join(TRACE_COLUMNS) + "\n")
             for r in results:
                 assert r.codes is not None and r.dac is not None and r.phys is not None
                 Ts, lsb_f = r.run.params.controller.Ts, r.run.params.LSB_f
@@ -66,6 +66,6 @@ def write_traces(path: Path, results: Sequence[RunResult], force: bool = False) 
                 buf = io.StringIO()
                 np.savetxt(buf, num, fmt=",".join(fmts))
                 prefix = r.name + ","
-                f.write("".join(prefix + line + "\n" for line in buf.getvalue().splitlines()))
+                fh.write("".join(prefix + line + "\n" for line in buf.getvalue().splitlines()))
 
     write_with(path, write, force=force)

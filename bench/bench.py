@@ -1,0 +1,493 @@
+"""Benchmarks of the fxp_bilateral engines (SPEC §10), measured side by side in one run.
+
+1. ``fxpmath_ratio``: the default design's controller step written the natural fxpmath way
+   (``Fxp(a op b, like=T_node)`` per operation node) against the compiled open-loop engine on
+   a full 140 k-step ADC trace; also the pure-Python exact VM and the node-by-node reference.
+2. ``batch_steps_per_s``: the compiled batch engine over B = 1, 10, 100, 1000 different designs.
+3. ``closed_loop_fixed_over_float``: one 2.8 s scenario (soft) closed loop, fixed vs float;
+   a batch of 64 float runs against 64 single runs.
+4. A 21-word-length × 3-scenario closed-loop fixed sweep in one ``simulate`` batch.
+
+Every compiled kernel is called once before timing (numba compiles on the first call, or loads
+its on-disk cache); the warm-up time is reported separately. Inputs are deterministic (the
+scenarios' fixed seeds, a fixed seed for the batch's design choice and trace offsets).
+
+Usage::
+
+    python bench/bench.py            # readable table
+    python bench/bench.py --json     # exactly one JSON object on stdout
+    python bench/bench.py --quick    # smaller sizes (smoke test, < 60 s)
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import itertools
+import json
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+import numpy as np
+from fxpmath import Fxp
+
+from fxp_bilateral import reference, vm
+from fxp_bilateral.api import run_float
+from fxp_bilateral.config import Config, load_config
+from fxp_bilateral.controller import build_graph
+from fxp_bilateral.design import Design, resolve_design
+from fxp_bilateral.fixed_run import design_for, float_ranges, run_fixed
+from fxp_bilateral.fxtype import Overflow, Round
+from fxp_bilateral.graph import Graph, Op
+from fxp_bilateral.params import Params, Scenario
+from fxp_bilateral.sim import FloatController, Run, open_loop, open_loop_batch, simulate
+
+R = TypeVar("R")
+
+#: seed of every random choice the benchmark makes (batch designs, trace offsets)
+SEED = 20240607
+
+#: targets (SPEC §10 / the brief): name → (value key, comparison, bound)
+TARGETS: dict[str, tuple[str, str, float]] = {
+    "fxpmath_ratio >= 1000": ("fxpmath_ratio", ">=", 1000.0),
+    "batch_steps_per_s[1000] >= 2e6": ("batch_steps_per_s.1000", ">=", 2e6),
+    "closed_loop_fixed_s <= 5": ("closed_loop_fixed_s", "<=", 5.0),
+    "closed_loop_fixed_over_float <= 3": ("closed_loop_fixed_over_float", "<=", 3.0),
+    "closed_loop_float_s <= 3": ("closed_loop_float_s", "<=", 3.0),
+    "sweep_21wl_x_3sc_s <= 30": ("sweep_s", "<=", 30.0),
+}
+
+
+def log(msg: str) -> None:
+    """Progress on stderr (stdout carries only the table or the JSON object)."""
+    print(msg, file=sys.stderr, flush=True)
+
+
+def best_of(fn: Callable[[], R], repeat: int) -> tuple[float, R]:
+    """Best wall time of ``repeat`` calls (time.perf_counter) and the last result."""
+    best = float("inf")
+    out: R | None = None
+    for _ in range(max(1, repeat)):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    assert out is not None
+    return best, out
+
+
+def tiny(sc: Scenario, duration: float = 0.001) -> Scenario:
+    """A few steps of a scenario, for warming up the closed-loop kernels."""
+    return dataclasses.replace(sc, name=f"{sc.name}-warmup", trajectory=((duration, None),))
+
+
+# ---------------------------------------------------------------------------------------------
+# 1. fxpmath, written naturally
+# ---------------------------------------------------------------------------------------------
+
+_FXPMATH_ROUNDING = {Round.HALF_EVEN: "around", Round.TRUNCATE: "floor",
+                     Round.HALF_UP: "around"}  # fxpmath has no half-up; nearest is the closest
+_FXPMATH_OVERFLOW = {Overflow.SATURATE: "saturate", Overflow.WRAP: "wrap"}
+
+
+class FxpmathController:
+    """The controller step, node by node, in fxpmath: ``Fxp(a op b, like=T_node)``.
+
+    Constants are Fxp of their values with their own types; registers are carried across
+    steps (reset to 0, primed ones take their source's first value).
+    """
+
+    def __init__(self, design: Design) -> None:
+        self.graph: Graph = design.graph
+        self.templates: dict[str, Fxp] = {}
+        for n in self.graph:
+            if n.op is Op.DELAY:
+                continue
+            t = design.type_of(n.name)
+            self.templates[n.name] = Fxp(
+                None, signed=t.fx.signed, n_word=t.fx.wl, n_frac=t.fx.frac,
+                rounding=_FXPMATH_ROUNDING[t.rnd], overflow=_FXPMATH_OVERFLOW[t.ovf])
+        self.v: dict[str, Fxp] = {}
+        for n in self.graph.consts:
+            assert n.value is not None
+            self.v[n.name] = Fxp(n.value, like=self.templates[n.name])
+        for n in self.graph.delays:
+            self.v[n.name] = Fxp(0, like=self.templates[self.graph.type_owner(n.name)])
+        self.const_mismatch = sum(
+            int(self.v[n.name].val) != design.const_raw[n.name] for n in self.graph.consts)
+        self.k = 0
+
+    def step(self, code_m: int, code_s: int) -> tuple[int, int]:
+        v, tpl, k = self.v, self.templates, self.k
+        codes = iter((code_m, code_s))
+        for n in self.graph:
+            op = n.op
+            if op is Op.INPUT:
+                v[n.name] = Fxp(next(codes), like=tpl[n.name])
+            elif op is Op.CONST:
+                continue
+            elif op is Op.DELAY:
+                if n.prime and k == 0:
+                    v[n.name] = v[n.args[0]]
+            else:
+                a = v[n.args[0]]
+                if op is Op.MUL:
+                    x = a * v[n.args[1]]
+                elif op is Op.ADD:
+                    x = a + v[n.args[1]]
+                elif op is Op.SUB:
+                    x = a - v[n.args[1]]
+                elif op is Op.NEG:
+                    x = -a
+                else:  # CLAMP
+                    lim = v[n.args[1]]
+                    x = lim if a > lim else (-lim if a < -lim else a)
+                v[n.name] = Fxp(x, like=tpl[n.name])
+        out = tuple(int(v[o].val) for o in self.graph.outputs)
+        for d in self.graph.delays:
+            v[d.name] = v[d.args[0]]
+        self.k = k + 1
+        return out[0], out[1]
+
+
+def bench_fxpmath(design: Design, codes: np.ndarray, m_steps: int) -> dict[str, Any]:
+    ctl = FxpmathController(design)
+    steps = [(int(a), int(b)) for a, b in codes[:m_steps]]
+    t0 = time.perf_counter()
+    out = [ctl.step(a, b) for a, b in steps]
+    dt = time.perf_counter() - t0
+    ref = open_loop(design, [codes[:m_steps]])[0][0]
+    mism = int(np.any(np.array(out, dtype=np.int64) != ref, axis=1).sum())
+    return {"fxpmath_steps": m_steps, "fxpmath_time_s": dt, "fxpmath_steps_per_s": m_steps / dt,
+            "fxpmath_dac_mismatch_steps": mism, "fxpmath_const_mismatch": ctl.const_mismatch,
+            "fxpmath_ops_per_step": len(design.graph.quantized)}
+
+
+# ---------------------------------------------------------------------------------------------
+# 2. batch designs
+# ---------------------------------------------------------------------------------------------
+
+def batch_designs(graph: Graph, ranges: dict[str, tuple[float, float]], n: int
+                  ) -> list[Design]:
+    """``n`` different designs: WL 18..32 × const WL × rounding × overflow × margin bits."""
+    combos = list(itertools.product(range(18, 33), range(16, 21),
+                                    ("half-even", "truncate", "half-up"),
+                                    ("saturate", "wrap"), (1, 2)))
+    rng = np.random.default_rng(SEED)
+    order = rng.permutation(len(combos))
+    if n > len(combos):
+        raise ValueError(f"only {len(combos)} distinct batch designs")
+    out = []
+    for i in order[:n]:
+        wl, cwl, rnd, ovf, mb = combos[int(i)]
+        table = {"default": {"wl": wl, "const_wl": cwl, "round": rnd, "overflow": ovf,
+                             "margin_bits": mb}}
+        d = resolve_design(graph, table, "bench", float_ranges=lambda: ranges,
+                           name=f"wl{wl}-c{cwl}-{rnd}-{ovf}-m{mb}")
+        if not d.exact_int64:
+            raise RuntimeError(f"batch design {d.name} does not fit the int64 engine")
+        out.append(d)
+    return out
+
+
+def batch_codes(codes: np.ndarray, B: int, N: int) -> list[np.ndarray]:
+    """N steps per run: the trace tiled to length, each run from its own (seeded) offset."""
+    L = len(codes)
+    reps = (N + L - 1) // L + 1
+    tiled = np.tile(codes, (reps, 1))
+    rng = np.random.default_rng(SEED + B)
+    offs = rng.integers(0, L, size=B)
+    return [np.ascontiguousarray(tiled[o: o + N]) for o in offs]
+
+
+def bench_batch(designs: list[Design], codes: np.ndarray, sizes: Sequence[int],
+                single_rate: float, seconds: float, repeat: int) -> dict[str, Any]:
+    ncpu = os.cpu_count() or 1
+    rate: dict[str, float] = {}
+    kern: dict[str, float] = {}
+    nsteps: dict[str, int] = {}
+    times: dict[str, float] = {}
+    setup: dict[str, float] = {}
+    for B in sizes:
+        models = designs[:B]
+        total = single_rate * seconds * min(B, ncpu)
+        N = int(max(1000, min(5_000_000, total // B)))
+        cl = batch_codes(codes, B, N)
+        one = [c[:1] for c in cl]
+        t_setup, _ = best_of(lambda m=models, o=one: open_loop_batch(m, o), repeat)
+        dt, _ = best_of(lambda m=models, c=cl: open_loop_batch(m, c), repeat)
+        key = str(B)
+        nsteps[key], times[key], setup[key] = N, dt, t_setup
+        rate[key] = B * N / dt
+        kern[key] = B * N / max(dt - t_setup, 1e-9)
+        log(f"  batch B={B:5d} N={N:8d}: {dt:.3f} s (setup {t_setup:.3f} s), "
+            f"{rate[key]:.3e} config-steps/s")
+    return {"batch_steps_per_s": rate, "batch_kernel_steps_per_s": kern,
+            "batch_n_steps": nsteps, "batch_time_s": times, "batch_setup_s": setup}
+
+
+# ---------------------------------------------------------------------------------------------
+# 3. closed loop
+# ---------------------------------------------------------------------------------------------
+
+def float_variants(p: Params, n: int) -> list[Run]:
+    """``n`` float runs: the three scenarios in turn, k_p varied by ±10 % (deterministic)."""
+    runs = []
+    scs = list(p.scenarios)
+    groups = (n + len(scs) - 1) // len(scs)
+    for i in range(n):
+        g = i // len(scs)
+        f = 1.0 + 0.2 * (g / max(groups - 1, 1) - 0.5)
+        pc = dataclasses.replace(p, controller=dataclasses.replace(
+            p.controller, k_p=p.controller.k_p * f))
+        runs.append(Run(pc, scs[i % len(scs)], FloatController.from_params(pc)))
+    return runs
+
+
+def bench_closed_loop(cfg: Config, design: Design, n_batch: int, repeat: int
+                      ) -> dict[str, Any]:
+    sc = cfg.params.scenario("soft")
+    steps = sc.steps(cfg.params.controller.Ts)
+    t_float, rf = best_of(lambda: run_float(cfg, [sc]), repeat)
+    t_fixed, rx = best_of(lambda: run_fixed(cfg, design, [sc]), repeat)
+    out: dict[str, Any] = {
+        "closed_loop_steps": steps, "closed_loop_float_s": t_float,
+        "closed_loop_fixed_s": t_fixed, "closed_loop_fixed_over_float": t_fixed / t_float,
+        "closed_loop_fixed_overflows": int(rx[0].overflow_counts.sum()),
+        "closed_loop_fixed_max_pos_diff_lsb": int(np.abs(
+            rx[0].codes.astype(np.int64) - rf[0].codes).max()),  # type: ignore[union-attr]
+    }
+    runs = float_variants(cfg.params, n_batch)
+    single: dict[str, float] = {}
+    for s in cfg.params.scenarios:
+        m = FloatController.from_params(cfg.params)
+        single[s.name], _ = best_of(
+            lambda s=s, m=m: simulate([Run(cfg.params, s, m)], record=False), repeat)
+    seq = sum(single[r.scenario.name] for r in runs)
+    t_batch, _ = best_of(lambda: simulate(runs, record=False), repeat)
+    out |= {"float_single_run_s": single, "float_batch_runs": n_batch,
+            "float_batch_s": t_batch, "float_batch_sequential_s": seq,
+            "float_batch_speedup": seq / t_batch}
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# 4. word-length sweep
+# ---------------------------------------------------------------------------------------------
+
+def bench_sweep(cfg: Config, graph: Graph, ranges: dict[str, tuple[float, float]],
+                wls: Sequence[int]) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    designs = [resolve_design(graph, {"default": {"wl": w, "const_wl": 18}}, "bench",
+                              float_ranges=lambda: ranges, name=f"wl{w}") for w in wls]
+    t_design = time.perf_counter() - t0
+    engines = {"int64" if d.exact_int64 else "pure-python" for d in designs}
+    runs = [Run(cfg.params, sc, d) for d in designs for sc in cfg.params.scenarios]
+    t0 = time.perf_counter()
+    res = simulate(runs, record=False)
+    dt = time.perf_counter() - t0
+    steps = sum(r.steps for r in res)
+    ovf = {d.name: 0 for d in designs}
+    for r in res:
+        ovf[r.run.model.name] += r.overflow_total  # type: ignore[attr-defined]
+    return {"sweep_wls": list(wls), "sweep_runs": len(runs), "sweep_s": dt,
+            "sweep_design_resolve_s": t_design, "sweep_steps_total": steps,
+            "sweep_steps_per_s": steps / dt, "sweep_engines": sorted(engines),
+            "sweep_overflows_by_wl": ovf}
+
+
+# ---------------------------------------------------------------------------------------------
+# driver
+# ---------------------------------------------------------------------------------------------
+
+def _lookup(res: dict[str, Any], key: str) -> float:
+    v: Any = res
+    for part in key.split("."):
+        v = v[part]
+    return float(v)
+
+
+def check_targets(res: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    out = {}
+    for name, (key, cmp, bound) in TARGETS.items():
+        try:
+            val = _lookup(res, key)
+        except KeyError:
+            continue
+        met = val >= bound if cmp == ">=" else val <= bound
+        out[name] = {"value": val, "target": f"{cmp} {bound:g}", "met": bool(met)}
+    return out
+
+
+def run(quick: bool) -> dict[str, Any]:
+    res: dict[str, Any] = {"quick": quick}
+    t_all = time.perf_counter()
+    cfg = load_config(None)
+    graph = build_graph(cfg.params)
+    soft = cfg.params.scenario("soft")
+
+    log("warm-up (numba compile or disk-cache load of every kernel used) ...")
+    t0 = time.perf_counter()
+    design = design_for(cfg)
+    run_float(cfg, [tiny(soft)])
+    run_fixed(cfg, design, [tiny(soft)])
+    ranges = float_ranges(cfg)  # float closed loop, all scenarios, ranges tracked
+    codes = run_float(cfg, [soft])[0].codes
+    assert codes is not None
+    open_loop(design, [codes[:100]])
+    vm.pure()
+    res["warmup_s"] = time.perf_counter() - t0
+    res["trace_steps"] = len(codes)
+    res["default_design_max_exact_bits"] = design.max_exact_bits
+
+    repeat = 3
+    # --- 1 ------------------------------------------------------------------------------
+    m_fxp = 20 if quick else 200
+    log(f"1. fxpmath step x {m_fxp} ...")
+    res |= bench_fxpmath(design, codes, m_fxp)
+    log("   compiled open loop, full trace ...")
+    trace = codes if not quick else codes[:50_000]
+    t_ours, _ = best_of(lambda: open_loop(design, [trace]), repeat)
+    res["compiled_open_loop_steps"] = len(trace)
+    res["compiled_open_loop_s"] = t_ours
+    res["compiled_open_loop_steps_per_s"] = len(trace) / t_ours
+    res["fxpmath_ratio"] = res["compiled_open_loop_steps_per_s"] / res["fxpmath_steps_per_s"]
+
+    d_wide = resolve_design(graph, {"default": {"wl": 40, "const_wl": 40}}, "bench",
+                            float_ranges=lambda: ranges, name="wl40")
+    assert not d_wide.exact_int64
+    m_pure = 1000 if quick else 10_000
+    log(f"   pure-Python exact VM (WL 40 design, {d_wide.max_exact_bits}-bit intermediates)"
+        f" x {m_pure} ...")
+    t_pure, _ = best_of(lambda: open_loop(d_wide, [codes[:m_pure]]), 1)
+    res["pure_vm_wl40_steps"] = m_pure
+    res["pure_vm_wl40_steps_per_s"] = m_pure / t_pure
+    m_ref = 500 if quick else 5000
+    log(f"   node-by-node reference (default design) x {m_ref} ...")
+    pairs = [(int(a), int(b)) for a, b in codes[:m_ref]]
+    t_ref, _ = best_of(lambda: reference.fixed_run(design, pairs), 1)
+    res["reference_steps"] = m_ref
+    res["reference_steps_per_s"] = m_ref / t_ref
+
+    # --- 2 ------------------------------------------------------------------------------
+    sizes = (1, 10, 100) if quick else (1, 10, 100, 1000)
+    log(f"2. batch engine, B = {sizes}, resolving {max(sizes)} designs ...")
+    t0 = time.perf_counter()
+    designs = batch_designs(graph, ranges, max(sizes))
+    res["batch_design_resolve_s"] = time.perf_counter() - t0
+    res |= bench_batch(designs, codes, sizes, res["compiled_open_loop_steps_per_s"],
+                       0.15 if quick else 1.5, 1 if quick else 2)
+
+    # --- 3 ------------------------------------------------------------------------------
+    log("3. closed loop, soft scenario, float vs fixed; float batch ...")
+    res |= bench_closed_loop(cfg, design, 12 if quick else 64, 1 if quick else repeat)
+
+    # --- 4 ------------------------------------------------------------------------------
+    wls = list(range(12, 33, 5)) if quick else list(range(12, 33))
+    log(f"4. closed-loop fixed sweep, {len(wls)} WL x {len(cfg.params.scenarios)} scenarios ...")
+    res |= bench_sweep(cfg, graph, ranges, wls)
+
+    res["total_bench_s"] = time.perf_counter() - t_all
+    res["machine"] = {"cpu_count": os.cpu_count(), "python": platform.python_version(),
+                      "numpy": np.__version__, "numba": _version("numba"),
+                      "fxpmath": _version("fxpmath"), "platform": platform.platform()}
+    res["targets"] = check_targets(res)
+    return res
+
+
+def _version(mod: str) -> str:
+    try:
+        return str(__import__(mod).__version__)
+    except Exception:  # noqa: BLE001
+        return "?"
+
+
+def _fmt(v: float) -> str:
+    if isinstance(v, int) or (abs(v) >= 1e4 or (v and abs(v) < 1e-2)):
+        return f"{v:.3e}" if not isinstance(v, int) else f"{v:d}"
+    return f"{v:.3f}"
+
+
+def print_table(r: dict[str, Any]) -> None:
+    rows: list[tuple[str, str]] = []
+
+    def row(label: str, value: str) -> None:
+        rows.append((label, value))
+
+    def section(title: str) -> None:
+        rows.append(("", ""))
+        rows.append((f"== {title}", ""))
+
+    mode = " (--quick sizes)" if r["quick"] else ""
+    section(f"setup{mode}")
+    row("warm-up (numba compile / cache load, excluded below)", f"{r['warmup_s']:.2f} s")
+    row("machine", f"{r['machine']['cpu_count']} CPUs, Python {r['machine']['python']}, "
+        f"numba {r['machine']['numba']}, fxpmath {r['machine']['fxpmath']}")
+
+    section("1. one configuration, controller step (default design)")
+    row(f"fxpmath Fxp(a op b, like=T), {r['fxpmath_ops_per_step']} ops/step, "
+        f"{r['fxpmath_steps']} steps", f"{r['fxpmath_steps_per_s']:.1f} steps/s")
+    row("  fxpmath DAC codes differing from the exact engine",
+        f"{r['fxpmath_dac_mismatch_steps']} of {r['fxpmath_steps']} steps")
+    row(f"compiled engine, open_loop, {r['compiled_open_loop_steps']} steps",
+        f"{r['compiled_open_loop_steps_per_s']:.3e} steps/s ({r['compiled_open_loop_s']:.3f} s)")
+    row("fxpmath_ratio (compiled / fxpmath)", f"{r['fxpmath_ratio']:.0f} x")
+    row(f"pure-Python exact VM (vm.pure(), WL-40 design), {r['pure_vm_wl40_steps']} steps",
+        f"{r['pure_vm_wl40_steps_per_s']:.3e} steps/s")
+    row(f"node-by-node reference.fixed_run (default design), {r['reference_steps']} steps",
+        f"{r['reference_steps_per_s']:.3e} steps/s")
+
+    section("2. batch engine over B different designs (open loop)")
+    for b, v in r["batch_steps_per_s"].items():
+        row(f"B = {b:>4}, N = {r['batch_n_steps'][b]:>7} steps",
+            f"{v:.3e} config-steps/s  ({r['batch_time_s'][b]:.3f} s, setup "
+            f"{r['batch_setup_s'][b]:.3f} s; kernel-only {r['batch_kernel_steps_per_s'][b]:.3e})")
+
+    section(f"3. closed loop, soft scenario ({r['closed_loop_steps']} steps)")
+    row("float closed loop", f"{r['closed_loop_float_s']:.3f} s")
+    row("fixed closed loop (default design)", f"{r['closed_loop_fixed_s']:.3f} s")
+    row("closed_loop_fixed_over_float", f"{r['closed_loop_fixed_over_float']:.2f}")
+    row("  fixed vs float: max |Δ position code|, overflows",
+        f"{r['closed_loop_fixed_max_pos_diff_lsb']} LSB, {r['closed_loop_fixed_overflows']}")
+    single = ", ".join(f"{k} {v:.3f} s" for k, v in r["float_single_run_s"].items())
+    row("float single runs (record=False)", single)
+    row(f"float batch of {r['float_batch_runs']} runs (one simulate call)",
+        f"{r['float_batch_s']:.3f} s")
+    row(f"{r['float_batch_runs']} single runs (sum of single-run times)",
+        f"{r['float_batch_sequential_s']:.3f} s")
+    row("  batch speed-up", f"{r['float_batch_speedup']:.2f} x")
+
+    section("4. closed-loop fixed word-length sweep (one simulate batch)")
+    row(f"{len(r['sweep_wls'])} WL ({r['sweep_wls'][0]}..{r['sweep_wls'][-1]}) x 3 scenarios "
+        f"= {r['sweep_runs']} runs", f"{r['sweep_s']:.3f} s ({r['sweep_steps_per_s']:.3e} "
+        f"steps/s, engine {', '.join(r['sweep_engines'])})")
+
+    section("targets")
+    for name, t in r["targets"].items():
+        row(name, f"{_fmt(t['value'])}  {'MET' if t['met'] else 'NOT MET'}")
+    row("total benchmark time", f"{r['total_bench_s']:.1f} s")
+
+    w = max(len(a) for a, _ in rows) + 2
+    for a, b in rows:
+        print(f"{a:<{w}}{b}" if b else a)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    ap.add_argument("--quick", action="store_true", help="smaller sizes (smoke test, < 60 s)")
+    args = ap.parse_args(argv)
+    res = run(args.quick)
+    if args.json:
+        print(json.dumps(res, indent=2, sort_keys=True))
+    else:
+        print_table(res)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

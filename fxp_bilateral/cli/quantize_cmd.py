@@ -1,0 +1,34 @@
+"""``fxp-bilateral quantize``: the exact quantization calculator (SPEC §5)."""
+
+from __future__ import annotations
+
+import json
+
+import click
+
+from ..quantize import quantize_value
+
+
+@click.command(context_settings={"ignore_unknown_options": True})
+@click.argument("value", type=str)
+@click.option("--type", "type_str", required=True,
+              help="Fixed-point type: <±16,4>, <+-16,4>, <s,16,4>, fixed<16,4>, fxp-s16/12 ...")
+@click.option("--round", "rnd", type=click.Choice(["truncate", "half-up", "half-even"]),
+              default="half-even", show_default=True)
+@click.option("--overflow", "ovf", type=click.Choice(["saturate", "wrap"]), default="saturate",
+              show_default=True)
+@click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object.")
+def quantize(value: str, type_str: str, rnd: str, ovf: str, as_json: bool) -> None:
+    """Quantize the decimal VALUE exactly (never through float) to a type.
+
+    VALUE may be negative without '--': fxp-bilateral quantize -0.5 --type '<±8,2>'.
+    """
+    res = quantize_value(value, type_str, rnd, ovf)
+    if as_json:
+        click.echo(json.dumps(res.to_json(), indent=2))
+    else:
+        click.echo(res.to_text())
+
+
+def register(cli: click.Group) -> None:
+    cli.add_command(quantize)

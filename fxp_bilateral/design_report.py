@@ -1,0 +1,132 @@
+"""The design report: every node's type, modes, range and overflow margin; constants and
+their quantization errors; products and their DSP48E mapping (SPEC §5, §8)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from .config import Config
+from .design import Design
+from .fixed_run import design_for, fixed_ranges, float_ranges, run_fixed
+from .graph import Op
+
+#: the PXI-7841R's Virtex-5 LX30 (SPEC §8)
+DSP48E_BUDGET = 32
+
+
+def margin_bits(d: Design, name: str, lo: float, hi: float) -> float | None:
+    """log2 of (type limit / observed magnitude): bits of headroom before overflow."""
+    t = d.fx(name)
+    mag = max(abs(lo), abs(hi))
+    if mag == 0:
+        return None
+    lim = float(t.max_value) if hi >= -lo else -float(t.min_value)
+    return math.log2(lim / mag) if lim > 0 else -math.inf
+
+
+def design_report(cfg: Config, design: Design | None = None, with_fixed: bool = True
+                  ) -> dict[str, Any]:
+    d = design or design_for(cfg)
+    fr = float_ranges(cfg)
+    xr: dict[str, tuple[float, float]] = {}
+    overflow_total = None
+    by_node: dict[str, int] = {}
+    if with_fixed:
+        res = run_fixed(cfg, d, list(cfg.params.scenarios), record=False, track_ranges=True)
+        xr = fixed_ranges(d, res)
+        overflow_total = 0
+        for r in res:
+            for n, c in zip(d.graph.quantized, r.overflow_counts, strict=True):
+                if c:
+                    by_node[n.name] = by_node.get(n.name, 0) + int(c)
+                    overflow_total += int(c)
+    nodes = []
+    for n in d.graph:
+        if n.op is Op.DELAY:
+            continue
+        t = d.types[n.name]
+        row: dict[str, Any] = {"name": n.name, "op": n.op.value, "group": n.group,
+                               "type": str(t.fx), "ap_type": t.fx.ap_type(t.rnd, t.ovf)}
+        if n.quantizes:
+            row["round"], row["overflow"] = t.rnd.value, t.ovf.value
+        if n.op is not Op.CONST:
+            lo, hi = fr[n.name]
+            row["float_range"] = [lo, hi]
+            m = margin_bits(d, n.name, lo, hi)
+            row["margin_bits"] = None if m is None else round(m, 3)
+            if n.name in xr:
+                row["fixed_range"] = list(xr[n.name])
+                mf = margin_bits(d, n.name, *xr[n.name])
+                row["fixed_margin_bits"] = None if mf is None else round(mf, 3)
+            if n.quantizes and with_fixed:
+                row["overflow_count"] = by_node.get(n.name, 0)
+        row["doc"] = n.doc
+        nodes.append(row)
+    consts = []
+    for n in d.graph.consts:
+        assert n.value is not None
+        err, rel = d.const_error(n.name)
+        ft = d.fx(n.name)
+        consts.append({"name": n.name, "value": n.value, "type": str(ft),
+                       "raw": d.const_raw[n.name],
+                       "quantized": float(d.const_raw[n.name] * ft.lsb),
+                       "abs_error": err, "rel_error": rel})
+    prods = [{"node": p.node, "a": p.a, "b": p.b, "width_a": p.wa, "width_b": p.wb,
+              "const_operand": p.const_operand, "dsp48e": p.dsp48e, "fits_one_dsp48e": p.fits_one}
+             for p in d.products()]
+    out: dict[str, Any] = {
+        "design_hash": d.hash,
+        "engine": "int64" if d.exact_int64 else "python-int",
+        "max_exact_bits": d.max_exact_bits,
+        "dsp48e_total": d.dsp48e_total,
+        "dsp48e_budget": DSP48E_BUDGET,
+        "products_fitting_one_dsp48e": sum(1 for p in d.products() if p.fits_one),
+        "products": prods,
+        "constants": consts,
+        "nodes": nodes,
+    }
+    if with_fixed:
+        out["overflow_count"] = overflow_total
+        out["overflow_by_node"] = by_node
+    return out
+
+
+def format_design(rep: dict[str, Any]) -> str:
+    lines = [f"design {rep['design_hash']}  engine {rep['engine']}  widest exact intermediate "
+             f"{rep['max_exact_bits']} bits"]
+    lines.append("")
+    lines.append(f"{'node':10s} {'op':6s} {'type':12s} {'round/overflow':20s} "
+                 f"{'float range':>24s} {'margin':>7s} {'ovf':>5s}")
+    for n in rep["nodes"]:
+        if n["op"] == "const":
+            continue
+        rng = n.get("float_range")
+        rs = f"[{rng[0]:+.3e}, {rng[1]:+.3e}]" if rng else ""
+        m = n.get("margin_bits")
+        ms = "" if m is None else f"{m:6.2f}b"
+        modes = f"{n['round']}/{n['overflow']}" if "round" in n else ""
+        ov = str(n.get("overflow_count", ""))
+        lines.append(f"{n['name']:10s} {n['op']:6s} {n['type']:12s} {modes:20s} {rs:>24s} "
+                     f"{ms:>7s} {ov:>5s}")
+    lines.append("")
+    lines.append(f"{'constant':10s} {'type':12s} {'value':>14s} {'quantized':>14s} "
+                 f"{'rel err':>10s}")
+    for c in rep["constants"]:
+        lines.append(f"{c['name']:10s} {c['type']:12s} {c['value']:14.8g} "
+                     f"{c['quantized']:14.8g} {c['rel_error']:10.2e}")
+    lines.append("")
+    lines.append(f"{'product':10s} {'operands':24s} {'widths':>8s} {'DSP48E':>7s}")
+    for p in rep["products"]:
+        ops = f"{p['a']} x {p['b']}"
+        lines.append(f"{p['node']:10s} {ops:24s} {p['width_a']:>3d}x{p['width_b']:<4d} "
+                     f"{p['dsp48e']:>7d}" + ("" if p["fits_one_dsp48e"] else "  (> 25x18)"))
+    lines.append(f"DSP48E total {rep['dsp48e_total']} of {rep['dsp48e_budget']} (Virtex-5 LX30); "
+                 f"{rep['products_fitting_one_dsp48e']} of {len(rep['products'])} products fit "
+                 "one DSP48E (25x18 signed)")
+    if "overflow_count" in rep:
+        s = f"overflows in the fixed-point closed loop of all scenarios: {rep['overflow_count']}"
+        if rep["overflow_by_node"]:
+            s += " (" + ", ".join(f"{k} {v}" for k, v in rep["overflow_by_node"].items()) + ")"
+        lines.append(s)
+    return "\n".join(lines)

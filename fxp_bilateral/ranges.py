@@ -1,0 +1,138 @@
+"""Range analysis and the proposed design (SPEC §8).
+
+1. Run the float closed loop of every scenario, record min/max of every node.
+2. Propose IWL = bits for max |range| + margin, per node; keep the WL (and modes) the config
+   gives. Constants get their IWL from their value; I/O codes keep their formats.
+3. Float ranges alone under-size cancellation nodes (u_c: its operands' quantization noise
+   exceeds its float range), so the proposal is checked by a fixed-point closed loop of every
+   scenario: a node whose fixed range needs more bits, or that overflowed, gets them, and the
+   check repeats until a run has zero overflows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from .config import Config, config_to_toml
+from .design import Design, iwl_for, parse_types_table, resolve_design
+from .errors import UserError
+from .fixed_run import fixed_ranges, float_ranges, run_fixed, total_overflows
+from .fxtype import FxType
+from .graph import Op
+
+
+@dataclass
+class Proposal:
+    design: Design
+    float_ranges: dict[str, tuple[float, float]]
+    fixed_ranges: dict[str, tuple[float, float]]
+    iterations: int
+    widened: dict[str, int] = field(default_factory=dict)  #: node → bits added by the check
+    overflows: int = 0
+
+    def types_table(self, base: dict[str, Any]) -> dict[str, Any]:
+        d = self.design
+        default = dict(base.get("default", {}))
+        nodes: dict[str, Any] = {}
+        for n in d.graph:
+            if n.op in (Op.DELAY, Op.INPUT) or n.io is not None:
+                continue
+            t = d.types[n.name]
+            if n.op is Op.CONST:
+                nodes[n.name] = str(t.fx)
+                continue
+            entry: dict[str, Any] = {"type": str(t.fx)}
+            if t.rnd.value != default.get("round", "half-even"):
+                entry["round"] = t.rnd.value
+            if t.ovf.value != default.get("overflow", "saturate"):
+                entry["overflow"] = t.ovf.value
+            nodes[n.name] = entry if len(entry) > 1 else entry["type"]
+        out: dict[str, Any] = {}
+        if default:
+            out["default"] = default
+        io_modes = {}
+        for o in d.graph.outputs:
+            t = d.types[o]
+            e = {}
+            if t.rnd.value != default.get("round", "half-even"):
+                e["round"] = t.rnd.value
+            if t.ovf.value != default.get("overflow", "saturate"):
+                e["overflow"] = t.ovf.value
+            if e:
+                io_modes[o] = e
+        nodes.update(io_modes)
+        out["nodes"] = nodes
+        return out
+
+
+def propose(cfg: Config, margin_bits: int | None = None, max_iter: int = 8) -> Proposal:
+    """IWL per node from the float ranges + margin, checked by fixed-point closed loops."""
+    from .controller import build_graph
+
+    graph = build_graph(cfg.params)
+    tc = parse_types_table(cfg.types, graph, cfg.source)
+    margin = tc.margin_bits if margin_bits is None else margin_bits
+    fr = float_ranges(cfg)
+    # WL and modes per node as the config gives them (explicit types keep their WL)
+    base = resolve_design(graph, cfg.types, cfg.source, float_ranges=lambda: fr)
+    iwl: dict[str, int] = {}
+    for n in graph:
+        if n.op in (Op.DELAY, Op.INPUT, Op.CONST) or n.io is not None:
+            continue
+        lo, hi = fr[n.name]
+        iwl[n.name] = iwl_for(max(abs(lo), abs(hi))) + margin
+    widened: dict[str, int] = {}
+    scs = list(cfg.params.scenarios)
+    for it in range(1, max_iter + 1):
+        types = dict(base.types)
+        for name, i in iwl.items():
+            t = base.types[name]
+            try:
+                fx = FxType(t.fx.signed, t.fx.wl, max(-64, min(128, i)))
+            except ValueError as e:
+                raise UserError(f"ranges: node {name}: {e}") from None
+            types[name] = replace(t, fx=fx)
+        design = Design(graph, types, name="proposed")
+        res = run_fixed(cfg, design, scs, record=False, track_ranges=True)
+        xr = fixed_ranges(design, res)
+        ovf = total_overflows(res)
+        changed = False
+        for name in iwl:
+            lo, hi = xr[name]
+            need = iwl_for(max(abs(lo), abs(hi))) + margin
+            overflowed = any(
+                r.overflow_counts[graph.quantized.index(graph[name])] for r in res)
+            if overflowed:
+                need = max(need, iwl[name] + 1)
+            if need > iwl[name]:
+                widened[name] = widened.get(name, 0) + need - iwl[name]
+                iwl[name] = need
+                changed = True
+        if not changed and ovf == 0:
+            return Proposal(design, fr, xr, it, widened, 0)
+    return Proposal(design, fr, xr, max_iter, widened, ovf)
+
+
+def proposal_toml(cfg: Config, p: Proposal, margin_bits: int) -> str:
+    header = (
+        "Proposed fixed-point design (fxp-bilateral ranges, SPEC 8).\n"
+        f"IWL per node: float ranges of all scenarios + {margin_bits} margin bit(s), widened\n"
+        "where a fixed-point closed loop needed more (cancellation nodes);\n"
+        f"checked: {p.overflows} overflows in the fixed-point closed loop of every scenario.")
+    table = p.types_table(dict(cfg.types))
+    text = config_to_toml(replace(cfg, types=table), header=header)
+    return text + "\n" + ranges_comment(p)
+
+
+def ranges_comment(p: Proposal) -> str:
+    lines = ["# ranges per node: float closed loop | fixed closed loop (proposed design)"]
+    for n in p.design.graph:
+        if n.op in (Op.DELAY, Op.CONST, Op.INPUT):
+            continue
+        flo, fhi = p.float_ranges[n.name]
+        xlo, xhi = p.fixed_ranges[n.name]
+        w = f"  (+{p.widened[n.name]} bit by the fixed check)" if n.name in p.widened else ""
+        lines.append(f"#   {n.name:10s} {str(p.design.fx(n.name)):12s} float [{flo:+.4g}, "
+                     f"{fhi:+.4g}]  fixed [{xlo:+.4g}, {xhi:+.4g}]{w}")
+    return "\n".join(lines) + "\n"
