@@ -153,12 +153,18 @@ class FxpmathController:
         return out[0], out[1]
 
 
-def bench_fxpmath(design: Design, codes: np.ndarray, m_steps: int) -> dict[str, Any]:
+def bench_fxpmath(design: Design, codes: np.ndarray, min_steps: int, min_seconds: float
+                  ) -> dict[str, Any]:
+    """At least ``min_steps`` steps and ``min_seconds`` of fxpmath steps (chunks of 50)."""
     ctl = FxpmathController(design)
-    steps = [(int(a), int(b)) for a, b in codes[:m_steps]]
+    steps = [(int(a), int(b)) for a, b in codes]
+    out: list[tuple[int, int]] = []
     t0 = time.perf_counter()
-    out = [ctl.step(a, b) for a, b in steps]
+    while len(out) < min_steps or time.perf_counter() - t0 < min_seconds:
+        k = len(out)
+        out += [ctl.step(a, b) for a, b in steps[k: k + 50]]
     dt = time.perf_counter() - t0
+    m_steps = len(out)
     ref = open_loop(design, [codes[:m_steps]])[0][0]
     mism = int(np.any(np.array(out, dtype=np.int64) != ref, axis=1).sum())
     return {"fxpmath_steps": m_steps, "fxpmath_time_s": dt, "fxpmath_steps_per_s": m_steps / dt,
@@ -175,7 +181,7 @@ def batch_designs(graph: Graph, ranges: dict[str, tuple[float, float]], n: int
     """``n`` different designs: WL 18..32 × const WL × rounding × overflow × margin bits."""
     combos = list(itertools.product(range(18, 33), range(16, 21),
                                     ("half-even", "truncate", "half-up"),
-                                    ("saturate", "wrap"), (1, 2)))
+                                    ("saturate", "wrap"), (1, 2, 3)))
     rng = np.random.default_rng(SEED)
     order = rng.permutation(len(combos))
     if n > len(combos):
@@ -213,11 +219,15 @@ def bench_batch(designs: list[Design], codes: np.ndarray, sizes: Sequence[int],
     setup: dict[str, float] = {}
     for B in sizes:
         models = designs[:B]
-        total = single_rate * seconds * min(B, ncpu)
-        N = int(max(1000, min(5_000_000, total // B)))
-        cl = batch_codes(codes, B, N)
-        one = [c[:1] for c in cl]
+        one = [c[:1] for c in batch_codes(codes, B, 1)]
         t_setup, _ = best_of(lambda m=models, o=one: open_loop_batch(m, o), repeat)
+        # pilot run: N from the measured kernel rate, so each point takes ~``seconds``
+        n0 = max(1000, int(single_rate * 0.05 * min(B, ncpu)) // B)
+        cl = batch_codes(codes, B, n0)
+        t_pilot, _ = best_of(lambda m=models, c=cl: open_loop_batch(m, c), 1)
+        kernel_rate = B * n0 / max(t_pilot - t_setup, 1e-6)
+        N = int(max(1000, min(5_000_000, kernel_rate * max(seconds - t_setup, 0.1) / B)))
+        cl = batch_codes(codes, B, N)
         dt, _ = best_of(lambda m=models, c=cl: open_loop_batch(m, c), repeat)
         key = str(B)
         nsteps[key], times[key], setup[key] = N, dt, t_setup
@@ -345,9 +355,9 @@ def run(quick: bool) -> dict[str, Any]:
 
     repeat = 3
     # --- 1 ------------------------------------------------------------------------------
-    m_fxp = 20 if quick else 200
-    log(f"1. fxpmath step x {m_fxp} ...")
-    res |= bench_fxpmath(design, codes, m_fxp)
+    m_fxp, s_fxp = (20, 0.2) if quick else (200, 2.0)
+    log(f"1. fxpmath step, >= {m_fxp} steps and >= {s_fxp} s ...")
+    res |= bench_fxpmath(design, codes, m_fxp, s_fxp)
     log("   compiled open loop, full trace ...")
     trace = codes if not quick else codes[:50_000]
     t_ours, _ = best_of(lambda: open_loop(design, [trace]), repeat)
@@ -355,6 +365,13 @@ def run(quick: bool) -> dict[str, Any]:
     res["compiled_open_loop_s"] = t_ours
     res["compiled_open_loop_steps_per_s"] = len(trace) / t_ours
     res["fxpmath_ratio"] = res["compiled_open_loop_steps_per_s"] / res["fxpmath_steps_per_s"]
+    # diagnostic: the same types with round-half-up / truncate instead of half-even
+    for rnd in ("half-up", "truncate"):
+        table = dict(cfg.types)
+        table["default"] = {**table.get("default", {}), "round": rnd}
+        d_r = resolve_design(graph, table, "bench", float_ranges=lambda: ranges, name=rnd)
+        t_r, _ = best_of(lambda d_r=d_r: open_loop(d_r, [trace]), repeat)
+        res[f"compiled_open_loop_{rnd.replace('-', '_')}_steps_per_s"] = len(trace) / t_r
 
     d_wide = resolve_design(graph, {"default": {"wl": 40, "const_wl": 40}}, "bench",
                             float_ranges=lambda: ranges, name="wl40")
@@ -435,6 +452,9 @@ def print_table(r: dict[str, Any]) -> None:
     row(f"compiled engine, open_loop, {r['compiled_open_loop_steps']} steps",
         f"{r['compiled_open_loop_steps_per_s']:.3e} steps/s ({r['compiled_open_loop_s']:.3f} s)")
     row("fxpmath_ratio (compiled / fxpmath)", f"{r['fxpmath_ratio']:.0f} x")
+    row("  diagnostic: same types, round half-up / truncate",
+        f"{r['compiled_open_loop_half_up_steps_per_s']:.3e} / "
+        f"{r['compiled_open_loop_truncate_steps_per_s']:.3e} steps/s")
     row(f"pure-Python exact VM (vm.pure(), WL-40 design), {r['pure_vm_wl40_steps']} steps",
         f"{r['pure_vm_wl40_steps_per_s']:.3e} steps/s")
     row(f"node-by-node reference.fixed_run (default design), {r['reference_steps']} steps",

@@ -331,7 +331,7 @@ class Design:
                     f"{MAX_INTERMEDIATE_BITS}); narrow its operands' types or align their "
                     "fraction bits in [types]")
 
-    @property
+    @cached_property
     def exact_int64(self) -> bool:
         """True when every exact intermediate fits the compiled int64 engine."""
         return self.max_exact_bits <= INT64_BITS and all(
@@ -339,11 +339,19 @@ class Design:
 
     # --- engine tables -------------------------------------------------------------------------
     def const_row(self) -> np.ndarray:
+        return self._const_row
+
+    @cached_property
+    def _const_row(self) -> np.ndarray:
         vals = [self.const_raw[n.name] for n in self.graph.consts]
         return np.array(vals, dtype=np.int64 if self.exact_int64 else object)
 
     def type_table(self) -> np.ndarray:
-        """(n_quantized, 7) per-node parameters sa, sb, sh, lo, hi, rm, om (emit_py)."""
+        """(n_quantized, 7) per-node parameters sa, sb, sh, lo, hi, rm, om (program.py)."""
+        return self._type_table
+
+    @cached_property
+    def _type_table(self) -> np.ndarray:
         rows = []
         for n in self.graph.quantized:
             F = self.exact_frac(n)

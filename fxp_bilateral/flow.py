@@ -34,7 +34,10 @@ def _stages() -> list[tuple[str, Stage]]:
 
 
 def run_flow(cfg: Config, out: Path, force: bool = False,
-             log: Callable[[str], None] = lambda s: None) -> None:
+             log: Callable[[str], None] = lambda s: None, verify: bool = False) -> bool:
+    """Build ``out``; returns False when ``verify`` found a mismatch (the report is kept)."""
+    status = {"ok": True}
+
     def build(tmp: Path) -> None:
         (tmp / "config.toml").write_text(config_to_toml(cfg, header=(
             "the configuration this flow ran with (defaults merged with --config)")))
@@ -49,5 +52,20 @@ def run_flow(cfg: Config, out: Path, force: bool = False,
         for name, stage in _stages():
             log(f"{name} ...")
             stage(cfg, tmp, log)
+        if verify:
+            from .codegen.writer import TARGETS_AVAILABLE
+            from .verify import verify as run_verify
+
+            log("verification of the generated code on the vectors ...")
+            checks = run_verify(cfg, list(TARGETS_AVAILABLE), tmp / "vectors",
+                                code_dir=tmp / "generated", sanitize=True)
+            (tmp / "verify.json").write_text(json.dumps(
+                {"passed": all(c.passed for c in checks),
+                 "results": [c.to_json() for c in checks]}, indent=2) + "\n")
+            for c in checks:
+                log(f"  {'pass' if c.passed else 'FAIL'} {c.target} {c.vector_set} "
+                    f"{c.steps} steps")
+            status["ok"] = all(c.passed for c in checks)
 
     replace_dir(out, build, force=force)
+    return status["ok"]

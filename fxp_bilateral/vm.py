@@ -74,12 +74,8 @@ def _step_fixed(PROG, T, b, V, k, OC, OF):
                 r = t >> sh
             elif rm == 1:  # half-up: ties toward +inf
                 r = (t + (1 << (sh - 1))) >> sh
-            else:  # half-even
-                r = t >> sh
-                rem = t - (r << sh)
-                half = 1 << (sh - 1)
-                if rem > half or (rem == half and (r & 1) == 1):
-                    r += 1
+            else:  # half-even, branch-free: a tie rounds up exactly when floor(t/2^sh) is odd
+                r = (t + ((1 << (sh - 1)) - 1) + ((t >> sh) & 1)) >> sh
         elif sh < 0:
             r = t << (-sh)
         else:

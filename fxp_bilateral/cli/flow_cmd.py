@@ -17,8 +17,18 @@ from .options import config_option, get_config
               help="Output folder, replaced as a whole on each run.")
 @click.option("--force", is_flag=True,
               help="Replace --out even if fxp-bilateral did not create it.")
-def flow(config_path: Path | None, out: Path, force: bool) -> None:
-    """Run the whole flow: float reference, Fig. 7, fixed point, vectors, code."""
+@click.option("--verify", "do_verify", is_flag=True,
+              help="Also build the generated code with gcc/g++ and run it on the vectors.")
+def flow(config_path: Path | None, out: Path, force: bool, do_verify: bool) -> None:
+    """Run the whole flow: float reference, Fig. 7, fixed point, design, vectors, code."""
     cfg = get_config(config_path)
-    run_flow(cfg, out, force=force, log=lambda s: click.echo(s, err=True))
+    ok = run_flow(cfg, out, force=force, log=lambda s: click.echo(s, err=True),
+                  verify=do_verify)
     click.echo(f"wrote {out}/")
+    if not ok:
+        click.echo(f"MISMATCH: the generated code failed its vectors (see {out}/verify.json)")
+        raise SystemExit(1)
+    if not do_verify:
+        cfg_arg = f" --config {config_path}" if config_path else ""
+        click.echo(f"verify the generated code: fxp-bilateral verify all{cfg_arg} --vectors "
+                   f"{out}/vectors --code {out}/generated")

@@ -1,0 +1,33 @@
+"""``fxp-bilateral generate``: C / HLS C++ (and HDL) from the templates."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..codegen.writer import TARGET_CHOICES, expand_targets, write_targets
+from ..fixed_run import design_for
+from ..vectors import config_hash
+from .options import config_option, get_config
+
+
+@click.command()
+@click.argument("target", type=click.Choice(TARGET_CHOICES))
+@config_option
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("generated"), show_default=True,
+              help="Output folder; each target goes to OUT/<target>/, replaced as a whole.")
+@click.option("--force", is_flag=True,
+              help="Replace OUT/<target> even if fxp-bilateral did not make it.")
+def generate(target: str, config_path: Path | None, out: Path, force: bool) -> None:
+    """Generate the code of the configured design (TARGET: c, hls or all)."""
+    cfg = get_config(config_path)
+    d = design_for(cfg)
+    targets = expand_targets(target)
+    write_targets(d, config_hash(cfg), targets, out, force=force)
+    click.echo(f"wrote {', '.join(f'{out}/{t}/' for t in targets)} (design {d.hash})")
+
+
+def register(cli: click.Group) -> None:
+    cli.add_command(generate)

@@ -1,0 +1,220 @@
+"""Golden test vectors from the bit-accurate model (SPEC §6).
+
+One plain-text file per set, one line per control period, five fields separated by a space::
+
+    code_m code_s dac_m dac_s flags
+
+decimal ADC input codes, the expected decimal DAC output codes and the sticky overflow flags
+after that step as a hexadecimal number without leading zeros (bit j = the j-th quantized node
+of the graph, in the order ``meta.json`` lists as ``flag_nodes``; the same order on every
+target). C reads a line with ``fscanf("%d %d %d %d %s")``, Verilog with
+``$fscanf(fd, "%d %d %d %d %h")``, VHDL with ``textio.read`` and a small hex parser.
+
+Scenario sets are recorded from the closed-loop fixed-point run of the scenario; the
+``stress`` set is the controller in open loop on seeded random and extreme input codes
+(full-scale steps, ±32768/32767 jumps, long holds at the rails), so that saturation and
+overflow paths and the flags are exercised. ``meta.json`` holds the config and types with
+their hashes, step counts, SHA-256 checksums of the data files, the package and numpy versions,
+and the float reference's statistics on the same inputs (max/RMS in DAC LSB).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .config import Config, config_to_toml
+from .design import Design
+from .errors import UserError
+from .fileio import replace_dir
+from .fixed_run import run_fixed
+from .metrics import code_diff_max, code_diff_rms
+from .params import Scenario
+from .sim import FloatController, open_loop
+
+META = "meta.json"
+STRESS = "stress"
+#: the stress set's length (SPEC §6: ≤ 20 k steps)
+STRESS_STEPS = 20_000
+
+
+@dataclass(frozen=True)
+class VectorSet:
+    name: str
+    kind: str  #: "closed-loop" (a scenario) or "stress" (open loop)
+    codes: np.ndarray  #: (N, 2) ADC codes in
+    dac: np.ndarray  #: (N, 2) expected DAC codes out
+    first_overflow: np.ndarray  #: (nq,) first step each node overflowed, −1 never
+    overflow_counts: np.ndarray  #: (nq,)
+
+    @property
+    def steps(self) -> int:
+        return len(self.codes)
+
+    def flags(self) -> np.ndarray:
+        """(N,) sticky flag words as Python ints (bit j: node j overflowed at or before k)."""
+        words = np.zeros(self.steps, dtype=object)
+        words[:] = 0
+        for j, k0 in enumerate(self.first_overflow):
+            if k0 >= 0:
+                words[int(k0):] = words[int(k0):] | (1 << j)
+        return words
+
+    def text(self) -> str:
+        fl = self.flags()
+        rows = [f"{c[0]} {c[1]} {d[0]} {d[1]} {f:x}\n"
+                for c, d, f in zip(self.codes.tolist(), self.dac.tolist(), fl, strict=True)]
+        return "".join(rows)
+
+
+def stress_codes(n: int = STRESS_STEPS, seed: int = 20240611, bits: int = 16) -> np.ndarray:
+    """Seeded random and extreme ADC codes (SPEC §6): walks, full-scale steps, rail holds."""
+    lo, hi = -(2 ** (bits - 1)), 2 ** (bits - 1) - 1
+    rng = np.random.Generator(np.random.PCG64(seed))
+    parts: list[np.ndarray] = []
+    seg = n // 10
+
+    def hold(a: int, b: int, m: int) -> np.ndarray:
+        return np.tile(np.array([[a, b]]), (m, 1))
+
+    parts.append(np.cumsum(rng.integers(-3, 4, size=(seg, 2)), axis=0))  # small random walk
+    parts.append(hold(hi, hi, seg))  # long hold at the top rail
+    parts.append(hold(lo, hi, seg // 2))  # opposite rails
+    parts.append(hold(hi, lo, seg // 2))
+    steps = np.repeat(rng.choice([lo, hi, 0, lo // 2, hi // 2], size=(seg // 50, 2)), 50, axis=0)
+    parts.append(steps)  # full-scale steps every 50 periods
+    jumps = np.empty((seg, 2), dtype=np.int64)
+    jumps[0::2] = [lo, hi]
+    jumps[1::2] = [hi, lo]
+    parts.append(jumps)  # ±32768/32767 jumps every period
+    parts.append(rng.integers(lo, hi + 1, size=(seg, 2)))  # uniform random codes
+    parts.append(hold(lo, lo, seg))  # long hold at the bottom rail
+    walk = np.cumsum(rng.integers(-200, 201, size=(seg, 2)), axis=0)
+    parts.append(walk)  # large random walk (clipped at the rails)
+    used = sum(len(p) for p in parts)
+    parts.append(hold(0, 0, n - used))  # back to rest
+    codes = np.concatenate(parts)[:n]
+    return np.clip(codes, lo, hi).astype(np.int32)
+
+
+def record_sets(cfg: Config, design: Design, scenarios: Sequence[Scenario],
+                stress: bool = True) -> list[VectorSet]:
+    sets: list[VectorSet] = []
+    if scenarios:
+        for r in run_fixed(cfg, design, scenarios, record=True):
+            assert r.codes is not None and r.dac is not None
+            sets.append(VectorSet(r.name, "closed-loop", r.codes, r.dac,
+                                  r.overflow_first.copy(), r.overflow_counts.copy()))
+    if stress:
+        codes = stress_codes(bits=cfg.params.sensors.adc_bits)
+        out, OC, OF, _ = open_loop(design, [codes])
+        sets.append(VectorSet(STRESS, "stress", codes, out[0], OF[0], OC[0]))
+    return sets
+
+
+def config_hash(cfg: Config) -> str:
+    return hashlib.sha256(config_to_toml(cfg).encode()).hexdigest()[:16]
+
+
+def metadata(cfg: Config, design: Design, sets: Sequence[VectorSet],
+             texts: dict[str, str]) -> dict[str, Any]:
+    fl = FloatController.from_params(cfg.params)
+    float_dac, _, _, _ = open_loop(fl, [s.codes for s in sets])
+    out_sets: dict[str, Any] = {}
+    for s, fd in zip(sets, float_dac, strict=True):
+        data = texts[s.name].encode()
+        entry: dict[str, Any] = {
+            "file": f"{s.name}.txt", "kind": s.kind, "steps": s.steps,
+            "sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data),
+            "overflow_counts": {n.name: int(c) for n, c in
+                                zip(design.graph.quantized, s.overflow_counts, strict=True) if c},
+            "float_reference": {
+                "fm_diff_max_lsb": code_diff_max(s.dac[:, 0], fd[:, 0]),
+                "fs_diff_max_lsb": code_diff_max(s.dac[:, 1], fd[:, 1]),
+                "fm_diff_rms_lsb": round(code_diff_rms(s.dac[:, 0], fd[:, 0]), 6),
+                "fs_diff_rms_lsb": round(code_diff_rms(s.dac[:, 1], fd[:, 1]), 6),
+            },
+        }
+        if s.kind == "closed-loop":
+            sc = cfg.params.scenario(s.name)
+            entry["scenario"] = {"K_h": sc.K_h, "B_h": sc.B_h, "x_w": sc.x_w, "K_e": sc.K_e,
+                                 "B_e": sc.B_e, "noise_lsb": sc.noise_lsb, "seed": sc.seed,
+                                 "trajectory": [[d, "hold" if x is None else x]
+                                                for d, x in sc.trajectory]}
+        else:
+            entry["stress"] = {"generator": "fxp_bilateral.vectors.stress_codes",
+                               "seed": 20240611}
+        out_sets[s.name] = entry
+    return {
+        "format": "fxp-bilateral vectors 1",
+        "columns": ["code_m", "code_s", "dac_m", "dac_s", "flags"],
+        "flags": "hex, bit j = flag_nodes[j] overflowed at or before this step (sticky)",
+        "generator": f"fxp-bilateral {__version__}",
+        "numpy_version": np.__version__,
+        "design_hash": design.hash,
+        "config_hash": config_hash(cfg),
+        "flag_nodes": [n.name for n in design.graph.quantized],
+        "types": {n["name"]: {k: v for k, v in n.items() if k != "name"}
+                  for n in design.canonical()},
+        "config": config_to_toml(cfg),
+        "sets": out_sets,
+    }
+
+
+def render(cfg: Config, design: Design, sets: Sequence[VectorSet]) -> dict[str, bytes]:
+    """All files of a vector folder, name → bytes (deterministic)."""
+    texts = {s.name: s.text() for s in sets}
+    meta = metadata(cfg, design, sets, texts)
+    files = {f"{n}.txt": t.encode() for n, t in texts.items()}
+    files[META] = (json.dumps(meta, indent=1, sort_keys=True) + "\n").encode()
+    return files
+
+
+def write_vectors(out: Path, files: dict[str, bytes], force: bool = False) -> None:
+    def build(tmp: Path) -> None:
+        for name, data in files.items():
+            (tmp / name).write_bytes(data)
+
+    replace_dir(out, build, force=force)
+
+
+# --------------------------------------------------------------------------------------
+# reading (for verify)
+# --------------------------------------------------------------------------------------
+
+def read_meta(folder: Path) -> dict[str, Any]:
+    f = Path(folder) / META
+    try:
+        meta = json.loads(f.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise UserError(f"{f}: vector metadata not found; give a folder written by "
+                        "'fxp-bilateral vectors'") from None
+    except (OSError, ValueError) as e:
+        raise UserError(f"{f}: malformed vector metadata ({e.__class__.__name__}); "
+                        "regenerate the vectors") from None
+    if not isinstance(meta, dict) or meta.get("format") != "fxp-bilateral vectors 1" or \
+            not isinstance(meta.get("sets"), dict):
+        raise UserError(f"{f}: not fxp-bilateral vector metadata; regenerate the vectors")
+    return meta
+
+
+def check_vector_files(folder: Path, meta: dict[str, Any]) -> None:
+    """Every data file exists and matches its checksum (a one-line error otherwise)."""
+    for name, s in meta["sets"].items():
+        try:
+            f = Path(folder) / s["file"]
+            data = f.read_bytes()
+        except (KeyError, TypeError):
+            raise UserError(f"{folder}/{META}: set '{name}' is malformed; regenerate") from None
+        except FileNotFoundError:
+            raise UserError(f"{f}: vector file missing; regenerate the vectors") from None
+        if hashlib.sha256(data).hexdigest() != s.get("sha256"):
+            raise UserError(f"{f}: checksum differs from {META} (file changed or truncated); "
+                            "regenerate the vectors")

@@ -1,0 +1,233 @@
+"""Generated C and HLS C++: bit-exact on the golden vectors with the real compilers.
+
+The default design is checked on every committed vector set (SPEC §6-7); another design with
+narrow wrap/truncate types is checked against the Python model on its stress set; every
+testbench is shown failing on a corrupted vector.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from fxp_bilateral.cli.main import cli
+from fxp_bilateral.config import load_config
+from fxp_bilateral.errors import UserError
+from fxp_bilateral.fixed_run import design_for
+from fxp_bilateral.vectors import config_hash, read_meta, record_sets, render, write_vectors
+from fxp_bilateral.verify import build, run_set, verify, write_target
+
+from .conftest import need_ap_types, need_tool
+
+ROOT = Path(__file__).resolve().parents[1]
+VECTORS = ROOT / "vectors"
+TARGETS = ["c", "hls"]
+
+
+def tools_for(target: str) -> Path | None:
+    need_tool("gcc" if target == "c" else "g++")
+    return need_ap_types() if target == "hls" else None
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_default_design_passes_every_committed_vector_set(target: str) -> None:
+    ap = tools_for(target)
+    res = verify(load_config(None), [target], VECTORS, ap_types=ap, sanitize=(target == "c"))
+    meta = read_meta(VECTORS)
+    expect = {(target, n, s["steps"]) for n, s in meta["sets"].items()}
+    if target == "c":
+        expect.add(("c-sanitize", "stress", meta["sets"]["stress"]["steps"]))
+    assert {(r.target, r.vector_set, r.steps) for r in res} == expect
+    assert all(r.passed for r in res), [r.message for r in res if not r.passed]
+    assert {"free", "soft", "hard", "stress"} <= set(meta["sets"])
+
+
+@pytest.fixture(scope="module")
+def corrupted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Copies of the stress set with one expected DAC code / one flag word changed."""
+    d = tmp_path_factory.mktemp("bad")
+    lines = (VECTORS / "stress.txt").read_text().splitlines(keepends=True)
+    k = 1234
+    f = lines[k].split()
+    f[3] = str(int(f[3]) + 1)
+    dac = d / "bad_dac.txt"
+    dac.write_text("".join(lines[:k] + [" ".join(f) + "\n"] + lines[k + 1:]))
+    # a flag bit that the model never sets at step k (bit 0: x_m cannot overflow)
+    g = lines[k].split()
+    g[4] = format(int(g[4], 16) ^ 1, "x")
+    flg = d / "bad_flag.txt"
+    flg.write_text("".join(lines[:k] + [" ".join(g) + "\n"] + lines[k + 1:]))
+    mal = d / "malformed.txt"
+    mal.write_text("".join(lines[:10]) + "1 2 three 4 0\n")
+    return {"dac": dac, "flag": flg, "malformed": mal}
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_testbench_fails_on_a_corrupted_vector(target: str, corrupted: dict[str, Path],
+                                               tmp_path: Path) -> None:
+    ap = tools_for(target)
+    cfg = load_config(None)
+    d = design_for(cfg)
+    write_target(d, config_hash(cfg), target, tmp_path / "src")
+    exe = build(target, tmp_path / "src", tmp_path, ap)
+    good = run_set(exe, target, "stress", VECTORS / "stress.txt", 20000)
+    assert good.passed
+    for kind in ("dac", "flag"):
+        r = subprocess.run([str(exe), str(corrupted[kind])], capture_output=True, text=True)
+        assert r.returncode == 1, r.stdout
+        assert "FAIL" in r.stdout and "step 1234" in r.stdout
+    r = subprocess.run([str(exe), str(corrupted["malformed"])], capture_output=True, text=True)
+    assert r.returncode == 2 and "malformed" in r.stdout
+    r = subprocess.run([str(exe), str(tmp_path / "missing.txt")], capture_output=True, text=True)
+    assert r.returncode == 2
+
+
+NARROW = {"default": {"wl": 14, "const_wl": 12, "round": "truncate", "overflow": "wrap",
+                      "margin_bits": 0},
+          "groups": {"observer": {"wl": 20, "round": "half-up"}},
+          "nodes": {"u_c": {"type": "<±10,-2>", "overflow": "saturate"},
+                    "dac_s": {"round": "half-up"}}}
+
+
+@pytest.fixture(scope="module")
+def narrow_vectors(tmp_path_factory: pytest.TempPathFactory) -> tuple[object, Path]:
+    base = load_config(None)
+    cfg = dataclasses.replace(base, types=NARROW, source="narrow")
+    d = design_for(cfg)
+    out = tmp_path_factory.mktemp("narrow") / "vectors"
+    write_vectors(out, render(cfg, d, record_sets(cfg, d, [], stress=True)))
+    return cfg, out
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_another_design_agrees_with_the_model_overflow_flags_included(
+        target: str, narrow_vectors: tuple[object, Path]) -> None:
+    ap = tools_for(target)
+    cfg, vec = narrow_vectors
+    meta = read_meta(vec)
+    counts = meta["sets"]["stress"]["overflow_counts"]
+    assert len(counts) >= 5  # many nodes overflow (wrap and saturate) on the stress set
+    lines = (vec / "stress.txt").read_text().splitlines()
+    flags = [int(line.split()[4], 16) for line in lines]
+    assert flags[-1] != 0 and flags[0] != flags[-1]  # the sticky flags change during the set
+    res = verify(cfg, [target], vec, ap_types=ap)  # type: ignore[arg-type]
+    assert [r.passed for r in res] == [True] and res[0].steps == 20000
+
+
+def test_generated_c_is_deterministic_and_carries_no_paths_or_times() -> None:
+    cfg = load_config(None)
+    d = design_for(cfg)
+    from fxp_bilateral.codegen.writer import render_target
+
+    a = render_target(d, config_hash(cfg), "c")
+    b = render_target(design_for(load_config(None)), config_hash(load_config(None)), "c")
+    assert a == b
+    for name, data in a.items():
+        text = data.decode()
+        assert str(ROOT) not in text and "/tmp" not in text, name
+        assert d.hash in text or name != "fxpb_controller.h"
+        for forbidden in ("float", "double"):
+            if name == "fxpb_controller.c":
+                assert forbidden not in text.replace("float64", "")
+
+
+def test_verify_rejects_mismatched_or_broken_inputs(tmp_path: Path) -> None:
+    cfg = load_config(None)
+    other = dataclasses.replace(cfg, types=NARROW)
+    with pytest.raises(UserError, match="vectors are for design"):
+        verify(other, ["c"], VECTORS)
+    vec = tmp_path / "v"
+    shutil.copytree(VECTORS, vec)
+    (vec / "hard.txt").write_text("0 0 0 0 0\n")
+    with pytest.raises(UserError, match="checksum"):
+        verify(cfg, ["c"], vec)
+    (vec / "hard.txt").unlink()
+    with pytest.raises(UserError, match="missing"):
+        verify(cfg, ["c"], vec)
+    (vec / "meta.json").write_text("{not json")
+    with pytest.raises(UserError, match="malformed"):
+        verify(cfg, ["c"], vec)
+    with pytest.raises(UserError, match="not found"):
+        verify(cfg, ["c"], tmp_path / "nothing")
+
+
+def test_verify_cli_names_a_missing_tool(tmp_path: Path) -> None:
+    env = {**os.environ, "PATH": str(tmp_path)}  # no gcc on this PATH
+    r = CliRunner(env=env).invoke(cli, ["verify", "c", "--vectors", str(VECTORS)])
+    assert r.exit_code == 2
+    assert "'gcc' not found" in r.stderr and "apt-get install gcc" in r.stderr
+
+
+def test_verify_cli_on_a_users_generated_folder(tmp_path: Path) -> None:
+    need_tool("gcc")
+    r = CliRunner().invoke(cli, ["generate", "c", "--out", str(tmp_path / "gen")])
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(cli, ["verify", "c", "--vectors", str(VECTORS), "--code",
+                                 str(tmp_path / "gen"), "--json"])
+    assert r.exit_code == 0, r.output
+    data = json.loads(r.stdout)
+    assert data["passed"] and len(data["results"]) == 4
+    # a user's edit (k_p off by one LSB): the hash check still passes, the vectors catch it
+    c = tmp_path / "gen" / "c" / "fxpb_controller.c"
+    text = c.read_text()
+    bad = text.replace("#define FXPB_K_k_p INT64_C(96000)", "#define FXPB_K_k_p INT64_C(96001)")
+    assert bad != text
+    c.write_text(bad)
+    r = CliRunner().invoke(cli, ["verify", "c", "--vectors", str(VECTORS), "--code",
+                                 str(tmp_path / "gen")])
+    assert r.exit_code == 1 and "MISMATCH" in r.stdout
+
+
+def test_committed_outputs_are_fresh_and_small() -> None:
+    """Drift check (edalize-style golden files): regenerate in memory and compare."""
+    cfg = load_config(None)
+    d = design_for(cfg)
+    from fxp_bilateral.codegen.writer import TARGETS_AVAILABLE, render_target
+
+    hint = "stale: run `fxp-bilateral generate all && fxp-bilateral vectors` in the repo root"
+    for t in TARGETS_AVAILABLE:
+        files = render_target(d, config_hash(cfg), t)
+        on_disk = {p.name for p in (ROOT / "generated" / t).iterdir() if p.name[0] != "."}
+        assert on_disk == set(files), hint
+        for name, data in files.items():
+            assert (ROOT / "generated" / t / name).read_bytes() == data, f"{t}/{name} {hint}"
+    files = render(cfg, d, record_sets(cfg, d, list(cfg.params.scenarios)))
+    on_disk = {p.name for p in VECTORS.iterdir() if p.name[0] != "."}
+    assert on_disk == set(files), hint
+    for name, data in files.items():
+        got = (VECTORS / name).read_bytes()
+        if name == "meta.json":  # the numpy version is recorded, not compared
+            a, b = json.loads(got), json.loads(data)
+            a.pop("numpy_version"), b.pop("numpy_version")
+            assert a == b, hint
+        else:
+            assert got == data, f"vectors/{name} {hint}"
+    total = sum(p.stat().st_size for p in VECTORS.iterdir())
+    assert total <= 16 * 2**20
+
+
+def test_vector_flags_follow_the_model() -> None:
+    """Sticky flags in the files equal the model's first-overflow steps (stress set)."""
+    from fxp_bilateral.sim import open_loop
+
+    cfg = load_config(None)
+    d = design_for(cfg)
+    lines = (VECTORS / "stress.txt").read_text().split("\n")[:-1]
+    arr = np.array([[int(x) for x in line.split()[:4]] for line in lines])
+    flags = [int(line.split()[4], 16) for line in lines]
+    out, OC, OF, _ = open_loop(d, [arr[:, :2].astype(np.int32)])
+    assert np.array_equal(out[0], arr[:, 2:])
+    for j, k0 in enumerate(OF[0]):
+        bits = [(f >> j) & 1 for f in flags]
+        if k0 < 0:
+            assert not any(bits)
+        else:
+            assert bits.index(1) == k0 and all(bits[k0:])
