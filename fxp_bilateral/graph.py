@@ -123,6 +123,11 @@ class Graph:
             if n.op is Op.DELAY and not n.prime:
                 ready.add(n.name)
         for n in self.nodes:
+            if n.op is Op.DELAY and self[n.args[0]].op is Op.DELAY:
+                # every engine updates registers at the end of a step from computed values;
+                # a chain of registers is written as two delays of computed nodes instead
+                raise ValueError(f"register {n.name} reads register {n.args[0]}: chains of "
+                                 "registers are not supported")
             if n.op is Op.DELAY:
                 if n.prime:
                     if n.args[0] not in ready:

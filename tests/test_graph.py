@@ -37,6 +37,9 @@ def test_graph_rejects_bad_structure() -> None:
         Graph((Node("a", Op.CONST, value=1.0), Node("a", Op.CONST, value=2.0)), ("a",))
     with pytest.raises(ValueError, match="operands"):
         Node("a", Op.MUL, ("b",))
+    with pytest.raises(ValueError, match="chains of registers"):
+        Graph((Node("c", Op.CONST, value=1.0), Node("r1", Op.DELAY, ("s",)),
+               Node("r2", Op.DELAY, ("r1",)), Node("s", Op.ADD, ("r2", "c"))), ("s",))
     b = GraphBuilder()
     b.const("c", 1.0)
     b.delay("r", "s")  # feedback register: allowed before its source
