@@ -20,7 +20,8 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
     import matplotlib.pyplot as plt
 
     cols = len(results)
-    fig, axes = plt.subplots(2, cols, figsize=(4.2 * cols, 5.6), squeeze=False,
+    rows = 2 if overlay is None else 3
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.8 * rows), squeeze=False,
                              sharex="col", dpi=110)
     fig.patch.set_facecolor("white")
     for c, r in enumerate(results):
@@ -41,6 +42,15 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
             lo = "float" if o.run.model.dialect == "float" else "fixed"
             ax_x.plot(to, 1e3 * o.phys[:, 0], ":", color="k", lw=0.9, label=f"x_m ({lo})")
             ax_f.plot(to, o.phys[:, 2], ":", color="k", lw=0.9, label=f"f_h ({lo})")
+            ax_d = axes[2, c]
+            n = min(r.steps, o.steps)
+            lsb = r.run.params.LSB_x
+            dx = (r.phys[:n, :2] - o.phys[:n, :2]) / lsb
+            ax_d.plot(to[:n], dx[:, 0], "-", color="C0", lw=0.8, label="x_m difference")
+            ax_d.plot(to[:n], dx[:, 1], "--", color="C3", lw=0.8, label="x_s difference")
+            ax_d.set_ylabel(f"{label} − {lo} [LSB_x]")
+            ax_d.grid(True, lw=0.4, alpha=0.6)
+            ax_d.legend(fontsize=7, loc="best")
         sc = r.run.scenario
         if sc.x_w is not None:
             ax_x.axhline(1e3 * sc.x_w, color="0.6", lw=0.8, ls="-.", label="wall x_w")
@@ -48,7 +58,7 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
         ax_x.set_title(f"({letter}) {sc.name}")
         ax_x.set_ylabel("position [mm]")
         ax_f.set_ylabel("force [N]")
-        ax_f.set_xlabel("time [s]")
+        axes[-1, c].set_xlabel("time [s]")
         for ax in (ax_x, ax_f):
             ax.grid(True, lw=0.4, alpha=0.6)
             ax.legend(fontsize=7, loc="best")
