@@ -22,6 +22,7 @@ from fxp_bilateral.cli.main import cli
 from fxp_bilateral.config import load_config
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.fixed_run import design_for
+from fxp_bilateral.regenerate import expected_outputs, stale_files
 from fxp_bilateral.vectors import config_hash, read_meta, record_sets, render, write_vectors
 from fxp_bilateral.verify import build, run_set, verify, write_target
 
@@ -186,32 +187,21 @@ def test_verify_cli_on_a_users_generated_folder(tmp_path: Path) -> None:
     assert r.exit_code == 1 and "MISMATCH" in r.stdout
 
 
-def test_committed_outputs_are_fresh_and_small() -> None:
-    """Drift check (edalize-style golden files): regenerate in memory and compare."""
-    cfg = load_config(None)
-    d = design_for(cfg)
-    from fxp_bilateral.codegen.writer import TARGETS_AVAILABLE, render_target
-
-    hint = "stale: run `fxp-bilateral generate all && fxp-bilateral vectors` in the repo root"
-    for t in TARGETS_AVAILABLE:
-        files = render_target(d, config_hash(cfg), t)
-        on_disk = {p.name for p in (ROOT / "generated" / t).iterdir() if p.name[0] != "."}
-        assert on_disk == set(files), hint
-        for name, data in files.items():
-            assert (ROOT / "generated" / t / name).read_bytes() == data, f"{t}/{name} {hint}"
-    files = render(cfg, d, record_sets(cfg, d, list(cfg.params.scenarios)))
-    on_disk = {p.name for p in VECTORS.iterdir() if p.name[0] != "."}
-    assert on_disk == set(files), hint
-    for name, data in files.items():
-        got = (VECTORS / name).read_bytes()
-        if name == "meta.json":  # the numpy version is recorded, not compared
-            a, b = json.loads(got), json.loads(data)
-            a.pop("numpy_version"), b.pop("numpy_version")
-            assert a == b, hint
-        else:
-            assert got == data, f"vectors/{name} {hint}"
+def test_committed_outputs_are_fresh_and_small(tmp_path: Path) -> None:
+    """Drift check (edalize-style golden files): regenerate in memory and compare; the check
+    itself is shown failing on a one-byte change and on a stray file."""
+    exp = expected_outputs()
+    assert stale_files(ROOT, exp) == [], "stale: run `fxp-bilateral regenerate` in the repo root"
     total = sum(p.stat().st_size for p in VECTORS.iterdir())
     assert total <= 16 * 2**20
+    copy = tmp_path / "repo"
+    for folder in ("generated", "vectors"):
+        shutil.copytree(ROOT / folder, copy / folder)
+    assert stale_files(copy, exp) == []
+    f = copy / "generated" / "c" / "fxpb_controller.c"
+    f.write_bytes(f.read_bytes().replace(b"INT64_C(96000)", b"INT64_C(96001)", 1))
+    (copy / "vectors" / "extra.txt").write_text("x")
+    assert stale_files(copy, exp) == ["generated/c/fxpb_controller.c", "vectors/extra.txt"]
 
 
 def test_vector_flags_follow_the_model() -> None:

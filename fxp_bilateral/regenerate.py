@@ -1,0 +1,67 @@
+"""The committed outputs (generated/ and vectors/ of the default design) and their drift check.
+
+Like edalize's golden files: ``fxp-bilateral regenerate`` rewrites them from the current code;
+``fxp-bilateral regenerate --check`` (and the test suite) lists every file that differs.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .codegen.writer import TARGETS_AVAILABLE, render_target, write_targets
+from .config import Config, load_config
+from .fileio import MARKER
+from .fixed_run import design_for
+from .vectors import META, config_hash, record_sets, render, write_vectors
+
+
+def expected_outputs(cfg: Config | None = None) -> dict[str, bytes]:
+    """Every committed file, relative path → bytes, as the current code produces it."""
+    cfg = cfg or load_config(None)
+    d = design_for(cfg)
+    out: dict[str, bytes] = {}
+    for t in TARGETS_AVAILABLE:
+        for name, data in render_target(d, config_hash(cfg), t).items():
+            out[f"generated/{t}/{name}"] = data
+    for name, data in render(cfg, d, record_sets(cfg, d, list(cfg.params.scenarios))).items():
+        out[f"vectors/{name}"] = data
+    return out
+
+
+def _same(rel: str, got: bytes, want: bytes) -> bool:
+    if rel == f"vectors/{META}":  # the numpy version is recorded, not compared
+        try:
+            a, b = json.loads(got), json.loads(want)
+        except ValueError:
+            return False
+        a.pop("numpy_version", None)
+        b.pop("numpy_version", None)
+        return bool(a == b)
+    return got == want
+
+
+def stale_files(root: Path, expected: dict[str, bytes] | None = None) -> list[str]:
+    """Paths under ``root`` that are missing, differ, or should not be there."""
+    exp = expected if expected is not None else expected_outputs()
+    bad = []
+    for rel, want in exp.items():
+        f = root / rel
+        if not f.is_file() or not _same(rel, f.read_bytes(), want):
+            bad.append(rel)
+    for folder in {str(Path(r).parent) for r in exp}:
+        d = root / folder
+        if d.is_dir():
+            for p in d.iterdir():
+                rel = f"{folder}/{p.name}"
+                if p.name != MARKER and rel not in exp:
+                    bad.append(rel)
+    return sorted(bad)
+
+
+def regenerate(root: Path) -> None:
+    cfg = load_config(None)
+    d = design_for(cfg)
+    write_targets(d, config_hash(cfg), list(TARGETS_AVAILABLE), root / "generated", force=True)
+    files = render(cfg, d, record_sets(cfg, d, list(cfg.params.scenarios)))
+    write_vectors(root / "vectors", files, force=True)
