@@ -292,13 +292,45 @@ class Design:
             return f[0]
         return max(f)
 
+    def raw_bounds(self, name: str) -> tuple[int, int]:
+        """The raw values an operand can take: its constant, or its type's whole range."""
+        if self.graph[name].op is Op.CONST:
+            v = self.const_raw[name]
+            return v, v
+        t = self.fx(name)
+        return t.raw_min, t.raw_max
+
     def _raw_bound(self, name: str) -> int:
         """Largest |raw| a node can hold (constants: their value)."""
-        n = self.graph[name]
-        if n.op is Op.CONST:
-            return abs(self.const_raw[name])
-        t = self.fx(name)
-        return max(abs(t.raw_min), abs(t.raw_max))
+        return max(abs(v) for v in self.raw_bounds(name))
+
+    def alignment(self, n: Node) -> tuple[int, int]:
+        """Left shifts aligning the operands of ADD/SUB/CLAMP to the exact fraction bits."""
+        if n.op not in (Op.ADD, Op.SUB, Op.CLAMP):
+            return 0, 0
+        F = self.exact_frac(n)
+        fa, fb = self.operand_fracs(n)
+        return F - fa, F - fb
+
+    def exact_extremes(self, n: Node) -> tuple[int, int, tuple[int, ...]]:
+        """Extremes of a node's exact result (raw at its exact fraction bits) over all operand
+        values, and the extremes of everything it holds (aligned operands included)."""
+        sa, sb = self.alignment(n)
+        a = self.raw_bounds(n.args[0])
+        if n.op is Op.NEG:
+            return -a[1], -a[0], (-a[1], -a[0])
+        b = self.raw_bounds(n.args[1])
+        if n.op is Op.MUL:
+            prods = [x * y for x in a for y in b]
+            return min(prods), max(prods), (min(prods), max(prods))
+        A = (a[0] << sa, a[1] << sa)
+        B = (b[0] << sb, b[1] << sb)
+        if n.op is Op.ADD:
+            return A[0] + B[0], A[1] + B[1], (*A, *B, A[0] + B[0], A[1] + B[1])
+        if n.op is Op.SUB:
+            return A[0] - B[1], A[1] - B[0], (*A, *B, A[0] - B[1], A[1] - B[0])
+        held = (*A, *B, -B[0], -B[1])  # CLAMP: min(max(a, −lim), lim) is one of a, ±lim
+        return min(held), max(held), held
 
     def exact_bits(self, n: Node) -> int:
         """Signed bits of the widest integer computed for node n (exact result, rounding
@@ -355,9 +387,7 @@ class Design:
         rows = []
         for n in self.graph.quantized:
             F = self.exact_frac(n)
-            fr = self.operand_fracs(n)
-            sa = F - fr[0] if n.op in (Op.ADD, Op.SUB, Op.CLAMP) else 0
-            sb = F - fr[1] if n.op in (Op.ADD, Op.SUB, Op.CLAMP) else 0
+            sa, sb = self.alignment(n)
             t = self.type_of(n.name)
             rows.append([sa, sb, F - t.fx.frac, t.fx.raw_min, t.fx.raw_max,
                          _ROUND_CODE[t.rnd], _OVF_CODE[t.ovf]])

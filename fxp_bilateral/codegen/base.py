@@ -8,7 +8,7 @@ from typing import ClassVar
 from .. import __version__
 from ..design import Design, NodeType
 from ..fxtype import Overflow, Round
-from ..graph import Node, Op
+from ..graph import Node
 
 
 @dataclass(frozen=True)
@@ -29,58 +29,32 @@ class NodeFacts:
     sb: int  #: left shift aligning operand b
     sh: int  #: rounding shift frac_in − frac (negative: exact left shift)
     exact_bits: int  #: signed bits of the widest integer computed for the node
-    can_overflow: bool  #: whether the exact result can leave the node's range
+    lo: int  #: smallest exact result (raw at frac_in) any operand values can give
+    hi: int  #: largest exact result
+    held: tuple[int, ...]  #: extremes of every intermediate (aligned operands, result)
+    rlo: int  #: smallest rounded result (raw at the node's fraction bits)
+    rhi: int  #: largest rounded result
+
+    @property
+    def can_overflow(self) -> bool:
+        """Whether the rounded result can leave the node's range (else no check is needed)."""
+        fx = self.t.fx
+        return self.rlo < fx.raw_min or self.rhi > fx.raw_max
 
 
 def node_facts(d: Design) -> list[NodeFacts]:
     out = []
     for j, n in enumerate(d.graph.quantized):
         F = d.exact_frac(n)
-        fr = d.operand_fracs(n)
-        aligned = n.op in (Op.ADD, Op.SUB, Op.CLAMP)
-        sa = F - fr[0] if aligned else 0
-        sb = F - fr[1] if aligned else 0
+        sa, sb = d.alignment(n)
         t = d.type_of(n.name)
-        out.append(NodeFacts(n, j, t, F, sa, sb, F - t.fx.frac, d.exact_bits(n),
-                             _can_overflow(d, n, F)))
+        sh = F - t.fx.frac
+        lo, hi, held = d.exact_extremes(n)
+        # rounding is monotone: the extremes of the result are the rounded extremes
+        rlo = lo >> sh if sh > 0 else lo << -sh
+        rhi = -((-hi) >> sh) if sh > 0 else hi << -sh
+        out.append(NodeFacts(n, j, t, F, sa, sb, sh, d.exact_bits(n), lo, hi, held, rlo, rhi))
     return out
-
-
-def _can_overflow(d: Design, n: Node, F: int) -> bool:
-    """Whether any operand values of their types can give a result outside the node type."""
-    def bounds(name: str) -> tuple[int, int]:
-        m = d.graph[name]
-        if m.op is Op.CONST:
-            v = d.const_raw[name]
-            return v, v
-        t = d.fx(name)
-        return t.raw_min, t.raw_max
-
-    a = bounds(n.args[0])
-    if n.op is Op.NEG:
-        lo, hi = -a[1], -a[0]
-    else:
-        b = bounds(n.args[1])
-        if n.op is Op.MUL:
-            prods = [x * y for x in a for y in b]
-            lo, hi = min(prods), max(prods)
-        else:
-            fa, fb = d.operand_fracs(n)
-            A = (a[0] << (F - fa), a[1] << (F - fa))
-            B = (b[0] << (F - fb), b[1] << (F - fb))
-            if n.op is Op.ADD:
-                lo, hi = A[0] + B[0], A[1] + B[1]
-            elif n.op is Op.SUB:
-                lo, hi = A[0] - B[1], A[1] - B[0]
-            else:  # CLAMP: limited to ±lim (lim ≥ 0 constant)
-                L = max(abs(B[0]), abs(B[1]))
-                lo, hi = max(A[0], -L), min(A[1], L)
-    t = d.type_of(n.name).fx
-    sh = F - t.frac
-    # rounding is monotone: the extremes of the result are the rounded extremes
-    rlo = lo >> sh if sh > 0 else lo << -sh
-    rhi = -((-hi) >> sh) if sh > 0 else hi << -sh
-    return rlo < t.raw_min or rhi > t.raw_max
 
 
 def header_lines(d: Design, config_hash: str, what: str) -> list[str]:

@@ -90,50 +90,16 @@ class Widths:
     rd_i: int
 
 
-def node_widths(d: Design, f: NodeFacts) -> Widths:
+def node_widths(f: NodeFacts) -> Widths:
     """Words that hold the aligned operands, the exact result and the rounded result."""
-    n = f.node
-
-    def bounds(name: str) -> tuple[int, int]:
-        if d.graph[name].op is Op.CONST:
-            v = d.const_raw[name]
-            return v, v
-        t = d.fx(name)
-        return t.raw_min, t.raw_max
-
-    a = bounds(n.args[0])
-    if n.op is Op.NEG:
-        lo, hi = -a[1], -a[0]
-        held = [lo, hi]
-    elif n.op is Op.MUL:
-        b = bounds(n.args[1])
-        prods = [x * y for x in a for y in b]
-        lo, hi = min(prods), max(prods)
-        held = [lo, hi]
-    else:
-        b = bounds(n.args[1])
-        A = (a[0] << f.sa, a[1] << f.sa)
-        B = (b[0] << f.sb, b[1] << f.sb)
-        if n.op is Op.ADD:
-            lo, hi = A[0] + B[0], A[1] + B[1]
-            held = [*A, *B, lo, hi]
-        elif n.op is Op.SUB:
-            lo, hi = A[0] - B[1], A[1] - B[0]
-            held = [*A, *B, lo, hi]
-        else:  # CLAMP: min(max(a, −lim), lim) is one of a, −lim, lim
-            held = [*A, *B, -B[0], -B[1]]
-            lo, hi = min(held), max(held)
-    sh = f.sh
     # the rounding shift stays inside the exact word: the Xilinx conversion reads the bit
     # below the new LSB even when it lies beyond the source's MSB (an assertion in C sim)
-    ex_w = max(signed_bits(*held), sh + 1)
-    rlo = lo >> sh if sh > 0 else lo << -sh  # rounding is monotone: round the extremes
-    rhi = -((-hi) >> sh) if sh > 0 else hi << -sh
+    ex_w = max(signed_bits(*f.held), f.sh + 1)
     # the rounded word also holds every value of the node type, so that the flag compares
     # two values of one signed type (ap_fixed's mixed-signedness comparisons are unreliable)
     t = f.t.fx
-    rd_w = signed_bits(rlo, rhi, t.raw_min, t.raw_max)
-    return Widths(ex_w, ex_w - f.frac_in, rd_w, rd_w - f.t.fx.frac)
+    rd_w = signed_bits(f.rlo, f.rhi, t.raw_min, t.raw_max)
+    return Widths(ex_w, ex_w - f.frac_in, rd_w, rd_w - t.frac)
 
 
 def period_cycles(d: Design) -> int | None:
@@ -162,7 +128,7 @@ class HlsEmitter:
     def __init__(self, d: Design) -> None:
         self.d = d
         self.facts = node_facts(d)
-        self.widths = {f.node.name: node_widths(d, f) for f in self.facts}
+        self.widths = {f.node.name: node_widths(f) for f in self.facts}
         self._check_names()
 
     # --- names ------------------------------------------------------------------------------
