@@ -313,6 +313,12 @@ def _period(SEG, NSEG, NOISE, P, W, S, b, k, nsub, dm, ds, sat, f_h, f_e, rec,
     _plant_period(SEG, b, NSEG[b], k * P[b, 14], P[b, 14], nsub, W, P)
 
 
+# The loops below come in twins, fixed and float, that differ only in the step they call:
+# numba cannot cache a loop that takes the step as a function argument (measured: no cache
+# hits with dispatcher arguments), and a compile on every start costs seconds. Everything
+# they share lives in _sense, _period and _registers.
+
+
 @_jit
 def closed_loop_fixed(PROG, UPD, IO, V0, T, P, SEG, NSEG, NOISE, NSTEPS, nsub, rec, track,
                       b0, b1, OUT_CODE, OUT_DAC, OUT_PHYS, S, OC, OF, R):
