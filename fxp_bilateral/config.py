@@ -162,6 +162,11 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>") -> Config:
     if not isinstance(types, dict):
         raise UserError(f"{src}: [types] must be a table")
     params = Params(plant=plant, controller=ctrl, sensors=sens, scenarios=tuple(scen.values()))
+    if types:  # keys, names, type strings and modes: checked before any work starts
+        from .controller import build_graph
+        from .design import parse_types_table
+
+        parse_types_table(types, build_graph(params), src)
     return Config(params=params, types=types, source=src)
 
 

@@ -69,6 +69,8 @@ def test_merge_key_by_key_and_scenarios_added_or_replaced() -> None:
     ({"scenarios": {"all": {"trajectory": [[0.1, 0.0]]}}}, "reserved"),
     ({"scenarios": {"x": {"trajectory": [[1e-7, 0.0]]}}}, "shorter than one period"),
     ({"scenarios": {"x": {"trajectory": [[0.1, 0.0]], "wall": 1}}}, "unknown key 'wall'"),
+    ({"types": {"nodes": {"v_q": "<±8,2>"}}}, "unknown node 'v_q'"),
+    ({"types": {"default": {"round": "up"}}}, "round"),
 ])
 def test_invalid_configs_are_rejected_with_one_line(data: dict, msg: str) -> None:
     with pytest.raises(UserError, match=msg) as e:

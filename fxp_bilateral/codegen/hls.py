@@ -277,19 +277,10 @@ class HlsEmitter:
                 out.append(self.node(facts[n.name]))
         return out
 
-    def updates(self) -> tuple[list[str], list[str]]:
-        """Register updates at the end of a period; a register fed by a register reads a
-        snapshot taken before any update (so the update order does not matter)."""
-        g = self.d.graph
-        snaps, ups = [], []
-        for r in g.delays:
-            src = g[r.args[0]]
-            if src.op is Op.DELAY:
-                snaps.append(f"const {self.tname(src.name)} d_{src.name} = reg_{src.name};")
-                ups.append(f"reg_{r.name} = d_{src.name};")
-            else:
-                ups.append(f"reg_{r.name} = {self.ref(src.name)};")
-        return list(dict.fromkeys(snaps)), ups
+    def updates(self) -> list[str]:
+        """Register updates at the end of a period (sources are computed nodes: the graph
+        has no register chains, so the update order does not matter)."""
+        return [f"reg_{r.name} = {self.ref(r.args[0])};" for r in self.d.graph.delays]
 
 
 def _io_bits(nodes: list[Node] | tuple[Node, ...], d: Design, what: str) -> int:
@@ -314,7 +305,6 @@ class HlsGenerator(Generator):
         nq = len(g.quantized)
         if nq == 0 or len(g.inputs) != 2 or len(g.outputs) != 2:
             raise ValueError("HLS target: needs two inputs, two outputs and a quantized node")
-        snaps, ups = e.updates()
         ii = period_cycles(d)
         what = "Vitis HLS top function of the bit-accurate fixed-point controller, robust "
         ctx = {
@@ -336,8 +326,7 @@ class HlsGenerator(Generator):
                           for r in g.delays],
             "inputs": [(e.tname(n.name), f"n_{n.name}", n.name) for n in g.inputs],
             "body": e.body(),
-            "snapshots": snaps,
-            "updates": ups,
+            "updates": e.updates(),
             "ii": ii,
             "f_clk_mhz": F_CLK_HZ // 1_000_000,
         }
