@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -53,12 +53,17 @@ def run_float(cfg: Config, scenarios: Sequence[Scenario], record: bool = True,
                     track_ranges=track_ranges)
 
 
-def simulate_report(cfg: Config, scenario: str = "all", engine: str = "float") -> SimulationReport:
+def simulate_report(cfg: Config, scenario: str = "all", engine: str = "float",
+                    log: Callable[[str], None] = lambda s: None) -> SimulationReport:
     scs = select_scenarios(cfg, scenario)
     if engine == "float":
         return SimulationReport("float", run_float(cfg, scs))
     if engine == "fixed":
-        from .fixed_run import fixed_report
+        from .fixed_run import design_for, fixed_report
 
-        return fixed_report(cfg, scs)
+        d = design_for(cfg)
+        if not d.exact_int64:
+            log(f"note: design {d.hash} needs {d.max_exact_bits}-bit intermediates (> 62); "
+                "running the exact Python-integer engine (about 14 k steps/s)")
+        return fixed_report(cfg, scs, d)
     raise UserError(f"unknown engine '{engine}'; choose float or fixed")

@@ -62,7 +62,7 @@ def simulate(scenario: str, config_path: Path | None, engine: str, as_json: bool
         if plot_path.suffix.lower() != ".png":
             raise click.UsageError(f"{plot_path}: the plot is a PNG; give a .png file name")
         check_writable(plot_path, force)
-    report = simulate_report(cfg, scenario, engine)
+    report = simulate_report(cfg, scenario, engine, log=lambda m: click.echo(m, err=True))
     data = report.to_json()
     if plot_path is not None:
         fig7(report.results, plot_path, overlay=report.reference,
