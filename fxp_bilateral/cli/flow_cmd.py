@@ -20,7 +20,7 @@ from .options import config_option, get_config
 @click.option("--verify", "do_verify", is_flag=True,
               help="Also build the generated code with gcc/g++ and run it on the vectors.")
 def flow(config_path: Path | None, out: Path, force: bool, do_verify: bool) -> None:
-    """Run the whole flow: float reference, Fig. 7, fixed point, design, vectors, code."""
+    """Run the main job: float reference and Fig. 7, fixed point, design, vectors, code."""
     cfg = get_config(config_path)
     ok = run_flow(cfg, out, force=force, log=lambda s: click.echo(s, err=True),
                   verify=do_verify)

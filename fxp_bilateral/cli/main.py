@@ -51,8 +51,9 @@ def cli() -> None:
     """Bit-exact fixed-point FPGA flow for the robust bilateral controller.
 
     Simulates the paper's teleoperator in float (the reference), models the controller
-    bit-accurately in fixed point (LabVIEW FPGA semantics), generates verified C, HLS C++,
-    VHDL and Verilog, and explores the design space.
+    bit-accurately in fixed point (LabVIEW FPGA semantics), generates C and HLS C++ with
+    golden vectors, proves them bit-exact with gcc/g++, and explores the design (ranges,
+    types, DSP48E use).
     """
 
 
