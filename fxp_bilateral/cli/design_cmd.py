@@ -11,7 +11,7 @@ from ..design_report import design_report, format_design
 from .options import config_option, get_config
 
 
-@click.command()
+@click.command(short_help="Types, modes, ranges, margins, constants and DSP48E use.")
 @config_option
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object.")
 def design(config_path: Path | None, as_json: bool) -> None:

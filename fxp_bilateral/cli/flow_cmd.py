@@ -10,7 +10,7 @@ from ..flow import run_flow
 from .options import config_option, get_config
 
 
-@click.command()
+@click.command(short_help="The main job: float reference, fixed point, design, vectors, code.")
 @config_option
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
               default=Path("build"), show_default=True,
