@@ -119,9 +119,14 @@ def test_flow_builds_its_folder_and_replaces_it_as_a_whole(tmp_path: Path) -> No
     assert code == 0
     names = {p.name for p in out.iterdir()}
     assert {"fig7.png", "metrics_float.json", "config.toml"} <= names
+    assert {"vectors", "generated", "fig7_fixed.png", "metrics_fixed.json", "design.json"} <= names
+    first = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     (out / "stale.txt").write_text("old")
     assert run("flow", "--out", str(out))[0] == 0
     assert not (out / "stale.txt").exists()
+    again = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    assert again == first  # same config, same bytes: no timestamps, no absolute paths
+    assert not any(str(tmp_path).encode() in data for data in again.values())
     foreign = tmp_path / "mine"
     foreign.mkdir()
     (foreign / "keep.txt").write_text("x")
