@@ -190,9 +190,11 @@ def load_config(path: str | Path | None) -> Config:
         raise UserError(f"{src}: invalid TOML ({e}); fix the syntax") from None
     cfg = config_from_dict(data, src)
     if "types" not in data:
-        from .design import default_types_table
+        # the default design rules, IWLs from this config's own ranges: the committed explicit
+        # types were derived for the default parameters and need not fit others
+        from .design import default_rules_table
 
-        cfg = dataclasses.replace(cfg, types=default_types_table())
+        cfg = dataclasses.replace(cfg, types=default_rules_table())
     return cfg
 
 

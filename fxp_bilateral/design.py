@@ -41,20 +41,25 @@ MAX_INTERMEDIATE_BITS = 128
 INT64_BITS = 62
 
 DEFAULT_TYPES_FILE = Path(__file__).resolve().parent / "data" / "default_design.toml"
+DEFAULT_SEED_FILE = Path(__file__).resolve().parent / "data" / "default_design_seed.toml"
 
 _ROUND_CODE = {Round.TRUNCATE: 0, Round.HALF_UP: 1, Round.HALF_EVEN: 2}
 _OVF_CODE = {Overflow.SATURATE: 0, Overflow.WRAP: 1}
 
 
 @cache
-def _default_types_cached() -> str:
-    return DEFAULT_TYPES_FILE.read_text(encoding="utf-8")
+def _read_cached(path: Path) -> str:
+    return path.read_text(encoding="utf-8")
 
 
 def default_types_table() -> dict[str, Any]:
     """The [types] table of the committed default design (derived by range analysis)."""
-    data = tomllib.loads(_default_types_cached())
-    return dict(data.get("types", {}))
+    return dict(tomllib.loads(_read_cached(DEFAULT_TYPES_FILE)).get("types", {}))
+
+
+def default_rules_table() -> dict[str, Any]:
+    """The default design rules (word lengths and modes; IWLs derived from the ranges)."""
+    return dict(tomllib.loads(_read_cached(DEFAULT_SEED_FILE)).get("types", {}))
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from fxp_bilateral.config import Config, config_from_dict, load_config
 from fxp_bilateral.controller import build_graph
 from fxp_bilateral.design import (
     DEFAULT_TYPES_FILE,
+    default_rules_table,
     dsp48e_count,
     iwl_for,
     resolve_design,
@@ -115,15 +116,31 @@ def test_default_design_meets_its_criteria() -> None:
 
 
 def test_default_design_file_is_what_ranges_derives_from_its_seed() -> None:
-    """Drift check: the committed default equals `ranges` run on configs/default_design_seed."""
-    seed = load_config(ROOT / "configs" / "default_design_seed.toml")
+    """Drift check: the committed default equals `ranges` run on the default design rules,
+    and a config without [types] (the rules, IWLs from its ranges) gives the same design."""
+    seed = Config(types=default_rules_table())
     p = propose(seed, 1)
-    assert p.overflows == 0
+    assert p.overflows == 0 and p.widened == {}
     derived = p.types_table(dict(seed.types))
     committed = tomllib.loads(DEFAULT_TYPES_FILE.read_text())["types"]
     assert derived == committed, (
         "default design is stale: run fxp-bilateral ranges --config "
-        "configs/default_design_seed.toml --out fxp_bilateral/data/default_design.toml --force")
+        "fxp_bilateral/data/default_design_seed.toml --out fxp_bilateral/data/"
+        "default_design.toml --force")
+    assert design_for(seed).hash == design_for(load_config(None)).hash
+
+
+def test_config_without_types_derives_its_design_from_its_own_ranges(tmp_path: Path) -> None:
+    """Other sensors: the committed constant types (made for a 16-bit ADC) would not hold the
+    new LSB_x; the rules give a design that fits and runs without overflow."""
+    f = tmp_path / "c.toml"
+    f.write_text("[sensors]\nadc_bits = 14\ndac_bits = 12\n")
+    cfg = load_config(f)
+    d = design_for(cfg)
+    assert d.fx("code_m") == FxType(True, 14, 14) and d.fx("dac_m") == FxType(True, 12, 12)
+    assert d.const_raw["LSB_x"] > 0
+    rep = fixed_report(cfg, select_scenarios(cfg), d).to_json()["scenarios"]
+    assert all(m["overflow_count"] == 0 and m["pos_diff_max_lsb"] <= 2 for m in rep.values())
 
 
 def test_too_narrow_design_reports_overflows() -> None:

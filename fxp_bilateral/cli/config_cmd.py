@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import click
 
 from ..config import config_to_toml, load_config
+from ..design import default_rules_table
 from ..fileio import write_atomic
 from .options import force_option
 
@@ -21,9 +23,13 @@ def config() -> None:
 @force_option
 def init(file: Path, force: bool) -> None:
     """Write the full default configuration (the paper's parameters) to FILE."""
-    text = config_to_toml(load_config(None), header=(
+    cfg = dataclasses.replace(load_config(None), types=default_rules_table())
+    text = config_to_toml(cfg, header=(
         "fxp-bilateral configuration: the built-in default (paper Tables 1-2, SPEC 3-4).\n"
-        "Every key may be changed; delete the keys you keep at their defaults."))
+        "Every key may be changed; delete the keys you keep at their defaults.\n"
+        "[types] holds the default design rules: IWLs are derived from the float ranges of\n"
+        "the scenarios (for these parameters: the built-in default design). Explicit\n"
+        "per-node types go to [types.nodes]; 'fxp-bilateral ranges --out F' writes them all."))
     write_atomic(file, text, force=force)
     click.echo(f"wrote {file}")
 
