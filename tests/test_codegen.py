@@ -221,3 +221,26 @@ def test_vector_flags_follow_the_model() -> None:
             assert not any(bits)
         else:
             assert bits.index(1) == k0 and all(bits[k0:])
+
+
+WIDE = {"default": {"wl": 40, "const_wl": 40}, "nodes": {"u_c": {"wl": 16, "overflow": "wrap"}}}
+
+
+def test_wide_design_uses_int128_only_where_needed_and_stays_exact(tmp_path: Path) -> None:
+    """Products beyond 64 bits: __int128 in C (sanitizer-clean), Python ints in the model."""
+    need_tool("gcc")
+    from fxp_bilateral.codegen.writer import render_target
+
+    base = load_config(None)
+    default_c = render_target(design_for(base), config_hash(base), "c")
+    assert b"__int128" not in default_c["fxpb_controller.c"] + default_c["fxpb_controller.h"]
+    cfg = dataclasses.replace(base, types=WIDE, source="wide")
+    d = design_for(cfg)
+    assert not d.exact_int64 and d.max_exact_bits > 64
+    wide_c = render_target(d, config_hash(cfg), "c")
+    assert b"__extension__ typedef __int128 fxpb_i128;" in wide_c["fxpb_controller.h"]
+    vec = tmp_path / "v"
+    write_vectors(vec, render(cfg, d, record_sets(cfg, d, [], stress=True)))
+    res = verify(cfg, ["c"], vec, sanitize=True)
+    assert [(r.target, r.passed, r.steps) for r in res] == [("c", True, 20000),
+                                                           ("c-sanitize", True, 20000)]
