@@ -376,8 +376,9 @@ def test_rk4_step_halving(defaults: dict[str, RunResult]) -> None:
         assert dx[:first].max() < 0.1, name
         # A position within ~1e-11 m of a code boundary flips one code; from there the loops
         # differ by a one-step force spike per flip and the positions by a small, chaotic
-        # amount that the loop keeps bounded (measured ≤ 0.08 LSB_x, codes ≤ 1 LSB).
-        assert dx.max() < 0.25, name
+        # amount that the loop keeps bounded (measured ≤ 0.079 LSB_x, codes ≤ 1 LSB): the
+        # whole run also meets SPEC's bound.
+        assert dx.max() < 0.1, name
         assert np.abs(codes2.astype(int) - codes4).max() <= 1, name
 
 
