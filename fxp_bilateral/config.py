@@ -35,10 +35,6 @@ class Config:
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
 
 
-def _where(src: str, key: str) -> str:
-    return f"{src}: [{key}]" if "." not in key else f"{src}: {key}"
-
-
 def _number(src: str, key: str, v: Any, *, positive: bool = True, allow_zero: bool = False
             ) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
