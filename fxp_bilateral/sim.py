@@ -183,9 +183,9 @@ def simulate(runs: Sequence[Run], record: bool = True, nsub: int = 2,
              track_ranges: bool = False) -> list[RunResult]:
     """Run every closed loop; runs of one graph structure and engine share one kernel call."""
     results: list[RunResult | None] = [None] * len(runs)
-    groups: dict[tuple[int, str, bool], list[int]] = {}
+    groups: dict[tuple[Any, ...], list[int]] = {}
     for i, r in enumerate(runs):
-        key = (hash(_signature(r.model.graph)), r.model.dialect, r.model.exact_int64)
+        key = (_signature(r.model.graph), r.model.dialect, r.model.exact_int64)
         groups.setdefault(key, []).append(i)
     for idx in groups.values():
         part = _simulate_group([runs[i] for i in idx], record, nsub, track_ranges)
