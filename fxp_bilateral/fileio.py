@@ -92,3 +92,12 @@ def replace_dir(out: Path, builder: Callable[[Path], None], force: bool = False)
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def write_folder(out: Path, files: dict[str, bytes], force: bool = False) -> None:
+    """Write ``files`` (name → bytes) as the folder ``out``, replaced as a whole."""
+    def build(tmp: Path) -> None:
+        for name, data in files.items():
+            (tmp / name).write_bytes(data)
+
+    replace_dir(out, build, force=force)

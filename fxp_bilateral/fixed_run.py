@@ -96,11 +96,13 @@ def overflow_by_node(r: RunResult) -> dict[str, int]:
     return {n.name: int(c) for n, c in zip(g.quantized, r.overflow_counts, strict=True) if c}
 
 
-def fixed_report(cfg: Config, scenarios: Sequence[Scenario], design: Design | None = None
-                 ) -> SimulationReport:
+def fixed_report(cfg: Config, scenarios: Sequence[Scenario], design: Design | None = None,
+                 reference: Sequence[RunResult] | None = None) -> SimulationReport:
+    """Fixed closed loops compared with float ones (``reference``: float runs of the same
+    scenarios, recorded, if the caller has them already)."""
     d = design or design_for(cfg)
     fixed = run_fixed(cfg, d, scenarios)
-    ref = run_float(cfg, scenarios)
+    ref = list(reference) if reference is not None else run_float(cfg, scenarios)
     return SimulationReport("fixed", fixed, reference=ref,
                             extra=compare_with_float(cfg, fixed, ref))
 

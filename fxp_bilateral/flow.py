@@ -1,9 +1,8 @@
 """The main job: ``fxp-bilateral flow`` builds its output folder as a whole (SPEC §7).
 
 Contents (``build/`` by default, replaced as a whole on each run, never generated/ or
-vectors/): the float reference metrics of all scenarios, the Fig. 7 figure, and — when the
-fixed-point design and the generators are available — the fixed-point report, golden vectors
-and generated code of the configured design.
+vectors/): the float reference metrics of all scenarios, the Fig. 7 figure, the fixed-point
+report, the design report, golden vectors and generated code of the configured design.
 """
 
 from __future__ import annotations
@@ -15,22 +14,9 @@ from pathlib import Path
 from .api import SimulationReport, run_float, select_scenarios
 from .config import Config, config_to_toml
 from .fileio import replace_dir
+from .fixed_run import design_for
+from .flow_fixed import STAGES, FlowState
 from .plot import fig7
-
-#: extra flow stages registered by later modules: (name, function(cfg, out_dir, log))
-Stage = Callable[[Config, Path, Callable[[str], None]], None]
-
-
-def _stages() -> list[tuple[str, Stage]]:
-    stages: list[tuple[str, Stage]] = []
-    try:
-        from .flow_fixed import STAGES
-    except ModuleNotFoundError as e:
-        if e.name != "fxp_bilateral.flow_fixed":
-            raise
-        return stages
-    stages.extend(STAGES)
-    return stages
 
 
 def run_flow(cfg: Config, out: Path, force: bool = False,
@@ -49,9 +35,10 @@ def run_flow(cfg: Config, out: Path, force: bool = False,
             json.dumps(rep.to_json(), indent=2) + "\n")
         fig7(res, tmp / "fig7.png", title="float reference (master solid, slave dashed)")
         log("wrote metrics_float.json, fig7.png")
-        for name, stage in _stages():
+        state = FlowState(cfg, design_for(cfg), res)
+        for name, stage in STAGES:
             log(f"{name} ...")
-            stage(cfg, tmp, log)
+            stage(state, tmp, log)
         if verify:
             from .codegen.writer import TARGETS_AVAILABLE
             from .verify import verify as run_verify

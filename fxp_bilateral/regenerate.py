@@ -9,11 +9,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .codegen.writer import TARGETS_AVAILABLE, render_target, write_targets
+from .codegen.writer import TARGETS_AVAILABLE, render_target
 from .config import Config, load_config
-from .fileio import MARKER
+from .fileio import MARKER, write_folder
 from .fixed_run import design_for
-from .vectors import META, config_hash, record_sets, render, write_vectors
+from .vectors import META, config_hash, record_sets, render
 
 
 def expected_outputs(cfg: Config | None = None) -> dict[str, bytes]:
@@ -60,8 +60,11 @@ def stale_files(root: Path, expected: dict[str, bytes] | None = None) -> list[st
 
 
 def regenerate(root: Path) -> None:
-    cfg = load_config(None)
-    d = design_for(cfg)
-    write_targets(d, config_hash(cfg), list(TARGETS_AVAILABLE), root / "generated", force=True)
-    files = render(cfg, d, record_sets(cfg, d, list(cfg.params.scenarios)))
-    write_vectors(root / "vectors", files, force=True)
+    """Write the committed outputs; each folder (generated/<target>, vectors) as a whole."""
+    folders: dict[str, dict[str, bytes]] = {}
+    for rel, data in expected_outputs().items():
+        folder, name = rel.rsplit("/", 1)
+        folders.setdefault(folder, {})[name] = data
+    (root / "generated").mkdir(exist_ok=True)
+    for folder, files in folders.items():
+        write_folder(root / folder, files, force=True)

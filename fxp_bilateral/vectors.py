@@ -33,11 +33,11 @@ from . import __version__
 from .config import Config, config_to_toml
 from .design import Design
 from .errors import UserError
-from .fileio import replace_dir
+from .fileio import write_folder
 from .fixed_run import run_fixed
 from .metrics import code_diff_max, code_diff_rms
 from .params import Scenario
-from .sim import FloatController, open_loop
+from .sim import FloatController, RunResult, open_loop
 
 META = "meta.json"
 STRESS = "stress"
@@ -106,12 +106,18 @@ def stress_codes(n: int = STRESS_STEPS, seed: int = 20240611, bits: int = 16) ->
 
 def record_sets(cfg: Config, design: Design, scenarios: Sequence[Scenario],
                 stress: bool = True) -> list[VectorSet]:
+    runs = run_fixed(cfg, design, scenarios, record=True) if scenarios else []
+    return sets_from_runs(cfg, design, runs, stress)
+
+
+def sets_from_runs(cfg: Config, design: Design, runs: Sequence[RunResult],
+                   stress: bool = True) -> list[VectorSet]:
+    """Vector sets from recorded fixed closed-loop runs, plus the stress set."""
     sets: list[VectorSet] = []
-    if scenarios:
-        for r in run_fixed(cfg, design, scenarios, record=True):
-            assert r.codes is not None and r.dac is not None
-            sets.append(VectorSet(r.name, "closed-loop", r.codes, r.dac,
-                                  r.overflow_first.copy(), r.overflow_counts.copy()))
+    for r in runs:
+        assert r.codes is not None and r.dac is not None
+        sets.append(VectorSet(r.name, "closed-loop", r.codes, r.dac,
+                              r.overflow_first.copy(), r.overflow_counts.copy()))
     if stress:
         codes = stress_codes(bits=cfg.params.sensors.adc_bits)
         out, OC, OF, _ = open_loop(design, [codes])
@@ -178,11 +184,7 @@ def render(cfg: Config, design: Design, sets: Sequence[VectorSet]) -> dict[str, 
 
 
 def write_vectors(out: Path, files: dict[str, bytes], force: bool = False) -> None:
-    def build(tmp: Path) -> None:
-        for name, data in files.items():
-            (tmp / name).write_bytes(data)
-
-    replace_dir(out, build, force=force)
+    write_folder(out, files, force=force)
 
 
 # --------------------------------------------------------------------------------------

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..design import Design
 from ..errors import UserError
-from ..fileio import check_out_dir, replace_dir
+from ..fileio import check_out_dir, write_folder
 from .base import generator_for
 
 #: targets available from the command line ("all" expands to every one of them)
@@ -39,8 +39,4 @@ def write_targets(d: Design, cfg_hash: str, targets: Sequence[str], out: Path,
             check_out_dir(out / t, force)
     out.mkdir(parents=True, exist_ok=True)
     for t, files in rendered.items():
-        def build(tmp: Path, files: dict[str, bytes] = files) -> None:
-            for name, data in files.items():
-                (tmp / name).write_bytes(data)
-
-        replace_dir(out / t, build, force=force)
+        write_folder(out / t, files, force=force)
