@@ -35,16 +35,15 @@ from typing import Any, TypeVar
 import numpy as np
 from fxpmath import Fxp
 
-from fxp_bilateral import reference, vm
-from fxp_bilateral.api import run_float
 from fxp_bilateral.config import Config, load_config
-from fxp_bilateral.controller import build_graph
-from fxp_bilateral.design import Design, resolve_design
-from fxp_bilateral.fixed_run import design_for, float_ranges, run_fixed
-from fxp_bilateral.fxtype import Overflow, Round
-from fxp_bilateral.graph import Graph, Op
+from fxp_bilateral.engines import reference, vm
+from fxp_bilateral.engines.sim import FloatController, Run, open_loop, open_loop_batch, simulate
+from fxp_bilateral.fixedpoint.design import Design, resolve_design
+from fxp_bilateral.fixedpoint.fxtype import Overflow, Round
+from fxp_bilateral.model.controller import build_graph
+from fxp_bilateral.model.graph import Graph, Op
 from fxp_bilateral.params import Params, Scenario
-from fxp_bilateral.sim import FloatController, Run, open_loop, open_loop_batch, simulate
+from fxp_bilateral.pipeline import Pipeline
 
 R = TypeVar("R")
 
@@ -253,7 +252,7 @@ def float_variants(p: Params, n: int) -> list[Run]:
         f = 1.0 + 0.2 * (g / max(groups - 1, 1) - 0.5)
         pc = dataclasses.replace(p, controller=dataclasses.replace(
             p.controller, k_p=p.controller.k_p * f))
-        runs.append(Run(pc, scs[i % len(scs)], FloatController.from_params(pc)))
+        runs.append(Run(pc, scs[i % len(scs)], FloatController(build_graph(pc))))
     return runs
 
 
@@ -261,8 +260,9 @@ def bench_closed_loop(cfg: Config, design: Design, n_batch: int, repeat: int
                       ) -> dict[str, Any]:
     sc = cfg.params.scenario("soft")
     steps = sc.steps(cfg.params.controller.Ts)
-    t_float, rf = best_of(lambda: run_float(cfg, [sc]), repeat)
-    t_fixed, rx = best_of(lambda: run_fixed(cfg, design, [sc]), repeat)
+    fmodel = FloatController(build_graph(cfg.params))
+    t_float, rf = best_of(lambda: simulate([Run(cfg.params, sc, fmodel)]), repeat)
+    t_fixed, rx = best_of(lambda: simulate([Run(cfg.params, sc, design)]), repeat)
     out: dict[str, Any] = {
         "closed_loop_steps": steps, "closed_loop_float_s": t_float,
         "closed_loop_fixed_s": t_fixed, "closed_loop_fixed_over_float": t_fixed / t_float,
@@ -273,7 +273,7 @@ def bench_closed_loop(cfg: Config, design: Design, n_batch: int, repeat: int
     runs = float_variants(cfg.params, n_batch)
     single: dict[str, float] = {}
     for s in cfg.params.scenarios:
-        m = FloatController.from_params(cfg.params)
+        m = fmodel
         single[s.name], _ = best_of(
             lambda s=s, m=m: simulate([Run(cfg.params, s, m)], record=False), repeat)
     seq = sum(single[r.scenario.name] for r in runs)
@@ -341,11 +341,13 @@ def run(quick: bool) -> dict[str, Any]:
 
     log("warm-up (numba compile or disk-cache load of every kernel used) ...")
     t0 = time.perf_counter()
-    design = design_for(cfg)
-    run_float(cfg, [tiny(soft)])
-    run_fixed(cfg, design, [tiny(soft)])
-    ranges = float_ranges(cfg)  # float closed loop, all scenarios, ranges tracked
-    codes = run_float(cfg, [soft])[0].codes
+    pipe = Pipeline(cfg)
+    design = pipe.design
+    fmodel = pipe.float_model
+    simulate([Run(cfg.params, tiny(soft), fmodel)])
+    simulate([Run(cfg.params, tiny(soft), design)])
+    ranges = pipe.float_ranges  # float closed loop, all scenarios, ranges tracked
+    codes = pipe.float_runs([soft])[0].codes
     assert codes is not None
     open_loop(design, [codes[:100]])
     vm.pure()

@@ -1,29 +1,16 @@
-"""The typed public API behind the CLI: select scenarios, run the engines, collect metrics."""
+"""The typed public API behind ``simulate``: run the engines on a pipeline, collect metrics."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from .config import Config
+from .engines.compare import compare_with_float
+from .engines.sim import RunResult
 from .errors import UserError
 from .metrics import scenario_metrics
-from .params import Scenario
-from .sim import FloatController, Run, RunResult, simulate
-
-
-def select_scenarios(cfg: Config, name: str = "all") -> list[Scenario]:
-    """``all`` or one scenario by name (UserError naming the valid ones)."""
-    p = cfg.params
-    if name == "all":
-        return list(p.scenarios)
-    try:
-        return [p.scenario(name)]
-    except KeyError:
-        raise UserError(
-            f"unknown scenario '{name}'; choose one of: {', '.join(p.scenario_names)}, all"
-        ) from None
+from .pipeline import Pipeline
 
 
 @dataclass(frozen=True)
@@ -45,25 +32,24 @@ class SimulationReport:
         return {"engine": self.engine, "scenarios": out}
 
 
-def run_float(cfg: Config, scenarios: Sequence[Scenario], record: bool = True,
-              nsub: int = 2, track_ranges: bool = False) -> list[RunResult]:
-    """The float reference in closed loop for each scenario (one batched kernel call)."""
-    model = FloatController.from_params(cfg.params)
-    return simulate([Run(cfg.params, s, model) for s in scenarios], record=record, nsub=nsub,
-                    track_ranges=track_ranges)
+def fixed_report(pipe: Pipeline, scenario: str = "all") -> SimulationReport:
+    """The fixed-point closed loops of the scenarios against their float twins."""
+    scs = pipe.select(scenario)
+    fixed = pipe.fixed_runs(scs)
+    ref = pipe.float_runs(scs)
+    return SimulationReport("fixed", fixed, reference=ref,
+                            extra=compare_with_float(pipe.float_model, fixed, ref))
 
 
-def simulate_report(cfg: Config, scenario: str = "all", engine: str = "float",
+def simulate_report(pipe: Pipeline, scenario: str = "all", engine: str = "float",
                     log: Callable[[str], None] = lambda s: None) -> SimulationReport:
-    scs = select_scenarios(cfg, scenario)
     if engine == "float":
-        return SimulationReport("float", run_float(cfg, scs))
+        return SimulationReport("float", pipe.float_runs(pipe.select(scenario)))
     if engine == "fixed":
-        from .fixed_run import design_for, fixed_report
-
-        d = design_for(cfg)
+        pipe.select(scenario)  # a bad name fails before any work
+        d = pipe.design
         if not d.exact_int64:
             log(f"note: design {d.hash} needs {d.max_exact_bits}-bit intermediates (> 62); "
                 "running the exact Python-integer engine (about 14 k steps/s)")
-        return fixed_report(cfg, scs, d)
+        return fixed_report(pipe, scenario)
     raise UserError(f"unknown engine '{engine}'; choose float or fixed")

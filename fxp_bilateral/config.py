@@ -9,6 +9,7 @@ file, the key and the fix, before any work starts.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import re
 import tomllib
@@ -19,7 +20,8 @@ from typing import Any
 from .errors import UserError
 from .params import DEFAULT_SCENARIOS, Controller, Params, Plant, Scenario, Sensors, TrajPoint
 
-#: the [types] table, validated here for keys and shapes; interpreted by fxp_bilateral.design
+#: the [types] table, validated here for keys and shapes; interpreted by
+#: fxp_bilateral.fixedpoint.design
 TypesTable = dict[str, Any]
 
 
@@ -159,8 +161,8 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>") -> Config:
         raise UserError(f"{src}: [types] must be a table")
     params = Params(plant=plant, controller=ctrl, sensors=sens, scenarios=tuple(scen.values()))
     if types:  # keys, names, type strings and modes: checked before any work starts
-        from .controller import build_graph
-        from .design import parse_types_table
+        from .fixedpoint.design import parse_types_table
+        from .model.controller import build_graph
 
         parse_types_table(types, build_graph(params), src)
     return Config(params=params, types=types, source=src)
@@ -169,7 +171,7 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>") -> Config:
 def load_config(path: str | Path | None) -> Config:
     """The built-in default, or the default overridden by the TOML file at ``path``."""
     if path is None:
-        from .design import default_types_table  # the committed default design
+        from .fixedpoint.design import default_types_table  # the committed default design
 
         return Config(types=default_types_table())
     p = Path(path)
@@ -188,7 +190,7 @@ def load_config(path: str | Path | None) -> Config:
     if "types" not in data:
         # the default design rules, IWLs from this config's own ranges: the committed explicit
         # types were derived for the default parameters and need not fit others
-        from .design import default_rules_table
+        from .fixedpoint.design import default_rules_table
 
         cfg = dataclasses.replace(cfg, types=default_rules_table())
     return cfg
@@ -276,3 +278,8 @@ def types_to_toml(types: TypesTable) -> list[str]:
             lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
         lines.append("")
     return lines
+
+
+def config_hash(cfg: Config) -> str:
+    """Short SHA-256 of the effective configuration (its TOML), named in generated files."""
+    return hashlib.sha256(config_to_toml(cfg).encode()).hexdigest()[:16]

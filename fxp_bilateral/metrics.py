@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .sim import RunResult
+from .engines.sim import RunResult
 
 
 def scenario_metrics(r: RunResult) -> dict[str, Any]:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .sim import RunResult
+from .engines.sim import RunResult
 
 
 def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] | None = None,

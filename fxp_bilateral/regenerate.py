@@ -9,22 +9,23 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .codegen.writer import TARGETS_AVAILABLE, render_target
-from .config import Config, load_config
+from .config import Config
 from .fileio import MARKER, write_folder
-from .fixed_run import design_for
-from .vectors import META, config_hash, record_sets, render
+from .pipeline import Pipeline
+from .targets.vectors import META, render, sets_from_runs
+from .targets.writer import render_target, target_names
 
 
 def expected_outputs(cfg: Config | None = None) -> dict[str, bytes]:
     """Every committed file, relative path → bytes, as the current code produces it."""
-    cfg = cfg or load_config(None)
-    d = design_for(cfg)
+    pipe = Pipeline(cfg)
+    d = pipe.design
     out: dict[str, bytes] = {}
-    for t in TARGETS_AVAILABLE:
-        for name, data in render_target(d, config_hash(cfg), t).items():
+    for t in target_names():
+        for name, data in render_target(pipe.netlist, pipe.target_options, t).items():
             out[f"generated/{t}/{name}"] = data
-    for name, data in render(cfg, d, record_sets(cfg, d, list(cfg.params.scenarios))).items():
+    sets = sets_from_runs(pipe.cfg, d, pipe.fixed_runs())
+    for name, data in render(pipe.cfg, d, pipe.float_model, sets).items():
         out[f"vectors/{name}"] = data
     return out
 

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .engines.sim import PHYS_FIELDS, RunResult
 from .errors import UserError
 from .fileio import write_with
-from .sim import PHYS_FIELDS, RunResult
 
 TRACE_COLUMNS = ("scenario", "step", "t_s", "code_m", "code_s", "dac_m", "dac_s",
                  "f_m_N", "f_s_N") + PHYS_FIELDS

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fxp_bilateral.fxtype import (
+from fxp_bilateral.fixedpoint.fxtype import (
     FxType,
     Overflow,
     Round,

@@ -21,16 +21,25 @@ from click.testing import CliRunner
 from fxp_bilateral.cli.main import cli
 from fxp_bilateral.config import load_config
 from fxp_bilateral.errors import UserError
-from fxp_bilateral.fixed_run import design_for
+from fxp_bilateral.pipeline import Pipeline, design_for
 from fxp_bilateral.regenerate import expected_outputs, stale_files
-from fxp_bilateral.vectors import config_hash, read_meta, record_sets, render, write_vectors
-from fxp_bilateral.verify import build, run_set, verify, write_target
+from fxp_bilateral.targets.base import target as target_class
+from fxp_bilateral.targets.vectors import read_meta, render, sets_from_runs, write_vectors
+from fxp_bilateral.targets.verify import required_tools, run_set, verify, write_target
+from fxp_bilateral.targets.writer import render_target
 
 from .conftest import need_ap_types, need_tool
 
 ROOT = Path(__file__).resolve().parents[1]
 VECTORS = ROOT / "vectors"
 TARGETS = ["c", "hls"]
+
+
+def write_stress_vectors(pipe: Pipeline, out: Path) -> None:
+    """The stress set alone (open loop) as a vector folder of the pipeline's design."""
+    d = pipe.design
+    write_vectors(out, render(pipe.cfg, d, pipe.float_model,
+                              sets_from_runs(pipe.cfg, d, [], stress=True)))
 
 
 def tools_for(target: str) -> Path | None:
@@ -41,12 +50,13 @@ def tools_for(target: str) -> Path | None:
 @pytest.mark.parametrize("target", TARGETS)
 def test_default_design_passes_every_committed_vector_set(target: str) -> None:
     ap = tools_for(target)
-    res = verify(load_config(None), [target], VECTORS, ap_types=ap, sanitize=(target == "c"))
+    res = verify(Pipeline(), [target], VECTORS, ap_types=ap, sanitize=(target == "c"))
     meta = read_meta(VECTORS)
-    expect = {(target, n, s["steps"]) for n, s in meta["sets"].items()}
+    tool = {"c": "gcc", "hls": "g++"}[target]
+    expect = {(target, tool, n, s["steps"]) for n, s in meta["sets"].items()}
     if target == "c":
-        expect.add(("c-sanitize", "stress", meta["sets"]["stress"]["steps"]))
-    assert {(r.target, r.vector_set, r.steps) for r in res} == expect
+        expect.add(("c", "gcc-sanitize", "stress", meta["sets"]["stress"]["steps"]))
+    assert {(r.target, r.tool, r.vector_set, r.steps) for r in res} == expect
     assert all(r.passed for r in res), [r.message for r in res if not r.passed]
     assert {"free", "soft", "hard", "stress"} <= set(meta["sets"])
 
@@ -75,19 +85,18 @@ def corrupted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 def test_testbench_fails_on_a_corrupted_vector(target: str, corrupted: dict[str, Path],
                                                tmp_path: Path) -> None:
     ap = tools_for(target)
-    cfg = load_config(None)
-    d = design_for(cfg)
-    write_target(d, config_hash(cfg), target, tmp_path / "src")
-    exe = build(target, tmp_path / "src", tmp_path, ap)
-    good = run_set(exe, target, "stress", VECTORS / "stress.txt", 20000)
+    write_target(Pipeline(), target, tmp_path / "src")
+    tb = target_class(target).testbenches()[0]
+    cmd = tb.build(tmp_path / "src", tmp_path, required_tools([target], ap_types=ap))
+    good = run_set(cmd, tb, target, "stress", VECTORS / "stress.txt", 20000, None)
     assert good.passed
     for kind in ("dac", "flag"):
-        r = subprocess.run([str(exe), str(corrupted[kind])], capture_output=True, text=True)
+        r = subprocess.run([*cmd, str(corrupted[kind])], capture_output=True, text=True)
         assert r.returncode == 1, r.stdout
         assert "FAIL" in r.stdout and "step 1234" in r.stdout
-    r = subprocess.run([str(exe), str(corrupted["malformed"])], capture_output=True, text=True)
+    r = subprocess.run([*cmd, str(corrupted["malformed"])], capture_output=True, text=True)
     assert r.returncode == 2 and "malformed" in r.stdout
-    r = subprocess.run([str(exe), str(tmp_path / "missing.txt")], capture_output=True, text=True)
+    r = subprocess.run([*cmd, str(tmp_path / "missing.txt")], capture_output=True, text=True)
     assert r.returncode == 2
 
 
@@ -101,11 +110,10 @@ NARROW = {"default": {"wl": 14, "const_wl": 12, "round": "truncate", "overflow":
 @pytest.fixture(scope="module")
 def narrow_vectors(tmp_path_factory: pytest.TempPathFactory) -> tuple[object, Path]:
     base = load_config(None)
-    cfg = dataclasses.replace(base, types=NARROW, source="narrow")
-    d = design_for(cfg)
+    pipe = Pipeline(dataclasses.replace(base, types=NARROW, source="narrow"))
     out = tmp_path_factory.mktemp("narrow") / "vectors"
-    write_vectors(out, render(cfg, d, record_sets(cfg, d, [], stress=True)))
-    return cfg, out
+    write_stress_vectors(pipe, out)
+    return pipe, out
 
 
 @pytest.mark.parametrize("target", TARGETS)
@@ -124,12 +132,11 @@ def test_another_design_agrees_with_the_model_overflow_flags_included(
 
 
 def test_generated_c_is_deterministic_and_carries_no_paths_or_times() -> None:
-    cfg = load_config(None)
-    d = design_for(cfg)
-    from fxp_bilateral.codegen.writer import render_target
-
-    a = render_target(d, config_hash(cfg), "c")
-    b = render_target(design_for(load_config(None)), config_hash(load_config(None)), "c")
+    pipe = Pipeline()
+    d = pipe.design
+    a = render_target(pipe.netlist, pipe.target_options, "c")
+    other = Pipeline()
+    b = render_target(other.netlist, other.target_options, "c")
     assert a == b
     for name, data in a.items():
         text = data.decode()
@@ -141,8 +148,8 @@ def test_generated_c_is_deterministic_and_carries_no_paths_or_times() -> None:
 
 
 def test_verify_rejects_mismatched_or_broken_inputs(tmp_path: Path) -> None:
-    cfg = load_config(None)
-    other = dataclasses.replace(cfg, types=NARROW)
+    cfg = Pipeline()
+    other = Pipeline(dataclasses.replace(cfg.cfg, types=NARROW))
     with pytest.raises(UserError, match="vectors are for design"):
         verify(other, ["c"], VECTORS)
     vec = tmp_path / "v"
@@ -206,7 +213,7 @@ def test_committed_outputs_are_fresh_and_small(tmp_path: Path) -> None:
 
 def test_vector_flags_follow_the_model() -> None:
     """Sticky flags in the files equal the model's first-overflow steps (stress set)."""
-    from fxp_bilateral.sim import open_loop
+    from fxp_bilateral.engines.sim import open_loop
 
     cfg = load_config(None)
     d = design_for(cfg)
@@ -229,18 +236,16 @@ WIDE = {"default": {"wl": 40, "const_wl": 40}, "nodes": {"u_c": {"wl": 16, "over
 def test_wide_design_uses_int128_only_where_needed_and_stays_exact(tmp_path: Path) -> None:
     """Products beyond 64 bits: __int128 in C (sanitizer-clean), Python ints in the model."""
     need_tool("gcc")
-    from fxp_bilateral.codegen.writer import render_target
-
-    base = load_config(None)
-    default_c = render_target(design_for(base), config_hash(base), "c")
+    base = Pipeline()
+    default_c = render_target(base.netlist, base.target_options, "c")
     assert b"__int128" not in default_c["fxpb_controller.c"] + default_c["fxpb_controller.h"]
-    cfg = dataclasses.replace(base, types=WIDE, source="wide")
-    d = design_for(cfg)
+    pipe = Pipeline(dataclasses.replace(base.cfg, types=WIDE, source="wide"))
+    d = pipe.design
     assert not d.exact_int64 and d.max_exact_bits > 64
-    wide_c = render_target(d, config_hash(cfg), "c")
+    wide_c = render_target(pipe.netlist, pipe.target_options, "c")
     assert b"__extension__ typedef __int128 fxpb_i128;" in wide_c["fxpb_controller.h"]
     vec = tmp_path / "v"
-    write_vectors(vec, render(cfg, d, record_sets(cfg, d, [], stress=True)))
-    res = verify(cfg, ["c"], vec, sanitize=True)
-    assert [(r.target, r.passed, r.steps) for r in res] == [("c", True, 20000),
-                                                           ("c-sanitize", True, 20000)]
+    write_stress_vectors(pipe, vec)
+    res = verify(pipe, ["c"], vec, sanitize=True)
+    assert [(r.tool, r.passed, r.steps) for r in res] == [("gcc", True, 20000),
+                                                         ("gcc-sanitize", True, 20000)]

@@ -8,22 +8,22 @@ from pathlib import Path
 
 import pytest
 
-from fxp_bilateral.api import select_scenarios
+from fxp_bilateral.api import fixed_report
 from fxp_bilateral.config import Config, config_from_dict, load_config
-from fxp_bilateral.controller import build_graph
-from fxp_bilateral.design import (
+from fxp_bilateral.errors import UserError
+from fxp_bilateral.fixedpoint.design import (
     DEFAULT_TYPES_FILE,
     default_rules_table,
-    dsp48e_count,
     iwl_for,
     resolve_design,
 )
-from fxp_bilateral.design_report import design_report
-from fxp_bilateral.errors import UserError
-from fxp_bilateral.fixed_run import design_for, fixed_report
-from fxp_bilateral.fxtype import FxType, Overflow, Round
+from fxp_bilateral.fixedpoint.fxtype import FxType, Overflow, Round
+from fxp_bilateral.fixedpoint.ranges import propose
+from fxp_bilateral.fixedpoint.report import design_report
+from fxp_bilateral.model.controller import build_graph
+from fxp_bilateral.netlist.dsp import dsp48e_count, dsp48e_total, products
 from fxp_bilateral.params import Params
-from fxp_bilateral.ranges import propose
+from fxp_bilateral.pipeline import Pipeline, design_for
 
 ROOT = Path(__file__).resolve().parents[1]
 GRAPH = build_graph(Params())
@@ -102,16 +102,16 @@ def test_default_design_meets_its_criteria() -> None:
     open loop, never overflows and fits the LX30 (32 DSP48E)."""
     cfg = load_config(None)
     d = design_for(cfg)
-    rep = fixed_report(cfg, select_scenarios(cfg), d).to_json()["scenarios"]
+    rep = fixed_report(Pipeline(cfg)).to_json()["scenarios"]
     assert set(rep) == {"free", "soft", "hard"}
     for name, m in rep.items():
         assert m["overflow_count"] == 0, name
         assert m["pos_diff_max_lsb"] <= 2, name
         assert m["fm_diff_max_lsb"] <= 8 and m["fs_diff_max_lsb"] <= 8, name
         assert m["saturated_steps"] == 0, name
-    assert d.dsp48e_total <= 32
+    assert dsp48e_total(d.netlist) <= 32
     assert d.exact_int64
-    for p in d.products():
+    for p in products(d.netlist):
         assert min(p.wa, p.wb) <= 18
 
 
@@ -119,7 +119,7 @@ def test_default_design_file_is_what_ranges_derives_from_its_seed() -> None:
     """Drift check: the committed default equals `ranges` run on the default design rules,
     and a config without [types] (the rules, IWLs from its ranges) gives the same design."""
     seed = Config(types=default_rules_table())
-    p = propose(seed, 1)
+    p = propose(Pipeline(seed), 1)
     assert p.overflows == 0 and p.widened == {}
     derived = p.types_table(dict(seed.types))
     committed = tomllib.loads(DEFAULT_TYPES_FILE.read_text())["types"]
@@ -139,7 +139,7 @@ def test_config_without_types_derives_its_design_from_its_own_ranges(tmp_path: P
     d = design_for(cfg)
     assert d.fx("code_m") == FxType(True, 14, 14) and d.fx("dac_m") == FxType(True, 12, 12)
     assert d.const_raw["LSB_x"] > 0
-    rep = fixed_report(cfg, select_scenarios(cfg), d).to_json()["scenarios"]
+    rep = fixed_report(Pipeline(cfg)).to_json()["scenarios"]
     assert all(m["overflow_count"] == 0 and m["pos_diff_max_lsb"] <= 2 for m in rep.values())
 
 
@@ -149,7 +149,7 @@ def test_too_narrow_design_reports_overflows() -> None:
     cfg = Config(params=cfg.params, types={**load_config(None).types, **{
         "nodes": {**load_config(None).types["nodes"], "u_d": "<±25,5>", "Ds_d": "<±25,5>"}}},
         source="narrow.toml")
-    rep = design_report(cfg)
+    rep = design_report(Pipeline(cfg))
     assert rep["overflow_count"] > 0
     assert set(rep["overflow_by_node"]) >= {"u_d"}
     row = next(n for n in rep["nodes"] if n["name"] == "u_d")

@@ -1,4 +1,4 @@
-"""Property tests of fxp_bilateral.fxtype / quantize against an independent oracle (SPEC §5).
+"""Property tests of fixedpoint.fxtype / quantize against an independent oracle (SPEC §5).
 
 The oracle below works on exact rationals: it divides by powers of two as Fractions, rounds with
 math.floor / the built-in round() (which rounds Fractions half to even), and fits with a modulo
@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fxp_bilateral.errors import UserError
-from fxp_bilateral.fxtype import (
+from fxp_bilateral.fixedpoint.fxtype import (
     FxType,
     Overflow,
     Round,
@@ -36,7 +36,7 @@ from fxp_bilateral.fxtype import (
     to_decimal_str,
     to_fraction,
 )
-from fxp_bilateral.quantize import quantize_value
+from fxp_bilateral.fixedpoint.quantize import quantize_value
 
 INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
 

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from fxp_bilateral.controller import build_graph
-from fxp_bilateral.graph import Graph, GraphBuilder, Node, Op
+from fxp_bilateral.engines.reference import float_run
+from fxp_bilateral.engines.sim import FloatController, open_loop
+from fxp_bilateral.model.controller import build_graph
+from fxp_bilateral.model.graph import Graph, GraphBuilder, Node, Op
 from fxp_bilateral.params import Params
-from fxp_bilateral.reference import float_run
-from fxp_bilateral.sim import FloatController, open_loop
 
 from .helpers import stress_codes
 

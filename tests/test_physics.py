@@ -15,8 +15,9 @@ import math
 import numpy as np
 import pytest
 
+from fxp_bilateral.engines.sim import PHYS_FIELDS, FloatController, Run, RunResult, simulate
+from fxp_bilateral.model.controller import build_graph
 from fxp_bilateral.params import Controller, Params, Scenario, Sensors
-from fxp_bilateral.sim import PHYS_FIELDS, FloatController, Run, RunResult, simulate
 
 P0 = Params()
 TS = P0.controller.Ts
@@ -26,7 +27,7 @@ X_M, X_S, F_H, F_E, V_M, V_S = (PHYS_FIELDS.index(n)
 
 
 def run_of(p: Params, sc: Scenario) -> Run:
-    return Run(p, sc, FloatController.from_params(p))
+    return Run(p, sc, FloatController(build_graph(p)))
 
 
 def sim(runs: list[Run], nsub: int = 2) -> list[RunResult]:

@@ -8,8 +8,8 @@ from pathlib import Path
 import click
 
 from ..config import config_to_toml, load_config
-from ..design import default_rules_table
 from ..fileio import write_atomic
+from ..fixedpoint.design import default_rules_table
 from .options import force_option
 
 

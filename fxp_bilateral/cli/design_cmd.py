@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from ..design_report import design_report, format_design
-from .options import config_option, get_config
+from ..fixedpoint.report import design_report, format_design
+from .options import config_option, get_pipeline
 
 
 @click.command(short_help="Types, modes, ranges, margins, constants and DSP48E use.")
@@ -16,7 +16,7 @@ from .options import config_option, get_config
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object.")
 def design(config_path: Path | None, as_json: bool) -> None:
     """Every node's type, modes, range and overflow margin; constants; DSP48E use."""
-    rep = design_report(get_config(config_path))
+    rep = design_report(get_pipeline(config_path))
     if as_json:
         click.echo(json.dumps(rep, indent=2))
     else:

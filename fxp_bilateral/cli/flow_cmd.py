@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from ..flow import run_flow
-from .options import config_option, get_config
+from .options import config_option, get_pipeline
 
 
 @click.command(short_help="The main job: float reference, fixed point, design, vectors, code.")
@@ -21,9 +21,8 @@ from .options import config_option, get_config
               help="Also build the generated code with gcc/g++ and run it on the vectors.")
 def flow(config_path: Path | None, out: Path, force: bool, do_verify: bool) -> None:
     """Run the main job: float reference and Fig. 7, fixed point, design, vectors, code."""
-    cfg = get_config(config_path)
-    ok = run_flow(cfg, out, force=force, log=lambda s: click.echo(s, err=True),
-                  verify=do_verify)
+    ok = run_flow(get_pipeline(config_path), out, force=force,
+                  log=lambda s: click.echo(s, err=True), verify=do_verify)
     click.echo(f"wrote {out}/")
     if not ok:
         click.echo(f"MISMATCH: the generated code failed its vectors (see {out}/verify.json)")

@@ -6,14 +6,12 @@ from pathlib import Path
 
 import click
 
-from ..codegen.writer import TARGET_CHOICES, expand_targets, write_targets
-from ..fixed_run import design_for
-from ..vectors import config_hash
-from .options import config_option, get_config
+from ..targets.writer import expand_targets, write_targets
+from .options import config_option, get_pipeline
 
 
 @click.command()
-@click.argument("target", type=click.Choice(TARGET_CHOICES))
+@click.argument("target")
 @config_option
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path),
               default=Path("generated"), show_default=True,
@@ -22,10 +20,10 @@ from .options import config_option, get_config
               help="Replace OUT/<target> even if fxp-bilateral did not make it.")
 def generate(target: str, config_path: Path | None, out: Path, force: bool) -> None:
     """Generate the code of the configured design (TARGET: c, hls or all)."""
-    cfg = get_config(config_path)
-    d = design_for(cfg)
+    pipe = get_pipeline(config_path)
+    d = pipe.design
     targets = expand_targets(target)
-    write_targets(d, config_hash(cfg), targets, out, force=force)
+    write_targets(pipe.netlist, pipe.target_options, targets, out, force=force)
     click.echo(f"wrote {', '.join(f'{out}/{t}/' for t in targets)} (design {d.hash})")
 
 

@@ -9,6 +9,7 @@ from typing import Any, TypeVar
 import click
 
 from ..config import Config, load_config
+from ..pipeline import Pipeline
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -25,3 +26,8 @@ def force_option(f: F) -> F:
 
 def get_config(path: Path | None) -> Config:
     return load_config(path)
+
+
+def get_pipeline(path: Path | None) -> Pipeline:
+    """The pipeline of the config at ``path`` (None: the built-in default)."""
+    return Pipeline(load_config(path))

@@ -6,7 +6,7 @@ import json
 
 import click
 
-from ..quantize import quantize_value
+from ..fixedpoint.quantize import quantize_value
 
 
 @click.command(context_settings={"ignore_unknown_options": True})

@@ -6,10 +6,11 @@ from pathlib import Path
 
 import click
 
-from ..design import parse_types_table
 from ..fileio import check_writable, write_atomic
-from ..ranges import proposal_toml, propose
-from .options import config_option, force_option, get_config
+from ..fixedpoint.design import parse_types_table
+from ..fixedpoint.ranges import proposal_toml, propose
+from ..netlist.dsp import dsp48e_total
+from .options import config_option, force_option, get_pipeline
 
 
 @click.command()
@@ -23,20 +24,19 @@ from .options import config_option, force_option, get_config
 def ranges(config_path: Path | None, margin_bits: int | None, out: Path | None,
            force: bool) -> None:
     """Run the float scenarios, propose an IWL per node, check it in fixed point."""
-    cfg = get_config(config_path)
+    pipe = get_pipeline(config_path)
+    cfg = pipe.cfg
     if out is not None:
         check_writable(out, force)
-    from ..controller import build_graph
-
     margin = margin_bits if margin_bits is not None else parse_types_table(
-        cfg.types, build_graph(cfg.params), cfg.source).margin_bits
-    p = propose(cfg, margin)
+        cfg.types, pipe.graph, cfg.source).margin_bits
+    p = propose(pipe, margin)
     text = proposal_toml(cfg, p, margin)
     for line in text.splitlines():
         if line.startswith("#   "):
             click.echo(line[4:])
     click.echo(f"proposal checked in {p.iterations} fixed-point run(s): {p.overflows} overflows; "
-               f"DSP48E {p.design.dsp48e_total}")
+               f"DSP48E {dsp48e_total(p.design.netlist)}")
     if out is not None:
         write_atomic(out, text, force=force)
         click.echo(f"wrote {out}")

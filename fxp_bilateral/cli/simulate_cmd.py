@@ -11,7 +11,7 @@ from ..api import simulate_report
 from ..fileio import check_writable
 from ..plot import fig7
 from ..traces import trace_format, write_traces
-from .options import config_option, force_option, get_config
+from .options import config_option, force_option, get_pipeline
 
 
 def format_table(report_json: dict) -> str:
@@ -54,7 +54,7 @@ def format_fixed_extra(report_json: dict) -> str:
 def simulate(scenario: str, config_path: Path | None, engine: str, as_json: bool,
              plot_path: Path | None, trace_path: Path | None, force: bool) -> None:
     """Simulate the teleoperator in closed loop and print the metrics (SPEC §4)."""
-    cfg = get_config(config_path)
+    pipe = get_pipeline(config_path)
     if trace_path is not None:
         trace_format(trace_path)
         check_writable(trace_path, force)
@@ -62,7 +62,7 @@ def simulate(scenario: str, config_path: Path | None, engine: str, as_json: bool
         if plot_path.suffix.lower() != ".png":
             raise click.UsageError(f"{plot_path}: the plot is a PNG; give a .png file name")
         check_writable(plot_path, force)
-    report = simulate_report(cfg, scenario, engine, log=lambda m: click.echo(m, err=True))
+    report = simulate_report(pipe, scenario, engine, log=lambda m: click.echo(m, err=True))
     data = report.to_json()
     if plot_path is not None:
         fig7(report.results, plot_path, overlay=report.reference,

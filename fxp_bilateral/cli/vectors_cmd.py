@@ -6,10 +6,8 @@ from pathlib import Path
 
 import click
 
-from ..api import select_scenarios
-from ..fixed_run import design_for
-from ..vectors import record_sets, render, write_vectors
-from .options import config_option, get_config
+from ..targets.vectors import render, sets_from_runs, write_vectors
+from .options import config_option, get_pipeline
 
 
 @click.command()
@@ -20,10 +18,11 @@ from .options import config_option, get_config
 @click.option("--force", is_flag=True, help="Replace --out even if fxp-bilateral did not make it.")
 def vectors(config_path: Path | None, scenario: str, out: Path, force: bool) -> None:
     """Record each scenario's closed loop and the stress set as golden vectors."""
-    cfg = get_config(config_path)
-    scs = select_scenarios(cfg, scenario)
-    d = design_for(cfg)
-    files = render(cfg, d, record_sets(cfg, d, scs))
+    pipe = get_pipeline(config_path)
+    scs = pipe.select(scenario)
+    d = pipe.design
+    files = render(pipe.cfg, d, pipe.float_model, sets_from_runs(pipe.cfg, d,
+                                                                  pipe.fixed_runs(scs)))
     write_vectors(out, files, force=force)
     total = sum(len(b) for b in files.values())
     click.echo(f"wrote {out}/ ({len(files) - 1} sets, {total / 1e6:.1f} MB, design {d.hash})")

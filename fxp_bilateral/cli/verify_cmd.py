@@ -7,13 +7,13 @@ from pathlib import Path
 
 import click
 
-from ..codegen.writer import TARGET_CHOICES, expand_targets
-from ..verify import verify as run_verify
-from .options import config_option, get_config
+from ..targets.verify import verify as run_verify
+from ..targets.writer import expand_targets
+from .options import config_option, get_pipeline
 
 
 @click.command()
-@click.argument("target", type=click.Choice(TARGET_CHOICES))
+@click.argument("target")
 @click.option("--vectors", "vectors_dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("vectors"), show_default=True, help="Golden vector folder.")
 @config_option
@@ -28,11 +28,11 @@ from .options import config_option, get_config
 def verify(target: str, vectors_dir: Path, config_path: Path | None, code_dir: Path | None,
            ap_types: Path | None, sanitize: bool, as_json: bool) -> None:
     """Prove the generated TARGET (c, hls or all) bit-exact on every vector set."""
-    cfg = get_config(config_path)
+    pipe = get_pipeline(config_path)
     if not vectors_dir.is_dir():
         raise click.UsageError(f"{vectors_dir}: vector folder not found; run "
                                "'fxp-bilateral vectors' or pass --vectors DIR")
-    res = run_verify(cfg, expand_targets(target), vectors_dir, code_dir, ap_types, sanitize)
+    res = run_verify(pipe, expand_targets(target), vectors_dir, code_dir, ap_types, sanitize)
     ok = all(r.passed for r in res)
     if as_json:
         click.echo(json.dumps({"passed": ok, "results": [r.to_json() for r in res]}, indent=2))

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import math
 
+from ..params import Params
 from .graph import Graph, GraphBuilder, IoFormat, Op
-from .params import Params
 
 #: the DAC-code outputs of the graph, master then slave
 OUTPUTS = ("dac_m", "dac_s")

@@ -29,15 +29,13 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
-from .config import Config, config_to_toml
-from .design import Design
-from .errors import UserError
-from .fileio import write_folder
-from .fixed_run import run_fixed
-from .metrics import code_diff_max, code_diff_rms
-from .params import Scenario
-from .sim import FloatController, RunResult, open_loop
+from .. import __version__
+from ..config import Config, config_hash, config_to_toml
+from ..engines.sim import ControllerModel, RunResult, open_loop
+from ..errors import UserError
+from ..fileio import write_folder
+from ..fixedpoint.design import Design
+from ..metrics import code_diff_max, code_diff_rms
 
 META = "meta.json"
 STRESS = "stress"
@@ -104,12 +102,6 @@ def stress_codes(n: int = STRESS_STEPS, seed: int = 20240611, bits: int = 16) ->
     return np.clip(codes, lo, hi).astype(np.int32)
 
 
-def record_sets(cfg: Config, design: Design, scenarios: Sequence[Scenario],
-                stress: bool = True) -> list[VectorSet]:
-    runs = run_fixed(cfg, design, scenarios, record=True) if scenarios else []
-    return sets_from_runs(cfg, design, runs, stress)
-
-
 def sets_from_runs(cfg: Config, design: Design, runs: Sequence[RunResult],
                    stress: bool = True) -> list[VectorSet]:
     """Vector sets from recorded fixed closed-loop runs, plus the stress set."""
@@ -125,14 +117,9 @@ def sets_from_runs(cfg: Config, design: Design, runs: Sequence[RunResult],
     return sets
 
 
-def config_hash(cfg: Config) -> str:
-    return hashlib.sha256(config_to_toml(cfg).encode()).hexdigest()[:16]
-
-
-def metadata(cfg: Config, design: Design, sets: Sequence[VectorSet],
-             texts: dict[str, str]) -> dict[str, Any]:
-    fl = FloatController.from_params(cfg.params)
-    float_dac, _, _, _ = open_loop(fl, [s.codes for s in sets])
+def metadata(cfg: Config, design: Design, float_model: ControllerModel,
+             sets: Sequence[VectorSet], texts: dict[str, str]) -> dict[str, Any]:
+    float_dac, _, _, _ = open_loop(float_model, [s.codes for s in sets])
     out_sets: dict[str, Any] = {}
     for s, fd in zip(sets, float_dac, strict=True):
         data = texts[s.name].encode()
@@ -155,7 +142,7 @@ def metadata(cfg: Config, design: Design, sets: Sequence[VectorSet],
                                  "trajectory": [[d, "hold" if x is None else x]
                                                 for d, x in sc.trajectory]}
         else:
-            entry["stress"] = {"generator": "fxp_bilateral.vectors.stress_codes",
+            entry["stress"] = {"generator": "fxp_bilateral.targets.vectors.stress_codes",
                                "seed": 20240611}
         out_sets[s.name] = entry
     return {
@@ -174,10 +161,11 @@ def metadata(cfg: Config, design: Design, sets: Sequence[VectorSet],
     }
 
 
-def render(cfg: Config, design: Design, sets: Sequence[VectorSet]) -> dict[str, bytes]:
+def render(cfg: Config, design: Design, float_model: ControllerModel,
+           sets: Sequence[VectorSet]) -> dict[str, bytes]:
     """All files of a vector folder, name → bytes (deterministic)."""
     texts = {s.name: s.text() for s in sets}
-    meta = metadata(cfg, design, sets, texts)
+    meta = metadata(cfg, design, float_model, sets, texts)
     files = {f"{n}.txt": t.encode() for n, t in texts.items()}
     files[META] = (json.dumps(meta, indent=1, sort_keys=True) + "\n").encode()
     return files

@@ -1,6 +1,6 @@
 """Compiled engines: the closed loop and the open loop over a batch (SPEC §4, §5, §10).
 
-The controller runs as the instruction table of :mod:`fxp_bilateral.program` (read from the
+The controller runs as the instruction table of :mod:`fxp_bilateral.engines.program` (read from the
 one graph), interpreted inside compiled code: per-step interpreter overhead is gone, and one
 compilation serves every graph, parameter set and design. The same source runs two ways:
 

@@ -1,9 +1,9 @@
 """A plain, node-by-node reference evaluator of the graph (slow; for tests and checks).
 
-Independent of the compiled engines: it walks :class:`~fxp_bilateral.graph.Graph` directly
-and quantizes with :func:`fxp_bilateral.fxtype.requantize` (Python integers), or evaluates in
-float64 with the float reference's DAC rounding. The compiled engines must match it bit for
-bit.
+Independent of the compiled engines: it walks :class:`~fxp_bilateral.model.graph.Graph`
+directly and quantizes with :func:`fxp_bilateral.fixedpoint.fxtype.requantize` (Python
+integers), or evaluates in float64 with the float reference's DAC rounding. The compiled
+engines must match it bit for bit.
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from .design import Design
-from .fxtype import requantize
-from .graph import Graph, Op
+from ..fixedpoint.design import Design
+from ..fixedpoint.fxtype import requantize
+from ..model.graph import Graph, Op
 
 
 @dataclass

@@ -4,15 +4,14 @@ their quantization errors; products and their DSP48E mapping (SPEC §5, §8)."""
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .config import Config
+from ..model.graph import Op
+from ..netlist.dsp import DSP48E_BUDGET, dsp48e_total, products
 from .design import Design
-from .fixed_run import design_for, fixed_ranges, float_ranges, run_fixed
-from .graph import Op
 
-#: the PXI-7841R's Virtex-5 LX30 (SPEC §8)
-DSP48E_BUDGET = 32
+if TYPE_CHECKING:
+    from ..pipeline import Pipeline
 
 
 def margin_bits(d: Design, name: str, lo: float, hi: float) -> float | None:
@@ -25,16 +24,18 @@ def margin_bits(d: Design, name: str, lo: float, hi: float) -> float | None:
     return math.log2(lim / mag) if lim > 0 else -math.inf
 
 
-def design_report(cfg: Config, design: Design | None = None, with_fixed: bool = True
-                  ) -> dict[str, Any]:
-    d = design or design_for(cfg)
-    fr = float_ranges(cfg)
+def design_report(pipe: Pipeline, with_fixed: bool = True) -> dict[str, Any]:
+    """The design of a pipeline: types, modes, ranges and margins per node (float ranges,
+    and the fixed-point closed loops' ranges and overflows when ``with_fixed``)."""
+    d = pipe.design
+    nl = d.netlist
+    fr = pipe.float_ranges
     xr: dict[str, tuple[float, float]] = {}
     overflow_total = None
     by_node: dict[str, int] = {}
     if with_fixed:
-        res = run_fixed(cfg, d, list(cfg.params.scenarios), record=False, track_ranges=True)
-        xr = fixed_ranges(d, res)
+        res = pipe.fixed_runs()
+        xr = pipe.fixed_ranges
         overflow_total = 0
         for r in res:
             for n, c in zip(d.graph.quantized, r.overflow_counts, strict=True):
@@ -74,14 +75,14 @@ def design_report(cfg: Config, design: Design | None = None, with_fixed: bool = 
                        "abs_error": err, "rel_error": rel})
     prods = [{"node": p.node, "a": p.a, "b": p.b, "width_a": p.wa, "width_b": p.wb,
               "const_operand": p.const_operand, "dsp48e": p.dsp48e, "fits_one_dsp48e": p.fits_one}
-             for p in d.products()]
+             for p in products(nl)]
     out: dict[str, Any] = {
         "design_hash": d.hash,
         "engine": "int64" if d.exact_int64 else "python-int",
         "max_exact_bits": d.max_exact_bits,
-        "dsp48e_total": d.dsp48e_total,
+        "dsp48e_total": dsp48e_total(nl),
         "dsp48e_budget": DSP48E_BUDGET,
-        "products_fitting_one_dsp48e": sum(1 for p in d.products() if p.fits_one),
+        "products_fitting_one_dsp48e": sum(1 for p in products(nl) if p.fits_one),
         "products": prods,
         "constants": consts,
         "nodes": nodes,

@@ -25,27 +25,19 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from functools import cache, cached_property
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import UserError
+from ..errors import UserError
+from ..model.graph import Graph, Op
+
+if TYPE_CHECKING:
+    from ..netlist.netlist import Netlist
 from .fxtype import FxType, Overflow, Round, parse_type, quantize_fraction
-from .graph import Graph, Node, Op
 
-#: Virtex-5 DSP48E multiplier: 25 × 18 signed (SPEC §8)
-DSP_A, DSP_B = 25, 18
-#: widest exact intermediate any target computes (SPEC §5)
-MAX_INTERMEDIATE_BITS = 128
-#: widest intermediate the compiled int64 engine takes (one bit of headroom for rounding)
-INT64_BITS = 62
-
-DEFAULT_TYPES_FILE = Path(__file__).resolve().parent / "data" / "default_design.toml"
-DEFAULT_SEED_FILE = Path(__file__).resolve().parent / "data" / "default_design_seed.toml"
-
-_ROUND_CODE = {Round.TRUNCATE: 0, Round.HALF_UP: 1, Round.HALF_EVEN: 2}
-_OVF_CODE = {Overflow.SATURATE: 0, Overflow.WRAP: 1}
-
+DEFAULT_TYPES_FILE = Path(__file__).resolve().parents[1] / "data" / "default_design.toml"
+DEFAULT_SEED_FILE = Path(__file__).resolve().parents[1] / "data" / "default_design_seed.toml"
 
 @cache
 def _read_cached(path: Path) -> str:
@@ -190,36 +182,6 @@ def iwl_for(magnitude: float, signed: bool = True) -> int:
 
 
 @dataclass(frozen=True)
-class ProductInfo:
-    """A multiplier: operand widths and whether it maps to one DSP48E (25×18 signed)."""
-
-    node: str
-    a: str
-    b: str
-    wa: int
-    wb: int
-    const_operand: bool
-    dsp48e: int
-
-    @property
-    def fits_one(self) -> bool:
-        return self.dsp48e == 1
-
-
-def dsp48e_count(wa: int, wb: int) -> int:
-    """DSP48E slices for a signed wa × wb product (25×18 tiles; 17-bit cascade steps)."""
-    hi, lo = max(wa, wb), min(wa, wb)
-    if hi <= DSP_A and lo <= DSP_B:
-        return 1
-    # tile the product: the A port takes 25 (24 unsigned + sign), the B port 18 (17 + sign)
-    na = 1 + max(0, math.ceil((hi - DSP_A) / (DSP_A - 1)))
-    nb = 1 + max(0, math.ceil((lo - DSP_B) / (DSP_B - 1)))
-    alt_a = 1 + max(0, math.ceil((lo - DSP_A) / (DSP_A - 1)))
-    alt_b = 1 + max(0, math.ceil((hi - DSP_B) / (DSP_B - 1)))
-    return min(na * nb, alt_a * alt_b)
-
-
-@dataclass(frozen=True)
 class Design:
     """The graph with a :class:`NodeType` on every non-register node (SPEC §5).
 
@@ -236,7 +198,7 @@ class Design:
             if n.op is not Op.DELAY and n.name not in self.types:
                 raise ValueError(f"node {n.name} has no type")
         self._check_constants()
-        self._check_widths()
+        _ = self.netlist  # lowering checks the widths of every exact intermediate
 
     # --- types ---------------------------------------------------------------------------
     def type_of(self, name: str) -> NodeType:
@@ -284,135 +246,33 @@ class Design:
                     f"constant {n.name} = {n.value:.6g} quantizes to 0 in {t}; give it more "
                     "fraction bits in [types.nodes]")
 
-    # --- exact widths ----------------------------------------------------------------------
-    def operand_fracs(self, n: Node) -> tuple[int, ...]:
-        return tuple(self.fx(a).frac for a in n.args)
-
-    def exact_frac(self, n: Node) -> int:
-        """Fraction bits of a node's exact result before its own quantization."""
-        f = self.operand_fracs(n)
-        if n.op is Op.MUL:
-            return f[0] + f[1]
-        if n.op is Op.NEG:
-            return f[0]
-        return max(f)
-
-    def raw_bounds(self, name: str) -> tuple[int, int]:
-        """The raw values an operand can take: its constant, or its type's whole range."""
-        if self.graph[name].op is Op.CONST:
-            v = self.const_raw[name]
-            return v, v
-        t = self.fx(name)
-        return t.raw_min, t.raw_max
-
-    def _raw_bound(self, name: str) -> int:
-        """Largest |raw| a node can hold (constants: their value)."""
-        return max(abs(v) for v in self.raw_bounds(name))
-
-    def alignment(self, n: Node) -> tuple[int, int]:
-        """Left shifts aligning the operands of ADD/SUB/CLAMP to the exact fraction bits."""
-        if n.op not in (Op.ADD, Op.SUB, Op.CLAMP):
-            return 0, 0
-        F = self.exact_frac(n)
-        fa, fb = self.operand_fracs(n)
-        return F - fa, F - fb
-
-    def exact_extremes(self, n: Node) -> tuple[int, int, tuple[int, ...]]:
-        """Extremes of a node's exact result (raw at its exact fraction bits) over all operand
-        values, and the extremes of everything it holds (aligned operands included)."""
-        sa, sb = self.alignment(n)
-        a = self.raw_bounds(n.args[0])
-        if n.op is Op.NEG:
-            return -a[1], -a[0], (-a[1], -a[0])
-        b = self.raw_bounds(n.args[1])
-        if n.op is Op.MUL:
-            prods = [x * y for x in a for y in b]
-            return min(prods), max(prods), (min(prods), max(prods))
-        A = (a[0] << sa, a[1] << sa)
-        B = (b[0] << sb, b[1] << sb)
-        if n.op is Op.ADD:
-            return A[0] + B[0], A[1] + B[1], (*A, *B, A[0] + B[0], A[1] + B[1])
-        if n.op is Op.SUB:
-            return A[0] - B[1], A[1] - B[0], (*A, *B, A[0] - B[1], A[1] - B[0])
-        held = (*A, *B, -B[0], -B[1])  # CLAMP: min(max(a, −lim), lim) is one of a, ±lim
-        return min(held), max(held), held
-
-    def exact_bits(self, n: Node) -> int:
-        """Signed bits of the widest integer computed for node n (exact result, rounding
-        bias and any left shift to the node's fraction bits included)."""
-        F = self.exact_frac(n)
-        if n.op is Op.MUL:
-            m = self._raw_bound(n.args[0]) * self._raw_bound(n.args[1])
-        elif n.op is Op.NEG:
-            m = self._raw_bound(n.args[0])
-        else:
-            fa, fb = self.operand_fracs(n)
-            m = (self._raw_bound(n.args[0]) << (F - fa)) + (self._raw_bound(n.args[1]) << (F - fb))
-        sh = F - self.fx(n.name).frac
-        if sh < 0:
-            m <<= -sh
-        else:
-            m += 1 << max(sh - 1, 0)
-        return m.bit_length() + 1
-
+    # --- the bit-true netlist -------------------------------------------------------------
     @cached_property
-    def max_exact_bits(self) -> int:
-        return max(self.exact_bits(n) for n in self.graph.quantized)
+    def netlist(self) -> Netlist:
+        """The design lowered to its bit-true netlist (every width, shift and bound)."""
+        from ..netlist.netlist import lower
 
-    def _check_widths(self) -> None:
-        for n in self.graph.quantized:
-            bits = self.exact_bits(n)
-            if bits > MAX_INTERMEDIATE_BITS:
-                raise UserError(
-                    f"node {n.name} needs a {bits}-bit exact intermediate (> "
-                    f"{MAX_INTERMEDIATE_BITS}); narrow its operands' types or align their "
-                    "fraction bits in [types]")
-
-    @cached_property
-    def exact_int64(self) -> bool:
-        """True when every exact intermediate fits the compiled int64 engine."""
-        return self.max_exact_bits <= INT64_BITS and all(
-            self.fx(n.name).fits_int64 for n in self.graph if n.op is not Op.DELAY)
-
-    # --- engine tables -------------------------------------------------------------------------
-    def const_row(self) -> np.ndarray:
-        return self._const_row
-
-    @cached_property
-    def _const_row(self) -> np.ndarray:
-        vals = [self.const_raw[n.name] for n in self.graph.consts]
-        return np.array(vals, dtype=np.int64 if self.exact_int64 else object)
-
-    def type_table(self) -> np.ndarray:
-        """(n_quantized, 7) per-node parameters sa, sb, sh, lo, hi, rm, om (program.py)."""
-        return self._type_table
-
-    @cached_property
-    def _type_table(self) -> np.ndarray:
-        rows = []
-        for n in self.graph.quantized:
-            F = self.exact_frac(n)
-            sa, sb = self.alignment(n)
-            t = self.type_of(n.name)
-            rows.append([sa, sb, F - t.fx.frac, t.fx.raw_min, t.fx.raw_max,
-                         _ROUND_CODE[t.rnd], _OVF_CODE[t.ovf]])
-        return np.array(rows, dtype=np.int64 if self.exact_int64 else object)
-
-    # --- hardware figures ------------------------------------------------------------------------
-    def products(self) -> list[ProductInfo]:
-        out = []
-        for n in self.graph.of(Op.MUL):
-            a, b = n.args
-            ta, tb = self.fx(a), self.fx(b)
-            wa = ta.wl + (0 if ta.signed else 1)
-            wb = tb.wl + (0 if tb.signed else 1)
-            isc = self.graph[a].op is Op.CONST or self.graph[b].op is Op.CONST
-            out.append(ProductInfo(n.name, a, b, wa, wb, isc, dsp48e_count(wa, wb)))
-        return out
+        return lower(self)
 
     @property
-    def dsp48e_total(self) -> int:
-        return sum(p.dsp48e for p in self.products())
+    def exact_int64(self) -> bool:
+        """True when every exact intermediate fits the compiled int64 engine."""
+        return self.netlist.fits_int64
+
+    @property
+    def max_exact_bits(self) -> int:
+        return self.netlist.max_work_bits
+
+    # --- engine tables (the ControllerModel protocol of engines.sim) -------------------------
+    def const_row(self) -> np.ndarray:
+        from ..engines.program import const_row
+
+        return const_row(self.netlist)
+
+    def type_table(self) -> np.ndarray:
+        from ..engines.program import fixed_table
+
+        return fixed_table(self.netlist)
 
     # --- identity ---------------------------------------------------------------------------------
     def canonical(self) -> list[dict[str, Any]]:

@@ -1,7 +1,7 @@
 """Closed-loop simulation of the teleoperator under the controller (SPEC §4), batched.
 
 A batch is any list of runs — scenarios × parameter sets × designs. Runs that share a graph
-structure and an engine go to one call of a compiled kernel (:mod:`fxp_bilateral.vm`),
+structure and an engine go to one call of a compiled kernel (:mod:`fxp_bilateral.engines.vm`),
 which loops over the steps inside; the batch is split over threads (the kernels release the
 GIL). Per-step interpreter overhead is gone (SPEC §10).
 """
@@ -16,10 +16,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from ..model.graph import Graph
+from ..params import Params, Scenario
 from . import vm
-from .controller import build_graph
-from .graph import Graph
-from .params import Params, Scenario
 from .program import Program
 
 #: layout of the per-run metric accumulators S[b, :] written by the kernels
@@ -54,10 +53,6 @@ class FloatController:
     """The float64 reference: exact constants, float DAC model (SPEC §2, §4)."""
 
     graph: Graph
-
-    @classmethod
-    def from_params(cls, p: Params) -> FloatController:
-        return cls(build_graph(p))
 
     @property
     def dialect(self) -> str:

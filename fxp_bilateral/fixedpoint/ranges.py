@@ -12,14 +12,18 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .config import Config, config_to_toml
+from ..config import Config, config_to_toml
+from ..engines.compare import node_ranges, total_overflows
+from ..engines.sim import Run, simulate
+from ..errors import UserError
+from ..model.graph import Op
 from .design import Design, iwl_for, parse_types_table, resolve_design
-from .errors import UserError
-from .fixed_run import fixed_ranges, float_ranges, run_fixed, total_overflows
 from .fxtype import FxType
-from .graph import Op
+
+if TYPE_CHECKING:
+    from ..pipeline import Pipeline
 
 
 @dataclass
@@ -66,14 +70,13 @@ class Proposal:
         return out
 
 
-def propose(cfg: Config, margin_bits: int | None = None, max_iter: int = 8) -> Proposal:
+def propose(pipe: Pipeline, margin_bits: int | None = None, max_iter: int = 8) -> Proposal:
     """IWL per node from the float ranges + margin, checked by fixed-point closed loops."""
-    from .controller import build_graph
-
-    graph = build_graph(cfg.params)
+    cfg = pipe.cfg
+    graph = pipe.graph
     tc = parse_types_table(cfg.types, graph, cfg.source)
     margin = tc.margin_bits if margin_bits is None else margin_bits
-    fr = float_ranges(cfg)
+    fr = pipe.float_ranges
     # WL and modes per node as the config gives them (explicit types keep their WL)
     base = resolve_design(graph, cfg.types, cfg.source, float_ranges=lambda: fr)
     iwl: dict[str, int] = {}
@@ -94,8 +97,9 @@ def propose(cfg: Config, margin_bits: int | None = None, max_iter: int = 8) -> P
                 raise UserError(f"ranges: node {name}: {e}") from None
             types[name] = replace(t, fx=fx)
         design = Design(graph, types, name="proposed")
-        res = run_fixed(cfg, design, scs, record=False, track_ranges=True)
-        xr = fixed_ranges(design, res)
+        res = simulate([Run(cfg.params, s, design) for s in scs], record=False,
+                       track_ranges=True)
+        xr = node_ranges(graph, res, design)
         ovf = total_overflows(res)
         changed = False
         for name in iwl:

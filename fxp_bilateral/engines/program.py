@@ -4,9 +4,10 @@ One instruction per operation node, in graph order: ``(opcode, dst, a, b, j)`` w
 indices ``dst, a, b`` into the value vector ``V`` (one slot per graph node) and ``j`` the
 node's row in the per-node parameter table (its index among the quantized nodes, the order of
 the overflow flags, SPEC §6). Registers are slots of ``V`` that take their source's value at
-the end of each step; constants are slots written once. The engines in :mod:`fxp_bilateral.vm`
-interpret this table inside compiled code, so one compiled kernel serves every graph, every
-parameter set and every fixed-point design (no per-design compilation, SPEC §10).
+the end of each step; constants are slots written once. The engines in
+:mod:`fxp_bilateral.engines.vm` interpret this table inside compiled code, so one compiled
+kernel serves every graph, every parameter set and every fixed-point design (no per-design
+compilation, SPEC §10).
 """
 
 from __future__ import annotations
@@ -16,7 +17,9 @@ from functools import cached_property
 
 import numpy as np
 
-from .graph import Graph, Op
+from ..fixedpoint.fxtype import Overflow, Round
+from ..model.graph import Graph, Op
+from ..netlist.netlist import Netlist
 
 #: opcodes of the instruction table (see vm.py)
 OPCODE: dict[Op, int] = {Op.ADD: 0, Op.SUB: 1, Op.MUL: 2, Op.NEG: 3, Op.CLAMP: 4}
@@ -25,6 +28,25 @@ OP_PRIME = 5  #: a primed register on the first step: V[dst] = V[a]
 #: columns of the per-node parameter table T: operand alignment shifts, rounding shift,
 #: raw range, rounding mode (0 truncate, 1 half-up, 2 half-even), overflow mode (0 sat, 1 wrap)
 TYPE_FIELDS = ("sa", "sb", "sh", "lo", "hi", "rm", "om")
+ROUND_CODE = {Round.TRUNCATE: 0, Round.HALF_UP: 1, Round.HALF_EVEN: 2}
+OVF_CODE = {Overflow.SATURATE: 0, Overflow.WRAP: 1}
+
+
+def fixed_table(nl: Netlist) -> np.ndarray:
+    """(n_cells, 7) parameter table of the bit-accurate engine, read from the netlist's cells
+    (flag order): operand shifts, rounding shift, raw range, rounding and overflow modes."""
+    rows = []
+    for c in nl.cells:
+        sb = c.operands[1].shift if len(c.operands) > 1 else 0
+        rows.append([c.operands[0].shift, sb, c.shift, c.lo, c.hi, ROUND_CODE[c.rnd],
+                     OVF_CODE[c.ovf]])
+    return np.array(rows, dtype=np.int64 if nl.fits_int64 else object).reshape(-1, 7)
+
+
+def const_row(nl: Netlist) -> np.ndarray:
+    """The constants' raw integers in graph order (the engine's constant slots)."""
+    vals = [k.raw for k in nl.consts]
+    return np.array(vals, dtype=np.int64 if nl.fits_int64 else object)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,71 @@
+"""The fixed-point runs against the float reference, and node ranges of runs.
+
+* closed loop: the plant in float, the controller bit-accurate; against the float closed loop
+  of the same scenario the **positions** are compared (max |Δ ADC code|);
+* open loop: the float controller is fed the fixed run's ADC codes and its DAC codes are
+  compared with the fixed run's (closed-loop force maxima say nothing about quantization: one
+  ADC code flipping gives a one-step force spike of 15–30 DAC LSB even between two float
+  runs).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..fixedpoint.design import Design
+from ..metrics import code_diff_max, code_diff_rms
+from ..model.graph import Graph, Op
+from .sim import ControllerModel, RunResult, open_loop
+
+
+def node_ranges(graph: Graph, results: Sequence[RunResult], design: Design | None = None
+                ) -> dict[str, tuple[float, float]]:
+    """Min/max of every node over runs with ranges tracked: real values (float runs), or
+    raw ranges scaled by the design's types (fixed runs)."""
+    out: dict[str, tuple[float, float]] = {}
+    for i, n in enumerate(graph):
+        if design is not None and n.op is Op.CONST:
+            v = float(design.const_raw[n.name] * design.fx(n.name).lsb)
+            out[n.name] = (v, v)
+            continue
+        lo = min(r.ranges[i, 0] for r in results if r.ranges is not None)
+        hi = max(r.ranges[i, 1] for r in results if r.ranges is not None)
+        if design is None:
+            out[n.name] = (float(lo), float(hi))
+        else:
+            lsb = float(design.fx(n.name).lsb)
+            out[n.name] = (int(lo) * lsb, int(hi) * lsb)
+    return out
+
+
+def compare_with_float(float_model: ControllerModel, fixed: Sequence[RunResult],
+                       ref: Sequence[RunResult]) -> dict[str, dict[str, Any]]:
+    """Per scenario: closed-loop position and open-loop force differences."""
+    codes = [r.codes for r in fixed]
+    assert all(c is not None for c in codes)
+    dac_float, _, _, _ = open_loop(float_model, codes)  # type: ignore[arg-type]
+    out: dict[str, dict[str, Any]] = {}
+    for fx, fl, df in zip(fixed, ref, dac_float, strict=True):
+        assert fx.codes is not None and fl.codes is not None and fx.dac is not None
+        out[fx.name] = {
+            "pos_diff_max_lsb": code_diff_max(fx.codes, fl.codes),
+            "pos_diff_rms_lsb": round(code_diff_rms(fx.codes, fl.codes), 6),
+            "fm_diff_max_lsb": code_diff_max(fx.dac[:, 0], df[:, 0]),
+            "fs_diff_max_lsb": code_diff_max(fx.dac[:, 1], df[:, 1]),
+            "fm_diff_rms_lsb": round(code_diff_rms(fx.dac[:, 0], df[:, 0]), 6),
+            "fs_diff_rms_lsb": round(code_diff_rms(fx.dac[:, 1], df[:, 1]), 6),
+            "overflow_by_node": overflow_by_node(fx),
+        }
+    return out
+
+
+def overflow_by_node(r: RunResult) -> dict[str, int]:
+    g = r.run.model.graph
+    return {n.name: int(c) for n, c in zip(g.quantized, r.overflow_counts, strict=True) if c}
+
+
+def total_overflows(results: Sequence[RunResult]) -> int:
+    return int(sum(np.sum(r.overflow_counts) for r in results))

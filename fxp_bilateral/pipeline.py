@@ -1,0 +1,113 @@
+"""One run of the pipeline on one configuration, owned in one place.
+
+    config → controller graph → fixed-point design → bit-true netlist → targets
+
+:class:`Pipeline` builds each of these once, on first use, and the closed loops that several
+stages read (the float reference and the fixed-point runs of the scenarios, with their node
+ranges) run once, as one batch per engine. Every command, the main job and the tests go
+through it: nothing else builds the graph from the parameters.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import cached_property
+
+from .config import Config, config_hash, load_config
+from .engines.compare import node_ranges
+from .engines.sim import FloatController, Run, RunResult, simulate
+from .errors import UserError
+from .fixedpoint.design import Design, resolve_design
+from .model.controller import build_graph
+from .model.graph import Graph
+from .netlist.netlist import Netlist
+from .params import Scenario
+from .targets.base import TargetOptions
+
+
+class Pipeline:
+    """The graph, design, netlist and closed-loop runs of one config (each computed once)."""
+
+    def __init__(self, cfg: Config | None = None) -> None:
+        self.cfg = cfg if cfg is not None else load_config(None)
+        self._float: dict[str, RunResult] = {}
+        self._fixed: dict[str, RunResult] = {}
+
+    # --- the models ---------------------------------------------------------------------------
+    @cached_property
+    def graph(self) -> Graph:
+        """The controller's dataflow graph, built from the parameters."""
+        return build_graph(self.cfg.params)
+
+    @cached_property
+    def float_model(self) -> FloatController:
+        return FloatController(self.graph)
+
+    @cached_property
+    def design(self) -> Design:
+        """The fixed-point design the config describes (derived IWLs read the float ranges
+        of all its scenarios)."""
+        return resolve_design(self.graph, self.cfg.types, self.cfg.source,
+                              float_ranges=lambda: self.float_ranges)
+
+    @property
+    def netlist(self) -> Netlist:
+        return self.design.netlist
+
+    @cached_property
+    def config_hash(self) -> str:
+        return config_hash(self.cfg)
+
+    @cached_property
+    def target_options(self) -> TargetOptions:
+        """What the targets need besides the netlist (config hash, clock, period)."""
+        return TargetOptions(self.config_hash, period_s=self.cfg.params.controller.Ts)
+
+    # --- scenarios and runs -------------------------------------------------------------------
+    @property
+    def scenarios(self) -> list[Scenario]:
+        return list(self.cfg.params.scenarios)
+
+    def select(self, name: str = "all") -> list[Scenario]:
+        """``all`` or one scenario by name (UserError naming the valid ones)."""
+        p = self.cfg.params
+        if name == "all":
+            return list(p.scenarios)
+        try:
+            return [p.scenario(name)]
+        except KeyError:
+            raise UserError(f"unknown scenario '{name}'; choose one of: "
+                            f"{', '.join(p.scenario_names)}, all") from None
+
+    def _runs(self, memo: dict[str, RunResult], model: object,
+              scenarios: Sequence[Scenario] | None) -> list[RunResult]:
+        scs = self.scenarios if scenarios is None else list(scenarios)
+        todo = [s for s in scs if s.name not in memo]
+        if todo:  # one batch: recorded traces and node ranges, reused by every stage
+            runs = [Run(self.cfg.params, s, model) for s in todo]  # type: ignore[arg-type]
+            for r in simulate(runs, record=True, track_ranges=True):
+                memo[r.name] = r
+        return [memo[s.name] for s in scs]
+
+    def float_runs(self, scenarios: Sequence[Scenario] | None = None) -> list[RunResult]:
+        """Float closed loops (recorded, with node ranges) of the scenarios (default all)."""
+        return self._runs(self._float, self.float_model, scenarios)
+
+    def fixed_runs(self, scenarios: Sequence[Scenario] | None = None) -> list[RunResult]:
+        """Fixed-point closed loops of the design (recorded, with raw node ranges)."""
+        return self._runs(self._fixed, self.design, scenarios)
+
+    @cached_property
+    def float_ranges(self) -> dict[str, tuple[float, float]]:
+        """Min/max of every node over all scenarios, float closed loop (range analysis)."""
+        return node_ranges(self.graph, self.float_runs())
+
+    @cached_property
+    def fixed_ranges(self) -> dict[str, tuple[float, float]]:
+        """Real-valued min/max of every node over the fixed-point closed loops."""
+        return node_ranges(self.graph, self.fixed_runs(), self.design)
+
+
+def design_for(cfg: Config) -> Design:
+    """The design a config describes (a shorthand for ``Pipeline(cfg).design``)."""
+    return Pipeline(cfg).design

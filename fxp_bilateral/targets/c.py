@@ -1,0 +1,187 @@
+"""C99 target: ``fxpb_controller.{h,c}`` (stdint only, no float) and a self-checking testbench.
+
+Every node computes its exact result in ``int64_t`` — or ``__int128`` where the design needs
+more than 62 bits — then rounds and fits it with one helper whose arguments are literals, so
+the compiler folds each call to the few instructions that node needs. Signed overflow cannot
+happen (the widths are checked in Python) and no negative value is shifted: left shifts are
+multiplications by powers of two, right shifts of negatives go through ``~``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..model.graph import Op
+from ..netlist.netlist import INT64_BITS, Cell, Kind, Netlist, Prime
+from ..templating import render
+from .base import GeneratedFile, Target, Testbench, header_lines, run_tool
+
+_RM = {"truncate": "FXPB_TRN", "half-up": "FXPB_RND", "half-even": "FXPB_RND_CONV"}
+_OM = {"saturate": "FXPB_SAT", "wrap": "FXPB_WRAP"}
+WIDE_BITS = INT64_BITS  #: above this a cell is computed in __int128
+
+
+def int_literal(v: int, wide: bool = False) -> str:
+    """A C integer constant for any value of at most 64 bits (INT64_MIN spelled safely)."""
+    if v == -(2**63):
+        return "(-INT64_C(9223372036854775807) - 1)"
+    if not -(2**63) <= v < 2**63:
+        raise ValueError(f"literal {v} does not fit int64_t")
+    return f"INT64_C({v})"
+
+
+def pow2(s: int, wide: bool) -> str:
+    return f"((fxpb_i128)1 << {s})" if wide else int_literal(1 << s)
+
+
+@dataclass(frozen=True)
+class CNode:
+    """Finished C for one quantized node (the template only places these lines)."""
+
+    comment: str
+    lines: list[str]
+
+
+class CEmitter:
+    """Names, literals and statements of the C code of a netlist."""
+
+    def __init__(self, nl: Netlist) -> None:
+        self.nl = nl
+        self.wide = not nl.fits_int64
+
+    def ref(self, name: str) -> str:
+        k = self.nl.kind(name)
+        if k is Kind.CONST:
+            return f"FXPB_K_{name}"
+        if k is Kind.REGISTER:
+            return f"s->{name}"
+        if k is Kind.INPUT:
+            return f"(int64_t){name}"
+        return f"n_{name}"
+
+    def node(self, c: Cell) -> CNode:
+        wide = c.work_bits > WIDE_BITS
+        ct = "fxpb_i128" if wide else "int64_t"
+        a = self.ref(c.operands[0].src)
+        b = self.ref(c.operands[1].src) if len(c.operands) > 1 else ""
+        sa = c.operands[0].shift
+        sb = c.operands[1].shift if len(c.operands) > 1 else 0
+
+        def al(x: str, s: int) -> str:
+            return f"({ct}){x}" if s == 0 else f"({ct}){x} * {pow2(s, wide)}"
+
+        lines: list[str] = []
+        v = "T" if wide else "t"
+        if c.op is Op.MUL:
+            lines.append(f"{v} = ({ct}){a} * {b};")
+        elif c.op is Op.NEG:
+            lines.append(f"{v} = -({ct}){a};")
+        elif c.op in (Op.ADD, Op.SUB):
+            sym = "+" if c.op is Op.ADD else "-"
+            lines.append(f"{v} = {al(a, sa)} {sym} {al(b, sb)};")
+        else:  # CLAMP
+            lim = "L" if wide else "l"
+            lines += [f"{v} = {al(a, sa)};", f"{lim} = {al(b, sb)};",
+                      f"if ({v} > {lim}) {{ {v} = {lim}; *sat = 1; }}",
+                      f"else if ({v} < -{lim}) {{ {v} = -{lim}; *sat = 1; }}"]
+        rm = _RM[c.rnd.value]
+        suffix = "128" if wide else "64"
+        if c.can_overflow:
+            om = _OM[c.ovf.value]
+            call = (f"fxpb_q{suffix}({v}, {c.shift}, {rm}, {int_literal(c.lo)}, "
+                    f"{int_literal(c.hi)}, {om}, {c.out.width}, s->flags, {c.flag})")
+        else:
+            call = f"fxpb_r{suffix}({v}, {c.shift}, {rm})"
+        lines.append(f"n_{c.name} = ({self.store_type(c.name)}){call};")
+        comment = (f"{c.name} = {c.expr}: {c.out} {c.rnd.value}/{c.ovf.value}, "
+                   f"flag bit {c.flag}" + ("" if c.can_overflow else " (cannot overflow)") +
+                   (f"; {c.doc}" if c.doc else ""))
+        return CNode(comment, lines)
+
+    def store_type(self, name: str) -> str:
+        w = self.nl.word(name)
+        fits = w.width <= 64 if w.signed else w.width <= 63
+        return "int64_t" if fits else "fxpb_i128"
+
+
+class CTarget(Target):
+    name = "c"
+    hash_file = "fxpb_controller.h"
+
+    def files(self) -> list[GeneratedFile]:
+        nl = self.netlist
+        e = CEmitter(nl)
+        nq = nl.n_flags
+        ins, outs = nl.inputs, nl.outputs
+        ctx = {
+            "header": header_lines(nl, self.options, "Bit-accurate fixed-point controller "
+                                   "(C99), robust bilateral control (SPEC 2, 5)."),
+            "design_hash": nl.design_hash,
+            "wide": e.wide,
+            "n_flags": nq,
+            "flag_words": (nq + 31) // 32,
+            "flag_names": list(nl.flag_names),
+            "registers": [(r.name, e.store_type(r.name), str(r.word), r.doc)
+                          for r in nl.registers],
+            "consts": [(k.name, int_literal(k.raw), str(k.word), k.doc, k.value)
+                       for k in nl.consts],
+            "locals": [(c.name, e.store_type(c.name)) for c in nl.cells],
+            "body": self._body(e),
+            "updates": [(r.name, e.ref(r.src)) for r in nl.registers],
+            "out_m": f"n_{outs[0]}", "out_s": f"n_{outs[1]}",
+            "in_m": ins[0].name, "in_s": ins[1].name,
+            "adc_bits": ins[0].word.width,
+        }
+        return [
+            GeneratedFile("fxpb_controller.h", render("c/fxpb_controller.h.j2", **ctx)),
+            GeneratedFile("fxpb_controller.c", render("c/fxpb_controller.c.j2", **ctx)),
+            GeneratedFile("fxpb_tb.c", render("c/fxpb_tb.c.j2", **ctx)),
+        ]
+
+    def _body(self, e: CEmitter) -> list[tuple[str, list[str]]]:
+        body: list[tuple[str, list[str]]] = []
+        for st in self.netlist.order:
+            if isinstance(st, Prime):
+                body.append((f"{st.register}: x[k-1] = x[k] on the first step (no start-up "
+                             "kick)", [f"if (!s->primed) s->{st.register} = n_{st.src};"]))
+            else:
+                cn = e.node(st)
+                body.append((cn.comment, cn.lines))
+        return body
+
+    @classmethod
+    def testbenches(cls, sanitize: bool = False) -> list[Testbench]:
+        return [GccTestbench(), *([GccSanitizeTestbench()] if sanitize else [])]
+
+
+C_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
+SAN_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1", "-g",
+             "-fsanitize=undefined,address", "-fno-sanitize-recover=all",
+             "-fno-omit-frame-pointer"]
+SOURCES = ["fxpb_controller.c", "fxpb_tb.c"]
+
+
+class GccTestbench(Testbench):
+    """The C testbench compiled with gcc under the project's flags (C99, -Werror)."""
+
+    name = "gcc"
+    tools = ("gcc",)
+    flags = C_FLAGS
+
+    def build(self, src: Path, work: Path, tools: dict[str, str]) -> list[str]:
+        exe = work / f"tb_{self.name}"
+        run_tool([tools["gcc"], *self.flags, "-o", str(exe), *(str(src / f) for f in SOURCES)],
+                 "c")
+        return [str(exe)]
+
+
+class GccSanitizeTestbench(GccTestbench):
+    """The same under -fsanitize=undefined,address (stress set only)."""
+
+    name = "gcc-sanitize"
+    flags = SAN_FLAGS
+    stress_only = True
+
+
+TARGET = CTarget

@@ -1,0 +1,124 @@
+"""Bit-exact verification of the generated targets on the golden vectors.
+
+The code is generated for the config (or taken from a user's folder), built with the real tools
+in a temporary folder by each of the target's testbenches, and run on every vector set. The
+vectors' metadata hash must match the design: vectors of another design prove nothing. Every
+tool every requested testbench needs is looked up before any work starts.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..errors import UserError
+from ..toolchain import require_ap_types, require_tool
+from .base import SetResult, Target, Testbench, target
+from .vectors import STRESS, check_vector_files, read_meta
+
+if TYPE_CHECKING:
+    from ..pipeline import Pipeline
+
+__all__ = ["SetResult", "verify", "write_target", "run_set", "required_tools"]
+
+
+def write_target(pipe: Pipeline, name: str, folder: Path) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    for f in target(name)(pipe.netlist, pipe.target_options).files():
+        (folder / f.path).write_text(f.text, encoding="utf-8")
+
+
+def _check_code_hash(folder: Path, cls: type[Target], design_hash: str) -> None:
+    f = folder / cls.hash_file
+    try:
+        text = f.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise UserError(f"{f}: generated {cls.name} code not found; give the folder written by "
+                        f"'fxp-bilateral generate' (with {cls.name}/ inside)") from None
+    pat = re.escape(cls.hash_pattern).replace(re.escape("{hash}"), "([0-9a-f]+)")
+    m = re.search(pat, text)
+    if not m:
+        raise UserError(f"{f}: no design hash; not fxp-bilateral generated code")
+    if m.group(1) != design_hash:
+        raise UserError(f"{f}: code is for design {m.group(1)}, the config gives "
+                        f"{design_hash}; regenerate the code or pass the matching --config")
+
+
+def required_tools(names: Sequence[str], sanitize: bool = False,
+                   ap_types: Path | None = None) -> dict[str, str]:
+    """Every tool the testbenches of ``names`` need, found on PATH (UserError naming the first
+    one missing and how to install it)."""
+    tools: dict[str, str] = {}
+    for n in names:
+        for tb in target(n).testbenches(sanitize):
+            for t in tb.tools:
+                tools[t] = require_tool(t)
+            if tb.needs_ap_types:
+                tools["ap_types"] = str(require_ap_types(ap_types))
+    return tools
+
+
+def run_set(cmd: list[str], tb: Testbench, target_name: str, set_name: str, file: Path,
+            total: int, limit: int | None) -> SetResult:
+    """One vector file through a built testbench; PASS only with the expected step count."""
+    want = total if limit is None else min(limit, total)
+    try:
+        r = subprocess.run([*cmd, *tb.run_args(file, limit)], capture_output=True, text=True,
+                           timeout=tb.timeout_s)
+    except subprocess.TimeoutExpired:
+        return SetResult(target_name, tb.name, set_name, False, 0, total,
+                         f"timed out after {tb.timeout_s:.0f} s")
+    out = (r.stdout + r.stderr).strip()
+    lines = [ln for ln in out.splitlines() if ln.startswith(("PASS", "FAIL"))]
+    last = lines[-1] if lines else (out.splitlines()[-1] if out else "")
+    ok = r.returncode == 0 and last.startswith("PASS") and last.endswith(f": {want} steps")
+    return SetResult(target_name, tb.name, set_name, ok, want if ok else 0, total,
+                     last or f"exit {r.returncode}")
+
+
+def verify(pipe: Pipeline, names: Sequence[str], vectors_dir: Path,
+           code_dir: Path | None = None, ap_types: Path | None = None,
+           sanitize: bool = False, full: bool = False,
+           log: Callable[[str], None] = lambda s: None) -> list[SetResult]:
+    """Build every testbench of the targets ``names`` and run it on every vector set.
+
+    ``full``: every step of every set in every simulator (else slow simulators run the stress
+    set and the first ``max_steps`` steps of the others, as each testbench states)."""
+    vectors_dir = Path(vectors_dir)
+    meta = read_meta(vectors_dir)
+    check_vector_files(vectors_dir, meta)
+    design = pipe.design
+    if meta.get("design_hash") != design.hash:
+        raise UserError(
+            f"{vectors_dir}: vectors are for design {meta.get('design_hash')}, the config "
+            f"gives {design.hash}; regenerate the vectors or pass the matching --config")
+    tools = required_tools(names, sanitize, ap_types)  # every tool before any work
+    classes = [target(n) for n in names]
+    if code_dir is not None:
+        for cls in classes:
+            _check_code_hash(Path(code_dir) / cls.name, cls, design.hash)
+    results: list[SetResult] = []
+    with tempfile.TemporaryDirectory(prefix="fxpb-verify-") as tmpd:
+        tmp = Path(tmpd)
+        for cls in classes:
+            if code_dir is not None:
+                src = Path(code_dir) / cls.name
+            else:
+                src = tmp / "src" / cls.name
+                write_target(pipe, cls.name, src)
+            for tb in cls.testbenches(sanitize):
+                work = tmp / "build" / f"{cls.name}-{tb.name}"
+                work.mkdir(parents=True)
+                log(f"  building {cls.name} with {tb.name} ...")
+                cmd = tb.build(src, work, tools)
+                for set_name, s in meta["sets"].items():
+                    if tb.stress_only and set_name != STRESS:
+                        continue
+                    limit = None if (full or set_name == STRESS) else tb.max_steps
+                    results.append(run_set(cmd, tb, cls.name, set_name,
+                                           vectors_dir / s["file"], int(s["steps"]), limit))
+    return results
