@@ -18,7 +18,16 @@ from pathlib import Path
 from typing import Any
 
 from .errors import UserError
-from .params import DEFAULT_SCENARIOS, Controller, Params, Plant, Scenario, Sensors, TrajPoint
+from .params import (
+    DEFAULT_SCENARIOS,
+    Controller,
+    Hardware,
+    Params,
+    Plant,
+    Scenario,
+    Sensors,
+    TrajPoint,
+)
 
 #: the [types] table, validated here for keys and shapes; interpreted by
 #: fxp_bilateral.fixedpoint.design
@@ -78,6 +87,8 @@ def _section(src: str, name: str, data: dict[str, Any], cls: type, base: Any) ->
             out[k] = _integer(src, key, v, 0, 1)
         elif name == "sensors" and k in ("adc_bits", "dac_bits"):
             out[k] = _integer(src, key, v, 2, 32)
+        elif name == "hardware" and k == "max_levels":
+            out[k] = _integer(src, key, v, 2, 64)
         else:
             out[k] = _number(src, key, v)
     return replace(base, **out)
@@ -136,7 +147,7 @@ def _scenario(src: str, name: str, data: Any) -> Scenario:
 
 def config_from_dict(data: dict[str, Any], src: str = "<dict>") -> Config:
     """Validate a parsed TOML document and merge it onto the defaults."""
-    allowed = ["plant", "controller", "sensors", "scenarios", "types"]
+    allowed = ["plant", "controller", "sensors", "hardware", "scenarios", "types"]
     for k in data:
         if k not in allowed:
             raise UserError(f"{src}: unknown table [{k}]; valid tables: {', '.join(allowed)}")
@@ -144,6 +155,10 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>") -> Config:
     plant = _section(src, "plant", data.get("plant", {}), Plant, p.plant)
     ctrl = _section(src, "controller", data.get("controller", {}), Controller, p.controller)
     sens = _section(src, "sensors", data.get("sensors", {}), Sensors, p.sensors)
+    hw = _section(src, "hardware", data.get("hardware", {}), Hardware, p.hardware)
+    if hw.clock_hz * ctrl.Ts < 1:
+        raise UserError(f"{src}: [hardware].clock_hz = {hw.clock_hz:g} gives less than one "
+                        "clock cycle per control period Ts; raise clock_hz or Ts")
     scen = {s.name: s for s in DEFAULT_SCENARIOS}
     user_sc = data.get("scenarios", {})
     if not isinstance(user_sc, dict):
@@ -159,7 +174,8 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>") -> Config:
     types = data.get("types", {})
     if not isinstance(types, dict):
         raise UserError(f"{src}: [types] must be a table")
-    params = Params(plant=plant, controller=ctrl, sensors=sens, scenarios=tuple(scen.values()))
+    params = Params(plant=plant, controller=ctrl, sensors=sens, scenarios=tuple(scen.values()),
+                    hardware=hw)
     if types:  # keys, names, type strings and modes: checked before any work starts
         from .fixedpoint.design import parse_types_table
         from .model.controller import build_graph
@@ -229,7 +245,8 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
     units = {"m_m": "kg", "m_s": "kg", "f_max": "N", "D": "1/s", "k_p": "1/s^2", "k_v": "1/s",
              "M_c": "kg", "g": "rad/s", "omega_v": "rad/s", "Ts": "s", "m_m_nom": "kg",
              "m_s_nom": "kg", "adc_range": "m (half range)", "x_w": "m", "K_h": "N/m",
-             "B_h": "N*s/m", "K_e": "N/m", "B_e": "N*s/m", "noise_lsb": "LSB_x (sigma)"}
+             "B_h": "N*s/m", "K_e": "N/m", "B_e": "N*s/m", "noise_lsb": "LSB_x (sigma)",
+             "clock_hz": "Hz", "max_levels": "logic levels per HDL pipeline stage"}
 
     def section(name: str, obj: Any) -> None:
         lines.append(f"[{name}]")
@@ -245,6 +262,7 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
     section("plant", p.plant)
     section("controller", p.controller)
     section("sensors", p.sensors)
+    section("hardware", p.hardware)
     for s in p.scenarios:
         lines.append(f"[scenarios.{_toml_key(s.name)}]")
         for f in fields(s):

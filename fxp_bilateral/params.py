@@ -48,6 +48,14 @@ class Sensors:
 
 
 @dataclass(frozen=True)
+class Hardware:
+    """The FPGA the HDL targets run on (NI PXI-7841R: Virtex-5 LX30, 40 MHz top-level clock)."""
+
+    clock_hz: float = 40e6  #: clock of the loop that holds the controller [Hz]
+    max_levels: int = 6  #: logic levels chained in one pipeline stage of the HDL datapath
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One experiment: operator hand, environment, sensor noise and hand trajectory (SPEC §4)."""
 
@@ -105,6 +113,7 @@ class Params:
     controller: Controller = field(default_factory=Controller)
     sensors: Sensors = field(default_factory=Sensors)
     scenarios: tuple[Scenario, ...] = DEFAULT_SCENARIOS
+    hardware: Hardware = field(default_factory=Hardware)
 
     # --- derived quantities -------------------------------------------------------------
     @property

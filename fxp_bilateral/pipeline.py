@@ -61,7 +61,9 @@ class Pipeline:
     @cached_property
     def target_options(self) -> TargetOptions:
         """What the targets need besides the netlist (config hash, clock, period)."""
-        return TargetOptions(self.config_hash, period_s=self.cfg.params.controller.Ts)
+        hw = self.cfg.params.hardware
+        return TargetOptions(self.config_hash, clock_hz=round(hw.clock_hz),
+                             period_s=self.cfg.params.controller.Ts, max_levels=hw.max_levels)
 
     # --- scenarios and runs -------------------------------------------------------------------
     @property

@@ -47,3 +47,28 @@ def gxx() -> str:
 @pytest.fixture
 def ap_types() -> Path:
     return need_ap_types()
+
+
+VECTORS = Path(__file__).resolve().parents[1] / "vectors"
+
+
+@pytest.fixture(scope="module")
+def corrupted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Copies of the stress set with one expected DAC code / one flag word changed."""
+    d = tmp_path_factory.mktemp("bad")
+    lines = (VECTORS / "stress.txt").read_text().splitlines(keepends=True)
+    k = 1234
+    f = lines[k].split()
+    f[3] = str(int(f[3]) + 1)
+    dac = d / "bad_dac.txt"
+    dac.write_text("".join(lines[:k] + [" ".join(f) + "\n"] + lines[k + 1:]))
+    # a flag bit that the model never sets at step k (bit 0: x_m cannot overflow)
+    g = lines[k].split()
+    g[4] = format(int(g[4], 16) ^ 1, "x")
+    flg = d / "bad_flag.txt"
+    flg.write_text("".join(lines[:k] + [" ".join(g) + "\n"] + lines[k + 1:]))
+    mal = d / "malformed.txt"
+    mal.write_text("".join(lines[:10]) + "1 2 three 4 0\n")
+    return {"dac": dac, "flag": flg, "malformed": mal}
+
+

@@ -24,22 +24,16 @@ from fxp_bilateral.errors import UserError
 from fxp_bilateral.pipeline import Pipeline, design_for
 from fxp_bilateral.regenerate import expected_outputs, stale_files
 from fxp_bilateral.targets.base import target as target_class
-from fxp_bilateral.targets.vectors import read_meta, render, sets_from_runs, write_vectors
+from fxp_bilateral.targets.vectors import read_meta
 from fxp_bilateral.targets.verify import required_tools, run_set, verify, write_target
 from fxp_bilateral.targets.writer import render_target
 
 from .conftest import need_ap_types, need_tool
+from .helpers import NARROW, WIDE, write_stress_vectors
 
 ROOT = Path(__file__).resolve().parents[1]
 VECTORS = ROOT / "vectors"
 TARGETS = ["c", "hls"]
-
-
-def write_stress_vectors(pipe: Pipeline, out: Path) -> None:
-    """The stress set alone (open loop) as a vector folder of the pipeline's design."""
-    d = pipe.design
-    write_vectors(out, render(pipe.cfg, d, pipe.float_model,
-                              sets_from_runs(pipe.cfg, d, [], stress=True)))
 
 
 def tools_for(target: str) -> Path | None:
@@ -61,26 +55,6 @@ def test_default_design_passes_every_committed_vector_set(target: str) -> None:
     assert {"free", "soft", "hard", "stress"} <= set(meta["sets"])
 
 
-@pytest.fixture(scope="module")
-def corrupted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """Copies of the stress set with one expected DAC code / one flag word changed."""
-    d = tmp_path_factory.mktemp("bad")
-    lines = (VECTORS / "stress.txt").read_text().splitlines(keepends=True)
-    k = 1234
-    f = lines[k].split()
-    f[3] = str(int(f[3]) + 1)
-    dac = d / "bad_dac.txt"
-    dac.write_text("".join(lines[:k] + [" ".join(f) + "\n"] + lines[k + 1:]))
-    # a flag bit that the model never sets at step k (bit 0: x_m cannot overflow)
-    g = lines[k].split()
-    g[4] = format(int(g[4], 16) ^ 1, "x")
-    flg = d / "bad_flag.txt"
-    flg.write_text("".join(lines[:k] + [" ".join(g) + "\n"] + lines[k + 1:]))
-    mal = d / "malformed.txt"
-    mal.write_text("".join(lines[:10]) + "1 2 three 4 0\n")
-    return {"dac": dac, "flag": flg, "malformed": mal}
-
-
 @pytest.mark.parametrize("target", TARGETS)
 def test_testbench_fails_on_a_corrupted_vector(target: str, corrupted: dict[str, Path],
                                                tmp_path: Path) -> None:
@@ -98,13 +72,6 @@ def test_testbench_fails_on_a_corrupted_vector(target: str, corrupted: dict[str,
     assert r.returncode == 2 and "malformed" in r.stdout
     r = subprocess.run([*cmd, str(tmp_path / "missing.txt")], capture_output=True, text=True)
     assert r.returncode == 2
-
-
-NARROW = {"default": {"wl": 14, "const_wl": 12, "round": "truncate", "overflow": "wrap",
-                      "margin_bits": 0},
-          "groups": {"observer": {"wl": 20, "round": "half-up"}},
-          "nodes": {"u_c": {"type": "<±10,-2>", "overflow": "saturate"},
-                    "dac_s": {"round": "half-up"}}}
 
 
 @pytest.fixture(scope="module")
@@ -228,9 +195,6 @@ def test_vector_flags_follow_the_model() -> None:
             assert not any(bits)
         else:
             assert bits.index(1) == k0 and all(bits[k0:])
-
-
-WIDE = {"default": {"wl": 40, "const_wl": 40}, "nodes": {"u_c": {"wl": 16, "overflow": "wrap"}}}
 
 
 def test_wide_design_uses_int128_only_where_needed_and_stays_exact(tmp_path: Path) -> None:

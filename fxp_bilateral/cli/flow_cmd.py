@@ -18,13 +18,15 @@ from .options import config_option, get_pipeline
 @click.option("--force", is_flag=True,
               help="Replace --out even if fxp-bilateral did not create it.")
 @click.option("--verify", "do_verify", is_flag=True,
-              help="Also build the generated code with gcc/g++ and run it on the vectors.")
+              help="Also build the generated C, HLS C++, Verilog and VHDL with gcc, g++, "
+                   "Verilator, Icarus and GHDL and run them on the vectors.")
 def flow(config_path: Path | None, out: Path, force: bool, do_verify: bool) -> None:
     """Run the main job: float reference and Fig. 7, fixed point, design, vectors, code."""
-    ok = run_flow(get_pipeline(config_path), out, force=force,
-                  log=lambda s: click.echo(s, err=True), verify=do_verify)
+    res = run_flow(get_pipeline(config_path), out, force=force,
+                   log=lambda s: click.echo(s, err=True), verify=do_verify)
+    click.echo(res.summary)
     click.echo(f"wrote {out}/")
-    if not ok:
+    if not res.ok:
         click.echo(f"MISMATCH: the generated code failed its vectors (see {out}/verify.json)")
         raise SystemExit(1)
     if not do_verify:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from ..targets.base import SetResult
 from ..targets.verify import verify as run_verify
 from ..targets.writer import expand_targets
 from .options import config_option, get_pipeline
@@ -24,27 +25,46 @@ from .options import config_option, get_pipeline
               default=None, help="Folder of Xilinx's ap_fixed.h (default: an installed hls4ml).")
 @click.option("--sanitize", is_flag=True,
               help="Also run the C on the stress set under -fsanitize=undefined,address.")
+@click.option("--full", is_flag=True,
+              help="Every step of every set in every simulator (default: the slow HDL "
+                   "simulators run the stress set and the first 20,000 steps of the others).")
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object.")
 def verify(target: str, vectors_dir: Path, config_path: Path | None, code_dir: Path | None,
-           ap_types: Path | None, sanitize: bool, as_json: bool) -> None:
-    """Prove the generated TARGET (c, hls or all) bit-exact on every vector set."""
+           ap_types: Path | None, sanitize: bool, full: bool, as_json: bool) -> None:
+    """Prove the generated TARGET (c, hls, verilog, vhdl or all) bit-exact on every vector set.
+
+    C with gcc, HLS C++ with g++ and the ap_fixed headers, Verilog with Verilator (every step)
+    and Icarus, VHDL with GHDL. Exit 1 on a mismatch, 2 on a missing tool or bad input."""
     pipe = get_pipeline(config_path)
     if not vectors_dir.is_dir():
         raise click.UsageError(f"{vectors_dir}: vector folder not found; run "
                                "'fxp-bilateral vectors' or pass --vectors DIR")
-    res = run_verify(pipe, expand_targets(target), vectors_dir, code_dir, ap_types, sanitize)
+    log = (lambda s: None) if as_json else (lambda s: click.echo(s, err=True))
+    res = run_verify(pipe, expand_targets(target), vectors_dir, code_dir, ap_types, sanitize,
+                     full=full, log=log)
     ok = all(r.passed for r in res)
     if as_json:
         click.echo(json.dumps({"passed": ok, "results": [r.to_json() for r in res]}, indent=2))
     else:
-        for r in res:
-            status = "pass" if r.passed else "FAIL"
-            click.echo(f"{status}  {r.target:11s} {r.vector_set:8s} {r.steps:7d} steps  "
-                       f"{'' if r.passed else r.message}".rstrip())
+        click.echo(format_results(res))
         n = sum(r.steps for r in res)
         click.echo(f"{'all passed' if ok else 'MISMATCH'}: {len(res)} runs, {n} steps checked")
     if not ok:
         raise SystemExit(1)
+
+
+def format_results(res: list[SetResult]) -> str:
+    """One line per (target, tool, set): pass/FAIL, steps checked of the set's steps."""
+    lines = [f"{'result':6s} {'target':8s} {'tool':13s} {'set':8s} {'steps':>15s}"]
+    for r in res:
+        steps = f"{r.steps}" if r.complete else f"{r.steps} of {r.total}"
+        lines.append(f"{'pass' if r.passed else 'FAIL':6s} {r.target:8s} {r.tool:13s} "
+                     f"{r.vector_set:8s} {steps:>15s}" + ("" if r.passed else f"  {r.message}"))
+    partial = sorted({r.tool for r in res if r.passed and not r.complete})
+    if partial:
+        lines.append(f"({', '.join(partial)}: the stress set in full and the first steps of "
+                     "each scenario; the other simulators ran every step; --full for all)")
+    return "\n".join(lines)
 
 
 def register(cli: click.Group) -> None:

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..model.graph import Op
 from ..netlist.dsp import DSP48E_BUDGET, dsp48e_total, products
+from ..netlist.schedule import schedule
 from .design import Design
 
 if TYPE_CHECKING:
@@ -76,8 +77,12 @@ def design_report(pipe: Pipeline, with_fixed: bool = True) -> dict[str, Any]:
     prods = [{"node": p.node, "a": p.a, "b": p.b, "width_a": p.wa, "width_b": p.wb,
               "const_operand": p.const_operand, "dsp48e": p.dsp48e, "fits_one_dsp48e": p.fits_one}
              for p in products(nl)]
+    sched = schedule(nl, pipe.cfg.params.hardware.max_levels)
     out: dict[str, Any] = {
         "design_hash": d.hash,
+        "hdl_latency_cycles": sched.latency,
+        "hdl_stages": sched.stages,
+        "hdl_max_levels": sched.max_levels,
         "engine": "int64" if d.exact_int64 else "python-int",
         "max_exact_bits": d.max_exact_bits,
         "dsp48e_total": dsp48e_total(nl),
@@ -125,6 +130,8 @@ def format_design(rep: dict[str, Any]) -> str:
     lines.append(f"DSP48E total {rep['dsp48e_total']} of {rep['dsp48e_budget']} (Virtex-5 LX30); "
                  f"{rep['products_fitting_one_dsp48e']} of {len(rep['products'])} products fit "
                  "one DSP48E (25x18 signed)")
+    lines.append(f"HDL datapath (fully parallel): latency {rep['hdl_latency_cycles']} cycles, "
+                 f"{rep['hdl_stages']} stages of at most {rep['hdl_max_levels']} logic levels")
     if "overflow_count" in rep:
         s = f"overflows in the fixed-point closed loop of all scenarios: {rep['overflow_count']}"
         if rep["overflow_by_node"]:

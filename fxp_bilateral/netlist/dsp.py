@@ -1,10 +1,15 @@
 """DSP48E estimate of a netlist: how its products map to Virtex-5 DSP48E slices.
 
-A DSP48E multiplies a 25-bit by an 18-bit two's complement operand. A product's operands
-enter as signed words (an unsigned word needs one bit more); a product wider than 25 × 18 is
-tiled as an HDL synthesis tool does: the A port takes 24 unsigned bits per extra tile (plus
-the sign in the top tile), the B port 17. This is the netlist's own estimate; the hardware
-report holds it against Yosys's count on the generated Verilog.
+A DSP48E multiplies a 25-bit by an 18-bit two's complement operand. A product's operands enter
+as signed words (an unsigned word needs one bit more), counted with the bits a synthesizer
+actually needs: a constant without its trailing zeros (they are a free shift; a constant ±2^k
+makes the product a shift, no DSP48E), and an operand computed by an exact left shift (a
+rounding shift < 0) that never saturates without its always-zero low bits (with one bit left
+the product is a few LUTs). A product wider than 25 × 18 is tiled as HDL synthesis does: the
+A port takes 24 unsigned bits per extra tile (plus the sign in the top tile), the B port 17.
+
+This is the netlist's own estimate; the hardware report holds it against Yosys's count on the
+generated Verilog (equal on the default design and on narrow, 32-bit and 40-bit designs).
 """
 
 from __future__ import annotations
@@ -12,8 +17,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..fixedpoint.fxtype import Overflow
 from ..model.graph import Op
-from .netlist import Kind, Netlist
+from .netlist import Kind, Netlist, Operand, Register, signed_bits
 
 #: Virtex-5 DSP48E multiplier: 25 × 18 signed
 DSP_A, DSP_B = 25, 18
@@ -50,15 +56,43 @@ class Product:
         return self.dsp48e == 1
 
 
+def _const_width(raw: int) -> int:
+    """Signed bits of a constant multiplier without its trailing zeros (0: ±2^k, a shift)."""
+    if raw == 0:
+        return 0
+    while raw % 2 == 0:
+        raw //= 2
+    return 0 if raw in (1, -1) else signed_bits(raw)
+
+
+def _operand_width(nl: Netlist, o: Operand, consts: dict[str, int]) -> int:
+    """Bits a multiplier needs for an operand (module doc)."""
+    if o.kind is Kind.CONST:
+        return _const_width(consts[o.src])
+    src = o.src
+    if o.kind is Kind.REGISTER:
+        reg = nl[src]
+        assert isinstance(reg, Register)
+        src = reg.src
+    zeros = 0
+    if nl.kind(src) is Kind.CELL:
+        c = nl.cell(src)
+        if not (c.can_overflow and c.ovf is Overflow.SATURATE):  # saturation sets them
+            zeros = max(0, -c.shift)
+    return max(1, o.word.signed_width - zeros)
+
+
 def products(nl: Netlist) -> list[Product]:
     out = []
+    consts = {k.name: k.raw for k in nl.consts}
     for c in nl.cells:
         if c.op is not Op.MUL:
             continue
         a, b = c.operands
-        wa, wb = a.word.signed_width, b.word.signed_width
+        wa, wb = (_operand_width(nl, o, consts) for o in (a, b))
         isc = Kind.CONST in (a.kind, b.kind)
-        out.append(Product(c.name, a.src, b.src, wa, wb, isc, dsp48e_count(wa, wb)))
+        n = 0 if min(wa, wb) <= 1 else dsp48e_count(wa, wb)
+        out.append(Product(c.name, a.src, b.src, wa, wb, isc, n))
     return out
 
 

@@ -25,7 +25,7 @@ The arithmetic of one cell, exactly as every target computes it:
    ``r = (e + bias) >> shift`` (arithmetic shift, i.e. floor) with ``bias`` 0 (truncate),
    ``2^(shift−1)`` (half-up) or ``2^(shift−1) − 1 + bit_shift(e)`` (half-even: a tie rounds
    up exactly when the kept part is odd); ``shift < 0`` is an exact left shift; ``0`` keeps
-   ``e``. ``round_width`` bits hold ``e + bias`` (or the shifted ``e``); the signed word
+   ``e``. ``round_width`` bits hold ``e`` and ``e + bias`` (or the shifted ``e``); the signed word
    ``rounded`` holds every ``r`` and every value of the out word, so range checks compare two
    values of one signed word.
 4. **Fit** to the out word by the overflow mode: ``lo ≤ r ≤ hi`` keeps ``r``; otherwise the
@@ -169,7 +169,7 @@ class Cell:
     exact_hi: int  #: largest exact result
     rnd: Round
     shift: int  #: rounding shift exact.frac − out.frac (negative: exact left shift)
-    round_width: int  #: signed bits of e + bias (shift > 0) or of e << −shift (shift < 0)
+    round_width: int  #: signed bits holding e and e + bias (shift > 0), e << −shift (< 0)
     rounded: Word  #: signed word holding every rounded value and every value of ``out``
     rounded_lo: int  #: smallest rounded value (raw at out.frac)
     rounded_hi: int  #: largest rounded value
@@ -381,7 +381,7 @@ def lower(design: object) -> Netlist:
         ex_w = max(signed_bits(*held), sh + 1)
         if sh > 0:
             bias = 0 if t.rnd is Round.TRUNCATE else 1 << (sh - 1)
-            round_w = signed_bits(elo, ehi + bias)
+            round_w = max(ex_w, signed_bits(elo, ehi + bias))
         elif sh < 0:
             round_w = signed_bits(elo << -sh, ehi << -sh)
         else:

@@ -24,7 +24,7 @@ from ..errors import UserError
 from ..netlist.netlist import Netlist
 
 #: the modules of this package that define targets (in the order ``all`` runs them)
-TARGET_MODULES = ("c", "hls")
+TARGET_MODULES = ("c", "hls", "verilog", "vhdl")
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,7 @@ class TargetOptions:
     config_hash: str
     clock_hz: int = 40_000_000  #: FPGA clock (the PXI-7841R's 40 MHz top-level clock)
     period_s: float = 20e-6  #: control period Ts
+    max_levels: int = 6  #: logic levels chained per stage of the HDL datapath
 
     @property
     def period_cycles(self) -> int:

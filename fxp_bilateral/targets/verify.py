@@ -8,10 +8,12 @@ tool every requested testbench needs is looked up before any work starts.
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import tempfile
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -101,9 +103,10 @@ def verify(pipe: Pipeline, names: Sequence[str], vectors_dir: Path,
     if code_dir is not None:
         for cls in classes:
             _check_code_hash(Path(code_dir) / cls.name, cls, design.hash)
-    results: list[SetResult] = []
+    jobs = max(1, min(os.cpu_count() or 1, 4))
     with tempfile.TemporaryDirectory(prefix="fxpb-verify-") as tmpd:
         tmp = Path(tmpd)
+        builds = []
         for cls in classes:
             if code_dir is not None:
                 src = Path(code_dir) / cls.name
@@ -113,12 +116,22 @@ def verify(pipe: Pipeline, names: Sequence[str], vectors_dir: Path,
             for tb in cls.testbenches(sanitize):
                 work = tmp / "build" / f"{cls.name}-{tb.name}"
                 work.mkdir(parents=True)
-                log(f"  building {cls.name} with {tb.name} ...")
-                cmd = tb.build(src, work, tools)
+                builds.append((cls.name, tb, src, work))
+
+        def build(b: tuple[str, Testbench, Path, Path]) -> list[str]:
+            name, tb, src, work = b
+            log(f"  building {name} with {tb.name} ...")
+            return tb.build(src, work, tools)
+
+        with ThreadPoolExecutor(max_workers=jobs) as ex:  # the tools run in subprocesses
+            cmds = list(ex.map(build, builds))
+            runs = []
+            for (name, tb, _, _), cmd in zip(builds, cmds, strict=True):
                 for set_name, s in meta["sets"].items():
                     if tb.stress_only and set_name != STRESS:
                         continue
                     limit = None if (full or set_name == STRESS) else tb.max_steps
-                    results.append(run_set(cmd, tb, cls.name, set_name,
-                                           vectors_dir / s["file"], int(s["steps"]), limit))
-    return results
+                    runs.append((cmd, tb, name, set_name, vectors_dir / s["file"],
+                                 int(s["steps"]), limit))
+            log(f"  running {len(runs)} vector sets ...")
+            return list(ex.map(lambda r: run_set(*r), runs))

@@ -1,0 +1,405 @@
+"""What the Verilog and VHDL targets share: the plan of the fully parallel datapath.
+
+The plan reads the netlist and its stage schedule (:mod:`fxp_bilateral.netlist.schedule`)
+and names every signal; the two language modules only spell it. Interface (both languages):
+
+========  =====  ==================================================================
+port      dir    meaning
+========  =====  ==================================================================
+clk       in     the clock (the loop's clock; nothing is generated inside)
+reset     in     synchronous, active high: clears the state registers, the sticky
+                 flags, the output codes and the sequencer (the state after power-up)
+enable    in     clock enable (LabVIEW's enable chain): while low nothing changes
+start     in     one-cycle strobe: the input codes are valid; ignored while busy
+<inputs>  in     the input codes (ADC), two's complement
+done      out    high for one enabled cycle L cycles after start: outputs are valid
+<outputs> out    the output codes (DAC), held from done to the next done
+flags     out    sticky overflow flags, bit j = cell j (split in ≤ 64-bit ports)
+========  =====  ==================================================================
+
+Signal names: ``r_<input>`` captured inputs, ``K_<const>`` constants, ``s_<register>``
+state registers, and per cell ``<name>``: ``oa_``/``ob_`` aligned operands, ``e_`` exact
+result, ``p_`` registered product, ``bs_`` biased value, ``r_`` rounded value, ``ov_``
+overflow, ``q_`` fitted result, ``n_`` its register. ``v_<register>_<k>`` is a primed
+register's value read in stage k (its source on the first period after reset).
+"""
+
+from __future__ import annotations
+
+import re
+import unicodedata
+from dataclasses import dataclass, replace
+from enum import StrEnum
+
+from ..errors import UserError
+from ..fixedpoint.fxtype import Overflow, Round
+from ..model.graph import Op
+from ..netlist.netlist import Cell, Kind, Netlist, Register, Word
+from ..netlist.schedule import MAX_LEVELS, Schedule, schedule
+from .base import TargetOptions
+
+#: widest port LabVIEW FPGA's IP Integration Node takes (fixed-point terminals ≤ 64 bits)
+MAX_PORT_BITS = 64
+#: ports of the interface with fixed names
+CONTROL_PORTS = ("clk", "reset", "enable", "start", "done", "flags")
+
+_VHDL_IDENT = re.compile(r"[A-Za-z](_?[A-Za-z0-9])*")
+#: words reserved in VHDL-2008 or Verilog-2005 (a port may not be named after one)
+RESERVED = frozenset("""
+abs access after alias all and architecture array assert assume attribute begin block body
+buffer bus case component configuration constant context cover default disconnect downto
+else elsif end entity exit fairness file for force function generate generic group guarded
+if impure in inertial inout is label library linkage literal loop map mod nand new next nor
+not null of on open or others out package parameter port postponed procedure process
+property protected pure range record register reject release rem report restrict return
+rol ror select sequence severity shared signal sla sll sra srl strong subtype then to
+transport type unaffected units until use variable vmode vprop vunit wait when while with
+xnor xor always assign automatic bufif0 bufif1 casex casez cell cmos config deassign defparam
+design disable edge endcase endconfig endfunction endgenerate endmodule endprimitive
+endspecify endtable endtask event forever fork genvar highz0 highz1 ifnone incdir include
+initial input instance integer join large liblist localparam macromodule medium module
+negedge nmos noshowcancelled notif0 notif1 output pmos posedge primitive pull0 pull1 pulldown
+pullup pulsestyle_ondetect pulsestyle_onevent rcmos real realtime reg repeat rnmos rpmos
+rtran rtranif0 rtranif1 scalared showcancelled signed small specify specparam strong0 strong1
+supply0 supply1 table task time tran tranif0 tranif1 tri tri0 tri1 triand trior trireg
+unsigned uwire vectored wand weak0 weak1 wire wor
+""".split())
+
+
+class Src(StrEnum):
+    """How a cell reads an operand in its stage."""
+
+    INPUT = "input"  #: a captured input code r_<name>
+    CONST = "const"  #: a constant K_<name>
+    STATE = "state"  #: a state register s_<name>
+    PRIMED = "primed"  #: a primed register's value wire v_<name>_<k>
+    COMB = "comb"  #: a cell of the same stage: its fitted result q_<name>
+    REG = "reg"  #: a cell of an earlier stage: its register n_<name>
+
+
+@dataclass(frozen=True)
+class Read:
+    """An operand as a cell reads it: the raw vector ``ident`` of word ``word``, aligned by
+    ``shift`` (ADD/SUB/CLAMP) into the cell's exact word."""
+
+    ident: str
+    word: Word
+    shift: int
+    how: Src
+
+
+@dataclass(frozen=True)
+class PrimedRead:
+    """``v_<register>_<stage>``: the register, or its source's value on the first period."""
+
+    ident: str
+    register: str
+    state: str  #: the state register's vector
+    src: str  #: the source's vector as read in that stage
+    width: int
+
+
+@dataclass(frozen=True)
+class CellPlan:
+    """Everything a language module needs to spell one cell."""
+
+    cell: Cell
+    stage: int
+    product_stage: int | None
+    reads: tuple[Read, ...]
+    registered: bool  #: whether n_<name> exists (read in a later stage or at the period end)
+    e: str  #: exact result (wire)
+    p: str  #: registered product (MUL)
+    q: str  #: fitted result (wire)
+    n: str  #: its register
+
+    @property
+    def name(self) -> str:
+        return self.cell.name
+
+    @property
+    def exact_src(self) -> str:
+        """The vector the rounding step reads: the product register for a product."""
+        return self.p if self.cell.op is Op.MUL else self.e
+
+    @property
+    def bias(self) -> int:
+        """The constant part of the rounding bias (half-even adds bit ``shift`` of e)."""
+        c = self.cell
+        if c.shift <= 0 or c.rnd is Round.TRUNCATE:
+            return 0
+        return (1 << (c.shift - 1)) - (1 if c.rnd is Round.HALF_EVEN else 0)
+
+    @property
+    def saturates(self) -> bool:
+        return self.cell.can_overflow and self.cell.ovf is Overflow.SATURATE
+
+    def comment(self) -> str:
+        c = self.cell
+        sh = c.shift
+        rounding = (f"round off {sh} bit{'s' if sh > 1 else ''} {c.rnd.value}" if sh > 0 else
+                    "no rounding" if sh == 0 else f"exact <<{-sh}")
+        where = f"stage {self.stage}" + (f", product registered in stage {self.product_stage}"
+                                         if self.product_stage is not None else "")
+        return (f"{c.name} = {c.expr}: {c.out} {c.rnd.value}/{c.ovf.value}, flag {c.flag}"
+                + ("" if c.can_overflow else " (cannot overflow)")
+                + f"; {where}; exact {c.exact}, {rounding}")
+
+
+@dataclass(frozen=True)
+class StageUpdates:
+    """The registers the end of stage ``k`` loads (``moves``: register ← value) and the
+    sticky flags it sets (``flags``: bit ← overflow wire); ``last``: also primed ← 1."""
+
+    k: int
+    moves: list[tuple[str, str]]
+    flags: list[tuple[int, str]]
+    last: bool
+
+
+@dataclass(frozen=True)
+class Port:
+    name: str
+    out: bool
+    width: int | None  #: None: a single std_logic / wire
+    doc: str
+    labview: str  #: the LabVIEW terminal type it maps to
+
+
+@dataclass(frozen=True)
+class FlagPort:
+    name: str
+    lo: int  #: lowest flag bit it carries
+    width: int
+
+
+class HdlPlan:
+    """The parallel datapath of a netlist: stages, names, reads, ports (module doc)."""
+
+    def __init__(self, nl: Netlist, opts: TargetOptions, max_levels: int = MAX_LEVELS
+                 ) -> None:
+        self.nl = nl
+        self.opts = opts
+        self.sched: Schedule = schedule(nl, max_levels)
+        self._check_names()
+        self.S = self.sched.stages
+        self.primed: dict[tuple[str, int], PrimedRead] = {}
+        self._late_reads: set[str] = set()  # cells read from their register
+        self.cells = [self._plan(c) for c in nl.cells]
+        ends = [r.src for r in nl.registers] + list(nl.outputs)
+        for name in ends:
+            if self.sched.stage_of(name) < self.S:
+                self._late_reads.add(name)
+        self.cells = [replace(cp, registered=cp.name in self._late_reads)
+                      for cp in self.cells]
+        self.by_name = {cp.name: cp for cp in self.cells}
+
+    # --- names ---------------------------------------------------------------------------
+    def _check_names(self) -> None:
+        nl = self.nl
+        names = [*(i.name for i in nl.inputs), *(k.name for k in nl.consts),
+                 *(r.name for r in nl.registers), *(c.name for c in nl.cells)]
+        seen: dict[str, str] = {}
+        for n in names:
+            if not _VHDL_IDENT.fullmatch(n):
+                raise UserError(f"HDL targets: node name '{n}' is not an HDL identifier (a "
+                                "letter, then letters, digits and single inner underscores); "
+                                "rename the node")
+            key = n.lower()
+            if key in seen:
+                raise UserError(f"HDL targets: node names '{seen[key]}' and '{n}' differ only "
+                                "in case (VHDL ignores case); rename one")
+            seen[key] = n
+        for n in [*(i.name for i in nl.inputs), *nl.outputs]:
+            if n.lower() in RESERVED or n.lower() in CONTROL_PORTS:
+                raise UserError(f"HDL targets: I/O node '{n}' would be a port named after a "
+                                "reserved word or a control port; rename the node")
+
+    # --- reads -------------------------------------------------------------------------------
+    def value(self, name: str, stage: int) -> str:
+        """The vector holding value ``name`` as read in ``stage``."""
+        k = self.nl.kind(name)
+        if k is Kind.INPUT:
+            return f"r_{name}"
+        if k is Kind.CONST:
+            return f"K_{name}"
+        if k is Kind.REGISTER:
+            reg = self.nl[name]
+            assert isinstance(reg, Register)
+            if not reg.prime:
+                return f"s_{name}"
+            key = (name, stage)
+            if key not in self.primed:
+                self.primed[key] = PrimedRead(f"v_{name}_{stage}", name, f"s_{name}",
+                                              self.value(reg.src, stage), reg.word.width)
+            return self.primed[key].ident
+        if self.sched.stage_of(name) == stage:
+            return f"q_{name}"
+        self._late_reads.add(name)
+        return f"n_{name}"
+
+    def _plan(self, c: Cell) -> CellPlan:
+        slot = self.sched.slots[c.name]
+        read_stage = slot.product_stage if slot.product_stage is not None else slot.stage
+        reads = []
+        for o in c.operands:
+            ident = self.value(o.src, read_stage)
+            how = {Kind.INPUT: Src.INPUT, Kind.CONST: Src.CONST}.get(o.kind)
+            if how is None:
+                how = (Src.PRIMED if ident.startswith("v_") else Src.STATE
+                       if ident.startswith("s_") else Src.COMB if ident.startswith("q_")
+                       else Src.REG)
+            reads.append(Read(ident, o.word, o.shift, how))
+        return CellPlan(c, slot.stage, slot.product_stage, tuple(reads), False,
+                        f"e_{c.name}", f"p_{c.name}", f"q_{c.name}", f"n_{c.name}")
+
+    def primed_read(self, ident: str) -> PrimedRead | None:
+        return next((p for p in self.primed.values() if p.ident == ident), None)
+
+    def primed_first_read_by(self) -> dict[str, list[PrimedRead]]:
+        """Per cell, the primed-register value wires it is the first to read (declare them
+        right before it: their source is computed earlier in the evaluation order)."""
+        out: dict[str, list[PrimedRead]] = {}
+        seen: set[str] = set()
+        for cp in self.cells:
+            for r in cp.reads:
+                pr = self.primed_read(r.ident)
+                if pr is not None and pr.ident not in seen:
+                    out.setdefault(cp.name, []).append(pr)
+                    seen.add(pr.ident)
+        return out
+
+    def stage_updates(self, k: int) -> StageUpdates:
+        """What the end of stage k loads: products, cell values, sticky flags, and at the last
+        stage the state registers and the output codes."""
+        moves = [(self.by_name[p].p, self.by_name[p].e) for p in self.sched.products_in(k)]
+        flags = []
+        for name in self.sched.cells_in(k):
+            cp = self.by_name[name]
+            if cp.registered:
+                moves.append((cp.n, cp.q))
+            if cp.cell.can_overflow:
+                flags.append((cp.cell.flag, f"ov_{name}"))
+        last = k == self.S
+        if last:
+            moves += [(f"s_{r.name}", self.end_value(r.src)) for r in self.nl.registers]
+            moves += [(f"o_{o}", self.end_value(o)) for o in self.nl.outputs]
+        return StageUpdates(k, moves, flags, last)
+
+    @property
+    def reset_registers(self) -> list[tuple[str, int]]:
+        """(register, width) cleared by reset besides the sequencer: state and outputs."""
+        nl = self.nl
+        return ([(f"s_{r.name}", r.word.width) for r in nl.registers]
+                + [(f"o_{o}", nl.cell(o).out.width) for o in nl.outputs])
+
+    def end_value(self, name: str) -> str:
+        """A cell's value at the end of the period (state updates, outputs)."""
+        return f"q_{name}" if self.sched.stage_of(name) == self.S else f"n_{name}"
+
+    # --- interface -----------------------------------------------------------------------------
+    @property
+    def latency(self) -> int:
+        return self.sched.latency
+
+    @property
+    def flag_ports(self) -> list[FlagPort]:
+        n = self.nl.n_flags
+        if n <= MAX_PORT_BITS:
+            return [FlagPort("flags", 0, n)]
+        return [FlagPort(f"flags_{i}", lo, min(MAX_PORT_BITS, n - lo))
+                for i, lo in enumerate(range(0, n, MAX_PORT_BITS))]
+
+    def ports(self) -> list[Port]:
+        nl = self.nl
+        out = [Port("clk", False, None, "clock of the loop (40 MHz top-level clock)",
+                    "clock"),
+               Port("reset", False, None, "synchronous reset, active high", "Boolean"),
+               Port("enable", False, None, "clock enable (the enable chain)", "Boolean"),
+               Port("start", False, None, "one-cycle strobe: input codes valid", "Boolean")]
+        for i in nl.inputs:
+            out.append(Port(i.name, False, i.word.width, i.doc or "input code",
+                            labview_fxp(i.word)))
+        out.append(Port("done", True, None, f"high for one enabled cycle, {self.latency} "
+                        "cycles after start: outputs valid", "Boolean"))
+        for o in nl.outputs:
+            w = nl.cell(o).out
+            out.append(Port(o, True, w.width, nl.cell(o).doc or "output code",
+                            labview_fxp(w)))
+        for fp in self.flag_ports:
+            hi = fp.lo + fp.width - 1
+            out.append(Port(fp.name, True, fp.width, f"sticky overflow flags of cells "
+                            f"{fp.lo}..{hi} (bit j: cell {fp.lo}+j saturated or wrapped)",
+                            labview_fxp(Word(fp.width, False, 0))))
+        return out
+
+    def code_ranges(self) -> list[tuple[str, int, int]]:
+        """(port, lowest, highest code) of every input and output code (testbench checks)."""
+        nl = self.nl
+        words = [(i.name, i.word) for i in nl.inputs] + [(o, nl.cell(o).out)
+                                                          for o in nl.outputs]
+        return [(name, w.raw_min, w.raw_max) for name, w in words]
+
+    def about(self) -> list[str]:
+        """The header text of the generated HDL: timing, interface and port table."""
+        o = self.opts
+        L, S = self.latency, self.S
+        ns = L * 1e9 / o.clock_hz
+        lines = [
+            f"Timing: start high in cycle 0 (the input codes are captured at its end), stages "
+            f"1..{S} compute,",
+            f"done is high in cycle {L}: latency L = {L} cycles ({ns:g} ns at "
+            f"{o.clock_hz / 1e6:g} MHz; {o.period_cycles} cycles per",
+            f"control period). The next start may come in the cycle done is high: at most one "
+            f"period every {L}",
+            f"cycles ({o.clock_hz / L / 1e3:.0f} kHz). A start while busy is ignored. While "
+            "enable is low nothing changes",
+            "(latency counts enabled cycles). Every product is registered (the DSP48E M/P "
+            "register); rounding,",
+            f"fitting, additions and subtractions chain up to {self.sched.max_levels} logic "
+            "levels per stage. The output",
+            "codes hold from done to the next done; the sticky overflow flags (bit j = cell j "
+            "saturated or",
+            "wrapped since reset) are valid with done.",
+            "",
+            "Ports:",
+        ]
+        for p in self.ports():
+            rng = f"[{p.width - 1}:0]" if p.width else ""
+            lines.append(f"  {p.name:8s} {'out' if p.out else 'in '} {rng:7s} {p.doc}")
+        return lines
+
+    @property
+    def registered_cells(self) -> list[CellPlan]:
+        return [cp for cp in self.cells if cp.registered]
+
+
+def labview_fxp(w: Word) -> str:
+    """The LabVIEW FPGA fixed-point terminal type of a port word: FXP <±WL,IWL> / <+WL,IWL>."""
+    return f"FXP {'<±' if w.signed else '<+'}{w.width},{w.iwl}>"
+
+
+def bits(v: int, width: int) -> str:
+    """Two's complement bit string of ``v`` in ``width`` bits (MSB first)."""
+    if not -(1 << width) <= v < (1 << width):
+        raise ValueError(f"{v} does not fit {width} bits")
+    return format(v & ((1 << width) - 1), f"0{width}b")
+
+
+_ASCII = {"−": "-", "–": "-", "—": "-", "·": "*", "×": "x", "±": "+-", "≤": "<=", "≥": ">=",
+          "≈": "~", "α": "alpha", "β": "beta", "ω": "omega", "∫": "int ", "→": "->",
+          "\u0302": "^", "\u0307": "'", "µ": "u"}
+
+
+def ascii_text(text: str) -> str:
+    """HDL files in plain ASCII (VHDL-93 takes Latin-1 only, even in comments; vendor tools
+    prefer ASCII): the paper's symbols spelled out, ``<±W,I>`` as ``<+-W,I>``."""
+    out = []
+    for ch in unicodedata.normalize("NFKD", text):
+        if ord(ch) < 128:
+            out.append(ch)
+        elif ch in _ASCII:
+            out.append(_ASCII[ch])
+        else:
+            raise ValueError(f"HDL text: no ASCII spelling for {ch!r} (U+{ord(ch):04X})")
+    return "".join(out)
