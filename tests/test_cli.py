@@ -119,7 +119,11 @@ def test_flow_builds_its_folder_and_replaces_it_as_a_whole(tmp_path: Path) -> No
     assert code == 0
     names = {p.name for p in out.iterdir()}
     assert {"fig7.png", "metrics_float.json", "config.toml"} <= names
-    assert {"vectors", "generated", "fig7_fixed.png", "metrics_fixed.json", "design.json"} <= names
+    assert {"vectors", "generated", "fig7_fixed.png", "metrics_fixed.json", "design.json",
+            "summary.txt"} <= names
+    assert {p.name for p in (out / "generated").iterdir()} >= {"c", "hls", "verilog", "vhdl"}
+    if shutil.which("yosys") or os.environ.get("CI"):
+        assert "hw_report.json" in names  # the main job's hardware report where Yosys is found
     first = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     (out / "stale.txt").write_text("old")
     assert run("flow", "--out", str(out))[0] == 0
