@@ -328,7 +328,10 @@ def check_targets(res: dict[str, Any]) -> dict[str, dict[str, Any]]:
         except KeyError:
             continue
         met = val >= bound if cmp == ">=" else val <= bound
-        out[name] = {"value": val, "target": f"{cmp} {bound:g}", "met": bool(met)}
+        # --quick runs smaller sizes (5 word lengths, B <= 100, ...): its figures are not the
+        # full-size ones the targets are stated for, so nothing is judged met or missed
+        out[name] = {"value": val, "target": f"{cmp} {bound:g}",
+                     "met": None if res.get("quick") else bool(met)}
     return out
 
 
@@ -489,7 +492,9 @@ def print_table(r: dict[str, Any]) -> None:
 
     section("targets")
     for name, t in r["targets"].items():
-        row(name, f"{_fmt(t['value'])}  {'MET' if t['met'] else 'NOT MET'}")
+        verdict = ("not judged (--quick sizes)" if t["met"] is None else
+                   "MET" if t["met"] else "NOT MET")
+        row(name, f"{_fmt(t['value'])}  {verdict}")
     row("total benchmark time", f"{r['total_bench_s']:.1f} s")
 
     w = max(len(a) for a, _ in rows) + 2

@@ -26,6 +26,7 @@ from .params import (
     Plant,
     Scenario,
     Sensors,
+    Tolerance,
     TrajPoint,
 )
 
@@ -89,6 +90,10 @@ def _section(src: str, name: str, data: dict[str, Any], cls: type, base: Any) ->
             out[k] = _integer(src, key, v, 2, 32)
         elif name == "hardware" and k == "max_levels":
             out[k] = _integer(src, key, v, 2, 64)
+        elif name == "tolerance" and k == "overflow":
+            out[k] = _integer(src, key, v, 0, 2**62)
+        elif name == "tolerance":
+            out[k] = _number(src, key, v, allow_zero=True)
         else:
             out[k] = _number(src, key, v)
     return replace(base, **out)
@@ -147,7 +152,7 @@ def _scenario(src: str, name: str, data: Any) -> Scenario:
 
 def config_from_dict(data: dict[str, Any], src: str = "<dict>") -> Config:
     """Validate a parsed TOML document and merge it onto the defaults."""
-    allowed = ["plant", "controller", "sensors", "hardware", "scenarios", "types"]
+    allowed = ["plant", "controller", "sensors", "hardware", "tolerance", "scenarios", "types"]
     for k in data:
         if k not in allowed:
             raise UserError(f"{src}: unknown table [{k}]; valid tables: {', '.join(allowed)}")
@@ -156,6 +161,7 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>") -> Config:
     ctrl = _section(src, "controller", data.get("controller", {}), Controller, p.controller)
     sens = _section(src, "sensors", data.get("sensors", {}), Sensors, p.sensors)
     hw = _section(src, "hardware", data.get("hardware", {}), Hardware, p.hardware)
+    tol = _section(src, "tolerance", data.get("tolerance", {}), Tolerance, p.tolerance)
     if hw.clock_hz * ctrl.Ts < 1:
         raise UserError(f"{src}: [hardware].clock_hz = {hw.clock_hz:g} gives less than one "
                         "clock cycle per control period Ts; raise clock_hz or Ts")
@@ -174,14 +180,47 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>") -> Config:
     types = data.get("types", {})
     if not isinstance(types, dict):
         raise UserError(f"{src}: [types] must be a table")
+    if types:  # key by key onto the default design rules, like every other table
+        from .fixedpoint.design import default_rules_table
+
+        types = merge_types(default_rules_table(), types)
     params = Params(plant=plant, controller=ctrl, sensors=sens, scenarios=tuple(scen.values()),
-                    hardware=hw)
+                    hardware=hw, tolerance=tol)
     if types:  # keys, names, type strings and modes: checked before any work starts
         from .fixedpoint.design import parse_types_table
         from .model.controller import build_graph
 
         parse_types_table(types, build_graph(params), src)
     return Config(params=params, types=types, source=src)
+
+
+def merge_types(base: TypesTable, user: TypesTable) -> TypesTable:
+    """``user``'s [types] over ``base``'s, key by key: [types.default] keys, and per group or
+    node an entry of its own (an inline table merges into the base's, a type string replaces
+    it; a ``type`` drops the base's ``wl`` and a ``wl`` its ``type``)."""
+    def first(user_part: dict[str, Any], base_part: dict[str, Any]) -> dict[str, Any]:
+        # the user's keys in the user's order, then the base's other keys
+        return {**user_part, **{k: v for k, v in base_part.items() if k not in user_part}}
+
+    out: TypesTable = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+    for sub, val in user.items():
+        if sub == "default" and isinstance(val, dict) and isinstance(out.get(sub), dict):
+            out[sub] = first(val, out[sub])
+        elif sub in ("groups", "nodes") and isinstance(val, dict) and \
+                isinstance(out.get(sub), dict):
+            merged: dict[str, Any] = {}
+            for name, entry in val.items():
+                old = out[sub].get(name)
+                if isinstance(entry, dict) and isinstance(old, dict):
+                    keep = {k: v for k, v in old.items() if not (
+                        (k == "wl" and "type" in entry) or (k == "type" and "wl" in entry))}
+                    merged[name] = first(entry, keep)
+                else:
+                    merged[name] = entry
+            out[sub] = first(merged, out[sub])
+        else:
+            out[sub] = val  # anything else: validated (and refused) by parse_types_table
+    return out
 
 
 def load_config(path: str | Path | None) -> Config:
@@ -246,7 +285,10 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
              "M_c": "kg", "g": "rad/s", "omega_v": "rad/s", "Ts": "s", "m_m_nom": "kg",
              "m_s_nom": "kg", "adc_range": "m (half range)", "x_w": "m", "K_h": "N/m",
              "B_h": "N*s/m", "K_e": "N/m", "B_e": "N*s/m", "noise_lsb": "LSB_x (sigma)",
-             "clock_hz": "Hz", "max_levels": "logic levels per HDL pipeline stage"}
+             "clock_hz": "Hz", "max_levels": "logic levels per HDL pipeline stage",
+             "adc": "ADC LSB, closed-loop position vs float",
+             "dac": "DAC LSB, open-loop force vs float",
+             "overflow": "overflows allowed, all scenarios"}
 
     def section(name: str, obj: Any) -> None:
         lines.append(f"[{name}]")
@@ -263,6 +305,7 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
     section("controller", p.controller)
     section("sensors", p.sensors)
     section("hardware", p.hardware)
+    section("tolerance", p.tolerance)
     for s in p.scenarios:
         lines.append(f"[scenarios.{_toml_key(s.name)}]")
         for f in fields(s):

@@ -70,6 +70,15 @@ def check_out_dir(out: Path, force: bool) -> None:
         raise UserError(f"{out}: parent folder {parent} does not exist; create it first")
 
 
+def make_parent(out: Path) -> None:
+    """Create ``out``'s missing parent folder (one level: ``build/`` of ``build/vectors``),
+    marked as made by this tool so that the main job may later replace it as a whole."""
+    parent = Path(out).resolve().parent
+    if not parent.exists() and parent.parent.is_dir():
+        parent.mkdir()
+        (parent / MARKER).write_text("made by fxp-bilateral; replaced as a whole on each run\n")
+
+
 def replace_dir(out: Path, builder: Callable[[Path], None], force: bool = False) -> None:
     """Build a folder in a temporary sibling, then swap it in place of ``out`` as a whole."""
     out = Path(out)

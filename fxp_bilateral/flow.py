@@ -24,6 +24,7 @@ from .plot import fig7
 from .targets.base import SetResult
 from .targets.vectors import render, sets_from_runs
 from .targets.writer import render_target, target_names
+from .tolerance import Tolerance, Verdict, judge
 
 Log = Callable[[str], None]
 
@@ -45,7 +46,7 @@ def stage_fixed(pipe: Pipeline, out: Path, log: Log) -> None:
     data["design_hash"] = d.hash
     (out / "metrics_fixed.json").write_text(json.dumps(data, indent=2) + "\n")
     fig7(rep.results, out / "fig7_fixed.png", overlay=rep.reference,
-         title=f"fixed-point design {d.hash} (dotted: float reference)")
+         title=f"fixed-point design {d.hash} (black: float reference)")
     for name, m in data["scenarios"].items():
         log(f"  {name}: overflows {m['overflow_count']}, position vs float max "
             f"{m['pos_diff_max_lsb']} ADC LSB, force vs float (open loop) max "
@@ -135,14 +136,19 @@ def summary(pipe: Pipeline, checks: list[SetResult] | None, hw: dict[str, Any] |
 class FlowResult:
     ok: bool  #: False when the verification found a mismatch (the outputs are kept)
     summary: str  #: the closing table (also summary.txt)
+    verdict: Verdict  #: the design against the tolerance (also verdict.json)
 
 
 def run_flow(pipe: Pipeline, out: Path, force: bool = False,
-             log: Log = lambda s: None, verify: bool = False) -> FlowResult:
-    """Build ``out`` as a whole (replaced atomically)."""
+             log: Log = lambda s: None, verify: bool = False,
+             tolerance: Tolerance | None = None) -> FlowResult:
+    """Build ``out`` as a whole (replaced atomically) and judge the design against the
+    tolerance (default: the config's ``[tolerance]``); a failing design's outputs are written
+    too, marked failing in summary.txt and verdict.json."""
+    tol = tolerance or pipe.cfg.params.tolerance
     from .targets.verify import required_tools
 
-    status: dict[str, Any] = {"ok": True, "summary": ""}
+    status: dict[str, Any] = {"ok": True, "summary": "", "verdict": None}
     if verify:  # every tool the verification needs, before any work
         required_tools(target_names(), sanitize=True)
 
@@ -163,9 +169,12 @@ def run_flow(pipe: Pipeline, out: Path, force: bool = False,
             status["ok"] = all(c.passed for c in checks)
         hw_file = tmp / "hw_report.json"
         hw = json.loads(hw_file.read_text()) if hw_file.exists() else None
-        table = summary(pipe, checks, hw)
+        verdict = judge(tol, json.loads((tmp / "metrics_fixed.json").read_text())["scenarios"])
+        (tmp / "verdict.json").write_text(json.dumps(verdict.to_json(), indent=2) + "\n")
+        status["verdict"] = verdict
+        table = verdict.line() + "\n" + summary(pipe, checks, hw)
         (tmp / "summary.txt").write_text(table + "\n")
         status["summary"] = table
 
     replace_dir(out, build, force=force)
-    return FlowResult(bool(status["ok"]), str(status["summary"]))
+    return FlowResult(bool(status["ok"]), str(status["summary"]), status["verdict"])

@@ -56,6 +56,15 @@ class Hardware:
 
 
 @dataclass(frozen=True)
+class Tolerance:
+    """What a fixed-point design must meet against the float reference, on every scenario."""
+
+    adc: float = 2.0  #: closed-loop position difference, max |Δ ADC code| [ADC LSB]
+    dac: float = 8.0  #: open-loop force difference, max |Δ DAC code| [DAC LSB]
+    overflow: int = 0  #: overflows allowed, all scenarios together [(node, step) count]
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One experiment: operator hand, environment, sensor noise and hand trajectory (SPEC §4)."""
 
@@ -114,6 +123,7 @@ class Params:
     sensors: Sensors = field(default_factory=Sensors)
     scenarios: tuple[Scenario, ...] = DEFAULT_SCENARIOS
     hardware: Hardware = field(default_factory=Hardware)
+    tolerance: Tolerance = field(default_factory=Tolerance)
 
     # --- derived quantities -------------------------------------------------------------
     @property

@@ -13,7 +13,10 @@ from .engines.sim import RunResult
 
 def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] | None = None,
          title: str = "") -> None:
-    """Write a PNG: row 1 positions (mm), row 2 forces (N: f_h master, f_e slave)."""
+    """Write a PNG: row 1 positions (mm), row 2 forces (N: f_h master, f_e slave); with
+    ``overlay`` (the other engine's runs of the same scenarios) its four curves dotted on top
+    and a third row with the position difference in LSB_x. One legend per row, outside the
+    panels, so that no curve is hidden."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -21,7 +24,7 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
 
     cols = len(results)
     rows = 2 if overlay is None else 3
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.8 * rows), squeeze=False,
+    fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols + 2.2, 2.8 * rows), squeeze=False,
                              sharex="col", dpi=110)
     fig.patch.set_facecolor("white")
     for c, r in enumerate(results):
@@ -31,17 +34,23 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
         x_m, x_s, f_h, f_e = (r.phys[:, i] for i in range(4))
         ax_x, ax_f = axes[0, c], axes[1, c]
         label = "float" if r.run.model.dialect == "float" else "fixed"
-        ax_x.plot(t, 1e3 * x_m, "-", color="C0", lw=1.2, label=f"master x_m ({label})")
-        ax_x.plot(t, 1e3 * x_s, "--", color="C3", lw=1.2, label=f"slave x_s ({label})")
-        ax_f.plot(t, f_h, "-", color="C0", lw=1.2, label=f"operator f_h ({label})")
-        ax_f.plot(t, f_e, "--", color="C3", lw=1.2, label=f"environment f_e ({label})")
+        ax_x.plot(t, 1e3 * x_m, "-", color="C0", lw=1.4, label=f"master x_m ({label})")
+        ax_x.plot(t, 1e3 * x_s, "--", color="C3", lw=1.4, label=f"slave x_s ({label})")
+        ax_f.plot(t, f_h, "-", color="C0", lw=1.4, label=f"operator f_h ({label})")
+        ax_f.plot(t, f_e, "--", color="C3", lw=1.4, label=f"environment f_e ({label})")
+        sc = r.run.scenario
+        if sc.x_w is not None:
+            ax_x.axhline(1e3 * sc.x_w, color="0.6", lw=0.8, ls="-.", label="wall x_w")
         if overlay is not None:
             o = overlay[c]
             assert o.phys is not None
             to = np.arange(o.steps) * Ts
             lo = "float" if o.run.model.dialect == "float" else "fixed"
-            ax_x.plot(to, 1e3 * o.phys[:, 0], ":", color="k", lw=0.9, label=f"x_m ({lo})")
-            ax_f.plot(to, o.phys[:, 2], ":", color="k", lw=0.9, label=f"f_h ({lo})")
+            style = {"color": "k", "lw": 0.8, "zorder": 5}
+            ax_x.plot(to, 1e3 * o.phys[:, 0], ":", label=f"x_m ({lo})", **style)
+            ax_x.plot(to, 1e3 * o.phys[:, 1], "-.", label=f"x_s ({lo})", **style)
+            ax_f.plot(to, o.phys[:, 2], ":", label=f"f_h ({lo})", **style)
+            ax_f.plot(to, o.phys[:, 3], "-.", label=f"f_e ({lo})", **style)
             ax_d = axes[2, c]
             n = min(r.steps, o.steps)
             lsb = r.run.params.LSB_x
@@ -50,10 +59,6 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
             ax_d.plot(to[:n], dx[:, 1], "--", color="C3", lw=0.8, label="x_s difference")
             ax_d.set_ylabel(f"{label} − {lo} [LSB_x]")
             ax_d.grid(True, lw=0.4, alpha=0.6)
-            ax_d.legend(fontsize=7, loc="best")
-        sc = r.run.scenario
-        if sc.x_w is not None:
-            ax_x.axhline(1e3 * sc.x_w, color="0.6", lw=0.8, ls="-.", label="wall x_w")
         letter = "abcdefghijklmnopqrstuvwxyz"[c % 26]
         ax_x.set_title(f"({letter}) {sc.name}")
         ax_x.set_ylabel("position [mm]")
@@ -61,7 +66,13 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
         axes[-1, c].set_xlabel("time [s]")
         for ax in (ax_x, ax_f):
             ax.grid(True, lw=0.4, alpha=0.6)
-            ax.legend(fontsize=7, loc="best")
+    for row in range(rows):  # one legend per row, right of the last panel: hides nothing
+        handles: dict[str, object] = {}
+        for c in range(cols):
+            for h, lab in zip(*axes[row, c].get_legend_handles_labels(), strict=True):
+                handles.setdefault(lab, h)
+        axes[row, -1].legend(list(handles.values()), list(handles), fontsize=7,
+                             loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()

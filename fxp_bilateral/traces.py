@@ -13,8 +13,13 @@ from .engines.sim import PHYS_FIELDS, RunResult
 from .errors import UserError
 from .fileio import write_with
 
+#: the physical trace's fields with their units in the name (as t_s, f_m_N)
+PHYS_COLUMNS = {"x_m": "x_m_m", "x_s": "x_s_m", "f_h": "f_h_N", "f_e": "f_e_N",
+                "v_m": "v_m_m_per_s", "v_s": "v_s_m_per_s"}
+#: CSV columns: scenario, step, time [s], ADC codes, DAC codes, applied forces [N], then the
+#: plant at t_k: positions [m], hand and wall forces [N], velocities [m/s]
 TRACE_COLUMNS = ("scenario", "step", "t_s", "code_m", "code_s", "dac_m", "dac_s",
-                 "f_m_N", "f_s_N") + PHYS_FIELDS
+                 "f_m_N", "f_s_N") + tuple(PHYS_COLUMNS[f] for f in PHYS_FIELDS)
 
 
 def trace_format(path: Path) -> str:
@@ -50,7 +55,7 @@ def write_traces(path: Path, results: Sequence[RunResult], force: bool = False) 
                 arrays[f"{r.name}/dac"] = r.dac
                 arrays[f"{r.name}/f_applied_N"] = r.dac * lsb_f
                 for i, f in enumerate(PHYS_FIELDS):
-                    arrays[f"{r.name}/{f}"] = r.phys[:, i]
+                    arrays[f"{r.name}/{PHYS_COLUMNS[f]}"] = r.phys[:, i]
             write_npz(tmp, arrays)
             return
         with open(tmp, "w", encoding="utf-8", newline="\n") as fh:

@@ -18,3 +18,5 @@ def test_bench_quick_json_reports_every_figure() -> None:
     assert isinstance(data["fxpmath_ratio"], float | int) and data["fxpmath_ratio"] > 0
     assert data["batch_steps_per_s"] and all(v > 0 for v in data["batch_steps_per_s"].values())
     assert data["closed_loop_fixed_over_float"] > 0
+    # --quick sizes are not the full-size ones the targets are stated for: nothing is "met"
+    assert data["targets"] and all(t["met"] is None for t in data["targets"].values())

@@ -13,7 +13,7 @@ from ..fixedpoint.design import default_rules_table
 from .options import force_option
 
 
-@click.group()
+@click.group(short_help="Write the full default configuration, or print the effective one.")
 def config() -> None:
     """Configuration files."""
 
@@ -25,7 +25,7 @@ def init(file: Path, force: bool) -> None:
     """Write the full default configuration (the paper's parameters) to FILE."""
     cfg = dataclasses.replace(load_config(None), types=default_rules_table())
     text = config_to_toml(cfg, header=(
-        "fxp-bilateral configuration: the built-in default (paper Tables 1-2, SPEC 3-4).\n"
+        "fxp-bilateral configuration: the built-in default (paper Tables 1-2, Fig. 7).\n"
         "Every key may be changed; delete the keys you keep at their defaults.\n"
         "[types] holds the default design rules: IWLs are derived from the float ranges of\n"
         "the scenarios (for these parameters: the built-in default design). Explicit\n"

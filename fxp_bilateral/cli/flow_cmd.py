@@ -7,10 +7,12 @@ from pathlib import Path
 import click
 
 from ..flow import run_flow
+from ..tolerance import parse_tolerance
 from .options import config_option, get_pipeline
 
 
-@click.command(short_help="The main job: float reference, fixed point, design, vectors, code.")
+@click.command(short_help="The main job: reference, fixed point, vectors, C/HLS/Verilog/VHDL, "
+                          "hardware report, verdict.")
 @config_option
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
               default=Path("build"), show_default=True,
@@ -20,15 +22,30 @@ from .options import config_option, get_pipeline
 @click.option("--verify", "do_verify", is_flag=True,
               help="Also build the generated C, HLS C++, Verilog and VHDL with gcc, g++, "
                    "Verilator, Icarus and GHDL and run them on the vectors.")
-def flow(config_path: Path | None, out: Path, force: bool, do_verify: bool) -> None:
-    """Run the main job: float reference and Fig. 7, fixed point, design, vectors, code."""
-    res = run_flow(get_pipeline(config_path), out, force=force,
-                   log=lambda s: click.echo(s, err=True), verify=do_verify)
+@click.option("--tolerance", "tolerance", default=None, metavar="adc=N,dac=N,overflow=N",
+              help="Judge the design by this tolerance (default: the config's [tolerance], "
+                   "adc=2,dac=8,overflow=0).")
+def flow(config_path: Path | None, out: Path, force: bool, do_verify: bool,
+         tolerance: str | None) -> None:
+    """Run the main job: float reference and Fig. 7, fixed point against float, design
+    report, golden vectors, C / HLS C++ / Verilog / VHDL, the hardware report (where Yosys
+    is found), and the verdict of the design against the tolerance.
+
+    Exit status: 0 the design meets the tolerance (and, with --verify, every target is
+    bit-exact); 1 a generated target failed its vectors; 2 bad input or a missing tool;
+    3 the design fails the tolerance (its outputs are written, marked failing)."""
+    pipe = get_pipeline(config_path)
+    tol = parse_tolerance(tolerance, pipe.cfg.params.tolerance) if tolerance else None
+    res = run_flow(pipe, out, force=force, log=lambda s: click.echo(s, err=True),
+                   verify=do_verify, tolerance=tol)
     click.echo(res.summary)
     click.echo(f"wrote {out}/")
     if not res.ok:
         click.echo(f"MISMATCH: the generated code failed its vectors (see {out}/verify.json)")
         raise SystemExit(1)
+    if not res.verdict.ok:
+        click.echo(f"FAILING design: outside the tolerance (see {out}/verdict.json); exit 3")
+        raise SystemExit(3)
     if not do_verify:
         cfg_arg = f" --config {config_path}" if config_path else ""
         click.echo(f"verify the generated code: fxp-bilateral verify all{cfg_arg} --vectors "

@@ -10,16 +10,17 @@ from ..targets.writer import expand_targets, write_targets
 from .options import config_option, get_pipeline
 
 
-@click.command()
+@click.command(short_help="Generate C, HLS C++, Verilog or VHDL of the design.")
 @click.argument("target")
 @config_option
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("generated"), show_default=True,
-              help="Output folder; each target goes to OUT/<target>/, replaced as a whole.")
+              default=Path("build/generated"), show_default=True,
+              help="Output folder; each target goes to OUT/<target>/, replaced as a whole (the "
+                   "committed generated/ is written only by 'fxp-bilateral regenerate').")
 @click.option("--force", is_flag=True,
               help="Replace OUT/<target> even if fxp-bilateral did not make it.")
 def generate(target: str, config_path: Path | None, out: Path, force: bool) -> None:
-    """Generate the code of the configured design (TARGET: c, hls or all)."""
+    """Generate the code of the configured design (TARGET: c, hls, verilog, vhdl or all)."""
     pipe = get_pipeline(config_path)
     d = pipe.design
     targets = expand_targets(target)

@@ -13,7 +13,7 @@ from .options import config_option, force_option, get_pipeline
 
 
 @click.command("hw-report",
-               short_help="DSP48E, LUT, FF, logic depth, latency (Yosys, Virtex-5).")
+               short_help="Virtex-5 DSP48E, LUT, FF, logic depth and latency of the HDL (Yosys).")
 @config_option
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,

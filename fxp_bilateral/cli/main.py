@@ -45,15 +45,19 @@ class FxpGroup(click.Group):
             sys.exit(2)
 
 
-@click.group(cls=FxpGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=FxpGroup, context_settings={"help_option_names": ["-h", "--help"],
+                                             "max_content_width": 100},
+             epilog="Every metric, report column and file format is defined in "
+                    "docs/reference.md (installed as fxp_bilateral/_docs/reference.md).")
 @click.version_option(__version__, prog_name="fxp-bilateral")
 def cli() -> None:
     """Bit-exact fixed-point FPGA flow for the robust bilateral controller.
 
     Simulates the paper's teleoperator in float (the reference), models the controller
-    bit-accurately in fixed point (LabVIEW FPGA semantics), generates C and HLS C++ with
-    golden vectors, proves them bit-exact with gcc/g++, and explores the design (ranges,
-    types, DSP48E use).
+    bit-accurately in fixed point (LabVIEW FPGA semantics), generates C, HLS C++, Verilog and
+    VHDL with golden vectors and self-checking testbenches, proves them bit-exact with gcc,
+    g++, Verilator, Icarus and GHDL, and reports the design (ranges, types) and its Virtex-5
+    cost (Yosys). Start with: fxp-bilateral flow
     """
 
 

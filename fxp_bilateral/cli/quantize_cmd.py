@@ -1,4 +1,4 @@
-"""``fxp-bilateral quantize``: the exact quantization calculator (SPEC §5)."""
+"""``fxp-bilateral quantize``: the exact quantization calculator ."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import click
 from ..fixedpoint.quantize import quantize_value
 
 
-@click.command(context_settings={"ignore_unknown_options": True})
+@click.command(context_settings={"ignore_unknown_options": True},
+               short_help="Quantize one exact decimal value to a fixed-point type.")
 @click.argument("value", type=str)
 @click.option("--type", "type_str", required=True,
               help="Fixed-point type: <±16,4>, <+-16,4>, <s,16,4>, fixed<16,4>, fxp-s16/12 ...")

@@ -1,4 +1,4 @@
-"""``fxp-bilateral ranges``: range analysis and a proposed design (SPEC §8)."""
+"""``fxp-bilateral ranges``: range analysis and a proposed design ."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from ..netlist.dsp import dsp48e_total
 from .options import config_option, force_option, get_pipeline
 
 
-@click.command()
+@click.command(short_help="Range analysis: propose an IWL per node, checked in fixed point.")
 @config_option
 @click.option("--margin-bits", type=click.IntRange(0, 32), default=None,
               help="Headroom bits over the float ranges (default: [types.default] "

@@ -11,7 +11,7 @@ from ..regenerate import regenerate as do_regenerate
 from ..regenerate import stale_files
 
 
-@click.command()
+@click.command(short_help="Rewrite the committed generated/ and vectors/ (repo root).")
 @click.option("--root", type=click.Path(file_okay=False, path_type=Path), default=Path("."),
               show_default=True, help="The repository root (holds generated/ and vectors/).")
 @click.option("--check", is_flag=True, help="Only list stale files; exit 1 if any.")

@@ -39,7 +39,7 @@ def format_fixed_extra(report_json: dict) -> str:
     return "\n".join(lines)
 
 
-@click.command()
+@click.command(short_help="Closed-loop runs of the scenarios and their metrics.")
 @click.option("--scenario", default="all", show_default=True,
               help="Scenario name, or 'all'.")
 @config_option
@@ -53,7 +53,7 @@ def format_fixed_extra(report_json: dict) -> str:
 @force_option
 def simulate(scenario: str, config_path: Path | None, engine: str, as_json: bool,
              plot_path: Path | None, trace_path: Path | None, force: bool) -> None:
-    """Simulate the teleoperator in closed loop and print the metrics (SPEC §4)."""
+    """Simulate the teleoperator in closed loop and print the metrics (docs/reference.md)."""
     pipe = get_pipeline(config_path)
     if trace_path is not None:
         trace_format(trace_path)
@@ -66,7 +66,7 @@ def simulate(scenario: str, config_path: Path | None, engine: str, as_json: bool
     data = report.to_json()
     if plot_path is not None:
         fig7(report.results, plot_path, overlay=report.reference,
-             title=f"{engine} engine" + (" (dotted: float reference)" if report.reference
+             title=f"{engine} engine" + (" (black: float reference)" if report.reference
                                           else ""))
     if trace_path is not None:
         write_traces(trace_path, report.results, force=force)

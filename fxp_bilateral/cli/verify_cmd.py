@@ -13,7 +13,7 @@ from ..targets.writer import expand_targets
 from .options import config_option, get_pipeline
 
 
-@click.command()
+@click.command(short_help="Prove the generated code bit-exact on the vectors with the real tools.")
 @click.argument("target")
 @click.option("--vectors", "vectors_dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("vectors"), show_default=True, help="Golden vector folder.")

@@ -22,17 +22,21 @@ _OM = {"saturate": "FXPB_SAT", "wrap": "FXPB_WRAP"}
 WIDE_BITS = INT64_BITS  #: above this a cell is computed in __int128
 
 
-def int_literal(v: int, wide: bool = False) -> str:
-    """A C integer constant for any value of at most 64 bits (INT64_MIN spelled safely)."""
+def int_literal(v: int) -> str:
+    """A C integer constant of any value from −2^63 to 2^64 − 1: ``INT64_C`` (INT64_MIN spelled
+    safely), or a 128-bit value from ``UINT64_C`` above INT64_MAX (an unsigned 64-bit word's
+    bounds and raw constants; such designs compute in ``fxpb_i128``)."""
     if v == -(2**63):
         return "(-INT64_C(9223372036854775807) - 1)"
-    if not -(2**63) <= v < 2**63:
-        raise ValueError(f"literal {v} does not fit int64_t")
-    return f"INT64_C({v})"
+    if -(2**63) < v < 2**63:
+        return f"INT64_C({v})"
+    if 2**63 <= v < 2**64:
+        return f"((fxpb_i128)UINT64_C({v}))"
+    raise ValueError(f"literal {v} does not fit 64 bits")
 
 
 def pow2(s: int, wide: bool) -> str:
-    return f"((fxpb_i128)1 << {s})" if wide else int_literal(1 << s)
+    return f"((fxpb_i128)1 << {s})" if wide else f"INT64_C({1 << s})"
 
 
 @dataclass(frozen=True)
@@ -99,6 +103,16 @@ class CEmitter:
                    (f"; {c.doc}" if c.doc else ""))
         return CNode(comment, lines)
 
+    def helpers_used(self) -> dict[str, bool]:
+        """Which rounding (r) and fitting (q) helpers the cells call, per integer width: an
+        unused static function fails -Werror=unused-function."""
+        cells = self.nl.cells
+        w = {c.name: c.work_bits > WIDE_BITS for c in cells}
+        return {"helpers64": any(not w[c.name] for c in cells),
+                "q64": any(not w[c.name] and c.can_overflow for c in cells),
+                "helpers128": any(w[c.name] for c in cells),
+                "q128": any(w[c.name] and c.can_overflow for c in cells)}
+
     def store_type(self, name: str) -> str:
         w = self.nl.word(name)
         fits = w.width <= 64 if w.signed else w.width <= 63
@@ -116,9 +130,10 @@ class CTarget(Target):
         ins, outs = nl.inputs, nl.outputs
         ctx = {
             "header": header_lines(nl, self.options, "Bit-accurate fixed-point controller "
-                                   "(C99), robust bilateral control (SPEC 2, 5)."),
+                                   "(C99), robust bilateral control (paper eqs. 50-54)."),
             "design_hash": nl.design_hash,
             "wide": e.wide,
+            **e.helpers_used(),
             "n_flags": nq,
             "flag_words": (nq + 31) // 32,
             "flag_names": list(nl.flag_names),

@@ -256,9 +256,10 @@ class HlsTarget(Target):
         ii = self.options.period_cycles
         what = "Vitis HLS top function of the bit-accurate fixed-point controller, robust "
         ctx = {
-            "header": header_lines(nl, self.options, what + "bilateral control (SPEC 2, 5)."),
+            "header": header_lines(nl, self.options,
+                                   what + "bilateral control (paper eqs. 50-54)."),
             "tb_header": header_lines(nl, self.options, "Self-checking testbench of the HLS "
-                                      "controller (SPEC 6, 7)."),
+                                      "controller."),
             "design_hash": nl.design_hash,
             "n_flags": nq,
             "flag_names": list(nl.flag_names),

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import UserError
-from ..fileio import check_out_dir, write_folder
+from ..fileio import MARKER, check_out_dir, make_parent, write_folder
 from ..netlist.netlist import Netlist
 from .base import TargetOptions, target, targets
 
@@ -32,11 +32,14 @@ def write_targets(nl: Netlist, opts: TargetOptions, names: Sequence[str], out: P
     rendered = {t: render_target(nl, opts, t) for t in names}  # all before any write
     if out.exists() and not out.is_dir():
         raise UserError(f"{out}: exists and is not a folder; choose another --out")
+    make_parent(out)
     if not out.exists() and not out.resolve().parent.is_dir():
         raise UserError(f"{out}: parent folder does not exist; create it first")
     for t in names:
         if out.exists():
             check_out_dir(out / t, force)
-    out.mkdir(parents=True, exist_ok=True)
+    if not out.exists():
+        out.mkdir()
+        (out / MARKER).write_text("made by fxp-bilateral; replaced as a whole on each run\n")
     for t, files in rendered.items():
         write_folder(out / t, files, force=force)

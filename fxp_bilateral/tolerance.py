@@ -1,0 +1,89 @@
+"""The tolerance a fixed-point design is judged by, and the verdict on a design's runs.
+
+One spec for the main job (and the word-length exploration): against the float reference on
+every scenario, the closed-loop position difference (max |Δ ADC code|, ADC LSB), the open-loop
+force difference (max |Δ DAC code| of the float controller fed the same ADC codes, DAC LSB) and
+the overflows allowed (all scenarios together). Defaults 2 / 8 / 0; the ``[tolerance]`` table
+of a config or ``--tolerance adc=2,dac=8,overflow=0`` change them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from .errors import UserError
+from .params import Tolerance
+
+__all__ = ["Tolerance", "Verdict", "parse_tolerance", "judge"]
+
+
+def parse_tolerance(spec: str, base: Tolerance) -> Tolerance:
+    """``adc=2,dac=8,overflow=0`` (any subset, over ``base``); UserError naming the bad key."""
+    out: dict[str, Any] = {}
+    for part in spec.split(","):
+        if not part.strip():
+            continue
+        key, sep, val = part.partition("=")
+        key = key.strip()
+        if not sep or key not in ("adc", "dac", "overflow"):
+            raise UserError(f"--tolerance: '{part.strip()}' is not adc=N, dac=N or overflow=N "
+                            "(e.g. --tolerance adc=2,dac=8,overflow=0)")
+        try:
+            x = float(val) if key != "overflow" else int(val)
+        except ValueError:
+            raise UserError(f"--tolerance: {key} = '{val.strip()}' is not a number") from None
+        if not math.isfinite(x) or x < 0:
+            raise UserError(f"--tolerance: {key} = {val.strip()} must be a finite number >= 0")
+        out[key] = x
+    return dataclasses.replace(base, **out)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Whether a design meets a tolerance, and what fails."""
+
+    tolerance: Tolerance
+    failures: tuple[str, ...]
+    worst: dict[str, float]  #: worst position/force difference and total overflows
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+    def line(self) -> str:
+        t = self.tolerance
+        spec = f"adc={t.adc:g}, dac={t.dac:g}, overflow={t.overflow}"
+        if self.ok:
+            return (f"design meets the tolerance ({spec}): position {self.worst['adc']:g} ADC "
+                    f"LSB, force {self.worst['dac']:g} DAC LSB, {self.worst['overflow']:g} "
+                    "overflows")
+        return f"design FAILS the tolerance ({spec}): " + "; ".join(self.failures)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"ok": self.ok, "tolerance": dataclasses.asdict(self.tolerance),
+                "worst": self.worst, "failures": list(self.failures)}
+
+
+def judge(tol: Tolerance, scenarios: Mapping[str, Mapping[str, Any]]) -> Verdict:
+    """The verdict on per-scenario fixed-point metrics (``metrics_fixed.json``'s scenarios:
+    ``pos_diff_max_lsb``, ``fm_diff_max_lsb``, ``fs_diff_max_lsb``, ``overflow_count``)."""
+    fails = []
+    worst_adc = worst_dac = 0.0
+    total = 0
+    for name, m in scenarios.items():
+        pos = float(m["pos_diff_max_lsb"])
+        force = float(max(m["fm_diff_max_lsb"], m["fs_diff_max_lsb"]))
+        worst_adc, worst_dac = max(worst_adc, pos), max(worst_dac, force)
+        total += int(m["overflow_count"])
+        if pos > tol.adc:
+            fails.append(f"{name}: position {pos:g} ADC LSB > {tol.adc:g}")
+        if force > tol.dac:
+            fails.append(f"{name}: force {force:g} DAC LSB > {tol.dac:g}")
+    if total > tol.overflow:
+        fails.append(f"{total} overflows > {tol.overflow}")
+    return Verdict(tol, tuple(fails), {"adc": worst_adc, "dac": worst_dac,
+                                       "overflow": float(total)})

@@ -1,0 +1,181 @@
+"""Cross-target fuzzing of bit-exactness: random fixed-point designs and random input codes.
+
+Designs of the kind a user explores: per-node word lengths 1–64, IWLs a few bits off the range
+analysis, signed and unsigned nodes, every rounding and overflow mode, narrow types that
+overflow and wide ones whose intermediates pass 64 bits, ADC/DAC widths across their accepted
+range. For each, the compiled (or exact Python-integer) engine must equal the independent
+node-by-node reference, and the generated targets must reproduce the engine's DAC codes and
+sticky flags on every step: C (gcc, and gcc with UBSan/ASan) on every design, and on a few of
+them HLS C++ (g++ and the ap_fixed headers), Verilog (Verilator, Icarus) and VHDL (GHDL). A
+design the tool refuses must be refused with one line (a UserError), never a traceback.
+
+Bounded and seeded (hypothesis, derandomized) for CI; ``FXPB_FUZZ_EXAMPLES=N`` runs N designs
+through C and N/4 through every target (a long run).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fxp_bilateral.config import Config, load_config
+from fxp_bilateral.engines.reference import fixed_run
+from fxp_bilateral.engines.sim import open_loop
+from fxp_bilateral.errors import UserError
+from fxp_bilateral.fixedpoint.design import default_rules_table, iwl_for
+from fxp_bilateral.model.graph import Op
+from fxp_bilateral.params import Params, Sensors
+from fxp_bilateral.pipeline import Pipeline
+from fxp_bilateral.targets.base import target
+from fxp_bilateral.targets.vectors import VectorSet
+from fxp_bilateral.targets.verify import required_tools, run_set, write_target
+
+from .conftest import need_ap_types, need_tool
+
+LONG = int(os.environ.get("FXPB_FUZZ_EXAMPLES", "0"))
+N_C = LONG or 14  #: designs through the model and C
+N_ALL = max(1, LONG // 4) if LONG else 3  #: designs through every target
+STEPS = 300
+ROUNDS = ("truncate", "half-up", "half-even")
+OVERFLOWS = ("saturate", "wrap")
+BITS = (16, 16, 16, 2, 8, 12, 24, 32)
+
+
+#: word lengths, the ends of the range weighted up (1–3 bits and 60–64 bits: the corners)
+WORD_LENGTHS = st.one_of(st.integers(1, 3), st.integers(60, 64), st.integers(1, 64),
+                         st.integers(1, 64))
+
+
+@cache
+def base_ranges(adc_bits: int, dac_bits: int) -> tuple[Params, dict[str, tuple[float, float]]]:
+    """Parameters with these I/O widths and their float ranges (for IWLs near the analysis)."""
+    p = dataclasses.replace(load_config(None).params,
+                            sensors=Sensors(adc_bits=adc_bits, dac_bits=dac_bits))
+    pipe = Pipeline(Config(params=p, types=default_rules_table(), source="fuzz"))
+    return p, pipe.float_ranges
+
+
+@st.composite
+def designs(draw: st.DrawFn) -> tuple[Params, dict[str, Any]]:
+    adc, dac = draw(st.sampled_from(BITS)), draw(st.sampled_from(BITS))
+    params, ranges = base_ranges(adc, dac)
+    graph = Pipeline(Config(params=params, types=default_rules_table())).graph
+    default = {"wl": draw(st.integers(6, 40)), "const_wl": draw(st.integers(6, 40)),
+               "round": draw(st.sampled_from(ROUNDS)),
+               "overflow": draw(st.sampled_from(OVERFLOWS)),
+               "margin_bits": draw(st.integers(0, 2))}
+    nodes: dict[str, Any] = {}
+    for n in graph:
+        if n.op in (Op.INPUT, Op.DELAY):
+            continue
+        if n.op is Op.CONST:
+            if draw(st.integers(0, 3)) == 0:
+                nodes[n.name] = {"wl": draw(st.integers(4, 64))}
+            continue
+        entry: dict[str, Any] = {}
+        if n.io is None and draw(st.integers(0, 2)) == 0:
+            wl = draw(WORD_LENGTHS)
+            lo, hi = ranges[n.name]
+            signed = draw(st.integers(0, 4)) > 0
+            iwl = iwl_for(max(abs(lo), abs(hi)), signed) + draw(st.integers(-3, 3))
+            entry["type"] = f"<{'±' if signed else '+'}{wl},{max(-64, min(128, iwl))}>"
+        if draw(st.booleans()):
+            entry["round"] = draw(st.sampled_from(ROUNDS))
+        if draw(st.booleans()):
+            entry["overflow"] = draw(st.sampled_from(OVERFLOWS))
+        if entry:
+            nodes[n.name] = entry
+    return params, {"default": default, "nodes": nodes}
+
+
+@st.composite
+def input_codes(draw: st.DrawFn, bits: int) -> np.ndarray:
+    """Random walks, uniform codes, the rails and jumps between them (seeded by hypothesis)."""
+    lo, hi = -(1 << (bits - 1)), (1 << (bits - 1)) - 1
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    parts = [np.cumsum(rng.integers(-3, 4, size=(60, 2)), axis=0),
+             rng.integers(lo, hi, size=(60, 2), endpoint=True),
+             np.tile([[hi, lo]], (30, 1)), np.tile([[lo, hi]], (30, 1)),
+             np.tile([[hi, hi], [lo, lo]], (30, 1)), np.zeros((STEPS - 240, 2), dtype=np.int64)]
+    return np.clip(np.concatenate(parts), lo, hi).astype(np.int64)
+
+
+def model_outputs(pipe: Pipeline, codes: np.ndarray) -> VectorSet:
+    """The engine's DAC codes and flags, held against the independent reference."""
+    d = pipe.design
+    out, oc, of, _ = open_loop(d, [codes.astype(np.int32) if d.exact_int64 else codes])
+    ref, st_ = fixed_run(d, [(int(a), int(b)) for a, b in codes])
+    assert np.array_equal(out[0], np.array(ref)), "engine differs from the reference"
+    first = {n.name: k for n, k in zip(d.graph.quantized, of[0], strict=True) if k >= 0}
+    assert first == st_.overflow_first, "engine's overflow steps differ from the reference"
+    return VectorSet("fuzz", "stress", codes, out[0], of[0], oc[0])
+
+
+def design_or_refusal(params: Params, types: dict[str, Any]) -> Pipeline | None:
+    pipe = Pipeline(Config(params=params, types=types, source="fuzz.toml"))
+    try:
+        pipe.netlist  # noqa: B018  (resolve, validate, lower)
+    except UserError as e:
+        msg = str(e)
+        assert msg and "\n" not in msg and "Traceback" not in msg
+        return None
+    return pipe
+
+
+def check_targets(pipe: Pipeline, vs: VectorSet, names: list[str], tmp: Path) -> None:
+    tools = required_tools(names, sanitize=True)
+    vec = tmp / "fuzz.txt"
+    vec.write_text(vs.text())
+    for name in names:
+        src = tmp / name
+        write_target(pipe, name, src)
+        for tb in target(name).testbenches(sanitize=True):
+            work = tmp / f"build-{name}-{tb.name}"
+            work.mkdir()
+            cmd = tb.build(src, work, tools)
+            r = run_set(cmd, tb, name, "fuzz", vec, vs.steps, None)
+            assert r.passed, f"{name}/{tb.name} on design {pipe.design.hash}: {r.message}"
+
+
+def fuzz_settings(n: int) -> settings:
+    return settings(max_examples=n, deadline=None, derandomize=True, database=None,
+                    print_blob=True, suppress_health_check=[
+                        HealthCheck.too_slow, HealthCheck.data_too_large,
+                        HealthCheck.function_scoped_fixture, HealthCheck.filter_too_much])
+
+
+@fuzz_settings(N_C)
+@given(d=designs(), data=st.data())
+def test_random_designs_model_and_c_agree(d: tuple[Params, dict[str, Any]], data: st.DataObject,
+                                          tmp_path_factory: pytest.TempPathFactory) -> None:
+    need_tool("gcc")
+    params, types = d
+    pipe = design_or_refusal(params, types)
+    if pipe is None:
+        return
+    vs = model_outputs(pipe, data.draw(input_codes(params.sensors.adc_bits)))
+    check_targets(pipe, vs, ["c"], tmp_path_factory.mktemp("fuzz-c"))
+
+
+@fuzz_settings(N_ALL)
+@given(d=designs(), data=st.data())
+def test_random_designs_every_target_agrees(d: tuple[Params, dict[str, Any]],
+                                            data: st.DataObject,
+                                            tmp_path_factory: pytest.TempPathFactory) -> None:
+    for t in ("gcc", "g++", "verilator", "iverilog", "vvp", "ghdl"):
+        need_tool(t)
+    need_ap_types()
+    params, types = d
+    pipe = design_or_refusal(params, types)
+    if pipe is None:
+        return
+    vs = model_outputs(pipe, data.draw(input_codes(params.sensors.adc_bits)))
+    check_targets(pipe, vs, ["c", "hls", "verilog", "vhdl"], tmp_path_factory.mktemp("fuzz"))
