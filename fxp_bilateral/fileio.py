@@ -14,6 +14,21 @@ from .errors import UserError
 MARKER = ".fxp-bilateral"
 
 
+class _Writing:
+    """Turn an OSError while writing ``path`` into a one-line UserError naming ``path``."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, typ: object, exc: BaseException | None, tb: object) -> None:
+        if isinstance(exc, OSError) and not isinstance(exc, UserError):
+            raise UserError(f"{self.path}: cannot write ({exc.strerror or exc}); check the "
+                            "path, its permissions and the free space") from None
+
+
 def check_writable(path: Path, force: bool, what: str = "output") -> None:
     """Refuse (UserError) to overwrite an existing file without --force; parent must exist."""
     path = Path(path)
@@ -31,6 +46,11 @@ def write_atomic(path: Path, data: bytes | str, force: bool = False) -> None:
     path = Path(path)
     check_writable(path, force)
     raw = data.encode() if isinstance(data, str) else data
+    with _Writing(path):
+        _write_atomic(path, raw)
+
+
+def _write_atomic(path: Path, raw: bytes) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=str(path.parent or "."))
     try:
         with os.fdopen(fd, "wb") as f:
@@ -46,13 +66,14 @@ def write_with(path: Path, writer: Callable[[Path], None], force: bool = False) 
     """Let ``writer`` produce the file at a temporary path, then rename it into place."""
     path = Path(path)
     check_writable(path, force)
-    tmpdir = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=str(path.parent or ".")))
-    try:
-        tmp = tmpdir / path.name
-        writer(tmp)
-        os.replace(tmp, path)
-    finally:
-        shutil.rmtree(tmpdir, ignore_errors=True)
+    with _Writing(path):
+        tmpdir = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=str(path.parent or ".")))
+        try:
+            tmp = tmpdir / path.name
+            writer(tmp)
+            os.replace(tmp, path)
+        finally:
+            shutil.rmtree(tmpdir, ignore_errors=True)
 
 
 def check_out_dir(out: Path, force: bool) -> None:
@@ -79,28 +100,54 @@ def make_parent(out: Path) -> None:
         (parent / MARKER).write_text("made by fxp-bilateral; replaced as a whole on each run\n")
 
 
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths atomically (Linux renameat2 RENAME_EXCHANGE); False if unsupported."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    r = fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)
+    return bool(r == 0)
+
+
 def replace_dir(out: Path, builder: Callable[[Path], None], force: bool = False) -> None:
-    """Build a folder in a temporary sibling, then swap it in place of ``out`` as a whole."""
+    """Build a folder in a temporary sibling, then swap it in place of ``out`` as a whole.
+
+    The previous folder stays complete until the swap (an atomic exchange where the kernel
+    has one); an interrupted run (SIGINT, SIGTERM, an error) leaves it as it was."""
     out = Path(out)
     check_out_dir(out, force)
     parent = out.resolve().parent
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=str(parent)))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)
-    try:
-        builder(tmp)
-        (tmp / MARKER).write_text("made by fxp-bilateral; replaced as a whole on each run\n")
-        old = None
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=str(parent)))
-            os.replace(out, old / out.name)
-        os.replace(tmp, out)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
+    with _Writing(out):
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=str(parent)))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)
+        try:
+            builder(tmp)
+            (tmp / MARKER).write_text("made by fxp-bilateral; replaced as a whole on each run\n")
+            if out.exists() and _exchange(tmp, out):
+                shutil.rmtree(tmp, ignore_errors=True)  # now the old folder
+                return
+            old = None
+            if out.exists():
+                old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=str(parent)))
+                os.replace(out, old / out.name)
+            try:
+                os.replace(tmp, out)
+            except BaseException:
+                if old is not None:  # put the previous folder back
+                    os.replace(old / out.name, out)
+                raise
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
 
 
 def write_folder(out: Path, files: dict[str, bytes], force: bool = False) -> None:

@@ -33,12 +33,18 @@ def parse_tolerance(spec: str, base: Tolerance) -> Tolerance:
             raise UserError(f"--tolerance: '{part.strip()}' is not adc=N, dac=N or overflow=N "
                             "(e.g. --tolerance adc=2,dac=8,overflow=0)")
         try:
-            x = float(val) if key != "overflow" else int(val)
+            x = float(val)
         except ValueError:
             raise UserError(f"--tolerance: {key} = '{val.strip()}' is not a number") from None
         if not math.isfinite(x) or x < 0:
             raise UserError(f"--tolerance: {key} = {val.strip()} must be a finite number >= 0")
-        out[key] = x
+        if key == "overflow":
+            if x != int(x):
+                raise UserError(f"--tolerance: overflow = {val.strip()} must be a whole "
+                                "number of overflows")
+            out[key] = int(x)
+        else:
+            out[key] = x
     return dataclasses.replace(base, **out)
 
 

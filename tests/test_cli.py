@@ -53,7 +53,8 @@ def test_simulate_writes_plot_and_traces_and_refuses_to_overwrite(tmp_path: Path
     assert code == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     lines = csv.read_text().splitlines()
-    assert lines[0].startswith("scenario,step,t_s,code_m,code_s,dac_m,dac_s")
+    assert lines[0] == ("scenario,step,t_s,code_m,code_s,dac_m,dac_s,f_m_N,f_s_N,x_m_m,x_s_m,"
+                        "f_h_N,f_e_N,v_m_m_per_s,v_s_m_per_s")  # every physical column: unit
     assert len(lines) == 1 + 125_000
     code, _, _ = run("simulate", "--scenario", "free", "--trace", str(npz))
     assert code == 0
@@ -148,3 +149,11 @@ def test_installed_console_script() -> None:
     r = subprocess.run([exe, "quantize", "0.1", "--type", "fxp-s16/15"], capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 0 and "3277" in r.stdout
+
+
+def test_top_level_help_lists_every_command_untruncated() -> None:
+    code, out, _ = run("--help")
+    assert code == 0 and "..." not in out
+    for name in ("flow", "simulate", "design", "ranges", "quantize", "vectors", "generate",
+                 "verify", "hw-report", "regenerate", "config"):
+        assert f"  {name} " in out

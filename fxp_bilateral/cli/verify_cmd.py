@@ -35,12 +35,13 @@ def verify(target: str, vectors_dir: Path, config_path: Path | None, code_dir: P
 
     C with gcc, HLS C++ with g++ and the ap_fixed headers, Verilog with Verilator (every step)
     and Icarus, VHDL with GHDL. Exit 1 on a mismatch, 2 on a missing tool or bad input."""
+    names = expand_targets(target)
     pipe = get_pipeline(config_path)
     if not vectors_dir.is_dir():
         raise click.UsageError(f"{vectors_dir}: vector folder not found; run "
                                "'fxp-bilateral vectors' or pass --vectors DIR")
     log = (lambda s: None) if as_json else (lambda s: click.echo(s, err=True))
-    res = run_verify(pipe, expand_targets(target), vectors_dir, code_dir, ap_types, sanitize,
+    res = run_verify(pipe, names, vectors_dir, code_dir, ap_types, sanitize,
                      full=full, log=log)
     ok = all(r.passed for r in res)
     if as_json:

@@ -309,8 +309,12 @@ def _exact_range(op: Op, A: tuple[int, int], B: tuple[int, int]
         return A[0] + B[0], A[1] + B[1], (*A, *B, A[0] + B[0], A[1] + B[1])
     if op is Op.SUB:
         return A[0] - B[1], A[1] - B[0], (*A, *B, A[0] - B[1], A[1] - B[0])
-    held = (*A, *B, -B[0], -B[1])  # CLAMP: min(max(a, −lim), lim) is one of a, ±lim
-    return min(held), max(held), held
+    # CLAMP: min(max(a, −lim), lim) with lim > 0 lies in [max(a_lo, −lim), min(a_hi, lim)];
+    # the exact word holds a, ±lim as well
+    held = (*A, *B, -B[0], -B[1])
+    lo = min(max(A[0], -B[1]), B[1])
+    hi = max(min(A[1], B[1]), -B[1])
+    return lo, hi, held
 
 
 def _round_range(lo: int, hi: int, sh: int) -> tuple[int, int]:

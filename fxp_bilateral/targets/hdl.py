@@ -193,6 +193,25 @@ class HdlPlan:
         self.cells = [replace(cp, registered=cp.name in self._late_reads)
                       for cp in self.cells]
         self.by_name = {cp.name: cp for cp in self.cells}
+        self._check_identifiers()
+
+    def _check_identifiers(self) -> None:
+        """Every emitted identifier is distinct, ignoring case (VHDL): prefixes + node names."""
+        nl = self.nl
+        names = ["ph", "done_r", "primed", "sticky", "busy", "accept",
+                 *(p.name for p in self.ports())]
+        names += [f"r_{i.name}" for i in nl.inputs] + [f"K_{k.name}" for k in nl.consts]
+        names += [f"s_{r.name}" for r in nl.registers] + [f"o_{o}" for o in nl.outputs]
+        names += [p.ident for p in self.primed.values()]
+        for c in nl.cells:
+            names += [f"{pre}_{c.name}" for pre in
+                      ("oa", "ob", "ma", "mb", "e", "p", "bs", "r", "hi", "lo", "ov", "q", "n")]
+        seen: dict[str, str] = {}
+        for n in names:
+            if n.lower() in seen:
+                raise UserError(f"HDL targets: the signal names '{seen[n.lower()]}' and '{n}' "
+                                "collide (VHDL ignores case); rename the node")
+            seen[n.lower()] = n
 
     # --- names ---------------------------------------------------------------------------
     def _check_names(self) -> None:

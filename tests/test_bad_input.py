@@ -1,0 +1,215 @@
+"""Bad input, everywhere: the installed console script on every kind of bad input.
+
+Each case: a non-zero exit, one line ``error: …`` naming the key, file or tool, no traceback,
+nothing partial written and nothing existing overwritten. Then interrupted runs (SIGINT,
+SIGTERM, SIGKILL while the main job writes) leave the previous outputs intact.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+VECTORS = ROOT / "vectors"
+
+
+def exe() -> str:
+    found = shutil.which("fxp-bilateral") or str(Path(sys.executable).parent / "fxp-bilateral")
+    if not Path(found).exists():
+        pytest.fail("console script fxp-bilateral is not installed (pip install -e .)")
+    return found
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+TRAJ = 'trajectory = [[0.01, "hold"]]'
+#: (id, files to create, arguments, text the error line must contain); {d} is the folder
+CASES: list[tuple[str, dict[str, str], list[str], str]] = [
+    ("toml-syntax", {"c.toml": "[plant\nm_m = 1"}, ["simulate", "--config", "{d}/c.toml"],
+     "invalid TOML"),
+    ("unknown-table", {"c.toml": "[planet]\nm_m = 1\n"}, ["design", "--config", "{d}/c.toml"],
+     "unknown table [planet]"),
+    ("unknown-key", {"c.toml": "[plant]\nmass = 1\n"}, ["simulate", "--config", "{d}/c.toml"],
+     "unknown key 'mass'"),
+    ("wl-0", {"c.toml": "[types.default]\nwl = 0\n"}, ["design", "--config", "{d}/c.toml"],
+     "[types.default].wl = 0"),
+    ("wl-65", {"c.toml": "[types.default]\nwl = 65\n"}, ["design", "--config", "{d}/c.toml"],
+     "[types.default].wl = 65"),
+    ("type-wl-0", {"c.toml": '[types.nodes]\nu_c = "<±0,3>"\n'},
+     ["design", "--config", "{d}/c.toml"], "u_c"),
+    ("absurd-iwl", {"c.toml": '[types.nodes]\nx_m = "<±25,500>"\n'},
+     ["design", "--config", "{d}/c.toml"], "IWL"),
+    ("unknown-round", {"c.toml": '[types.default]\nround = "nearest"\n'},
+     ["design", "--config", "{d}/c.toml"], "unknown rounding mode 'nearest'"),
+    ("unknown-overflow", {"c.toml": '[types.nodes]\nu_c = { overflow = "clip" }\n'},
+     ["design", "--config", "{d}/c.toml"], "unknown overflow mode 'clip'"),
+    ("unrepresentable-const", {"c.toml": '[types.nodes]\nk_p = "<±8,2>"\n'},
+     ["generate", "c", "--config", "{d}/c.toml", "--out", "{d}/g"], "constant k_p"),
+    ("over-128-bits", {"c.toml": '[types.nodes]\nu_c = "<±64,-64>"\nu_d = "<±64,64>"\n'},
+     ["generate", "c", "--config", "{d}/c.toml", "--out", "{d}/g"], "-bit exact intermediate"),
+    ("unknown-node", {"c.toml": '[types.nodes]\nnope = "<±8,2>"\n'},
+     ["design", "--config", "{d}/c.toml"], "unknown node 'nope'"),
+    ("register-node", {"c.toml": '[types.nodes]\nv_m_prev = "<±8,2>"\n'},
+     ["design", "--config", "{d}/c.toml"], "register"),
+    ("margin-bits", {"c.toml": "[types.default]\nmargin_bits = 100\n"},
+     ["design", "--config", "{d}/c.toml"], "margin_bits"),
+    ("negative-mass", {"c.toml": "[plant]\nm_m = -0.035\n"},
+     ["simulate", "--config", "{d}/c.toml"], "[plant].m_m"),
+    ("nan", {"c.toml": "[controller]\nD = nan\n"}, ["simulate", "--config", "{d}/c.toml"],
+     "not finite"),
+    ("inf", {"c.toml": "[controller]\nk_p = inf\n"}, ["simulate", "--config", "{d}/c.toml"],
+     "not finite"),
+    ("ts-zero", {"c.toml": "[controller]\nTs = 0.0\n"}, ["simulate", "--config", "{d}/c.toml"],
+     "[controller].Ts"),
+    ("ts-negative", {"c.toml": "[controller]\nTs = -2e-5\n"},
+     ["flow", "--config", "{d}/c.toml", "--out", "{d}/b"], "[controller].Ts"),
+    ("delay-2", {"c.toml": "[controller]\ndelay_steps = 2\n"},
+     ["simulate", "--config", "{d}/c.toml"], "delay_steps"),
+    ("adc-bits", {"c.toml": "[sensors]\nadc_bits = 40\n"},
+     ["simulate", "--config", "{d}/c.toml"], "adc_bits"),
+    ("max-levels", {"c.toml": "[hardware]\nmax_levels = 1\n"},
+     ["generate", "verilog", "--config", "{d}/c.toml", "--out", "{d}/g"], "max_levels"),
+    ("clock", {"c.toml": "[hardware]\nclock_hz = 1000.0\n"},
+     ["hw-report", "--config", "{d}/c.toml"], "clock_hz"),
+    ("tolerance-table", {"c.toml": "[tolerance]\nadc = -1\n"},
+     ["flow", "--config", "{d}/c.toml", "--out", "{d}/b"], "[tolerance].adc"),
+    ("tolerance-key", {"c.toml": "[tolerance]\nposition = 1\n"},
+     ["flow", "--config", "{d}/c.toml", "--out", "{d}/b"], "unknown key 'position'"),
+    ("tolerance-cli", {}, ["flow", "--tolerance", "adc=two", "--out", "{d}/b"], "adc"),
+    ("tolerance-cli-key", {}, ["flow", "--tolerance", "speed=1", "--out", "{d}/b"], "speed=1"),
+    ("empty-trajectory", {"c.toml": "[scenarios.mine]\ntrajectory = []\n"},
+     ["simulate", "--config", "{d}/c.toml"], "non-empty"),
+    ("zero-duration", {"c.toml": "[scenarios.mine]\ntrajectory = [[0.0, 0.01]]\n"},
+     ["simulate", "--config", "{d}/c.toml"], "duration"),
+    ("bad-point", {"c.toml": '[scenarios.mine]\ntrajectory = [[0.1, "up"]]\n'},
+     ["simulate", "--config", "{d}/c.toml"], "target"),
+    ("wall-without-k", {"c.toml": f"[scenarios.mine]\n{TRAJ}\nx_w = 0.001\n"},
+     ["simulate", "--config", "{d}/c.toml"], "K_e"),
+    ("scenario-all", {"c.toml": f"[scenarios.all]\n{TRAJ}\n"},
+     ["simulate", "--config", "{d}/c.toml"], "reserved"),
+    ("unknown-scenario", {}, ["simulate", "--scenario", "nope"], "unknown scenario 'nope'"),
+    ("vectors-unknown-scenario", {}, ["vectors", "--scenario", "nope", "--out", "{d}/v"],
+     "unknown scenario 'nope'"),
+    ("missing-config", {}, ["simulate", "--config", "{d}/none.toml"], "not found"),
+    ("vectors-missing", {}, ["verify", "c", "--vectors", "{d}/nothing"], "not found"),
+    ("vectors-truncated", {"@vectors": "truncate"}, ["verify", "c", "--vectors", "{d}/vec"],
+     "checksum"),
+    ("vectors-garbled-meta", {"@vectors": "garble"}, ["verify", "c", "--vectors", "{d}/vec"],
+     "meta.json"),
+    ("vectors-foreign", {"@vectors": "foreign"}, ["verify", "c", "--vectors", "{d}/vec"],
+     "not fxp-bilateral vector metadata"),
+    ("vectors-other-design", {"c.toml": "[types.default]\nwl = 20\n"},
+     ["verify", "c", "--vectors", str(VECTORS), "--config", "{d}/c.toml"],
+     "vectors are for design"),
+    ("out-is-a-file", {"g": "a file"}, ["generate", "c", "--out", "{d}/g"],
+     "is a file"),
+    ("out-unwritable", {}, ["generate", "c", "--out", "/proc/fxpb/g"], "/proc/fxpb"),
+    ("trace-unwritable", {}, ["simulate", "--scenario", "free", "--trace", "/proc/x.csv"],
+     "/proc/x.csv"),
+    ("flow-foreign-folder", {"b/keep.txt": "mine"}, ["flow", "--out", "{d}/b"], "--force"),
+    ("trace-format", {}, ["simulate", "--trace", "{d}/t.xyz"], "use a .csv or .npz"),
+    ("plot-format", {}, ["simulate", "--plot", "{d}/p.jpg"], "PNG"),
+    ("no-overwrite", {"c.toml": "keep"}, ["config", "init", "{d}/c.toml"], "--force"),
+    ("hw-report-no-overwrite", {"h.json": "keep"}, ["hw-report", "--out", "{d}/h.json"],
+     "--force"),
+    ("ranges-no-overwrite", {"r.toml": "keep"}, ["ranges", "--out", "{d}/r.toml"], "--force"),
+    ("unknown-target", {}, ["generate", "xyz", "--out", "{d}/g"], "unknown target 'xyz'"),
+    ("verify-unknown-target", {}, ["verify", "xyz"], "unknown target 'xyz'"),
+    ("quantize-type", {}, ["quantize", "1.5", "--type", "<±8>"], "cannot parse"),
+    ("quantize-value", {}, ["quantize", "one", "--type", "<±8,2>"], "one"),
+    ("missing-tool", {"@path": ""}, ["verify", "c", "--vectors", str(VECTORS)],
+     "'gcc' not found"),
+    ("missing-tool-hdl", {"@path": ""}, ["verify", "vhdl", "--vectors", str(VECTORS)],
+     "'ghdl' not found"),
+    ("code-other-design", {"@code": "other"},
+     ["verify", "c", "--vectors", str(VECTORS), "--code", "{d}/gen"], "code is for design"),
+]
+
+
+def prepare(d: Path, files: dict[str, str]) -> dict[str, str]:
+    env = {**os.environ}
+    for name, text in files.items():
+        if name == "@vectors":
+            shutil.copytree(VECTORS, d / "vec")
+            if text == "truncate":
+                f = d / "vec" / "hard.txt"
+                f.write_bytes(f.read_bytes()[:1000])
+            elif text == "garble":
+                (d / "vec" / "meta.json").write_text("{not json")
+            else:
+                (d / "vec" / "meta.json").write_text('{"format": "something else"}')
+        elif name == "@path":
+            env["PATH"] = str(d / "empty-bin")
+            (d / "empty-bin").mkdir()
+        elif name == "@code":
+            c = d / "gen" / "c"
+            c.mkdir(parents=True)
+            (c / "fxpb_controller.h").write_text('#define FXPB_DESIGN_HASH "0123456789abcdef"\n')
+        else:
+            f = d / name
+            f.parent.mkdir(parents=True, exist_ok=True)
+            f.write_text(text)
+    return env
+
+
+@pytest.mark.parametrize("files, args, needle", [c[1:] for c in CASES],
+                         ids=[c[0] for c in CASES])
+def test_bad_input_gives_one_clear_line(files: dict[str, str], args: list[str], needle: str,
+                                        tmp_path: Path) -> None:
+    env = prepare(tmp_path, files)
+    before = snapshot(tmp_path)
+    argv = [a.replace("{d}", str(tmp_path)) for a in args]
+    r = subprocess.run([exe(), *argv], capture_output=True, text=True, env=env, timeout=600,
+                       cwd=tmp_path)
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    err = r.stderr
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert needle in err, err
+    assert "Traceback" not in r.stdout + r.stderr
+    assert snapshot(tmp_path) == before, "something was written or overwritten"
+
+
+def test_the_table_covers_every_command() -> None:
+    assert len(CASES) >= 40
+    commands = {c[2][0] for c in CASES}
+    assert {"simulate", "design", "generate", "verify", "vectors", "flow", "hw-report",
+            "ranges", "quantize", "config"} <= commands
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL],
+                         ids=["SIGINT", "SIGTERM", "SIGKILL"])
+def test_an_interrupted_main_job_leaves_the_previous_outputs_intact(
+        sig: int, tmp_path: Path) -> None:
+    out = tmp_path / "build"
+    env = {**os.environ}
+    r = subprocess.run([exe(), "flow", "--out", str(out)], capture_output=True, text=True,
+                       env=env, timeout=900)
+    assert r.returncode == 0, r.stderr
+    before = snapshot(out)
+    p = subprocess.Popen([exe(), "flow", "--out", str(out)], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=env)
+    # wait until it writes its temporary folder (mid-job), then interrupt it
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not any(
+            q.name.startswith(".build.") for q in tmp_path.iterdir()):
+        time.sleep(0.05)
+    time.sleep(1.0)
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode != 0
+    assert "Traceback" not in err
+    assert snapshot(out) == before  # the previous outputs, complete and unchanged
+    if sig != signal.SIGKILL:  # the run cleaned up after itself
+        assert [q.name for q in tmp_path.iterdir()] == ["build"]
+        assert "error: aborted" in err

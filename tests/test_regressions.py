@@ -1,0 +1,163 @@
+"""Regressions: designs the tool accepted and the generated code got wrong (each fixed at its
+root), and the newcomer reports on the configuration and the main job."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import pytest
+from click.testing import CliRunner
+
+from fxp_bilateral.cli.main import cli
+from fxp_bilateral.config import load_config
+from fxp_bilateral.params import Sensors
+from fxp_bilateral.pipeline import Pipeline
+from fxp_bilateral.targets.c import WIDE_BITS
+from fxp_bilateral.targets.verify import verify
+from fxp_bilateral.targets.writer import render_target
+
+from .conftest import need_ap_types, need_tool
+from .helpers import write_stress_vectors
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def with_nodes(nodes: dict[str, Any]) -> Pipeline:
+    """The committed default design with some nodes retyped."""
+    base = load_config(None)
+    types = {**base.types, "nodes": {**base.types["nodes"], **nodes}}
+    return Pipeline(dataclasses.replace(base, types=types, source="regression"))
+
+
+def c_on_stress(pipe: Pipeline, tmp_path: Path) -> None:
+    need_tool("gcc")
+    write_stress_vectors(pipe, tmp_path / "v")
+    res = verify(pipe, ["c"], tmp_path / "v", sanitize=True)
+    assert [(r.tool, r.passed) for r in res] == [("gcc", True), ("gcc-sanitize", True)], \
+        [r.message for r in res]
+
+
+def test_c_with_128_bit_cells_that_cannot_overflow(tmp_path: Path) -> None:
+    """Was: error: 'fxpb_q128' defined but not used [-Werror=unused-function]."""
+    pipe = with_nodes({"f_m": "<±64,4>", "f_s": "<±64,4>"})
+    wide = [c for c in pipe.netlist.cells if c.work_bits > WIDE_BITS]
+    assert wide and not any(c.can_overflow for c in wide)
+    c = render_target(pipe.netlist, pipe.target_options, "c")["fxpb_controller.c"].decode()
+    assert "fxpb_r128" in c and "fxpb_q128" not in c
+    c_on_stress(pipe, tmp_path)
+
+
+def test_c_with_an_unsigned_64_bit_node(tmp_path: Path) -> None:
+    """Was: ValueError: literal 18446744073709551615 does not fit int64_t (a traceback)."""
+    pipe = with_nodes({"r_m": "<+64,40>"})
+    c = render_target(pipe.netlist, pipe.target_options, "c")["fxpb_controller.c"].decode()
+    assert "UINT64_C(18446744073709551615)" in c
+    c_on_stress(pipe, tmp_path)
+
+
+def test_c_with_an_unsigned_63_bit_wrapping_node(tmp_path: Path) -> None:
+    """Was: wrong DAC codes from the first step (UBSan: shift of 1 by 63 in int64_t)."""
+    pipe = with_nodes({"r_m": {"type": "<+63,40>", "overflow": "wrap"}})
+    assert pipe.netlist.cell("r_m").work_bits > WIDE_BITS  # computed in __int128
+    c_on_stress(pipe, tmp_path)
+
+
+def test_hls_testbench_reads_32_bit_codes(tmp_path: Path) -> None:
+    """Was: every line "malformed line 1" (1 << 31 in int)."""
+    need_tool("g++")
+    ap = need_ap_types()
+    base = load_config(None)
+    params = dataclasses.replace(base.params, sensors=Sensors(adc_bits=32, dac_bits=16))
+    from fxp_bilateral.fixedpoint.design import default_rules_table
+
+    pipe = Pipeline(dataclasses.replace(base, params=params, types=default_rules_table()))
+    write_stress_vectors(pipe, tmp_path / "v")
+    assert "-2147483648" in (tmp_path / "v" / "stress.txt").read_text()
+    res = verify(pipe, ["hls"], tmp_path / "v", ap_types=ap)
+    assert [(r.tool, r.passed, r.steps) for r in res] == [("g++", True, 20000)], \
+        [r.message for r in res]
+
+
+def test_a_types_table_overrides_the_default_rules_key_by_key(tmp_path: Path) -> None:
+    """Was: [types.default] wl = 20 alone dropped the 32-bit states (62,003 overflows)."""
+    f = tmp_path / "wl20.toml"
+    f.write_text("[types.default]\nwl = 20\n")
+    cfg = load_config(f)
+    assert cfg.types["default"]["wl"] == 20 and cfg.types["default"]["const_wl"] == 18
+    assert cfg.types["nodes"]["v_m"] == {"wl": 32}
+    d = Pipeline(cfg).design
+    assert d.fx("v_m").wl == 32 and d.fx("ev_m").wl == 20
+    r = CliRunner().invoke(cli, ["simulate", "--engine", "fixed", "--json", "--config", str(f)])
+    assert r.exit_code == 0, r.output
+    scen = json.loads(r.stdout)["scenarios"]
+    assert all(m["overflow_count"] == 0 for m in scen.values())
+
+
+def test_flow_judges_a_failing_design_exit_3_outputs_marked(tmp_path: Path) -> None:
+    """Was: wl = 12 gave 1,250,960 overflows and 8,088 ADC LSB, exit 0 without a word."""
+    f = tmp_path / "wl12.toml"
+    f.write_text("[types.default]\nwl = 12\n")
+    out = tmp_path / "build"
+    r = CliRunner().invoke(cli, ["flow", "--config", str(f), "--out", str(out)])
+    assert r.exit_code == 3, r.output
+    assert "design FAILS the tolerance" in r.stdout and "FAILING design" in r.stdout
+    v = json.loads((out / "verdict.json").read_text())
+    assert v["ok"] is False and v["failures"] and v["tolerance"] == {
+        "adc": 2.0, "dac": 8.0, "overflow": 0}
+    assert "FAILS" in (out / "summary.txt").read_text()
+    assert (out / "generated" / "c" / "fxpb_controller.c").is_file()  # written for inspection
+    # a tolerance wide enough: the same design passes
+    r = CliRunner().invoke(cli, ["flow", "--config", str(f), "--out", str(out), "--tolerance",
+                                 "adc=1e6,dac=1e6,overflow=1e9"])
+    assert r.exit_code == 0, r.output
+    assert json.loads((out / "verdict.json").read_text())["ok"] is True
+
+
+def test_generate_and_vectors_never_write_the_committed_folders(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Was: generate defaulted to --out generated and overwrote the committed folder."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "generated").mkdir()
+    (tmp_path / "generated" / "mine.txt").write_text("keep")
+    r = CliRunner().invoke(cli, ["generate", "c"])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "build" / "generated" / "c" / "fxpb_controller.c").is_file()
+    assert [p.name for p in (tmp_path / "generated").iterdir()] == ["mine.txt"]
+    r = CliRunner().invoke(cli, ["vectors", "--scenario", "free"])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "build" / "vectors" / "free.txt").is_file()
+    assert not (tmp_path / "vectors").exists()
+    # build/ was made by the tool: the main job may replace it as a whole
+    assert (tmp_path / "build" / ".fxp-bilateral").is_file()
+
+
+def test_flow_verify_checks_every_tool_before_any_work(tmp_path: Path) -> None:
+    """Was: the missing ap_fixed headers were found after 8 s of work."""
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    env = {**os.environ, "PATH": str(bin_dir), "FXP_AP_TYPES": ""}
+    out = tmp_path / "build"
+    r = CliRunner(env=env).invoke(cli, ["flow", "--verify", "--out", str(out)])
+    assert r.exit_code == 2 and "not found" in r.stderr, r.output
+    assert "float reference" not in r.stderr  # no stage ran
+    assert not out.exists()
+
+
+def test_reference_doc_defines_every_json_key_and_column() -> None:
+    """docs/reference.md (shipped in the wheel) defines the keys the commands write."""
+    doc = (ROOT / "docs" / "reference.md").read_text()
+    keys = ["pos_err_rms_um", "force_err_contact_rms_mN", "peak_fm_N", "saturated_steps",
+            "overflow_count", "pos_diff_max_lsb", "fm_diff_max_lsb", "fs_diff_rms_lsb",
+            "overflow_by_node", "margin", "ovf", "logic_depth", "latency_cycles",
+            "product_register_ff", "control_rate_hz", "x_m_m", "v_s_m_per_s", "set_steps"]
+    for k in keys:
+        assert f"`{k}`" in doc or k in doc, k
+    assert "SPEC" not in doc
+    readme = (ROOT / "README.md").read_text()
+    assert "docs/reference.md" in readme
+    r = CliRunner().invoke(cli, ["--help"])
+    assert "docs/reference.md" in r.stdout
