@@ -90,6 +90,8 @@ def _section(src: str, name: str, data: dict[str, Any], cls: type, base: Any) ->
             out[k] = _integer(src, key, v, 2, 32)
         elif name == "hardware" and k == "max_levels":
             out[k] = _integer(src, key, v, 2, 64)
+        elif name == "hardware" and k == "dsp":
+            out[k] = _integer(src, key, v, 0, 1024)
         elif name == "tolerance" and k == "overflow":
             out[k] = _integer(src, key, v, 0, 2**62)
         elif name == "tolerance":
@@ -286,6 +288,7 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
              "m_s_nom": "kg", "adc_range": "m (half range)", "x_w": "m", "K_h": "N/m",
              "B_h": "N*s/m", "K_e": "N/m", "B_e": "N*s/m", "noise_lsb": "LSB_x (sigma)",
              "clock_hz": "Hz", "max_levels": "logic levels per HDL pipeline stage",
+             "dsp": "shared multiplier units of the HDL datapath (0: fully parallel)",
              "adc": "ADC LSB, closed-loop position vs float",
              "dac": "DAC LSB, open-loop force vs float",
              "overflow": "overflows allowed, all scenarios"}

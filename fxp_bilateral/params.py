@@ -53,6 +53,7 @@ class Hardware:
 
     clock_hz: float = 40e6  #: clock of the loop that holds the controller [Hz]
     max_levels: int = 6  #: logic levels chained in one pipeline stage of the HDL datapath
+    dsp: int = 0  #: multiplier units of the resource-shared HDL datapath (0: fully parallel)
 
 
 @dataclass(frozen=True)

@@ -63,7 +63,8 @@ class Pipeline:
         """What the targets need besides the netlist (config hash, clock, period)."""
         hw = self.cfg.params.hardware
         return TargetOptions(self.config_hash, clock_hz=round(hw.clock_hz),
-                             period_s=self.cfg.params.controller.Ts, max_levels=hw.max_levels)
+                             period_s=self.cfg.params.controller.Ts, max_levels=hw.max_levels,
+                             dsp=hw.dsp)
 
     # --- scenarios and runs -------------------------------------------------------------------
     @property

@@ -153,7 +153,8 @@ def test_installed_console_script() -> None:
 
 def test_top_level_help_lists_every_command_untruncated() -> None:
     code, out, _ = run("--help")
-    assert code == 0 and "..." not in out
+    commands = out[out.index("Commands:"):]
+    assert code == 0 and "..." not in commands  # no description cut short
     for name in ("flow", "simulate", "design", "ranges", "quantize", "vectors", "generate",
                  "verify", "hw-report", "regenerate", "config"):
         assert f"  {name} " in out

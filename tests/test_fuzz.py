@@ -6,7 +6,8 @@ overflow and wide ones whose intermediates pass 64 bits, ADC/DAC widths across t
 range. For each, the compiled (or exact Python-integer) engine must equal the independent
 node-by-node reference, and the generated targets must reproduce the engine's DAC codes and
 sticky flags on every step: C (gcc, and gcc with UBSan/ASan) on every design, and on a few of
-them HLS C++ (g++ and the ap_fixed headers), Verilog (Verilator, Icarus) and VHDL (GHDL). A
+them HLS C++ (g++ and the ap_fixed headers), Verilog (Verilator, Icarus) and VHDL (GHDL), the
+HDL as the parallel datapath or on 1 or 2 shared multipliers. A
 design the tool refuses must be refused with one line (a UserError), never a traceback.
 
 Bounded and seeded (hypothesis, derandomized) for CI; ``FXPB_FUZZ_EXAMPLES=N`` runs N designs
@@ -174,6 +175,9 @@ def test_random_designs_every_target_agrees(d: tuple[Params, dict[str, Any]],
         need_tool(t)
     need_ap_types()
     params, types = d
+    # the HDL as the fully parallel datapath or on 1 or 2 shared multiplier units
+    dsp = data.draw(st.sampled_from([0, 1, 2]))
+    params = dataclasses.replace(params, hardware=dataclasses.replace(params.hardware, dsp=dsp))
     pipe = design_or_refusal(params, types)
     if pipe is None:
         return

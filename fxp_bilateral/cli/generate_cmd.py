@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from ..targets.writer import expand_targets, write_targets
-from .options import config_option, get_pipeline
+from .options import config_option, dsp_option, get_pipeline
 
 
 @click.command(short_help="Generate C, HLS C++, Verilog or VHDL of the design.")
@@ -17,11 +17,13 @@ from .options import config_option, get_pipeline
               default=Path("build/generated"), show_default=True,
               help="Output folder; each target goes to OUT/<target>/, replaced as a whole (the "
                    "committed generated/ is written only by 'fxp-bilateral regenerate').")
+@dsp_option
 @click.option("--force", is_flag=True,
               help="Replace OUT/<target> even if fxp-bilateral did not make it.")
-def generate(target: str, config_path: Path | None, out: Path, force: bool) -> None:
+def generate(target: str, config_path: Path | None, out: Path, dsp: int | None,
+             force: bool) -> None:
     """Generate the code of the configured design (TARGET: c, hls, verilog, vhdl or all)."""
-    pipe = get_pipeline(config_path)
+    pipe = get_pipeline(config_path, dsp)
     d = pipe.design
     targets = expand_targets(target)
     write_targets(pipe.netlist, pipe.target_options, targets, out, force=force)

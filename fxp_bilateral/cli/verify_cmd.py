@@ -10,7 +10,7 @@ import click
 from ..targets.base import SetResult
 from ..targets.verify import verify as run_verify
 from ..targets.writer import expand_targets
-from .options import config_option, get_pipeline
+from .options import config_option, dsp_option, get_pipeline
 
 
 @click.command(short_help="Prove the generated code bit-exact on the vectors with the real tools.")
@@ -28,15 +28,17 @@ from .options import config_option, get_pipeline
 @click.option("--full", is_flag=True,
               help="Every step of every set in every simulator (default: the slow HDL "
                    "simulators run the stress set and the first 20,000 steps of the others).")
+@dsp_option
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object.")
 def verify(target: str, vectors_dir: Path, config_path: Path | None, code_dir: Path | None,
-           ap_types: Path | None, sanitize: bool, full: bool, as_json: bool) -> None:
+           ap_types: Path | None, sanitize: bool, full: bool, dsp: int | None,
+           as_json: bool) -> None:
     """Prove the generated TARGET (c, hls, verilog, vhdl or all) bit-exact on every vector set.
 
     C with gcc, HLS C++ with g++ and the ap_fixed headers, Verilog with Verilator (every step)
     and Icarus, VHDL with GHDL. Exit 1 on a mismatch, 2 on a missing tool or bad input."""
     names = expand_targets(target)
-    pipe = get_pipeline(config_path)
+    pipe = get_pipeline(config_path, dsp)
     if not vectors_dir.is_dir():
         raise click.UsageError(f"{vectors_dir}: vector folder not found; run "
                                "'fxp-bilateral vectors' or pass --vectors DIR")

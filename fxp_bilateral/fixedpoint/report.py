@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 from ..model.graph import Op
 from ..netlist.dsp import DSP48E_BUDGET, dsp48e_total, products
 from ..netlist.schedule import schedule
+from ..netlist.share import shared_schedule
 from .design import Design
 
 if TYPE_CHECKING:
@@ -77,12 +78,16 @@ def design_report(pipe: Pipeline, with_fixed: bool = True) -> dict[str, Any]:
     prods = [{"node": p.node, "a": p.a, "b": p.b, "width_a": p.wa, "width_b": p.wb,
               "const_operand": p.const_operand, "dsp48e": p.dsp48e, "fits_one_dsp48e": p.fits_one}
              for p in products(nl)]
-    sched = schedule(nl, pipe.cfg.params.hardware.max_levels)
+    hw = pipe.cfg.params.hardware
+    sched = (shared_schedule(nl, hw.dsp, hw.max_levels, pipe.target_options.period_cycles)
+             if hw.dsp > 0 else schedule(nl, hw.max_levels))
     out: dict[str, Any] = {
         "design_hash": d.hash,
         "hdl_latency_cycles": sched.latency,
         "hdl_stages": sched.stages,
         "hdl_max_levels": sched.max_levels,
+        "hdl_units": len(sched.units) if sched.units is not None else 0,
+        "hdl_dsp48e": sched.dsp48e if sched.dsp48e is not None else dsp48e_total(nl),
         "engine": "int64" if d.exact_int64 else "python-int",
         "max_exact_bits": d.max_exact_bits,
         "dsp48e_total": dsp48e_total(nl),
@@ -130,7 +135,9 @@ def format_design(rep: dict[str, Any]) -> str:
     lines.append(f"DSP48E total {rep['dsp48e_total']} of {rep['dsp48e_budget']} (Virtex-5 LX30); "
                  f"{rep['products_fitting_one_dsp48e']} of {len(rep['products'])} products fit "
                  "one DSP48E (25x18 signed)")
-    lines.append(f"HDL datapath (fully parallel): latency {rep['hdl_latency_cycles']} cycles, "
+    arch = ("fully parallel" if not rep["hdl_units"] else
+            f"{rep['hdl_units']} shared multiplier unit(s), {rep['hdl_dsp48e']} DSP48E")
+    lines.append(f"HDL datapath ({arch}): latency {rep['hdl_latency_cycles']} cycles, "
                  f"{rep['hdl_stages']} stages of at most {rep['hdl_max_levels']} logic levels")
     if "overflow_count" in rep:
         s = f"overflows in the fixed-point closed loop of all scenarios: {rep['overflow_count']}"

@@ -22,10 +22,14 @@ hardware report measures the real depth of the synthesized netlist in LUTs and c
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from ..fixedpoint.fxtype import Overflow, Round
 from ..model.graph import Op
-from .netlist import Cell, Kind, Netlist, Prime
+from .netlist import Cell, Netlist
+
+if TYPE_CHECKING:
+    from .share import Unit
 
 #: default levels chained in one stage (an add, its rounding and its saturation = 3 levels)
 MAX_LEVELS = 6
@@ -51,15 +55,39 @@ class Slot:
     stage: int
     level: int
     product_stage: int | None = None
+    unit: int | None = None  #: the shared multiplier unit of a product (shared datapath)
 
 
 @dataclass(frozen=True)
 class Schedule:
-    """Stages of every cell of a netlist (module doc)."""
+    """Stages of every cell of a netlist (module doc); for the resource-shared datapath
+    (:mod:`.share`) also the multiplier units and the shared value registers."""
 
     slots: dict[str, Slot]
     stages: int  #: S, the number of compute stages
     max_levels: int
+    units: tuple[Unit, ...] | None = None  #: None: one multiplier per product (parallel)
+    registers: tuple[tuple[str, ...], ...] | None = None  #: values each register holds
+    register_widths: tuple[int, ...] = ()
+
+    @property
+    def shared(self) -> bool:
+        return self.units is not None
+
+    def register_of(self, name: str) -> int | None:
+        """The shared register holding a cell's value (None: parallel, or not registered)."""
+        for i, vals in enumerate(self.registers or ()):
+            if name in vals:
+                return i
+        return None
+
+    def unit_of(self, name: str) -> int | None:
+        return self.slots[name].unit
+
+    @property
+    def dsp48e(self) -> int | None:
+        """DSP48E slices of the shared units (None: parallel, see netlist.dsp)."""
+        return None if self.units is None else sum(u.dsp48e for u in self.units)
 
     @property
     def latency(self) -> int:
@@ -77,30 +105,8 @@ class Schedule:
 
 
 def schedule(nl: Netlist, max_levels: int = MAX_LEVELS) -> Schedule:
-    """ASAP schedule of the cells in evaluation order, chaining up to ``max_levels``."""
-    if max_levels < 2:
-        raise ValueError("max_levels must be at least 2 (a cell with its quantizer)")
-    ready: dict[str, tuple[int, int]] = {}  # value → (stage, level) where it can be read
-    for name in (*(i.name for i in nl.inputs), *(k.name for k in nl.consts),
-                 *(r.name for r in nl.registers)):
-        ready[name] = (1, 0)  # captured inputs, constants and state: from stage 1 on
-    slots: dict[str, Slot] = {}
-    for st in nl.order:
-        if isinstance(st, Prime):
-            # a primed register reads its source on the first period: both must be ready
-            ready[st.register] = max(ready[st.register], ready[st.src])
-            continue
-        c = st
-        times = [ready[o.src] for o in c.operands if o.kind is not Kind.CONST] or [(1, 0)]
-        q = quantizer_levels(c)
-        if c.op is Op.MUL:
-            ps = max(s if lv == 0 else s + 1 for s, lv in times)
-            slot = Slot(ps + 1, q, ps)
-        else:
-            s, lv = max(times)
-            cost = op_levels(c) + q
-            slot = Slot(s, lv + cost) if lv + cost <= max_levels else Slot(s + 1, cost)
-        slots[c.name] = slot
-        ready[c.name] = (slot.stage, slot.level)
-    stages = max((s.stage for s in slots.values()), default=1)
-    return Schedule(slots, stages, max_levels)
+    """The fully parallel datapath: ASAP, every product in the first stage its operands are
+    registered, chaining up to ``max_levels`` levels (the list scheduler without a limit)."""
+    from .share import list_schedule
+
+    return list_schedule(nl, None, max_levels)

@@ -42,6 +42,7 @@ class TargetOptions:
     clock_hz: int = 40_000_000  #: FPGA clock (the PXI-7841R's 40 MHz top-level clock)
     period_s: float = 20e-6  #: control period Ts
     max_levels: int = 6  #: logic levels chained per stage of the HDL datapath
+    dsp: int = 0  #: shared multiplier units of the HDL datapath (0: fully parallel)
 
     @property
     def period_cycles(self) -> int:
@@ -85,12 +86,17 @@ class Testbench:
     """One way to run a target's self-checking testbench: a compiler or simulator.
 
     ``max_steps``: None runs every step of every set; a number runs the stress set in full
-    and that many steps of each other set (for slow simulators)."""
+    and that many steps of each other set (for slow simulators); on a resource-shared HDL
+    datapath (whose shared registers change every cycle: an event-driven simulator runs it
+    10–15x slower) ``max_steps_shared`` steps of each scenario set and ``stress_steps_shared``
+    of the stress set (whose first tenth samples every kind of input)."""
 
     name: ClassVar[str] = ""
     tools: ClassVar[tuple[str, ...]] = ()  #: executables it needs on PATH
     needs_ap_types: ClassVar[bool] = False
     max_steps: ClassVar[int | None] = None
+    max_steps_shared: ClassVar[int | None] = None
+    stress_steps_shared: ClassVar[int | None] = None
     stress_only: ClassVar[bool] = False  #: runs the stress set only (e.g. sanitizer builds)
     timeout_s: ClassVar[float] = 1800.0
 
@@ -98,6 +104,12 @@ class Testbench:
         """Build the testbench from the generated files in ``src`` (scratch folder ``work``);
         returns the command prefix that runs it. UserError on a build failure."""
         raise NotImplementedError
+
+    def steps_for(self, set_name: str, stress: bool, shared: bool) -> int | None:
+        """Steps of a set this testbench runs (None: all) under the policy above."""
+        if shared:
+            return self.stress_steps_shared if stress else self.max_steps_shared
+        return None if stress else self.max_steps
 
     def run_args(self, vector_file: Path, max_steps: int | None) -> list[str]:
         """Arguments that run one vector file (at most ``max_steps`` steps)."""

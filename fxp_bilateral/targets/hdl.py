@@ -36,6 +36,7 @@ from ..fixedpoint.fxtype import Overflow, Round
 from ..model.graph import Op
 from ..netlist.netlist import Cell, Kind, Netlist, Register, Word
 from ..netlist.schedule import MAX_LEVELS, Schedule, schedule
+from ..netlist.share import shared_schedule
 from .base import TargetOptions
 
 #: widest port LabVIEW FPGA's IP Integration Node takes (fixed-point terminals ≤ 64 bits)
@@ -147,14 +148,43 @@ class CellPlan:
 
 
 @dataclass(frozen=True)
+class Move:
+    """A register load: ``dst`` ← ``src``, into its low ``bits`` only (a shared register
+    wider than the value) or whole (``bits`` None)."""
+
+    dst: str
+    src: str
+    bits: int | None = None
+
+
+@dataclass(frozen=True)
 class StageUpdates:
-    """The registers the end of stage ``k`` loads (``moves``: register ← value) and the
-    sticky flags it sets (``flags``: bit ← overflow wire); ``last``: also primed ← 1."""
+    """The registers the end of stage ``k`` loads (``moves``) and the sticky flags it sets
+    (``flags``: bit ← overflow wire); ``last``: also primed ← 1."""
 
     k: int
-    moves: list[tuple[str, str]]
+    moves: list[Move]
     flags: list[tuple[int, str]]
     last: bool
+
+
+@dataclass(frozen=True)
+class UnitPlan:
+    """A shared multiplier unit: port widths and, per product bound to it, the stage it
+    issues in and the operands (already in A/B order) it reads then."""
+
+    index: int
+    a_width: int
+    b_width: int
+    issues: tuple[tuple[str, int, Read, Read], ...]  #: (product cell, stage, port A, port B)
+
+    @property
+    def p_width(self) -> int:
+        return self.a_width + self.b_width
+
+    @property
+    def name(self) -> str:
+        return f"u{self.index}"
 
 
 @dataclass(frozen=True)
@@ -174,13 +204,18 @@ class FlagPort:
 
 
 class HdlPlan:
-    """The parallel datapath of a netlist: stages, names, reads, ports (module doc)."""
+    """The datapath of a netlist, fully parallel or resource-shared (``opts.dsp`` units):
+    stages, names, reads, units, registers, ports (module doc)."""
 
     def __init__(self, nl: Netlist, opts: TargetOptions, max_levels: int = MAX_LEVELS
                  ) -> None:
         self.nl = nl
         self.opts = opts
-        self.sched: Schedule = schedule(nl, max_levels)
+        if opts.dsp > 0:
+            self.sched: Schedule = shared_schedule(nl, opts.dsp, max_levels,
+                                                   opts.period_cycles)
+        else:
+            self.sched = schedule(nl, max_levels)
         self._check_names()
         self.S = self.sched.stages
         self.primed: dict[tuple[str, int], PrimedRead] = {}
@@ -193,7 +228,39 @@ class HdlPlan:
         self.cells = [replace(cp, registered=cp.name in self._late_reads)
                       for cp in self.cells]
         self.by_name = {cp.name: cp for cp in self.cells}
+        self.units = self._units()
+        if self.shared:
+            for cp in self.cells:  # the scheduler's lifetimes and the reads planned here agree
+                assert cp.registered == (self.sched.register_of(cp.name) is not None), cp.name
         self._check_identifiers()
+
+    @property
+    def shared(self) -> bool:
+        """The resource-shared datapath (``[hardware] dsp = N``), not the parallel one."""
+        return self.sched.shared
+
+    def _units(self) -> list[UnitPlan]:
+        out = []
+        for u in self.sched.units or ():
+            issues = []
+            for name in u.products:
+                cp = self.by_name[name]
+                a, b = cp.reads
+                if name in u.swapped:
+                    a, b = b, a
+                stage = cp.product_stage
+                assert stage is not None
+                issues.append((name, stage, a, b))
+            out.append(UnitPlan(u.index, u.a_width, u.b_width, tuple(issues)))
+        return out
+
+    def register_name(self, k: int) -> str:
+        return f"R{k}"
+
+    def value_register(self, name: str) -> tuple[str, int] | None:
+        """(shared register, its width) holding a cell's value (shared datapath only)."""
+        k = self.sched.register_of(name)
+        return None if k is None else (self.register_name(k), self.sched.register_widths[k])
 
     def _check_identifiers(self) -> None:
         """Every emitted identifier is distinct, ignoring case (VHDL): prefixes + node names."""
@@ -203,6 +270,9 @@ class HdlPlan:
         names += [f"r_{i.name}" for i in nl.inputs] + [f"K_{k.name}" for k in nl.consts]
         names += [f"s_{r.name}" for r in nl.registers] + [f"o_{o}" for o in nl.outputs]
         names += [p.ident for p in self.primed.values()]
+        names += [self.register_name(k) for k in range(len(self.sched.registers or ()))]
+        for u in self.units:
+            names += [f"{pre}_{u.name}" for pre in ("ua", "ub", "um", "up")]
         for c in nl.cells:
             names += [f"{pre}_{c.name}" for pre in
                       ("oa", "ob", "ma", "mb", "e", "p", "bs", "r", "hi", "lo", "ov", "q", "n")]
@@ -291,18 +361,26 @@ class HdlPlan:
     def stage_updates(self, k: int) -> StageUpdates:
         """What the end of stage k loads: products, cell values, sticky flags, and at the last
         stage the state registers and the output codes."""
-        moves = [(self.by_name[p].p, self.by_name[p].e) for p in self.sched.products_in(k)]
+        moves: list[Move] = []
+        if not self.shared:  # shared: the units' product registers load every cycle
+            moves += [Move(self.by_name[p].p, self.by_name[p].e)
+                      for p in self.sched.products_in(k)]
         flags = []
         for name in self.sched.cells_in(k):
             cp = self.by_name[name]
             if cp.registered:
-                moves.append((cp.n, cp.q))
+                reg = self.value_register(name)
+                if reg is None:
+                    moves.append(Move(cp.n, cp.q))
+                else:  # a shared register: the value in its low bits
+                    w = cp.cell.out.width
+                    moves.append(Move(reg[0], cp.q, None if w == reg[1] else w))
             if cp.cell.can_overflow:
                 flags.append((cp.cell.flag, f"ov_{name}"))
         last = k == self.S
         if last:
-            moves += [(f"s_{r.name}", self.end_value(r.src)) for r in self.nl.registers]
-            moves += [(f"o_{o}", self.end_value(o)) for o in self.nl.outputs]
+            moves += [Move(f"s_{r.name}", self.end_value(r.src)) for r in self.nl.registers]
+            moves += [Move(f"o_{o}", self.end_value(o)) for o in self.nl.outputs]
         return StageUpdates(k, moves, flags, last)
 
     @property
@@ -381,12 +459,30 @@ class HdlPlan:
             "saturated or",
             "wrapped since reset) are valid with done.",
             "",
-            "Ports:",
         ]
+        if self.shared:
+            units = ", ".join(f"{u.name} {u.a_width}x{u.b_width} ({len(u.issues)} products)"
+                              for u in self.units)
+            regs = self.sched.register_widths
+            lines += [
+                f"Resource-shared: {len(self.units)} multiplier unit(s) ({units}; "
+                f"{self.sched.dsp48e} DSP48E),",
+                "each product issued in its stage through the unit's port multiplexers; the "
+                "values that outlive",
+                f"their stage share {len(regs)} registers by lifetime ({sum(regs)} bits).",
+                "",
+            ]
+        lines.append("Ports:")
         for p in self.ports():
             rng = f"[{p.width - 1}:0]" if p.width else ""
             lines.append(f"  {p.name:8s} {'out' if p.out else 'in '} {rng:7s} {p.doc}")
         return lines
+
+    def title(self, language: str) -> str:
+        kind = (f"Resource-shared fixed-point datapath ({len(self.units)} multiplier unit"
+                f"{'s' if len(self.units) != 1 else ''})" if self.shared else
+                "Fully parallel fixed-point datapath")
+        return f"{kind} of the controller ({language})."
 
     @property
     def registered_cells(self) -> list[CellPlan]:

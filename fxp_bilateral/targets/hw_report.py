@@ -22,6 +22,7 @@ M/P registers: ``product_register_ff`` says how many FFs that is.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -116,10 +117,23 @@ class HwReport:
     clock_hz: int
     control_rate_hz: float  #: clock / latency: the fastest control rate the datapath allows
     period_cycles: int  #: cycles per control period (Ts · clock)
-    netlist_dsp48e: int  #: the netlist's own estimate (netlist.dsp)
+    netlist_dsp48e: int  #: the netlist's own estimate (netlist.dsp; shared: its units)
     product_register_ff: int  #: FFs a vendor flow packs into the DSP48E M/P registers
+    units: int = 0  #: shared multiplier units used (0: the fully parallel datapath)
+    units_requested: int = 0  #: the units asked for (--dsp N); the schedule may use fewer
     budget: dict[str, int] = field(default_factory=lambda: dict(LX30))
     adc_rate_hz: int = ADC_RATE_HZ
+
+    @property
+    def axes_per_datapath(self) -> int:
+        """Control periods one datapath computes back to back within one period: the axes it
+        serves time-multiplexed (each axis with its own state registers)."""
+        return self.period_cycles // self.latency_cycles
+
+    @property
+    def copies_in_lx30(self) -> int:
+        """Datapaths that fit the LX30 side by side (the scarcest of DSP48E, LUT, FF)."""
+        return min(self.budget[k] // max(1, getattr(self, k)) for k in ("dsp48e", "lut", "ff"))
 
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
@@ -127,14 +141,18 @@ class HwReport:
                      "no placement, routing or timing analysis")
         d["delay_model_ns"] = dict(DELAY_MODEL_NS)
         d["fits_lx30"] = all(getattr(self, k) <= v for k, v in self.budget.items())
+        d["axes_per_datapath"] = self.axes_per_datapath
+        d["copies_in_lx30"] = self.copies_in_lx30
         return d
 
     def format(self) -> str:
         b = self.budget
         rate = self.control_rate_hz
+        arch = ("fully parallel datapath" if self.units == 0 else
+                f"resource-shared datapath, {self.units} multiplier unit(s)")
         lines = [
-            f"hardware report of design {self.design_hash}: {self.tool}, synth_xilinx -family "
-            "xc5v (an estimate, not an ISE result)",
+            f"hardware report of design {self.design_hash} ({arch}): {self.tool}, "
+            "synth_xilinx -family xc5v (an estimate, not an ISE result)",
             f"{'resource':22s} {'used':>8s} {'LX30':>8s} {'share':>7s}",
         ]
         for key, label in (("dsp48e", "DSP48E"), ("lut", "LUT6 (incl. INV)"), ("ff", "FF")):
@@ -157,6 +175,8 @@ class HwReport:
             f"{self.clock_hz / self.period_cycles / 1e3:g} kHz used ({self.period_cycles} cycles "
             f"per period, {self.period_cycles / self.latency_cycles:.0f}x headroom) and the "
             f"board's ADC rate {self.adc_rate_hz / 1e3:g} kS/s",
+            f"axes in one period: {self.axes_per_datapath} per datapath (time-multiplexed, "
+            f"state per axis), {self.copies_in_lx30} datapath(s) side by side in the LX30",
         ]
         return "\n".join(lines)
 
@@ -306,7 +326,12 @@ def hw_report(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
     dm = DELAY_MODEL_NS
     est = (dm["ff"] + dm["lut"] * path.luts + dm["carry4"] * path.carry4
            + dm["dsp48e"] * path.dsp48e)
-    prod_ff = sum(c.exact.width for c in nl.cells if c.op is Op.MUL)
+    if plan.shared:
+        prod_ff = sum(u.p_width for u in plan.units)
+        est_dsp = plan.sched.dsp48e or 0
+    else:
+        prod_ff = sum(c.exact.width for c in nl.cells if c.op is Op.MUL)
+        est_dsp = dsp48e_total(nl)
     lat = plan.latency
     return HwReport(
         tool=y.version, design_hash=nl.design_hash,
@@ -320,4 +345,85 @@ def hw_report(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
         est_path_ns=round(est, 2), latency_cycles=lat, stages=plan.S,
         max_levels=plan.sched.max_levels, clock_hz=opts.clock_hz,
         control_rate_hz=opts.clock_hz / lat, period_cycles=opts.period_cycles,
-        netlist_dsp48e=dsp48e_total(nl), product_register_ff=prod_ff)
+        netlist_dsp48e=est_dsp, product_register_ff=prod_ff,
+        units=len(plan.units) if plan.shared else 0, units_requested=opts.dsp)
+
+
+#: the unit counts of the trade-off (and the parallel datapath)
+TRADE_OFF_UNITS = (1, 2, 4, 8)
+
+
+def trade_off(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
+              units: tuple[int, ...] = TRADE_OFF_UNITS,
+              log: Callable[[str], None] = lambda s: None) -> list[HwReport]:
+    """The hardware report of the shared datapath for each unit count, then the parallel
+    one: DSP48E and LUT against latency."""
+    y = yosys or require_yosys()
+    return [hw_report(nl, dataclasses.replace(opts, dsp=n), y, log) for n in (*units, 0)]
+
+
+def format_trade_off(reps: list[HwReport]) -> str:
+    lines = [f"{'datapath':>14s} {'DSP48E':>7s} {'LUT':>6s} {'FF':>6s} {'latency':>8s} "
+             f"{'rate limit':>11s} {'axes/period':>12s} {'copies':>7s}"]
+    for r in reps:
+        name = "parallel" if r.units == 0 else f"N={r.units_requested} ({r.units} used)"
+        lines.append(f"{name:>14s} {r.dsp48e:7d} {r.lut:6d} {r.ff:6d} {r.latency_cycles:8d} "
+                     f"{r.control_rate_hz / 1e3:8.0f} kHz {r.axes_per_datapath:12d} "
+                     f"{r.copies_in_lx30:7d}")
+    r0 = reps[0]
+    lines.append(f"(Yosys estimates; latency in cycles of {r0.clock_hz / 1e6:g} MHz; period "
+                 f"{r0.period_cycles} cycles, the board's ADC allows "
+                 f"{r0.clock_hz // r0.adc_rate_hz} cycles; axes/period: control periods one "
+                 "datapath computes in one period; copies: datapaths that fit the LX30)")
+    return "\n".join(lines)
+
+
+def plot_trade_off(reps: list[HwReport], path: Path) -> None:
+    """DSP48E and LUT against latency, the period budget and the ADC-limited rate marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+
+    r0 = reps[0]
+    fig, ax = plt.subplots(figsize=(7.2, 4.2), dpi=110)
+    ax2 = ax.twinx()
+    lat = [r.latency_cycles for r in reps]
+    ax.plot(lat, [r.dsp48e for r in reps], "o-", color="C0", label="DSP48E")
+    ax2.plot(lat, [r.lut for r in reps], "s--", color="C1", label="LUT")
+    labels: dict[tuple[int, int], list[str]] = {}  # one label per point: N=4, 8 coincide
+    for r in reps:
+        labels.setdefault((r.latency_cycles, r.dsp48e), []).append(
+            "parallel" if r.units == 0 else str(r.units_requested))
+    for (x, y), names in labels.items():
+        text = "parallel" if names == ["parallel"] else "N=" + ", ".join(names)
+        ax.annotate(text, (x, y), textcoords="offset points", xytext=(6, 2), fontsize=8)
+    ax.axvline(r0.period_cycles, color="k", lw=1, ls="-.",
+               label=f"period budget ({r0.period_cycles} cycles, 50 kHz)")
+    adc = r0.clock_hz // r0.adc_rate_hz
+    ax.axvline(adc, color="0.5", lw=1, ls=":",
+               label=f"ADC-limited rate ({adc} cycles, {r0.adc_rate_hz / 1e3:g} kS/s)")
+    ax.axhline(r0.budget["dsp48e"], color="C0", lw=0.8, ls=":", alpha=0.6)
+    ax.set_xscale("log")
+    ticks = [t for t in (10, 20, 50, 100, 200, 500, 1000) if t <= 2 * r0.period_cycles]
+    ax.set_xticks(ticks, [str(t) for t in ticks])
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.set_xlim(min(lat) * 0.7, r0.period_cycles * 1.3)
+    ax.set_ylim(0, r0.budget["dsp48e"] * 1.1)
+    ax2.set_ylim(0, max(r.lut for r in reps) * 1.25)
+    ax.set_xlabel(f"latency [cycles of {r0.clock_hz / 1e6:g} MHz]")
+    ax.set_ylabel("DSP48E (dotted: the LX30's 32)")
+    ax2.set_ylabel("LUT")
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="center right")
+    ax.set_title(f"design {r0.design_hash}: shared multipliers vs the parallel datapath "
+                 "(Yosys, xc5v)", fontsize=9)
+    ax.grid(True, lw=0.4, alpha=0.6)
+    fig.tight_layout()
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    fig.savefig(tmp, format="png", metadata={"Software": None})
+    plt.close(fig)
+    tmp.replace(path)

@@ -89,7 +89,8 @@ def verify(pipe: Pipeline, names: Sequence[str], vectors_dir: Path,
     """Build every testbench of the targets ``names`` and run it on every vector set.
 
     ``full``: every step of every set in every simulator (else slow simulators run the stress
-    set and the first ``max_steps`` steps of the others, as each testbench states)."""
+    set and the first ``max_steps`` steps of the others, or on a resource-shared datapath the
+    first ``max_steps_shared`` steps of every set, as each testbench states)."""
     vectors_dir = Path(vectors_dir)
     meta = read_meta(vectors_dir)
     check_vector_files(vectors_dir, meta)
@@ -130,7 +131,8 @@ def verify(pipe: Pipeline, names: Sequence[str], vectors_dir: Path,
                 for set_name, s in meta["sets"].items():
                     if tb.stress_only and set_name != STRESS:
                         continue
-                    limit = None if (full or set_name == STRESS) else tb.max_steps
+                    limit = None if full else tb.steps_for(
+                        set_name, set_name == STRESS, pipe.target_options.dsp > 0)
                     runs.append((cmd, tb, name, set_name, vectors_dir / s["file"],
                                  int(s["steps"]), limit))
             log(f"  running {len(runs)} vector sets ...")

@@ -102,7 +102,10 @@ class VerilogEmitter:
         if c.doc:
             out.append(f"//   {c.doc}")
         out.append("/* verilator lint_off UNUSEDSIGNAL */  // rounding and fitting drop bits")
-        if c.op is Op.MUL:
+        if c.op is Op.MUL and self.plan.shared:
+            u = self.plan.sched.unit_of(n)
+            out.append(f"// the product: unit u{u}, registered in {cp.p}")
+        elif c.op is Op.MUL:
             for tag, r in zip(("ma", "mb"), cp.reads, strict=True):
                 w = r.word.signed_width
                 v = r.ident if r.word.signed else f"{{1'b0, {r.ident}}}"
@@ -166,7 +169,7 @@ class VerilogEmitter:
                         f"wire {vec(pr.width)} {pr.ident} = primed ? {pr.state} : {pr.src};"]
             out.append("")
             out += self.cell(cp)
-        return out
+        return out + self.units()
 
     def registers(self) -> list[str]:
         """Declarations of every register (inputs, state, products, cell values, outputs)."""
@@ -174,6 +177,9 @@ class VerilogEmitter:
         out = [f"reg {vec(i.word.width)} r_{i.name};  // captured {i.name}" for i in nl.inputs]
         out += [f"reg {vec(r.word.width)} s_{r.name};  // {r.word}: {r.doc}"
                 for r in nl.registers]
+        out += [f"reg {vec(nl.cell(o).out.width)} o_{o};  // output {o}" for o in nl.outputs]
+        if plan.shared:
+            return out + self.shared_registers()
         for cp in plan.cells:
             if cp.cell.op is Op.MUL:
                 out.append("/* verilator lint_off UNUSEDSIGNAL */")
@@ -182,7 +188,49 @@ class VerilogEmitter:
                 out.append("/* verilator lint_on UNUSEDSIGNAL */")
         out += [f"reg {vec(cp.cell.out.width)} {cp.n};  // {cp.name}, stage {cp.stage}"
                 for cp in plan.registered_cells]
-        out += [f"reg {vec(nl.cell(o).out.width)} o_{o};  // output {o}" for o in nl.outputs]
+        return out
+
+    def shared_registers(self) -> list[str]:
+        """The units' product registers, the value registers shared by lifetime, and the
+        wires that read a product or a value out of them."""
+        plan = self.plan
+        out = []
+        for u in plan.units:
+            names = ", ".join(f"{p} (stage {st})" for p, st, _, _ in u.issues)
+            out += ["/* verilator lint_off UNUSEDSIGNAL */  // rounding drops low bits",
+                    f"reg signed {vec(u.p_width)} up_{u.name};  // unit {u.name} product "
+                    f"(DSP48E M/P register): {names}"]
+            for p, _, _, _ in u.issues:
+                E = plan.by_name[p].cell.exact.width
+                out.append(f"wire signed {vec(E)} p_{p} = up_{u.name}[{E - 1}:0];")
+            out.append("/* verilator lint_on UNUSEDSIGNAL */")
+        for k, vals in enumerate(plan.sched.registers or ()):
+            R, W = plan.register_name(k), plan.sched.register_widths[k]
+            out.append(f"reg {vec(W)} {R};  // holds " + ", ".join(vals))
+            for v in vals:
+                w = plan.by_name[v].cell.out.width
+                sl = R if w == W else f"{R}[{w - 1}:0]"
+                out.append(f"wire {vec(w)} n_{v} = {sl};  // {v}, stage "
+                           f"{plan.by_name[v].stage}")
+        return out
+
+    def units(self) -> list[str]:
+        """Each shared unit: its port multiplexers (by stage) and its product."""
+        out: list[str] = []
+        for u in self.plan.units:
+            out += ["", f"// unit {u.name}: {u.a_width} x {u.b_width} signed; narrower "
+                    "operands sign-extended (signed words) or zero-extended (unsigned)"]
+            for port, width, side in (("ua", u.a_width, 0), ("ub", u.b_width, 1)):
+                arms = []
+                for _, st, a, b in u.issues:
+                    r = (a, b)[side]
+                    arms.append((st, ext(r.ident, r.word.width, r.word.signed, width)))
+                expr = arms[-1][1]
+                for st, e in reversed(arms[:-1]):
+                    expr = f"ph[{st}] ? {e} : ({expr})"
+                out.append(f"wire signed {vec(width)} {port}_{u.name} = {expr};")
+            out.append(f"wire signed {vec(u.p_width)} um_{u.name} = ua_{u.name} * "
+                       f"ub_{u.name};")
         return out
 
     def clocked(self) -> list[str]:
@@ -194,9 +242,12 @@ class VerilogEmitter:
         shift = "accept" if S == 1 else f"{{ph[{S - 1}:1], accept}}"
         run = [f"ph <= {shift};", f"done_r <= ph[{S}];", "if (accept) begin",
                *[f"    r_{i.name} <= {i.name};" for i in nl.inputs], "end"]
+        run += [f"up_{u.name} <= um_{u.name};  // every cycle: the unit's product"
+                for u in plan.units]
         for k in range(1, S + 1):
             u = plan.stage_updates(k)
-            body = [f"{d} <= {v};" for d, v in u.moves]
+            body = [f"{m.dst}{'' if m.bits is None else f'[{m.bits - 1}:0]'} <= {m.src};"
+                    for m in u.moves]
             body += [f"sticky[{j}] <= sticky[{j}] | {ov};" for j, ov in u.flags]
             body += ["primed <= 1'b1;"] if u.last else []
             if body:
@@ -228,8 +279,7 @@ class VerilogTarget(Target):
         fp = plan.flag_ports
         flag_assigns = [f"assign {f.name} = sticky[{f.lo + f.width - 1}:{f.lo}];" for f in fp]
         return {
-            "header": header_lines(nl, self.options, "Fully parallel fixed-point datapath "
-                                   "of the controller (Verilog-2005)."),
+            "header": header_lines(nl, self.options, plan.title("Verilog-2005")),
             "design_hash": nl.design_hash,
             "about": plan.about(),
             "latency": plan.latency, "stages": plan.S,
@@ -287,6 +337,8 @@ class IcarusTestbench(Testbench):
     name = "icarus"
     tools = ("iverilog", "vvp")
     max_steps = 20_000
+    max_steps_shared = 6_000  #: the scenarios start with 5,000 steps at rest
+    stress_steps_shared = 2_000
 
     def build(self, src: Path, work: Path, tools: dict[str, str]) -> list[str]:
         out = work / "fxpb_tb.vvp"

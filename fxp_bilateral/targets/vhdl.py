@@ -27,6 +27,9 @@ from ..toolchain import find_tool
 from .base import GeneratedFile, Target, TargetOptions, Testbench, header_lines, run_tool
 from .hdl import CellPlan, HdlPlan, Read, ascii_text, bits
 
+#: registers start at 0 (an FPGA's configuration value; also no 'U' in simulation)
+ZERO = " := (others => '0')"
+
 
 def slv(w: int) -> str:
     return f"std_logic_vector({w - 1} downto 0)"
@@ -57,6 +60,7 @@ class VhdlEmitter:
     def __init__(self, plan: HdlPlan) -> None:
         self.plan = plan
         self.signals: list[str] = []
+        self.reads: list[str] = []  #: concurrent slices out of shared registers
 
     def sig(self, name: str, typ: str, comment: str = "") -> None:
         self.signals.append(f"signal {name} : {typ};" + (f"  -- {comment}" if comment else ""))
@@ -73,8 +77,12 @@ class VhdlEmitter:
         out = [f"-- {cp.comment()}"]
         if c.doc:
             out.append(f"--   {c.doc}")
-        self.sig(cp.e, sgn(E), f"{n} exact")
-        if c.op is Op.MUL:
+        if not (c.op is Op.MUL and self.plan.shared):
+            self.sig(cp.e, sgn(E), f"{n} exact")
+        if c.op is Op.MUL and self.plan.shared:
+            out.append(f"-- the product: unit u{self.plan.sched.unit_of(n)}, registered in "
+                       f"{cp.p}")
+        elif c.op is Op.MUL:
             for tag, r in zip(("ma", "mb"), cp.reads, strict=True):
                 self.sig(f"{tag}_{n}", sgn(r.word.signed_width))
                 out.append(f"{tag}_{n} <= {as_signed(r)};")
@@ -138,21 +146,64 @@ class VhdlEmitter:
                         f"{pr.ident} <= {pr.state} when primed = '1' else {pr.src};"]
             out.append("")
             out += self.cell(cp)
-        return out
+        return out + self.units()
 
     def registers(self) -> list[str]:
         plan, nl = self.plan, self.plan.nl
-        out = [f"signal r_{i.name} : {slv(i.word.width)};  -- captured {i.name}"
+        out = [f"signal r_{i.name} : {slv(i.word.width)}{ZERO};  -- captured {i.name}"
                for i in nl.inputs]
-        out += [f"signal s_{r.name} : {slv(r.word.width)};  -- {r.word}: {r.doc}"
+        out += [f"signal s_{r.name} : {slv(r.word.width)}{ZERO};  -- {r.word}: {r.doc}"
                 for r in nl.registers]
-        out += [f"signal {cp.p} : {sgn(cp.cell.exact.width)};  -- product of {cp.name} "
-                f"(DSP48E M/P register), stage {cp.product_stage}"
-                for cp in plan.cells if cp.cell.op is Op.MUL]
-        out += [f"signal {cp.n} : {slv(cp.cell.out.width)};  -- {cp.name}, stage {cp.stage}"
-                for cp in plan.registered_cells]
-        out += [f"signal o_{o} : {slv(nl.cell(o).out.width)};  -- output {o}"
+        out += [f"signal o_{o} : {slv(nl.cell(o).out.width)}{ZERO};  -- output {o}"
                 for o in nl.outputs]
+        if plan.shared:
+            return out + self.shared_registers()
+        out += [f"signal {cp.p} : {sgn(cp.cell.exact.width)}{ZERO};  -- product of "
+                f"{cp.name} (DSP48E M/P register), stage {cp.product_stage}"
+                for cp in plan.cells if cp.cell.op is Op.MUL]
+        out += [f"signal {cp.n} : {slv(cp.cell.out.width)}{ZERO};  -- {cp.name}, stage "
+                f"{cp.stage}" for cp in plan.registered_cells]
+        return out
+
+    def shared_registers(self) -> list[str]:
+        """Declarations of the units' product registers and the shared value registers; the
+        slices that read a product or a value out of them go to ``self.reads``."""
+        plan = self.plan
+        out = []
+        for u in plan.units:
+            names = ", ".join(f"{p} (stage {st})" for p, st, _, _ in u.issues)
+            out.append(f"signal up_{u.name} : {sgn(u.p_width)}{ZERO};  -- unit {u.name} product "
+                       f"(DSP48E M/P register): {names}")
+            for p, _, _, _ in u.issues:
+                E = plan.by_name[p].cell.exact.width
+                out.append(f"signal p_{p} : {sgn(E)};")
+                self.reads.append(f"p_{p} <= up_{u.name}({E - 1} downto 0);")
+        for k, vals in enumerate(plan.sched.registers or ()):
+            R, W = plan.register_name(k), plan.sched.register_widths[k]
+            out.append(f"signal {R} : {slv(W)}{ZERO};  -- holds " + ", ".join(vals))
+            for v in vals:
+                w = plan.by_name[v].cell.out.width
+                out.append(f"signal n_{v} : {slv(w)};  -- {v}, stage {plan.by_name[v].stage}")
+                self.reads.append(f"n_{v} <= {R}({w - 1} downto 0);")
+        return out
+
+    def units(self) -> list[str]:
+        """Each shared unit: its port multiplexers (by stage) and its product."""
+        out: list[str] = []
+        for u in self.plan.units:
+            out += ["", f"-- unit {u.name}: {u.a_width} x {u.b_width} signed; narrower "
+                    "operands sign-extended (signed words) or zero-extended (unsigned)"]
+            for port, width, side in (("ua", u.a_width, 0), ("ub", u.b_width, 1)):
+                self.sig(f"{port}_{u.name}", sgn(width))
+                arms = []
+                for _, st, a, b in u.issues:
+                    r = (a, b)[side]
+                    arms.append((st, f"resize({as_signed(r)}, {width})"))
+                expr = " else ".join(f"{e} when ph({st}) = '1'" for st, e in arms[:-1])
+                expr = f"{expr} else {arms[-1][1]}" if expr else arms[-1][1]
+                out.append(f"{port}_{u.name} <= {expr};")
+            self.sig(f"um_{u.name}", sgn(u.p_width))
+            out.append(f"um_{u.name} <= ua_{u.name} * ub_{u.name};")
         return out
 
     def clocked(self) -> list[str]:
@@ -163,9 +214,12 @@ class VhdlEmitter:
         run = ["ph(1) <= accept;" if S == 1 else f"ph <= ph({S - 1} downto 1) & accept;",
                f"done_r <= ph({S});", "if accept = '1' then",
                *[f"    r_{i.name} <= {i.name};" for i in nl.inputs], "end if;"]
+        run += [f"up_{u.name} <= um_{u.name};  -- every cycle: the unit's product"
+                for u in plan.units]
         for k in range(1, S + 1):
             u = plan.stage_updates(k)
-            body = [f"{d} <= {v};" for d, v in u.moves]
+            body = [f"{m.dst}{'' if m.bits is None else f'({m.bits - 1} downto 0)'} <= "
+                    f"{m.src};" for m in u.moves]
             body += [f"sticky({j}) <= sticky({j}) or {ov};" for j, ov in u.flags]
             body += ["primed <= '1';"] if u.last else []
             if body:
@@ -187,7 +241,8 @@ class VhdlTarget(Target):
     def context(self) -> dict[str, object]:
         plan, nl = self.plan, self.netlist
         e = VhdlEmitter(plan)
-        body = e.body()
+        registers = e.registers()
+        body = e.reads + e.body()
         ports = plan.ports()
         decl = []
         for i, p in enumerate(ports):
@@ -196,8 +251,7 @@ class VhdlTarget(Target):
             decl.append((d + (";" if i < len(ports) - 1 else ""), p.doc))
         fp = plan.flag_ports
         return {
-            "header": header_lines(nl, self.options, "Fully parallel fixed-point datapath "
-                                   "of the controller (VHDL-93, numeric_std)."),
+            "header": header_lines(nl, self.options, plan.title("VHDL-93, numeric_std")),
             "about": plan.about(),
             "latency": plan.latency, "stages": plan.S,
             "ports": decl,
@@ -212,7 +266,7 @@ class VhdlTarget(Target):
             "flag_ports": fp,
             "flag_assigns": [f"{f.name} <= sticky({f.lo + f.width - 1} downto {f.lo});"
                              for f in fp],
-            "registers": e.registers(),
+            "registers": registers,
             "signals": e.signals,
             "body": body,
             "clocked": e.clocked(),
@@ -253,6 +307,8 @@ class GhdlTestbench(Testbench):
     name = "ghdl"
     tools = ("ghdl",)
     max_steps = 20_000
+    max_steps_shared = 6_000  #: the scenarios start with 5,000 steps at rest
+    stress_steps_shared = 2_000
 
     def build(self, src: Path, work: Path, tools: dict[str, str]) -> list[str]:
         g = tools["ghdl"]
