@@ -386,6 +386,8 @@ def plot_trade_off(reps: list[HwReport], path: Path) -> None:
     import matplotlib.pyplot as plt
     import matplotlib.ticker
 
+    from ..plot import save_png
+
     r0 = reps[0]
     fig, ax = plt.subplots(figsize=(7.2, 4.2), dpi=110)
     ax2 = ax.twinx()
@@ -421,9 +423,4 @@ def plot_trade_off(reps: list[HwReport], path: Path) -> None:
     ax.set_title(f"design {r0.design_hash}: shared multipliers vs the parallel datapath "
                  "(Yosys, xc5v)", fontsize=9)
     ax.grid(True, lw=0.4, alpha=0.6)
-    fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    fig.savefig(tmp, format="png", metadata={"Software": None})
-    plt.close(fig)
-    tmp.replace(path)
+    save_png(fig, path)
