@@ -132,6 +132,13 @@ CASES: list[tuple[str, dict[str, str], list[str], str]] = [
      "'gcc' not found"),
     ("missing-tool-hdl", {"@path": ""}, ["verify", "vhdl", "--vectors", str(VECTORS)],
      "'ghdl' not found"),
+    ("dsp-negative", {}, ["generate", "verilog", "--dsp", "-1", "--out", "{d}/g"], "--dsp"),
+    ("dsp-table", {"c.toml": "[hardware]\ndsp = -2\n"},
+     ["generate", "verilog", "--config", "{d}/c.toml", "--out", "{d}/g"], "[hardware].dsp"),
+    ("dsp-too-few-units", {"c.toml": "[hardware]\nclock_hz = 1.35e6\n"},
+     ["generate", "verilog", "--dsp", "1", "--config", "{d}/c.toml", "--out", "{d}/g"],
+     "smallest number of multiplier units that fits is 2"),
+    ("trade-off-plot-alone", {}, ["hw-report", "--plot", "{d}/t.png"], "--trade-off"),
     ("code-other-design", {"@code": "other"},
      ["verify", "c", "--vectors", str(VECTORS), "--code", "{d}/gen"], "code is for design"),
 ]
