@@ -35,10 +35,12 @@ static int64_t fxpb_floor64(int64_t t, int sh)
     return t >= 0 ? (t >> sh) : ~((~t) >> sh);
 }
 
-/* round t (sh fraction bits too many) by mode rm; sh <= 0 shifts left, exactly */
+/* round t (sh fraction bits too many) by mode rm; sh <= 0 shifts left, exactly.
+   Branch-free once inlined (sh and rm are constants at every call): half-even adds
+   half - 1 plus the lowest kept bit, so a tie rounds up exactly when that bit is odd. */
 static int64_t fxpb_r64(int64_t t, int sh, int rm)
 {
-    int64_t q, rem, half;
+    int64_t half;
     if (sh <= 0)
         return t * ((int64_t)1 << (-sh));
     if (rm == FXPB_TRN)
@@ -46,11 +48,7 @@ static int64_t fxpb_r64(int64_t t, int sh, int rm)
     half = (int64_t)1 << (sh - 1);
     if (rm == FXPB_RND)
         return fxpb_floor64(t + half, sh);
-    q = fxpb_floor64(t, sh);
-    rem = t - q * ((int64_t)1 << sh);
-    if (rem > half || (rem == half && q % 2 != 0))
-        q += 1;
-    return q;
+    return fxpb_floor64(t + (half - 1) + (fxpb_floor64(t, sh) & 1), sh);
 }
 
 /* round, then fit [lo, hi] by om; an overflow sets sticky flag j */
