@@ -6,7 +6,13 @@
 2. ``batch_steps_per_s``: the compiled batch engine over B = 1, 10, 100, 1000 different designs.
 3. ``closed_loop_fixed_over_float``: one 2.8 s scenario (soft) closed loop, fixed vs float;
    a batch of 64 float runs against 64 single runs.
-4. A 21-word-length × 3-scenario closed-loop fixed sweep in one ``simulate`` batch.
+4. A 21-word-length × 3-scenario closed-loop fixed sweep: ``sweep_s`` through the code path of
+   the ``sweep`` command (fresh pipeline: float reference, designs, one batch, figures), and
+   ``sweep_engine_s`` as one bare ``simulate`` batch.
+5. ``optimize_s``: ``optimize`` (bits) on the default config (``--quick``: two nodes).
+6. ``c_step_ns``: the generated C controller step, gcc -O2, timed in a loop over the soft
+   scenario's ADC codes; and the HDL simulators' steps/s (Verilator, Icarus, GHDL) on the
+   committed vectors, each with its build time.
 
 Every compiled kernel is called once before timing (numba compiles on the first call, or loads
 its on-disk cache); the warm-up time is reported separately. Inputs are deterministic (the
@@ -52,13 +58,49 @@ SEED = 20240607
 
 #: targets (SPEC §10 / the brief): name → (value key, comparison, bound)
 TARGETS: dict[str, tuple[str, str, float]] = {
-    "fxpmath_ratio >= 1000": ("fxpmath_ratio", ">=", 1000.0),
-    "batch_steps_per_s[1000] >= 2e6": ("batch_steps_per_s.1000", ">=", 2e6),
+    "fxpmath_ratio >= 2000": ("fxpmath_ratio", ">=", 2000.0),
+    "batch_steps_per_s[1000] >= 5e6": ("batch_steps_per_s.1000", ">=", 5e6),
     "closed_loop_fixed_s <= 5": ("closed_loop_fixed_s", "<=", 5.0),
     "closed_loop_fixed_over_float <= 3": ("closed_loop_fixed_over_float", "<=", 3.0),
     "closed_loop_float_s <= 3": ("closed_loop_float_s", "<=", 3.0),
-    "sweep_21wl_x_3sc_s <= 30": ("sweep_s", "<=", 30.0),
+    "sweep_21wl_x_3sc_s <= 5 (sweep command path)": ("sweep_s", "<=", 5.0),
+    "optimize_s <= 120 (default config)": ("optimize_s", "<=", 120.0),
+    "c_step_ns <= 100 (gcc -O2)": ("c_step_ns", "<=", 100.0),
 }
+
+#: the C timing loop around the generated step (codes from a file, DAC codes folded into a
+#: checksum so the compiler cannot drop the calls)
+C_TIMER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "fxpb_controller.h"
+int main(int argc, char **argv)
+{
+    FILE *f = fopen(argv[1], "r");
+    long reps = atol(argv[2]), n = 0, k, r;
+    static int32_t cm[1 << 18], cs[1 << 18];
+    int32_t dm, ds;
+    long acc = 0;
+    fxpb_state_t s;
+    struct timespec t0, t1;
+    while (n < (1 << 18) && fscanf(f, "%d %d", &cm[n], &cs[n]) == 2)
+        n++;
+    fclose(f);
+    fxpb_init(&s);
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (r = 0; r < reps; r++)
+        for (k = 0; k < n; k++) {
+            acc += fxpb_step(&s, cm[k], cs[k], &dm, &ds);
+            acc += dm ^ ds;
+        }
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    printf("%ld %.9f %ld\n", n * reps,
+           (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec), acc);
+    return 0;
+}
+"""
 
 
 def log(msg: str) -> None:
@@ -290,6 +332,14 @@ def bench_closed_loop(cfg: Config, design: Design, n_batch: int, repeat: int
 
 def bench_sweep(cfg: Config, graph: Graph, ranges: dict[str, tuple[float, float]],
                 wls: Sequence[int]) -> dict[str, Any]:
+    from fxp_bilateral.explore.sweep import data_nodes, sweep
+
+    # the sweep command's path, from a fresh pipeline (its float reference runs included)
+    t0 = time.perf_counter()
+    pipe = Pipeline(cfg)
+    res_cmd = sweep(pipe, wls, data_nodes(pipe), pipe.scenarios, cfg.params.tolerance)
+    t_cmd = time.perf_counter() - t0
+    # the bare engine: one simulate batch of the same number of runs
     t0 = time.perf_counter()
     designs = [resolve_design(graph, {"default": {"wl": w, "const_wl": 18}}, "bench",
                               float_ranges=lambda: ranges, name=f"wl{w}") for w in wls]
@@ -300,13 +350,100 @@ def bench_sweep(cfg: Config, graph: Graph, ranges: dict[str, tuple[float, float]
     res = simulate(runs, record=False)
     dt = time.perf_counter() - t0
     steps = sum(r.steps for r in res)
-    ovf = {d.name: 0 for d in designs}
-    for r in res:
-        ovf[r.run.model.name] += r.overflow_total  # type: ignore[attr-defined]
-    return {"sweep_wls": list(wls), "sweep_runs": len(runs), "sweep_s": dt,
+    return {"sweep_wls": list(wls), "sweep_runs": len(runs), "sweep_s": t_cmd,
+            "sweep_smallest_wl": res_cmd.smallest_wl,
+            "sweep_steps_per_s": steps / t_cmd, "sweep_engine_s": dt,
             "sweep_design_resolve_s": t_design, "sweep_steps_total": steps,
-            "sweep_steps_per_s": steps / dt, "sweep_engines": sorted(engines),
-            "sweep_overflows_by_wl": ovf}
+            "sweep_engine_steps_per_s": steps / dt, "sweep_engines": sorted(engines)}
+
+
+def bench_optimize(cfg: Config, quick: bool) -> dict[str, Any]:
+    from fxp_bilateral.explore.optimize import optimize
+
+    pipe = Pipeline(cfg)
+    nodes = ["x_m", "x_s"] if quick else None
+    t0 = time.perf_counter()
+    r = optimize(pipe, cfg.params.tolerance, "bits", nodes)
+    dt = time.perf_counter() - t0
+    s = r.summary()
+    return {"optimize_s": dt, "optimize_nodes": len(r.nodes), "optimize_rounds": r.rounds,
+            "optimize_designs_simulated": r.evaluations,
+            "optimize_uniform_wl": r.uniform_wl, "optimize_bits_uniform": s["uniform"]["bits"],
+            "optimize_bits_optimised": s["optimised"]["bits"],
+            "optimize_saved_percent": s["saved_percent"]}
+
+
+def bench_c_step(pipe: Pipeline, codes: np.ndarray, reps: int) -> dict[str, Any]:
+    import shutil
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    from fxp_bilateral.targets.verify import write_target
+
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        return {"c_step_ns": None, "c_step_note": "gcc not found"}
+    with tempfile.TemporaryDirectory(prefix="fxpb-bench-") as d:
+        w = Path(d)
+        write_target(pipe, "c", w)
+        (w / "timer.c").write_text(C_TIMER)
+        (w / "codes.txt").write_text("".join(f"{a} {b}\n" for a, b in codes))
+        subprocess.run([gcc, "-O2", "-std=c99", "-o", str(w / "timer"), str(w / "timer.c"),
+                        str(w / "fxpb_controller.c")], check=True, capture_output=True)
+        best = None
+        for _ in range(3):
+            out = subprocess.run([str(w / "timer"), str(w / "codes.txt"), str(reps)],
+                                 check=True, capture_output=True, text=True).stdout.split()
+            n, t = int(out[0]), float(out[1])
+            best = t / n if best is None else min(best, t / n)
+    assert best is not None
+    return {"c_step_ns": best * 1e9, "c_step_steps": n, "c_compiler": "gcc -O2"}
+
+
+def bench_simulators(pipe: Pipeline, quick: bool) -> dict[str, Any]:
+    import tempfile
+    from pathlib import Path
+
+    from fxp_bilateral.errors import UserError
+    from fxp_bilateral.targets.base import target
+    from fxp_bilateral.targets.vectors import read_meta
+    from fxp_bilateral.targets.verify import required_tools, run_set, write_target
+
+    vec = Path(__file__).resolve().parents[1] / "vectors"
+    meta = read_meta(vec)
+    # (set, steps): an event-driven simulator is fast while the inputs hold (the first 5,000
+    # steps of a scenario), so Icarus and GHDL run the stress set, whose codes move every step
+    plan = {"verilator": ("soft", 20_000 if quick else 140_000),
+            "icarus": ("stress", 1_000 if quick else 10_000),
+            "ghdl": ("stress", 500 if quick else 5_000)}
+    out: dict[str, Any] = {}
+    for tname in ("verilog", "vhdl"):
+        for tb in target(tname).testbenches():
+            if tb.name not in plan:
+                continue
+            key = f"{tname}_{tb.name}"
+            try:
+                tools = required_tools([tname])
+            except UserError as e:
+                out[key] = {"note": str(e)}
+                continue
+            set_name, want = plan[tb.name]
+            s = meta["sets"][set_name]
+            with tempfile.TemporaryDirectory(prefix="fxpb-bench-") as d:
+                w = Path(d)
+                write_target(pipe, tname, w / "src")
+                (w / "build").mkdir()
+                t0 = time.perf_counter()
+                cmd = tb.build(w / "src", w / "build", tools)
+                t_build = time.perf_counter() - t0
+                n = min(want, int(s["steps"]))
+                t0 = time.perf_counter()
+                r = run_set(cmd, tb, tname, set_name, vec / s["file"], int(s["steps"]), n)
+                dt = time.perf_counter() - t0
+            out[key] = {"set": set_name, "steps": n, "run_s": dt, "build_s": t_build,
+                        "passed": r.passed, "steps_per_s": n / dt}
+    return {"simulators": out}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -412,6 +549,15 @@ def run(quick: bool) -> dict[str, Any]:
     log(f"4. closed-loop fixed sweep, {len(wls)} WL x {len(cfg.params.scenarios)} scenarios ...")
     res |= bench_sweep(cfg, graph, ranges, wls)
 
+    # --- 5 ------------------------------------------------------------------------------
+    log("5. optimize (bits) on the default config" + (" (2 nodes)" if quick else "") + " ...")
+    res |= bench_optimize(cfg, quick)
+
+    # --- 6 ------------------------------------------------------------------------------
+    log("6. generated C step (gcc -O2); HDL simulators on the committed vectors ...")
+    res |= bench_c_step(pipe, codes, 2 if quick else 20)
+    res |= bench_simulators(pipe, quick)
+
     res["total_bench_s"] = time.perf_counter() - t_all
     res["machine"] = {"cpu_count": os.cpu_count(), "python": platform.python_version(),
                       "numpy": np.__version__, "numba": _version("numba"),
@@ -485,10 +631,30 @@ def print_table(r: dict[str, Any]) -> None:
         f"{r['float_batch_sequential_s']:.3f} s")
     row("  batch speed-up", f"{r['float_batch_speedup']:.2f} x")
 
-    section("4. closed-loop fixed word-length sweep (one simulate batch)")
-    row(f"{len(r['sweep_wls'])} WL ({r['sweep_wls'][0]}..{r['sweep_wls'][-1]}) x 3 scenarios "
-        f"= {r['sweep_runs']} runs", f"{r['sweep_s']:.3f} s ({r['sweep_steps_per_s']:.3e} "
-        f"steps/s, engine {', '.join(r['sweep_engines'])})")
+    section("4. closed-loop fixed word-length sweep")
+    row(f"sweep command path: {len(r['sweep_wls'])} WL ({r['sweep_wls'][0]}.."
+        f"{r['sweep_wls'][-1]}) x 3 scenarios = {r['sweep_runs']} runs",
+        f"{r['sweep_s']:.3f} s ({r['sweep_steps_per_s']:.3e} steps/s; smallest WL "
+        f"{r['sweep_smallest_wl']})")
+    row("  bare engine, one simulate batch", f"{r['sweep_engine_s']:.3f} s "
+        f"({r['sweep_engine_steps_per_s']:.3e} steps/s, engine {', '.join(r['sweep_engines'])})")
+
+    section("5. per-node optimisation (bits)")
+    row(f"optimize, {r['optimize_nodes']} nodes, {r['optimize_rounds']} rounds, "
+        f"{r['optimize_designs_simulated']} designs simulated", f"{r['optimize_s']:.1f} s")
+    row(f"  bits: best uniform WL {r['optimize_uniform_wl']} -> per node",
+        f"{r['optimize_bits_uniform']} -> {r['optimize_bits_optimised']} "
+        f"({r['optimize_saved_percent']:g} % saved)")
+
+    section("6. generated code")
+    row("C controller step (gcc -O2, soft scenario's codes)",
+        "gcc not found" if r["c_step_ns"] is None else
+        f"{r['c_step_ns']:.1f} ns/step ({r['c_step_steps']} steps)")
+    for k, v in r["simulators"].items():
+        row(f"{k.replace('_', ' / ')} testbench" + (f", {v['set']} set" if "set" in v else ""),
+            v["note"] if "note" in v else
+            f"{v['steps_per_s']:.3e} steps/s ({v['steps']} steps in {v['run_s']:.2f} s, "
+            f"build {v['build_s']:.1f} s{'' if v['passed'] else ', FAILED'})")
 
     section("targets")
     for name, t in r["targets"].items():

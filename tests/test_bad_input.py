@@ -139,6 +139,26 @@ CASES: list[tuple[str, dict[str, str], list[str], str]] = [
      ["generate", "verilog", "--dsp", "1", "--config", "{d}/c.toml", "--out", "{d}/g"],
      "smallest number of multiplier units that fits is 2"),
     ("trade-off-plot-alone", {}, ["hw-report", "--plot", "{d}/t.png"], "--trade-off"),
+    ("sweep-wl-order", {}, ["sweep", "--wl", "20:10"], "--wl 20:10"),
+    ("sweep-wl-syntax", {}, ["sweep", "--wl", "twelve"], "--wl twelve"),
+    ("sweep-wl-65", {}, ["sweep", "--wl", "60:65"], "<= 64"),
+    ("sweep-group", {}, ["sweep", "--group", "nope"], "--group nope: unknown group"),
+    ("sweep-node", {}, ["sweep", "--node", "dac_m"], "--node dac_m: not a data node"),
+    ("sweep-tolerance", {}, ["sweep", "--tolerance", "adc=-1"], "adc"),
+    ("sweep-scenario", {}, ["sweep", "--scenario", "nope"], "unknown scenario 'nope'"),
+    ("sweep-csv-no-overwrite", {"s.csv": "keep"}, ["sweep", "--csv", "{d}/s.csv"], "--force"),
+    ("sweep-plot-format", {}, ["sweep", "--plot", "{d}/s.svg"], "PNG"),
+    ("sweep-jobs", {}, ["sweep", "--jobs", "0"], "--jobs"),
+    ("sweep-scheduler", {}, ["sweep", "--wl", "20:21", "--scheduler", "tcp://127.0.0.1:9"],
+     "--scheduler tcp://127.0.0.1:9"),
+    ("optimize-cost", {}, ["optimize", "--cost", "area", "--out", "{d}/o.toml"], "--cost"),
+    ("optimize-no-overwrite", {"o.toml": "keep"}, ["optimize", "--out", "{d}/o.toml"],
+     "--force"),
+    ("optimize-tolerance", {}, ["optimize", "--tolerance", "dac=x", "--out", "{d}/o.toml"],
+     "dac"),
+    ("optimize-node", {}, ["optimize", "--node", "nope", "--out", "{d}/o.toml"],
+     "--node nope"),
+    ("optimize-out-folder", {}, ["optimize", "--out", "{d}/no/o.toml"], "does not exist"),
     ("code-other-design", {"@code": "other"},
      ["verify", "c", "--vectors", str(VECTORS), "--code", "{d}/gen"], "code is for design"),
 ]
@@ -191,7 +211,7 @@ def test_the_table_covers_every_command() -> None:
     assert len(CASES) >= 40
     commands = {c[2][0] for c in CASES}
     assert {"simulate", "design", "generate", "verify", "vectors", "flow", "hw-report",
-            "ranges", "quantize", "config"} <= commands
+            "ranges", "quantize", "config", "sweep", "optimize"} <= commands
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL],

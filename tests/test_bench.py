@@ -20,3 +20,11 @@ def test_bench_quick_json_reports_every_figure() -> None:
     assert data["closed_loop_fixed_over_float"] > 0
     # --quick sizes are not the full-size ones the targets are stated for: nothing is "met"
     assert data["targets"] and all(t["met"] is None for t in data["targets"].values())
+    # the exploration and generated-code figures
+    assert data["sweep_s"] > 0 and data["sweep_smallest_wl"] is not None
+    assert data["optimize_s"] > 0 and data["optimize_designs_simulated"] > 0
+    assert data["c_step_ns"] is not None and data["c_step_ns"] > 0
+    for key in ("verilog_verilator", "verilog_icarus", "vhdl_ghdl"):
+        assert data["simulators"][key]["passed"] and data["simulators"][key]["steps_per_s"] > 0
+    assert {"sweep_21wl_x_3sc_s <= 5 (sweep command path)", "optimize_s <= 120 (default config)",
+            "c_step_ns <= 100 (gcc -O2)"} <= set(data["targets"])

@@ -61,8 +61,8 @@ def cli() -> None:
     Simulates the paper's teleoperator in float (the reference), models the controller
     bit-accurately in fixed point (LabVIEW FPGA semantics), generates C, HLS C++, Verilog and
     VHDL with golden vectors and self-checking testbenches, proves them bit-exact with gcc,
-    g++, Verilator, Icarus and GHDL, and reports the design (ranges, types) and its Virtex-5
-    cost (Yosys). Start with: fxp-bilateral flow
+    g++, Verilator, Icarus and GHDL, reports the design (ranges, types) and its Virtex-5
+    cost (Yosys), and explores word lengths (sweep, optimize). Start with: fxp-bilateral flow
     """
 
 
@@ -73,7 +73,7 @@ def _register() -> None:
     cli.add_command(simulate_cmd.simulate)
     cli.add_command(flow_cmd.flow)
     for mod in ("design_cmd", "ranges_cmd", "quantize_cmd", "vectors_cmd", "generate_cmd",
-                "verify_cmd", "hw_report_cmd", "regenerate_cmd"):
+                "verify_cmd", "hw_report_cmd", "sweep_cmd", "optimize_cmd", "regenerate_cmd"):
         try:
             m = __import__(f"fxp_bilateral.cli.{mod}", fromlist=["register"])
         except ModuleNotFoundError as e:

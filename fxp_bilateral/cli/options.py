@@ -45,3 +45,48 @@ def dsp_option(f: F) -> F:
         "--dsp", "dsp", type=click.IntRange(0, 1024), default=None, metavar="N",
         help="HDL datapath with N shared multiplier units (0: fully parallel; default: "
              "the config's [hardware] dsp).")(f)
+
+
+def tolerance_option(f: F) -> F:
+    return click.option(
+        "--tolerance", "tolerance", default=None, metavar="adc=N,dac=N,overflow=N",
+        help="Tolerance against the float reference (default: the config's [tolerance], "
+             "adc=2,dac=8,overflow=0).")(f)
+
+
+def selection_options(f: F) -> F:
+    """--group / --node / --scenario: which nodes vary and which scenarios judge them."""
+    f = click.option("--scenario", default="all", show_default=True,
+                     help="Scenario name, or 'all'.")(f)
+    f = click.option("--node", "nodes", multiple=True, metavar="NAME",
+                     help="Vary this data node (repeatable; default: every data node).")(f)
+    return click.option("--group", "groups", multiple=True, metavar="NAME",
+                        help="Vary the data nodes of this group (repeatable).")(f)
+
+
+def scale_options(f: F) -> F:
+    """--jobs / --scheduler: where the batches run."""
+    f = click.option("--scheduler", default=None, metavar="ADDRESS",
+                     help="Run the batches on this Dask scheduler (tcp://host:8786; needs "
+                          "the 'dask' extra). Results are identical to a local run.")(f)
+    return click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True,
+                        help="Local worker processes (each runs its batch on one core).")(f)
+
+
+class ProgressBar:
+    """A tqdm bar on stderr when stdout is a terminal, silent otherwise; call with the number
+    of runs just finished."""
+
+    def __init__(self, desc: str, total: int | None = None, enabled: bool = True) -> None:
+        import sys
+
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, desc=desc, unit="run", file=sys.stderr, leave=False,
+                        disable=not (enabled and sys.stdout.isatty()), dynamic_ncols=True)
+
+    def __call__(self, n: int) -> None:
+        self.bar.update(n)
+
+    def close(self) -> None:
+        self.bar.close()

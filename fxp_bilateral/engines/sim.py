@@ -203,6 +203,35 @@ def _program(graph: Graph) -> Program:
     return _programs[key]
 
 
+@dataclass(frozen=True)
+class _Plant:
+    """The plant-side arrays of a batch of runs (steps, trajectories, parameters, noise)."""
+
+    steps: np.ndarray
+    SEG: np.ndarray
+    NSEG: np.ndarray
+    P: np.ndarray
+    NOISE: np.ndarray
+
+    @classmethod
+    def of(cls, runs: Sequence[Run]) -> _Plant:
+        B = len(runs)
+        steps = np.array([r.scenario.steps(r.params.controller.Ts) for r in runs],
+                         dtype=np.int64)
+        nmax = int(steps.max())
+        segs = [trajectory_segments(r.scenario) for r in runs]
+        SEG = np.zeros((B, max(len(s) for s in segs), 4))
+        for b, s in enumerate(segs):
+            SEG[b, : len(s)] = s
+        NSEG = np.array([len(s) for s in segs], dtype=np.int64)
+        P = np.stack([plant_row(r.params, r.scenario) for r in runs])
+        noisy = [b for b, r in enumerate(runs) if r.scenario.noise_lsb > 0]
+        NOISE = np.zeros((B, nmax if noisy else 1, 2))
+        for b in noisy:
+            NOISE[b, : steps[b]] = scenario_noise(runs[b].scenario, int(steps[b]))
+        return cls(steps, SEG, NSEG, P, NOISE)
+
+
 def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
                     ) -> list[RunResult]:
     model0 = runs[0].model
@@ -210,19 +239,9 @@ def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
     prog = _program(model0.graph)
     eng, exact64 = _engine(model0)
     B = len(runs)
-    steps = np.array([r.scenario.steps(r.params.controller.Ts) for r in runs], dtype=np.int64)
+    pl = _Plant.of(runs)
+    steps, SEG, NSEG, P, NOISE = pl.steps, pl.SEG, pl.NSEG, pl.P, pl.NOISE
     nmax = int(steps.max())
-    segs = [trajectory_segments(r.scenario) for r in runs]
-    smax = max(len(s) for s in segs)
-    SEG = np.zeros((B, smax, 4))
-    for b, s in enumerate(segs):
-        SEG[b, : len(s)] = s
-    NSEG = np.array([len(s) for s in segs], dtype=np.int64)
-    P = np.stack([plant_row(r.params, r.scenario) for r in runs])
-    noisy = [b for b, r in enumerate(runs) if r.scenario.noise_lsb > 0]
-    NOISE = np.zeros((B, nmax if noisy else 1, 2))
-    for b in noisy:
-        NOISE[b, : steps[b]] = scenario_noise(runs[b].scenario, int(steps[b]))
     models = [r.model for r in runs]
     V0 = _initial_values(models, prog, exact64, dialect)
     T = _type_tables(models, exact64)
@@ -251,6 +270,89 @@ def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
             overflow_counts=OC[b].copy(), overflow_first=OF[b].copy(),
             ranges=R[b].copy() if track_ranges else None))
     return out
+
+
+@dataclass
+class CompareResult:
+    """One fixed-point closed loop against the float reference, nothing recorded: the run's
+    metrics and overflows, the closed-loop position differences (ADC codes vs the float
+    closed loop of the scenario) and the open-loop force differences (the float controller
+    fed the same ADC codes)."""
+
+    run: Run
+    steps: int
+    stats: dict[str, float]
+    overflow_counts: np.ndarray
+    pos_diff_max_lsb: int
+    pos_diff_rms_lsb: float
+    fm_diff_max_lsb: int
+    fs_diff_max_lsb: int
+    fm_diff_rms_lsb: float
+    fs_diff_rms_lsb: float
+    steps_run: int
+
+    @property
+    def name(self) -> str:
+        return self.run.scenario.name
+
+    @property
+    def stopped(self) -> bool:
+        """Stopped early: a limit was exceeded (the figures cover ``steps_run`` steps)."""
+        return self.steps_run < self.steps
+
+    @property
+    def overflow_total(self) -> int:
+        return int(self.overflow_counts.sum())
+
+
+def simulate_vs_float(runs: Sequence[Run], float_model: ControllerModel,
+                      reference: dict[str, np.ndarray],
+                      limits: tuple[float, float, float] | None = None, nsub: int = 2
+                      ) -> list[CompareResult]:
+    """Fixed-point closed loops with the float controller in lock-step (module doc of
+    :class:`CompareResult`); ``reference``: the float closed loop's ADC codes per scenario
+    name. ``limits`` = (position LSB, force LSB, overflows): a run stops once it exceeds one
+    (its verdict is then known; none by default). Runs of one engine share a kernel call,
+    split over threads."""
+    out: list[CompareResult | None] = [None] * len(runs)
+    groups: dict[bool, list[int]] = {}
+    for i, r in enumerate(runs):
+        groups.setdefault(r.model.exact_int64, []).append(i)
+    names = sorted(reference)
+    for exact64, idx in groups.items():
+        part = [runs[i] for i in idx]
+        eng = vm if exact64 else vm.pure()
+        prog = _program(part[0].model.graph)
+        pl = _Plant.of(part)
+        nmax = int(pl.steps.max())
+        REF = np.zeros((len(names), nmax, 2), dtype=np.int64)
+        for j, nm in enumerate(names):
+            c = reference[nm]
+            REF[j, : min(len(c), nmax)] = c[:nmax]
+        REFI = np.array([names.index(r.scenario.name) for r in part], dtype=np.int64)
+        models = [r.model for r in part]
+        V0 = _initial_values(models, prog, exact64, "fixed")
+        T = _type_tables(models, exact64)
+        VF0 = _initial_values([float_model] * len(part), prog, True, "float")
+        TF = np.stack([float_model.type_table()] * len(part))
+        B, nq = len(part), len(prog.graph.quantized)
+        S = np.zeros((B, len(STAT_FIELDS)))
+        OC = np.zeros((B, nq), dtype=np.int64)
+        OF = np.full((B, nq), -1, dtype=np.int64)
+        C = np.zeros((B, len(vm.CMP_FIELDS)))
+        LIM = np.tile(np.array(limits if limits is not None else (np.inf,) * 3,
+                               dtype=np.float64), (B, 1))
+        head = (prog.instructions, prog.updates, prog.io, V0, T, VF0, TF, REF, REFI, pl.P,
+                pl.SEG, pl.NSEG, pl.NOISE, pl.steps, LIM, nsub)
+        _dispatch(eng.closed_loop_fixed_vs_float, B, exact64, head, (S, OC, OF, C))
+        for b, (i, r) in enumerate(zip(idx, part, strict=True)):
+            n = max(1, int(C[b, 6]))
+            out[i] = CompareResult(
+                r, int(pl.steps[b]), dict(zip(STAT_FIELDS, map(float, S[b]), strict=True)),
+                OC[b].copy(), int(C[b, 0]), round(float(np.sqrt(C[b, 1] / (2 * n))), 6),
+                int(C[b, 2]), int(C[b, 3]), round(float(np.sqrt(C[b, 4] / n)), 6),
+                round(float(np.sqrt(C[b, 5] / n)), 6), int(C[b, 6]))
+    return [r for r in out if r is not None]
 
 
 def _dispatch(fn: Callable[..., None], B: int, parallel: bool, head: tuple[Any, ...],

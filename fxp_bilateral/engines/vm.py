@@ -399,6 +399,64 @@ def open_loop_float(PROG, UPD, IO, V0, T, CODES, NSTEPS, track, b0, b1, OUT_DAC,
             _registers(UPD, V)
 
 
+#: per-run comparison accumulators C[b, :] of closed_loop_fixed_vs_float
+CMP_FIELDS = ("pos_diff_max", "pos_diff_sum2", "fm_diff_max", "fs_diff_max", "fm_diff_sum2",
+              "fs_diff_sum2", "steps_run")
+
+
+@_jit
+def closed_loop_fixed_vs_float(PROG, UPD, IO, V0, T, VF0, TF, REF, REFI, P, SEG, NSEG, NOISE,
+                               NSTEPS, LIM, nsub, b0, b1, S, OC, OF, C):
+    """Closed loop with the bit-accurate controller and, in lock-step, the float reference
+    controller fed the same ADC codes (its own state, from reset): per run, the open-loop
+    force differences (fixed vs float DAC codes) and the closed-loop position differences
+    (ADC codes vs the float closed loop REF[REFI[b]] of the same scenario), with nothing
+    recorded (word-length exploration: memory O(batch)).
+
+    LIM[b] = (position, force, overflow) limits: a run stops early once one is exceeded (the
+    maxima and the counts only grow, so its verdict is already known); C[b, 6] holds the
+    number of steps run."""
+    no_dac = np.zeros((1, 1, 2), dtype=np.int32)  # nothing is recorded
+    no_phys = np.zeros((1, 1, 6))
+    for b in range(b0, b1):
+        V = V0[b].copy()
+        VF = VF0[b].copy()
+        W = np.zeros(9)
+        r = REFI[b]
+        for k in range(NSTEPS[b]):
+            f_h, f_e, cm, cs = _sense(SEG, NSEG, NOISE, P, W, b, k)
+            V[IO[0]] = cm
+            V[IO[1]] = cs
+            sat = _step_fixed(PROG, T, b, V, k, OC, OF)
+            VF[IO[0]] = float(cm)
+            VF[IO[1]] = float(cs)
+            _step_float(PROG, TF, b, VF, k)
+            dm = int(V[IO[2]])
+            ds = int(V[IO[3]])
+            em = abs(dm - int(VF[IO[2]]))
+            es = abs(ds - int(VF[IO[3]]))
+            if em > C[b, 2]:
+                C[b, 2] = em
+            if es > C[b, 3]:
+                C[b, 3] = es
+            C[b, 4] += em * em
+            C[b, 5] += es * es
+            pm = abs(cm - REF[r, k, 0])
+            ps = abs(cs - REF[r, k, 1])
+            pmax = pm if pm > ps else ps
+            if pmax > C[b, 0]:
+                C[b, 0] = pmax
+            C[b, 1] += pm * pm + ps * ps
+            _registers(UPD, V)
+            _registers(UPD, VF)
+            _period(SEG, NSEG, NOISE, P, W, S, b, k, nsub, dm, ds, sat, f_h, f_e, False,
+                    no_dac, no_phys)
+            C[b, 6] = k + 1
+            if (k & 63) == 63 and (C[b, 0] > LIM[b, 0] or C[b, 2] > LIM[b, 1]
+                                   or C[b, 3] > LIM[b, 1] or OC[b].sum() > LIM[b, 2]):
+                break
+
+
 _pure_module = None
 
 

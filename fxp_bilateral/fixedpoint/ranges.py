@@ -36,38 +36,43 @@ class Proposal:
     overflows: int = 0
 
     def types_table(self, base: dict[str, Any]) -> dict[str, Any]:
-        d = self.design
-        default = dict(base.get("default", {}))
-        nodes: dict[str, Any] = {}
-        for n in d.graph:
-            if n.op in (Op.DELAY, Op.INPUT) or n.io is not None:
-                continue
-            t = d.types[n.name]
-            if n.op is Op.CONST:
-                nodes[n.name] = str(t.fx)
-                continue
-            entry: dict[str, Any] = {"type": str(t.fx)}
-            if t.rnd.value != default.get("round", "half-even"):
-                entry["round"] = t.rnd.value
-            if t.ovf.value != default.get("overflow", "saturate"):
-                entry["overflow"] = t.ovf.value
-            nodes[n.name] = entry if len(entry) > 1 else entry["type"]
-        out: dict[str, Any] = {}
-        if default:
-            out["default"] = default
-        io_modes = {}
-        for o in d.graph.outputs:
-            t = d.types[o]
-            e = {}
-            if t.rnd.value != default.get("round", "half-even"):
-                e["round"] = t.rnd.value
-            if t.ovf.value != default.get("overflow", "saturate"):
-                e["overflow"] = t.ovf.value
-            if e:
-                io_modes[o] = e
-        nodes.update(io_modes)
-        out["nodes"] = nodes
-        return out
+        return explicit_types(self.design, base)
+
+
+def explicit_types(d: Design, base: dict[str, Any]) -> dict[str, Any]:
+    """A [types] table naming every node's type (modes where they differ from ``base``'s
+    defaults): the design as a config, independent of the ranges."""
+    default = dict(base.get("default", {}))
+    nodes: dict[str, Any] = {}
+    for n in d.graph:
+        if n.op in (Op.DELAY, Op.INPUT) or n.io is not None:
+            continue
+        t = d.types[n.name]
+        if n.op is Op.CONST:
+            nodes[n.name] = str(t.fx)
+            continue
+        entry: dict[str, Any] = {"type": str(t.fx)}
+        if t.rnd.value != default.get("round", "half-even"):
+            entry["round"] = t.rnd.value
+        if t.ovf.value != default.get("overflow", "saturate"):
+            entry["overflow"] = t.ovf.value
+        nodes[n.name] = entry if len(entry) > 1 else entry["type"]
+    out: dict[str, Any] = {}
+    if default:
+        out["default"] = default
+    io_modes = {}
+    for o in d.graph.outputs:
+        t = d.types[o]
+        e = {}
+        if t.rnd.value != default.get("round", "half-even"):
+            e["round"] = t.rnd.value
+        if t.ovf.value != default.get("overflow", "saturate"):
+            e["overflow"] = t.ovf.value
+        if e:
+            io_modes[o] = e
+    nodes.update(io_modes)
+    out["nodes"] = nodes
+    return out
 
 
 def propose(pipe: Pipeline, margin_bits: int | None = None, max_iter: int = 8) -> Proposal:
@@ -120,7 +125,7 @@ def propose(pipe: Pipeline, margin_bits: int | None = None, max_iter: int = 8) -
 
 def proposal_toml(cfg: Config, p: Proposal, margin_bits: int) -> str:
     header = (
-        "Proposed fixed-point design (fxp-bilateral ranges, SPEC 8).\n"
+        "Proposed fixed-point design (fxp-bilateral ranges).\n"
         f"IWL per node: float ranges of all scenarios + {margin_bits} margin bit(s), widened\n"
         "where a fixed-point closed loop needed more (cancellation nodes);\n"
         f"checked: {p.overflows} overflows in the fixed-point closed loop of every scenario.")

@@ -1,0 +1,79 @@
+"""``fxp-bilateral sweep``: one word length for a set of nodes, judged closed loop."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+from ..explore.sweep import data_nodes, parse_wl_range, sweep
+from ..fileio import check_writable, write_atomic
+from ..tolerance import parse_tolerance
+from .options import (
+    ProgressBar,
+    config_option,
+    force_option,
+    get_pipeline,
+    scale_options,
+    selection_options,
+    tolerance_option,
+)
+
+
+@click.command(short_help="Word-length sweep: error, overflows and DSP48E per WL, closed loop.")
+@click.option("--wl", "wl_spec", default="12:32", show_default=True, metavar="A:B[:STEP]",
+              help="Word lengths to sweep (inclusive).")
+@selection_options
+@tolerance_option
+@config_option
+@click.option("--csv", "csv_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Write one row per WL and scenario (CSV).")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Write the error against WL (PNG).")
+@click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object.")
+@scale_options
+@force_option
+def sweep_cmd(wl_spec: str, groups: tuple[str, ...], nodes: tuple[str, ...], scenario: str,
+              tolerance: str | None, config_path: Path | None, csv_path: Path | None,
+              plot_path: Path | None, as_json: bool, jobs: int, scheduler: str | None,
+              force: bool) -> None:
+    """Give the chosen nodes (default: every data node) each word length WL of the range,
+    their IWL from the float ranges, and run every point on every scenario closed loop in
+    fixed point, in one batch. Per point: the largest closed-loop position difference from
+    the float reference (ADC LSB), the largest open-loop force difference (DAC LSB), the
+    overflows and the DSP48E estimate; then the smallest WL meeting the tolerance. Columns
+    and CSV fields: docs/reference.md."""
+    wls = parse_wl_range(wl_spec)
+    if plot_path is not None and plot_path.suffix.lower() != ".png":
+        raise click.UsageError(f"{plot_path}: the plot is a PNG; give a .png file name")
+    for f in (csv_path, plot_path):
+        if f is not None:
+            check_writable(f, force)
+    pipe = get_pipeline(config_path)
+    tol = parse_tolerance(tolerance, pipe.cfg.params.tolerance) if tolerance else \
+        pipe.cfg.params.tolerance
+    names = data_nodes(pipe, groups, nodes)
+    scs = pipe.select(scenario)
+    bar = ProgressBar("sweep", total=len(wls) * len(scs), enabled=not as_json)
+    try:
+        res = sweep(pipe, wls, names, scs, tol, jobs, scheduler, bar)
+    finally:
+        bar.close()
+    if csv_path is not None:
+        write_atomic(csv_path, res.csv_text(), force=force)
+    if plot_path is not None:
+        res.plot(plot_path)
+    if as_json:
+        click.echo(json.dumps(res.to_json(), indent=2))
+        return
+    click.echo(f"sweep of {len(names)} nodes over WL {wls[0]}..{wls[-1]} on "
+               f"{', '.join(s.name for s in scs)}")
+    click.echo(res.table())
+    for f in (csv_path, plot_path):
+        if f is not None:
+            click.echo(f"wrote {f}")
+
+
+def register(cli: click.Group) -> None:
+    cli.add_command(sweep_cmd, "sweep")

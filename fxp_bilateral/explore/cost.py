@@ -1,0 +1,51 @@
+"""Costs of a fixed-point design, read off its netlist (for the per-node optimisation).
+
+* ``bits``: the word lengths of the optimised nodes, summed (register and wiring width);
+* ``dsp48e``: the netlist's DSP48E estimate (equal to Yosys's count on the designs checked,
+  see netlist/dsp.py), ties broken by bits;
+* ``lut``: a netlist LUT estimate of the fully parallel datapath: per cell its operation (an
+  adder, subtractor or comparison as wide as its exact word; products go to DSP48E), its
+  rounding bias adder, and its saturation (a comparison as wide as the rounded word and a
+  select as wide as the node), one LUT per bit each — a model, held against Yosys in the
+  README; ties broken by bits.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from ..errors import UserError
+from ..fixedpoint.fxtype import Overflow, Round
+from ..model.graph import Op
+from ..netlist.dsp import dsp48e_total
+from ..netlist.netlist import Netlist
+
+COSTS = ("bits", "dsp48e", "lut")
+
+
+def bits(nl: Netlist, nodes: Sequence[str]) -> int:
+    return sum(nl.cell(n).out.width for n in nodes)
+
+
+def lut_estimate(nl: Netlist) -> int:
+    total = 0
+    for c in nl.cells:
+        if c.op is not Op.MUL:
+            total += c.exact.width
+        if c.shift > 0 and c.rnd is not Round.TRUNCATE:
+            total += c.round_width
+        if c.can_overflow and c.ovf is Overflow.SATURATE:
+            total += c.rounded.width + c.out.width
+    return total
+
+
+def cost_of(nl: Netlist, kind: str, nodes: Sequence[str]) -> tuple[int, int]:
+    """(cost, bits): the cost to minimise and the tie-break."""
+    b = bits(nl, nodes)
+    if kind == "bits":
+        return b, b
+    if kind == "dsp48e":
+        return dsp48e_total(nl), b
+    if kind == "lut":
+        return lut_estimate(nl), b
+    raise UserError(f"--cost {kind}: choose one of {', '.join(COSTS)}")

@@ -1,0 +1,198 @@
+"""Batch evaluation of fixed-point designs against the float reference, in one process, over
+local worker processes, or on a Dask cluster — with identical results.
+
+Every (design, scenario) pair is one closed loop with the bit-accurate controller and the float
+controller in lock-step (:func:`~fxp_bilateral.engines.sim.simulate_vs_float`): nothing is
+recorded, so a batch of hundreds of runs stays small in memory. The batch is one call of the
+compiled kernel (threads over the runs) per chunk; ``jobs > 1`` sends chunks to local worker
+processes, ``scheduler`` to an existing Dask cluster (``dask.distributed``). The results do not
+depend on how the batch was split: every run is computed alone, start to end, by the same code.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..engines.sim import ControllerModel, Run, simulate_vs_float
+from ..errors import UserError
+from ..fixedpoint.design import Design
+from ..params import Params, Scenario
+from ..tolerance import Tolerance
+
+Progress = Callable[[int], None]  #: called with the number of runs just finished
+CONNECT_TIMEOUT_S = 10  #: how long --scheduler waits for the Dask scheduler
+
+
+@dataclass(frozen=True)
+class RunFigures:
+    """One design on one scenario, against the float reference (see docs/reference.md)."""
+
+    scenario: str
+    steps: int
+    pos_diff_max_lsb: int
+    pos_diff_rms_lsb: float
+    fm_diff_max_lsb: int
+    fs_diff_max_lsb: int
+    fm_diff_rms_lsb: float
+    fs_diff_rms_lsb: float
+    overflow_count: int
+    overflow_by_node: dict[str, int]
+    pos_err_rms_um: float
+    force_err_contact_rms_mN: float
+    steps_run: int
+
+    @property
+    def stopped(self) -> bool:
+        """Stopped early on exceeding the tolerance: figures over ``steps_run`` steps only."""
+        return self.steps_run < self.steps
+
+    @property
+    def force_diff_max_lsb(self) -> int:
+        return max(self.fm_diff_max_lsb, self.fs_diff_max_lsb)
+
+
+@dataclass(frozen=True)
+class DesignFigures:
+    """A design on every scenario: its worst figures and whether it meets a tolerance."""
+
+    runs: tuple[RunFigures, ...]
+
+    @property
+    def pos_diff_max_lsb(self) -> int:
+        return max(r.pos_diff_max_lsb for r in self.runs)
+
+    @property
+    def force_diff_max_lsb(self) -> int:
+        return max(r.force_diff_max_lsb for r in self.runs)
+
+    @property
+    def overflow_count(self) -> int:
+        return sum(r.overflow_count for r in self.runs)
+
+    @property
+    def stopped(self) -> bool:
+        return any(r.stopped for r in self.runs)
+
+    def meets(self, tol: Tolerance) -> bool:
+        return (not self.stopped and self.pos_diff_max_lsb <= tol.adc
+                and self.force_diff_max_lsb <= tol.dac and self.overflow_count <= tol.overflow)
+
+    def error_key(self) -> tuple[int, int, int]:
+        return (self.overflow_count, self.pos_diff_max_lsb, self.force_diff_max_lsb)
+
+
+def _figures(res: Any, names: Sequence[str]) -> RunFigures:
+    s, n = res.stats, max(1, res.steps_run)
+    nc = s["n_contact"]
+    by_node = {nm: int(c) for nm, c in zip(names, res.overflow_counts, strict=True) if c}
+    return RunFigures(
+        res.name, res.steps, res.pos_diff_max_lsb, res.pos_diff_rms_lsb, res.fm_diff_max_lsb,
+        res.fs_diff_max_lsb, res.fm_diff_rms_lsb, res.fs_diff_rms_lsb, res.overflow_total,
+        by_node, round(1e6 * float(np.sqrt(s["sum_e2"] / n)), 6),
+        round(1e3 * float(np.sqrt(s["sum_efc2"] / nc)) if nc else 0.0, 6), res.steps_run)
+
+
+Limits = tuple[float, float, float] | None
+
+
+def _run_chunk(args: tuple[Params, list[Design], list[Scenario], ControllerModel,
+                           dict[str, np.ndarray], Limits]) -> list[RunFigures]:
+    """Worker: every design of the chunk on every scenario (one kernel batch)."""
+    params, designs, scenarios, float_model, reference, limits = args
+    runs = [Run(params, sc, d) for d in designs for sc in scenarios]
+    names = [n.name for n in designs[0].graph.quantized] if designs else []
+    return [_figures(r, names)
+            for r in simulate_vs_float(runs, float_model, reference, limits)]
+
+
+def evaluate(params: Params, designs: Sequence[Design], scenarios: Sequence[Scenario],
+             float_model: ControllerModel, reference: dict[str, np.ndarray], jobs: int = 1,
+             scheduler: str | None = None, progress: Progress | None = None,
+             chunk: int | None = None, stop_beyond: Tolerance | None = None
+             ) -> list[DesignFigures]:
+    """Each design on every scenario; ``reference``: the float closed loop's ADC codes per
+    scenario. Split over ``jobs`` local processes or a Dask ``scheduler`` address.
+    ``stop_beyond``: stop a run as soon as it exceeds this tolerance (its design fails it;
+    the figures then cover the steps run, see :attr:`RunFigures.stopped`)."""
+    designs = list(designs)
+    if not designs:
+        return []
+    ns = len(scenarios)
+    workers = max(1, jobs)
+    per = chunk or max(1, -(-len(designs) // (4 * workers)))  # ~4 chunks per worker
+    parts = [designs[i:i + per] for i in range(0, len(designs), per)]
+    limits: Limits = None if stop_beyond is None else (
+        float(stop_beyond.adc), float(stop_beyond.dac), float(stop_beyond.overflow))
+    args = [(params, p, list(scenarios), float_model, reference, limits) for p in parts]
+    results: list[list[RunFigures]]
+    if scheduler is not None:
+        results = _on_dask(scheduler, args, progress, ns)
+    elif workers > 1:
+        results = _on_processes(workers, args, progress, ns)
+    else:
+        results = []
+        for a in args:
+            results.append(_run_chunk(a))
+            if progress:
+                progress(len(a[1]) * ns)
+    flat = [f for part in results for f in part]
+    return [DesignFigures(tuple(flat[i * ns:(i + 1) * ns])) for i in range(len(designs))]
+
+
+def _collect(futs: Sequence[Any], args: list[Any], progress: Progress | None, ns: int
+             ) -> list[list[RunFigures]]:
+    """The chunks' results in order, reporting progress as each arrives."""
+    out = []
+    for a, f in zip(args, futs, strict=True):
+        out.append(f.result())
+        if progress:
+            progress(len(a[1]) * ns)
+    return out
+
+
+def _on_processes(workers: int, args: list[Any], progress: Progress | None, ns: int
+                  ) -> list[list[RunFigures]]:
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    # the compiled kernels release the GIL and use threads: each worker takes one core
+    env = {"NUMBA_NUM_THREADS": "1"}
+    old = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        ctx = mp.get_context("spawn")  # no fork of a process holding numba threads
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+            return _collect([ex.submit(_run_chunk, a) for a in args], args, progress, ns)
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _on_dask(address: str, args: list[Any], progress: Progress | None, ns: int
+             ) -> list[list[RunFigures]]:
+    try:
+        from distributed import Client
+    except ImportError:
+        raise UserError("--scheduler needs dask.distributed; install it (pip install "
+                        "'fxp-bilateral[dask]')") from None
+    try:
+        client = Client(address, timeout=CONNECT_TIMEOUT_S)
+    except ValueError:
+        raise UserError(f"--scheduler {address}: not a Dask scheduler address; give one like "
+                        "tcp://host:8786") from None
+    except (OSError, TimeoutError) as e:
+        raise UserError(f"--scheduler {address}: no Dask scheduler answered within "
+                        f"{CONNECT_TIMEOUT_S} s ({e.__class__.__name__}); check the address "
+                        "and that the scheduler runs") from None
+    try:
+        return _collect(client.map(_run_chunk, args, pure=False), args, progress, ns)
+    finally:
+        client.close()
