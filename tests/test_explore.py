@@ -70,13 +70,8 @@ def uniform(pipe: Pipeline, wls: tuple[int, ...]) -> list[Design]:
     return out
 
 
-def reference(pipe: Pipeline) -> dict:
-    return {r.name: r.codes for r in pipe.float_runs() if r.codes is not None}
-
-
 def figures(pipe: Pipeline, designs: list[Design], **kw: object) -> list:
-    return evaluate(pipe.cfg.params, designs, pipe.scenarios, pipe.float_model,
-                    reference(pipe), **kw)  # type: ignore[arg-type]
+    return evaluate(pipe, designs, pipe.scenarios, **kw)  # type: ignore[arg-type]
 
 
 def test_lock_step_kernel_equals_the_recorded_fixed_run(small: Path) -> None:

@@ -12,12 +12,12 @@ from ..explore.cost import COSTS
 from ..explore.optimize import config_text, optimize
 from ..explore.sweep import data_nodes
 from ..fileio import check_writable, write_atomic
-from ..tolerance import parse_tolerance
 from .options import (
     ProgressBar,
     config_option,
     force_option,
     get_pipeline,
+    get_tolerance,
     scale_options,
     selection_options,
     tolerance_option,
@@ -49,8 +49,7 @@ def optimize_cmd(tolerance: str | None, cost_kind: str, groups: tuple[str, ...],
     runtime; writes the design as a config for flow, generate and verify. Deterministic."""
     check_writable(out, force)
     pipe = get_pipeline(config_path)
-    base = pipe.cfg.params.tolerance
-    tol = parse_tolerance(tolerance, base) if tolerance else base
+    tol = get_tolerance(pipe, tolerance)
     names = data_nodes(pipe, groups, nodes)
     scs = pipe.select(scenario)
     log = (lambda s: None) if as_json else (lambda s: click.echo(s, err=True))

@@ -11,6 +11,7 @@ import click
 
 from ..config import Config, load_config
 from ..pipeline import Pipeline
+from ..tolerance import Tolerance, parse_tolerance
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -45,6 +46,12 @@ def dsp_option(f: F) -> F:
         "--dsp", "dsp", type=click.IntRange(0, 1024), default=None, metavar="N",
         help="HDL datapath with N shared multiplier units (0: fully parallel; default: "
              "the config's [hardware] dsp).")(f)
+
+
+def get_tolerance(pipe: Pipeline, spec: str | None) -> Tolerance:
+    """``--tolerance`` over the config's ``[tolerance]`` (the config's alone without one)."""
+    base = pipe.cfg.params.tolerance
+    return parse_tolerance(spec, base) if spec else base
 
 
 def tolerance_option(f: F) -> F:

@@ -9,12 +9,12 @@ import click
 
 from ..explore.sweep import data_nodes, parse_wl_range, sweep
 from ..fileio import check_writable, write_atomic
-from ..tolerance import parse_tolerance
 from .options import (
     ProgressBar,
     config_option,
     force_option,
     get_pipeline,
+    get_tolerance,
     scale_options,
     selection_options,
     tolerance_option,
@@ -51,8 +51,7 @@ def sweep_cmd(wl_spec: str, groups: tuple[str, ...], nodes: tuple[str, ...], sce
         if f is not None:
             check_writable(f, force)
     pipe = get_pipeline(config_path)
-    tol = parse_tolerance(tolerance, pipe.cfg.params.tolerance) if tolerance else \
-        pipe.cfg.params.tolerance
+    tol = get_tolerance(pipe, tolerance)
     names = data_nodes(pipe, groups, nodes)
     scs = pipe.select(scenario)
     bar = ProgressBar("sweep", total=len(wls) * len(scs), enabled=not as_json)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,6 +23,9 @@ from ..errors import UserError
 from ..fixedpoint.design import Design
 from ..params import Params, Scenario
 from ..tolerance import Tolerance
+
+if TYPE_CHECKING:
+    from ..pipeline import Pipeline
 
 Progress = Callable[[int], None]  #: called with the number of runs just finished
 CONNECT_TIMEOUT_S = 10  #: how long --scheduler waits for the Dask scheduler
@@ -110,18 +113,20 @@ def _run_chunk(args: tuple[Params, list[Design], list[Scenario], ControllerModel
             for r in simulate_vs_float(runs, float_model, reference, limits)]
 
 
-def evaluate(params: Params, designs: Sequence[Design], scenarios: Sequence[Scenario],
-             float_model: ControllerModel, reference: dict[str, np.ndarray], jobs: int = 1,
-             scheduler: str | None = None, progress: Progress | None = None,
+def evaluate(pipe: Pipeline, designs: Sequence[Design], scenarios: Sequence[Scenario],
+             jobs: int = 1, scheduler: str | None = None, progress: Progress | None = None,
              chunk: int | None = None, stop_beyond: Tolerance | None = None
              ) -> list[DesignFigures]:
-    """Each design on every scenario; ``reference``: the float closed loop's ADC codes per
-    scenario. Split over ``jobs`` local processes or a Dask ``scheduler`` address.
-    ``stop_beyond``: stop a run as soon as it exceeds this tolerance (its design fails it;
-    the figures then cover the steps run, see :attr:`RunFigures.stopped`)."""
+    """Each design on every scenario, against the pipeline's float reference (its float
+    controller, and the ADC codes of its float closed loops). Split over ``jobs`` local
+    processes or a Dask ``scheduler`` address. ``stop_beyond``: stop a run as soon as it
+    exceeds this tolerance (its design fails it; the figures then cover the steps run, see
+    :attr:`RunFigures.stopped`)."""
     designs = list(designs)
     if not designs:
         return []
+    reference = {r.name: r.codes for r in pipe.float_runs(scenarios) if r.codes is not None}
+    params, float_model = pipe.cfg.params, pipe.float_model
     ns = len(scenarios)
     workers = max(1, jobs)
     per = chunk or max(1, -(-len(designs) // (4 * workers)))  # ~4 chunks per worker

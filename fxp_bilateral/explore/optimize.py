@@ -39,7 +39,7 @@ from ..targets.vectors import stress_codes
 from ..tolerance import Tolerance
 from .cost import cost_of
 from .evaluate import DesignFigures, Progress, evaluate
-from .sweep import design_with
+from .sweep import data_nodes, design_with, sweep
 
 Log = Callable[[str], None]
 STEPS = (4, 2, 1)
@@ -123,8 +123,6 @@ class _Search:
         self.tol = Tolerance(tol.adc, tol.dac, 0)  # zero overflows
         self.cost_kind, self.jobs, self.scheduler, self.progress = (cost_kind, jobs,
                                                                     scheduler, progress)
-        self.reference = {r.name: r.codes for r in pipe.float_runs(self.scenarios)
-                          if r.codes is not None}
         self.evaluations = 0
 
     def make(self, wl: dict[str, int]) -> Candidate | None:
@@ -135,9 +133,8 @@ class _Search:
 
     def run(self, cands: list[Candidate]) -> list[Candidate]:
         """Simulate the candidates (one batch); returns those meeting the tolerance."""
-        figs = evaluate(self.pipe.cfg.params, [c.design for c in cands], self.scenarios,
-                        self.pipe.float_model, self.reference, self.jobs, self.scheduler,
-                        self.progress, stop_beyond=self.tol)
+        figs = evaluate(self.pipe, [c.design for c in cands], self.scenarios, self.jobs,
+                        self.scheduler, self.progress, stop_beyond=self.tol)
         self.evaluations += len(cands)
         for c, f in zip(cands, figs, strict=True):
             c.figures = f
@@ -155,28 +152,21 @@ def optimize(pipe: Pipeline, tolerance: Tolerance, cost_kind: str = "bits",
              log: Log = lambda s: None, uniform_range: tuple[int, int] = (8, 40)
              ) -> OptResult:
     """The search of the module doc."""
-    from .sweep import data_nodes
-
     t0 = time.perf_counter()
     names = list(nodes) if nodes else data_nodes(pipe)
     scs = list(scenarios) if scenarios else pipe.scenarios
     s = _Search(pipe, names, scs, tolerance, cost_kind, jobs, scheduler, progress)
     log(f"  best uniform word length ({uniform_range[0]}..{uniform_range[1]}) ...")
-    uni = [c for c in (s.make({n: w for n in names})
-                       for w in range(uniform_range[0], uniform_range[1] + 1)) if c]
-    valid = s.run(uni)
-    ok_wls = {c.wl[names[0]] for c in valid}
-    # the smallest WL from which on every larger one meets the tolerance too
-    start = None
-    for c in reversed(uni):
-        if c.wl[names[0]] not in ok_wls:
-            break
-        start = c
-    if start is None:
+    uni = sweep(pipe, range(uniform_range[0], uniform_range[1] + 1), names, scs, s.tol, jobs,
+                scheduler, progress, stop_early=True)
+    s.evaluations += sum(p.figures is not None for p in uni.points)
+    uniform_wl = uni.smallest_meeting(skip_refused=True)
+    start = None if uniform_wl is None else s.make({n: uniform_wl for n in names})
+    if uniform_wl is None or start is None:
         raise UserError(f"optimize: no uniform word length in {uniform_range[0]}.."
                         f"{uniform_range[1]} meets the tolerance with zero overflows; "
                         "loosen --tolerance")
-    uniform_wl = start.wl[names[0]]
+    start.figures = next(p.figures for p in uni.points if p.wl == uniform_wl)
     log(f"  start: uniform WL {uniform_wl}, cost {start.cost[0]}")
     best = start
     rounds = 0
@@ -189,12 +179,11 @@ def optimize(pipe: Pipeline, tolerance: Tolerance, cost_kind: str = "bits",
             good = sorted(s.run(singles), key=lambda c: _order(c, names))
             if not good:
                 break
-            gains = [c for c in good]
             combos = []
-            k = len(gains)
+            k = len(good)
             while k > 1:  # all valid moves, the first half, the first quarter, ...
                 wl = dict(best.wl)
-                for c in gains[:k]:
+                for c in good[:k]:
                     moved = next(n for n in names if c.wl[n] != best.wl[n])
                     wl[moved] = c.wl[moved]
                 cand = s.make(wl)

@@ -107,8 +107,15 @@ class SweepResult:
     @property
     def smallest_wl(self) -> int | None:
         """The smallest WL meeting the tolerance (and every larger swept WL meets it too)."""
+        return self.smallest_meeting()
+
+    def smallest_meeting(self, skip_refused: bool = False) -> int | None:
+        """:attr:`smallest_wl`; ``skip_refused``: refused points are passed over, not
+        counted as failing."""
         best = None
         for p in reversed(self.points):
+            if skip_refused and p.refused is not None:
+                continue
             if not p.meets:
                 break
             best = p.wl
@@ -206,13 +213,14 @@ class SweepResult:
 
 def sweep(pipe: Pipeline, wls: Sequence[int], nodes: Sequence[str],
           scenarios: Sequence[Scenario], tolerance: Tolerance, jobs: int = 1,
-          scheduler: str | None = None, progress: Progress | None = None) -> SweepResult:
-    """Every WL on every scenario: one batch (module doc)."""
+          scheduler: str | None = None, progress: Progress | None = None,
+          stop_early: bool = False) -> SweepResult:
+    """Every WL on every scenario: one batch (module doc). ``stop_early``: a run stops once
+    it exceeds the tolerance (the verdicts stay; a failing point's figures are partial)."""
     made = [design_with(pipe, {n: w for n in nodes}, f"wl{w}") for w in wls]
     designs = [d for d in made if isinstance(d, Design)]
-    reference = {r.name: r.codes for r in pipe.float_runs(scenarios) if r.codes is not None}
-    figs = iter(evaluate(pipe.cfg.params, designs, scenarios, pipe.float_model, reference,
-                         jobs, scheduler, progress))
+    figs = iter(evaluate(pipe, designs, scenarios, jobs, scheduler, progress,
+                         stop_beyond=tolerance if stop_early else None))
     points = []
     for w, d in zip(wls, made, strict=True):
         if isinstance(d, str):

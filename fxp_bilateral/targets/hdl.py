@@ -30,6 +30,7 @@ import re
 import unicodedata
 from dataclasses import dataclass, replace
 from enum import StrEnum
+from typing import ClassVar
 
 from ..errors import UserError
 from ..fixedpoint.fxtype import Overflow, Round
@@ -37,7 +38,7 @@ from ..model.graph import Op
 from ..netlist.netlist import Cell, Kind, Netlist, Register, Word
 from ..netlist.schedule import MAX_LEVELS, Schedule, schedule
 from ..netlist.share import shared_schedule
-from .base import TargetOptions
+from .base import Target, TargetOptions, Testbench, header_lines
 
 #: widest port LabVIEW FPGA's IP Integration Node takes (fixed-point terminals ≤ 64 bits)
 MAX_PORT_BITS = 64
@@ -487,6 +488,47 @@ class HdlPlan:
     @property
     def registered_cells(self) -> list[CellPlan]:
         return [cp for cp in self.cells if cp.registered]
+
+
+class HdlTarget(Target):
+    """What the Verilog and VHDL targets share: the plan (schedule, ports, stage updates) and
+    the language-neutral part of the template context."""
+
+    language: ClassVar[str] = ""  #: the dialect, named in the file header
+
+    def __init__(self, netlist: Netlist, options: TargetOptions) -> None:
+        super().__init__(netlist, options)
+        self.plan = HdlPlan(netlist, options, options.max_levels)
+
+    def common_context(self) -> dict[str, object]:
+        plan, nl, o = self.plan, self.netlist, self.options
+        return {
+            "header": header_lines(nl, o, plan.title(self.language)),
+            "design_hash": nl.design_hash,
+            "about": plan.about(),
+            "latency": plan.latency, "stages": plan.S,
+            "n_flags": nl.n_flags,
+            "flag_names": list(nl.flag_names),
+            "flag_ports": plan.flag_ports,
+            "outputs": [(o_, f"o_{o_}") for o_ in nl.outputs],
+            "inputs": [(i.name, i.word.width) for i in nl.inputs],
+            "output_words": [(o_, nl.cell(o_).out.width) for o_ in nl.outputs],
+            "columns": " ".join([*(i.name for i in nl.inputs), *nl.outputs, "flags"]),
+            "code_ranges": plan.code_ranges(),
+            "half_period_ns": f"{500e6 / o.clock_hz:g}",
+            "clock_mhz_str": f"{o.clock_hz / 1e6:g}",
+        }
+
+
+class EventDrivenTestbench(Testbench):
+    """The step policy of the event-driven simulators (Icarus, GHDL): the stress set and the
+    first 20,000 steps of each scenario; on a resource-shared datapath, whose shared
+    registers change every cycle, 6,000 steps of each scenario (the scenarios start with
+    5,000 steps at rest) and 2,000 of the stress set."""
+
+    max_steps = 20_000
+    max_steps_shared = 6_000
+    stress_steps_shared = 2_000
 
 
 def labview_fxp(w: Word) -> str:

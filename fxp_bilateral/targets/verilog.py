@@ -24,10 +24,9 @@ from pathlib import Path
 
 from ..fixedpoint.fxtype import Round
 from ..model.graph import Op
-from ..netlist.netlist import Netlist
 from ..templating import render
-from .base import GeneratedFile, Target, TargetOptions, Testbench, header_lines, run_tool
-from .hdl import CellPlan, HdlPlan, Read, ascii_text
+from .base import GeneratedFile, Testbench, header_lines, run_tool
+from .hdl import CellPlan, EventDrivenTestbench, HdlPlan, HdlTarget, Read, ascii_text
 
 
 # --- spelling ----------------------------------------------------------------------------------
@@ -257,14 +256,11 @@ class VerilogEmitter:
                 *[f"    {x}" for x in run], "end"]
 
 
-class VerilogTarget(Target):
+class VerilogTarget(HdlTarget):
     name = "verilog"
     hash_file = "fxpb_top.v"
     hash_pattern = "design {hash}"
-
-    def __init__(self, netlist: Netlist, options: TargetOptions) -> None:
-        super().__init__(netlist, options)
-        self.plan = HdlPlan(netlist, options, options.max_levels)
+    language = "Verilog-2005"
 
     def context(self) -> dict[str, object]:
         plan, nl = self.plan, self.netlist
@@ -279,40 +275,27 @@ class VerilogTarget(Target):
         fp = plan.flag_ports
         flag_assigns = [f"assign {f.name} = sticky[{f.lo + f.width - 1}:{f.lo}];" for f in fp]
         return {
-            "header": header_lines(nl, self.options, plan.title("Verilog-2005")),
-            "design_hash": nl.design_hash,
-            "about": plan.about(),
-            "latency": plan.latency, "stages": plan.S,
+            **self.common_context(),
             "ports": decl,
             "consts": [(f"localparam {vec(k.word.width)} K_{k.name} = "
                         f"{ulit(k.raw, k.word.width)};", f"{k.word} = {k.raw}·2^{-k.word.frac}"
                         f" ~ {k.value:.9g}: {k.doc}") for k in nl.consts],
-            "n_flags": nl.n_flags,
-            "flag_names": list(nl.flag_names),
-            "flag_ports": fp,
             "flag_assigns": flag_assigns,
             "registers": e.registers(),
             "body": body,
             "clocked": e.clocked(),
-            "outputs": [(o, f"o_{o}") for o in nl.outputs],
-            "inputs": [(i.name, i.word.width) for i in nl.inputs],
-            "output_words": [(o, nl.cell(o).out.width) for o in nl.outputs],
             "flag_digits": (nl.n_flags + 3) // 4,
             "flag_read_bits": 4 * ((nl.n_flags + 3) // 4) + 64,
             "flag_concat": "{" + ", ".join(f.name for f in reversed(fp)) + "}",
-            "columns": " ".join([*(i.name for i in nl.inputs), *nl.outputs, "flags"]),
             "scan_format": " ".join(["%d"] * (len(nl.inputs) + len(nl.outputs)) + ["%h"]),
             "scan_args": ", ".join([*(f"x_{i.name}" for i in nl.inputs),
                                     *(f"x_{o}" for o in nl.outputs), "x_flags"]),
             "n_fields": len(nl.inputs) + len(nl.outputs) + 1,
-            "code_ranges": plan.code_ranges(),
-            "half_period_ns": f"{500e6 / self.options.clock_hz:g}",
             "cpp_inputs": [(i.name, i.word.width) for i in nl.inputs],
             "cpp_outputs": [(o, nl.cell(o).out.width) for o in nl.outputs],
             "cpp_scan_args": ", ".join(f"&x_{n}" for n in [*(i.name for i in nl.inputs),
                                                             *nl.outputs]),
             "cpp_scan": " ".join(["%lld"] * (len(nl.inputs) + len(nl.outputs)) + ["%255s"]),
-            "clock_mhz_str": f"{self.options.clock_hz / 1e6:g}",
         }
 
     def files(self) -> list[GeneratedFile]:
@@ -331,14 +314,11 @@ class VerilogTarget(Target):
         return [VerilatorTestbench(), IcarusTestbench()]
 
 
-class IcarusTestbench(Testbench):
+class IcarusTestbench(EventDrivenTestbench):
     """fxpb_tb.v under Icarus Verilog (iverilog -g2005, vvp)."""
 
     name = "icarus"
     tools = ("iverilog", "vvp")
-    max_steps = 20_000
-    max_steps_shared = 6_000  #: the scenarios start with 5,000 steps at rest
-    stress_steps_shared = 2_000
 
     def build(self, src: Path, work: Path, tools: dict[str, str]) -> list[str]:
         out = work / "fxpb_tb.vvp"

@@ -21,11 +21,10 @@ from pathlib import Path
 
 from ..fixedpoint.fxtype import Round
 from ..model.graph import Op
-from ..netlist.netlist import Netlist
 from ..templating import render
 from ..toolchain import find_tool
-from .base import GeneratedFile, Target, TargetOptions, Testbench, header_lines, run_tool
-from .hdl import CellPlan, HdlPlan, Read, ascii_text, bits
+from .base import GeneratedFile, Testbench, header_lines, run_tool
+from .hdl import CellPlan, EventDrivenTestbench, HdlPlan, HdlTarget, Read, ascii_text, bits
 
 #: registers start at 0 (an FPGA's configuration value; also no 'U' in simulation)
 ZERO = " := (others => '0')"
@@ -229,14 +228,11 @@ class VhdlEmitter:
                 *[f"    {x}" for x in run], "end if;"]
 
 
-class VhdlTarget(Target):
+class VhdlTarget(HdlTarget):
     name = "vhdl"
     hash_file = "fxpb_top.vhd"
     hash_pattern = "design {hash}"
-
-    def __init__(self, netlist: Netlist, options: TargetOptions) -> None:
-        super().__init__(netlist, options)
-        self.plan = HdlPlan(netlist, options, options.max_levels)
+    language = "VHDL-93, numeric_std"
 
     def context(self) -> dict[str, object]:
         plan, nl = self.plan, self.netlist
@@ -251,33 +247,20 @@ class VhdlTarget(Target):
             decl.append((d + (";" if i < len(ports) - 1 else ""), p.doc))
         fp = plan.flag_ports
         return {
-            "header": header_lines(nl, self.options, plan.title("VHDL-93, numeric_std")),
-            "about": plan.about(),
-            "latency": plan.latency, "stages": plan.S,
+            **self.common_context(),
             "ports": decl,
             "port_table": [(p, "std_logic" if p.width is None else slv(p.width))
                            for p in ports],
-            "design_hash": nl.design_hash,
             "consts": [(f"constant K_{k.name} : {slv(k.word.width)} := "
                         f"{blit(k.raw, k.word.width)};", f"{k.word} = {k.raw}·2^{-k.word.frac}"
                         f" ~ {k.value:.9g}: {k.doc}") for k in nl.consts],
-            "n_flags": nl.n_flags,
-            "flag_names": list(nl.flag_names),
-            "flag_ports": fp,
             "flag_assigns": [f"{f.name} <= sticky({f.lo + f.width - 1} downto {f.lo});"
                              for f in fp],
             "registers": registers,
             "signals": e.signals,
             "body": body,
             "clocked": e.clocked(),
-            "outputs": [(o, f"o_{o}") for o in nl.outputs],
-            "inputs": [(i.name, i.word.width) for i in nl.inputs],
-            "output_words": [(o, nl.cell(o).out.width) for o in nl.outputs],
-            "code_ranges": plan.code_ranges(),
             "flag_concat": " & ".join(f.name for f in reversed(fp)),
-            "half_period_ns": f"{500e6 / self.options.clock_hz:g}",
-            "clock_mhz_str": f"{self.options.clock_hz / 1e6:g}",
-            "columns": " ".join([*(i.name for i in nl.inputs), *nl.outputs, "flags"]),
             "rate_khz": f"{self.options.clock_hz / plan.latency / 1e3:.0f}",
             "period_cycles": self.options.period_cycles,
             "latency_ns": f"{plan.latency * 1e9 / self.options.clock_hz:g}",
@@ -300,15 +283,12 @@ class VhdlTarget(Target):
         return [GhdlTestbench()]
 
 
-class GhdlTestbench(Testbench):
+class GhdlTestbench(EventDrivenTestbench):
     """fxpb_tb.vhd under GHDL (VHDL-2008; the design is also analysed as VHDL-93). GHDL's LLVM
     back end (``ghdl-llvm``, about twice as fast here) is used when it is installed."""
 
     name = "ghdl"
     tools = ("ghdl",)
-    max_steps = 20_000
-    max_steps_shared = 6_000  #: the scenarios start with 5,000 steps at rest
-    stress_steps_shared = 2_000
 
     def build(self, src: Path, work: Path, tools: dict[str, str]) -> list[str]:
         g = tools["ghdl"]
