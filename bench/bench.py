@@ -42,11 +42,11 @@ import numpy as np
 from fxpmath import Fxp
 
 from fxp_bilateral.config import Config, load_config
+from fxp_bilateral.controllers import build_graph
 from fxp_bilateral.engines import reference, vm
 from fxp_bilateral.engines.sim import FloatController, Run, open_loop, open_loop_batch, simulate
 from fxp_bilateral.fixedpoint.design import Design, resolve_design
 from fxp_bilateral.fixedpoint.fxtype import Overflow, Round
-from fxp_bilateral.model.controller import build_graph
 from fxp_bilateral.model.graph import Graph, Op
 from fxp_bilateral.params import Params, Scenario
 from fxp_bilateral.pipeline import Pipeline

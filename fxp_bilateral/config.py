@@ -8,7 +8,6 @@ file, the key and the fix, before any work starts.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import math
 import re
@@ -21,6 +20,7 @@ from .errors import UserError
 from .params import (
     DEFAULT_SCENARIOS,
     Controller,
+    FourChannel,
     Hardware,
     Params,
     Plant,
@@ -86,6 +86,13 @@ def _section(src: str, name: str, data: dict[str, Any], cls: type, base: Any) ->
         key = f"[{name}].{k}"
         if name == "controller" and k == "delay_steps":
             out[k] = _integer(src, key, v, 0, 1)
+        elif name == "controller" and k == "name":
+            if not isinstance(v, str) or not v.strip():
+                raise UserError(f"{src}: {key} = {v!r} is not a controller; give \"smc\", "
+                                "\"4ch\" or \"path/to/module.py:build\"")
+            out[k] = v.strip()
+        elif name == "4ch" and k.startswith("Cf_"):
+            out[k] = _number(src, key, v, positive=False)
         elif name == "sensors" and k in ("adc_bits", "dac_bits"):
             out[k] = _integer(src, key, v, 2, 32)
         elif name == "hardware" and k == "max_levels":
@@ -152,15 +159,21 @@ def _scenario(src: str, name: str, data: Any) -> Scenario:
     return sc
 
 
-def config_from_dict(data: dict[str, Any], src: str = "<dict>") -> Config:
-    """Validate a parsed TOML document and merge it onto the defaults."""
-    allowed = ["plant", "controller", "sensors", "hardware", "tolerance", "scenarios", "types"]
+def config_from_dict(data: dict[str, Any], src: str = "<dict>",
+                     controller: str | None = None) -> Config:
+    """Validate a parsed TOML document and merge it onto the defaults; ``controller``
+    (``--controller``) overrides its ``[controller] name``."""
+    allowed = ["plant", "controller", "4ch", "sensors", "hardware", "tolerance", "scenarios",
+               "types"]
     for k in data:
         if k not in allowed:
             raise UserError(f"{src}: unknown table [{k}]; valid tables: {', '.join(allowed)}")
     p = Params()
     plant = _section(src, "plant", data.get("plant", {}), Plant, p.plant)
     ctrl = _section(src, "controller", data.get("controller", {}), Controller, p.controller)
+    if controller is not None:
+        ctrl = replace(ctrl, name=controller)
+    four = _section(src, "4ch", data.get("4ch", {}), FourChannel, p.four_channel)
     sens = _section(src, "sensors", data.get("sensors", {}), Sensors, p.sensors)
     hw = _section(src, "hardware", data.get("hardware", {}), Hardware, p.hardware)
     tol = _section(src, "tolerance", data.get("tolerance", {}), Tolerance, p.tolerance)
@@ -182,17 +195,20 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>") -> Config:
     types = data.get("types", {})
     if not isinstance(types, dict):
         raise UserError(f"{src}: [types] must be a table")
-    if types:  # key by key onto the default design rules, like every other table
-        from .fixedpoint.design import default_rules_table
-
-        types = merge_types(default_rules_table(), types)
     params = Params(plant=plant, controller=ctrl, sensors=sens, scenarios=tuple(scen.values()),
-                    hardware=hw, tolerance=tol)
+                    hardware=hw, tolerance=tol, four_channel=four)
+    from .controllers import build_graph, controller_info
+
+    graph = build_graph(params)  # the controller loads and its graph is valid
     if types:  # keys, names, type strings and modes: checked before any work starts
         from .fixedpoint.design import parse_types_table
-        from .model.controller import build_graph
 
-        parse_types_table(types, build_graph(params), src)
+        types = merge_types(controller_info(ctrl.name).rules, types)
+        parse_types_table(types, graph, src)
+    else:
+        # the controller's design rules, IWLs from this config's own ranges (a committed
+        # explicit design was derived for the default parameters and need not fit others)
+        types = controller_info(ctrl.name).rules
     return Config(params=params, types=types, source=src)
 
 
@@ -225,12 +241,15 @@ def merge_types(base: TypesTable, user: TypesTable) -> TypesTable:
     return out
 
 
-def load_config(path: str | Path | None) -> Config:
-    """The built-in default, or the default overridden by the TOML file at ``path``."""
+def load_config(path: str | Path | None, controller: str | None = None) -> Config:
+    """The built-in default, or the default overridden by the TOML file at ``path``;
+    ``controller`` selects the controller (``--controller``) over the file's choice."""
     if path is None:
-        from .fixedpoint.design import default_types_table  # the committed default design
+        from .controllers import controller_info
 
-        return Config(types=default_types_table())
+        if controller is None or controller == Params().controller.name:
+            return Config(types=controller_info(Params().controller.name).default_types)
+        return config_from_dict({}, "--controller", controller=controller)
     p = Path(path)
     src = str(path)
     try:
@@ -243,14 +262,7 @@ def load_config(path: str | Path | None) -> Config:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise UserError(f"{src}: invalid TOML ({e}); fix the syntax") from None
-    cfg = config_from_dict(data, src)
-    if "types" not in data:
-        # the default design rules, IWLs from this config's own ranges: the committed explicit
-        # types were derived for the default parameters and need not fit others
-        from .fixedpoint.design import default_rules_table
-
-        cfg = dataclasses.replace(cfg, types=default_rules_table())
-    return cfg
+    return config_from_dict(data, src, controller=controller)
 
 
 # --------------------------------------------------------------------------------------
@@ -291,14 +303,16 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
              "dsp": "shared multiplier units of the HDL datapath (0: fully parallel)",
              "adc": "ADC LSB, closed-loop position vs float",
              "dac": "DAC LSB, open-loop force vs float",
-             "overflow": "overflows allowed, all scenarios"}
+             "overflow": "overflows allowed, all scenarios",
+             "name": "smc, 4ch or path/to/module.py:build",
+             "Kp_m": "N/m", "Kp_s": "N/m", "Kv_m": "N*s/m", "Kv_s": "N*s/m"}
 
-    def section(name: str, obj: Any) -> None:
+    def section(name: str, obj: Any, none: str = "the plant's value") -> None:
         lines.append(f"[{name}]")
         for f in fields(obj):
             v = getattr(obj, f.name)
             if v is None:
-                lines.append(f"# {f.name} = (default: the plant's value)")
+                lines.append(f"# {f.name} = (default: {none})")
                 continue
             u = units.get(f.name)
             lines.append(f"{f.name} = {_toml_value(v)}" + (f"  # {u}" if u else ""))
@@ -306,6 +320,7 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
 
     section("plant", p.plant)
     section("controller", p.controller)
+    section("4ch", p.four_channel, "derived from [controller], eq. 21")
     section("sensors", p.sensors)
     section("hardware", p.hardware)
     section("tolerance", p.tolerance)

@@ -2,7 +2,8 @@
 
 Contents (``build/`` by default, replaced as a whole on each run, never generated/ or
 vectors/): the float reference metrics of all scenarios and the Fig. 7 figure, the fixed-point
-report, the design report, golden vectors and the generated code of the configured design.
+report, the design report, the stability and transparency analysis, golden vectors and the
+generated code of the configured design.
 Every stage reads one :class:`~fxp_bilateral.pipeline.Pipeline`: the design is resolved once and
 the closed loops run once.
 """
@@ -17,6 +18,7 @@ from typing import Any
 
 from .api import SimulationReport, fixed_report
 from .config import config_to_toml
+from .errors import UserError
 from .fileio import replace_dir
 from .fixedpoint.report import design_report, format_design
 from .pipeline import Pipeline
@@ -61,6 +63,37 @@ def stage_design(pipe: Pipeline, out: Path, log: Log) -> None:
         f"{rep['overflow_count']}")
 
 
+def stage_analysis(pipe: Pipeline, out: Path, log: Log) -> None:
+    from .analysis.report import analyze
+
+    try:
+        a = analyze(pipe)
+    except UserError as e:  # e.g. a controller graph that is not linear
+        log(f"  skipped: {e}")
+        return
+    data = a.to_json()
+    (out / "analysis.json").write_text(json.dumps(data, indent=2) + "\n")
+    a.plot_stiffness(out / "stiffness_map.png")
+    a.plot_transparency(out / "transparency.png")
+    radius = ", ".join(f"{n} {c['spectral_radius']:.6f}" for n, c in data["cases"].items())
+    log(f"  spectral radius {radius}; eta min {data['transparency']['observer']['eta_min']:.4g}"
+        "; wrote analysis.json, stiffness_map.png, transparency.png")
+
+
+def stage_compare(pipe: Pipeline, out: Path, log: Log) -> None:
+    """This flow's controller beside the built-in ones (same config, each its own design)."""
+    from .compare import compare_pipelines, pipeline_for
+    from .controllers import BUILTIN
+
+    own = pipe.cfg.params.controller.name
+    others = [n for n in BUILTIN if n != own]
+    cmp = compare_pipelines([pipe, *(pipeline_for(pipe.cfg, n) for n in others)])
+    (out / "compare.json").write_text(json.dumps(cmp.to_json(), indent=2) + "\n")
+    (out / "compare.txt").write_text(cmp.table() + "\n")
+    cmp.plot(out / "compare.png")
+    log(f"  {', '.join([own, *others])}; wrote compare.json, compare.txt, compare.png")
+
+
 def stage_vectors(pipe: Pipeline, out: Path, log: Log) -> None:
     sets = sets_from_runs(pipe.cfg, pipe.design, pipe.fixed_runs())
     files = render(pipe.cfg, pipe.design, pipe.float_model, sets)
@@ -98,6 +131,8 @@ STAGES: list[tuple[str, Callable[[Pipeline, Path, Log], None]]] = [
     ("float reference (closed loop)", stage_float),
     ("fixed point (bit-accurate controller, closed loop)", stage_fixed),
     ("design report", stage_design),
+    ("stability and transparency (sampled-data analysis)", stage_analysis),
+    ("controllers side by side", stage_compare),
     ("golden vectors", stage_vectors),
     ("generated code", stage_code),
     ("hardware report (Yosys, Virtex-5)", stage_hw),
@@ -130,6 +165,30 @@ def summary(pipe: Pipeline, checks: list[SetResult] | None, hw: dict[str, Any] |
     else:
         lines.append("hardware report: not made (yosys not found)")
     return "\n".join(lines)
+
+
+def closing_lines(out: Path) -> list[str]:
+    """The analysis and the comparison in one line each (from their files in ``out``)."""
+    lines = []
+    f = out / "analysis.json"
+    if f.exists():
+        a = json.loads(f.read_text())
+        radius = ", ".join(f"{n} {c['spectral_radius']:.6f}" for n, c in a["cases"].items())
+        undamped = [m for m in a["stiffness_map"] if m["B_e"] == 0 and m["sensing"] ==
+                    "observer" and m["delay_steps"] == a["delay_steps"]]
+        k = undamped[0]["K_e_max"] if undamped else None
+        lines.append(f"stability (analysis.json): spectral radius {radius}; undamped wall "
+                     f"stable up to K_e = {'1e9 (searched)' if k is None else f'{k:.3g}'} "
+                     "N/m")
+    f = out / "compare.json"
+    if f.exists():
+        c = json.loads(f.read_text())["controllers"]
+        per = "; ".join(
+            f"{name} " + ", ".join(f"{sc} {m['pos_err_rms_um']:.3g}"
+                                   for sc, m in v["scenarios"].items())
+            for name, v in c.items())
+        lines.append(f"controllers (compare.txt): position error RMS [um] {per}")
+    return lines
 
 
 @dataclass(frozen=True)
@@ -172,7 +231,7 @@ def run_flow(pipe: Pipeline, out: Path, force: bool = False,
         verdict = judge(tol, json.loads((tmp / "metrics_fixed.json").read_text())["scenarios"])
         (tmp / "verdict.json").write_text(json.dumps(verdict.to_json(), indent=2) + "\n")
         status["verdict"] = verdict
-        table = verdict.line() + "\n" + summary(pipe, checks, hw)
+        table = "\n".join([verdict.line(), summary(pipe, checks, hw), *closing_lines(tmp)])
         (tmp / "summary.txt").write_text(table + "\n")
         status["summary"] = table
 

@@ -36,6 +36,24 @@ class Controller:
     m_m_nom: float | None = None  #: controller's model of m_m (None: the plant's) [kg]
     m_s_nom: float | None = None  #: controller's model of m_s (None: the plant's) [kg]
     delay_steps: int = 0  #: 0: forces act in the same period; 1: one period of delay
+    #: which controller runs: a built-in one ("smc", the paper's sliding-mode controller;
+    #: "4ch", its practical 4-channel architecture) or a user's "path/to/module.py:build"
+    name: str = "smc"
+
+
+@dataclass(frozen=True)
+class FourChannel:
+    """Gains of the practical 4-channel controller (paper eqs. 16–21); ``None`` derives the
+    gain from ``[controller]`` so that the differential mode has the sliding-mode
+    controller's dynamics (k_p, k_v) and the common mode its virtual mass M_c:
+    Kp_i = m_i·k_p/2, Kv_i = m_i·k_v/2, Cf_i = m_i/(2·M_c) − 1 (m_i: the model masses)."""
+
+    Kp_m: float | None = None  #: master local position gain, C_m^p = Kp_m + Kv_m·s [N/m]
+    Kv_m: float | None = None  #: master local velocity gain [N·s/m]
+    Kp_s: float | None = None  #: slave local position gain, C_s^p [N/m]
+    Kv_s: float | None = None  #: slave local velocity gain [N·s/m]
+    Cf_m: float | None = None  #: master local force gain C_m^f (dimensionless)
+    Cf_s: float | None = None  #: slave local force gain C_s^f (dimensionless)
 
 
 @dataclass(frozen=True)
@@ -125,6 +143,7 @@ class Params:
     scenarios: tuple[Scenario, ...] = DEFAULT_SCENARIOS
     hardware: Hardware = field(default_factory=Hardware)
     tolerance: Tolerance = field(default_factory=Tolerance)
+    four_channel: FourChannel = field(default_factory=FourChannel)
 
     # --- derived quantities -------------------------------------------------------------
     @property

@@ -14,11 +14,11 @@ from collections.abc import Sequence
 from functools import cached_property
 
 from .config import Config, config_hash, load_config
+from .controllers import build_graph
 from .engines.compare import node_ranges
 from .engines.sim import FloatController, Run, RunResult, simulate
 from .errors import UserError
 from .fixedpoint.design import Design, resolve_design
-from .model.controller import build_graph
 from .model.graph import Graph
 from .netlist.netlist import Netlist
 from .params import Scenario
@@ -28,10 +28,14 @@ from .targets.base import TargetOptions
 class Pipeline:
     """The graph, design, netlist and closed-loop runs of one config (each computed once)."""
 
-    def __init__(self, cfg: Config | None = None) -> None:
+    def __init__(self, cfg: Config | None = None, graph: Graph | None = None) -> None:
+        """``graph``: a graph built in code, in place of the config's controller (its I/O as
+        the teleoperator's: two input codes, two output codes)."""
         self.cfg = cfg if cfg is not None else load_config(None)
         self._float: dict[str, RunResult] = {}
         self._fixed: dict[str, RunResult] = {}
+        if graph is not None:
+            self.__dict__["graph"] = graph  # the cached property, set
 
     # --- the models ---------------------------------------------------------------------------
     @cached_property

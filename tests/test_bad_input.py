@@ -34,6 +34,18 @@ def snapshot(folder: Path) -> dict[str, bytes]:
 
 
 TRAJ = 'trajectory = [[0.01, "hold"]]'
+#: a user controller whose graph loops without a register
+CYCLE = """from fxp_bilateral.controllers import GraphBuilder, Op
+def build(p):
+    b = GraphBuilder()
+    b.input("a", 16)
+    b.input("c", 16)
+    b.op("p", Op.ADD, "a", "q")
+    b.op("q", Op.ADD, "c", "p")
+    b.output("y", Op.NEG, "p", bits=16)
+    b.output("z", Op.NEG, "q", bits=16)
+    return b.build(["y", "z"])
+"""
 #: (id, files to create, arguments, text the error line must contain); {d} is the folder
 CASES: list[tuple[str, dict[str, str], list[str], str]] = [
     ("toml-syntax", {"c.toml": "[plant\nm_m = 1"}, ["simulate", "--config", "{d}/c.toml"],
@@ -159,6 +171,29 @@ CASES: list[tuple[str, dict[str, str], list[str], str]] = [
     ("optimize-node", {}, ["optimize", "--node", "nope", "--out", "{d}/o.toml"],
      "--node nope"),
     ("optimize-out-folder", {}, ["optimize", "--out", "{d}/no/o.toml"], "does not exist"),
+    ("analyze-bad-config", {"c.toml": "[controller]\nk_v = -1\n"},
+     ["analyze", "--config", "{d}/c.toml"], "[controller].k_v"),
+    ("analyze-plot-format", {}, ["analyze", "--plot", "{d}/s.svg"], "PNG"),
+    ("analyze-no-overwrite", {"a.json": "keep"}, ["analyze", "--out", "{d}/a.json"],
+     "--force"),
+    ("analyze-bode-folder", {}, ["analyze", "--bode", "{d}/no/t.png"], "does not exist"),
+    ("analyze-narrow-wl", {}, ["analyze", "--narrow-wl", "1"], "--narrow-wl"),
+    ("controller-unknown", {}, ["design", "--controller", "lqr"], "controller 'lqr'"),
+    ("controller-missing-file", {}, ["flow", "--controller", "{d}/none.py", "--out", "{d}/b"],
+     "not found"),
+    ("controller-cycle", {"cyc.py": CYCLE}, ["generate", "c", "--controller", "{d}/cyc.py",
+                                            "--out", "{d}/g"], "cycle without a register"),
+    ("controller-no-build", {"nob.py": "x = 1\n"}, ["simulate", "--controller",
+                                                   "{d}/nob.py:make"], "no function make"),
+    ("controller-config-name", {"c.toml": "[controller]\nname = 3\n"},
+     ["design", "--config", "{d}/c.toml"], "[controller].name"),
+    ("four-channel-key", {"c.toml": "[4ch]\nKp = 1\n"}, ["design", "--config", "{d}/c.toml"],
+     "unknown key 'Kp' in [4ch]"),
+    ("compare-unknown", {}, ["compare", "--controllers", "smc,lqr"], "controller 'lqr'"),
+    ("compare-twice", {}, ["compare", "--controllers", "smc,smc"], "twice"),
+    ("compare-plot-format", {}, ["compare", "--plot", "{d}/c.svg"], "PNG"),
+    ("compare-no-overwrite", {"c.png": "keep"}, ["compare", "--plot", "{d}/c.png"], "--force"),
+    ("compare-scenario", {}, ["compare", "--scenario", "moon"], "unknown scenario 'moon'"),
     ("code-other-design", {"@code": "other"},
      ["verify", "c", "--vectors", str(VECTORS), "--code", "{d}/gen"], "code is for design"),
 ]
@@ -211,7 +246,8 @@ def test_the_table_covers_every_command() -> None:
     assert len(CASES) >= 40
     commands = {c[2][0] for c in CASES}
     assert {"simulate", "design", "generate", "verify", "vectors", "flow", "hw-report",
-            "ranges", "quantize", "config", "sweep", "optimize"} <= commands
+            "ranges", "quantize", "config", "sweep", "optimize", "analyze",
+            "compare"} <= commands
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL],

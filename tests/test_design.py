@@ -10,6 +10,7 @@ import pytest
 
 from fxp_bilateral.api import fixed_report
 from fxp_bilateral.config import Config, config_from_dict, load_config
+from fxp_bilateral.controllers import build_graph
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.fixedpoint.design import (
     DEFAULT_TYPES_FILE,
@@ -20,7 +21,6 @@ from fxp_bilateral.fixedpoint.design import (
 from fxp_bilateral.fixedpoint.fxtype import FxType, Overflow, Round
 from fxp_bilateral.fixedpoint.ranges import propose
 from fxp_bilateral.fixedpoint.report import design_report
-from fxp_bilateral.model.controller import build_graph
 from fxp_bilateral.netlist.dsp import dsp48e_count, dsp48e_total, products
 from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline, design_for

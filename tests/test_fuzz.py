@@ -32,7 +32,7 @@ from fxp_bilateral.engines.reference import fixed_run
 from fxp_bilateral.engines.sim import open_loop
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.fixedpoint.design import default_rules_table, iwl_for
-from fxp_bilateral.model.graph import Op
+from fxp_bilateral.model.graph import Graph, GraphBuilder, Op
 from fxp_bilateral.params import Params, Sensors
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.base import target
@@ -120,8 +120,11 @@ def model_outputs(pipe: Pipeline, codes: np.ndarray) -> VectorSet:
     return VectorSet("fuzz", "stress", codes, out[0], of[0], oc[0])
 
 
-def design_or_refusal(params: Params, types: dict[str, Any]) -> Pipeline | None:
-    pipe = Pipeline(Config(params=params, types=types, source="fuzz.toml"))
+def design_or_refusal(params: Params, types: dict[str, Any], graph: Graph | None = None
+                      ) -> Pipeline | None:
+    """The pipeline of the design (of ``graph``, else the config's controller), or None when
+    the tool refuses it — with one line."""
+    pipe = Pipeline(Config(params=params, types=types, source="fuzz.toml"), graph=graph)
     try:
         pipe.netlist  # noqa: B018  (resolve, validate, lower)
     except UserError as e:
@@ -144,6 +147,17 @@ def check_targets(pipe: Pipeline, vs: VectorSet, names: list[str], tmp: Path) ->
             cmd = tb.build(src, work, tools)
             r = run_set(cmd, tb, name, "fuzz", vec, vs.steps, None)
             assert r.passed, f"{name}/{tb.name} on design {pipe.design.hash}: {r.message}"
+
+
+def need_every_tool() -> None:
+    for t in ("gcc", "g++", "verilator", "iverilog", "vvp", "ghdl"):
+        need_tool(t)
+    need_ap_types()
+
+
+def with_dsp(params: Params, dsp: int) -> Params:
+    """The HDL as the fully parallel datapath (0) or on ``dsp`` shared multiplier units."""
+    return dataclasses.replace(params, hardware=dataclasses.replace(params.hardware, dsp=dsp))
 
 
 def fuzz_settings(n: int) -> settings:
@@ -171,15 +185,107 @@ def test_random_designs_model_and_c_agree(d: tuple[Params, dict[str, Any]], data
 def test_random_designs_every_target_agrees(d: tuple[Params, dict[str, Any]],
                                             data: st.DataObject,
                                             tmp_path_factory: pytest.TempPathFactory) -> None:
-    for t in ("gcc", "g++", "verilator", "iverilog", "vvp", "ghdl"):
-        need_tool(t)
-    need_ap_types()
+    need_every_tool()
     params, types = d
-    # the HDL as the fully parallel datapath or on 1 or 2 shared multiplier units
-    dsp = data.draw(st.sampled_from([0, 1, 2]))
-    params = dataclasses.replace(params, hardware=dataclasses.replace(params.hardware, dsp=dsp))
+    params = with_dsp(params, data.draw(st.sampled_from([0, 1, 2])))
     pipe = design_or_refusal(params, types)
     if pipe is None:
         return
     vs = model_outputs(pipe, data.draw(input_codes(params.sensors.adc_bits)))
     check_targets(pipe, vs, ["c", "hls", "verilog", "vhdl"], tmp_path_factory.mktemp("fuzz"))
+
+
+# --------------------------------------------------------------------------------------------
+# Random controller graphs: the engines, the netlist and every target serve any graph
+# --------------------------------------------------------------------------------------------
+OPS = ("add", "sub", "mul", "neg", "clamp")
+
+
+@st.composite
+def random_graphs(draw: st.DrawFn) -> tuple[Graph, dict[str, Any]]:
+    """A random controller written with the public builder: 2 inputs, 2–5 constants, 3–16
+    operations on any earlier node or register, 0–3 registers (feedback from any operation,
+    some primed), 2 outputs; every node given an explicit random type and modes."""
+    b = GraphBuilder()
+    b.input("in_a", 16)
+    b.input("in_b", 16)
+    pool = ["in_a", "in_b"]
+    consts, positive = [], []
+    for i in range(draw(st.integers(2, 5))):
+        mag = 2.0 ** draw(st.integers(-12, 10))
+        v = draw(st.sampled_from([1, -1])) * mag * draw(st.floats(0.5, 1.0))
+        consts.append(b.const(f"k{i}", v))
+        if v > 0:
+            positive.append(consts[-1])
+    regs = [f"r{i}" for i in range(draw(st.integers(0, 3)))]
+    pool += regs
+    ops = []
+    for i in range(draw(st.integers(3, 16))):
+        op = draw(st.sampled_from(OPS))
+        a = draw(st.sampled_from(pool + consts if op == "mul" else pool))
+        if op == "neg":
+            ops.append(b.op(f"n{i}", op, a))
+        elif op == "clamp":
+            if not positive:
+                continue
+            ops.append(b.op(f"n{i}", op, a, draw(st.sampled_from(positive))))
+        else:
+            other = draw(st.sampled_from(consts if op == "mul" and a not in consts else pool))
+            if op == "mul" and a in consts and other in consts:
+                other = "in_a"
+            ops.append(b.op(f"n{i}", op, a, other))
+        pool.append(ops[-1])
+    computed = list(ops)
+    for r in regs:
+        b.delay(r, draw(st.sampled_from(computed)))
+    if draw(st.booleans()):
+        b.delay("rp", draw(st.sampled_from(computed[: max(1, len(computed) // 2)])),
+                prime=True)
+        b.op("np", Op.SUB, computed[-1], "rp")
+        computed.append("np")
+    for j in range(2):
+        b.output(f"out{j}", Op.MUL, consts[j % len(consts)], draw(st.sampled_from(computed)),
+                 bits=16)
+    g = b.build(["out0", "out1"], title="fuzzed controller")
+    nodes: dict[str, Any] = {}
+    for n in g:
+        if n.op in (Op.INPUT, Op.DELAY, Op.CONST):
+            continue
+        entry: dict[str, Any] = {"round": draw(st.sampled_from(ROUNDS)),
+                                 "overflow": draw(st.sampled_from(OVERFLOWS))}
+        if n.io is None:
+            wl, iwl = draw(st.integers(2, 48)), draw(st.integers(-6, 24))
+            entry["type"] = f"<{'±' if draw(st.integers(0, 5)) else '+'}{wl},{iwl}>"
+        nodes[n.name] = entry
+    default = {"const_wl": draw(st.integers(8, 32))}
+    return g, {"default": default, "nodes": nodes}
+
+
+@fuzz_settings(LONG or 12)
+@given(gt=random_graphs(), data=st.data())
+def test_random_graphs_model_and_c_agree(gt: tuple[Graph, dict[str, Any]],
+                                         data: st.DataObject,
+                                         tmp_path_factory: pytest.TempPathFactory) -> None:
+    need_tool("gcc")
+    graph, types = gt
+    pipe = design_or_refusal(Params(), types, graph)
+    if pipe is None:
+        return
+    vs = model_outputs(pipe, data.draw(input_codes(16)))
+    check_targets(pipe, vs, ["c"], tmp_path_factory.mktemp("fuzz-graph-c"))
+
+
+@fuzz_settings(max(1, LONG // 4) if LONG else 3)
+@given(gt=random_graphs(), data=st.data())
+def test_random_graphs_every_target_agrees(gt: tuple[Graph, dict[str, Any]],
+                                           data: st.DataObject,
+                                           tmp_path_factory: pytest.TempPathFactory) -> None:
+    need_every_tool()
+    graph, types = gt
+    pipe = design_or_refusal(with_dsp(Params(), data.draw(st.sampled_from([0, 1, 2]))), types,
+                             graph)
+    if pipe is None:
+        return
+    vs = model_outputs(pipe, data.draw(input_codes(16)))
+    check_targets(pipe, vs, ["c", "hls", "verilog", "vhdl"],
+                  tmp_path_factory.mktemp("fuzz-graph"))

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from fxp_bilateral.controllers import build_graph
 from fxp_bilateral.engines.reference import float_run
 from fxp_bilateral.engines.sim import FloatController, open_loop
-from fxp_bilateral.model.controller import build_graph
 from fxp_bilateral.model.graph import Graph, GraphBuilder, Node, Op
 from fxp_bilateral.params import Params
 
@@ -43,7 +43,7 @@ def test_graph_rejects_bad_structure() -> None:
     b = GraphBuilder()
     b.const("c", 1.0)
     b.delay("r", "s")  # feedback register: allowed before its source
-    b.op("s", Op.ADD, "r", "c")
+    b.output("s", Op.ADD, "r", "c", bits=16)
     assert b.build(("s",)).index("r") < b.build(("s",)).index("s")
 
 

@@ -190,7 +190,7 @@ def test_schedule_of_a_small_graph() -> None:
     b.const("k", 3.0)
     b.op("p", Op.MUL, "k", "x")
     b.op("y", Op.ADD, "p", "x")
-    b.op("z", Op.MUL, "k", "y")
+    b.output("z", Op.MUL, "k", "y", bits=16)
     g = b.build(("z",))
     d = resolve_design(g, {"nodes": {"p": "<±24,20>", "y": "<±24,20>", "z": "<±16,16>",
                                      "k": "<±8,3>"}}, "t")

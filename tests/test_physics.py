@@ -15,8 +15,8 @@ import math
 import numpy as np
 import pytest
 
+from fxp_bilateral.controllers import build_graph
 from fxp_bilateral.engines.sim import PHYS_FIELDS, FloatController, Run, RunResult, simulate
-from fxp_bilateral.model.controller import build_graph
 from fxp_bilateral.params import Controller, Params, Scenario, Sensors
 
 P0 = Params()

@@ -161,3 +161,49 @@ def test_reference_doc_defines_every_json_key_and_column() -> None:
     assert "docs/reference.md" in readme
     r = CliRunner().invoke(cli, ["--help"])
     assert "docs/reference.md" in r.stdout
+
+
+def _found_by_the_graph_fuzzer(dsp: int) -> Pipeline:
+    """The random-graph fuzzer's minimal cases: an unread input, constant, register and
+    cell, no primed register, no clamp, and a product whose exact word (14 bits: it must hold
+    the 13-bit rounding shift) is wider than its operands' product (8 × 3 bits)."""
+    from fxp_bilateral.config import Config
+    from fxp_bilateral.controllers import GraphBuilder, Op
+    from fxp_bilateral.params import Params
+
+    b = GraphBuilder()
+    b.input("in_a", 16)
+    b.input("in_b", 16)  # read by nothing
+    b.const("k0", 1.0)
+    b.const("k1", 0.03125)
+    b.const("k2", 3.0)  # read by nothing
+    b.delay("r0", "n0")  # read by nothing
+    b.op("n0", Op.ADD, "in_a", "in_a")
+    b.op("n1", Op.SUB, "n0", "in_a")  # read by nothing: still quantizes and flags
+    b.output("out0", Op.MUL, "k0", "n0", bits=16)
+    b.output("out1", Op.MUL, "k1", "n0", bits=16)
+    t = {"round": "truncate", "overflow": "saturate"}
+    types = {"default": {"const_wl": 8},
+             "nodes": {"n0": {**t, "type": "<+2,0>"}, "n1": {**t, "type": "<±6,3>"},
+                       "out0": t, "out1": t}}
+    p = Params()
+    p = dataclasses.replace(p, hardware=dataclasses.replace(p.hardware, dsp=dsp))
+    return Pipeline(Config(params=p, types=types), graph=b.build(["out0", "out1"]))
+
+
+@pytest.mark.parametrize("dsp", [0, 1, 2])
+def test_unread_nodes_and_wide_exact_products_on_every_target(dsp: int,
+                                                              tmp_path: Path) -> None:
+    """Were: gcc -Werror on an unused parameter / set-but-unused local, Verilator -Wall on
+    an unused port, constant, register and 'primed' bit, and a shared unit's product read
+    out of range (up_u0[13:0] of an 11-bit register)."""
+    from .helpers import stress_codes
+    from .test_fuzz import check_targets, model_outputs
+
+    for t in ("gcc", "g++", "verilator", "iverilog", "vvp", "ghdl"):
+        need_tool(t)
+    need_ap_types()
+    pipe = _found_by_the_graph_fuzzer(dsp)
+    assert {"in_b", "k2", "r0", "n1"} <= pipe.netlist.unread and not pipe.netlist.has_primed
+    vs = model_outputs(pipe, stress_codes(1000).astype("int64"))
+    check_targets(pipe, vs, ["c", "hls", "verilog", "vhdl"], tmp_path)

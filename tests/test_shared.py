@@ -43,7 +43,7 @@ def four_products():  # type: ignore[no-untyped-def]
     b.op("p4", Op.MUL, "k4", "x2")
     b.op("s1", Op.ADD, "p1", "p2")
     b.op("s2", Op.ADD, "p3", "p4")
-    b.op("y", Op.ADD, "s1", "s2")
+    b.output("y", Op.ADD, "s1", "s2", bits=16)
     g = b.build(("y",))
     types = {"nodes": {**{f"k{i}": "<±5,5>" for i in range(1, 5)},
                        **{f"p{i}": "<±14,14>" for i in range(1, 5)},

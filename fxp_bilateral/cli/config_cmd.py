@@ -7,10 +7,10 @@ from pathlib import Path
 
 import click
 
-from ..config import config_to_toml, load_config
+from ..config import config_to_toml
+from ..controllers import controller_info
 from ..fileio import write_atomic
-from ..fixedpoint.design import default_rules_table
-from .options import force_option
+from .options import config_option, controller_option, force_option, get_config
 
 
 @click.group(short_help="Write the full default configuration, or print the effective one.")
@@ -21,9 +21,11 @@ def config() -> None:
 @config.command("init")
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @force_option
+@controller_option
 def init(file: Path, force: bool) -> None:
     """Write the full default configuration (the paper's parameters) to FILE."""
-    cfg = dataclasses.replace(load_config(None), types=default_rules_table())
+    cfg = get_config(None)
+    cfg = dataclasses.replace(cfg, types=controller_info(cfg.params.controller.name).rules)
     text = config_to_toml(cfg, header=(
         "fxp-bilateral configuration: the built-in default (paper Tables 1-2, Fig. 7).\n"
         "Every key may be changed; delete the keys you keep at their defaults.\n"
@@ -35,8 +37,7 @@ def init(file: Path, force: bool) -> None:
 
 
 @config.command("show")
-@click.option("--config", "config_path", type=click.Path(dir_okay=False, path_type=Path),
-              default=None, help="TOML config to merge onto the defaults.")
+@config_option
 def show(config_path: Path | None) -> None:
     """Print the effective configuration (defaults merged with --config)."""
-    click.echo(config_to_toml(load_config(config_path)), nl=False)
+    click.echo(config_to_toml(get_config(config_path)), nl=False)

@@ -73,7 +73,8 @@ def _register() -> None:
     cli.add_command(simulate_cmd.simulate)
     cli.add_command(flow_cmd.flow)
     for mod in ("design_cmd", "ranges_cmd", "quantize_cmd", "vectors_cmd", "generate_cmd",
-                "verify_cmd", "hw_report_cmd", "sweep_cmd", "optimize_cmd", "regenerate_cmd"):
+                "verify_cmd", "hw_report_cmd", "sweep_cmd", "optimize_cmd", "regenerate_cmd",
+                "analyze_cmd", "compare_cmd"):
         try:
             m = __import__(f"fxp_bilateral.cli.{mod}", fromlist=["register"])
         except ModuleNotFoundError as e:

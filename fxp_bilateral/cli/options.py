@@ -16,7 +16,32 @@ from ..tolerance import Tolerance, parse_tolerance
 F = TypeVar("F", bound=Callable[..., Any])
 
 
+_CONTROLLER_KEY = "fxpb_controller"
+
+
+def _store_controller(ctx: click.Context, _param: click.Parameter, value: str | None) -> None:
+    if value is not None:
+        ctx.meta[_CONTROLLER_KEY] = value
+
+
+def controller_option(f: F) -> F:
+    """--controller NAME: a built-in controller or a user's module (read by get_config)."""
+    return click.option(
+        "--controller", metavar="NAME", default=None, expose_value=False, is_eager=True,
+        callback=_store_controller,
+        help="Controller: smc (the paper's sliding-mode controller, the default), 4ch (its "
+             "practical 4-channel architecture) or path/to/module.py:build (your own; "
+             "overrides [controller] name).")(f)
+
+
+def selected_controller() -> str | None:
+    ctx = click.get_current_context(silent=True)
+    return None if ctx is None else ctx.meta.get(_CONTROLLER_KEY)
+
+
 def config_option(f: F) -> F:
+    """--config FILE and --controller NAME."""
+    f = controller_option(f)
     return click.option(
         "--config", "config_path", type=click.Path(dir_okay=False, path_type=Path),
         default=None, help="TOML config overriding the built-in default (the paper's).")(f)
@@ -27,13 +52,13 @@ def force_option(f: F) -> F:
 
 
 def get_config(path: Path | None) -> Config:
-    return load_config(path)
+    return load_config(path, controller=selected_controller())
 
 
 def get_pipeline(path: Path | None, dsp: int | None = None) -> Pipeline:
     """The pipeline of the config at ``path`` (None: the built-in default); ``dsp``
     overrides its ``[hardware] dsp`` (the HDL datapath's multiplier units)."""
-    cfg = load_config(path)
+    cfg = get_config(path)
     if dsp is not None:
         p = cfg.params
         cfg = dataclasses.replace(cfg, params=dataclasses.replace(

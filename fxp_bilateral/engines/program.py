@@ -76,7 +76,8 @@ class Program:
 
     @cached_property
     def io(self) -> np.ndarray:
-        """Slots of the inputs (code_m, code_s) and outputs (dac_m, dac_s)."""
+        """Slots of the inputs, then the outputs, in graph order (the closed loop binds the
+        teleoperator's master and slave positions to inputs 0, 1 and forces to outputs 0, 1)."""
         g = self.graph
         ins = [g.index(n.name) for n in g.inputs]
         outs = [g.index(o) for o in g.outputs]

@@ -392,12 +392,13 @@ def open_loop_batch(models: Sequence[ControllerModel], codes: Sequence[np.ndarra
     B = len(codes)
     steps = np.array([len(c) for c in codes], dtype=np.int64)
     nmax = int(steps.max()) if B else 0
-    CODES = np.zeros((B, nmax, 2), dtype=np.int32)
+    n_in, n_out = len(prog.graph.inputs), len(prog.graph.outputs)
+    CODES = np.zeros((B, nmax, n_in), dtype=np.int32)
     for b, c in enumerate(codes):
         CODES[b, : len(c)] = c
     V0 = _initial_values(models, prog, exact64, dialect)
     T = _type_tables(models, exact64)
-    OUT = np.zeros((B, nmax, 2), dtype=np.int32)
+    OUT = np.zeros((B, nmax, n_out), dtype=np.int32)
     nq, nn = len(prog.graph.quantized), len(prog.graph)
     OC = np.zeros((B, nq), dtype=np.int64)
     OF = np.full((B, nq), -1, dtype=np.int64)

@@ -252,7 +252,8 @@ def _adc(x, noise, LSB_x, lo, hi):
 
 @_jit
 def _sense(SEG, NSEG, NOISE, P, W, b, k):
-    """At t_k: hand force f_h, wall force f_e, and the two ADC codes (SPEC §4)."""
+    """At t_k: hand force f_h, wall force f_e, and the two ADC codes (SPEC §4): the
+    teleoperator's interface, the controller's inputs 0 and 1 (master, slave position)."""
     tk = k * P[b, 14]
     xhd, vhd, j = _hand(SEG, b, NSEG[b], tk, int(W[_JSEG]))
     W[_JSEG] = j
@@ -261,9 +262,9 @@ def _sense(SEG, NSEG, NOISE, P, W, b, k):
     sigma = P[b, 10]
     nm = sigma * NOISE[b, k, 0] if sigma > 0.0 else 0.0
     ns = sigma * NOISE[b, k, 1] if sigma > 0.0 else 0.0
-    code_m = _adc(W[_XM], nm, P[b, 8], P[b, 12], P[b, 13])
-    code_s = _adc(W[_XS], ns, P[b, 8], P[b, 12], P[b, 13])
-    return f_h, f_e, code_m, code_s
+    adc_m = _adc(W[_XM], nm, P[b, 8], P[b, 12], P[b, 13])
+    adc_s = _adc(W[_XS], ns, P[b, 8], P[b, 12], P[b, 13])
+    return f_h, f_e, adc_m, adc_s
 
 
 @_jit
@@ -369,33 +370,38 @@ def closed_loop_float(PROG, UPD, IO, V0, T, P, SEG, NSEG, NOISE, NSTEPS, nsub, r
 
 @_jit
 def open_loop_fixed(PROG, UPD, IO, V0, T, CODES, NSTEPS, track, b0, b1, OUT_DAC, OC, OF, R):
-    """The bit-accurate controller alone on recorded ADC codes (vectors, comparisons)."""
+    """The bit-accurate controller alone on recorded input codes (vectors, comparisons): any
+    number of inputs (CODES[b, k, :]) and outputs (OUT_DAC[b, k, :]), IO = inputs + outputs."""
+    ni = CODES.shape[2]
+    no = OUT_DAC.shape[2]
     for b in range(b0, b1):
         V = V0[b].copy()
         for k in range(NSTEPS[b]):
-            V[IO[0]] = int(CODES[b, k, 0])
-            V[IO[1]] = int(CODES[b, k, 1])
+            for i in range(ni):
+                V[IO[i]] = int(CODES[b, k, i])
             _step_fixed(PROG, T, b, V, k, OC, OF)
             if track:
                 _track(V, R, b)
-            OUT_DAC[b, k, 0] = int(V[IO[2]])
-            OUT_DAC[b, k, 1] = int(V[IO[3]])
+            for i in range(no):
+                OUT_DAC[b, k, i] = int(V[IO[ni + i]])
             _registers(UPD, V)
 
 
 @_jit
 def open_loop_float(PROG, UPD, IO, V0, T, CODES, NSTEPS, track, b0, b1, OUT_DAC, OC, OF, R):
-    """The float reference controller alone on recorded ADC codes."""
+    """The float reference controller alone on recorded input codes (as open_loop_fixed)."""
+    ni = CODES.shape[2]
+    no = OUT_DAC.shape[2]
     for b in range(b0, b1):
         V = V0[b].copy()
         for k in range(NSTEPS[b]):
-            V[IO[0]] = float(CODES[b, k, 0])
-            V[IO[1]] = float(CODES[b, k, 1])
+            for i in range(ni):
+                V[IO[i]] = float(CODES[b, k, i])
             _step_float(PROG, T, b, V, k)
             if track:
                 _track(V, R, b)
-            OUT_DAC[b, k, 0] = int(V[IO[2]])
-            OUT_DAC[b, k, 1] = int(V[IO[3]])
+            for i in range(no):
+                OUT_DAC[b, k, i] = int(V[IO[ni + i]])
             _registers(UPD, V)
 
 

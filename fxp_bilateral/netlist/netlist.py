@@ -236,6 +236,7 @@ class Netlist:
     registers: tuple[Register, ...]
     order: tuple[Step, ...]  #: evaluation order of the cells (and of the priming reads)
     outputs: tuple[str, ...]  #: the output cells (DAC codes), in port order
+    title: str = ""  #: the controller's one-line title (file headers)
 
     @cached_property
     def cells(self) -> tuple[Cell, ...]:
@@ -279,6 +280,23 @@ class Netlist:
     @property
     def flag_names(self) -> tuple[str, ...]:
         return tuple(c.name for c in self.cells)
+
+    @cached_property
+    def has_primed(self) -> bool:
+        """Whether a register is primed (the targets keep a 'first period' bit only then)."""
+        return any(isinstance(s, Prime) for s in self.order)
+
+    @cached_property
+    def unread(self) -> frozenset[str]:
+        """Inputs, constants, registers and cells whose value nothing reads (no cell, register
+        or output): a graph may hold them (such cells still quantize and flag); targets must
+        not warn about them."""
+        read = {o.src for c in self.cells for o in c.operands}
+        read |= {r.src for r in self.registers} | set(self.outputs)
+        read |= {s.src for s in self.order if isinstance(s, Prime)}
+        names = [v.name for group in (self.inputs, self.consts, self.registers, self.cells)
+                 for v in group]
+        return frozenset(n for n in names if n not in read)
 
     @cached_property
     def max_work_bits(self) -> int:
@@ -404,4 +422,4 @@ def lower(design: object) -> Netlist:
         order.append(cell)
         flag += 1
     return Netlist(d.hash, tuple(inputs), tuple(consts), registers, tuple(order),
-                   tuple(g.outputs))
+                   tuple(g.outputs), g.title)

@@ -257,5 +257,6 @@ def shared_schedule(nl: Netlist, n_units: int, max_levels: int = MAX_LEVELS,
         raise UserError(
             f"dsp = {n_units}: latency {s.latency} cycles exceeds the control period "
             f"({period_cycles} cycles) with any number of units (parallel: {par.latency}); "
-            "raise [hardware] clock_hz or Ts, or lower max_levels' chaining")
+            "raise [hardware] clock_hz or the control period, or lower max_levels' "
+            "chaining")
     return s

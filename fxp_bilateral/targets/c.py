@@ -15,7 +15,15 @@ from pathlib import Path
 from ..model.graph import Op
 from ..netlist.netlist import INT64_BITS, Cell, Kind, Netlist, Prime
 from ..templating import render
-from .base import GeneratedFile, Target, Testbench, header_lines, run_tool
+from .base import (
+    GeneratedFile,
+    Target,
+    Testbench,
+    header_lines,
+    run_tool,
+    vector_columns,
+    wrap_call,
+)
 
 _RM = {"truncate": "FXPB_TRN", "half-up": "FXPB_RND", "half-even": "FXPB_RND_CONV"}
 _OM = {"saturate": "FXPB_SAT", "wrap": "FXPB_WRAP"}
@@ -130,7 +138,7 @@ class CTarget(Target):
         ins, outs = nl.inputs, nl.outputs
         ctx = {
             "header": header_lines(nl, self.options, "Bit-accurate fixed-point controller "
-                                   "(C99), robust bilateral control (paper eqs. 50-54)."),
+                                   "(C99)."),
             "design_hash": nl.design_hash,
             "wide": e.wide,
             **e.helpers_used(),
@@ -144,9 +152,24 @@ class CTarget(Target):
             "locals": [(c.name, e.store_type(c.name)) for c in nl.cells],
             "body": self._body(e),
             "updates": [(r.name, e.ref(r.src)) for r in nl.registers],
-            "out_m": f"n_{outs[0]}", "out_s": f"n_{outs[1]}",
-            "in_m": ins[0].name, "in_s": ins[1].name,
-            "adc_bits": ins[0].word.width,
+            "unread": [f"n_{c.name}" for c in nl.cells if c.name in nl.unread]
+            + [i.name for i in ins if i.name in nl.unread],
+            "inputs": [i.name for i in ins],
+            "outputs": [(o, f"n_{o}") for o in outs],
+            "io_docs": [(i.name, i.word.width, i.doc or "input code") for i in ins]
+            + [(o, nl.cell(o).out.width, nl.cell(o).doc or "output code") for o in outs],
+            "columns": vector_columns(nl),
+            "step_sig": wrap_call("int fxpb_step", ["fxpb_state_t *s"]
+                                  + [f"int32_t {i.name}" for i in ins]
+                                  + [f"int32_t *{o}" for o in outs]),
+            "compute_sig": wrap_call("static void fxpb_compute", ["fxpb_state_t *s"]
+                                     + [f"int32_t {i.name}" for i in ins]
+                                     + [f"int32_t *{o}" for o in outs] + ["int *sat"]),
+            "compute_call": wrap_call("fxpb_compute", ["s", *(i.name for i in ins), *outs,
+                                                       "&sat"], ";", indent=4),
+            "tb_call": wrap_call("fxpb_step", ["&s"] + [f"(int32_t)in[{k}]"
+                                                         for k in range(len(ins))]
+                                 + [f"&got[{k}]" for k in range(len(outs))], ";", indent=8),
         }
         return [
             GeneratedFile("fxpb_controller.h", render("c/fxpb_controller.h.j2", **ctx)),

@@ -508,6 +508,7 @@ class HdlTarget(Target):
             "about": plan.about(),
             "latency": plan.latency, "stages": plan.S,
             "n_flags": nl.n_flags,
+            "has_primed": nl.has_primed,
             "flag_names": list(nl.flag_names),
             "flag_ports": plan.flag_ports,
             "outputs": [(o_, f"o_{o_}") for o_ in nl.outputs],
@@ -545,12 +546,13 @@ def bits(v: int, width: int) -> str:
 
 _ASCII = {"−": "-", "–": "-", "—": "-", "·": "*", "×": "x", "±": "+-", "≤": "<=", "≥": ">=",
           "≈": "~", "α": "alpha", "β": "beta", "ω": "omega", "∫": "int ", "→": "->",
-          "\u0302": "^", "\u0307": "'", "µ": "u"}
+          "\u0302": "^", "\u0307": "'", "\u0304": "bar", "µ": "u", "ẋ": "x'"}
 
 
 def ascii_text(text: str) -> str:
     """HDL files in plain ASCII (VHDL-93 takes Latin-1 only, even in comments; vendor tools
-    prefer ASCII): the paper's symbols spelled out, ``<±W,I>`` as ``<+-W,I>``."""
+    prefer ASCII): the paper's symbols spelled out, ``<±W,I>`` as ``<+-W,I>``, any other
+    character (a user's node docs) as ``<U+XXXX>``."""
     out = []
     for ch in unicodedata.normalize("NFKD", text):
         if ord(ch) < 128:
@@ -558,5 +560,5 @@ def ascii_text(text: str) -> str:
         elif ch in _ASCII:
             out.append(_ASCII[ch])
         else:
-            raise ValueError(f"HDL text: no ASCII spelling for {ch!r} (U+{ord(ch):04X})")
+            out.append(f"<U+{ord(ch):04X}>")
     return "".join(out)

@@ -37,7 +37,15 @@ from ..fixedpoint.fxtype import Overflow, Round
 from ..model.graph import Op
 from ..netlist.netlist import Cell, Kind, Netlist, Prime, Word
 from ..templating import render
-from .base import GeneratedFile, Target, Testbench, header_lines, run_tool
+from .base import (
+    GeneratedFile,
+    Target,
+    Testbench,
+    header_lines,
+    run_tool,
+    vector_columns,
+    wrap_call,
+)
 
 _OPS = {Op.ADD: "+", Op.SUB: "-", Op.MUL: "*"}
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -116,12 +124,11 @@ class HlsEmitter:
             if not _IDENT.fullmatch(n):
                 raise ValueError(f"HLS target: node name {n!r} is not a C identifier")
         seen: set[str] = {"fxpb_adc_t", "fxpb_dac_t", "fxpb_flags_t", "fxpb_top",
-                          "fxpb_from_raw", "ovf", "sticky", "primed", "reset", "flags",
-                          "dac_m", "dac_s"}
+                          "fxpb_from_raw", "ovf", "sticky", "primed", "reset", "flags"}
         names = [self.tname(n) for n in names_all]
         names += [f"{c.name}_ex_t" for c in nl.cells]
         names += [f"{c.name}_rd_t" for c in nl.cells]
-        names += [n.name for n in nl.inputs]
+        names += [n.name for n in nl.inputs] + list(nl.outputs)  # the top function's ports
         for x in names:
             if x in seen:
                 raise ValueError(f"HLS target: identifier {x} is used twice; rename a node")
@@ -251,22 +258,30 @@ class HlsTarget(Target):
         nl = self.netlist
         e = HlsEmitter(nl)
         nq = nl.n_flags
-        if nq == 0 or len(nl.inputs) != 2 or len(nl.outputs) != 2:
-            raise ValueError("HLS target: needs two inputs, two outputs and a quantized node")
+        if nq == 0:
+            raise ValueError("HLS target: needs a quantized node")
         ii = self.options.period_cycles
-        what = "Vitis HLS top function of the bit-accurate fixed-point controller, robust "
         ctx = {
-            "header": header_lines(nl, self.options,
-                                   what + "bilateral control (paper eqs. 50-54)."),
+            "header": header_lines(nl, self.options, "Vitis HLS top function of the "
+                                   "bit-accurate fixed-point controller."),
             "tb_header": header_lines(nl, self.options, "Self-checking testbench of the HLS "
                                       "controller."),
             "design_hash": nl.design_hash,
             "n_flags": nq,
+            "has_primed": nl.has_primed,
             "flag_names": list(nl.flag_names),
             "adc_bits": _io_bits([i.word for i in nl.inputs], "ADC"),
             "dac_bits": _io_bits([nl.cell(o).out for o in nl.outputs], "DAC"),
-            "in_m": nl.inputs[0].name, "in_s": nl.inputs[1].name,
-            "out_m": f"n_{nl.outputs[0]}", "out_s": f"n_{nl.outputs[1]}",
+            "in_ports": [i.name for i in nl.inputs],
+            "out_ports": [(o, f"n_{o}") for o in nl.outputs],
+            "columns": vector_columns(nl),
+            "top_sig": wrap_call("void fxpb_top", [f"fxpb_adc_t {i.name}" for i in nl.inputs]
+                                 + [f"fxpb_dac_t *{o}" for o in nl.outputs]
+                                 + ["fxpb_flags_t *flags", "bool reset"]),
+            "tb_call": wrap_call("fxpb_top", [f"fxpb_adc_t(in[{k}])"
+                                              for k in range(len(nl.inputs))]
+                                 + [f"&got[{k}]" for k in range(len(nl.outputs))]
+                                 + ["&got_flags", "k == 0"], ";", indent=8),
             "typedefs": e.typedefs(),
             "step_typedefs": e.step_typedefs(),
             "consts": e.consts(),

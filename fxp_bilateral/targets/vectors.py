@@ -1,14 +1,15 @@
 """Golden test vectors from the bit-accurate model (SPEC §6).
 
-One plain-text file per set, one line per control period, five fields separated by a space::
+One plain-text file per set, one line per control period, fields separated by a space::
 
-    code_m code_s dac_m dac_s flags
+    <input codes> <output codes> flags
 
+in the graph's order of inputs and outputs (``meta.json`` lists them as ``columns``):
 decimal ADC input codes, the expected decimal DAC output codes and the sticky overflow flags
 after that step as a hexadecimal number without leading zeros (bit j = the j-th quantized node
 of the graph, in the order ``meta.json`` lists as ``flag_nodes``; the same order on every
-target). C reads a line with ``fscanf("%d %d %d %d %s")``, Verilog with
-``$fscanf(fd, "%d %d %d %d %h")``, VHDL with ``textio.read`` and a small hex parser.
+target). C reads the fields with ``fscanf("%d")`` and ``"%s"``, Verilog with ``$fscanf``,
+VHDL with ``textio.read`` and a small hex parser.
 
 Scenario sets are recorded from the closed-loop fixed-point run of the scenario; the
 ``stress`` set is the controller in open loop on seeded random and extreme input codes
@@ -47,8 +48,8 @@ STRESS_STEPS = 20_000
 class VectorSet:
     name: str
     kind: str  #: "closed-loop" (a scenario) or "stress" (open loop)
-    codes: np.ndarray  #: (N, 2) ADC codes in
-    dac: np.ndarray  #: (N, 2) expected DAC codes out
+    codes: np.ndarray  #: (N, inputs) ADC codes in
+    dac: np.ndarray  #: (N, outputs) expected DAC codes out
     first_overflow: np.ndarray  #: (nq,) first step each node overflowed, −1 never
     overflow_counts: np.ndarray  #: (nq,)
 
@@ -153,7 +154,7 @@ def metadata(cfg: Config, design: Design, float_model: ControllerModel,
         out_sets[s.name] = entry
     return {
         "format": "fxp-bilateral vectors 1",
-        "columns": ["code_m", "code_s", "dac_m", "dac_s", "flags"],
+        "columns": [*(n.name for n in design.graph.inputs), *design.graph.outputs, "flags"],
         "flags": "hex, bit j = flag_nodes[j] overflowed at or before this step (sticky)",
         "generator": f"fxp-bilateral {__version__}",
         "numpy_version": np.__version__,

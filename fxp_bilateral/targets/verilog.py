@@ -173,9 +173,13 @@ class VerilogEmitter:
     def registers(self) -> list[str]:
         """Declarations of every register (inputs, state, products, cell values, outputs)."""
         plan, nl = self.plan, self.plan.nl
-        out = [f"reg {vec(i.word.width)} r_{i.name};  // captured {i.name}" for i in nl.inputs]
-        out += [f"reg {vec(r.word.width)} s_{r.name};  // {r.word}: {r.doc}"
-                for r in nl.registers]
+        out = [f"reg {vec(i.word.width)} r_{i.name};  // captured {i.name}" for i in nl.inputs
+               if i.name not in nl.unread]
+        for r in nl.registers:
+            decl = f"reg {vec(r.word.width)} s_{r.name};  // {r.word}: {r.doc}"
+            out += ([f"/* verilator lint_off UNUSEDSIGNAL */  // {r.name}: read by nothing",
+                     decl, "/* verilator lint_on UNUSEDSIGNAL */"]
+                    if r.name in nl.unread else [decl])
         out += [f"reg {vec(nl.cell(o).out.width)} o_{o};  // output {o}" for o in nl.outputs]
         if plan.shared:
             return out + self.shared_registers()
@@ -200,8 +204,10 @@ class VerilogEmitter:
                     f"reg signed {vec(u.p_width)} up_{u.name};  // unit {u.name} product "
                     f"(DSP48E M/P register): {names}"]
             for p, _, _, _ in u.issues:
-                E = plan.by_name[p].cell.exact.width
-                out.append(f"wire signed {vec(E)} p_{p} = up_{u.name}[{E - 1}:0];")
+                E, P = plan.by_name[p].cell.exact.width, u.p_width
+                src = (f"up_{u.name}[{E - 1}:0]" if E <= P else  # wider: sign-extended
+                       f"{{{{{E - P}{{up_{u.name}[{P - 1}]}}}}, up_{u.name}}}")
+                out.append(f"wire signed {vec(E)} p_{p} = {src};")
             out.append("/* verilator lint_on UNUSEDSIGNAL */")
         for k, vals in enumerate(plan.sched.registers or ()):
             R, W = plan.register_name(k), plan.sched.register_widths[k]
@@ -235,12 +241,13 @@ class VerilogEmitter:
     def clocked(self) -> list[str]:
         """The one clocked process: reset, then per stage strobe the stage's registers."""
         plan, nl, S = self.plan, self.plan.nl, self.plan.S
-        rst = [f"ph <= {S}'d0;", "done_r <= 1'b0;", "primed <= 1'b0;",
+        rst = [f"ph <= {S}'d0;", "done_r <= 1'b0;", *(["primed <= 1'b0;"] * nl.has_primed),
                f"sticky <= {nl.n_flags}'d0;"]
         rst += [f"{r} <= {w}'d0;" for r, w in plan.reset_registers]
         shift = "accept" if S == 1 else f"{{ph[{S - 1}:1], accept}}"
         run = [f"ph <= {shift};", f"done_r <= ph[{S}];", "if (accept) begin",
-               *[f"    r_{i.name} <= {i.name};" for i in nl.inputs], "end"]
+               *[f"    r_{i.name} <= {i.name};" for i in nl.inputs if i.name not in nl.unread],
+               "end"]
         run += [f"up_{u.name} <= um_{u.name};  // every cycle: the unit's product"
                 for u in plan.units]
         for k in range(1, S + 1):
@@ -248,7 +255,7 @@ class VerilogEmitter:
             body = [f"{m.dst}{'' if m.bits is None else f'[{m.bits - 1}:0]'} <= {m.src};"
                     for m in u.moves]
             body += [f"sticky[{j}] <= sticky[{j}] | {ov};" for j, ov in u.flags]
-            body += ["primed <= 1'b1;"] if u.last else []
+            body += ["primed <= 1'b1;"] if u.last and nl.has_primed else []
             if body:
                 run += [f"if (ph[{k}]) begin  // stage {k}", *[f"    {b}" for b in body],
                         "end"]
@@ -271,7 +278,12 @@ class VerilogTarget(HdlTarget):
         for i, p in enumerate(ports):
             rng = "" if p.width is None else f" {vec(p.width)}"
             d = f"{'output' if p.out else 'input '} wire{rng} {p.name}"
-            decl.append((d + ("," if i < len(ports) - 1 else ""), p.doc))
+            d += "," if i < len(ports) - 1 else ""
+            if p.name in nl.unread:  # an input the controller does not read
+                off, on = "/* verilator lint_off UNUSEDSIGNAL */", "/* verilator lint_on " \
+                    "UNUSEDSIGNAL */"
+                d = f"{off} {d} {on}"
+            decl.append((d, p.doc))
         fp = plan.flag_ports
         flag_assigns = [f"assign {f.name} = sticky[{f.lo + f.width - 1}:{f.lo}];" for f in fp]
         return {
@@ -279,7 +291,8 @@ class VerilogTarget(HdlTarget):
             "ports": decl,
             "consts": [(f"localparam {vec(k.word.width)} K_{k.name} = "
                         f"{ulit(k.raw, k.word.width)};", f"{k.word} = {k.raw}·2^{-k.word.frac}"
-                        f" ~ {k.value:.9g}: {k.doc}") for k in nl.consts],
+                        f" ~ {k.value:.9g}: {k.doc}") for k in nl.consts
+                       if k.name not in nl.unread],
             "flag_assigns": flag_assigns,
             "registers": e.registers(),
             "body": body,

@@ -150,7 +150,7 @@ class VhdlEmitter:
     def registers(self) -> list[str]:
         plan, nl = self.plan, self.plan.nl
         out = [f"signal r_{i.name} : {slv(i.word.width)}{ZERO};  -- captured {i.name}"
-               for i in nl.inputs]
+               for i in nl.inputs if i.name not in nl.unread]
         out += [f"signal s_{r.name} : {slv(r.word.width)}{ZERO};  -- {r.word}: {r.doc}"
                 for r in nl.registers]
         out += [f"signal o_{o} : {slv(nl.cell(o).out.width)}{ZERO};  -- output {o}"
@@ -176,7 +176,9 @@ class VhdlEmitter:
             for p, _, _, _ in u.issues:
                 E = plan.by_name[p].cell.exact.width
                 out.append(f"signal p_{p} : {sgn(E)};")
-                self.reads.append(f"p_{p} <= up_{u.name}({E - 1} downto 0);")
+                src = (f"up_{u.name}({E - 1} downto 0)" if E <= u.p_width else
+                       f"resize(up_{u.name}, {E})")  # an exact word wider than the product
+                self.reads.append(f"p_{p} <= {src};")
         for k, vals in enumerate(plan.sched.registers or ()):
             R, W = plan.register_name(k), plan.sched.register_widths[k]
             out.append(f"signal {R} : {slv(W)}{ZERO};  -- holds " + ", ".join(vals))
@@ -207,12 +209,13 @@ class VhdlEmitter:
 
     def clocked(self) -> list[str]:
         plan, nl, S = self.plan, self.plan.nl, self.plan.S
-        rst = ["ph <= (others => '0');", "done_r <= '0';", "primed <= '0';",
+        rst = ["ph <= (others => '0');", "done_r <= '0';", *(["primed <= '0';"] * nl.has_primed),
                "sticky <= (others => '0');"]
         rst += [f"{r} <= (others => '0');" for r, _ in plan.reset_registers]
         run = ["ph(1) <= accept;" if S == 1 else f"ph <= ph({S - 1} downto 1) & accept;",
                f"done_r <= ph({S});", "if accept = '1' then",
-               *[f"    r_{i.name} <= {i.name};" for i in nl.inputs], "end if;"]
+               *[f"    r_{i.name} <= {i.name};" for i in nl.inputs if i.name not in nl.unread],
+               "end if;"]
         run += [f"up_{u.name} <= um_{u.name};  -- every cycle: the unit's product"
                 for u in plan.units]
         for k in range(1, S + 1):
@@ -220,7 +223,7 @@ class VhdlEmitter:
             body = [f"{m.dst}{'' if m.bits is None else f'({m.bits - 1} downto 0)'} <= "
                     f"{m.src};" for m in u.moves]
             body += [f"sticky({j}) <= sticky({j}) or {ov};" for j, ov in u.flags]
-            body += ["primed <= '1';"] if u.last else []
+            body += ["primed <= '1';"] if u.last and nl.has_primed else []
             if body:
                 run += [f"if ph({k}) = '1' then  -- stage {k}", *[f"    {b}" for b in body],
                         "end if;"]

@@ -1,0 +1,152 @@
+"""The controller's discrete state-space model, read from its dataflow graph.
+
+Every node of the graph is evaluated once, in graph order, as an affine form over the
+controller's state (its registers), its inputs and 1. Registers (DELAY) are the states — a
+primed register is a plain one-step delay here (its first-step rule only matters at k = 0);
+CLAMP is taken in its linear region (identity); the I/O outputs are linear (no rounding).
+A product needs one operand that is a constant expression (a form with only the constant
+term), else the graph is not linear and :class:`~fxp_bilateral.errors.UserError` says which
+node. Nothing here knows the controller's node names: any graph of these cells works.
+
+    x_c[k+1] = A·x_c[k] + B·u[k]
+    y[k]     = C·x_c[k] + D·u[k]        u = (ADC codes in graph order[, f_h, f_e]), y = DAC codes
+
+With ``sensing="ideal"`` the nodes the graph declares as force estimates (``graph.estimates``)
+are replaced by the true forces f_h (operator on master) and f_e (environment on slave),
+which become two more inputs. States that no output depends on (structurally) are dropped:
+the input–output behaviour is unchanged, and e.g. an unused observer does not show its modes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+
+from ..errors import UserError
+from ..fixedpoint.design import Design
+from ..model.graph import Graph, Op
+
+#: force-sensing models: the graph's own estimators, or the true forces in their place
+SENSING = ("observer", "ideal")
+
+
+@dataclass(frozen=True)
+class ControllerSS:
+    """A discrete state-space model of the controller (module doc)."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    states: tuple[str, ...]  #: the registers kept, in graph order
+    inputs: tuple[str, ...]  #: ADC-code inputs, then "f_h", "f_e" with ideal sensing
+    outputs: tuple[str, ...]  #: DAC-code outputs
+    sensing: str
+
+    @property
+    def n(self) -> int:
+        return len(self.states)
+
+
+def constant_values(graph: Graph, design: Design | None) -> dict[str, float]:
+    """The constants' values: quantized as the design holds them (raw · LSB, round-half-even
+    once, SPEC §5), or exact (``design`` None)."""
+    out: dict[str, float] = {}
+    for n in graph.consts:
+        assert n.value is not None
+        if design is None:
+            out[n.name] = float(n.value)
+        else:
+            out[n.name] = float(Fraction(design.const_raw[n.name]) * design.fx(n.name).lsb)
+    return out
+
+
+def controller_ss(graph: Graph, consts: Mapping[str, float], sensing: str = "observer"
+                  ) -> ControllerSS:
+    """The graph as a linear state-space model (module doc)."""
+    if sensing not in SENSING:
+        raise ValueError(f"sensing must be one of {SENSING}, not {sensing}")
+    regs = [n.name for n in graph.delays]
+    ins = [n.name for n in graph.inputs]
+    est = dict(graph.estimates) if sensing == "ideal" else {}
+    if sensing == "ideal":
+        missing = {"f_h", "f_e"} - set(est.values())
+        if missing:
+            raise UserError(f"ideal force sensing needs the graph to declare its estimate of "
+                            f"{' and '.join(sorted(missing))} (graph.estimates)")
+        ins += ["f_h", "f_e"]
+    nx, nu = len(regs), len(ins)
+    width = nx + nu + 1  # columns: states, inputs, constant term
+    col = {name: i for i, name in enumerate(regs)} | {
+        name: nx + i for i, name in enumerate(ins)}
+    form: dict[str, np.ndarray] = {}
+
+    def unit(i: int) -> np.ndarray:
+        v = np.zeros(width)
+        v[i] = 1.0
+        return v
+
+    def is_const(v: np.ndarray) -> bool:
+        return not np.any(v[:-1])
+
+    for n in graph:
+        if n.name in est:  # ideal sensing: the true force in place of the estimate
+            form[n.name] = unit(col[est[n.name]])
+            continue
+        if n.op is Op.INPUT:
+            form[n.name] = unit(col[n.name])
+        elif n.op is Op.CONST:
+            form[n.name] = consts[n.name] * unit(width - 1)
+        elif n.op is Op.DELAY:
+            form[n.name] = unit(col[n.name])
+        else:
+            a = form[n.args[0]]
+            b = form[n.args[1]] if len(n.args) > 1 else None
+            if n.op is Op.ADD:
+                assert b is not None
+                form[n.name] = a + b
+            elif n.op is Op.SUB:
+                assert b is not None
+                form[n.name] = a - b
+            elif n.op is Op.NEG:
+                form[n.name] = -a
+            elif n.op is Op.CLAMP:
+                form[n.name] = a  # the linear region
+            elif n.op is Op.MUL:
+                assert b is not None
+                if is_const(a):
+                    form[n.name] = a[-1] * b
+                elif is_const(b):
+                    form[n.name] = b[-1] * a
+                else:
+                    raise UserError(
+                        f"node {n.name}: product of {n.args[0]} and {n.args[1]}, neither a "
+                        "constant expression: the controller is not linear and has no "
+                        "state-space model")
+            else:  # pragma: no cover - every op is handled above
+                raise ValueError(f"node {n.name}: unknown op {n.op}")
+    nxt = np.array([form[graph.source_of(graph[r]).name] for r in regs]).reshape(nx, width)
+    out = np.array([form[o] for o in graph.outputs]).reshape(len(graph.outputs), width)
+    keep = _needed_states(nxt[:, :nx], out[:, :nx])
+    A = nxt[np.ix_(keep, keep)]
+    B = nxt[keep, nx:nx + nu]
+    C = out[:, keep]
+    D = out[:, nx:nx + nu]
+    return ControllerSS(A, B, C, D, tuple(regs[i] for i in keep), tuple(ins),
+                        tuple(graph.outputs), sensing)
+
+
+def _needed_states(A: np.ndarray, C: np.ndarray) -> list[int]:
+    """States an output depends on, directly or through other states (structural)."""
+    need = set(np.nonzero(np.any(C != 0, axis=0))[0].tolist())
+    todo = list(need)
+    while todo:
+        i = todo.pop()
+        for j in np.nonzero(A[i] != 0)[0].tolist():
+            if j not in need:
+                need.add(j)
+                todo.append(j)
+    return sorted(need)

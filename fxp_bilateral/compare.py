@@ -1,0 +1,183 @@
+"""Controllers side by side: the same scenarios, each controller's default design, one table
+and one Fig. 7-style figure (``fxp-bilateral compare``, and the main job).
+
+Every controller runs through its own :class:`~fxp_bilateral.pipeline.Pipeline` (same config,
+``[controller] name`` replaced), so each gets its own default design (its design rules, IWLs
+from its own float ranges); the figures compared are those of the fixed-point closed loop —
+the controller that will run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import Config
+from .engines.sim import RunResult
+from .errors import UserError
+from .metrics import scenario_metrics
+from .model.graph import Op
+from .netlist.dsp import dsp48e_total
+from .pipeline import Pipeline
+
+#: metrics of the table: (key of scenario_metrics, column title, format)
+COLUMNS = (("pos_err_rms_um", "e_x rms um", "{:9.2f}"), ("pos_err_max_um", "e_x max um", "{:9.1f}"),
+           ("force_err_contact_rms_mN", "e_f cont rms mN", "{:15.2f}"),
+           ("force_err_contact_max_mN", "e_f cont max mN", "{:15.1f}"),
+           ("peak_fh_N", "peak f_h N", "{:10.3f}"), ("peak_fe_N", "peak f_e N", "{:10.3f}"),
+           ("peak_fm_N", "peak f_m N", "{:10.3f}"), ("peak_fs_N", "peak f_s N", "{:10.3f}"))
+
+
+@dataclass(frozen=True)
+class ControllerRuns:
+    """One controller: its design's figures and its fixed-point closed loops."""
+
+    name: str
+    title: str
+    design_hash: str
+    dsp48e: int  #: the netlist's DSP48E estimate (parallel datapath)
+    data_wl: tuple[int, int]  #: min, max word length of the data nodes
+    const_wl: tuple[int, int]  #: min, max word length of the constants
+    total_bits: int  #: sum of the word lengths of all typed nodes
+    nodes: int  #: operation nodes of the graph
+    runs: tuple[RunResult, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "title": self.title, "design_hash": self.design_hash, "dsp48e": self.dsp48e,
+            "data_wl": list(self.data_wl), "const_wl": list(self.const_wl),
+            "total_bits": self.total_bits, "nodes": self.nodes,
+            "scenarios": {r.name: _rounded(scenario_metrics(r)) for r in self.runs},
+        }
+
+
+def _rounded(m: dict[str, Any]) -> dict[str, Any]:
+    return {k: (round(v, 6) if isinstance(v, float) else v) for k, v in m.items()}
+
+
+def controller_runs(pipe: Pipeline, scenarios: Sequence[str] | None = None) -> ControllerRuns:
+    d = pipe.design
+    g = pipe.graph
+    data = [d.fx(n.name).wl for n in g if n.quantizes and n.io is None]
+    consts = [d.fx(n.name).wl for n in g.consts]
+    total = sum(d.fx(n.name).wl for n in g if n.op is not Op.DELAY)
+    scs = pipe.scenarios if scenarios is None else [pipe.cfg.params.scenario(s)
+                                                    for s in scenarios]
+    return ControllerRuns(
+        pipe.cfg.params.controller.name, g.title, d.hash, dsp48e_total(pipe.netlist),
+        (min(data), max(data)) if data else (0, 0),
+        (min(consts), max(consts)) if consts else (0, 0), total,
+        sum(1 for n in g if n.quantizes), tuple(pipe.fixed_runs(scs)))
+
+
+def pipeline_for(cfg: Config, name: str) -> Pipeline:
+    """The pipeline of ``cfg`` with controller ``name``. The config's [types] apply to the
+    controller it names; another controller gets its own default: its committed design on
+    the built-in configuration, else its design rules (IWLs from its own ranges)."""
+    from .config import load_config
+    from .controllers import controller_info
+
+    if name == cfg.params.controller.name:
+        return Pipeline(cfg)
+    if cfg == load_config(None, controller=cfg.params.controller.name):  # built-in params
+        return Pipeline(load_config(None, controller=name))
+    p = cfg.params
+    params = dataclasses.replace(p, controller=dataclasses.replace(p.controller, name=name))
+    return Pipeline(dataclasses.replace(cfg, params=params, types=controller_info(name).rules))
+
+
+@dataclass(frozen=True)
+class Comparison:
+    controllers: tuple[ControllerRuns, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"controllers": {c.name: c.to_json() for c in self.controllers}}
+
+    def table(self) -> str:
+        """Per scenario, one row per controller; then the designs."""
+        head = f"{'scenario':8s} {'controller':10s} " + " ".join(t for _, t, _ in COLUMNS)
+        lines = [head]
+        names = [r.name for r in self.controllers[0].runs]
+        for k, sc in enumerate(names):
+            for c in self.controllers:
+                m = scenario_metrics(c.runs[k])
+                cells = " ".join(f.format(m[key]) for key, _, f in COLUMNS)
+                lines.append(f"{sc:8s} {c.name:10s} {cells}")
+        lines.append("")
+        lines.append(f"{'controller':10s} {'design':16s} {'DSP48E':>6s} {'nodes':>5s} "
+                     f"{'data WL':>7s} {'const WL':>8s} {'bits':>5s}  title")
+        for c in self.controllers:
+            lines.append(f"{c.name:10s} {c.design_hash:16s} {c.dsp48e:6d} {c.nodes:5d} "
+                         f"{c.data_wl[0]:3d}-{c.data_wl[1]:<3d} {c.const_wl[0]:4d}-"
+                         f"{c.const_wl[1]:<3d} {c.total_bits:5d}  {c.title}")
+        return "\n".join(lines)
+
+    def plot(self, path: Path) -> None:
+        """Fig. 7 layout: positions (row 1) and forces (row 2) per scenario, one colour per
+        controller, master solid and slave dashed; row 3 the position error x_m − x_s."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from .plot import save_png
+
+        runs0 = self.controllers[0].runs
+        cols = len(runs0)
+        fig, axes = plt.subplots(3, cols, figsize=(4.0 * cols + 2.4, 8.0), squeeze=False,
+                                 sharex="col", dpi=110)
+        fig.patch.set_facecolor("white")
+        for k in range(cols):
+            for ci, c in enumerate(self.controllers):
+                r = c.runs[k]
+                assert r.phys is not None
+                t = np.arange(r.steps) * r.run.params.controller.Ts
+                col, lw = f"C{ci}", 1.3 if ci == 0 else 0.9
+                ax_x, ax_f, ax_e = axes[0, k], axes[1, k], axes[2, k]
+                ax_x.plot(t, 1e3 * r.phys[:, 0], "-", color=col, lw=lw, label=f"x_m {c.name}")
+                ax_x.plot(t, 1e3 * r.phys[:, 1], "--", color=col, lw=lw, label=f"x_s {c.name}")
+                ax_f.plot(t, r.phys[:, 2], "-", color=col, lw=lw, label=f"f_h {c.name}")
+                ax_f.plot(t, r.phys[:, 3], "--", color=col, lw=lw, label=f"f_e {c.name}")
+                ax_e.plot(t, 1e6 * (r.phys[:, 0] - r.phys[:, 1]), "-", color=col, lw=0.8,
+                          label=f"x_m - x_s {c.name}")
+            sc = runs0[k].run.scenario
+            if sc.x_w is not None:
+                axes[0, k].axhline(1e3 * sc.x_w, color="0.6", lw=0.8, ls="-.", label="wall x_w")
+            axes[0, k].set_title(f"({'abcdefghijklmnopqrstuvwxyz'[k % 26]}) {sc.name}")
+            axes[0, k].set_ylabel("position [mm]")
+            axes[1, k].set_ylabel("force [N]")
+            axes[2, k].set_ylabel("x_m - x_s [um]")
+            axes[2, k].set_xlabel("time [s]")
+            for ax in axes[:, k]:
+                ax.grid(True, lw=0.4, alpha=0.6)
+        for row in range(3):
+            handles: dict[str, object] = {}
+            for k in range(cols):
+                for h, lab in zip(*axes[row, k].get_legend_handles_labels(), strict=True):
+                    handles.setdefault(lab, h)
+            axes[row, -1].legend(list(handles.values()), list(handles), fontsize=7,
+                                 loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                                 borderaxespad=0.0)
+        fig.suptitle("controllers side by side, fixed-point closed loop (master solid, "
+                     "slave dashed)", fontsize=10)
+        save_png(fig, path)
+
+
+def compare(cfg: Config, names: Sequence[str], scenario: str = "all") -> Comparison:
+    """Run each controller of ``names`` on the scenarios (``all`` or one name)."""
+    if len(names) < 1:
+        raise UserError("--controllers: give at least one controller, e.g. smc,4ch")
+    if len(set(names)) != len(names):
+        raise UserError(f"--controllers: {','.join(names)} names a controller twice")
+    return compare_pipelines([pipeline_for(cfg, n) for n in names], scenario)
+
+
+def compare_pipelines(pipes: Sequence[Pipeline], scenario: str = "all") -> Comparison:
+    """The comparison of these pipelines (their runs are reused where already made)."""
+    scs = [s.name for s in pipes[0].select(scenario)]
+    return Comparison(tuple(controller_runs(p, scs) for p in pipes))
