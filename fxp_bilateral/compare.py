@@ -100,19 +100,20 @@ class Comparison:
 
     def table(self) -> str:
         """Per scenario, one row per controller; then the designs."""
-        head = f"{'scenario':8s} {'controller':10s} " + " ".join(t for _, t, _ in COLUMNS)
+        w = max(10, *(len(c.name) for c in self.controllers))
+        head = f"{'scenario':8s} {'controller':{w}s} " + " ".join(t for _, t, _ in COLUMNS)
         lines = [head]
         names = [r.name for r in self.controllers[0].runs]
         for k, sc in enumerate(names):
             for c in self.controllers:
                 m = scenario_metrics(c.runs[k])
                 cells = " ".join(f.format(m[key]) for key, _, f in COLUMNS)
-                lines.append(f"{sc:8s} {c.name:10s} {cells}")
+                lines.append(f"{sc:8s} {c.name:{w}s} {cells}")
         lines.append("")
-        lines.append(f"{'controller':10s} {'design':16s} {'DSP48E':>6s} {'nodes':>5s} "
+        lines.append(f"{'controller':{w}s} {'design':16s} {'DSP48E':>6s} {'nodes':>5s} "
                      f"{'data WL':>7s} {'const WL':>8s} {'bits':>5s}  title")
         for c in self.controllers:
-            lines.append(f"{c.name:10s} {c.design_hash:16s} {c.dsp48e:6d} {c.nodes:5d} "
+            lines.append(f"{c.name:{w}s} {c.design_hash:16s} {c.dsp48e:6d} {c.nodes:5d} "
                          f"{c.data_wl[0]:3d}-{c.data_wl[1]:<3d} {c.const_wl[0]:4d}-"
                          f"{c.const_wl[1]:<3d} {c.total_bits:5d}  {c.title}")
         return "\n".join(lines)

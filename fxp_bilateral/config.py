@@ -208,7 +208,10 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>",
     else:
         # the controller's design rules, IWLs from this config's own ranges (a committed
         # explicit design was derived for the default parameters and need not fit others)
+        from .fixedpoint.design import parse_types_table
+
         types = controller_info(ctrl.name).rules
+        parse_types_table(types, graph, f"controller '{ctrl.name}' DESIGN_RULES")
     return Config(params=params, types=types, source=src)
 
 

@@ -346,16 +346,16 @@ def test_limit_cycle_detector_on_known_sequences() -> None:
     k = np.arange(n)
     still = np.zeros((n, 2))
     # settled at the equilibrium (3 LSB)
-    r = measure(fake_run(still + 3, still), "x", 3.0)
+    r = measure(fake_run(still + 3, still), "x", (3.0, 3.0))
     assert r.verdict == "settles" and r.amplitude_adc_lsb == (0.0, 0.0)
     # stuck 4 LSB away: a dead band
-    r = measure(fake_run(still + 7, still + 20), "x", 3.0)
+    r = measure(fake_run(still + 7, still + 20), "x", (3.0, 3.0))
     assert r.verdict == "dead band" and r.rest_error_adc_lsb == pytest.approx(4.0)
     # a square wave of period 50 between codes 2 and 4 on the slave, DAC ±9
     sq = np.where(k % 50 < 25, 1, -1)
     codes = np.column_stack([np.full(n, 3), 3 + sq])
     dac = np.column_stack([9 * sq, -9 * sq])
-    r = measure(fake_run(codes, dac), "x", 3.0)
+    r = measure(fake_run(codes, dac), "x", (3.0, 3.0))
     assert r.verdict == "limit cycle" and r.period_exact and r.period_steps == 50
     assert r.amplitude_adc_lsb == (0.0, 1.0) and r.amplitude_dac_lsb == (9.0, 9.0)
     assert r.adc_changes_per_s == pytest.approx(2 * n / 50, rel=0.01)
@@ -364,7 +364,7 @@ def test_limit_cycle_detector_on_known_sequences() -> None:
     edges = np.cumsum(rs.integers(15, 23, size=n // 15))
     y = (np.searchsorted(edges, k) % 2).astype(int)
     assert exact_period(np.column_stack([y, y])) is None
-    r = measure(fake_run(np.column_stack([y, y]), np.column_stack([y, -y])), "x", 0.5)
+    r = measure(fake_run(np.column_stack([y, y]), np.column_stack([y, -y])), "x", (0.5, 0.5))
     assert r.verdict == "limit cycle" and not r.period_exact
     assert r.period_steps == pytest.approx(38.0, rel=0.1)
     assert mean_period(np.zeros(10)) is None
@@ -447,7 +447,7 @@ def test_port_velocities_make_a_bare_mass_lossless() -> None:
     b = GraphBuilder()
     b.input("code_m", 16)
     b.input("code_s", 16)
-    b.const("zero", 0.0)
+    b.const("zero", 1.0)  # set to 0 in the linear model below (a graph refuses a zero)
     b.output("dac_m", Op.MUL, "zero", "code_m", bits=16)
     b.output("dac_s", Op.MUL, "zero", "code_s", bits=16)
     ctrl = controller_ss(b.build(("dac_m", "dac_s")), {"zero": 0.0})

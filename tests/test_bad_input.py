@@ -34,6 +34,17 @@ def snapshot(folder: Path) -> dict[str, bytes]:
 
 
 TRAJ = 'trajectory = [[0.01, "hold"]]'
+#: a user controller whose two inputs are named {a} and {b}
+NAMED = """from fxp_bilateral.controllers import GraphBuilder, Op
+def build(p):
+    b = GraphBuilder()
+    b.input("{a}", 16)
+    b.input("{b}", 16)
+    b.const("k", 0.5)
+    b.output("y", Op.MUL, "k", "{a}", bits=16)
+    b.output("z", Op.MUL, "k", "{b}", bits=16)
+    return b.build(["y", "z"])
+"""
 #: a user controller whose graph loops without a register
 CYCLE = """from fxp_bilateral.controllers import GraphBuilder, Op
 def build(p):
@@ -189,6 +200,10 @@ CASES: list[tuple[str, dict[str, str], list[str], str]] = [
      ["design", "--config", "{d}/c.toml"], "[controller].name"),
     ("four-channel-key", {"c.toml": "[4ch]\nKp = 1\n"}, ["design", "--config", "{d}/c.toml"],
      "unknown key 'Kp' in [4ch]"),
+    ("controller-c-keyword", {"kw.py": NAMED.format(a="t", b="int")},
+     ["generate", "c", "--controller", "{d}/kw.py", "--out", "{d}/g"], "C target: I/O node"),
+    ("controller-hdl-reserved", {"kw.py": NAMED.format(a="signal", b="pos_s")},
+     ["generate", "vhdl", "--controller", "{d}/kw.py", "--out", "{d}/g"], "reserved word"),
     ("compare-unknown", {}, ["compare", "--controllers", "smc,lqr"], "controller 'lqr'"),
     ("compare-twice", {}, ["compare", "--controllers", "smc,smc"], "twice"),
     ("compare-plot-format", {}, ["compare", "--plot", "{d}/c.svg"], "PNG"),

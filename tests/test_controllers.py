@@ -130,6 +130,8 @@ def test_builder_orders_operations_and_refuses_a_cycle_without_a_register() -> N
      "unknown op 'div'; valid ops: add, sub, neg, mul, clamp"),
     (lambda b: b.const("inf", math.inf), "constant inf = inf: not finite"),
     (lambda b: b.const("nan", float("nan")), "constant nan = nan: not finite"),
+    (lambda b: b.const("zero", 0.0), "constant zero = 0: a zero constant"),
+    (lambda b: b.const("huge", 1e300), "outside 2^-100..2^100"),
     (lambda b: b.op("x", Op.ADD, "a"), "add takes 2 operands, got 1"),
     (lambda b: b.op("K", Op.ADD, "a", "c"), "node K is defined twice"),
     (lambda b: b.op("bad__name", Op.ADD, "a", "c"), "is not an identifier"),
@@ -156,6 +158,13 @@ def test_builder_refuses_missing_or_wrong_outputs() -> None:
     b.op("v", Op.ADD, "a", "nowhere")
     with pytest.raises(GraphError, match="node v: unknown operand nowhere"):
         b.build(["y"])
+    b = GraphBuilder()
+    _pair(b)
+    b.const("neg", -1.0)
+    b.op("c1", Op.CLAMP, "a", "neg")
+    b.output("y", Op.NEG, "c1", bits=16)
+    with pytest.raises(GraphError, match="the limit of a clamp must be a positive constant"):
+        b.build(["y"])
 
 
 def _module(tmp_path: Path, body: str) -> str:
@@ -169,6 +178,7 @@ def _module(tmp_path: Path, body: str) -> str:
     ("raise RuntimeError('boom')\n", "importing"),
     ("def build(p):\n    return 42\n", "returned int, not a Graph"),
     ("def build(p):\n    raise KeyError('k_q')\n", "build() failed (KeyError"),
+    ("TITLE = 'two\\nlines'\ndef build(p):\n    pass\n", "TITLE must be one line"),
     ("def build(p):\n    b = GraphBuilder()\n    b.input('a', 16)\n"
      "    b.output('y', Op.NEG, 'a', bits=16)\n    return b.build(['y'])\n",
      "the teleoperator needs 2 inputs"),
@@ -185,6 +195,26 @@ def test_loader_refuses_malformed_modules(tmp_path: Path, body: str, message: st
     with pytest.raises(UserError, match=re.escape(message)) as e:
         load_config(None, controller=ref)
     assert str(e.value).startswith(f"controller '{ref}': ") and "\n" not in str(e.value)
+
+
+def test_a_module_imports_its_sibling_files(tmp_path: Path) -> None:
+    (tmp_path / "gains.py").write_text("K = 150.0\n")
+    (tmp_path / "ctl.py").write_text(EXAMPLE.read_text().replace(
+        "K = 150.0", "from gains import K"))
+    g = load_config(None, controller=str(tmp_path / "ctl.py")).params
+    assert {n.name: n.value for n in build_graph(g).consts}["gain_k"] == 150.0
+
+
+def test_c_refuses_a_register_named_after_a_keyword(tmp_path: Path) -> None:
+    from fxp_bilateral.pipeline import Pipeline
+    from fxp_bilateral.targets.writer import render_target
+
+    f = tmp_path / "kw.py"
+    f.write_text(EXAMPLE.read_text().replace('"err_prev"', '"int"'))
+    ref = f"{f}:build"
+    pipe = Pipeline(load_config(None, controller=ref))
+    with pytest.raises(UserError, match="C target: node 'int'"):
+        render_target(pipe.netlist, pipe.target_options, "c")
 
 
 def test_loader_refuses_unknown_names_and_missing_files(tmp_path: Path) -> None:

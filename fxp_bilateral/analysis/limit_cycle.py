@@ -4,14 +4,16 @@ The closed loop of the project's engine (ADC and DAC quantization; for a fixed-p
 every node's rounding) runs from rest with a small offset: the operator's hand moves by
 ``offset_lsb`` ADC LSB in 5 ms and holds, in free motion or against a wall placed
 ``wall_lsb`` ADC LSB behind the rest point (so that the slave rests in contact, preloaded).
-A linear stable loop would settle at the equilibrium, the hand spring and the wall in series:
-x_eq = (K_h·x_hd + K_e·x_w)/(K_h + K_e). Over the last ``tail_s`` seconds of the run:
+A linear stable loop would settle at its equilibrium x_eq (master and slave), solved from the
+sampled closed loop of :mod:`.plant` with the controller's linear model — for a transparent
+teleoperator the hand spring and the wall in series, (K_h·x_hd + K_e·x_w)/(K_h + K_e), for a
+PD coupling wherever its springs balance. Over the last ``tail_s`` seconds of the run:
 
 * the amplitude of each ADC and DAC code, (max − min)/2, in LSB, and its code changes per s;
 * the period: exact (in steps) when the I/O codes repeat exactly over the window, else the
   mean period of the busiest ADC code (the DAC code when no ADC code changes): the window
   over the number of its upward crossings of its mean;
-* the rest error: mean ADC code minus x_eq/LSB_x, the larger of master and slave.
+* the rest error: mean ADC code minus x_eq/LSB_x per side, the larger of master and slave.
 
 Verdict: ``settles`` (every code constant, rest error ≤ 1 LSB), ``dead band`` (constant codes
 stuck more than 1 LSB from x_eq) or ``limit cycle`` (codes keep changing).
@@ -27,6 +29,8 @@ import numpy as np
 
 from ..engines.sim import ControllerModel, Run, RunResult, simulate
 from ..params import Params, Scenario
+from .linear import ControllerSS
+from .plant import OUTPUTS, closed_loop
 
 OFFSET_LSB = 3.0  #: the hand's offset from rest [ADC LSB]
 WALL_LSB = 20.0  #: wall position behind the rest point [ADC LSB]
@@ -40,7 +44,7 @@ class RestCase:
 
     design: str  #: a label, e.g. "design", "wl22", "float"
     case: str  #: the scenario whose hand and wall are used
-    x_eq_lsb: float  #: the linear equilibrium [ADC LSB]
+    x_eq_lsb: tuple[float, float]  #: the linear equilibrium, master and slave [ADC LSB]
     amplitude_adc_lsb: tuple[float, float]
     amplitude_dac_lsb: tuple[float, float]
     adc_changes_per_s: float
@@ -67,22 +71,34 @@ class RestCase:
                 else float(f"{self.period_steps * self.Ts:.6g}"),
                 "period_exact": self.period_exact,
                 "rest_error_adc_lsb": round(self.rest_error_adc_lsb, 3),
-                "x_eq_adc_lsb": round(self.x_eq_lsb, 3),
+                "x_eq_adc_lsb": [round(x, 3) for x in self.x_eq_lsb],
                 "overflow_count": self.overflow_count}
 
 
 def rest_scenario(p: Params, sc: Scenario, offset_lsb: float = OFFSET_LSB,
-                  wall_lsb: float = WALL_LSB) -> tuple[Scenario, float]:
-    """The rest run of ``sc``'s hand and wall (module doc) and its equilibrium [LSB]."""
+                  wall_lsb: float = WALL_LSB, ctrl: ControllerSS | None = None
+                  ) -> tuple[Scenario, tuple[float, float]]:
+    """The rest run of ``sc``'s hand and wall (module doc) and its equilibrium [LSB]: that
+    of the linear closed loop with ``ctrl`` (any controller), else the transparent one."""
     L = p.LSB_x
     x_hd = offset_lsb * L
     traj = ((0.005, x_hd), (DURATION_S - 0.005, None))
-    if sc.x_w is None:
-        return Scenario(f"rest-{sc.name}", traj, K_h=sc.K_h, B_h=sc.B_h), offset_lsb
-    x_w = -wall_lsb * L
-    x_eq = (sc.K_h * x_hd + sc.K_e * x_w) / (sc.K_h + sc.K_e)
-    return (Scenario(f"rest-{sc.name}", traj, K_h=sc.K_h, B_h=sc.B_h, x_w=x_w, K_e=sc.K_e,
-                     B_e=sc.B_e), x_eq / L)
+    wall = sc.x_w is not None
+    x_w = -wall_lsb * L if wall else 0.0
+    K_e, B_e = (sc.K_e, sc.B_e) if wall else (0.0, 0.0)
+    rest = (Scenario(f"rest-{sc.name}", traj, K_h=sc.K_h, B_h=sc.B_h, x_w=x_w, K_e=sc.K_e,
+                     B_e=sc.B_e) if wall else
+            Scenario(f"rest-{sc.name}", traj, K_h=sc.K_h, B_h=sc.B_h))
+    if ctrl is None:
+        x_eq = (sc.K_h * x_hd + K_e * x_w) / (sc.K_h + K_e)
+        return rest, (x_eq / L, x_eq / L)
+    # X = A·X + B·F at rest: the hand target acts as F_h = K_h·x_hd, the wall's offset
+    # as F_e = −K_e·x_w (the loop's own springs are K_h·x_m and K_e·x_s)
+    cl = closed_loop(p, ctrl, sc.K_h, sc.B_h, K_e, B_e)
+    F = np.array([sc.K_h * x_hd, -K_e * x_w])
+    X = np.linalg.solve(np.eye(cl.A.shape[-1]) - cl.A, cl.B @ F)
+    Y = cl.C @ X + cl.D @ F
+    return rest, (float(Y[OUTPUTS.index("x_m")] / L), float(Y[OUTPUTS.index("x_s")] / L))
 
 
 def exact_period(X: np.ndarray, max_period: int | None = None) -> int | None:
@@ -110,7 +126,8 @@ def mean_period(y: np.ndarray) -> float | None:
     return len(y) / up if up else None
 
 
-def measure(r: RunResult, label: str, x_eq_lsb: float, tail_s: float = TAIL_S) -> RestCase:
+def measure(r: RunResult, label: str, x_eq_lsb: tuple[float, float], tail_s: float = TAIL_S
+            ) -> RestCase:
     """The figures of one rest run (module doc)."""
     assert r.codes is not None and r.dac is not None
     Ts = r.run.params.controller.Ts
@@ -128,7 +145,7 @@ def measure(r: RunResult, label: str, x_eq_lsb: float, tail_s: float = TAIL_S) -
         busy = codes if changes else dac
         period = mean_period(busy[:, int(np.argmax(np.count_nonzero(np.diff(busy, axis=0),
                                                                       axis=0)))])
-    err = codes.mean(axis=0) - x_eq_lsb
+    err = codes.mean(axis=0) - np.asarray(x_eq_lsb)
     return RestCase(label, r.name.removeprefix("rest-"), x_eq_lsb,
                     (amp_adc[0], amp_adc[1]), (amp_dac[0], amp_dac[1]),
                     changes / tail_s, period, exact and period is not None,
@@ -136,9 +153,11 @@ def measure(r: RunResult, label: str, x_eq_lsb: float, tail_s: float = TAIL_S) -
 
 
 def rest_cases(p: Params, scenarios: Sequence[Scenario],
-               models: Sequence[tuple[str, ControllerModel]]) -> list[RestCase]:
-    """Every model at rest in every scenario's environment, one batch per engine."""
-    plan = [rest_scenario(p, sc) for sc in scenarios]
+               models: Sequence[tuple[str, ControllerModel]],
+               ctrl: ControllerSS | None = None) -> list[RestCase]:
+    """Every model at rest in every scenario's environment, one batch per engine; the rest
+    errors against the linear equilibrium of ``ctrl`` (None: the transparent one)."""
+    plan = [rest_scenario(p, sc, ctrl=ctrl) for sc in scenarios]
     runs = [Run(p, s, m) for _, m in models for s, _ in plan]
     res = simulate(runs, record=True)
     out = []

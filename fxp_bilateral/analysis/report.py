@@ -86,7 +86,8 @@ class Analysis:
         return {
             "eta_min": _g(float(eta[i])), "eta_min_hz": _g(float(FREQ_HZ[i])),
             "re_h11_min": _g(float(tp.h11.real[j])), "re_h11_min_hz": _g(float(FREQ_HZ[j])),
-            "llewellyn": bool(eta.min() >= 1.0 and tp.h11.real.min() >= 0.0),
+            # absolutely stable on the grid: the same thresholds as the two band lists
+            "llewellyn": bool(eta.min() >= 1.0 - ETA_TOL and tp.h11.real.min() >= 0.0),
             "eta_below_1_hz": _bands(eta < 1.0 - ETA_TOL),
             "re_h11_negative_hz": _bands(tp.h11.real < 0.0),
             "h_at_1hz": {k: [_g(float(v[k1].real)), _g(float(v[k1].imag))] for k, v in
@@ -299,5 +300,5 @@ def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_
                 narrow = f"wl{narrow_wl}"
             else:
                 narrow = f"wl{narrow_wl} refused: {nd}"
-        rest = rest_cases(p, pipe.scenarios, models)
+        rest = rest_cases(p, pipe.scenarios, models, ctrl)
     return Analysis(pipe, not exact, ctrl, cases, hand, smap, tps, walls, rest, narrow)

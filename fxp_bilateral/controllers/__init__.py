@@ -79,6 +79,8 @@ def _load_file(ref: str) -> tuple[ModuleType, str]:
     if spec is None or spec.loader is None:
         raise UserError(f"controller '{ref}': cannot load {path_s} as a Python module")
     mod = importlib.util.module_from_spec(spec)
+    folder = str(path.resolve().parent)  # the module may import its sibling files
+    sys.path.insert(0, folder)
     try:
         sys.modules[name] = mod
         spec.loader.exec_module(mod)
@@ -86,6 +88,8 @@ def _load_file(ref: str) -> tuple[ModuleType, str]:
         sys.modules.pop(name, None)
         raise UserError(f"controller '{ref}': importing {path_s} failed "
                         f"({e.__class__.__name__}: {e}); fix the module") from None
+    finally:
+        sys.path.remove(folder)
     return mod, func
 
 
@@ -114,7 +118,12 @@ def controller_info(ref: str) -> ControllerInfo:
     if committed is not None:  # a built-in's committed explicit design (default parameters)
         default_types = dict(tomllib.loads((_DATA / committed).read_text(encoding="utf-8"))
                              .get("types", {}))
-    title = getattr(mod, "TITLE", None) or f"controller {ref}"
+    stem = Path(ref.partition(":")[0] if not ref.endswith(".py") else ref).stem
+    title = getattr(mod, "TITLE", None) or f"controller {stem}"  # no path in the files
+    if not isinstance(title, str) or not title.isprintable() or "*/" in title or \
+            not title.isascii():
+        raise UserError(f"controller '{ref}': TITLE must be one line of printable ASCII "
+                        "without '*/' (it heads every generated file)")
     return ControllerInfo(ref, str(title), build, rules, default_types)
 
 

@@ -242,6 +242,12 @@ class GraphBuilder:
         if not math.isfinite(v):
             raise GraphError(f"constant {name} = {v}: not finite; check the parameters it is "
                              "computed from")
+        if v == 0.0:
+            raise GraphError(f"constant {name} = 0: a zero constant has no fixed-point type "
+                             "of its own; remove it and the terms it multiplies")
+        if not 2.0**-100 < abs(v) < 2.0**100:
+            raise GraphError(f"constant {name} = {v:g}: outside 2^-100..2^100 in magnitude; "
+                             "rescale the units it is in")
         return self._add(Node(name, Op.CONST, value=v, group="const", doc=doc))
 
     def delay(self, name: str, src: str, prime: bool = False, doc: str = "") -> str:
@@ -286,8 +292,10 @@ class GraphBuilder:
             for a in n.args:
                 if a not in by_name:
                     raise GraphError(f"node {n.name}: unknown operand {a}")
-            if n.op is Op.CLAMP and by_name[n.args[1]].op is not Op.CONST:
-                raise GraphError(f"node {n.name}: the limit of a clamp must be a constant")
+            if n.op is Op.CLAMP and (by_name[n.args[1]].op is not Op.CONST
+                                     or not (by_name[n.args[1]].value or 0.0) > 0.0):
+                raise GraphError(f"node {n.name}: the limit of a clamp must be a positive "
+                                 "constant")
             if n.op is Op.DELAY and by_name[n.args[0]].op is Op.DELAY:
                 raise GraphError(f"register {n.name} reads register {n.args[0]}: chains of "
                                  "registers are not supported; delay a computed node instead")

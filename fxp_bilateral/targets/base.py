@@ -61,6 +61,32 @@ def header_lines(nl: Netlist, opts: TargetOptions, what: str) -> list[str]:
     ]
 
 
+#: C99 and C++14 keywords, and names of the C standard headers the generated code includes
+C_RESERVED = frozenset("""
+alignas alignof and and_eq asm auto bitand bitor bool break case catch char char16_t char32_t
+class compl const constexpr const_cast continue decltype default delete do double
+dynamic_cast else enum explicit export extern false float for friend goto if inline int long
+mutable namespace new noexcept not not_eq nullptr operator or or_eq private protected public
+register reinterpret_cast restrict return short signed sizeof static static_assert
+static_cast struct switch template this thread_local throw true try typedef typeid typename
+union unsigned using virtual void volatile wchar_t while xor xor_eq main std printf fopen
+int8_t int16_t int32_t int64_t uint8_t uint16_t uint32_t uint64_t size_t
+""".split())
+
+
+def check_io_names(nl: Netlist, target: str, taken: set[str],
+                   extra: list[str] | None = None) -> None:
+    """The I/O nodes become parameter names of the generated C / C++ functions (and the
+    ``extra`` names, e.g. C's state fields, plain identifiers too): a UserError when one is
+    a keyword, a name the generated code declares (``taken``) or starts with the generator's
+    prefix."""
+    for n in [*(i.name for i in nl.inputs), *nl.outputs, *(extra or [])]:
+        if n in C_RESERVED or n in taken or n.lower().startswith("fxpb"):
+            raise UserError(f"{target} target: node '{n}' would be an identifier named after "
+                            "a C/C++ keyword or a name the generated code uses; rename the "
+                            "node")
+
+
 def wrap_call(head: str, args: list[str], tail: str = "", width: int = 96,
               indent: int = 0) -> list[str]:
     """``head(arg, arg, ...)tail`` as lines of at most ``width`` columns, continuation lines

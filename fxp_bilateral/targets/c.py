@@ -19,6 +19,7 @@ from .base import (
     GeneratedFile,
     Target,
     Testbench,
+    check_io_names,
     header_lines,
     run_tool,
     vector_columns,
@@ -133,6 +134,8 @@ class CTarget(Target):
 
     def files(self) -> list[GeneratedFile]:
         nl = self.netlist
+        check_io_names(nl, "C", {"s", "sat", "t", "l", "T", "L", "i", "primed", "flags"}
+                       | {f"n_{c.name}" for c in nl.cells}, extra=[r.name for r in nl.registers])
         e = CEmitter(nl)
         nq = nl.n_flags
         ins, outs = nl.inputs, nl.outputs

@@ -33,6 +33,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..errors import UserError
 from ..fixedpoint.fxtype import Overflow, Round
 from ..model.graph import Op
 from ..netlist.netlist import Cell, Kind, Netlist, Prime, Word
@@ -41,6 +42,7 @@ from .base import (
     GeneratedFile,
     Target,
     Testbench,
+    check_io_names,
     header_lines,
     run_tool,
     vector_columns,
@@ -122,16 +124,18 @@ class HlsEmitter:
                      *(r.name for r in nl.registers), *(c.name for c in nl.cells)]
         for n in names_all:
             if not _IDENT.fullmatch(n):
-                raise ValueError(f"HLS target: node name {n!r} is not a C identifier")
+                raise UserError(f"HLS target: node name {n!r} is not a C identifier; rename "
+                                "the node")
         seen: set[str] = {"fxpb_adc_t", "fxpb_dac_t", "fxpb_flags_t", "fxpb_top",
                           "fxpb_from_raw", "ovf", "sticky", "primed", "reset", "flags"}
+        check_io_names(nl, "HLS", seen | {f"n_{c.name}" for c in nl.cells})
         names = [self.tname(n) for n in names_all]
         names += [f"{c.name}_ex_t" for c in nl.cells]
         names += [f"{c.name}_rd_t" for c in nl.cells]
         names += [n.name for n in nl.inputs] + list(nl.outputs)  # the top function's ports
         for x in names:
             if x in seen:
-                raise ValueError(f"HLS target: identifier {x} is used twice; rename a node")
+                raise UserError(f"HLS target: identifier {x} is used twice; rename a node")
             seen.add(x)
 
     # --- types ------------------------------------------------------------------------------
