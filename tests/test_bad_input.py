@@ -201,7 +201,7 @@ CASES: list[tuple[str, dict[str, str], list[str], str]] = [
     ("four-channel-key", {"c.toml": "[4ch]\nKp = 1\n"}, ["design", "--config", "{d}/c.toml"],
      "unknown key 'Kp' in [4ch]"),
     ("controller-c-keyword", {"kw.py": NAMED.format(a="t", b="int")},
-     ["generate", "c", "--controller", "{d}/kw.py", "--out", "{d}/g"], "C target: I/O node"),
+     ["generate", "c", "--controller", "{d}/kw.py", "--out", "{d}/g"], "C target: node 't'"),
     ("controller-hdl-reserved", {"kw.py": NAMED.format(a="signal", b="pos_s")},
      ["generate", "vhdl", "--controller", "{d}/kw.py", "--out", "{d}/g"], "reserved word"),
     ("compare-unknown", {}, ["compare", "--controllers", "smc,lqr"], "controller 'lqr'"),
