@@ -310,12 +310,14 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
              "name": "smc, 4ch or path/to/module.py:build",
              "Kp_m": "N/m", "Kp_s": "N/m", "Kv_m": "N*s/m", "Kv_s": "N*s/m"}
 
-    def section(name: str, obj: Any, none: str = "the plant's value") -> None:
+    def section(name: str, obj: Any, none: str = "the plant's value",
+                derived: dict[str, float] | None = None) -> None:
         lines.append(f"[{name}]")
         for f in fields(obj):
             v = getattr(obj, f.name)
             if v is None:
-                lines.append(f"# {f.name} = (default: {none})")
+                now = "" if derived is None else f"{derived[f.name]:.6g}  "
+                lines.append(f"# {f.name} = {now}(default: {none})")
                 continue
             u = units.get(f.name)
             lines.append(f"{f.name} = {_toml_value(v)}" + (f"  # {u}" if u else ""))
@@ -323,7 +325,9 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
 
     section("plant", p.plant)
     section("controller", p.controller)
-    section("4ch", p.four_channel, "derived from [controller], eq. 21")
+    from .controllers.fourch import gains
+
+    section("4ch", p.four_channel, "derived from [controller], eq. 21", gains(p))
     section("sensors", p.sensors)
     section("hardware", p.hardware)
     section("tolerance", p.tolerance)

@@ -131,10 +131,11 @@ def format_design(rep: dict[str, Any]) -> str:
     for p in rep["products"]:
         ops = f"{p['a']} x {p['b']}"
         lines.append(f"{p['node']:10s} {ops:24s} {p['width_a']:>3d}x{p['width_b']:<4d} "
-                     f"{p['dsp48e']:>7d}" + ("" if p["fits_one_dsp48e"] else "  (> 25x18)"))
+                     f"{p['dsp48e']:>7d}" + {0: "  (by ±2^k: a shift)", 1: ""}.get(
+                         p["dsp48e"], "  (> 25x18)"))
     lines.append(f"DSP48E total {rep['dsp48e_total']} of {rep['dsp48e_budget']} (Virtex-5 LX30); "
                  f"{rep['products_fitting_one_dsp48e']} of {len(rep['products'])} products fit "
-                 "one DSP48E (25x18 signed)")
+                 "one DSP48E (25x18 signed) or none (a shift)")
     arch = ("fully parallel" if not rep["hdl_units"] else
             f"{rep['hdl_units']} shared multiplier unit(s), {rep['hdl_dsp48e']} DSP48E")
     lines.append(f"HDL datapath ({arch}): latency {rep['hdl_latency_cycles']} cycles, "

@@ -53,7 +53,8 @@ class Product:
 
     @property
     def fits_one(self) -> bool:
-        return self.dsp48e == 1
+        """At most one DSP48E (0: a product by ±2^k, a shift)."""
+        return self.dsp48e <= 1
 
 
 def _const_width(raw: int) -> int:
