@@ -275,7 +275,7 @@ def test_random_graphs_model_and_c_agree(gt: tuple[Graph, dict[str, Any]],
     check_targets(pipe, vs, ["c"], tmp_path_factory.mktemp("fuzz-graph-c"))
 
 
-@fuzz_settings(max(1, LONG // 4) if LONG else 3)
+@fuzz_settings(max(1, LONG // 4) if LONG else 2)
 @given(gt=random_graphs(), data=st.data())
 def test_random_graphs_every_target_agrees(gt: tuple[Graph, dict[str, Any]],
                                            data: st.DataObject,

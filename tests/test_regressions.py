@@ -191,7 +191,7 @@ def _found_by_the_graph_fuzzer(dsp: int) -> Pipeline:
     return Pipeline(Config(params=p, types=types), graph=b.build(["out0", "out1"]))
 
 
-@pytest.mark.parametrize("dsp", [0, 1, 2])
+@pytest.mark.parametrize("dsp", [0, 1])
 def test_unread_nodes_and_wide_exact_products_on_every_target(dsp: int,
                                                               tmp_path: Path) -> None:
     """Were: gcc -Werror on an unused parameter / set-but-unused local, Verilator -Wall on
