@@ -23,7 +23,6 @@ import hashlib
 import importlib
 import importlib.util
 import sys
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -42,14 +41,12 @@ __all__ = ["BUILTIN", "ControllerInfo", "Graph", "GraphBuilder", "GraphError", "
 BUILTIN: dict[str, str] = {"smc": "fxp_bilateral.controllers.smc",
                            "4ch": "fxp_bilateral.controllers.fourch"}
 
-_DATA = Path(__file__).resolve().parents[1] / "data"
-
-
 def generic_rules() -> dict[str, Any]:
     """The design rules every controller starts from ([types.default] of the seed file:
     25-bit data, 18-bit constants, round half-even, saturate, 1 margin bit)."""
-    seed = tomllib.loads((_DATA / "default_design_seed.toml").read_text(encoding="utf-8"))
-    return {"default": dict(seed["types"]["default"])}
+    from ..fixedpoint.design import default_rules_table
+
+    return {"default": dict(default_rules_table()["default"])}
 
 
 @dataclass(frozen=True)
@@ -113,11 +110,8 @@ def controller_info(ref: str) -> ControllerInfo:
         from ..config import merge_types
 
         rules = merge_types(rules, extra)
-    default_types = rules
-    committed = getattr(mod, "DEFAULT_DESIGN", None)
-    if committed is not None:  # a built-in's committed explicit design (default parameters)
-        default_types = dict(tomllib.loads((_DATA / committed).read_text(encoding="utf-8"))
-                             .get("types", {}))
+    # a built-in's committed explicit design (for the default parameters), else the rules
+    default_types = getattr(mod, "DEFAULT_DESIGN", None) or rules
     stem = Path(ref.partition(":")[0] if not ref.endswith(".py") else ref).stem
     title = getattr(mod, "TITLE", None) or f"controller {stem}"  # no path in the files
     if not isinstance(title, str) or not title.isprintable() or "*/" in title or \

@@ -7,10 +7,9 @@ masses). The steps cited in the node docs are those of the reference's controlle
 
 from __future__ import annotations
 
-import tomllib
-from pathlib import Path
 from typing import Any
 
+from ..fixedpoint.design import default_rules_table, default_types_table
 from ..model.graph import Graph, GraphBuilder, Op
 from ..params import Params
 from . import blocks
@@ -18,11 +17,9 @@ from . import blocks
 TITLE = "robust bilateral control, sliding-mode controller (paper eqs. 50-54)"
 
 #: the default design rules (the [types] table a config without one gets): the seed file
-DESIGN_RULES: dict[str, Any] = tomllib.loads(
-    (Path(__file__).resolve().parents[1] / "data" / "default_design_seed.toml")
-    .read_text(encoding="utf-8"))["types"]
+DESIGN_RULES: dict[str, Any] = default_rules_table()
 #: the committed default design (derived from the rules by range analysis; see regenerate)
-DEFAULT_DESIGN = "default_design.toml"
+DEFAULT_DESIGN: dict[str, Any] = default_types_table()
 
 
 def smc_constants(p: Params) -> dict[str, tuple[float, str]]:

@@ -38,7 +38,7 @@ from ..model.graph import Op
 from ..netlist.netlist import Cell, Kind, Netlist, Register, Word
 from ..netlist.schedule import MAX_LEVELS, Schedule, schedule
 from ..netlist.share import shared_schedule
-from .base import Target, TargetOptions, Testbench, header_lines
+from .base import Target, TargetOptions, Testbench, header_lines, vector_columns
 
 #: widest port LabVIEW FPGA's IP Integration Node takes (fixed-point terminals ≤ 64 bits)
 MAX_PORT_BITS = 64
@@ -514,7 +514,7 @@ class HdlTarget(Target):
             "outputs": [(o_, f"o_{o_}") for o_ in nl.outputs],
             "inputs": [(i.name, i.word.width) for i in nl.inputs],
             "output_words": [(o_, nl.cell(o_).out.width) for o_ in nl.outputs],
-            "columns": " ".join([*(i.name for i in nl.inputs), *nl.outputs, "flags"]),
+            "columns": vector_columns(nl),
             "code_ranges": plan.code_ranges(),
             "half_period_ns": f"{500e6 / o.clock_hz:g}",
             "clock_mhz_str": f"{o.clock_hz / 1e6:g}",
