@@ -48,6 +48,7 @@ from fxp_bilateral.engines.sim import FloatController, Run, open_loop, open_loop
 from fxp_bilateral.fixedpoint.design import Design, resolve_design
 from fxp_bilateral.fixedpoint.fxtype import Overflow, Round
 from fxp_bilateral.model.graph import Graph, Op
+from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.params import Params, Scenario
 from fxp_bilateral.pipeline import Pipeline
 
@@ -234,7 +235,7 @@ def batch_designs(graph: Graph, ranges: dict[str, tuple[float, float]], n: int
                              "margin_bits": mb}}
         d = resolve_design(graph, table, "bench", float_ranges=lambda: ranges,
                            name=f"wl{wl}-c{cwl}-{rnd}-{ovf}-m{mb}")
-        if not d.exact_int64:
+        if not lower(d).fits_int64:
             raise RuntimeError(f"batch design {d.name} does not fit the int64 engine")
         out.append(d)
     return out
@@ -344,7 +345,7 @@ def bench_sweep(cfg: Config, graph: Graph, ranges: dict[str, tuple[float, float]
     designs = [resolve_design(graph, {"default": {"wl": w, "const_wl": 18}}, "bench",
                               float_ranges=lambda: ranges, name=f"wl{w}") for w in wls]
     t_design = time.perf_counter() - t0
-    engines = {"int64" if d.exact_int64 else "pure-python" for d in designs}
+    engines = {"int64" if lower(d).fits_int64 else "pure-python" for d in designs}
     runs = [Run(cfg.params, sc, d) for d in designs for sc in cfg.params.scenarios]
     t0 = time.perf_counter()
     res = simulate(runs, record=False)
@@ -493,7 +494,7 @@ def run(quick: bool) -> dict[str, Any]:
     vm.pure()
     res["warmup_s"] = time.perf_counter() - t0
     res["trace_steps"] = len(codes)
-    res["default_design_max_exact_bits"] = design.max_exact_bits
+    res["default_design_max_exact_bits"] = lower(design).max_work_bits
 
     repeat = 3
     # --- 1 ------------------------------------------------------------------------------
@@ -517,9 +518,9 @@ def run(quick: bool) -> dict[str, Any]:
 
     d_wide = resolve_design(graph, {"default": {"wl": 40, "const_wl": 40}}, "bench",
                             float_ranges=lambda: ranges, name="wl40")
-    assert not d_wide.exact_int64
+    assert not lower(d_wide).fits_int64
     m_pure = 1000 if quick else 10_000
-    log(f"   pure-Python exact VM (WL 40 design, {d_wide.max_exact_bits}-bit intermediates)"
+    log(f"   pure-Python exact VM (WL 40 design, {lower(d_wide).max_work_bits}-bit intermediates)"
         f" x {m_pure} ...")
     t_pure, _ = best_of(lambda: open_loop(d_wide, [codes[:m_pure]]), 1)
     res["pure_vm_wl40_steps"] = m_pure

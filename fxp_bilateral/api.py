@@ -48,8 +48,9 @@ def simulate_report(pipe: Pipeline, scenario: str = "all", engine: str = "float"
     if engine == "fixed":
         pipe.select(scenario)  # a bad name fails before any work
         d = pipe.design
-        if not d.exact_int64:
-            log(f"note: design {d.hash} needs {d.max_exact_bits}-bit intermediates (> 62); "
+        nl = pipe.netlist
+        if not nl.fits_int64:
+            log(f"note: design {d.hash} needs {nl.max_work_bits}-bit intermediates (> 62); "
                 "running the exact Python-integer engine (about 14 k steps/s)")
         return fixed_report(pipe, scenario)
     raise UserError(f"unknown engine '{engine}'; choose float or fixed")

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .engines.sim import RunResult
+from .engines.sim import Dialect, RunResult
 
 
 def scenario_metrics(r: RunResult) -> dict[str, Any]:
@@ -30,7 +30,7 @@ def scenario_metrics(r: RunResult) -> dict[str, Any]:
         "steps": n,
         "duration_s": round(n * r.run.params.controller.Ts, 9),
     }
-    if r.run.model.dialect == "fixed":
+    if r.run.model.dialect is Dialect.FIXED:
         out["overflow_count"] = r.overflow_total
     return out
 

@@ -20,7 +20,7 @@ from .engines.sim import FloatController, Run, RunResult, simulate
 from .errors import UserError
 from .fixedpoint.design import Design, resolve_design
 from .model.graph import Graph
-from .netlist.netlist import Netlist
+from .netlist.netlist import Netlist, lower
 from .params import Scenario
 from .targets.base import TargetOptions
 
@@ -51,12 +51,14 @@ class Pipeline:
     def design(self) -> Design:
         """The fixed-point design the config describes (derived IWLs read the float ranges
         of all its scenarios)."""
-        return resolve_design(self.graph, self.cfg.types, self.cfg.source,
-                              float_ranges=lambda: self.float_ranges)
+        d = resolve_design(self.graph, self.cfg.types, self.cfg.source,
+                           float_ranges=lambda: self.float_ranges)
+        lower(d)  # every exact intermediate within the width limit, before any work
+        return d
 
     @property
     def netlist(self) -> Netlist:
-        return self.design.netlist
+        return lower(self.design)
 
     @cached_property
     def config_hash(self) -> str:

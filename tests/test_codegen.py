@@ -21,6 +21,7 @@ from click.testing import CliRunner
 from fxp_bilateral.cli.main import cli
 from fxp_bilateral.config import load_config
 from fxp_bilateral.errors import UserError
+from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.pipeline import Pipeline, design_for
 from fxp_bilateral.regenerate import expected_outputs, stale_files
 from fxp_bilateral.targets.base import target as target_class
@@ -205,7 +206,7 @@ def test_wide_design_uses_int128_only_where_needed_and_stays_exact(tmp_path: Pat
     assert b"__int128" not in default_c["fxpb_controller.c"] + default_c["fxpb_controller.h"]
     pipe = Pipeline(dataclasses.replace(base.cfg, types=WIDE, source="wide"))
     d = pipe.design
-    assert not d.exact_int64 and d.max_exact_bits > 64
+    assert not lower(d).fits_int64 and lower(d).max_work_bits > 64
     wide_c = render_target(pipe.netlist, pipe.target_options, "c")
     assert b"__extension__ typedef __int128 fxpb_i128;" in wide_c["fxpb_controller.h"]
     vec = tmp_path / "v"

@@ -22,6 +22,7 @@ from fxp_bilateral.fixedpoint.fxtype import FxType, Overflow, Round
 from fxp_bilateral.fixedpoint.ranges import propose
 from fxp_bilateral.fixedpoint.report import design_report
 from fxp_bilateral.netlist.dsp import dsp48e_count, dsp48e_total, products
+from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline, design_for
 
@@ -31,7 +32,10 @@ RANGES = {n.name: (-0.75, 0.5) for n in GRAPH}
 
 
 def resolve(table: dict) -> object:
-    return resolve_design(GRAPH, table, "t.toml", float_ranges=lambda: RANGES)
+    """A design and its netlist (lowering refuses intermediates wider than 128 bits)."""
+    d = resolve_design(GRAPH, table, "t.toml", float_ranges=lambda: RANGES)
+    lower(d)
+    return d
 
 
 def test_iwl_for_counts_the_sign_bit() -> None:
@@ -109,9 +113,9 @@ def test_default_design_meets_its_criteria() -> None:
         assert m["pos_diff_max_lsb"] <= 2, name
         assert m["fm_diff_max_lsb"] <= 8 and m["fs_diff_max_lsb"] <= 8, name
         assert m["saturated_steps"] == 0, name
-    assert dsp48e_total(d.netlist) <= 32
-    assert d.exact_int64
-    for p in products(d.netlist):
+    assert dsp48e_total(lower(d)) <= 32
+    assert lower(d).fits_int64
+    for p in products(lower(d)):
         assert min(p.wa, p.wb) <= 18
 
 

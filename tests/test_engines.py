@@ -11,6 +11,7 @@ from fxp_bilateral.controllers import build_graph
 from fxp_bilateral.engines.reference import fixed_run
 from fxp_bilateral.engines.sim import open_loop, open_loop_batch
 from fxp_bilateral.fixedpoint.design import Design, resolve_design
+from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.params import Params
 
 from .helpers import stress_codes
@@ -51,8 +52,8 @@ def test_engine_matches_reference_bit_for_bit(name: str) -> None:
 
 def test_python_int_path_is_taken_and_exact_beyond_int64() -> None:
     d = design("wl40-python-int")
-    assert not d.exact_int64 and d.max_exact_bits > 62
-    assert design("wl25-he-sat").exact_int64
+    assert not lower(d).fits_int64 and lower(d).max_work_bits > 62
+    assert lower(design("wl25-he-sat")).fits_int64
 
 
 def test_batch_of_mixed_designs_equals_single_runs() -> None:

@@ -33,6 +33,7 @@ from fxp_bilateral.engines.sim import open_loop
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.fixedpoint.design import default_rules_table, iwl_for
 from fxp_bilateral.model.graph import Graph, GraphBuilder, Op
+from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.params import Params, Sensors
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.base import target
@@ -112,7 +113,7 @@ def input_codes(draw: st.DrawFn, bits: int) -> np.ndarray:
 def model_outputs(pipe: Pipeline, codes: np.ndarray) -> VectorSet:
     """The engine's DAC codes and flags, held against the independent reference."""
     d = pipe.design
-    out, oc, of, _ = open_loop(d, [codes.astype(np.int32) if d.exact_int64 else codes])
+    out, oc, of, _ = open_loop(d, [codes.astype(np.int32) if lower(d).fits_int64 else codes])
     ref, st_ = fixed_run(d, [(int(a), int(b)) for a, b in codes])
     assert np.array_equal(out[0], np.array(ref)), "engine differs from the reference"
     first = {n.name: k for n, k in zip(d.graph.quantized, of[0], strict=True) if k >= 0}

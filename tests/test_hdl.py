@@ -22,6 +22,7 @@ from fxp_bilateral.cli.main import cli
 from fxp_bilateral.config import load_config
 from fxp_bilateral.fixedpoint.design import resolve_design
 from fxp_bilateral.model.graph import GraphBuilder, Op
+from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.netlist.schedule import schedule
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.base import Testbench
@@ -194,12 +195,12 @@ def test_schedule_of_a_small_graph() -> None:
     g = b.build(("z",))
     d = resolve_design(g, {"nodes": {"p": "<±24,20>", "y": "<±24,20>", "z": "<±16,16>",
                                      "k": "<±8,3>"}}, "t")
-    s = schedule(d.netlist, max_levels=6)
+    s = schedule(lower(d), max_levels=6)
     assert (s.slots["p"].product_stage, s.slots["p"].stage) == (1, 2)
     assert s.slots["y"].stage == 2  # chained after p's rounding in the same stage
     assert (s.slots["z"].product_stage, s.slots["z"].stage) == (3, 4)
     assert (s.stages, s.latency) == (4, 5)
-    tight = schedule(d.netlist, max_levels=2)  # y's addition + saturation no longer fit
+    tight = schedule(lower(d), max_levels=2)  # y's addition + saturation no longer fit
     assert tight.slots["y"].stage == 3 and tight.latency == 6
 
 

@@ -42,12 +42,13 @@ def c_on_stress(pipe: Pipeline, tmp_path: Path) -> None:
 
 
 def test_c_with_128_bit_cells_that_cannot_overflow(tmp_path: Path) -> None:
-    """Was: error: 'fxpb_q128' defined but not used [-Werror=unused-function]."""
+    """Was: error: 'fxpb_q128' defined but not used [-Werror=unused-function] (the helpers
+    are now per step: only those the cells call are emitted)."""
     pipe = with_nodes({"f_m": "<±64,4>", "f_s": "<±64,4>"})
     wide = [c for c in pipe.netlist.cells if c.work_bits > WIDE_BITS]
     assert wide and not any(c.can_overflow for c in wide)
     c = render_target(pipe.netlist, pipe.target_options, "c")["fxpb_controller.c"].decode()
-    assert "fxpb_r128" in c and "fxpb_q128" not in c
+    assert "fxpb_floor128(" in c and "fxpb_sat128" not in c and "fxpb_wrap128" not in c
     c_on_stress(pipe, tmp_path)
 
 

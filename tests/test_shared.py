@@ -17,6 +17,7 @@ from fxp_bilateral.config import load_config
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.fixedpoint.design import resolve_design
 from fxp_bilateral.model.graph import GraphBuilder, Op
+from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.netlist.share import list_schedule, shared_schedule
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.hw_report import find_yosys, hw_report
@@ -48,7 +49,7 @@ def four_products():  # type: ignore[no-untyped-def]
     types = {"nodes": {**{f"k{i}": "<±5,5>" for i in range(1, 5)},
                        **{f"p{i}": "<±14,14>" for i in range(1, 5)},
                        "s1": "<±15,15>", "s2": "<±15,15>", "y": "<±16,16>"}}
-    return resolve_design(g, types, "four").netlist
+    return lower(resolve_design(g, types, "four"))
 
 
 @pytest.mark.parametrize("n, issue, loads, latency", [

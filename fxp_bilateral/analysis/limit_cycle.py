@@ -27,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from ..engines.sim import ControllerModel, Run, RunResult, simulate
+from ..engines.sim import Model, Run, RunResult, simulate
+from ..fixedpoint.design import Design
 from ..params import Params, Scenario
 from .linear import ControllerSS
 from .plant import OUTPUTS, closed_loop
@@ -153,7 +154,7 @@ def measure(r: RunResult, label: str, x_eq_lsb: tuple[float, float], tail_s: flo
 
 
 def rest_cases(p: Params, scenarios: Sequence[Scenario],
-               models: Sequence[tuple[str, ControllerModel]],
+               models: Sequence[tuple[str, Model | Design]],
                ctrl: ControllerSS | None = None) -> list[RestCase]:
     """Every model at rest in every scenario's environment, one batch per engine; the rest
     errors against the linear equilibrium of ``ctrl`` (None: the transparent one)."""

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ..engines.sim import ControllerModel
+from ..engines.sim import Model
 from ..fixedpoint.design import Design
 from ..params import Scenario
 from ..pipeline import Pipeline
@@ -289,7 +289,7 @@ def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_
     rest: list[RestCase] = []
     narrow = ""
     if limit_cycles:
-        models: list[tuple[str, ControllerModel]] = [("float", pipe.float_model),
+        models: list[tuple[str, Model | Design]] = [("float", pipe.float_model),
                                                      ("design", pipe.design)]
         if narrow_wl is not None:
             from ..explore.sweep import data_nodes, design_with

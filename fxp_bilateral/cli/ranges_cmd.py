@@ -10,6 +10,7 @@ from ..fileio import check_writable, write_atomic
 from ..fixedpoint.design import parse_types_table
 from ..fixedpoint.ranges import proposal_toml, propose
 from ..netlist.dsp import dsp48e_total
+from ..netlist.netlist import lower
 from .options import config_option, force_option, get_pipeline
 
 
@@ -36,7 +37,7 @@ def ranges(config_path: Path | None, margin_bits: int | None, out: Path | None,
         if line.startswith("#   "):
             click.echo(line[4:])
     click.echo(f"proposal checked in {p.iterations} fixed-point run(s): {p.overflows} overflows; "
-               f"DSP48E {dsp48e_total(p.design.netlist)}")
+               f"DSP48E {dsp48e_total(lower(p.design))}")
     if out is not None:
         write_atomic(out, text, force=force)
         click.echo(f"wrote {out}")

@@ -18,7 +18,7 @@ import numpy as np
 from ..fixedpoint.design import Design
 from ..metrics import code_diff_max, code_diff_rms
 from ..model.graph import Graph, Op
-from .sim import ControllerModel, RunResult, open_loop
+from .sim import FloatController, RunResult, open_loop
 
 
 def node_ranges(graph: Graph, results: Sequence[RunResult], design: Design | None = None
@@ -41,7 +41,7 @@ def node_ranges(graph: Graph, results: Sequence[RunResult], design: Design | Non
     return out
 
 
-def compare_with_float(float_model: ControllerModel, fixed: Sequence[RunResult],
+def compare_with_float(float_model: FloatController, fixed: Sequence[RunResult],
                        ref: Sequence[RunResult]) -> dict[str, dict[str, Any]]:
     """Per scenario: closed-loop position and open-loop force differences."""
     codes = [r.codes for r in fixed]

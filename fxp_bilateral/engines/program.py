@@ -1,13 +1,17 @@
-"""The controller graph lowered to a flat instruction table for the compiled engines.
+"""The controller lowered to the tables of the compiled engines (:mod:`.vm`).
 
-One instruction per operation node, in graph order: ``(opcode, dst, a, b, j)`` with node
-indices ``dst, a, b`` into the value vector ``V`` (one slot per graph node) and ``j`` the
-node's row in the per-node parameter table (its index among the quantized nodes, the order of
-the overflow flags, SPEC §6). Registers are slots of ``V`` that take their source's value at
-the end of each step; constants are slots written once. The engines in
-:mod:`fxp_bilateral.engines.vm` interpret this table inside compiled code, so one compiled
-kernel serves every graph, every parameter set and every fixed-point design (no per-design
-compilation, SPEC §10).
+* the **instruction table**, from the graph: one instruction per operation node, in graph
+  order: ``(opcode, dst, a, b, row)`` (columns :class:`~.vm.Ins`) with node indices ``dst,
+  a, b`` into the value vector ``V`` (one slot per graph node) and ``row`` the node's row in
+  the per-cell table (its index among the quantized nodes, the order of the overflow flags).
+  Registers are slots of ``V`` that take their source's value at the end of each step;
+  constants are slots written once;
+* the **per-cell table** (columns :class:`~.vm.Col`): for a fixed-point design, the netlist's
+  primitive steps of every cell as integers (:func:`fixed_table`); for the float reference,
+  only the output codes' rounding (:func:`float_table`).
+
+One compiled kernel serves every graph, every parameter set and every fixed-point design (no
+per-design compilation).
 """
 
 from __future__ import annotations
@@ -17,30 +21,37 @@ from functools import cached_property
 
 import numpy as np
 
-from ..fixedpoint.fxtype import Overflow, Round
 from ..model.graph import Graph, Op
-from ..netlist.netlist import Netlist
+from ..netlist.netlist import Cell, Netlist
+from ..netlist.steps import ShiftLeft, ShiftRight, Wrap
+from .vm import N_COLS, Code, Col
 
-#: opcodes of the instruction table (see vm.py)
-OPCODE: dict[Op, int] = {Op.ADD: 0, Op.SUB: 1, Op.MUL: 2, Op.NEG: 3, Op.CLAMP: 4}
-OP_PRIME = 5  #: a primed register on the first step: V[dst] = V[a]
+#: opcodes of the operations
+OPCODE: dict[Op, Code] = {Op.ADD: Code.ADD, Op.SUB: Code.SUB, Op.MUL: Code.MUL,
+                          Op.NEG: Code.NEG, Op.CLAMP: Code.CLAMP}
 
-#: columns of the per-node parameter table T: operand alignment shifts, rounding shift,
-#: raw range, rounding mode (0 truncate, 1 half-up, 2 half-even), overflow mode (0 sat, 1 wrap)
-TYPE_FIELDS = ("sa", "sb", "sh", "lo", "hi", "rm", "om")
-ROUND_CODE = {Round.TRUNCATE: 0, Round.HALF_UP: 1, Round.HALF_EVEN: 2}
-OVF_CODE = {Overflow.SATURATE: 0, Overflow.WRAP: 1}
+
+def cell_row(c: Cell) -> list[int]:
+    """The per-cell table row of a netlist cell: its primitive steps as integers."""
+    row = [0] * N_COLS
+    row[Col.SA] = c.operands[0].shift
+    row[Col.SB] = c.operands[1].shift if len(c.operands) > 1 else 0
+    if c.bias is not None:
+        row[Col.BIAS] = c.bias.const
+        row[Col.ODD] = 0 if c.bias.odd_bit is None else 1
+    r = c.rounding
+    row[Col.SH] = r.n if isinstance(r, ShiftRight) else -r.n if isinstance(r, ShiftLeft) else 0
+    if c.check is not None:
+        row[Col.CHECK] = 1
+        row[Col.LO], row[Col.HI] = c.check.lo, c.check.hi
+        row[Col.WRAP] = 1 if isinstance(c.fit, Wrap) else 0
+    return row
 
 
 def fixed_table(nl: Netlist) -> np.ndarray:
-    """(n_cells, 7) parameter table of the bit-accurate engine, read from the netlist's cells
-    (flag order): operand shifts, rounding shift, raw range, rounding and overflow modes."""
-    rows = []
-    for c in nl.cells:
-        sb = c.operands[1].shift if len(c.operands) > 1 else 0
-        rows.append([c.operands[0].shift, sb, c.shift, c.lo, c.hi, ROUND_CODE[c.rnd],
-                     OVF_CODE[c.ovf]])
-    return np.array(rows, dtype=np.int64 if nl.fits_int64 else object).reshape(-1, 7)
+    """(n_cells, N_COLS) per-cell table of the bit-accurate engine (flag order)."""
+    rows = [cell_row(c) for c in nl.cells]
+    return np.array(rows, dtype=np.int64 if nl.fits_int64 else object).reshape(-1, N_COLS)
 
 
 def const_row(nl: Netlist) -> np.ndarray:
@@ -49,8 +60,23 @@ def const_row(nl: Netlist) -> np.ndarray:
     return np.array(vals, dtype=np.int64 if nl.fits_int64 else object)
 
 
+def float_table(graph: Graph) -> np.ndarray:
+    """Per-cell table of the float reference: only the output codes quantize, half up and
+    saturated to the code range (``FQ`` marks them, ``LO``/``HI`` the range)."""
+    rows = []
+    for n in graph.quantized:
+        row = [0] * N_COLS
+        if n.io is not None and n.io.float_quantize:
+            half = 2 ** (n.io.bits - 1)
+            row[Col.FQ], row[Col.LO], row[Col.HI] = 1, -half, half - 1
+        rows.append(row)
+    return np.array(rows, dtype=np.int64).reshape(-1, N_COLS)
+
+
 @dataclass(frozen=True)
 class Program:
+    """The instruction table, register updates and I/O slots of a graph."""
+
     graph: Graph
 
     @cached_property
@@ -60,7 +86,7 @@ class Program:
         rows = []
         for n in g:
             if n.op is Op.DELAY and n.prime:
-                rows.append((OP_PRIME, g.index(n.name), g.index(n.args[0]), 0, -1))
+                rows.append((Code.PRIME, g.index(n.name), g.index(n.args[0]), 0, -1))
             elif n.quantizes:
                 a = g.index(n.args[0])
                 b = g.index(n.args[1]) if len(n.args) > 1 else 0
@@ -86,15 +112,3 @@ class Program:
     @cached_property
     def const_slots(self) -> np.ndarray:
         return np.array([self.graph.index(n.name) for n in self.graph.consts], dtype=np.int64)
-
-    def float_table(self) -> np.ndarray:
-        """Parameter table of the float reference: only the I/O outputs quantize, half up and
-        saturated to the code range (SPEC §2 step 9): rm = 1 marks them, lo/hi the range."""
-        rows = []
-        for n in self.graph.quantized:
-            if n.io is not None and n.io.float_quantize:
-                half = 2 ** (n.io.bits - 1)
-                rows.append((0, 0, 0, -half, half - 1, 1, 0))
-            else:
-                rows.append((0, 0, 0, 0, 0, 0, 0))
-        return np.array(rows, dtype=np.int64).reshape(-1, 7)

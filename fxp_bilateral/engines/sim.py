@@ -12,18 +12,22 @@ import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
+from ..fixedpoint.design import Design
 from ..model.graph import Graph
 from ..params import Params, Scenario
 from . import vm
+from .models import Dialect, FixedController, FloatController, Model, as_model
 from .program import Program
 
-#: layout of the per-run metric accumulators S[b, :] written by the kernels
-STAT_FIELDS = ("sum_e2", "max_e", "sum_ef2", "max_ef", "sum_efc2", "n_contact", "peak_fh",
-               "peak_fe", "peak_fm", "peak_fs", "sat_steps", "max_efc")
+__all__ = ["Dialect", "FixedController", "FloatController", "Model", "Run", "RunResult", "simulate",
+           "simulate_vs_float", "open_loop", "open_loop_batch", "STAT_FIELDS", "PHYS_FIELDS"]
+
+#: names of the per-run metric accumulators S[b, :] written by the kernels
+STAT_FIELDS = tuple(f.name.lower() for f in vm.St)
 
 
 #: columns of the physical trace: positions [m], hand and wall forces [N], velocities [m/s],
@@ -31,51 +35,19 @@ STAT_FIELDS = ("sum_e2", "max_e", "sum_ef2", "max_ef", "sum_efc2", "n_contact", 
 PHYS_FIELDS = ("x_m", "x_s", "f_h", "f_e", "v_m", "v_s")
 
 
-class ControllerModel(Protocol):
-    """What the kernels need from a controller implementation (float or a fixed design)."""
-
-    @property
-    def graph(self) -> Graph: ...
-
-    @property
-    def dialect(self) -> str: ...  # "float" or "fixed"
-
-    @property
-    def exact_int64(self) -> bool: ...  # fixed: all intermediates fit int64
-
-    def const_row(self) -> np.ndarray: ...  # constants, graph order
-
-    def type_table(self) -> np.ndarray: ...  # (n_quantized, 7) per-node parameters
-
-
-@dataclass(frozen=True)
-class FloatController:
-    """The float64 reference: exact constants, float DAC model (SPEC §2, §4)."""
-
-    graph: Graph
-
-    @property
-    def dialect(self) -> str:
-        return "float"
-
-    @property
-    def exact_int64(self) -> bool:
-        return True
-
-    def const_row(self) -> np.ndarray:
-        return np.array([n.value for n in self.graph.consts], dtype=np.float64)
-
-    def type_table(self) -> np.ndarray:
-        return Program(self.graph).float_table()
-
-
 @dataclass(frozen=True)
 class Run:
-    """One closed-loop run: parameters, scenario and controller implementation."""
+    """One closed-loop run: parameters, scenario and controller implementation (a design
+    stands for its bit-accurate model)."""
 
     params: Params
     scenario: Scenario
-    model: ControllerModel
+    model: Model
+
+    def __init__(self, params: Params, scenario: Scenario, model: Model | Design) -> None:
+        object.__setattr__(self, "params", params)
+        object.__setattr__(self, "scenario", scenario)
+        object.__setattr__(self, "model", as_model(model))
 
 
 @dataclass
@@ -115,11 +87,16 @@ def trajectory_segments(sc: Scenario) -> np.ndarray:
 
 def plant_row(p: Params, sc: Scenario) -> np.ndarray:
     half = 2 ** (p.sensors.adc_bits - 1)
-    return np.array([
-        p.plant.m_m, p.plant.m_s, sc.K_h, sc.B_h,
-        0.0 if sc.x_w is None else sc.x_w, sc.K_e, sc.B_e, 0.0 if sc.x_w is None else 1.0,
-        p.LSB_x, p.LSB_f, sc.noise_lsb, float(p.controller.delay_steps),
-        float(-half), float(half - 1), p.controller.Ts], dtype=np.float64)
+    row = np.zeros(vm.N_PLANT)
+    Pl = vm.Pl
+    row[Pl.M_M], row[Pl.M_S], row[Pl.K_H], row[Pl.B_H] = p.plant.m_m, p.plant.m_s, sc.K_h, sc.B_h
+    row[Pl.X_W] = 0.0 if sc.x_w is None else sc.x_w
+    row[Pl.K_E], row[Pl.B_E] = sc.K_e, sc.B_e
+    row[Pl.HAS_WALL] = 0.0 if sc.x_w is None else 1.0
+    row[Pl.LSB_X], row[Pl.LSB_F], row[Pl.NOISE] = p.LSB_x, p.LSB_f, sc.noise_lsb
+    row[Pl.DELAY] = float(p.controller.delay_steps)
+    row[Pl.ADC_LO], row[Pl.ADC_HI], row[Pl.TS] = -half, half - 1, p.controller.Ts
+    return row
 
 
 def scenario_noise(sc: Scenario, n: int) -> np.ndarray:
@@ -132,17 +109,17 @@ def _threads(B: int) -> int:
     return max(1, min(os.cpu_count() or 1, B, 16))
 
 
-def _engine(model: ControllerModel) -> tuple[Any, bool]:
+def _engine(model: Model) -> tuple[Any, bool]:
     """The vm module to run a model on: compiled (int64/float64) or pure Python (exact)."""
     if model.exact_int64:
         return vm, True
     return vm.pure(), False
 
 
-def _initial_values(models: Sequence[ControllerModel], prog: Program, exact64: bool,
-                    dialect: str) -> np.ndarray:
+def _initial_values(models: Sequence[Model], prog: Program, exact64: bool,
+                    dialect: Dialect) -> np.ndarray:
     n = len(prog.graph)
-    dtype = np.float64 if dialect == "float" else (np.int64 if exact64 else object)
+    dtype = np.float64 if dialect is Dialect.FLOAT else (np.int64 if exact64 else object)
     V0 = np.zeros((len(models), n), dtype=dtype)
     if dtype is object:
         V0[:] = 0
@@ -153,7 +130,7 @@ def _initial_values(models: Sequence[ControllerModel], prog: Program, exact64: b
     return V0
 
 
-def _type_tables(models: Sequence[ControllerModel], exact64: bool) -> np.ndarray:
+def _type_tables(models: Sequence[Model], exact64: bool) -> np.ndarray:
     T = np.stack([m.type_table() for m in models])
     if not exact64:
         T = T.astype(object)
@@ -161,8 +138,8 @@ def _type_tables(models: Sequence[ControllerModel], exact64: bool) -> np.ndarray
     return T
 
 
-def _range_init(B: int, n: int, dialect: str, exact64: bool) -> np.ndarray:
-    if dialect == "float":
+def _range_init(B: int, n: int, dialect: Dialect, exact64: bool) -> np.ndarray:
+    if dialect is Dialect.FLOAT:
         R = np.empty((B, n, 2))
         R[:, :, 0], R[:, :, 1] = np.inf, -np.inf
     elif exact64:
@@ -203,33 +180,38 @@ def _program(graph: Graph) -> Program:
     return _programs[key]
 
 
-@dataclass(frozen=True)
-class _Plant:
-    """The plant-side arrays of a batch of runs (steps, trajectories, parameters, noise)."""
+def _plant(runs: Sequence[Run]) -> vm.Plant:
+    """The plant-side arrays of a batch of runs (parameters, trajectories, noise, steps)."""
+    B = len(runs)
+    steps = np.array([r.scenario.steps(r.params.controller.Ts) for r in runs], dtype=np.int64)
+    nmax = int(steps.max())
+    segs = [trajectory_segments(r.scenario) for r in runs]
+    SEG = np.zeros((B, max(len(s) for s in segs), 4))
+    for b, s in enumerate(segs):
+        SEG[b, : len(s)] = s
+    NSEG = np.array([len(s) for s in segs], dtype=np.int64)
+    P = np.stack([plant_row(r.params, r.scenario) for r in runs])
+    noisy = [b for b, r in enumerate(runs) if r.scenario.noise_lsb > 0]
+    NOISE = np.zeros((B, nmax if noisy else 1, 2))
+    for b in noisy:
+        NOISE[b, : steps[b]] = scenario_noise(runs[b].scenario, int(steps[b]))
+    return vm.Plant(P, SEG, NSEG, NOISE, steps)
 
-    steps: np.ndarray
-    SEG: np.ndarray
-    NSEG: np.ndarray
-    P: np.ndarray
-    NOISE: np.ndarray
 
-    @classmethod
-    def of(cls, runs: Sequence[Run]) -> _Plant:
-        B = len(runs)
-        steps = np.array([r.scenario.steps(r.params.controller.Ts) for r in runs],
-                         dtype=np.int64)
-        nmax = int(steps.max())
-        segs = [trajectory_segments(r.scenario) for r in runs]
-        SEG = np.zeros((B, max(len(s) for s in segs), 4))
-        for b, s in enumerate(segs):
-            SEG[b, : len(s)] = s
-        NSEG = np.array([len(s) for s in segs], dtype=np.int64)
-        P = np.stack([plant_row(r.params, r.scenario) for r in runs])
-        noisy = [b for b, r in enumerate(runs) if r.scenario.noise_lsb > 0]
-        NOISE = np.zeros((B, nmax if noisy else 1, 2))
-        for b in noisy:
-            NOISE[b, : steps[b]] = scenario_noise(runs[b].scenario, int(steps[b]))
-        return cls(steps, SEG, NSEG, P, NOISE)
+def _prog(prog: Program) -> vm.Prog:
+    return vm.Prog(prog.instructions, prog.updates, prog.io)
+
+
+def _ctl(models: Sequence[Model], prog: Program, exact64: bool) -> vm.Ctl:
+    dialect = models[0].dialect
+    return vm.Ctl(_initial_values(models, prog, exact64, dialect), _type_tables(models, exact64))
+
+
+def _acc(B: int, prog: Program, dialect: Dialect, exact64: bool, track: bool) -> vm.Acc:
+    nq, nn = len(prog.graph.quantized), len(prog.graph)
+    return vm.Acc(np.zeros((B, len(vm.St))), np.zeros((B, nq), dtype=np.int64),
+                  np.full((B, nq), -1, dtype=np.int64),
+                  _range_init(B, nn if track else 1, dialect, exact64))
 
 
 def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
@@ -239,36 +221,26 @@ def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
     prog = _program(model0.graph)
     eng, exact64 = _engine(model0)
     B = len(runs)
-    pl = _Plant.of(runs)
-    steps, SEG, NSEG, P, NOISE = pl.steps, pl.SEG, pl.NSEG, pl.P, pl.NOISE
-    nmax = int(steps.max())
-    models = [r.model for r in runs]
-    V0 = _initial_values(models, prog, exact64, dialect)
-    T = _type_tables(models, exact64)
-    n = nmax if record else 0
-    OUT_CODE = np.zeros((B, n, 2), dtype=np.int32)
-    OUT_DAC = np.zeros((B, n, 2), dtype=np.int32)
-    OUT_PHYS = np.zeros((B, n, len(PHYS_FIELDS)), dtype=np.float64)
-    S = np.zeros((B, len(STAT_FIELDS)))
-    nq, nn = len(prog.graph.quantized), len(prog.graph)
-    OC = np.zeros((B, nq), dtype=np.int64)
-    OF = np.full((B, nq), -1, dtype=np.int64)
-    R = _range_init(B, nn if track_ranges else 1, dialect, exact64)
-    fn = eng.closed_loop_float if dialect == "float" else eng.closed_loop_fixed
-    head = (prog.instructions, prog.updates, prog.io, V0, T, P, SEG, NSEG, NOISE, steps, nsub,
-            record, track_ranges)
-    tail = (OUT_CODE, OUT_DAC, OUT_PHYS, S, OC, OF, R)
-    _dispatch(fn, B, exact64, head, tail)
+    plant = _plant(runs)
+    steps = plant.NSTEPS
+    n = int(steps.max()) if record else 0
+    trace = vm.Trace(np.zeros((B, n, 2), dtype=np.int32), np.zeros((B, n, 2), dtype=np.int32),
+                     np.zeros((B, n, len(PHYS_FIELDS)), dtype=np.float64))
+    acc = _acc(B, prog, dialect, exact64, track_ranges)
+    fn = eng.closed_loop_float if dialect is Dialect.FLOAT else eng.closed_loop_fixed
+    head = (_prog(prog), _ctl([r.model for r in runs], prog, exact64), plant, nsub, record,
+            track_ranges)
+    _dispatch(fn, B, exact64, head, (trace, acc))
     out = []
     for b, r in enumerate(runs):
         nb = int(steps[b])
         out.append(RunResult(
-            run=r, steps=nb, stats=dict(zip(STAT_FIELDS, map(float, S[b]), strict=True)),
-            codes=OUT_CODE[b, :nb].copy() if record else None,
-            dac=OUT_DAC[b, :nb].copy() if record else None,
-            phys=OUT_PHYS[b, :nb].copy() if record else None,
-            overflow_counts=OC[b].copy(), overflow_first=OF[b].copy(),
-            ranges=R[b].copy() if track_ranges else None))
+            run=r, steps=nb, stats=dict(zip(STAT_FIELDS, map(float, acc.S[b]), strict=True)),
+            codes=trace.code[b, :nb].copy() if record else None,
+            dac=trace.dac[b, :nb].copy() if record else None,
+            phys=trace.phys[b, :nb].copy() if record else None,
+            overflow_counts=acc.OC[b].copy(), overflow_first=acc.OF[b].copy(),
+            ranges=acc.R[b].copy() if track_ranges else None))
     return out
 
 
@@ -305,7 +277,7 @@ class CompareResult:
         return int(self.overflow_counts.sum())
 
 
-def simulate_vs_float(runs: Sequence[Run], float_model: ControllerModel,
+def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
                       reference: dict[str, np.ndarray],
                       limits: tuple[float, float, float] | None = None, nsub: int = 2
                       ) -> list[CompareResult]:
@@ -319,39 +291,38 @@ def simulate_vs_float(runs: Sequence[Run], float_model: ControllerModel,
     for i, r in enumerate(runs):
         groups.setdefault(r.model.exact_int64, []).append(i)
     names = sorted(reference)
+    Cmp = vm.Cmp
     for exact64, idx in groups.items():
         part = [runs[i] for i in idx]
         eng = vm if exact64 else vm.pure()
         prog = _program(part[0].model.graph)
-        pl = _Plant.of(part)
-        nmax = int(pl.steps.max())
+        plant = _plant(part)
+        nmax = int(plant.NSTEPS.max())
         REF = np.zeros((len(names), nmax, 2), dtype=np.int64)
         for j, nm in enumerate(names):
             c = reference[nm]
             REF[j, : min(len(c), nmax)] = c[:nmax]
         REFI = np.array([names.index(r.scenario.name) for r in part], dtype=np.int64)
-        models = [r.model for r in part]
-        V0 = _initial_values(models, prog, exact64, "fixed")
-        T = _type_tables(models, exact64)
-        VF0 = _initial_values([float_model] * len(part), prog, True, "float")
-        TF = np.stack([float_model.type_table()] * len(part))
-        B, nq = len(part), len(prog.graph.quantized)
-        S = np.zeros((B, len(STAT_FIELDS)))
-        OC = np.zeros((B, nq), dtype=np.int64)
-        OF = np.full((B, nq), -1, dtype=np.int64)
-        C = np.zeros((B, len(vm.CMP_FIELDS)))
+        B = len(part)
+        ctl = _ctl([r.model for r in part], prog, exact64)
+        fctl = _ctl([float_model] * B, prog, True)
+        acc = _acc(B, prog, Dialect.FIXED, exact64, False)
+        C = np.zeros((B, len(Cmp)))
         LIM = np.tile(np.array(limits if limits is not None else (np.inf,) * 3,
                                dtype=np.float64), (B, 1))
-        head = (prog.instructions, prog.updates, prog.io, V0, T, VF0, TF, REF, REFI, pl.P,
-                pl.SEG, pl.NSEG, pl.NOISE, pl.steps, LIM, nsub)
-        _dispatch(eng.closed_loop_fixed_vs_float, B, exact64, head, (S, OC, OF, C))
+        head = (_prog(prog), ctl, fctl, REF, REFI, plant, LIM, nsub)
+        _dispatch(eng.closed_loop_fixed_vs_float, B, exact64, head, (acc, C))
         for b, (i, r) in enumerate(zip(idx, part, strict=True)):
-            n = max(1, int(C[b, 6]))
+            n = max(1, int(C[b, Cmp.STEPS_RUN]))
             out[i] = CompareResult(
-                r, int(pl.steps[b]), dict(zip(STAT_FIELDS, map(float, S[b]), strict=True)),
-                OC[b].copy(), int(C[b, 0]), round(float(np.sqrt(C[b, 1] / (2 * n))), 6),
-                int(C[b, 2]), int(C[b, 3]), round(float(np.sqrt(C[b, 4] / n)), 6),
-                round(float(np.sqrt(C[b, 5] / n)), 6), int(C[b, 6]))
+                r, int(plant.NSTEPS[b]), dict(zip(STAT_FIELDS, map(float, acc.S[b]),
+                                                  strict=True)),
+                acc.OC[b].copy(), int(C[b, Cmp.POS_DIFF_MAX]),
+                round(float(np.sqrt(C[b, Cmp.POS_DIFF_SUM2] / (2 * n))), 6),
+                int(C[b, Cmp.FM_DIFF_MAX]), int(C[b, Cmp.FS_DIFF_MAX]),
+                round(float(np.sqrt(C[b, Cmp.FM_DIFF_SUM2] / n)), 6),
+                round(float(np.sqrt(C[b, Cmp.FS_DIFF_SUM2] / n)), 6),
+                int(C[b, Cmp.STEPS_RUN]))
     return [r for r in out if r is not None]
 
 
@@ -370,7 +341,7 @@ def _dispatch(fn: Callable[..., None], B: int, parallel: bool, head: tuple[Any, 
             f.result()
 
 
-def open_loop(model: ControllerModel, codes: Sequence[np.ndarray], track_ranges: bool = False
+def open_loop(model: Model | Design, codes: Sequence[np.ndarray], track_ranges: bool = False
               ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray | None]:
     """Run the controller alone on recorded ADC codes: one (N, 2) array per run.
 
@@ -380,14 +351,15 @@ def open_loop(model: ControllerModel, codes: Sequence[np.ndarray], track_ranges:
     return open_loop_batch([model] * len(codes), codes, track_ranges)
 
 
-def open_loop_batch(models: Sequence[ControllerModel], codes: Sequence[np.ndarray],
+def open_loop_batch(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
                     track_ranges: bool = False
                     ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray | None]:
     """Open loop over a batch: run b is models[b] fed codes[b] (same graph and engine)."""
-    prog = _program(models[0].graph)
-    dialect = models[0].dialect
-    eng, exact64 = _engine(models[0])
-    if any(m.exact_int64 != exact64 or m.dialect != dialect for m in models):
+    ms = [as_model(m) for m in models]
+    prog = _program(ms[0].graph)
+    dialect = ms[0].dialect
+    eng, exact64 = _engine(ms[0])
+    if any(m.exact_int64 != exact64 or m.dialect != dialect for m in ms):
         raise ValueError("open_loop_batch needs models of one engine")
     B = len(codes)
     steps = np.array([len(c) for c in codes], dtype=np.int64)
@@ -396,15 +368,10 @@ def open_loop_batch(models: Sequence[ControllerModel], codes: Sequence[np.ndarra
     CODES = np.zeros((B, nmax, n_in), dtype=np.int32)
     for b, c in enumerate(codes):
         CODES[b, : len(c)] = c
-    V0 = _initial_values(models, prog, exact64, dialect)
-    T = _type_tables(models, exact64)
     OUT = np.zeros((B, nmax, n_out), dtype=np.int32)
-    nq, nn = len(prog.graph.quantized), len(prog.graph)
-    OC = np.zeros((B, nq), dtype=np.int64)
-    OF = np.full((B, nq), -1, dtype=np.int64)
-    R = _range_init(B, nn if track_ranges else 1, dialect, exact64)
-    fn = eng.open_loop_float if dialect == "float" else eng.open_loop_fixed
-    head = (prog.instructions, prog.updates, prog.io, V0, T, CODES, steps, track_ranges)
-    _dispatch(fn, B, exact64, head, (OUT, OC, OF, R))
-    return ([OUT[b, : steps[b]].copy() for b in range(B)], OC, OF,
-            R if track_ranges else None)
+    acc = _acc(B, prog, dialect, exact64, track_ranges)
+    fn = eng.open_loop_float if dialect is Dialect.FLOAT else eng.open_loop_fixed
+    head = (_prog(prog), _ctl(ms, prog, exact64), CODES, steps, track_ranges)
+    _dispatch(fn, B, exact64, head, (OUT, acc))
+    return ([OUT[b, : steps[b]].copy() for b in range(B)], acc.OC, acc.OF,
+            acc.R if track_ranges else None)

@@ -1,19 +1,30 @@
-"""Compiled engines: the closed loop and the open loop over a batch (SPEC §4, §5, §10).
+"""Compiled engines: the closed loop and the open loop over a batch.
 
-The controller runs as the instruction table of :mod:`fxp_bilateral.engines.program` (read from the
-one graph), interpreted inside compiled code: per-step interpreter overhead is gone, and one
-compilation serves every graph, parameter set and design. The same source runs two ways:
+The controller runs as the instruction table of :mod:`fxp_bilateral.engines.program` (read from
+the one graph and its netlist), interpreted inside compiled code: per-step interpreter
+overhead is gone, and one compilation serves every graph, parameter set and design. The same
+source runs two ways:
 
 * compiled by numba (``@njit``, int64 / float64), the fast path;
 * as plain Python on object arrays of Python integers (:func:`pure`): the exact path for
   fixed-point designs whose intermediates do not fit int64 — slow, never wrong.
 
-Plant (SPEC §4): RK4 with ``nsub`` sub-steps per period, forces held over the period (ZOH),
-hand impedance on the master, unilateral wall on the slave, ADC round-half-up + saturation.
+The bit-accurate step spells the netlist's primitive steps (``netlist/steps.py``) from the
+per-cell table ``T`` (columns :class:`Col`): align the operands, the operation, add the bias,
+shift, check the range, saturate or wrap. It knows no rounding or overflow mode.
+
+Plant (docs/reference.md): RK4 with ``nsub`` sub-steps per period, forces held over the period
+(zero-order hold), hand impedance on the master, unilateral wall on the slave, ADC
+round-half-up + saturation.
+
+Arguments are bundled in named tuples (numba takes them as heterogeneous tuples): the
+program, the controller tables, the plant, the recorded traces and the accumulators.
 """
 # mypy: ignore-errors
 
 import math
+from collections import namedtuple
+from enum import IntEnum
 
 import numpy as np
 
@@ -30,91 +41,211 @@ else:
 
     _jit = njit(cache=True, nogil=True, error_model="numpy")
 
-#: plant-state slots of the per-run work vector
-_XM, _VM, _XS, _VS, _FNM, _FNS, _FAM, _FAS, _JSEG = range(9)
+
+class Code(IntEnum):
+    """Opcodes of the instruction table (column 0)."""
+
+    ADD = 0
+    SUB = 1
+    MUL = 2
+    NEG = 3
+    CLAMP = 4
+    PRIME = 5  #: a primed register on the first step: V[dst] = V[a]
+
+
+class Ins(IntEnum):
+    """Columns of the instruction table: opcode, destination slot, operand slots, cell row."""
+
+    OP = 0
+    DST = 1
+    A = 2
+    B = 3
+    ROW = 4
+
+
+class Col(IntEnum):
+    """Columns of the per-cell table T[b, row, :] (the netlist's steps, as integers)."""
+
+    SA = 0  #: operand a's alignment shift (left)
+    SB = 1  #: operand b's alignment shift
+    BIAS = 2  #: AddBias constant (0: none)
+    ODD = 3  #: 1: AddBias also adds bit SH of the exact result (half-even)
+    SH = 4  #: > 0: ShiftRight by SH (floor); < 0: ShiftLeft by −SH; 0: Keep
+    CHECK = 5  #: 1: CheckRange against LO..HI (sticky flag, overflow count)
+    LO = 6
+    HI = 7
+    WRAP = 8  #: with CHECK: 1 Wrap (modulo HI − LO + 1), 0 Saturate
+    FQ = 9  #: float engine only: 1 rounds half up and saturates to LO..HI (an output code)
+
+
+N_COLS = len(Col)
+
+
+class Pl(IntEnum):
+    """Columns of the per-run plant and sensor parameters P[b, :]."""
+
+    M_M = 0
+    M_S = 1
+    K_H = 2
+    B_H = 3
+    X_W = 4
+    K_E = 5
+    B_E = 6
+    HAS_WALL = 7
+    LSB_X = 8
+    LSB_F = 9
+    NOISE = 10  #: position noise sigma [LSB_x]
+    DELAY = 11  #: 1: one period of computation delay
+    ADC_LO = 12
+    ADC_HI = 13
+    TS = 14
+
+
+N_PLANT = len(Pl)
+
+
+class St(IntEnum):
+    """Per-run metric accumulators S[b, :]."""
+
+    SUM_E2 = 0
+    MAX_E = 1
+    SUM_EF2 = 2
+    MAX_EF = 3
+    SUM_EFC2 = 4
+    N_CONTACT = 5
+    PEAK_FH = 6
+    PEAK_FE = 7
+    PEAK_FM = 8
+    PEAK_FS = 9
+    SAT_STEPS = 10
+    MAX_EFC = 11
+
+
+class Cmp(IntEnum):
+    """Per-run comparison accumulators C[b, :] of closed_loop_fixed_vs_float."""
+
+    POS_DIFF_MAX = 0
+    POS_DIFF_SUM2 = 1
+    FM_DIFF_MAX = 2
+    FS_DIFF_MAX = 3
+    FM_DIFF_SUM2 = 4
+    FS_DIFF_SUM2 = 5
+    STEPS_RUN = 6
+
+
+class Wk(IntEnum):
+    """Slots of the per-run plant work vector W."""
+
+    XM = 0
+    VM = 1
+    XS = 2
+    VS = 3
+    FNM = 4  #: forces computed in this period (one period of delay)
+    FNS = 5
+    FAM = 6  #: forces acting in this period
+    FAS = 7
+    JSEG = 8  #: current trajectory segment
+
+
+N_WORK = len(Wk)
+
+#: the program: instructions (n, 5), register updates (n_reg, 2: slot, source slot), the I/O
+#: slots (inputs, then outputs)
+Prog = namedtuple("Prog", "ins upd io")
+#: a batch's controllers: initial values V0[b, slot] (constants), cell tables T[b, row, col]
+Ctl = namedtuple("Ctl", "V0 T")
+#: a batch's plants: parameters P[b, Pl], trajectory segments SEG[b, s, 4] and their counts,
+#: noise NOISE[b, k, 2], steps per run
+Plant = namedtuple("Plant", "P SEG NSEG NOISE NSTEPS")
+#: recorded traces: ADC codes, DAC codes, physical quantities (or empty when not recorded)
+Trace = namedtuple("Trace", "code dac phys")
+#: accumulators: metrics S, overflow counts OC and first overflow steps OF per cell, node
+#: ranges R[b, slot, 2]
+Acc = namedtuple("Acc", "S OC OF R")
 
 
 @_jit
-def _step_fixed(PROG, T, b, V, k, OC, OF):
-    """One controller step, bit-accurate (SPEC §5): exact result, round, overflow, per node.
+def _step_fixed(prog, T, b, V, k, acc):
+    """One controller step, bit-accurate: per cell the netlist's steps.
 
     Returns 1 if a CLAMP node limited its operand (actuator saturation)."""
+    PROG = prog.ins
+    OC = acc.OC
+    OF = acc.OF
     sat = 0
     for i in range(PROG.shape[0]):
-        op = PROG[i, 0]
-        d = PROG[i, 1]
-        a = V[PROG[i, 2]]
-        if op == 5:  # primed register: x[k−1] = x[k] on the first step
+        op = PROG[i, Ins.OP]
+        d = PROG[i, Ins.DST]
+        a = V[PROG[i, Ins.A]]
+        if op == Code.PRIME:  # primed register: x[k−1] = x[k] on the first step
             if k == 0:
                 V[d] = a
             continue
-        c = V[PROG[i, 3]]
-        j = PROG[i, 4]
-        if op == 2:
+        c = V[PROG[i, Ins.B]]
+        j = PROG[i, Ins.ROW]
+        if op == Code.MUL:
             t = a * c
-        elif op == 0:
-            t = (a << T[b, j, 0]) + (c << T[b, j, 1])
-        elif op == 1:
-            t = (a << T[b, j, 0]) - (c << T[b, j, 1])
-        elif op == 3:
+        elif op == Code.ADD:
+            t = (a << T[b, j, Col.SA]) + (c << T[b, j, Col.SB])
+        elif op == Code.SUB:
+            t = (a << T[b, j, Col.SA]) - (c << T[b, j, Col.SB])
+        elif op == Code.NEG:
             t = -a
-        else:
-            t = a << T[b, j, 0]
-            lim = c << T[b, j, 1]
+        else:  # CLAMP
+            t = a << T[b, j, Col.SA]
+            lim = c << T[b, j, Col.SB]
             if t > lim:
                 t = lim
                 sat = 1
             elif t < -lim:
                 t = -lim
                 sat = 1
-        sh = T[b, j, 2]
-        if sh > 0:
-            rm = T[b, j, 5]
-            if rm == 0:  # truncate: floor
-                r = t >> sh
-            elif rm == 1:  # half-up: ties toward +inf
-                r = (t + (1 << (sh - 1))) >> sh
-            else:  # half-even, branch-free: a tie rounds up exactly when floor(t/2^sh) is odd
-                r = (t + ((1 << (sh - 1)) - 1) + ((t >> sh) & 1)) >> sh
-        elif sh < 0:
-            r = t << (-sh)
-        else:
-            r = t
-        lo = T[b, j, 3]
-        hi = T[b, j, 4]
-        if r > hi or r < lo:
-            OC[b, j] += 1
-            if OF[b, j] < 0:
-                OF[b, j] = k
-            if T[b, j, 6] == 0:
-                r = hi if r > hi else lo
+        sh = T[b, j, Col.SH]
+        if sh > 0:  # AddBias, ShiftRight
+            if T[b, j, Col.ODD] != 0:
+                t = t + T[b, j, Col.BIAS] + ((t >> sh) & 1)
             else:
-                r = ((r - lo) & (hi - lo)) + lo
-        V[d] = r
+                t = t + T[b, j, Col.BIAS]
+            t = t >> sh
+        elif sh < 0:  # ShiftLeft
+            t = t << (-sh)
+        if T[b, j, Col.CHECK] != 0:
+            lo = T[b, j, Col.LO]
+            hi = T[b, j, Col.HI]
+            if t > hi or t < lo:
+                OC[b, j] += 1
+                if OF[b, j] < 0:
+                    OF[b, j] = k
+                if T[b, j, Col.WRAP] == 0:
+                    t = hi if t > hi else lo
+                else:
+                    t = ((t - lo) & (hi - lo)) + lo
+        V[d] = t
     return sat
 
 
 @_jit
-def _step_float(PROG, T, b, V, k):
-    """One controller step in float64 (SPEC §2); I/O outputs round half up and saturate."""
+def _step_float(prog, T, b, V, k):
+    """One controller step in float64; output codes round half up and saturate."""
+    PROG = prog.ins
     sat = 0
     for i in range(PROG.shape[0]):
-        op = PROG[i, 0]
-        d = PROG[i, 1]
-        a = V[PROG[i, 2]]
-        if op == 5:
+        op = PROG[i, Ins.OP]
+        d = PROG[i, Ins.DST]
+        a = V[PROG[i, Ins.A]]
+        if op == Code.PRIME:
             if k == 0:
                 V[d] = a
             continue
-        c = V[PROG[i, 3]]
-        j = PROG[i, 4]
-        if op == 2:
+        c = V[PROG[i, Ins.B]]
+        j = PROG[i, Ins.ROW]
+        if op == Code.MUL:
             t = a * c
-        elif op == 0:
+        elif op == Code.ADD:
             t = a + c
-        elif op == 1:
+        elif op == Code.SUB:
             t = a - c
-        elif op == 3:
+        elif op == Code.NEG:
             t = -a
         else:
             t = a
@@ -124,12 +255,12 @@ def _step_float(PROG, T, b, V, k):
             elif t < -c:
                 t = -c
                 sat = 1
-        if T[b, j, 5] == 1:
+        if T[b, j, Col.FQ] == 1:
             t = math.floor(t + 0.5)
-            if t > T[b, j, 4]:
-                t = float(T[b, j, 4])
-            elif t < T[b, j, 3]:
-                t = float(T[b, j, 3])
+            if t > T[b, j, Col.HI]:
+                t = float(T[b, j, Col.HI])
+            elif t < T[b, j, Col.LO]:
+                t = float(T[b, j, Col.LO])
         V[d] = t
     return sat
 
@@ -153,7 +284,7 @@ def _track(V, R, b):
 
 @_jit
 def _hand(SEG, b, nseg, t, j):
-    """Minimum-jerk hand target x_hd(t), ẋ_hd(t) (SPEC §4); j: current segment index."""
+    """Minimum-jerk hand target x_hd(t), ẋ_hd(t); j: current segment index."""
     while j < nseg - 1 and t >= SEG[b, j, 0] + SEG[b, j, 1]:
         j += 1
     t0 = SEG[b, j, 0]
@@ -173,7 +304,7 @@ def _hand(SEG, b, nseg, t, j):
 
 @_jit
 def _wall(x, v, x_w, K_e, B_e, has_wall):
-    """Unilateral wall: f_e = max(0, K_e·(x − x_w) + B_e·v) when x > x_w (SPEC §4)."""
+    """Unilateral wall: f_e = max(0, K_e·(x − x_w) + B_e·v) when x > x_w."""
     if has_wall == 0.0 or x <= x_w:
         return 0.0
     f = K_e * (x - x_w) + B_e * v
@@ -182,24 +313,24 @@ def _wall(x, v, x_w, K_e, B_e, has_wall):
 
 @_jit
 def _plant_period(SEG, b, nseg, t, Ts, nsub, W, P):
-    """RK4 over one period, ``nsub`` sub-steps, forces W[_FAM], W[_FAS] held (ZOH).
+    """RK4 over one period, ``nsub`` sub-steps, forces W[FAM], W[FAS] held (ZOH).
 
-    m·a = f + fext (SPEC §1): master fext = f_h, slave fext = −f_e."""
-    m_m = P[b, 0]
-    m_s = P[b, 1]
-    K_h = P[b, 2]
-    B_h = P[b, 3]
-    x_w = P[b, 4]
-    K_e = P[b, 5]
-    B_e = P[b, 6]
-    hw = P[b, 7]
-    f_m = W[_FAM]
-    f_s = W[_FAS]
-    xm = W[_XM]
-    vm = W[_VM]
-    xs = W[_XS]
-    vs = W[_VS]
-    j = int(W[_JSEG])
+    m·a = f + fext: master fext = f_h, slave fext = −f_e."""
+    m_m = P[b, Pl.M_M]
+    m_s = P[b, Pl.M_S]
+    K_h = P[b, Pl.K_H]
+    B_h = P[b, Pl.B_H]
+    x_w = P[b, Pl.X_W]
+    K_e = P[b, Pl.K_E]
+    B_e = P[b, Pl.B_E]
+    hw = P[b, Pl.HAS_WALL]
+    f_m = W[Wk.FAM]
+    f_s = W[Wk.FAS]
+    xm = W[Wk.XM]
+    vm = W[Wk.VM]
+    xs = W[Wk.XS]
+    vs = W[Wk.VS]
+    j = int(W[Wk.JSEG])
     h = Ts / nsub
     for i in range(nsub):
         t0 = t + i * h
@@ -232,16 +363,16 @@ def _plant_period(SEG, b, nseg, t, Ts, nsub, W, P):
         a4 = (f_s - _wall(x4, v4, x_w, K_e, B_e, hw)) / m_s
         xs = xs + h / 6.0 * (vs + 2.0 * v2 + 2.0 * v3 + v4)
         vs = vs + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    W[_XM] = xm
-    W[_VM] = vm
-    W[_XS] = xs
-    W[_VS] = vs
-    W[_JSEG] = j
+    W[Wk.XM] = xm
+    W[Wk.VM] = vm
+    W[Wk.XS] = xs
+    W[Wk.VS] = vs
+    W[Wk.JSEG] = j
 
 
 @_jit
 def _adc(x, noise, LSB_x, lo, hi):
-    """ADC: code = round_half_up(x/LSB_x + noise), saturated to the code range (SPEC §4)."""
+    """ADC: code = round_half_up(x/LSB_x + noise), saturated to the code range."""
     c = math.floor(x / LSB_x + noise + 0.5)
     if c > hi:
         c = hi
@@ -251,67 +382,69 @@ def _adc(x, noise, LSB_x, lo, hi):
 
 
 @_jit
-def _sense(SEG, NSEG, NOISE, P, W, b, k):
-    """At t_k: hand force f_h, wall force f_e, and the two ADC codes (SPEC §4): the
-    teleoperator's interface, the controller's inputs 0 and 1 (master, slave position)."""
-    tk = k * P[b, 14]
-    xhd, vhd, j = _hand(SEG, b, NSEG[b], tk, int(W[_JSEG]))
-    W[_JSEG] = j
-    f_h = P[b, 2] * (xhd - W[_XM]) + P[b, 3] * (vhd - W[_VM])
-    f_e = _wall(W[_XS], W[_VS], P[b, 4], P[b, 5], P[b, 6], P[b, 7])
-    sigma = P[b, 10]
-    nm = sigma * NOISE[b, k, 0] if sigma > 0.0 else 0.0
-    ns = sigma * NOISE[b, k, 1] if sigma > 0.0 else 0.0
-    adc_m = _adc(W[_XM], nm, P[b, 8], P[b, 12], P[b, 13])
-    adc_s = _adc(W[_XS], ns, P[b, 8], P[b, 12], P[b, 13])
+def _sense(plant, W, b, k):
+    """At t_k: hand force f_h, wall force f_e, and the two ADC codes: the teleoperator's
+    interface, the controller's inputs 0 and 1 (master, slave position)."""
+    P = plant.P
+    tk = k * P[b, Pl.TS]
+    xhd, vhd, j = _hand(plant.SEG, b, plant.NSEG[b], tk, int(W[Wk.JSEG]))
+    W[Wk.JSEG] = j
+    f_h = P[b, Pl.K_H] * (xhd - W[Wk.XM]) + P[b, Pl.B_H] * (vhd - W[Wk.VM])
+    f_e = _wall(W[Wk.XS], W[Wk.VS], P[b, Pl.X_W], P[b, Pl.K_E], P[b, Pl.B_E],
+                P[b, Pl.HAS_WALL])
+    sigma = P[b, Pl.NOISE]
+    nm = sigma * plant.NOISE[b, k, 0] if sigma > 0.0 else 0.0
+    ns = sigma * plant.NOISE[b, k, 1] if sigma > 0.0 else 0.0
+    adc_m = _adc(W[Wk.XM], nm, P[b, Pl.LSB_X], P[b, Pl.ADC_LO], P[b, Pl.ADC_HI])
+    adc_s = _adc(W[Wk.XS], ns, P[b, Pl.LSB_X], P[b, Pl.ADC_LO], P[b, Pl.ADC_HI])
     return f_h, f_e, adc_m, adc_s
 
 
 @_jit
-def _period(SEG, NSEG, NOISE, P, W, S, b, k, nsub, dm, ds, sat, f_h, f_e, rec,
-            OUT_DAC, OUT_PHYS):
+def _period(plant, W, S, b, k, nsub, dm, ds, sat, f_h, f_e, rec, trace):
     """After the controller: DAC timing, metrics, trace, then the plant over the period."""
-    LSB_f = P[b, 9]
-    if P[b, 11] == 0.0:  # forces act during [t_k, t_k+1)
-        W[_FAM] = dm * LSB_f
-        W[_FAS] = ds * LSB_f
+    P = plant.P
+    LSB_f = P[b, Pl.LSB_F]
+    if P[b, Pl.DELAY] == 0.0:  # forces act during [t_k, t_k+1)
+        W[Wk.FAM] = dm * LSB_f
+        W[Wk.FAS] = ds * LSB_f
     else:  # one period of computation delay
-        W[_FAM] = W[_FNM]
-        W[_FAS] = W[_FNS]
-        W[_FNM] = dm * LSB_f
-        W[_FNS] = ds * LSB_f
-    e = W[_XM] - W[_XS]
+        W[Wk.FAM] = W[Wk.FNM]
+        W[Wk.FAS] = W[Wk.FNS]
+        W[Wk.FNM] = dm * LSB_f
+        W[Wk.FNS] = ds * LSB_f
+    e = W[Wk.XM] - W[Wk.XS]
     ef = f_h - f_e
-    S[b, 0] += e * e
-    if abs(e) > S[b, 1]:
-        S[b, 1] = abs(e)
-    S[b, 2] += ef * ef
-    if abs(ef) > S[b, 3]:
-        S[b, 3] = abs(ef)
+    S[b, St.SUM_E2] += e * e
+    if abs(e) > S[b, St.MAX_E]:
+        S[b, St.MAX_E] = abs(e)
+    S[b, St.SUM_EF2] += ef * ef
+    if abs(ef) > S[b, St.MAX_EF]:
+        S[b, St.MAX_EF] = abs(ef)
     if f_e > 0.0:
-        S[b, 4] += ef * ef
-        S[b, 5] += 1.0
-        if abs(ef) > S[b, 11]:
-            S[b, 11] = abs(ef)
-    if abs(f_h) > S[b, 6]:
-        S[b, 6] = abs(f_h)
-    if f_e > S[b, 7]:
-        S[b, 7] = f_e
-    if abs(W[_FAM]) > S[b, 8]:
-        S[b, 8] = abs(W[_FAM])
-    if abs(W[_FAS]) > S[b, 9]:
-        S[b, 9] = abs(W[_FAS])
-    S[b, 10] += sat
+        S[b, St.SUM_EFC2] += ef * ef
+        S[b, St.N_CONTACT] += 1.0
+        if abs(ef) > S[b, St.MAX_EFC]:
+            S[b, St.MAX_EFC] = abs(ef)
+    if abs(f_h) > S[b, St.PEAK_FH]:
+        S[b, St.PEAK_FH] = abs(f_h)
+    if f_e > S[b, St.PEAK_FE]:
+        S[b, St.PEAK_FE] = f_e
+    if abs(W[Wk.FAM]) > S[b, St.PEAK_FM]:
+        S[b, St.PEAK_FM] = abs(W[Wk.FAM])
+    if abs(W[Wk.FAS]) > S[b, St.PEAK_FS]:
+        S[b, St.PEAK_FS] = abs(W[Wk.FAS])
+    S[b, St.SAT_STEPS] += sat
     if rec:
-        OUT_DAC[b, k, 0] = dm
-        OUT_DAC[b, k, 1] = ds
-        OUT_PHYS[b, k, 0] = W[_XM]
-        OUT_PHYS[b, k, 1] = W[_XS]
-        OUT_PHYS[b, k, 2] = f_h
-        OUT_PHYS[b, k, 3] = f_e
-        OUT_PHYS[b, k, 4] = W[_VM]
-        OUT_PHYS[b, k, 5] = W[_VS]
-    _plant_period(SEG, b, NSEG[b], k * P[b, 14], P[b, 14], nsub, W, P)
+        trace.dac[b, k, 0] = dm
+        trace.dac[b, k, 1] = ds
+        trace.phys[b, k, 0] = W[Wk.XM]
+        trace.phys[b, k, 1] = W[Wk.XS]
+        trace.phys[b, k, 2] = f_h
+        trace.phys[b, k, 3] = f_e
+        trace.phys[b, k, 4] = W[Wk.VM]
+        trace.phys[b, k, 5] = W[Wk.VS]
+    _plant_period(plant.SEG, b, plant.NSEG[b], k * P[b, Pl.TS], P[b, Pl.TS], nsub, W, P)
 
 
 # The loops below come in twins, fixed and float, that differ only in the step they call:
@@ -321,98 +454,92 @@ def _period(SEG, NSEG, NOISE, P, W, S, b, k, nsub, dm, ds, sat, f_h, f_e, rec,
 
 
 @_jit
-def closed_loop_fixed(PROG, UPD, IO, V0, T, P, SEG, NSEG, NOISE, NSTEPS, nsub, rec, track,
-                      b0, b1, OUT_CODE, OUT_DAC, OUT_PHYS, S, OC, OF, R):
+def closed_loop_fixed(prog, ctl, plant, nsub, rec, track, b0, b1, trace, acc):
     """Closed loop, controller bit-accurate, runs b0..b1−1 of the batch."""
+    IO = prog.io
     for b in range(b0, b1):
-        V = V0[b].copy()
-        W = np.zeros(9)
-        for k in range(NSTEPS[b]):
-            f_h, f_e, cm, cs = _sense(SEG, NSEG, NOISE, P, W, b, k)
+        V = ctl.V0[b].copy()
+        W = np.zeros(N_WORK)
+        for k in range(plant.NSTEPS[b]):
+            f_h, f_e, cm, cs = _sense(plant, W, b, k)
             V[IO[0]] = cm
             V[IO[1]] = cs
-            sat = _step_fixed(PROG, T, b, V, k, OC, OF)
+            sat = _step_fixed(prog, ctl.T, b, V, k, acc)
             if track:
-                _track(V, R, b)
+                _track(V, acc.R, b)
             dm = int(V[IO[2]])
             ds = int(V[IO[3]])
-            _registers(UPD, V)
+            _registers(prog.upd, V)
             if rec:
-                OUT_CODE[b, k, 0] = cm
-                OUT_CODE[b, k, 1] = cs
-            _period(SEG, NSEG, NOISE, P, W, S, b, k, nsub, dm, ds, sat, f_h, f_e, rec,
-                    OUT_DAC, OUT_PHYS)
+                trace.code[b, k, 0] = cm
+                trace.code[b, k, 1] = cs
+            _period(plant, W, acc.S, b, k, nsub, dm, ds, sat, f_h, f_e, rec, trace)
 
 
 @_jit
-def closed_loop_float(PROG, UPD, IO, V0, T, P, SEG, NSEG, NOISE, NSTEPS, nsub, rec, track,
-                      b0, b1, OUT_CODE, OUT_DAC, OUT_PHYS, S, OC, OF, R):
+def closed_loop_float(prog, ctl, plant, nsub, rec, track, b0, b1, trace, acc):
     """Closed loop, float64 reference controller, runs b0..b1−1 of the batch."""
+    IO = prog.io
     for b in range(b0, b1):
-        V = V0[b].copy()
-        W = np.zeros(9)
-        for k in range(NSTEPS[b]):
-            f_h, f_e, cm, cs = _sense(SEG, NSEG, NOISE, P, W, b, k)
+        V = ctl.V0[b].copy()
+        W = np.zeros(N_WORK)
+        for k in range(plant.NSTEPS[b]):
+            f_h, f_e, cm, cs = _sense(plant, W, b, k)
             V[IO[0]] = cm
             V[IO[1]] = cs
-            sat = _step_float(PROG, T, b, V, k)
+            sat = _step_float(prog, ctl.T, b, V, k)
             if track:
-                _track(V, R, b)
+                _track(V, acc.R, b)
             dm = int(V[IO[2]])
             ds = int(V[IO[3]])
-            _registers(UPD, V)
+            _registers(prog.upd, V)
             if rec:
-                OUT_CODE[b, k, 0] = cm
-                OUT_CODE[b, k, 1] = cs
-            _period(SEG, NSEG, NOISE, P, W, S, b, k, nsub, dm, ds, sat, f_h, f_e, rec,
-                    OUT_DAC, OUT_PHYS)
+                trace.code[b, k, 0] = cm
+                trace.code[b, k, 1] = cs
+            _period(plant, W, acc.S, b, k, nsub, dm, ds, sat, f_h, f_e, rec, trace)
 
 
 @_jit
-def open_loop_fixed(PROG, UPD, IO, V0, T, CODES, NSTEPS, track, b0, b1, OUT_DAC, OC, OF, R):
+def open_loop_fixed(prog, ctl, CODES, NSTEPS, track, b0, b1, OUT, acc):
     """The bit-accurate controller alone on recorded input codes (vectors, comparisons): any
-    number of inputs (CODES[b, k, :]) and outputs (OUT_DAC[b, k, :]), IO = inputs + outputs."""
+    number of inputs (CODES[b, k, :]) and outputs (OUT[b, k, :]), io = inputs + outputs."""
+    IO = prog.io
     ni = CODES.shape[2]
-    no = OUT_DAC.shape[2]
+    no = OUT.shape[2]
     for b in range(b0, b1):
-        V = V0[b].copy()
+        V = ctl.V0[b].copy()
         for k in range(NSTEPS[b]):
             for i in range(ni):
                 V[IO[i]] = int(CODES[b, k, i])
-            _step_fixed(PROG, T, b, V, k, OC, OF)
+            _step_fixed(prog, ctl.T, b, V, k, acc)
             if track:
-                _track(V, R, b)
+                _track(V, acc.R, b)
             for i in range(no):
-                OUT_DAC[b, k, i] = int(V[IO[ni + i]])
-            _registers(UPD, V)
+                OUT[b, k, i] = int(V[IO[ni + i]])
+            _registers(prog.upd, V)
 
 
 @_jit
-def open_loop_float(PROG, UPD, IO, V0, T, CODES, NSTEPS, track, b0, b1, OUT_DAC, OC, OF, R):
+def open_loop_float(prog, ctl, CODES, NSTEPS, track, b0, b1, OUT, acc):
     """The float reference controller alone on recorded input codes (as open_loop_fixed)."""
+    IO = prog.io
     ni = CODES.shape[2]
-    no = OUT_DAC.shape[2]
+    no = OUT.shape[2]
     for b in range(b0, b1):
-        V = V0[b].copy()
+        V = ctl.V0[b].copy()
         for k in range(NSTEPS[b]):
             for i in range(ni):
                 V[IO[i]] = float(CODES[b, k, i])
-            _step_float(PROG, T, b, V, k)
+            _step_float(prog, ctl.T, b, V, k)
             if track:
-                _track(V, R, b)
+                _track(V, acc.R, b)
             for i in range(no):
-                OUT_DAC[b, k, i] = int(V[IO[ni + i]])
-            _registers(UPD, V)
-
-
-#: per-run comparison accumulators C[b, :] of closed_loop_fixed_vs_float
-CMP_FIELDS = ("pos_diff_max", "pos_diff_sum2", "fm_diff_max", "fs_diff_max", "fm_diff_sum2",
-              "fs_diff_sum2", "steps_run")
+                OUT[b, k, i] = int(V[IO[ni + i]])
+            _registers(prog.upd, V)
 
 
 @_jit
-def closed_loop_fixed_vs_float(PROG, UPD, IO, V0, T, VF0, TF, REF, REFI, P, SEG, NSEG, NOISE,
-                               NSTEPS, LIM, nsub, b0, b1, S, OC, OF, C):
+def closed_loop_fixed_vs_float(prog, ctl, fctl, REF, REFI, plant, LIM, nsub, b0, b1, acc, C):
     """Closed loop with the bit-accurate controller and, in lock-step, the float reference
     controller fed the same ADC codes (its own state, from reset): per run, the open-loop
     force differences (fixed vs float DAC codes) and the closed-loop position differences
@@ -420,46 +547,48 @@ def closed_loop_fixed_vs_float(PROG, UPD, IO, V0, T, VF0, TF, REF, REFI, P, SEG,
     recorded (word-length exploration: memory O(batch)).
 
     LIM[b] = (position, force, overflow) limits: a run stops early once one is exceeded (the
-    maxima and the counts only grow, so its verdict is already known); C[b, 6] holds the
-    number of steps run."""
-    no_dac = np.zeros((1, 1, 2), dtype=np.int32)  # nothing is recorded
-    no_phys = np.zeros((1, 1, 6))
+    maxima and the counts only grow, so its verdict is already known); C[b, STEPS_RUN] holds
+    the number of steps run."""
+    IO = prog.io
+    none = Trace(np.zeros((1, 1, 2), dtype=np.int32), np.zeros((1, 1, 2), dtype=np.int32),
+                 np.zeros((1, 1, 6)))  # nothing is recorded
     for b in range(b0, b1):
-        V = V0[b].copy()
-        VF = VF0[b].copy()
-        W = np.zeros(9)
+        V = ctl.V0[b].copy()
+        VF = fctl.V0[b].copy()
+        W = np.zeros(N_WORK)
         r = REFI[b]
-        for k in range(NSTEPS[b]):
-            f_h, f_e, cm, cs = _sense(SEG, NSEG, NOISE, P, W, b, k)
+        for k in range(plant.NSTEPS[b]):
+            f_h, f_e, cm, cs = _sense(plant, W, b, k)
             V[IO[0]] = cm
             V[IO[1]] = cs
-            sat = _step_fixed(PROG, T, b, V, k, OC, OF)
+            sat = _step_fixed(prog, ctl.T, b, V, k, acc)
             VF[IO[0]] = float(cm)
             VF[IO[1]] = float(cs)
-            _step_float(PROG, TF, b, VF, k)
+            _step_float(prog, fctl.T, b, VF, k)
             dm = int(V[IO[2]])
             ds = int(V[IO[3]])
             em = abs(dm - int(VF[IO[2]]))
             es = abs(ds - int(VF[IO[3]]))
-            if em > C[b, 2]:
-                C[b, 2] = em
-            if es > C[b, 3]:
-                C[b, 3] = es
-            C[b, 4] += em * em
-            C[b, 5] += es * es
+            if em > C[b, Cmp.FM_DIFF_MAX]:
+                C[b, Cmp.FM_DIFF_MAX] = em
+            if es > C[b, Cmp.FS_DIFF_MAX]:
+                C[b, Cmp.FS_DIFF_MAX] = es
+            C[b, Cmp.FM_DIFF_SUM2] += em * em
+            C[b, Cmp.FS_DIFF_SUM2] += es * es
             pm = abs(cm - REF[r, k, 0])
             ps = abs(cs - REF[r, k, 1])
             pmax = pm if pm > ps else ps
-            if pmax > C[b, 0]:
-                C[b, 0] = pmax
-            C[b, 1] += pm * pm + ps * ps
-            _registers(UPD, V)
-            _registers(UPD, VF)
-            _period(SEG, NSEG, NOISE, P, W, S, b, k, nsub, dm, ds, sat, f_h, f_e, False,
-                    no_dac, no_phys)
-            C[b, 6] = k + 1
-            if (k & 63) == 63 and (C[b, 0] > LIM[b, 0] or C[b, 2] > LIM[b, 1]
-                                   or C[b, 3] > LIM[b, 1] or OC[b].sum() > LIM[b, 2]):
+            if pmax > C[b, Cmp.POS_DIFF_MAX]:
+                C[b, Cmp.POS_DIFF_MAX] = pmax
+            C[b, Cmp.POS_DIFF_SUM2] += pm * pm + ps * ps
+            _registers(prog.upd, V)
+            _registers(prog.upd, VF)
+            _period(plant, W, acc.S, b, k, nsub, dm, ds, sat, f_h, f_e, False, none)
+            C[b, Cmp.STEPS_RUN] = k + 1
+            if (k & 63) == 63 and (C[b, Cmp.POS_DIFF_MAX] > LIM[b, 0]
+                                   or C[b, Cmp.FM_DIFF_MAX] > LIM[b, 1]
+                                   or C[b, Cmp.FS_DIFF_MAX] > LIM[b, 1]
+                                   or acc.OC[b].sum() > LIM[b, 2]):
                 break
 
 

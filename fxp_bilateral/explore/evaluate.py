@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..engines.sim import ControllerModel, Run, simulate_vs_float
+from ..engines.sim import FloatController, Run, simulate_vs_float
 from ..errors import UserError
 from ..fixedpoint.design import Design
 from ..params import Params, Scenario
@@ -103,7 +103,7 @@ def _figures(res: Any, names: Sequence[str]) -> RunFigures:
 Limits = tuple[float, float, float] | None
 
 
-def _run_chunk(args: tuple[Params, list[Design], list[Scenario], ControllerModel,
+def _run_chunk(args: tuple[Params, list[Design], list[Scenario], FloatController,
                            dict[str, np.ndarray], Limits]) -> list[RunFigures]:
     """Worker: every design of the chunk on every scenario (one kernel batch)."""
     params, designs, scenarios, float_model, reference, limits = args

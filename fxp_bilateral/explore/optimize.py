@@ -33,6 +33,7 @@ from ..engines.sim import open_loop
 from ..errors import UserError
 from ..fixedpoint.design import Design
 from ..fixedpoint.ranges import explicit_types
+from ..netlist.netlist import lower
 from ..params import Scenario
 from ..pipeline import Pipeline
 from ..targets.vectors import stress_codes
@@ -129,7 +130,7 @@ class _Search:
         d = design_with(self.pipe, wl, "candidate")
         if isinstance(d, str):
             return None
-        return Candidate(dict(wl), d, cost_of(d.netlist, self.cost_kind, self.nodes))
+        return Candidate(dict(wl), d, cost_of(lower(d), self.cost_kind, self.nodes))
 
     def run(self, cands: list[Candidate]) -> list[Candidate]:
         """Simulate the candidates (one batch); returns those meeting the tolerance."""

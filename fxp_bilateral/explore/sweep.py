@@ -21,6 +21,7 @@ from ..config import merge_types
 from ..errors import UserError
 from ..fixedpoint.design import Design, resolve_design
 from ..netlist.dsp import dsp48e_total
+from ..netlist.netlist import lower
 from ..params import Scenario
 from ..pipeline import Pipeline
 from ..tolerance import Tolerance
@@ -68,7 +69,7 @@ def design_with(pipe: Pipeline, wl_of: dict[str, int], label: str) -> Design | s
     try:
         d = resolve_design(pipe.graph, table, pipe.cfg.source,
                            float_ranges=lambda: pipe.float_ranges, name=label)
-        d.netlist  # noqa: B018  (validate the widths)
+        lower(d)  # validate the widths
         return d
     except UserError as e:
         return str(e)
@@ -227,7 +228,7 @@ def sweep(pipe: Pipeline, wls: Sequence[int], nodes: Sequence[str],
             points.append(SweepPoint(w, d, None, None, False))
             continue
         f = next(figs)
-        points.append(SweepPoint(w, None, f, dsp48e_total(d.netlist), f.meets(tolerance)))
+        points.append(SweepPoint(w, None, f, dsp48e_total(lower(d)), f.meets(tolerance)))
     return SweepResult(tuple(nodes), tolerance, tuple(s.name for s in scenarios),
                        tuple(points))
 

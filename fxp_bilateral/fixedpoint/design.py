@@ -25,15 +25,10 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from functools import cache, cached_property
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
-
-import numpy as np
+from typing import Any
 
 from ..errors import UserError
 from ..model.graph import Graph, Op
-
-if TYPE_CHECKING:
-    from ..netlist.netlist import Netlist
 from .fxtype import FxType, Overflow, Round, parse_type, quantize_fraction
 
 DEFAULT_TYPES_FILE = Path(__file__).resolve().parents[1] / "data" / "default_design.toml"
@@ -183,10 +178,11 @@ def iwl_for(magnitude: float, signed: bool = True) -> int:
 
 @dataclass(frozen=True)
 class Design:
-    """The graph with a :class:`NodeType` on every non-register node (SPEC §5).
+    """The graph with a :class:`NodeType` on every non-register node: plain data.
 
-    Registers (DELAY) hold their source's type. The fixed engine, the range report and every
-    code generator read the types from here.
+    Registers (DELAY) hold their source's type. The bit-true netlist
+    (:func:`fxp_bilateral.netlist.netlist.lower`) reads the types from here, and every engine
+    and code generator reads the netlist.
     """
 
     graph: Graph
@@ -198,7 +194,6 @@ class Design:
             if n.op is not Op.DELAY and n.name not in self.types:
                 raise ValueError(f"node {n.name} has no type")
         self._check_constants()
-        _ = self.netlist  # lowering checks the widths of every exact intermediate
 
     # --- types ---------------------------------------------------------------------------
     def type_of(self, name: str) -> NodeType:
@@ -206,10 +201,6 @@ class Design:
 
     def fx(self, name: str) -> FxType:
         return self.type_of(name).fx
-
-    @property
-    def dialect(self) -> str:
-        return "fixed"
 
     # --- constants -----------------------------------------------------------------------
     @cached_property
@@ -245,34 +236,6 @@ class Design:
                 raise UserError(
                     f"constant {n.name} = {n.value:.6g} quantizes to 0 in {t}; give it more "
                     "fraction bits in [types.nodes]")
-
-    # --- the bit-true netlist -------------------------------------------------------------
-    @cached_property
-    def netlist(self) -> Netlist:
-        """The design lowered to its bit-true netlist (every width, shift and bound)."""
-        from ..netlist.netlist import lower
-
-        return lower(self)
-
-    @property
-    def exact_int64(self) -> bool:
-        """True when every exact intermediate fits the compiled int64 engine."""
-        return self.netlist.fits_int64
-
-    @property
-    def max_exact_bits(self) -> int:
-        return self.netlist.max_work_bits
-
-    # --- engine tables (the ControllerModel protocol of engines.sim) -------------------------
-    def const_row(self) -> np.ndarray:
-        from ..engines.program import const_row
-
-        return const_row(self.netlist)
-
-    def type_table(self) -> np.ndarray:
-        from ..engines.program import fixed_table
-
-        return fixed_table(self.netlist)
 
     # --- identity ---------------------------------------------------------------------------------
     def canonical(self) -> list[dict[str, Any]]:

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..model.graph import Op
 from ..netlist.dsp import DSP48E_BUDGET, dsp48e_total, products
+from ..netlist.netlist import lower
 from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
 from .design import Design
@@ -30,7 +31,7 @@ def design_report(pipe: Pipeline, with_fixed: bool = True) -> dict[str, Any]:
     """The design of a pipeline: types, modes, ranges and margins per node (float ranges,
     and the fixed-point closed loops' ranges and overflows when ``with_fixed``)."""
     d = pipe.design
-    nl = d.netlist
+    nl = lower(d)
     fr = pipe.float_ranges
     xr: dict[str, tuple[float, float]] = {}
     overflow_total = None
@@ -88,8 +89,8 @@ def design_report(pipe: Pipeline, with_fixed: bool = True) -> dict[str, Any]:
         "hdl_max_levels": sched.max_levels,
         "hdl_units": len(sched.units) if sched.units is not None else 0,
         "hdl_dsp48e": sched.dsp48e if sched.dsp48e is not None else dsp48e_total(nl),
-        "engine": "int64" if d.exact_int64 else "python-int",
-        "max_exact_bits": d.max_exact_bits,
+        "engine": "int64" if nl.fits_int64 else "python-int",
+        "max_exact_bits": nl.max_work_bits,
         "dsp48e_total": dsp48e_total(nl),
         "dsp48e_budget": DSP48E_BUDGET,
         "products_fitting_one_dsp48e": sum(1 for p in products(nl) if p.fits_one),

@@ -42,6 +42,7 @@ evaluation order: every operand is computed before it is read.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Iterator
 from dataclasses import dataclass
 from enum import StrEnum
@@ -49,8 +50,10 @@ from fractions import Fraction
 from functools import cached_property
 
 from ..errors import UserError
+from ..fixedpoint.design import Design
 from ..fixedpoint.fxtype import FxType, Overflow, Round
 from ..model.graph import Op
+from .steps import AddBias, CheckRange, Fit, Quantizer, Rounding, bias_bound, quantizer
 
 #: widest intermediate any target computes (an accepted design is exact on every target)
 MAX_INTERMEDIATE_BITS = 128
@@ -89,6 +92,15 @@ class Word:
     @property
     def iwl(self) -> int:
         return self.width - self.frac
+
+    @property
+    def fits_int64(self) -> bool:
+        """Whether every raw value fits a signed 64-bit integer."""
+        return self.width <= 64 if self.signed else self.width <= 63
+
+    def as_signed(self) -> Word:
+        """The signed word holding every value (an unsigned word read one bit wider)."""
+        return self if self.signed else Word(self.width + 1, True, self.frac)
 
     def __str__(self) -> str:
         """LabVIEW notation of any width: ``<±25,3>`` / ``<+16,4>``."""
@@ -177,9 +189,44 @@ class Cell:
     ovf: Overflow
     flag: int  #: sticky overflow flag bit (the cell's index among the cells)
     can_overflow: bool
+    q: Quantizer  #: the quantization as primitive steps (netlist/steps.py)
     io: bool = False  #: an output code (DAC)
     group: str = ""
     doc: str = ""
+
+    @property
+    def bias(self) -> AddBias | None:
+        return self.q.bias
+
+    @property
+    def rounding(self) -> Rounding:
+        return self.q.rounding
+
+    @property
+    def check(self) -> CheckRange | None:
+        return self.q.check
+
+    @property
+    def fit(self) -> Fit | None:
+        return self.q.fit
+
+    @property
+    def modes(self) -> str:
+        """The rounding and overflow modes in words (comments): ``half-even/saturate``."""
+        return f"{self.rnd.value}/{self.ovf.value}"
+
+    def describe(self) -> str:
+        """One line for the comments of generated code: the operation, the type, the modes,
+        the flag bit."""
+        return (f"{self.name} = {self.expr}: {self.out} {self.modes}, flag bit {self.flag}"
+                + ("" if self.can_overflow else " (cannot overflow)"))
+
+    def rounding_words(self) -> str:
+        """The rounding step in words: ``round off 3 bits half-even``, ``exact <<2``, …"""
+        sh = self.shift
+        if sh > 0:
+            return f"round off {sh} bit{'s' if sh > 1 else ''} {self.rnd.value}"
+        return "no rounding" if sh == 0 else f"exact <<{-sh}"
 
     @property
     def lo(self) -> int:
@@ -306,8 +353,7 @@ class Netlist:
     def fits_int64(self) -> bool:
         """Whether every integer of every cell fits the compiled int64 engine."""
         words = [self.word(name) for name in self._index]
-        return self.max_work_bits <= INT64_BITS and all(
-            w.width <= 64 if w.signed else w.width <= 63 for w in words)
+        return self.max_work_bits <= INT64_BITS and all(w.fits_int64 for w in words)
 
 
 # ------------------------------------------------------------------------------------------
@@ -343,13 +389,23 @@ def _round_range(lo: int, hi: int, sh: int) -> tuple[int, int]:
     return lo << -sh, hi << -sh
 
 
-def lower(design: object) -> Netlist:
-    """The netlist of a :class:`~fxp_bilateral.fixedpoint.design.Design`; a UserError when
-    an exact intermediate would need more than :data:`MAX_INTERMEDIATE_BITS` bits."""
-    from ..fixedpoint.design import Design
+_lowered: dict[int, tuple[weakref.ref[Design], Netlist]] = {}
 
-    assert isinstance(design, Design)
-    d = design
+
+def lower(design: Design) -> Netlist:
+    """The netlist of a :class:`~fxp_bilateral.fixedpoint.design.Design` (lowered once per
+    design object); a UserError when an exact intermediate would need more than
+    :data:`MAX_INTERMEDIATE_BITS` bits."""
+    key = id(design)
+    hit = _lowered.get(key)
+    if hit is not None and hit[0]() is design:
+        return hit[1]
+    nl = _lower(design)
+    _lowered[key] = (weakref.ref(design, lambda _r: _lowered.pop(key, None)), nl)
+    return nl
+
+
+def _lower(d: Design) -> Netlist:
     g = d.graph
     words: dict[str, Word] = {}
     bounds: dict[str, tuple[int, int]] = {}  # raw values a value can take
@@ -402,8 +458,7 @@ def lower(design: object) -> Netlist:
         sh = F - out.frac
         ex_w = max(signed_bits(*held), sh + 1)
         if sh > 0:
-            bias = 0 if t.rnd is Round.TRUNCATE else 1 << (sh - 1)
-            round_w = max(ex_w, signed_bits(elo, ehi + bias))
+            round_w = max(ex_w, signed_bits(elo, ehi + bias_bound(sh, t.rnd)))
         elif sh < 0:
             round_w = signed_bits(elo << -sh, ehi << -sh)
         else:
@@ -411,8 +466,10 @@ def lower(design: object) -> Netlist:
         rlo, rhi = _round_range(elo, ehi, sh)
         rd_w = signed_bits(rlo, rhi, out.raw_min, out.raw_max)
         can = rlo < out.raw_min or rhi > out.raw_max
+        q = quantizer(sh, t.rnd, t.ovf, round_w, rd_w, out.raw_min, out.raw_max, out.width,
+                      can, flag)
         cell = Cell(n.name, n.op, ops, Word(ex_w, True, F), elo, ehi, t.rnd, sh, round_w,
-                    Word(rd_w, True, out.frac), rlo, rhi, out, t.ovf, flag, can,
+                    Word(rd_w, True, out.frac), rlo, rhi, out, t.ovf, flag, can, q,
                     io=n.io is not None, group=n.group, doc=n.doc)
         if cell.work_bits > MAX_INTERMEDIATE_BITS:
             raise UserError(

@@ -1,10 +1,11 @@
 """C99 target: ``fxpb_controller.{h,c}`` (stdint only, no float) and a self-checking testbench.
 
 Every node computes its exact result in ``int64_t`` — or ``__int128`` where the design needs
-more than 62 bits — then rounds and fits it with one helper whose arguments are literals, so
-the compiler folds each call to the few instructions that node needs. Signed overflow cannot
-happen (the widths are checked in Python) and no negative value is shifted: left shifts are
-multiplications by powers of two, right shifts of negatives go through ``~``.
+more than 62 bits — then spells the netlist's quantization steps (netlist/steps.py): add the
+bias, floor shift (``fxpb_floor``), exact left shift, saturate (``fxpb_sat``) or wrap
+(``fxpb_wrap``) with the sticky flag; every constant is a literal computed in Python. Signed
+overflow cannot happen (the widths are checked in Python) and no negative value is shifted:
+left shifts are multiplications by powers of two, right shifts of negatives go through ``~``.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 
 from ..model.graph import Op
 from ..netlist.netlist import INT64_BITS, Cell, Kind, Netlist, Prime
+from ..netlist.steps import AddBias, Saturate, ShiftLeft, ShiftRight, Wrap
 from ..templating import render
 from .base import (
     GeneratedFile,
@@ -26,22 +28,24 @@ from .base import (
     wrap_call,
 )
 
-_RM = {"truncate": "FXPB_TRN", "half-up": "FXPB_RND", "half-even": "FXPB_RND_CONV"}
-_OM = {"saturate": "FXPB_SAT", "wrap": "FXPB_WRAP"}
 WIDE_BITS = INT64_BITS  #: above this a cell is computed in __int128
 
 
 def int_literal(v: int) -> str:
-    """A C integer constant of any value from −2^63 to 2^64 − 1: ``INT64_C`` (INT64_MIN spelled
-    safely), or a 128-bit value from ``UINT64_C`` above INT64_MAX (an unsigned 64-bit word's
-    bounds and raw constants; such designs compute in ``fxpb_i128``)."""
+    """A C integer constant of any value from −2^63 to 2^127 − 1: ``INT64_C`` (INT64_MIN spelled
+    safely), or a 128-bit value from ``UINT64_C`` words above INT64_MAX (an unsigned 64-bit
+    word's bounds and raw constants, a 128-bit cell's rounding bias; such cells compute in
+    ``fxpb_i128``)."""
     if v == -(2**63):
         return "(-INT64_C(9223372036854775807) - 1)"
     if -(2**63) < v < 2**63:
         return f"INT64_C({v})"
     if 2**63 <= v < 2**64:
         return f"((fxpb_i128)UINT64_C({v}))"
-    raise ValueError(f"literal {v} does not fit 64 bits")
+    if 2**64 <= v < 2**127:  # a rounding bias of a 128-bit cell
+        hi, lo = divmod(v, 2**64)
+        return f"((fxpb_i128)UINT64_C({hi}) * ((fxpb_i128)1 << 64) + (fxpb_i128)UINT64_C({lo}))"
+    raise ValueError(f"literal {v} does not fit 127 bits")
 
 
 def pow2(s: int, wide: bool) -> str:
@@ -74,8 +78,10 @@ class CEmitter:
         return f"n_{name}"
 
     def node(self, c: Cell) -> CNode:
+        """The cell's operation, then its quantization steps (netlist/steps.py), in C."""
         wide = c.work_bits > WIDE_BITS
         ct = "fxpb_i128" if wide else "int64_t"
+        w = "128" if wide else "64"
         a = self.ref(c.operands[0].src)
         b = self.ref(c.operands[1].src) if len(c.operands) > 1 else ""
         sa = c.operands[0].shift
@@ -98,34 +104,41 @@ class CEmitter:
             lines += [f"{v} = {al(a, sa)};", f"{lim} = {al(b, sb)};",
                       f"if ({v} > {lim}) {{ {v} = {lim}; *sat = 1; }}",
                       f"else if ({v} < -{lim}) {{ {v} = -{lim}; *sat = 1; }}"]
-        rm = _RM[c.rnd.value]
-        suffix = "128" if wide else "64"
-        if c.can_overflow:
-            om = _OM[c.ovf.value]
-            call = (f"fxpb_q{suffix}({v}, {c.shift}, {rm}, {int_literal(c.lo)}, "
-                    f"{int_literal(c.hi)}, {om}, {c.out.width}, s->flags, {c.flag})")
-        else:
-            call = f"fxpb_r{suffix}({v}, {c.shift}, {rm})"
-        lines.append(f"n_{c.name} = ({self.store_type(c.name)}){call};")
-        comment = (f"{c.name} = {c.expr}: {c.out} {c.rnd.value}/{c.ovf.value}, "
-                   f"flag bit {c.flag}" + ("" if c.can_overflow else " (cannot overflow)") +
-                   (f"; {c.doc}" if c.doc else ""))
+        for st in c.q.steps:
+            if isinstance(st, AddBias):
+                terms = [v] + ([int_literal(st.const)] if st.const else [])
+                if st.odd_bit is not None:  # half-even: the lowest kept bit
+                    terms.append(f"(fxpb_floor{w}({v}, {st.odd_bit}) & 1)")
+                lines.append(f"{v} = {' + '.join(terms)};")
+            elif isinstance(st, ShiftRight):
+                lines.append(f"{v} = fxpb_floor{w}({v}, {st.n});")
+            elif isinstance(st, ShiftLeft):
+                lines.append(f"{v} = {v} * {pow2(st.n, wide)};")
+            elif isinstance(st, Saturate):
+                lines.append(f"{v} = fxpb_sat{w}({v}, {int_literal(st.lo)}, "
+                             f"{int_literal(st.hi)}, s->flags, {c.flag});")
+            elif isinstance(st, Wrap):
+                lines.append(f"{v} = fxpb_wrap{w}({v}, {int_literal(st.lo)}, "
+                             f"{pow2(st.width, wide)}, s->flags, {c.flag});")
+        lines.append(f"n_{c.name} = ({self.store_type(c.name)}){v};")
+        comment = c.describe() + (f"; {c.doc}" if c.doc else "")
         return CNode(comment, lines)
 
     def helpers_used(self) -> dict[str, bool]:
-        """Which rounding (r) and fitting (q) helpers the cells call, per integer width: an
-        unused static function fails -Werror=unused-function."""
-        cells = self.nl.cells
-        w = {c.name: c.work_bits > WIDE_BITS for c in cells}
-        return {"helpers64": any(not w[c.name] for c in cells),
-                "q64": any(not w[c.name] and c.can_overflow for c in cells),
-                "helpers128": any(w[c.name] for c in cells),
-                "q128": any(w[c.name] and c.can_overflow for c in cells)}
+        """Which helpers the cells call, per integer width (an unused static function fails
+        -Werror=unused-function): floor shifts, saturation, wrapping."""
+        out: dict[str, bool] = {}
+        for w in ("64", "128"):
+            cells = [c for c in self.nl.cells if (c.work_bits > WIDE_BITS) == (w == "128")]
+            steps = [st for c in cells for st in c.q.steps]
+            out[f"floor{w}"] = any(isinstance(st, ShiftRight) or (
+                isinstance(st, AddBias) and st.odd_bit is not None) for st in steps)
+            out[f"sat{w}"] = any(isinstance(st, Saturate) for st in steps)
+            out[f"wrap{w}"] = any(isinstance(st, Wrap) for st in steps)
+        return out
 
     def store_type(self, name: str) -> str:
-        w = self.nl.word(name)
-        fits = w.width <= 64 if w.signed else w.width <= 63
-        return "int64_t" if fits else "fxpb_i128"
+        return "int64_t" if self.nl.word(name).fits_int64 else "fxpb_i128"
 
 
 class CTarget(Target):
@@ -144,7 +157,7 @@ class CTarget(Target):
                                    "(C99)."),
             "design_hash": nl.design_hash,
             "wide": e.wide,
-            **e.helpers_used(),
+            "used": e.helpers_used(),
             "n_flags": nq,
             "flag_words": (nq + 31) // 32,
             "flag_names": list(nl.flag_names),

@@ -32,7 +32,7 @@ import numpy as np
 
 from .. import __version__
 from ..config import Config, config_hash, config_to_toml
-from ..engines.sim import ControllerModel, RunResult, open_loop
+from ..engines.sim import FloatController, RunResult, open_loop
 from ..errors import UserError
 from ..fileio import write_folder
 from ..fixedpoint.design import Design
@@ -124,7 +124,7 @@ def sets_from_runs(cfg: Config, design: Design, runs: Sequence[RunResult],
     return sets
 
 
-def metadata(cfg: Config, design: Design, float_model: ControllerModel,
+def metadata(cfg: Config, design: Design, float_model: FloatController,
              sets: Sequence[VectorSet], texts: dict[str, str]) -> dict[str, Any]:
     float_dac, _, _, _ = open_loop(float_model, [s.codes for s in sets])
     out_sets: dict[str, Any] = {}
@@ -168,7 +168,7 @@ def metadata(cfg: Config, design: Design, float_model: ControllerModel,
     }
 
 
-def render(cfg: Config, design: Design, float_model: ControllerModel,
+def render(cfg: Config, design: Design, float_model: FloatController,
            sets: Sequence[VectorSet]) -> dict[str, bytes]:
     """All files of a vector folder, name → bytes (deterministic)."""
     texts = {s.name: s.text() for s in sets}

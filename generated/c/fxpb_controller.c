@@ -6,12 +6,6 @@
  */
 #include "fxpb_controller.h"
 
-#define FXPB_TRN 0      /* truncate: floor toward -inf (AP_TRN) */
-#define FXPB_RND 1      /* round half up: ties toward +inf (AP_RND) */
-#define FXPB_RND_CONV 2 /* round half even (AP_RND_CONV, LabVIEW default) */
-#define FXPB_SAT 0      /* saturate (AP_SAT, LabVIEW default) */
-#define FXPB_WRAP 1     /* two's complement wrap (AP_WRAP) */
-
 /* Constants: raw integers, quantized once round-half-even (see docs/reference.md). */
 #define FXPB_K_LSB_x INT64_C(104858) /* <±18,-19> ~ 7.62939453125e-07: ADC resolution [m] (step 1) */
 #define FXPB_K_inv_Ts INT64_C(100000) /* <±18,17> ~ 49999.99999999999: 1/Ts (step 2: velocity filter) */
@@ -36,37 +30,13 @@ static int64_t fxpb_floor64(int64_t t, int sh)
     return t >= 0 ? (t >> sh) : ~((~t) >> sh);
 }
 
-/* round t (sh fraction bits too many) by mode rm; sh <= 0 shifts left, exactly.
-   Branch-free once inlined (sh and rm are constants at every call): half-even adds
-   half - 1 plus the lowest kept bit, so a tie rounds up exactly when that bit is odd. */
-static int64_t fxpb_r64(int64_t t, int sh, int rm)
+/* saturate r to [lo, hi]; an overflow sets sticky flag j */
+static int64_t fxpb_sat64(int64_t r, int64_t lo, int64_t hi, uint32_t *flags, int j)
 {
-    int64_t half;
-    if (sh <= 0)
-        return t * ((int64_t)1 << (-sh));
-    if (rm == FXPB_TRN)
-        return fxpb_floor64(t, sh);
-    half = (int64_t)1 << (sh - 1);
-    if (rm == FXPB_RND)
-        return fxpb_floor64(t + half, sh);
-    return fxpb_floor64(t + (half - 1) + (fxpb_floor64(t, sh) & 1), sh);
-}
-
-/* round, then fit [lo, hi] by om; an overflow sets sticky flag j */
-static int64_t fxpb_q64(int64_t t, int sh, int rm, int64_t lo, int64_t hi, int om, int wl,
-                        uint32_t *flags, int j)
-{
-    int64_t r = fxpb_r64(t, sh, rm), m, d;
     if (r >= lo && r <= hi)
         return r;
     flags[j / 32] |= (uint32_t)1 << (j % 32);
-    if (om == FXPB_SAT)
-        return r > hi ? hi : lo;
-    m = (int64_t)1 << wl; /* wl <= 62 wherever an int64 node can wrap */
-    d = (r - lo) % m;
-    if (d < 0)
-        d += m;
-    return d + lo;
+    return r > hi ? hi : lo;
 }
 
 void fxpb_init(fxpb_state_t *s)
@@ -155,173 +125,303 @@ static void fxpb_compute(fxpb_state_t *s, int32_t code_m, int32_t code_s, int32_
     (void)sat;
     /* x_m = LSB_x * code_m: <±25,-4> half-even/saturate, flag bit 0 (cannot overflow); master position (step 1) */
     t = (int64_t)FXPB_K_LSB_x * (int64_t)code_m;
-    n_x_m = (int64_t)fxpb_r64(t, 8, FXPB_RND_CONV);
+    t = t + INT64_C(127) + (fxpb_floor64(t, 8) & 1);
+    t = fxpb_floor64(t, 8);
+    n_x_m = (int64_t)t;
     /* x_m_prev: x[k-1] = x[k] on the first step (no start-up kick) */
     if (!s->primed) s->x_m_prev = n_x_m;
     /* dx_m = x_m - x_m_prev: <±25,-17> half-even/saturate, flag bit 1; x[k] − x[k−1] (step 2: velocity filter) */
     t = (int64_t)n_x_m - (int64_t)s->x_m_prev;
-    n_dx_m = (int64_t)fxpb_q64(t, -13, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 1);
+    t = t * INT64_C(8192);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 1);
+    n_dx_m = (int64_t)t;
     /* r_m = inv_Ts * dx_m: <±25,-1> half-even/saturate, flag bit 2 (cannot overflow); raw velocity (x[k]−x[k−1])/Ts */
     t = (int64_t)FXPB_K_inv_Ts * n_dx_m;
-    n_r_m = (int64_t)fxpb_r64(t, 17, FXPB_RND_CONV);
+    t = t + INT64_C(65535) + (fxpb_floor64(t, 17) & 1);
+    t = fxpb_floor64(t, 17);
+    n_r_m = (int64_t)t;
     /* ev_m = r_m - v_m_prev: <±25,-2> half-even/saturate, flag bit 3; velocity filter error */
     t = (int64_t)n_r_m * INT64_C(128) - (int64_t)s->v_m_prev;
-    n_ev_m = (int64_t)fxpb_q64(t, 6, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 3);
+    t = t + INT64_C(31) + (fxpb_floor64(t, 6) & 1);
+    t = fxpb_floor64(t, 6);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 3);
+    n_ev_m = (int64_t)t;
     /* dv_m = c_v * ev_m: <±25,-9> half-even/saturate, flag bit 4 (cannot overflow); (1−α)·(r − v[k−1]) */
     t = (int64_t)FXPB_K_c_v * n_ev_m;
-    n_dv_m = (int64_t)fxpb_r64(t, 17, FXPB_RND_CONV);
+    t = t + INT64_C(65535) + (fxpb_floor64(t, 17) & 1);
+    t = fxpb_floor64(t, 17);
+    n_dv_m = (int64_t)t;
     /* v_m = v_m_prev + dv_m: <±32,-1> half-even/saturate, flag bit 5; master velocity (step 2: velocity filter) */
     t = (int64_t)s->v_m_prev * INT64_C(2) + (int64_t)n_dv_m;
-    n_v_m = (int64_t)fxpb_q64(t, 1, FXPB_RND_CONV, INT64_C(-2147483648), INT64_C(2147483647), FXPB_SAT, 32, s->flags, 5);
+    t = t + (fxpb_floor64(t, 1) & 1);
+    t = fxpb_floor64(t, 1);
+    t = fxpb_sat64(t, INT64_C(-2147483648), INT64_C(2147483647), s->flags, 5);
+    n_v_m = (int64_t)t;
     /* p_m = gm_m * v_m: <±25,2> half-even/saturate, flag bit 6; g·m·v (step 3, eq. 54) */
     t = (int64_t)FXPB_K_gm_m * n_v_m;
-    n_p_m = (int64_t)fxpb_q64(t, 23, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 6);
+    t = t + INT64_C(4194303) + (fxpb_floor64(t, 23) & 1);
+    t = fxpb_floor64(t, 23);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 6);
+    n_p_m = (int64_t)t;
     /* w_m = f_m_prev + p_m: <±25,4> half-even/saturate, flag bit 7; f[k−1] + g·m·v (step 3, eq. 54) */
     t = (int64_t)s->f_m_prev * INT64_C(4) + (int64_t)n_p_m;
-    n_w_m = (int64_t)fxpb_q64(t, 2, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 7);
+    t = t + INT64_C(1) + (fxpb_floor64(t, 2) & 1);
+    t = fxpb_floor64(t, 2);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 7);
+    n_w_m = (int64_t)t;
     /* ez_m = w_m - z_m_prev: <±25,0> half-even/saturate, flag bit 8; observer low-pass error */
     t = (int64_t)n_w_m * INT64_C(128) - (int64_t)s->z_m_prev;
-    n_ez_m = (int64_t)fxpb_q64(t, 3, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 8);
+    t = t + INT64_C(3) + (fxpb_floor64(t, 3) & 1);
+    t = fxpb_floor64(t, 3);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 8);
+    n_ez_m = (int64_t)t;
     /* dz_m = c_z * ez_m: <±25,-7> half-even/saturate, flag bit 9 (cannot overflow); (1−β)·(w − z[k−1]) */
     t = (int64_t)FXPB_K_c_z * n_ez_m;
-    n_dz_m = (int64_t)fxpb_r64(t, 17, FXPB_RND_CONV);
+    t = t + INT64_C(65535) + (fxpb_floor64(t, 17) & 1);
+    t = fxpb_floor64(t, 17);
+    n_dz_m = (int64_t)t;
     /* z_m = z_m_prev + dz_m: <±32,4> half-even/saturate, flag bit 10; observer state (step 3, eq. 54) */
     t = (int64_t)s->z_m_prev * INT64_C(16) + (int64_t)n_dz_m;
-    n_z_m = (int64_t)fxpb_q64(t, 4, FXPB_RND_CONV, INT64_C(-2147483648), INT64_C(2147483647), FXPB_SAT, 32, s->flags, 10);
+    t = t + INT64_C(7) + (fxpb_floor64(t, 4) & 1);
+    t = fxpb_floor64(t, 4);
+    t = fxpb_sat64(t, INT64_C(-2147483648), INT64_C(2147483647), s->flags, 10);
+    n_z_m = (int64_t)t;
     /* fh_hat = p_m - z_m: <±25,4> half-even/saturate, flag bit 11; f̂_h = f̂ext_m = g·m_m·v_m − z_m (eq. 54) */
     t = (int64_t)n_p_m * INT64_C(32) - (int64_t)n_z_m;
-    n_fh_hat = (int64_t)fxpb_q64(t, 7, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 11);
+    t = t + INT64_C(63) + (fxpb_floor64(t, 7) & 1);
+    t = fxpb_floor64(t, 7);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 11);
+    n_fh_hat = (int64_t)t;
     /* x_s = LSB_x * code_s: <±25,-4> half-even/saturate, flag bit 12 (cannot overflow); slave position (step 1) */
     t = (int64_t)FXPB_K_LSB_x * (int64_t)code_s;
-    n_x_s = (int64_t)fxpb_r64(t, 8, FXPB_RND_CONV);
+    t = t + INT64_C(127) + (fxpb_floor64(t, 8) & 1);
+    t = fxpb_floor64(t, 8);
+    n_x_s = (int64_t)t;
     /* x_s_prev: x[k-1] = x[k] on the first step (no start-up kick) */
     if (!s->primed) s->x_s_prev = n_x_s;
     /* dx_s = x_s - x_s_prev: <±25,-17> half-even/saturate, flag bit 13; x[k] − x[k−1] (step 2: velocity filter) */
     t = (int64_t)n_x_s - (int64_t)s->x_s_prev;
-    n_dx_s = (int64_t)fxpb_q64(t, -13, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 13);
+    t = t * INT64_C(8192);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 13);
+    n_dx_s = (int64_t)t;
     /* r_s = inv_Ts * dx_s: <±25,-1> half-even/saturate, flag bit 14 (cannot overflow); raw velocity (x[k]−x[k−1])/Ts */
     t = (int64_t)FXPB_K_inv_Ts * n_dx_s;
-    n_r_s = (int64_t)fxpb_r64(t, 17, FXPB_RND_CONV);
+    t = t + INT64_C(65535) + (fxpb_floor64(t, 17) & 1);
+    t = fxpb_floor64(t, 17);
+    n_r_s = (int64_t)t;
     /* ev_s = r_s - v_s_prev: <±25,-1> half-even/saturate, flag bit 15; velocity filter error */
     t = (int64_t)n_r_s * INT64_C(128) - (int64_t)s->v_s_prev;
-    n_ev_s = (int64_t)fxpb_q64(t, 7, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 15);
+    t = t + INT64_C(63) + (fxpb_floor64(t, 7) & 1);
+    t = fxpb_floor64(t, 7);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 15);
+    n_ev_s = (int64_t)t;
     /* dv_s = c_v * ev_s: <±25,-9> half-even/saturate, flag bit 16; (1−α)·(r − v[k−1]) */
     t = (int64_t)FXPB_K_c_v * n_ev_s;
-    n_dv_s = (int64_t)fxpb_q64(t, 16, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 16);
+    t = t + INT64_C(32767) + (fxpb_floor64(t, 16) & 1);
+    t = fxpb_floor64(t, 16);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 16);
+    n_dv_s = (int64_t)t;
     /* v_s = v_s_prev + dv_s: <±32,-1> half-even/saturate, flag bit 17; slave velocity (step 2: velocity filter) */
     t = (int64_t)s->v_s_prev * INT64_C(2) + (int64_t)n_dv_s;
-    n_v_s = (int64_t)fxpb_q64(t, 1, FXPB_RND_CONV, INT64_C(-2147483648), INT64_C(2147483647), FXPB_SAT, 32, s->flags, 17);
+    t = t + (fxpb_floor64(t, 1) & 1);
+    t = fxpb_floor64(t, 1);
+    t = fxpb_sat64(t, INT64_C(-2147483648), INT64_C(2147483647), s->flags, 17);
+    n_v_s = (int64_t)t;
     /* p_s = gm_s * v_s: <±25,2> half-even/saturate, flag bit 18; g·m·v (step 3, eq. 54) */
     t = (int64_t)FXPB_K_gm_s * n_v_s;
-    n_p_s = (int64_t)fxpb_q64(t, 23, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 18);
+    t = t + INT64_C(4194303) + (fxpb_floor64(t, 23) & 1);
+    t = fxpb_floor64(t, 23);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 18);
+    n_p_s = (int64_t)t;
     /* w_s = f_s_prev + p_s: <±25,4> half-even/saturate, flag bit 19; f[k−1] + g·m·v (step 3, eq. 54) */
     t = (int64_t)s->f_s_prev * INT64_C(4) + (int64_t)n_p_s;
-    n_w_s = (int64_t)fxpb_q64(t, 2, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 19);
+    t = t + INT64_C(1) + (fxpb_floor64(t, 2) & 1);
+    t = fxpb_floor64(t, 2);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 19);
+    n_w_s = (int64_t)t;
     /* ez_s = w_s - z_s_prev: <±25,-2> half-even/saturate, flag bit 20; observer low-pass error */
     t = (int64_t)n_w_s * INT64_C(128) - (int64_t)s->z_s_prev;
-    n_ez_s = (int64_t)fxpb_q64(t, 1, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 20);
+    t = t + (fxpb_floor64(t, 1) & 1);
+    t = fxpb_floor64(t, 1);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 20);
+    n_ez_s = (int64_t)t;
     /* dz_s = c_z * ez_s: <±25,-9> half-even/saturate, flag bit 21 (cannot overflow); (1−β)·(w − z[k−1]) */
     t = (int64_t)FXPB_K_c_z * n_ez_s;
-    n_dz_s = (int64_t)fxpb_r64(t, 17, FXPB_RND_CONV);
+    t = t + INT64_C(65535) + (fxpb_floor64(t, 17) & 1);
+    t = fxpb_floor64(t, 17);
+    n_dz_s = (int64_t)t;
     /* z_s = z_s_prev + dz_s: <±32,4> half-even/saturate, flag bit 22; observer state (step 3, eq. 54) */
     t = (int64_t)s->z_s_prev * INT64_C(64) + (int64_t)n_dz_s;
-    n_z_s = (int64_t)fxpb_q64(t, 6, FXPB_RND_CONV, INT64_C(-2147483648), INT64_C(2147483647), FXPB_SAT, 32, s->flags, 22);
+    t = t + INT64_C(31) + (fxpb_floor64(t, 6) & 1);
+    t = fxpb_floor64(t, 6);
+    t = fxpb_sat64(t, INT64_C(-2147483648), INT64_C(2147483647), s->flags, 22);
+    n_z_s = (int64_t)t;
     /* fe_hat = z_s - p_s: <±25,4> half-even/saturate, flag bit 23; f̂_e = −f̂ext_s = z_s − g·m_s·v_s (eq. 54) */
     t = (int64_t)n_z_s - (int64_t)n_p_s * INT64_C(32);
-    n_fe_hat = (int64_t)fxpb_q64(t, 7, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 23);
+    t = t + INT64_C(63) + (fxpb_floor64(t, 7) & 1);
+    t = fxpb_floor64(t, 7);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 23);
+    n_fe_hat = (int64_t)t;
     /* y_d = x_m - x_s: <±25,-9> half-even/saturate, flag bit 24; differential position (step 4, eqs. 25–30) */
     t = (int64_t)n_x_m - (int64_t)n_x_s;
-    n_y_d = (int64_t)fxpb_q64(t, -5, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 24);
+    t = t * INT64_C(32);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 24);
+    n_y_d = (int64_t)t;
     /* dy_c = v_m + v_s: <±25,0> half-even/saturate, flag bit 25; common velocity (step 4, eqs. 25–30) */
     t = (int64_t)n_v_m + (int64_t)n_v_s;
-    n_dy_c = (int64_t)fxpb_q64(t, 8, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 25);
+    t = t + INT64_C(127) + (fxpb_floor64(t, 8) & 1);
+    t = fxpb_floor64(t, 8);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 25);
+    n_dy_c = (int64_t)t;
     /* dy_d = v_m - v_s: <±25,-3> half-even/saturate, flag bit 26; differential velocity (step 4, eqs. 25–30) */
     t = (int64_t)n_v_m - (int64_t)n_v_s;
-    n_dy_d = (int64_t)fxpb_q64(t, 5, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 26);
+    t = t + INT64_C(15) + (fxpb_floor64(t, 5) & 1);
+    t = fxpb_floor64(t, 5);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 26);
+    n_dy_d = (int64_t)t;
     /* df_hat = fh_hat - fe_hat: <±25,0> half-even/saturate, flag bit 27; f̂_h − f̂_e (step 5, eqs. 35–36, 48) */
     t = (int64_t)n_fh_hat - (int64_t)n_fe_hat;
-    n_df_hat = (int64_t)fxpb_q64(t, -4, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 27);
+    t = t * INT64_C(16);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 27);
+    n_df_hat = (int64_t)t;
     /* ueq_c = inv_M_c * df_hat: <±25,5> half-even/saturate, flag bit 28 (cannot overflow); (f̂_h − f̂_e)/M_c (step 5, eqs. 35–36, 48) */
     t = (int64_t)FXPB_K_inv_M_c * n_df_hat;
-    n_ueq_c = (int64_t)fxpb_r64(t, 17, FXPB_RND_CONV);
+    t = t + INT64_C(65535) + (fxpb_floor64(t, 17) & 1);
+    t = fxpb_floor64(t, 17);
+    n_ueq_c = (int64_t)t;
     /* kv_dy_d = k_v * dy_d: <±25,5> half-even/saturate, flag bit 29 (cannot overflow); k_v·ẏ_d (step 5, eqs. 35–36, 48) */
     t = (int64_t)FXPB_K_k_v * n_dy_d;
-    n_kv_dy_d = (int64_t)fxpb_r64(t, 17, FXPB_RND_CONV);
+    t = t + INT64_C(65535) + (fxpb_floor64(t, 17) & 1);
+    t = fxpb_floor64(t, 17);
+    n_kv_dy_d = (int64_t)t;
     /* kp_y_d = k_p * y_d: <±25,4> half-even/saturate, flag bit 30; k_p·y_d (step 5, eqs. 35–36, 48) */
     t = (int64_t)FXPB_K_k_p * n_y_d;
-    n_kp_y_d = (int64_t)fxpb_q64(t, 16, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 30);
+    t = t + INT64_C(32767) + (fxpb_floor64(t, 16) & 1);
+    t = fxpb_floor64(t, 16);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 30);
+    n_kp_y_d = (int64_t)t;
     /* pd_d = kv_dy_d + kp_y_d: <±25,5> half-even/saturate, flag bit 31; k_v·ẏ_d + k_p·y_d */
     t = (int64_t)n_kv_dy_d * INT64_C(2) + (int64_t)n_kp_y_d;
-    n_pd_d = (int64_t)fxpb_q64(t, 1, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 31);
+    t = t + (fxpb_floor64(t, 1) & 1);
+    t = fxpb_floor64(t, 1);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 31);
+    n_pd_d = (int64_t)t;
     /* ueq_d = -pd_d: <±25,5> half-even/saturate, flag bit 32; −(k_v·ẏ_d + k_p·y_d) (step 5, eqs. 35–36, 48) */
     t = -(int64_t)n_pd_d;
-    n_ueq_d = (int64_t)fxpb_q64(t, 0, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 32);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 32);
+    n_ueq_d = (int64_t)t;
     /* di_c = Ts * ueq_c: <±25,-11> half-even/saturate, flag bit 33; Ts·ueq_c (step 6, eqs. 50–51) */
     t = (int64_t)FXPB_K_Ts * n_ueq_c;
-    n_di_c = (int64_t)fxpb_q64(t, 16, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 33);
+    t = t + INT64_C(32767) + (fxpb_floor64(t, 16) & 1);
+    t = fxpb_floor64(t, 16);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 33);
+    n_di_c = (int64_t)t;
     /* i_c = i_c_prev + di_c: <±32,0> half-even/saturate, flag bit 34; ∫ueq_c (step 6, eqs. 50–51) */
     t = (int64_t)s->i_c_prev * INT64_C(16) + (int64_t)n_di_c;
-    n_i_c = (int64_t)fxpb_q64(t, 4, FXPB_RND_CONV, INT64_C(-2147483648), INT64_C(2147483647), FXPB_SAT, 32, s->flags, 34);
+    t = t + INT64_C(7) + (fxpb_floor64(t, 4) & 1);
+    t = fxpb_floor64(t, 4);
+    t = fxpb_sat64(t, INT64_C(-2147483648), INT64_C(2147483647), s->flags, 34);
+    n_i_c = (int64_t)t;
     /* di_d = Ts * ueq_d: <±25,-10> half-even/saturate, flag bit 35 (cannot overflow); Ts·ueq_d (step 6, eqs. 50–51) */
     t = (int64_t)FXPB_K_Ts * n_ueq_d;
-    n_di_d = (int64_t)fxpb_r64(t, 17, FXPB_RND_CONV);
+    t = t + INT64_C(65535) + (fxpb_floor64(t, 17) & 1);
+    t = fxpb_floor64(t, 17);
+    n_di_d = (int64_t)t;
     /* i_d = i_d_prev + di_d: <±32,1> half-even/saturate, flag bit 36; ∫ueq_d (step 6, eqs. 50–51) */
     t = (int64_t)s->i_d_prev * INT64_C(16) + (int64_t)n_di_d;
-    n_i_d = (int64_t)fxpb_q64(t, 4, FXPB_RND_CONV, INT64_C(-2147483648), INT64_C(2147483647), FXPB_SAT, 32, s->flags, 36);
+    t = t + INT64_C(7) + (fxpb_floor64(t, 4) & 1);
+    t = fxpb_floor64(t, 4);
+    t = fxpb_sat64(t, INT64_C(-2147483648), INT64_C(2147483647), s->flags, 36);
+    n_i_d = (int64_t)t;
     /* s_c = i_c - dy_c: <±25,-3> half-even/saturate, flag bit 37; ∫ueq_c − ẏ_c (eq. 50) */
     t = (int64_t)n_i_c - (int64_t)n_dy_c * INT64_C(128);
-    n_s_c = (int64_t)fxpb_q64(t, 4, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 37);
+    t = t + INT64_C(7) + (fxpb_floor64(t, 4) & 1);
+    t = fxpb_floor64(t, 4);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 37);
+    n_s_c = (int64_t)t;
     /* Ds_c = D * s_c: <±25,5> half-even/saturate, flag bit 38 (cannot overflow); D·(∫ueq_c − ẏ_c) */
     t = (int64_t)FXPB_K_D * n_s_c;
-    n_Ds_c = (int64_t)fxpb_r64(t, 17, FXPB_RND_CONV);
+    t = t + INT64_C(65535) + (fxpb_floor64(t, 17) & 1);
+    t = fxpb_floor64(t, 17);
+    n_Ds_c = (int64_t)t;
     /* u_c = ueq_c + Ds_c: <±25,-4> half-even/saturate, flag bit 39; common-mode control (eq. 50) */
     t = (int64_t)n_ueq_c + (int64_t)n_Ds_c;
-    n_u_c = (int64_t)fxpb_q64(t, -9, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 39);
+    t = t * INT64_C(512);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 39);
+    n_u_c = (int64_t)t;
     /* s_d = i_d - dy_d: <±25,1> half-even/saturate, flag bit 40; ∫ueq_d − ẏ_d (eq. 51) */
     t = (int64_t)n_i_d - (int64_t)n_dy_d * INT64_C(8);
-    n_s_d = (int64_t)fxpb_q64(t, 7, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 40);
+    t = t + INT64_C(63) + (fxpb_floor64(t, 7) & 1);
+    t = fxpb_floor64(t, 7);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 40);
+    n_s_d = (int64_t)t;
     /* Ds_d = D * s_d: <±25,9> half-even/saturate, flag bit 41 (cannot overflow); D·(∫ueq_d − ẏ_d) */
     t = (int64_t)FXPB_K_D * n_s_d;
-    n_Ds_d = (int64_t)fxpb_r64(t, 17, FXPB_RND_CONV);
+    t = t + INT64_C(65535) + (fxpb_floor64(t, 17) & 1);
+    t = fxpb_floor64(t, 17);
+    n_Ds_d = (int64_t)t;
     /* u_d = ueq_d + Ds_d: <±25,9> half-even/saturate, flag bit 42; differential-mode control (eq. 51) */
     t = (int64_t)n_ueq_d + (int64_t)n_Ds_d * INT64_C(16);
-    n_u_d = (int64_t)fxpb_q64(t, 4, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 42);
+    t = t + INT64_C(7) + (fxpb_floor64(t, 4) & 1);
+    t = fxpb_floor64(t, 4);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 42);
+    n_u_d = (int64_t)t;
     /* u_cpd = u_c + u_d: <±25,9> half-even/saturate, flag bit 43; u_c + u_d (eq. 52) */
     t = (int64_t)n_u_c + (int64_t)n_u_d * INT64_C(8192);
-    n_u_cpd = (int64_t)fxpb_q64(t, 13, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 43);
+    t = t + INT64_C(4095) + (fxpb_floor64(t, 13) & 1);
+    t = fxpb_floor64(t, 13);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 43);
+    n_u_cpd = (int64_t)t;
     /* u_cmd = u_c - u_d: <±25,9> half-even/saturate, flag bit 44; u_c − u_d (eq. 52) */
     t = (int64_t)n_u_c - (int64_t)n_u_d * INT64_C(8192);
-    n_u_cmd = (int64_t)fxpb_q64(t, 13, FXPB_RND_CONV, INT64_C(-16777216), INT64_C(16777215), FXPB_SAT, 25, s->flags, 44);
+    t = t + INT64_C(4095) + (fxpb_floor64(t, 13) & 1);
+    t = fxpb_floor64(t, 13);
+    t = fxpb_sat64(t, INT64_C(-16777216), INT64_C(16777215), s->flags, 44);
+    n_u_cmd = (int64_t)t;
     /* f_m = hm_m * u_cpd: <±25,4> half-even/saturate, flag bit 45 (cannot overflow); f_m = m_m·(u_c + u_d)/2 (eq. 52) */
     t = (int64_t)FXPB_K_hm_m * n_u_cpd;
-    n_f_m = (int64_t)fxpb_r64(t, 17, FXPB_RND_CONV);
+    t = t + INT64_C(65535) + (fxpb_floor64(t, 17) & 1);
+    t = fxpb_floor64(t, 17);
+    n_f_m = (int64_t)t;
     /* f_s = hm_s * u_cmd: <±25,4> half-even/saturate, flag bit 46 (cannot overflow); f_s = m_s·(u_c − u_d)/2 (eq. 52) */
     t = (int64_t)FXPB_K_hm_s * n_u_cmd;
-    n_f_s = (int64_t)fxpb_r64(t, 17, FXPB_RND_CONV);
+    t = t + INT64_C(65535) + (fxpb_floor64(t, 17) & 1);
+    t = fxpb_floor64(t, 17);
+    n_f_s = (int64_t)t;
     /* fc_m = clamp(f_m, ±f_max): <±25,4> half-even/saturate, flag bit 47 (cannot overflow); saturate to ±f_max (step 9) */
     t = (int64_t)n_f_m;
     l = (int64_t)FXPB_K_f_max * INT64_C(64);
     if (t > l) { t = l; *sat = 1; }
     else if (t < -l) { t = -l; *sat = 1; }
-    n_fc_m = (int64_t)fxpb_r64(t, 0, FXPB_RND_CONV);
+    n_fc_m = (int64_t)t;
     /* dac_m = inv_LSB_f * fc_m: <±16,16> half-even/saturate, flag bit 48; DAC code = round(f/LSB_f), saturated (step 9) */
     t = (int64_t)FXPB_K_inv_LSB_f * n_fc_m;
-    n_dac_m = (int64_t)fxpb_q64(t, 24, FXPB_RND_CONV, INT64_C(-32768), INT64_C(32767), FXPB_SAT, 16, s->flags, 48);
+    t = t + INT64_C(8388607) + (fxpb_floor64(t, 24) & 1);
+    t = fxpb_floor64(t, 24);
+    t = fxpb_sat64(t, INT64_C(-32768), INT64_C(32767), s->flags, 48);
+    n_dac_m = (int64_t)t;
     /* fq_m = LSB_f * dac_m: <±25,4> half-even/saturate, flag bit 49 (cannot overflow); force the DAC code represents */
     t = (int64_t)FXPB_K_LSB_f * n_dac_m;
-    n_fq_m = (int64_t)fxpb_r64(t, 9, FXPB_RND_CONV);
+    t = t + INT64_C(255) + (fxpb_floor64(t, 9) & 1);
+    t = fxpb_floor64(t, 9);
+    n_fq_m = (int64_t)t;
     /* fc_s = clamp(f_s, ±f_max): <±25,4> half-even/saturate, flag bit 50 (cannot overflow); saturate to ±f_max (step 9) */
     t = (int64_t)n_f_s;
     l = (int64_t)FXPB_K_f_max * INT64_C(64);
     if (t > l) { t = l; *sat = 1; }
     else if (t < -l) { t = -l; *sat = 1; }
-    n_fc_s = (int64_t)fxpb_r64(t, 0, FXPB_RND_CONV);
+    n_fc_s = (int64_t)t;
     /* dac_s = inv_LSB_f * fc_s: <±16,16> half-even/saturate, flag bit 51; DAC code = round(f/LSB_f), saturated (step 9) */
     t = (int64_t)FXPB_K_inv_LSB_f * n_fc_s;
-    n_dac_s = (int64_t)fxpb_q64(t, 24, FXPB_RND_CONV, INT64_C(-32768), INT64_C(32767), FXPB_SAT, 16, s->flags, 51);
+    t = t + INT64_C(8388607) + (fxpb_floor64(t, 24) & 1);
+    t = fxpb_floor64(t, 24);
+    t = fxpb_sat64(t, INT64_C(-32768), INT64_C(32767), s->flags, 51);
+    n_dac_s = (int64_t)t;
     /* fq_s = LSB_f * dac_s: <±25,4> half-even/saturate, flag bit 52 (cannot overflow); force the DAC code represents */
     t = (int64_t)FXPB_K_LSB_f * n_dac_s;
-    n_fq_s = (int64_t)fxpb_r64(t, 9, FXPB_RND_CONV);
+    t = t + INT64_C(255) + (fxpb_floor64(t, 9) & 1);
+    t = fxpb_floor64(t, 9);
+    n_fq_s = (int64_t)t;
 
     *dac_m = (int32_t)n_dac_m;
     *dac_s = (int32_t)n_dac_s;

@@ -1,0 +1,82 @@
+"""The controller implementations the engines run: the float reference and fixed-point
+designs, each with the tables the kernels read."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from ..fixedpoint.design import Design
+from ..model.graph import Graph
+from ..netlist.netlist import Netlist, lower
+from .program import const_row, fixed_table, float_table
+
+
+class Dialect(StrEnum):
+    """How a controller computes: float64 (the reference) or bit-accurate fixed point."""
+
+    FLOAT = "float"
+    FIXED = "fixed"
+
+
+@dataclass(frozen=True)
+class FloatController:
+    """The float64 reference: exact constants, float DAC model (round half up)."""
+
+    graph: Graph
+
+    @property
+    def dialect(self) -> Dialect:
+        return Dialect.FLOAT
+
+    @property
+    def exact_int64(self) -> bool:
+        return True
+
+    def const_row(self) -> np.ndarray:
+        return np.array([n.value for n in self.graph.consts], dtype=np.float64)
+
+    def type_table(self) -> np.ndarray:
+        return float_table(self.graph)
+
+
+@dataclass(frozen=True)
+class FixedController:
+    """A fixed-point design, bit-accurate: its netlist's constants and cell steps."""
+
+    design: Design
+    netlist: Netlist
+
+    @classmethod
+    def of(cls, design: Design) -> FixedController:
+        return cls(design, lower(design))
+
+    @property
+    def graph(self) -> Graph:
+        return self.design.graph
+
+    @property
+    def dialect(self) -> Dialect:
+        return Dialect.FIXED
+
+    @property
+    def exact_int64(self) -> bool:
+        return self.netlist.fits_int64
+
+    def const_row(self) -> np.ndarray:
+        return const_row(self.netlist)
+
+    def type_table(self) -> np.ndarray:
+        return fixed_table(self.netlist)
+
+
+#: what the kernels run: per model its graph, dialect, whether every intermediate fits the
+#: int64 kernels, the constants (graph order) and the per-cell table (program.py)
+Model = FloatController | FixedController
+
+
+def as_model(m: Model | Design) -> Model:
+    """A controller model; a design stands for its bit-accurate model."""
+    return FixedController.of(m) if isinstance(m, Design) else m
