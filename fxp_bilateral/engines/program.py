@@ -23,7 +23,7 @@ import numpy as np
 
 from ..model.graph import Graph, Op
 from ..netlist.netlist import Cell, Netlist
-from ..netlist.steps import ShiftLeft, ShiftRight, Wrap
+from ..netlist.steps import Wrap
 from .vm import N_COLS, Code, Col
 
 #: opcodes of the operations
@@ -39,8 +39,7 @@ def cell_row(c: Cell) -> list[int]:
     if c.bias is not None:
         row[Col.BIAS] = c.bias.const
         row[Col.ODD] = 0 if c.bias.odd_bit is None else 1
-    r = c.rounding
-    row[Col.SH] = r.n if isinstance(r, ShiftRight) else -r.n if isinstance(r, ShiftLeft) else 0
+    row[Col.SH] = c.q.shift
     if c.check is not None:
         row[Col.CHECK] = 1
         row[Col.LO], row[Col.HI] = c.check.lo, c.check.hi

@@ -15,10 +15,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from ..errors import UserError
-from ..fixedpoint.fxtype import Overflow, Round
 from ..model.graph import Op
 from ..netlist.dsp import dsp48e_total
 from ..netlist.netlist import Netlist
+from ..netlist.steps import Saturate
 
 COSTS = ("bits", "dsp48e", "lut")
 
@@ -28,14 +28,15 @@ def bits(nl: Netlist, nodes: Sequence[str]) -> int:
 
 
 def lut_estimate(nl: Netlist) -> int:
+    """One LUT per bit of each adder, comparison and select (module doc)."""
     total = 0
     for c in nl.cells:
         if c.op is not Op.MUL:
             total += c.exact.width
-        if c.shift > 0 and c.rnd is not Round.TRUNCATE:
-            total += c.round_width
-        if c.can_overflow and c.ovf is Overflow.SATURATE:
-            total += c.rounded.width + c.out.width
+        if c.bias is not None:
+            total += c.bias.width
+        if isinstance(c.fit, Saturate):
+            total += c.rounding.width + c.out.width
     return total
 
 

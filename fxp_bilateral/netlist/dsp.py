@@ -17,9 +17,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..fixedpoint.fxtype import Overflow
 from ..model.graph import Op
 from .netlist import Kind, Netlist, Operand, Register, signed_bits
+from .steps import Saturate, ShiftLeft
 
 #: Virtex-5 DSP48E multiplier: 25 × 18 signed
 DSP_A, DSP_B = 25, 18
@@ -78,8 +78,8 @@ def _operand_width(nl: Netlist, o: Operand, consts: dict[str, int]) -> int:
     zeros = 0
     if nl.kind(src) is Kind.CELL:
         c = nl.cell(src)
-        if not (c.can_overflow and c.ovf is Overflow.SATURATE):  # saturation sets them
-            zeros = max(0, -c.shift)
+        if isinstance(c.rounding, ShiftLeft) and not isinstance(c.fit, Saturate):
+            zeros = c.rounding.n  # always zero, unless saturation sets them
     return max(1, o.word.signed_width - zeros)
 
 

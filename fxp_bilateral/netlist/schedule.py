@@ -24,9 +24,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from ..fixedpoint.fxtype import Overflow, Round
 from ..model.graph import Op
 from .netlist import Cell, Netlist
+from .steps import AddBias, Saturate
 
 if TYPE_CHECKING:
     from .share import Unit
@@ -35,11 +35,14 @@ if TYPE_CHECKING:
 MAX_LEVELS = 6
 
 
+#: logic levels of each quantization step (module doc): a bias adder and a saturation
+#: (compare and select) are one level each; shifts, wrapping and slices are wiring
+STEP_LEVELS: dict[type, int] = {AddBias: 1, Saturate: 1}
+
+
 def quantizer_levels(c: Cell) -> int:
-    """Levels of a cell's rounding and fitting (module doc)."""
-    rnd = 1 if c.shift > 0 and c.rnd is not Round.TRUNCATE else 0
-    fit = 1 if c.can_overflow and c.ovf is Overflow.SATURATE else 0
-    return rnd + fit
+    """Levels of a cell's quantization steps."""
+    return sum(STEP_LEVELS.get(type(st), 0) for st in c.q.steps)
 
 
 def op_levels(c: Cell) -> int:

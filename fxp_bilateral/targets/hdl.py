@@ -28,12 +28,11 @@ from __future__ import annotations
 
 import re
 import unicodedata
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from enum import StrEnum
 from typing import ClassVar
 
 from ..errors import UserError
-from ..fixedpoint.fxtype import Overflow, Round
 from ..model.graph import Op
 from ..netlist.netlist import Cell, Kind, Netlist, Register, Word
 from ..netlist.schedule import MAX_LEVELS, Schedule, schedule
@@ -124,28 +123,12 @@ class CellPlan:
         """The vector the rounding step reads: the product register for a product."""
         return self.p if self.cell.op is Op.MUL else self.e
 
-    @property
-    def bias(self) -> int:
-        """The constant part of the rounding bias (half-even adds bit ``shift`` of e)."""
-        c = self.cell
-        if c.shift <= 0 or c.rnd is Round.TRUNCATE:
-            return 0
-        return (1 << (c.shift - 1)) - (1 if c.rnd is Round.HALF_EVEN else 0)
-
-    @property
-    def saturates(self) -> bool:
-        return self.cell.can_overflow and self.cell.ovf is Overflow.SATURATE
-
     def comment(self) -> str:
         c = self.cell
-        sh = c.shift
-        rounding = (f"round off {sh} bit{'s' if sh > 1 else ''} {c.rnd.value}" if sh > 0 else
-                    "no rounding" if sh == 0 else f"exact <<{-sh}")
         where = f"stage {self.stage}" + (f", product registered in stage {self.product_stage}"
                                          if self.product_stage is not None else "")
-        return (f"{c.name} = {c.expr}: {c.out} {c.rnd.value}/{c.ovf.value}, flag {c.flag}"
-                + ("" if c.can_overflow else " (cannot overflow)")
-                + f"; {where}; exact {c.exact}, {rounding}")
+        return (c.describe().replace(", flag bit ", ", flag ") + f"; {where}; exact {c.exact}, "
+                + c.rounding_words())
 
 
 @dataclass(frozen=True)
@@ -206,29 +189,20 @@ class FlagPort:
 
 class HdlPlan:
     """The datapath of a netlist, fully parallel or resource-shared (``opts.dsp`` units):
-    stages, names, reads, units, registers, ports (module doc)."""
+    stages, names, reads, units, registers, ports (module doc). Built once, read-only."""
 
     def __init__(self, nl: Netlist, opts: TargetOptions, max_levels: int = MAX_LEVELS
                  ) -> None:
         self.nl = nl
         self.opts = opts
-        if opts.dsp > 0:
-            self.sched: Schedule = shared_schedule(nl, opts.dsp, max_levels,
-                                                   opts.period_cycles)
-        else:
-            self.sched = schedule(nl, max_levels)
-        self._check_names()
+        self.sched = (shared_schedule(nl, opts.dsp, max_levels, opts.period_cycles)
+                      if opts.dsp > 0 else schedule(nl, max_levels))
         self.S = self.sched.stages
-        self.primed: dict[tuple[str, int], PrimedRead] = {}
-        self._late_reads: set[str] = set()  # cells read from their register
-        self.cells = [self._plan(c) for c in nl.cells]
-        ends = [r.src for r in nl.registers] + list(nl.outputs)
-        for name in ends:
-            if self.sched.stage_of(name) < self.S:
-                self._late_reads.add(name)
-        self.cells = [replace(cp, registered=cp.name in self._late_reads)
-                      for cp in self.cells]
+        _check_names(nl)
+        registered = _registered(nl, self.sched)
+        self.cells = tuple(self._plan(c, c.name in registered) for c in nl.cells)
         self.by_name = {cp.name: cp for cp in self.cells}
+        self.primed = _primed_reads(nl, self.sched, self.cells)
         self.units = self._units()
         if self.shared:
             for cp in self.cells:  # the scheduler's lifetimes and the reads planned here agree
@@ -240,7 +214,7 @@ class HdlPlan:
         """The resource-shared datapath (``[hardware] dsp = N``), not the parallel one."""
         return self.sched.shared
 
-    def _units(self) -> list[UnitPlan]:
+    def _units(self) -> tuple[UnitPlan, ...]:
         out = []
         for u in self.sched.units or ():
             issues = []
@@ -253,7 +227,7 @@ class HdlPlan:
                 assert stage is not None
                 issues.append((name, stage, a, b))
             out.append(UnitPlan(u.index, u.a_width, u.b_width, tuple(issues)))
-        return out
+        return tuple(out)
 
     def register_name(self, k: int) -> str:
         return f"R{k}"
@@ -270,7 +244,7 @@ class HdlPlan:
                  *(p.name for p in self.ports())]
         names += [f"r_{i.name}" for i in nl.inputs] + [f"K_{k.name}" for k in nl.consts]
         names += [f"s_{r.name}" for r in nl.registers] + [f"o_{o}" for o in nl.outputs]
-        names += [p.ident for p in self.primed.values()]
+        names += [p.ident for p in self.primed]
         names += [self.register_name(k) for k in range(len(self.sched.registers or ()))]
         for u in self.units:
             names += [f"{pre}_{u.name}" for pre in ("ua", "ub", "um", "up")]
@@ -284,67 +258,23 @@ class HdlPlan:
                                 "collide (VHDL ignores case); rename the node")
             seen[n.lower()] = n
 
-    # --- names ---------------------------------------------------------------------------
-    def _check_names(self) -> None:
-        nl = self.nl
-        names = [*(i.name for i in nl.inputs), *(k.name for k in nl.consts),
-                 *(r.name for r in nl.registers), *(c.name for c in nl.cells)]
-        seen: dict[str, str] = {}
-        for n in names:
-            if not _VHDL_IDENT.fullmatch(n):
-                raise UserError(f"HDL targets: node name '{n}' is not an HDL identifier (a "
-                                "letter, then letters, digits and single inner underscores); "
-                                "rename the node")
-            key = n.lower()
-            if key in seen:
-                raise UserError(f"HDL targets: node names '{seen[key]}' and '{n}' differ only "
-                                "in case (VHDL ignores case); rename one")
-            seen[key] = n
-        for n in [*(i.name for i in nl.inputs), *nl.outputs]:
-            if n.lower() in RESERVED or n.lower() in CONTROL_PORTS:
-                raise UserError(f"HDL targets: I/O node '{n}' would be a port named after a "
-                                "reserved word or a control port; rename the node")
-
     # --- reads -------------------------------------------------------------------------------
     def value(self, name: str, stage: int) -> str:
         """The vector holding value ``name`` as read in ``stage``."""
-        k = self.nl.kind(name)
-        if k is Kind.INPUT:
-            return f"r_{name}"
-        if k is Kind.CONST:
-            return f"K_{name}"
-        if k is Kind.REGISTER:
-            reg = self.nl[name]
-            assert isinstance(reg, Register)
-            if not reg.prime:
-                return f"s_{name}"
-            key = (name, stage)
-            if key not in self.primed:
-                self.primed[key] = PrimedRead(f"v_{name}_{stage}", name, f"s_{name}",
-                                              self.value(reg.src, stage), reg.word.width)
-            return self.primed[key].ident
-        if self.sched.stage_of(name) == stage:
-            return f"q_{name}"
-        self._late_reads.add(name)
-        return f"n_{name}"
+        return _value(self.nl, self.sched, name, stage)[0]
 
-    def _plan(self, c: Cell) -> CellPlan:
+    def _plan(self, c: Cell, registered: bool) -> CellPlan:
         slot = self.sched.slots[c.name]
         read_stage = slot.product_stage if slot.product_stage is not None else slot.stage
         reads = []
         for o in c.operands:
-            ident = self.value(o.src, read_stage)
-            how = {Kind.INPUT: Src.INPUT, Kind.CONST: Src.CONST}.get(o.kind)
-            if how is None:
-                how = (Src.PRIMED if ident.startswith("v_") else Src.STATE
-                       if ident.startswith("s_") else Src.COMB if ident.startswith("q_")
-                       else Src.REG)
+            ident, how = _value(self.nl, self.sched, o.src, read_stage)
             reads.append(Read(ident, o.word, o.shift, how))
-        return CellPlan(c, slot.stage, slot.product_stage, tuple(reads), False,
+        return CellPlan(c, slot.stage, slot.product_stage, tuple(reads), registered,
                         f"e_{c.name}", f"p_{c.name}", f"q_{c.name}", f"n_{c.name}")
 
     def primed_read(self, ident: str) -> PrimedRead | None:
-        return next((p for p in self.primed.values() if p.ident == ident), None)
+        return next((p for p in self.primed if p.ident == ident), None)
 
     def primed_first_read_by(self) -> dict[str, list[PrimedRead]]:
         """Per cell, the primed-register value wires it is the first to read (declare them
@@ -376,7 +306,7 @@ class HdlPlan:
                 else:  # a shared register: the value in its low bits
                     w = cp.cell.out.width
                     moves.append(Move(reg[0], cp.q, None if w == reg[1] else w))
-            if cp.cell.can_overflow:
+            if cp.cell.check is not None:
                 flags.append((cp.cell.flag, f"ov_{name}"))
         last = k == self.S
         if last:
@@ -488,6 +418,81 @@ class HdlPlan:
     @property
     def registered_cells(self) -> list[CellPlan]:
         return [cp for cp in self.cells if cp.registered]
+
+
+def _value(nl: Netlist, sched: Schedule, name: str, stage: int) -> tuple[str, Src]:
+    """The vector holding value ``name`` as read in ``stage`` (module doc, signal names), and
+    what it is."""
+    k = nl.kind(name)
+    if k is Kind.INPUT:
+        return f"r_{name}", Src.INPUT
+    if k is Kind.CONST:
+        return f"K_{name}", Src.CONST
+    if k is Kind.REGISTER:
+        reg = nl[name]
+        assert isinstance(reg, Register)
+        return (f"v_{name}_{stage}", Src.PRIMED) if reg.prime else (f"s_{name}", Src.STATE)
+    return (f"q_{name}", Src.COMB) if sched.stage_of(name) == stage else (f"n_{name}", Src.REG)
+
+
+def _registered(nl: Netlist, sched: Schedule) -> set[str]:
+    """The cells read in a later stage than their own (operands, state updates, outputs):
+    their values need a register n_<name>."""
+    out = set()
+    for c in nl.cells:
+        slot = sched.slots[c.name]
+        at = slot.product_stage if slot.product_stage is not None else slot.stage
+        for o in c.operands:
+            src = o.src
+            if o.kind is Kind.REGISTER:
+                reg = nl[src]
+                assert isinstance(reg, Register)
+                if not reg.prime:
+                    continue
+                src = reg.src  # a primed read: its source on the first period
+            elif o.kind is not Kind.CELL:
+                continue
+            if sched.stage_of(src) < at:
+                out.add(src)
+    for name in [r.src for r in nl.registers] + list(nl.outputs):
+        if sched.stage_of(name) < sched.stages:
+            out.add(name)
+    return out
+
+
+def _primed_reads(nl: Netlist, sched: Schedule, cells: tuple[CellPlan, ...]
+                  ) -> tuple[PrimedRead, ...]:
+    """``v_<register>_<stage>`` of every primed register read, in first-read order."""
+    out: dict[str, PrimedRead] = {}
+    for cp in cells:
+        at = cp.product_stage if cp.product_stage is not None else cp.stage
+        for o, r in zip(cp.cell.operands, cp.reads, strict=True):
+            if r.how is Src.PRIMED and r.ident not in out:
+                reg = nl[o.src]
+                assert isinstance(reg, Register)
+                out[r.ident] = PrimedRead(r.ident, o.src, f"s_{o.src}",
+                                          _value(nl, sched, reg.src, at)[0], reg.word.width)
+    return tuple(out.values())
+
+
+def _check_names(nl: Netlist) -> None:
+    names = [*(i.name for i in nl.inputs), *(k.name for k in nl.consts),
+             *(r.name for r in nl.registers), *(c.name for c in nl.cells)]
+    seen: dict[str, str] = {}
+    for n in names:
+        if not _VHDL_IDENT.fullmatch(n):
+            raise UserError(f"HDL targets: node name '{n}' is not an HDL identifier (a "
+                            "letter, then letters, digits and single inner underscores); "
+                            "rename the node")
+        key = n.lower()
+        if key in seen:
+            raise UserError(f"HDL targets: node names '{seen[key]}' and '{n}' differ only "
+                            "in case (VHDL ignores case); rename one")
+        seen[key] = n
+    for n in [*(i.name for i in nl.inputs), *nl.outputs]:
+        if n.lower() in RESERVED or n.lower() in CONTROL_PORTS:
+            raise UserError(f"HDL targets: I/O node '{n}' would be a port named after a "
+                            "reserved word or a control port; rename the node")
 
 
 class HdlTarget(Target):

@@ -22,11 +22,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..fixedpoint.fxtype import Round
-from ..model.graph import Op
 from ..templating import render
+from . import rtl
 from .base import GeneratedFile, Testbench, header_lines, run_tool
-from .hdl import CellPlan, EventDrivenTestbench, HdlPlan, HdlTarget, Read, ascii_text
+from .hdl import EventDrivenTestbench, HdlTarget, ascii_text
+from .rtl import Sig
 
 
 # --- spelling ----------------------------------------------------------------------------------
@@ -83,184 +83,114 @@ def vec(w: int) -> str:
     return f"[{w - 1}:0]"
 
 
-class VerilogEmitter:
-    """The module body of a plan, line by line."""
+def decl(sig: Sig) -> str:
+    """``wire signed [W-1:0] name`` / ``wire [W-1:0] name`` / ``wire name``."""
+    if sig.width is None:
+        return f"wire {sig.name}"
+    return f"wire {'signed ' if sig.signed else ''}{vec(sig.width)} {sig.name}"
 
-    def __init__(self, plan: HdlPlan) -> None:
-        self.plan = plan
 
-    def operand(self, r: Read, name: str, exact_w: int) -> str:
-        return (f"wire signed {vec(exact_w)} {name} = "
-                f"{ext(r.ident, r.word.width, r.word.signed, exact_w, r.shift)};")
+class VerilogDialect(rtl.Dialect):
+    """Verilog-2005 spelling of the statement model (:mod:`.rtl`): every operand at the width
+    of its operation by explicit extension and part-selects."""
 
-    def cell(self, cp: CellPlan) -> list[str]:
-        c = cp.cell
-        E = c.exact.width
-        n = c.name
-        out = [f"// {cp.comment()}"]
-        if c.doc:
-            out.append(f"//   {c.doc}")
-        out.append("/* verilator lint_off UNUSEDSIGNAL */  // rounding and fitting drop bits")
-        if c.op is Op.MUL and self.plan.shared:
-            u = self.plan.sched.unit_of(n)
-            out.append(f"// the product: unit u{u}, registered in {cp.p}")
-        elif c.op is Op.MUL:
-            for tag, r in zip(("ma", "mb"), cp.reads, strict=True):
-                w = r.word.signed_width
-                v = r.ident if r.word.signed else f"{{1'b0, {r.ident}}}"
-                out.append(f"wire signed {vec(w)} {tag}_{n} = {v};")
-            out.append(f"wire signed {vec(E)} {cp.e} = ma_{n} * mb_{n};")
-        elif c.op is Op.NEG:
-            out.append(self.operand(cp.reads[0], f"oa_{n}", E))
-            out.append(f"wire signed {vec(E)} {cp.e} = -oa_{n};")
-        elif c.op in (Op.ADD, Op.SUB):
-            out.append(self.operand(cp.reads[0], f"oa_{n}", E))
-            out.append(self.operand(cp.reads[1], f"ob_{n}", E))
-            sym = "+" if c.op is Op.ADD else "-"
-            out.append(f"wire signed {vec(E)} {cp.e} = oa_{n} {sym} ob_{n};")
-        else:  # CLAMP: min(max(a, -lim), lim), lim > 0
-            out.append(self.operand(cp.reads[0], f"oa_{n}", E))
-            out.append(self.operand(cp.reads[1], f"ob_{n}", E))
-            out.append(f"wire signed {vec(E)} {cp.e} = (oa_{n} > ob_{n}) ? ob_{n} : "
-                       f"((oa_{n} < -ob_{n}) ? -ob_{n} : oa_{n});")
-        src, sw = cp.exact_src, E
-        sh = c.shift
-        if sh > 0 and c.rnd is not Round.TRUNCATE:
-            B = c.round_width
-            terms = [ext(src, E, True, B), slit(cp.bias, B)]
-            if c.rnd is Round.HALF_EVEN:
-                terms.append(f"{{{B - 1}'d0, {src}[{sh}]}}")
-            out.append(f"wire signed {vec(B)} bs_{n} = {' + '.join(terms)};")
-            src, sw = f"bs_{n}", B
+    comment = "//"
 
-        def rounded(to: int) -> str:
-            if sh > 0:
-                return asr(src, sw, sh, to)
-            if sh < 0:
-                return lsl(src, sw, -sh, to)
-            return resize(src, sw, to)
+    def expr(self, e: rtl.Expr) -> str:
+        if isinstance(e, rtl.Extend):
+            return ext(e.src, e.width, e.word_signed, e.to, e.shift)
+        if isinstance(e, rtl.AsSigned):
+            return e.src if e.word_signed else f"{{1'b0, {e.src}}}"
+        if isinstance(e, rtl.Product):
+            return f"{e.a} * {e.b}"
+        if isinstance(e, rtl.Negate):
+            return f"-{e.a}"
+        if isinstance(e, rtl.AddSub):
+            return f"{e.a} {e.op} {e.b}"
+        if isinstance(e, rtl.Clamp):
+            return f"({e.a} > {e.lim}) ? {e.lim} : (({e.a} < -{e.lim}) ? -{e.lim} : {e.a})"
+        if isinstance(e, rtl.Biased):
+            terms = [ext(e.src, e.width, True, e.to), slit(e.const, e.to)]
+            if e.odd_bit is not None:
+                terms.append(f"{{{e.to - 1}'d0, {e.src}[{e.odd_bit}]}}")
+            return " + ".join(terms)
+        if isinstance(e, rtl.Rounded):
+            if e.n > 0:
+                return asr(e.src, e.width, e.n, e.to)
+            if e.n < 0:
+                return lsl(e.src, e.width, -e.n, e.to)
+            return resize(e.src, e.width, e.to)
+        if isinstance(e, rtl.Compare):
+            return f"{e.a} {e.op} {slit(e.value, e.width)}"
+        if isinstance(e, rtl.Or):
+            return f"{e.a} | {e.b}"
+        if isinstance(e, rtl.Low):
+            return f"{e.src}[{e.to - 1}:0]"
+        if isinstance(e, rtl.SatSelect):
+            return (f"{e.hi} ? {ulit(e.hi_value, e.to)} : ({e.lo} ? {ulit(e.lo_value, e.to)} : "
+                    f"{e.src}[{e.to - 1}:0])")
+        if isinstance(e, rtl.Choose):
+            return f"{e.cond} ? {e.a} : {e.b}"
+        if isinstance(e, rtl.PhaseMux):
+            out = self.expr(e.arms[-1][1])
+            for st, arm in reversed(e.arms[:-1]):
+                out = f"ph[{st}] ? {self.expr(arm)} : ({out})"
+            return out
+        assert isinstance(e, rtl.Slice)
+        if e.to == e.width:
+            return e.src
+        if e.to < e.width:
+            return f"{e.src}[{e.to - 1}:0]"
+        return f"{{{{{e.to - e.width}{{{e.src}[{e.width - 1}]}}}}, {e.src}}}"
 
-        W = c.out.width
-        if c.can_overflow:
-            R = c.rounded.width
-            out.append(f"wire signed {vec(R)} r_{n} = {rounded(R)};")
-            out.append(f"wire hi_{n} = r_{n} > {slit(c.hi, R)};")
-            out.append(f"wire lo_{n} = r_{n} < {slit(c.lo, R)};")
-            out.append(f"wire ov_{n} = hi_{n} | lo_{n};")
-            if cp.saturates:
-                out.append(f"wire {vec(W)} {cp.q} = hi_{n} ? {ulit(c.hi, W)} : (lo_{n} ? "
-                           f"{ulit(c.lo, W)} : r_{n}[{W - 1}:0]);")
-            else:
-                out.append(f"wire {vec(W)} {cp.q} = r_{n}[{W - 1}:0];  // wrap")
-        else:
-            out.append(f"wire {vec(W)} {cp.q} = {rounded(W)};")
-        out.append("/* verilator lint_on UNUSEDSIGNAL */")
-        return out
+    def assign(self, a: rtl.Assign) -> tuple[str | None, str]:
+        return None, f"{decl(a.sig)} = {self.expr(a.expr)};"  # the cell's comment says it
 
-    def body(self) -> list[str]:
-        """Datapath wires in evaluation order (every wire declared before it is read)."""
-        out: list[str] = []
-        first = self.plan.primed_first_read_by()
-        for cp in self.plan.cells:
-            for pr in first.get(cp.name, []):
-                out += ["", f"// {pr.register}: the register, or on the first period after "
-                        "reset its source (no start-up kick)",
-                        f"wire {vec(pr.width)} {pr.ident} = primed ? {pr.state} : {pr.src};"]
-            out.append("")
-            out += self.cell(cp)
-        return out + self.units()
+    def unused(self, u: rtl.Unused) -> str | None:
+        if not u.begin:
+            return "/* verilator lint_on UNUSEDSIGNAL */"
+        return "/* verilator lint_off UNUSEDSIGNAL */" + (f"  // {u.why}" if u.why else "")
 
-    def registers(self) -> list[str]:
-        """Declarations of every register (inputs, state, products, cell values, outputs)."""
-        plan, nl = self.plan, self.plan.nl
-        out = [f"reg {vec(i.word.width)} r_{i.name};  // captured {i.name}" for i in nl.inputs
-               if i.name not in nl.unread]
-        for r in nl.registers:
-            decl = f"reg {vec(r.word.width)} s_{r.name};  // {r.word}: {r.doc}"
-            out += ([f"/* verilator lint_off UNUSEDSIGNAL */  // {r.name}: read by nothing",
-                     decl, "/* verilator lint_on UNUSEDSIGNAL */"]
-                    if r.name in nl.unread else [decl])
-        out += [f"reg {vec(nl.cell(o).out.width)} o_{o};  // output {o}" for o in nl.outputs]
-        if plan.shared:
-            return out + self.shared_registers()
-        for cp in plan.cells:
-            if cp.cell.op is Op.MUL:
-                out.append("/* verilator lint_off UNUSEDSIGNAL */")
-                out.append(f"reg signed {vec(cp.cell.exact.width)} {cp.p};  // product of "
-                           f"{cp.name} (DSP48E M/P register), stage {cp.product_stage}")
-                out.append("/* verilator lint_on UNUSEDSIGNAL */")
-        out += [f"reg {vec(cp.cell.out.width)} {cp.n};  // {cp.name}, stage {cp.stage}"
-                for cp in plan.registered_cells]
-        return out
+    def reg(self, r: rtl.Reg) -> list[str]:
+        w = r.sig.width
+        line = (f"reg {'signed ' if r.sig.signed else ''}{vec(w) + ' ' if w else ''}"
+                f"{r.sig.name};  // {r.comment}")
+        if not r.unused:
+            return [line]
+        return ["/* verilator lint_off UNUSEDSIGNAL */", line,
+                "/* verilator lint_on UNUSEDSIGNAL */"]
 
-    def shared_registers(self) -> list[str]:
-        """The units' product registers, the value registers shared by lifetime, and the
-        wires that read a product or a value out of them."""
-        plan = self.plan
-        out = []
-        for u in plan.units:
-            names = ", ".join(f"{p} (stage {st})" for p, st, _, _ in u.issues)
-            out += ["/* verilator lint_off UNUSEDSIGNAL */  // rounding drops low bits",
-                    f"reg signed {vec(u.p_width)} up_{u.name};  // unit {u.name} product "
-                    f"(DSP48E M/P register): {names}"]
-            for p, _, _, _ in u.issues:
-                E, P = plan.by_name[p].cell.exact.width, u.p_width
-                src = (f"up_{u.name}[{E - 1}:0]" if E <= P else  # wider: sign-extended
-                       f"{{{{{E - P}{{up_{u.name}[{P - 1}]}}}}, up_{u.name}}}")
-                out.append(f"wire signed {vec(E)} p_{p} = {src};")
-            out.append("/* verilator lint_on UNUSEDSIGNAL */")
-        for k, vals in enumerate(plan.sched.registers or ()):
-            R, W = plan.register_name(k), plan.sched.register_widths[k]
-            out.append(f"reg {vec(W)} {R};  // holds " + ", ".join(vals))
-            for v in vals:
-                w = plan.by_name[v].cell.out.width
-                sl = R if w == W else f"{R}[{w - 1}:0]"
-                out.append(f"wire {vec(w)} n_{v} = {sl};  // {v}, stage "
-                           f"{plan.by_name[v].stage}")
-        return out
+    def const(self, c: rtl.Const) -> str:
+        return f"localparam {vec(c.width)} {c.name} = {ulit(c.raw, c.width)};  // {c.comment}"
 
-    def units(self) -> list[str]:
-        """Each shared unit: its port multiplexers (by stage) and its product."""
-        out: list[str] = []
-        for u in self.plan.units:
-            out += ["", f"// unit {u.name}: {u.a_width} x {u.b_width} signed; narrower "
-                    "operands sign-extended (signed words) or zero-extended (unsigned)"]
-            for port, width, side in (("ua", u.a_width, 0), ("ub", u.b_width, 1)):
-                arms = []
-                for _, st, a, b in u.issues:
-                    r = (a, b)[side]
-                    arms.append((st, ext(r.ident, r.word.width, r.word.signed, width)))
-                expr = arms[-1][1]
-                for st, e in reversed(arms[:-1]):
-                    expr = f"ph[{st}] ? {e} : ({expr})"
-                out.append(f"wire signed {vec(width)} {port}_{u.name} = {expr};")
-            out.append(f"wire signed {vec(u.p_width)} um_{u.name} = ua_{u.name} * "
-                       f"ub_{u.name};")
-        return out
+    def clear(self, c: rtl.Clear) -> str:
+        return f"{c.dst} <= 1'b0;" if c.width is None else f"{c.dst} <= {c.width}'d0;"
 
-    def clocked(self) -> list[str]:
-        """The one clocked process: reset, then per stage strobe the stage's registers."""
-        plan, nl, S = self.plan, self.plan.nl, self.plan.S
-        rst = [f"ph <= {S}'d0;", "done_r <= 1'b0;", *(["primed <= 1'b0;"] * nl.has_primed),
-               f"sticky <= {nl.n_flags}'d0;"]
-        rst += [f"{r} <= {w}'d0;" for r, w in plan.reset_registers]
-        shift = "accept" if S == 1 else f"{{ph[{S - 1}:1], accept}}"
-        run = [f"ph <= {shift};", f"done_r <= ph[{S}];", "if (accept) begin",
-               *[f"    r_{i.name} <= {i.name};" for i in nl.inputs if i.name not in nl.unread],
-               "end"]
-        run += [f"up_{u.name} <= um_{u.name};  // every cycle: the unit's product"
-                for u in plan.units]
-        for k in range(1, S + 1):
-            u = plan.stage_updates(k)
-            body = [f"{m.dst}{'' if m.bits is None else f'[{m.bits - 1}:0]'} <= {m.src};"
-                    for m in u.moves]
-            body += [f"sticky[{j}] <= sticky[{j}] | {ov};" for j, ov in u.flags]
-            body += ["primed <= 1'b1;"] if u.last and nl.has_primed else []
-            if body:
-                run += [f"if (ph[{k}]) begin  // stage {k}", *[f"    {b}" for b in body],
-                        "end"]
-        return ["if (reset) begin", *[f"    {x}" for x in rst], "end else if (enable) begin",
-                *[f"    {x}" for x in run], "end"]
+    def load(self, x: rtl.Load) -> str:
+        dst = x.dst if x.bits is None else f"{x.dst}[{x.bits - 1}:0]"
+        return f"{dst} <= {x.src};" + (f"  // {x.comment}" if x.comment else "")
+
+    def sequence(self, x: rtl.Sequence) -> str:
+        S = x.stages
+        return "ph <= accept;" if S == 1 else f"ph <= {{ph[{S - 1}:1], accept}};"
+
+    def load_bit(self, x: rtl.LoadBit) -> str:
+        return f"{x.dst} <= {x.src}[{x.k}];"
+
+    def set_flag(self, x: rtl.SetFlag) -> str:
+        return f"sticky[{x.j}] <= sticky[{x.j}] | {x.ov};"
+
+    def set_one(self, x: rtl.SetOne) -> str:
+        return f"{x.dst} <= 1'b1;"
+
+    def when(self, x: rtl.When) -> tuple[str, str]:
+        cond = x.cond if x.strobe is None else f"{x.cond}[{x.strobe}]"
+        return f"if ({cond}) begin" + (f"  // {x.comment}" if x.comment else ""), "end"
+
+    def process(self, reset: list[str], run: list[str]) -> list[str]:
+        i = self.indent
+        return ["if (reset) begin", *(i + x for x in reset), "end else if (enable) begin",
+                *(i + x for x in run), "end"]
 
 
 class VerilogTarget(HdlTarget):
@@ -271,8 +201,7 @@ class VerilogTarget(HdlTarget):
 
     def context(self) -> dict[str, object]:
         plan, nl = self.plan, self.netlist
-        e = VerilogEmitter(plan)
-        body = e.body()
+        r = VerilogDialect().render(rtl.build(plan))
         ports = plan.ports()
         decl = []
         for i, p in enumerate(ports):
@@ -289,14 +218,11 @@ class VerilogTarget(HdlTarget):
         return {
             **self.common_context(),
             "ports": decl,
-            "consts": [(f"localparam {vec(k.word.width)} K_{k.name} = "
-                        f"{ulit(k.raw, k.word.width)};", f"{k.word} = {k.raw}·2^{-k.word.frac}"
-                        f" ~ {k.value:.9g}: {k.doc}") for k in nl.consts
-                       if k.name not in nl.unread],
+            "consts": r.consts,
             "flag_assigns": flag_assigns,
-            "registers": e.registers(),
-            "body": body,
-            "clocked": e.clocked(),
+            "registers": r.registers,
+            "body": r.body,
+            "clocked": r.clocked,
             "flag_digits": (nl.n_flags + 3) // 4,
             "flag_read_bits": 4 * ((nl.n_flags + 3) // 4) + 64,
             "flag_concat": "{" + ", ".join(f.name for f in reversed(fp)) + "}",

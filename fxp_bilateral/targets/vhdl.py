@@ -19,12 +19,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..fixedpoint.fxtype import Round
-from ..model.graph import Op
 from ..templating import render
 from ..toolchain import find_tool
+from . import rtl
 from .base import GeneratedFile, Testbench, header_lines, run_tool
-from .hdl import CellPlan, EventDrivenTestbench, HdlPlan, HdlTarget, Read, ascii_text, bits
+from .hdl import EventDrivenTestbench, HdlTarget, ascii_text, bits
+from .rtl import Sig
 
 #: registers start at 0 (an FPGA's configuration value; also no 'U' in simulation)
 ZERO = " := (others => '0')"
@@ -48,187 +48,109 @@ def blit(v: int, w: int) -> str:
     return f'"{bits(v, w)}"'
 
 
-def as_signed(r: Read) -> str:
-    """The operand's raw vector as a signed value of its signed width."""
-    return f"signed({r.ident})" if r.word.signed else f"signed('0' & {r.ident})"
+def as_signed(src: str, word_signed: bool) -> str:
+    """A raw vector as a signed value of its signed width (unsigned: one bit more)."""
+    return f"signed({src})" if word_signed else f"signed('0' & {src})"
 
 
-class VhdlEmitter:
-    """Declarations and concurrent statements of a plan."""
+def sig_type(sig: Sig) -> str:
+    if sig.width is None:
+        return "std_logic"
+    return sgn(sig.width) if sig.signed else slv(sig.width)
 
-    def __init__(self, plan: HdlPlan) -> None:
-        self.plan = plan
-        self.signals: list[str] = []
-        self.reads: list[str] = []  #: concurrent slices out of shared registers
 
-    def sig(self, name: str, typ: str, comment: str = "") -> None:
-        self.signals.append(f"signal {name} : {typ};" + (f"  -- {comment}" if comment else ""))
+class VhdlDialect(rtl.Dialect):
+    """VHDL-93 (numeric_std) spelling of the statement model (:mod:`.rtl`): arithmetic on
+    ``signed``, raw words as ``std_logic_vector``, slices where a value is reinterpreted."""
 
-    def aligned(self, r: Read, name: str, E: int) -> str:
-        self.sig(name, sgn(E))
-        v = f"resize({as_signed(r)}, {E})"
-        return f"{name} <= shift_left({v}, {r.shift});" if r.shift else f"{name} <= {v};"
+    comment = "--"
 
-    def cell(self, cp: CellPlan) -> list[str]:
-        c = cp.cell
-        n = c.name
-        E = c.exact.width
-        out = [f"-- {cp.comment()}"]
-        if c.doc:
-            out.append(f"--   {c.doc}")
-        if not (c.op is Op.MUL and self.plan.shared):
-            self.sig(cp.e, sgn(E), f"{n} exact")
-        if c.op is Op.MUL and self.plan.shared:
-            out.append(f"-- the product: unit u{self.plan.sched.unit_of(n)}, registered in "
-                       f"{cp.p}")
-        elif c.op is Op.MUL:
-            for tag, r in zip(("ma", "mb"), cp.reads, strict=True):
-                self.sig(f"{tag}_{n}", sgn(r.word.signed_width))
-                out.append(f"{tag}_{n} <= {as_signed(r)};")
-            out.append(f"{cp.e} <= resize(ma_{n} * mb_{n}, {E});")
-        elif c.op is Op.NEG:
-            out.append(self.aligned(cp.reads[0], f"oa_{n}", E))
-            out.append(f"{cp.e} <= -oa_{n};")
-        elif c.op in (Op.ADD, Op.SUB):
-            out.append(self.aligned(cp.reads[0], f"oa_{n}", E))
-            out.append(self.aligned(cp.reads[1], f"ob_{n}", E))
-            out.append(f"{cp.e} <= oa_{n} {'+' if c.op is Op.ADD else '-'} ob_{n};")
-        else:  # CLAMP: min(max(a, -lim), lim), lim > 0
-            out.append(self.aligned(cp.reads[0], f"oa_{n}", E))
-            out.append(self.aligned(cp.reads[1], f"ob_{n}", E))
-            out.append(f"{cp.e} <= ob_{n} when oa_{n} > ob_{n} else -ob_{n} when oa_{n} < "
-                       f"-ob_{n} else oa_{n};")
-        src = cp.exact_src
-        sh = c.shift
-        R = c.rounded.width
-        W = c.out.width
-        if sh > 0 and c.rnd is not Round.TRUNCATE:
-            B = c.round_width
-            self.sig(f"bs_{n}", sgn(B), "biased for rounding")
-            terms = [f"resize({src}, {B})", slit(cp.bias, B)]
-            if c.rnd is Round.HALF_EVEN:
-                terms.append(f"signed'('0' & {src}({sh}))")
-            out.append(f"bs_{n} <= {' + '.join(terms)};")
-            src = f"bs_{n}"
-        self.sig(f"r_{n}", sgn(R), "rounded")
-        if sh > 0:
-            out.append(f"r_{n} <= resize(shift_right({src}, {sh}), {R});")
-        elif sh < 0:
-            out.append(f"r_{n} <= shift_left(resize({src}, {R}), {-sh});")
-        else:
-            out.append(f"r_{n} <= resize({src}, {R});")
-        self.sig(cp.q, slv(W), f"{n} {c.out}")
-        low = f"std_logic_vector(r_{n}({W - 1} downto 0))"
-        if c.can_overflow:
-            for s in ("hi", "lo", "ov"):
-                self.sig(f"{s}_{n}", "std_logic")
-            out.append(f"hi_{n} <= '1' when r_{n} > {slit(c.hi, R)} else '0';")
-            out.append(f"lo_{n} <= '1' when r_{n} < {slit(c.lo, R)} else '0';")
-            out.append(f"ov_{n} <= hi_{n} or lo_{n};")
-            if cp.saturates:
-                out.append(f"{cp.q} <= {blit(c.hi, W)} when hi_{n} = '1' else "
-                           f"{blit(c.lo, W)} when lo_{n} = '1' else {low};")
-            else:
-                out.append(f"{cp.q} <= {low};  -- wrap")
-        else:
-            out.append(f"{cp.q} <= {low};")
-        return out
+    def expr(self, e: rtl.Expr) -> str:
+        if isinstance(e, rtl.Extend):
+            v = f"resize({as_signed(e.src, e.word_signed)}, {e.to})"
+            return f"shift_left({v}, {e.shift})" if e.shift else v
+        if isinstance(e, rtl.AsSigned):
+            return as_signed(e.src, e.word_signed)
+        if isinstance(e, rtl.Product):
+            return f"resize({e.a} * {e.b}, {e.to})"
+        if isinstance(e, rtl.Negate):
+            return f"-{e.a}"
+        if isinstance(e, rtl.AddSub):
+            return f"{e.a} {e.op} {e.b}"
+        if isinstance(e, rtl.Clamp):
+            return (f"{e.lim} when {e.a} > {e.lim} else -{e.lim} when {e.a} < -{e.lim} else "
+                    f"{e.a}")
+        if isinstance(e, rtl.Biased):
+            terms = [f"resize({e.src}, {e.to})", slit(e.const, e.to)]
+            if e.odd_bit is not None:
+                terms.append(f"signed'('0' & {e.src}({e.odd_bit}))")
+            return " + ".join(terms)
+        if isinstance(e, rtl.Rounded):
+            if e.n > 0:
+                return f"resize(shift_right({e.src}, {e.n}), {e.to})"
+            if e.n < 0:
+                return f"shift_left(resize({e.src}, {e.to}), {-e.n})"
+            return f"resize({e.src}, {e.to})"
+        if isinstance(e, rtl.Compare):
+            return f"'1' when {e.a} {e.op} {slit(e.value, e.width)} else '0'"
+        if isinstance(e, rtl.Or):
+            return f"{e.a} or {e.b}"
+        if isinstance(e, rtl.Low):
+            return f"std_logic_vector({e.src}({e.to - 1} downto 0))"
+        if isinstance(e, rtl.SatSelect):
+            return (f"{blit(e.hi_value, e.to)} when {e.hi} = '1' else {blit(e.lo_value, e.to)} "
+                    f"when {e.lo} = '1' else std_logic_vector({e.src}({e.to - 1} downto 0))")
+        if isinstance(e, rtl.Choose):
+            return f"{e.a} when {e.cond} = '1' else {e.b}"
+        if isinstance(e, rtl.PhaseMux):
+            arms = [f"{self.expr(a)} when ph({st}) = '1'" for st, a in e.arms[:-1]]
+            return " else ".join([*arms, self.expr(e.arms[-1][1])])
+        assert isinstance(e, rtl.Slice)
+        if e.to <= e.width:
+            return f"{e.src}({e.to - 1} downto 0)"
+        return f"resize({e.src}, {e.to})"  # a signed word sign-extended
 
-    def body(self) -> list[str]:
-        out: list[str] = []
-        first = self.plan.primed_first_read_by()
-        for cp in self.plan.cells:
-            for pr in first.get(cp.name, []):
-                self.sig(pr.ident, slv(pr.width), f"{pr.register} as read in its stage")
-                out += ["", f"-- {pr.register}: the register, or on the first period after "
-                        "reset its source (no start-up kick)",
-                        f"{pr.ident} <= {pr.state} when primed = '1' else {pr.src};"]
-            out.append("")
-            out += self.cell(cp)
-        return out + self.units()
+    def assign(self, a: rtl.Assign) -> tuple[str | None, str]:
+        note = f"  -- {a.comment}" if a.comment else ""
+        return (f"signal {a.sig.name} : {sig_type(a.sig)};{note}",
+                f"{a.sig.name} <= {self.expr(a.expr)};")
 
-    def registers(self) -> list[str]:
-        plan, nl = self.plan, self.plan.nl
-        out = [f"signal r_{i.name} : {slv(i.word.width)}{ZERO};  -- captured {i.name}"
-               for i in nl.inputs if i.name not in nl.unread]
-        out += [f"signal s_{r.name} : {slv(r.word.width)}{ZERO};  -- {r.word}: {r.doc}"
-                for r in nl.registers]
-        out += [f"signal o_{o} : {slv(nl.cell(o).out.width)}{ZERO};  -- output {o}"
-                for o in nl.outputs]
-        if plan.shared:
-            return out + self.shared_registers()
-        out += [f"signal {cp.p} : {sgn(cp.cell.exact.width)}{ZERO};  -- product of "
-                f"{cp.name} (DSP48E M/P register), stage {cp.product_stage}"
-                for cp in plan.cells if cp.cell.op is Op.MUL]
-        out += [f"signal {cp.n} : {slv(cp.cell.out.width)}{ZERO};  -- {cp.name}, stage "
-                f"{cp.stage}" for cp in plan.registered_cells]
-        return out
+    def reg(self, r: rtl.Reg) -> list[str]:
+        return [f"signal {r.sig.name} : {sig_type(r.sig)}{ZERO};  -- {r.comment}"]
 
-    def shared_registers(self) -> list[str]:
-        """Declarations of the units' product registers and the shared value registers; the
-        slices that read a product or a value out of them go to ``self.reads``."""
-        plan = self.plan
-        out = []
-        for u in plan.units:
-            names = ", ".join(f"{p} (stage {st})" for p, st, _, _ in u.issues)
-            out.append(f"signal up_{u.name} : {sgn(u.p_width)}{ZERO};  -- unit {u.name} product "
-                       f"(DSP48E M/P register): {names}")
-            for p, _, _, _ in u.issues:
-                E = plan.by_name[p].cell.exact.width
-                out.append(f"signal p_{p} : {sgn(E)};")
-                src = (f"up_{u.name}({E - 1} downto 0)" if E <= u.p_width else
-                       f"resize(up_{u.name}, {E})")  # an exact word wider than the product
-                self.reads.append(f"p_{p} <= {src};")
-        for k, vals in enumerate(plan.sched.registers or ()):
-            R, W = plan.register_name(k), plan.sched.register_widths[k]
-            out.append(f"signal {R} : {slv(W)}{ZERO};  -- holds " + ", ".join(vals))
-            for v in vals:
-                w = plan.by_name[v].cell.out.width
-                out.append(f"signal n_{v} : {slv(w)};  -- {v}, stage {plan.by_name[v].stage}")
-                self.reads.append(f"n_{v} <= {R}({w - 1} downto 0);")
-        return out
+    def const(self, c: rtl.Const) -> str:
+        return (f"constant {c.name} : {slv(c.width)} := {blit(c.raw, c.width)};  -- "
+                f"{c.comment}")
 
-    def units(self) -> list[str]:
-        """Each shared unit: its port multiplexers (by stage) and its product."""
-        out: list[str] = []
-        for u in self.plan.units:
-            out += ["", f"-- unit {u.name}: {u.a_width} x {u.b_width} signed; narrower "
-                    "operands sign-extended (signed words) or zero-extended (unsigned)"]
-            for port, width, side in (("ua", u.a_width, 0), ("ub", u.b_width, 1)):
-                self.sig(f"{port}_{u.name}", sgn(width))
-                arms = []
-                for _, st, a, b in u.issues:
-                    r = (a, b)[side]
-                    arms.append((st, f"resize({as_signed(r)}, {width})"))
-                expr = " else ".join(f"{e} when ph({st}) = '1'" for st, e in arms[:-1])
-                expr = f"{expr} else {arms[-1][1]}" if expr else arms[-1][1]
-                out.append(f"{port}_{u.name} <= {expr};")
-            self.sig(f"um_{u.name}", sgn(u.p_width))
-            out.append(f"um_{u.name} <= ua_{u.name} * ub_{u.name};")
-        return out
+    def clear(self, c: rtl.Clear) -> str:
+        return f"{c.dst} <= '0';" if c.width is None else f"{c.dst} <= (others => '0');"
 
-    def clocked(self) -> list[str]:
-        plan, nl, S = self.plan, self.plan.nl, self.plan.S
-        rst = ["ph <= (others => '0');", "done_r <= '0';", *(["primed <= '0';"] * nl.has_primed),
-               "sticky <= (others => '0');"]
-        rst += [f"{r} <= (others => '0');" for r, _ in plan.reset_registers]
-        run = ["ph(1) <= accept;" if S == 1 else f"ph <= ph({S - 1} downto 1) & accept;",
-               f"done_r <= ph({S});", "if accept = '1' then",
-               *[f"    r_{i.name} <= {i.name};" for i in nl.inputs if i.name not in nl.unread],
-               "end if;"]
-        run += [f"up_{u.name} <= um_{u.name};  -- every cycle: the unit's product"
-                for u in plan.units]
-        for k in range(1, S + 1):
-            u = plan.stage_updates(k)
-            body = [f"{m.dst}{'' if m.bits is None else f'({m.bits - 1} downto 0)'} <= "
-                    f"{m.src};" for m in u.moves]
-            body += [f"sticky({j}) <= sticky({j}) or {ov};" for j, ov in u.flags]
-            body += ["primed <= '1';"] if u.last and nl.has_primed else []
-            if body:
-                run += [f"if ph({k}) = '1' then  -- stage {k}", *[f"    {b}" for b in body],
-                        "end if;"]
-        return ["if reset = '1' then", *[f"    {x}" for x in rst], "elsif enable = '1' then",
-                *[f"    {x}" for x in run], "end if;"]
+    def load(self, x: rtl.Load) -> str:
+        dst = x.dst if x.bits is None else f"{x.dst}({x.bits - 1} downto 0)"
+        return f"{dst} <= {x.src};" + (f"  -- {x.comment}" if x.comment else "")
+
+    def sequence(self, x: rtl.Sequence) -> str:
+        S = x.stages
+        return "ph(1) <= accept;" if S == 1 else f"ph <= ph({S - 1} downto 1) & accept;"
+
+    def load_bit(self, x: rtl.LoadBit) -> str:
+        return f"{x.dst} <= {x.src}({x.k});"
+
+    def set_flag(self, x: rtl.SetFlag) -> str:
+        return f"sticky({x.j}) <= sticky({x.j}) or {x.ov};"
+
+    def set_one(self, x: rtl.SetOne) -> str:
+        return f"{x.dst} <= '1';"
+
+    def when(self, x: rtl.When) -> tuple[str, str]:
+        cond = x.cond if x.strobe is None else f"{x.cond}({x.strobe})"
+        return (f"if {cond} = '1' then" + (f"  -- {x.comment}" if x.comment else ""),
+                "end if;")
+
+    def process(self, reset: list[str], run: list[str]) -> list[str]:
+        i = self.indent
+        return ["if reset = '1' then", *(i + x for x in reset), "elsif enable = '1' then",
+                *(i + x for x in run), "end if;"]
 
 
 class VhdlTarget(HdlTarget):
@@ -238,10 +160,8 @@ class VhdlTarget(HdlTarget):
     language = "VHDL-93, numeric_std"
 
     def context(self) -> dict[str, object]:
-        plan, nl = self.plan, self.netlist
-        e = VhdlEmitter(plan)
-        registers = e.registers()
-        body = e.reads + e.body()
+        plan = self.plan
+        r = VhdlDialect().render(rtl.build(plan))
         ports = plan.ports()
         decl = []
         for i, p in enumerate(ports):
@@ -254,15 +174,13 @@ class VhdlTarget(HdlTarget):
             "ports": decl,
             "port_table": [(p, "std_logic" if p.width is None else slv(p.width))
                            for p in ports],
-            "consts": [(f"constant K_{k.name} : {slv(k.word.width)} := "
-                        f"{blit(k.raw, k.word.width)};", f"{k.word} = {k.raw}·2^{-k.word.frac}"
-                        f" ~ {k.value:.9g}: {k.doc}") for k in nl.consts],
+            "consts": r.consts,
             "flag_assigns": [f"{f.name} <= sticky({f.lo + f.width - 1} downto {f.lo});"
                              for f in fp],
-            "registers": registers,
-            "signals": e.signals,
-            "body": body,
-            "clocked": e.clocked(),
+            "registers": r.registers,
+            "signals": r.signals,
+            "body": r.body,
+            "clocked": r.clocked,
             "flag_concat": " & ".join(f.name for f in reversed(fp)),
             "rate_khz": f"{self.options.clock_hz / plan.latency / 1e3:.0f}",
             "period_cycles": self.options.period_cycles,

@@ -245,7 +245,8 @@ module fxpb_top (
     wire signed [15:0] mb_x_m = r_code_m;
     wire signed [32:0] e_x_m = ma_x_m * mb_x_m;
     wire signed [32:0] bs_x_m = p_x_m + 33'sh7f + {32'd0, p_x_m[8]};
-    wire [24:0] q_x_m = bs_x_m[32:8];
+    wire signed [24:0] r_x_m = bs_x_m[32:8];
+    wire [24:0] q_x_m = r_x_m[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // x_m_prev: the register, or on the first period after reset its source (no start-up kick)
@@ -271,7 +272,8 @@ module fxpb_top (
     wire signed [24:0] mb_r_m = n_dx_m;
     wire signed [41:0] e_r_m = ma_r_m * mb_r_m;
     wire signed [41:0] bs_r_m = p_r_m + 42'shffff + {41'd0, p_r_m[17]};
-    wire [24:0] q_r_m = bs_r_m[41:17];
+    wire signed [24:0] r_r_m = bs_r_m[41:17];
+    wire [24:0] q_r_m = r_r_m[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // ev_m = r_m - v_m_prev: <+-25,-2> half-even/saturate, flag 3; stage 4; exact <+-33,0>, round off 6 bits half-even
@@ -295,7 +297,8 @@ module fxpb_top (
     wire signed [24:0] mb_dv_m = n_ev_m;
     wire signed [41:0] e_dv_m = ma_dv_m * mb_dv_m;
     wire signed [41:0] bs_dv_m = p_dv_m + 42'shffff + {41'd0, p_dv_m[17]};
-    wire [24:0] q_dv_m = bs_dv_m[41:17];
+    wire signed [24:0] r_dv_m = bs_dv_m[41:17];
+    wire [24:0] q_dv_m = r_dv_m[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // v_m = v_m_prev + dv_m: <+-32,-1> half-even/saturate, flag 5; stage 6; exact <+-34,0>, round off 1 bit half-even
@@ -361,7 +364,8 @@ module fxpb_top (
     wire signed [24:0] mb_dz_m = n_ez_m;
     wire signed [41:0] e_dz_m = ma_dz_m * mb_dz_m;
     wire signed [41:0] bs_dz_m = p_dz_m + 42'shffff + {41'd0, p_dz_m[17]};
-    wire [24:0] q_dz_m = bs_dz_m[41:17];
+    wire signed [24:0] r_dz_m = bs_dz_m[41:17];
+    wire [24:0] q_dz_m = r_dz_m[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // z_m = z_m_prev + dz_m: <+-32,4> half-even/saturate, flag 10; stage 11; exact <+-37,5>, round off 4 bits half-even
@@ -399,7 +403,8 @@ module fxpb_top (
     wire signed [15:0] mb_x_s = r_code_s;
     wire signed [32:0] e_x_s = ma_x_s * mb_x_s;
     wire signed [32:0] bs_x_s = p_x_s + 33'sh7f + {32'd0, p_x_s[8]};
-    wire [24:0] q_x_s = bs_x_s[32:8];
+    wire signed [24:0] r_x_s = bs_x_s[32:8];
+    wire [24:0] q_x_s = r_x_s[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // x_s_prev: the register, or on the first period after reset its source (no start-up kick)
@@ -425,7 +430,8 @@ module fxpb_top (
     wire signed [24:0] mb_r_s = n_dx_s;
     wire signed [41:0] e_r_s = ma_r_s * mb_r_s;
     wire signed [41:0] bs_r_s = p_r_s + 42'shffff + {41'd0, p_r_s[17]};
-    wire [24:0] q_r_s = bs_r_s[41:17];
+    wire signed [24:0] r_r_s = bs_r_s[41:17];
+    wire [24:0] q_r_s = r_r_s[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // ev_s = r_s - v_s_prev: <+-25,-1> half-even/saturate, flag 15; stage 4; exact <+-33,0>, round off 7 bits half-even
@@ -519,7 +525,8 @@ module fxpb_top (
     wire signed [24:0] mb_dz_s = n_ez_s;
     wire signed [41:0] e_dz_s = ma_dz_s * mb_dz_s;
     wire signed [41:0] bs_dz_s = p_dz_s + 42'shffff + {41'd0, p_dz_s[17]};
-    wire [24:0] q_dz_s = bs_dz_s[41:17];
+    wire signed [24:0] r_dz_s = bs_dz_s[41:17];
+    wire [24:0] q_dz_s = r_dz_s[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // z_s = z_s_prev + dz_s: <+-32,4> half-even/saturate, flag 22; stage 11; exact <+-39,5>, round off 6 bits half-even
@@ -611,7 +618,8 @@ module fxpb_top (
     wire signed [24:0] mb_ueq_c = n_df_hat;
     wire signed [41:0] e_ueq_c = ma_ueq_c * mb_ueq_c;
     wire signed [41:0] bs_ueq_c = p_ueq_c + 42'shffff + {41'd0, p_ueq_c[17]};
-    wire [24:0] q_ueq_c = bs_ueq_c[41:17];
+    wire signed [24:0] r_ueq_c = bs_ueq_c[41:17];
+    wire [24:0] q_ueq_c = r_ueq_c[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // kv_dy_d = k_v * dy_d: <+-25,5> half-even/saturate, flag 29 (cannot overflow); stage 9, product registered in stage 8; exact <+-42,5>, round off 17 bits half-even
@@ -621,7 +629,8 @@ module fxpb_top (
     wire signed [24:0] mb_kv_dy_d = n_dy_d;
     wire signed [41:0] e_kv_dy_d = ma_kv_dy_d * mb_kv_dy_d;
     wire signed [41:0] bs_kv_dy_d = p_kv_dy_d + 42'shffff + {41'd0, p_kv_dy_d[17]};
-    wire [24:0] q_kv_dy_d = bs_kv_dy_d[41:17];
+    wire signed [24:0] r_kv_dy_d = bs_kv_dy_d[41:17];
+    wire [24:0] q_kv_dy_d = r_kv_dy_d[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // kp_y_d = k_p * y_d: <+-25,4> half-even/saturate, flag 30; stage 4, product registered in stage 3; exact <+-42,5>, round off 16 bits half-even
@@ -699,7 +708,8 @@ module fxpb_top (
     wire signed [24:0] mb_di_d = n_ueq_d;
     wire signed [41:0] e_di_d = ma_di_d * mb_di_d;
     wire signed [41:0] bs_di_d = p_di_d + 42'shffff + {41'd0, p_di_d[17]};
-    wire [24:0] q_di_d = bs_di_d[41:17];
+    wire signed [24:0] r_di_d = bs_di_d[41:17];
+    wire [24:0] q_di_d = r_di_d[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // i_d = i_d_prev + di_d: <+-32,1> half-even/saturate, flag 36; stage 11; exact <+-37,2>, round off 4 bits half-even
@@ -737,7 +747,8 @@ module fxpb_top (
     wire signed [24:0] mb_Ds_c = n_s_c;
     wire signed [41:0] e_Ds_c = ma_Ds_c * mb_Ds_c;
     wire signed [41:0] bs_Ds_c = p_Ds_c + 42'shffff + {41'd0, p_Ds_c[17]};
-    wire [24:0] q_Ds_c = bs_Ds_c[41:17];
+    wire signed [24:0] r_Ds_c = bs_Ds_c[41:17];
+    wire [24:0] q_Ds_c = r_Ds_c[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // u_c = ueq_c + Ds_c: <+-25,-4> half-even/saturate, flag 39; stage 19; exact <+-26,6>, exact <<9
@@ -774,7 +785,8 @@ module fxpb_top (
     wire signed [24:0] mb_Ds_d = n_s_d;
     wire signed [41:0] e_Ds_d = ma_Ds_d * mb_Ds_d;
     wire signed [41:0] bs_Ds_d = p_Ds_d + 42'shffff + {41'd0, p_Ds_d[17]};
-    wire [24:0] q_Ds_d = bs_Ds_d[41:17];
+    wire signed [24:0] r_Ds_d = bs_Ds_d[41:17];
+    wire [24:0] q_Ds_d = r_Ds_d[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // u_d = ueq_d + Ds_d: <+-25,9> half-even/saturate, flag 42; stage 14; exact <+-30,10>, round off 4 bits half-even
@@ -826,7 +838,8 @@ module fxpb_top (
     wire signed [24:0] mb_f_m = n_u_cpd;
     wire signed [41:0] e_f_m = ma_f_m * mb_f_m;
     wire signed [41:0] bs_f_m = p_f_m + 42'shffff + {41'd0, p_f_m[17]};
-    wire [24:0] q_f_m = bs_f_m[41:17];
+    wire signed [24:0] r_f_m = bs_f_m[41:17];
+    wire [24:0] q_f_m = r_f_m[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // f_s = hm_s * u_cmd: <+-25,4> half-even/saturate, flag 46 (cannot overflow); stage 21, product registered in stage 20; exact <+-42,4>, round off 17 bits half-even
@@ -836,7 +849,8 @@ module fxpb_top (
     wire signed [24:0] mb_f_s = n_u_cmd;
     wire signed [41:0] e_f_s = ma_f_s * mb_f_s;
     wire signed [41:0] bs_f_s = p_f_s + 42'shffff + {41'd0, p_f_s[17]};
-    wire [24:0] q_f_s = bs_f_s[41:17];
+    wire signed [24:0] r_f_s = bs_f_s[41:17];
+    wire [24:0] q_f_s = r_f_s[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // fc_m = clamp(f_m, +-f_max): <+-25,4> half-even/saturate, flag 47 (cannot overflow); stage 21; exact <+-25,4>, no rounding
@@ -845,7 +859,8 @@ module fxpb_top (
     wire signed [24:0] oa_fc_m = q_f_m;
     wire signed [24:0] ob_fc_m = {{1{K_f_max[17]}}, K_f_max, {6{1'b0}}};
     wire signed [24:0] e_fc_m = (oa_fc_m > ob_fc_m) ? ob_fc_m : ((oa_fc_m < -ob_fc_m) ? -ob_fc_m : oa_fc_m);
-    wire [24:0] q_fc_m = e_fc_m;
+    wire signed [24:0] r_fc_m = e_fc_m;
+    wire [24:0] q_fc_m = r_fc_m[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // dac_m = inv_LSB_f * fc_m: <+-16,16> half-even/saturate, flag 48; stage 23, product registered in stage 22; exact <+-42,18>, round off 24 bits half-even
@@ -869,7 +884,8 @@ module fxpb_top (
     wire signed [15:0] mb_fq_m = n_dac_m;
     wire signed [32:0] e_fq_m = ma_fq_m * mb_fq_m;
     wire signed [32:0] bs_fq_m = p_fq_m + 33'shff + {32'd0, p_fq_m[9]};
-    wire [24:0] q_fq_m = {{1{bs_fq_m[32]}}, bs_fq_m[32:9]};
+    wire signed [24:0] r_fq_m = {{1{bs_fq_m[32]}}, bs_fq_m[32:9]};
+    wire [24:0] q_fq_m = r_fq_m[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // fc_s = clamp(f_s, +-f_max): <+-25,4> half-even/saturate, flag 50 (cannot overflow); stage 21; exact <+-25,4>, no rounding
@@ -878,7 +894,8 @@ module fxpb_top (
     wire signed [24:0] oa_fc_s = q_f_s;
     wire signed [24:0] ob_fc_s = {{1{K_f_max[17]}}, K_f_max, {6{1'b0}}};
     wire signed [24:0] e_fc_s = (oa_fc_s > ob_fc_s) ? ob_fc_s : ((oa_fc_s < -ob_fc_s) ? -ob_fc_s : oa_fc_s);
-    wire [24:0] q_fc_s = e_fc_s;
+    wire signed [24:0] r_fc_s = e_fc_s;
+    wire [24:0] q_fc_s = r_fc_s[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // dac_s = inv_LSB_f * fc_s: <+-16,16> half-even/saturate, flag 51; stage 23, product registered in stage 22; exact <+-42,18>, round off 24 bits half-even
@@ -902,7 +919,8 @@ module fxpb_top (
     wire signed [15:0] mb_fq_s = n_dac_s;
     wire signed [32:0] e_fq_s = ma_fq_s * mb_fq_s;
     wire signed [32:0] bs_fq_s = p_fq_s + 33'shff + {32'd0, p_fq_s[9]};
-    wire [24:0] q_fq_s = {{1{bs_fq_s[32]}}, bs_fq_s[32:9]};
+    wire signed [24:0] r_fq_s = {{1{bs_fq_s[32]}}, bs_fq_s[32:9]};
+    wire [24:0] q_fq_s = r_fq_s[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
 
     // The one clocked process: synchronous reset, clock enable, stage strobes

@@ -198,419 +198,419 @@ architecture rtl of fxpb_top is
     signal n_dac_s : std_logic_vector(15 downto 0) := (others => '0');  -- dac_s, stage 23
 
     -- Datapath signals
-    signal e_x_m : signed(32 downto 0);  -- x_m exact
     signal ma_x_m : signed(17 downto 0);
     signal mb_x_m : signed(15 downto 0);
+    signal e_x_m : signed(32 downto 0);  -- x_m exact
     signal bs_x_m : signed(32 downto 0);  -- biased for rounding
     signal r_x_m : signed(24 downto 0);  -- rounded
     signal q_x_m : std_logic_vector(24 downto 0);  -- x_m <+-25,-4>
     signal v_x_m_prev_2 : std_logic_vector(24 downto 0);  -- x_m_prev as read in its stage
-    signal e_dx_m : signed(25 downto 0);  -- dx_m exact
     signal oa_dx_m : signed(25 downto 0);
     signal ob_dx_m : signed(25 downto 0);
+    signal e_dx_m : signed(25 downto 0);  -- dx_m exact
     signal r_dx_m : signed(38 downto 0);  -- rounded
-    signal q_dx_m : std_logic_vector(24 downto 0);  -- dx_m <+-25,-17>
     signal hi_dx_m : std_logic;
     signal lo_dx_m : std_logic;
     signal ov_dx_m : std_logic;
-    signal e_r_m : signed(41 downto 0);  -- r_m exact
+    signal q_dx_m : std_logic_vector(24 downto 0);  -- dx_m <+-25,-17>
     signal ma_r_m : signed(17 downto 0);
     signal mb_r_m : signed(24 downto 0);
+    signal e_r_m : signed(41 downto 0);  -- r_m exact
     signal bs_r_m : signed(41 downto 0);  -- biased for rounding
     signal r_r_m : signed(24 downto 0);  -- rounded
     signal q_r_m : std_logic_vector(24 downto 0);  -- r_m <+-25,-1>
-    signal e_ev_m : signed(32 downto 0);  -- ev_m exact
     signal oa_ev_m : signed(32 downto 0);
     signal ob_ev_m : signed(32 downto 0);
+    signal e_ev_m : signed(32 downto 0);  -- ev_m exact
     signal bs_ev_m : signed(32 downto 0);  -- biased for rounding
     signal r_ev_m : signed(26 downto 0);  -- rounded
-    signal q_ev_m : std_logic_vector(24 downto 0);  -- ev_m <+-25,-2>
     signal hi_ev_m : std_logic;
     signal lo_ev_m : std_logic;
     signal ov_ev_m : std_logic;
-    signal e_dv_m : signed(41 downto 0);  -- dv_m exact
+    signal q_ev_m : std_logic_vector(24 downto 0);  -- ev_m <+-25,-2>
     signal ma_dv_m : signed(17 downto 0);
     signal mb_dv_m : signed(24 downto 0);
+    signal e_dv_m : signed(41 downto 0);  -- dv_m exact
     signal bs_dv_m : signed(41 downto 0);  -- biased for rounding
     signal r_dv_m : signed(24 downto 0);  -- rounded
     signal q_dv_m : std_logic_vector(24 downto 0);  -- dv_m <+-25,-9>
-    signal e_v_m : signed(33 downto 0);  -- v_m exact
     signal oa_v_m : signed(33 downto 0);
     signal ob_v_m : signed(33 downto 0);
+    signal e_v_m : signed(33 downto 0);  -- v_m exact
     signal bs_v_m : signed(33 downto 0);  -- biased for rounding
     signal r_v_m : signed(32 downto 0);  -- rounded
-    signal q_v_m : std_logic_vector(31 downto 0);  -- v_m <+-32,-1>
     signal hi_v_m : std_logic;
     signal lo_v_m : std_logic;
     signal ov_v_m : std_logic;
-    signal e_p_m : signed(48 downto 0);  -- p_m exact
+    signal q_v_m : std_logic_vector(31 downto 0);  -- v_m <+-32,-1>
     signal ma_p_m : signed(17 downto 0);
     signal mb_p_m : signed(31 downto 0);
+    signal e_p_m : signed(48 downto 0);  -- p_m exact
     signal bs_p_m : signed(48 downto 0);  -- biased for rounding
     signal r_p_m : signed(25 downto 0);  -- rounded
-    signal q_p_m : std_logic_vector(24 downto 0);  -- p_m <+-25,2>
     signal hi_p_m : std_logic;
     signal lo_p_m : std_logic;
     signal ov_p_m : std_logic;
-    signal e_w_m : signed(27 downto 0);  -- w_m exact
+    signal q_p_m : std_logic_vector(24 downto 0);  -- p_m <+-25,2>
     signal oa_w_m : signed(27 downto 0);
     signal ob_w_m : signed(27 downto 0);
+    signal e_w_m : signed(27 downto 0);  -- w_m exact
     signal bs_w_m : signed(27 downto 0);  -- biased for rounding
     signal r_w_m : signed(25 downto 0);  -- rounded
-    signal q_w_m : std_logic_vector(24 downto 0);  -- w_m <+-25,4>
     signal hi_w_m : std_logic;
     signal lo_w_m : std_logic;
     signal ov_w_m : std_logic;
-    signal e_ez_m : signed(32 downto 0);  -- ez_m exact
+    signal q_w_m : std_logic_vector(24 downto 0);  -- w_m <+-25,4>
     signal oa_ez_m : signed(32 downto 0);
     signal ob_ez_m : signed(32 downto 0);
+    signal e_ez_m : signed(32 downto 0);  -- ez_m exact
     signal bs_ez_m : signed(32 downto 0);  -- biased for rounding
     signal r_ez_m : signed(29 downto 0);  -- rounded
-    signal q_ez_m : std_logic_vector(24 downto 0);  -- ez_m <+-25,0>
     signal hi_ez_m : std_logic;
     signal lo_ez_m : std_logic;
     signal ov_ez_m : std_logic;
-    signal e_dz_m : signed(41 downto 0);  -- dz_m exact
+    signal q_ez_m : std_logic_vector(24 downto 0);  -- ez_m <+-25,0>
     signal ma_dz_m : signed(17 downto 0);
     signal mb_dz_m : signed(24 downto 0);
+    signal e_dz_m : signed(41 downto 0);  -- dz_m exact
     signal bs_dz_m : signed(41 downto 0);  -- biased for rounding
     signal r_dz_m : signed(24 downto 0);  -- rounded
     signal q_dz_m : std_logic_vector(24 downto 0);  -- dz_m <+-25,-7>
-    signal e_z_m : signed(36 downto 0);  -- z_m exact
     signal oa_z_m : signed(36 downto 0);
     signal ob_z_m : signed(36 downto 0);
+    signal e_z_m : signed(36 downto 0);  -- z_m exact
     signal bs_z_m : signed(36 downto 0);  -- biased for rounding
     signal r_z_m : signed(32 downto 0);  -- rounded
-    signal q_z_m : std_logic_vector(31 downto 0);  -- z_m <+-32,4>
     signal hi_z_m : std_logic;
     signal lo_z_m : std_logic;
     signal ov_z_m : std_logic;
-    signal e_fh_hat : signed(32 downto 0);  -- fh_hat exact
+    signal q_z_m : std_logic_vector(31 downto 0);  -- z_m <+-32,4>
     signal oa_fh_hat : signed(32 downto 0);
     signal ob_fh_hat : signed(32 downto 0);
+    signal e_fh_hat : signed(32 downto 0);  -- fh_hat exact
     signal bs_fh_hat : signed(32 downto 0);  -- biased for rounding
     signal r_fh_hat : signed(25 downto 0);  -- rounded
-    signal q_fh_hat : std_logic_vector(24 downto 0);  -- fh_hat <+-25,4>
     signal hi_fh_hat : std_logic;
     signal lo_fh_hat : std_logic;
     signal ov_fh_hat : std_logic;
-    signal e_x_s : signed(32 downto 0);  -- x_s exact
+    signal q_fh_hat : std_logic_vector(24 downto 0);  -- fh_hat <+-25,4>
     signal ma_x_s : signed(17 downto 0);
     signal mb_x_s : signed(15 downto 0);
+    signal e_x_s : signed(32 downto 0);  -- x_s exact
     signal bs_x_s : signed(32 downto 0);  -- biased for rounding
     signal r_x_s : signed(24 downto 0);  -- rounded
     signal q_x_s : std_logic_vector(24 downto 0);  -- x_s <+-25,-4>
     signal v_x_s_prev_2 : std_logic_vector(24 downto 0);  -- x_s_prev as read in its stage
-    signal e_dx_s : signed(25 downto 0);  -- dx_s exact
     signal oa_dx_s : signed(25 downto 0);
     signal ob_dx_s : signed(25 downto 0);
+    signal e_dx_s : signed(25 downto 0);  -- dx_s exact
     signal r_dx_s : signed(38 downto 0);  -- rounded
-    signal q_dx_s : std_logic_vector(24 downto 0);  -- dx_s <+-25,-17>
     signal hi_dx_s : std_logic;
     signal lo_dx_s : std_logic;
     signal ov_dx_s : std_logic;
-    signal e_r_s : signed(41 downto 0);  -- r_s exact
+    signal q_dx_s : std_logic_vector(24 downto 0);  -- dx_s <+-25,-17>
     signal ma_r_s : signed(17 downto 0);
     signal mb_r_s : signed(24 downto 0);
+    signal e_r_s : signed(41 downto 0);  -- r_s exact
     signal bs_r_s : signed(41 downto 0);  -- biased for rounding
     signal r_r_s : signed(24 downto 0);  -- rounded
     signal q_r_s : std_logic_vector(24 downto 0);  -- r_s <+-25,-1>
-    signal e_ev_s : signed(32 downto 0);  -- ev_s exact
     signal oa_ev_s : signed(32 downto 0);
     signal ob_ev_s : signed(32 downto 0);
+    signal e_ev_s : signed(32 downto 0);  -- ev_s exact
     signal bs_ev_s : signed(32 downto 0);  -- biased for rounding
     signal r_ev_s : signed(25 downto 0);  -- rounded
-    signal q_ev_s : std_logic_vector(24 downto 0);  -- ev_s <+-25,-1>
     signal hi_ev_s : std_logic;
     signal lo_ev_s : std_logic;
     signal ov_ev_s : std_logic;
-    signal e_dv_s : signed(41 downto 0);  -- dv_s exact
+    signal q_ev_s : std_logic_vector(24 downto 0);  -- ev_s <+-25,-1>
     signal ma_dv_s : signed(17 downto 0);
     signal mb_dv_s : signed(24 downto 0);
+    signal e_dv_s : signed(41 downto 0);  -- dv_s exact
     signal bs_dv_s : signed(41 downto 0);  -- biased for rounding
     signal r_dv_s : signed(25 downto 0);  -- rounded
-    signal q_dv_s : std_logic_vector(24 downto 0);  -- dv_s <+-25,-9>
     signal hi_dv_s : std_logic;
     signal lo_dv_s : std_logic;
     signal ov_dv_s : std_logic;
-    signal e_v_s : signed(33 downto 0);  -- v_s exact
+    signal q_dv_s : std_logic_vector(24 downto 0);  -- dv_s <+-25,-9>
     signal oa_v_s : signed(33 downto 0);
     signal ob_v_s : signed(33 downto 0);
+    signal e_v_s : signed(33 downto 0);  -- v_s exact
     signal bs_v_s : signed(33 downto 0);  -- biased for rounding
     signal r_v_s : signed(32 downto 0);  -- rounded
-    signal q_v_s : std_logic_vector(31 downto 0);  -- v_s <+-32,-1>
     signal hi_v_s : std_logic;
     signal lo_v_s : std_logic;
     signal ov_v_s : std_logic;
-    signal e_p_s : signed(48 downto 0);  -- p_s exact
+    signal q_v_s : std_logic_vector(31 downto 0);  -- v_s <+-32,-1>
     signal ma_p_s : signed(17 downto 0);
     signal mb_p_s : signed(31 downto 0);
+    signal e_p_s : signed(48 downto 0);  -- p_s exact
     signal bs_p_s : signed(48 downto 0);  -- biased for rounding
     signal r_p_s : signed(25 downto 0);  -- rounded
-    signal q_p_s : std_logic_vector(24 downto 0);  -- p_s <+-25,2>
     signal hi_p_s : std_logic;
     signal lo_p_s : std_logic;
     signal ov_p_s : std_logic;
-    signal e_w_s : signed(27 downto 0);  -- w_s exact
+    signal q_p_s : std_logic_vector(24 downto 0);  -- p_s <+-25,2>
     signal oa_w_s : signed(27 downto 0);
     signal ob_w_s : signed(27 downto 0);
+    signal e_w_s : signed(27 downto 0);  -- w_s exact
     signal bs_w_s : signed(27 downto 0);  -- biased for rounding
     signal r_w_s : signed(25 downto 0);  -- rounded
-    signal q_w_s : std_logic_vector(24 downto 0);  -- w_s <+-25,4>
     signal hi_w_s : std_logic;
     signal lo_w_s : std_logic;
     signal ov_w_s : std_logic;
-    signal e_ez_s : signed(32 downto 0);  -- ez_s exact
+    signal q_w_s : std_logic_vector(24 downto 0);  -- w_s <+-25,4>
     signal oa_ez_s : signed(32 downto 0);
     signal ob_ez_s : signed(32 downto 0);
+    signal e_ez_s : signed(32 downto 0);  -- ez_s exact
     signal bs_ez_s : signed(32 downto 0);  -- biased for rounding
     signal r_ez_s : signed(31 downto 0);  -- rounded
-    signal q_ez_s : std_logic_vector(24 downto 0);  -- ez_s <+-25,-2>
     signal hi_ez_s : std_logic;
     signal lo_ez_s : std_logic;
     signal ov_ez_s : std_logic;
-    signal e_dz_s : signed(41 downto 0);  -- dz_s exact
+    signal q_ez_s : std_logic_vector(24 downto 0);  -- ez_s <+-25,-2>
     signal ma_dz_s : signed(17 downto 0);
     signal mb_dz_s : signed(24 downto 0);
+    signal e_dz_s : signed(41 downto 0);  -- dz_s exact
     signal bs_dz_s : signed(41 downto 0);  -- biased for rounding
     signal r_dz_s : signed(24 downto 0);  -- rounded
     signal q_dz_s : std_logic_vector(24 downto 0);  -- dz_s <+-25,-9>
-    signal e_z_s : signed(38 downto 0);  -- z_s exact
     signal oa_z_s : signed(38 downto 0);
     signal ob_z_s : signed(38 downto 0);
+    signal e_z_s : signed(38 downto 0);  -- z_s exact
     signal bs_z_s : signed(38 downto 0);  -- biased for rounding
     signal r_z_s : signed(32 downto 0);  -- rounded
-    signal q_z_s : std_logic_vector(31 downto 0);  -- z_s <+-32,4>
     signal hi_z_s : std_logic;
     signal lo_z_s : std_logic;
     signal ov_z_s : std_logic;
-    signal e_fe_hat : signed(32 downto 0);  -- fe_hat exact
+    signal q_z_s : std_logic_vector(31 downto 0);  -- z_s <+-32,4>
     signal oa_fe_hat : signed(32 downto 0);
     signal ob_fe_hat : signed(32 downto 0);
+    signal e_fe_hat : signed(32 downto 0);  -- fe_hat exact
     signal bs_fe_hat : signed(32 downto 0);  -- biased for rounding
     signal r_fe_hat : signed(25 downto 0);  -- rounded
-    signal q_fe_hat : std_logic_vector(24 downto 0);  -- fe_hat <+-25,4>
     signal hi_fe_hat : std_logic;
     signal lo_fe_hat : std_logic;
     signal ov_fe_hat : std_logic;
-    signal e_y_d : signed(25 downto 0);  -- y_d exact
+    signal q_fe_hat : std_logic_vector(24 downto 0);  -- fe_hat <+-25,4>
     signal oa_y_d : signed(25 downto 0);
     signal ob_y_d : signed(25 downto 0);
+    signal e_y_d : signed(25 downto 0);  -- y_d exact
     signal r_y_d : signed(30 downto 0);  -- rounded
-    signal q_y_d : std_logic_vector(24 downto 0);  -- y_d <+-25,-9>
     signal hi_y_d : std_logic;
     signal lo_y_d : std_logic;
     signal ov_y_d : std_logic;
-    signal e_dy_c : signed(32 downto 0);  -- dy_c exact
+    signal q_y_d : std_logic_vector(24 downto 0);  -- y_d <+-25,-9>
     signal oa_dy_c : signed(32 downto 0);
     signal ob_dy_c : signed(32 downto 0);
+    signal e_dy_c : signed(32 downto 0);  -- dy_c exact
     signal bs_dy_c : signed(33 downto 0);  -- biased for rounding
     signal r_dy_c : signed(25 downto 0);  -- rounded
-    signal q_dy_c : std_logic_vector(24 downto 0);  -- dy_c <+-25,0>
     signal hi_dy_c : std_logic;
     signal lo_dy_c : std_logic;
     signal ov_dy_c : std_logic;
-    signal e_dy_d : signed(32 downto 0);  -- dy_d exact
+    signal q_dy_c : std_logic_vector(24 downto 0);  -- dy_c <+-25,0>
     signal oa_dy_d : signed(32 downto 0);
     signal ob_dy_d : signed(32 downto 0);
+    signal e_dy_d : signed(32 downto 0);  -- dy_d exact
     signal bs_dy_d : signed(33 downto 0);  -- biased for rounding
     signal r_dy_d : signed(28 downto 0);  -- rounded
-    signal q_dy_d : std_logic_vector(24 downto 0);  -- dy_d <+-25,-3>
     signal hi_dy_d : std_logic;
     signal lo_dy_d : std_logic;
     signal ov_dy_d : std_logic;
-    signal e_df_hat : signed(25 downto 0);  -- df_hat exact
+    signal q_dy_d : std_logic_vector(24 downto 0);  -- dy_d <+-25,-3>
     signal oa_df_hat : signed(25 downto 0);
     signal ob_df_hat : signed(25 downto 0);
+    signal e_df_hat : signed(25 downto 0);  -- df_hat exact
     signal r_df_hat : signed(29 downto 0);  -- rounded
-    signal q_df_hat : std_logic_vector(24 downto 0);  -- df_hat <+-25,0>
     signal hi_df_hat : std_logic;
     signal lo_df_hat : std_logic;
     signal ov_df_hat : std_logic;
-    signal e_ueq_c : signed(41 downto 0);  -- ueq_c exact
+    signal q_df_hat : std_logic_vector(24 downto 0);  -- df_hat <+-25,0>
     signal ma_ueq_c : signed(17 downto 0);
     signal mb_ueq_c : signed(24 downto 0);
+    signal e_ueq_c : signed(41 downto 0);  -- ueq_c exact
     signal bs_ueq_c : signed(41 downto 0);  -- biased for rounding
     signal r_ueq_c : signed(24 downto 0);  -- rounded
     signal q_ueq_c : std_logic_vector(24 downto 0);  -- ueq_c <+-25,5>
-    signal e_kv_dy_d : signed(41 downto 0);  -- kv_dy_d exact
     signal ma_kv_dy_d : signed(17 downto 0);
     signal mb_kv_dy_d : signed(24 downto 0);
+    signal e_kv_dy_d : signed(41 downto 0);  -- kv_dy_d exact
     signal bs_kv_dy_d : signed(41 downto 0);  -- biased for rounding
     signal r_kv_dy_d : signed(24 downto 0);  -- rounded
     signal q_kv_dy_d : std_logic_vector(24 downto 0);  -- kv_dy_d <+-25,5>
-    signal e_kp_y_d : signed(41 downto 0);  -- kp_y_d exact
     signal ma_kp_y_d : signed(17 downto 0);
     signal mb_kp_y_d : signed(24 downto 0);
+    signal e_kp_y_d : signed(41 downto 0);  -- kp_y_d exact
     signal bs_kp_y_d : signed(41 downto 0);  -- biased for rounding
     signal r_kp_y_d : signed(25 downto 0);  -- rounded
-    signal q_kp_y_d : std_logic_vector(24 downto 0);  -- kp_y_d <+-25,4>
     signal hi_kp_y_d : std_logic;
     signal lo_kp_y_d : std_logic;
     signal ov_kp_y_d : std_logic;
-    signal e_pd_d : signed(26 downto 0);  -- pd_d exact
+    signal q_kp_y_d : std_logic_vector(24 downto 0);  -- kp_y_d <+-25,4>
     signal oa_pd_d : signed(26 downto 0);
     signal ob_pd_d : signed(26 downto 0);
+    signal e_pd_d : signed(26 downto 0);  -- pd_d exact
     signal bs_pd_d : signed(26 downto 0);  -- biased for rounding
     signal r_pd_d : signed(25 downto 0);  -- rounded
-    signal q_pd_d : std_logic_vector(24 downto 0);  -- pd_d <+-25,5>
     signal hi_pd_d : std_logic;
     signal lo_pd_d : std_logic;
     signal ov_pd_d : std_logic;
-    signal e_ueq_d : signed(25 downto 0);  -- ueq_d exact
+    signal q_pd_d : std_logic_vector(24 downto 0);  -- pd_d <+-25,5>
     signal oa_ueq_d : signed(25 downto 0);
+    signal e_ueq_d : signed(25 downto 0);  -- ueq_d exact
     signal r_ueq_d : signed(25 downto 0);  -- rounded
-    signal q_ueq_d : std_logic_vector(24 downto 0);  -- ueq_d <+-25,5>
     signal hi_ueq_d : std_logic;
     signal lo_ueq_d : std_logic;
     signal ov_ueq_d : std_logic;
-    signal e_di_c : signed(41 downto 0);  -- di_c exact
+    signal q_ueq_d : std_logic_vector(24 downto 0);  -- ueq_d <+-25,5>
     signal ma_di_c : signed(17 downto 0);
     signal mb_di_c : signed(24 downto 0);
+    signal e_di_c : signed(41 downto 0);  -- di_c exact
     signal bs_di_c : signed(41 downto 0);  -- biased for rounding
     signal r_di_c : signed(25 downto 0);  -- rounded
-    signal q_di_c : std_logic_vector(24 downto 0);  -- di_c <+-25,-11>
     signal hi_di_c : std_logic;
     signal lo_di_c : std_logic;
     signal ov_di_c : std_logic;
-    signal e_i_c : signed(36 downto 0);  -- i_c exact
+    signal q_di_c : std_logic_vector(24 downto 0);  -- di_c <+-25,-11>
     signal oa_i_c : signed(36 downto 0);
     signal ob_i_c : signed(36 downto 0);
+    signal e_i_c : signed(36 downto 0);  -- i_c exact
     signal bs_i_c : signed(36 downto 0);  -- biased for rounding
     signal r_i_c : signed(32 downto 0);  -- rounded
-    signal q_i_c : std_logic_vector(31 downto 0);  -- i_c <+-32,0>
     signal hi_i_c : std_logic;
     signal lo_i_c : std_logic;
     signal ov_i_c : std_logic;
-    signal e_di_d : signed(41 downto 0);  -- di_d exact
+    signal q_i_c : std_logic_vector(31 downto 0);  -- i_c <+-32,0>
     signal ma_di_d : signed(17 downto 0);
     signal mb_di_d : signed(24 downto 0);
+    signal e_di_d : signed(41 downto 0);  -- di_d exact
     signal bs_di_d : signed(41 downto 0);  -- biased for rounding
     signal r_di_d : signed(24 downto 0);  -- rounded
     signal q_di_d : std_logic_vector(24 downto 0);  -- di_d <+-25,-10>
-    signal e_i_d : signed(36 downto 0);  -- i_d exact
     signal oa_i_d : signed(36 downto 0);
     signal ob_i_d : signed(36 downto 0);
+    signal e_i_d : signed(36 downto 0);  -- i_d exact
     signal bs_i_d : signed(36 downto 0);  -- biased for rounding
     signal r_i_d : signed(32 downto 0);  -- rounded
-    signal q_i_d : std_logic_vector(31 downto 0);  -- i_d <+-32,1>
     signal hi_i_d : std_logic;
     signal lo_i_d : std_logic;
     signal ov_i_d : std_logic;
-    signal e_s_c : signed(32 downto 0);  -- s_c exact
+    signal q_i_d : std_logic_vector(31 downto 0);  -- i_d <+-32,1>
     signal oa_s_c : signed(32 downto 0);
     signal ob_s_c : signed(32 downto 0);
+    signal e_s_c : signed(32 downto 0);  -- s_c exact
     signal bs_s_c : signed(33 downto 0);  -- biased for rounding
     signal r_s_c : signed(29 downto 0);  -- rounded
-    signal q_s_c : std_logic_vector(24 downto 0);  -- s_c <+-25,-3>
     signal hi_s_c : std_logic;
     signal lo_s_c : std_logic;
     signal ov_s_c : std_logic;
-    signal e_Ds_c : signed(41 downto 0);  -- Ds_c exact
+    signal q_s_c : std_logic_vector(24 downto 0);  -- s_c <+-25,-3>
     signal ma_Ds_c : signed(17 downto 0);
     signal mb_Ds_c : signed(24 downto 0);
+    signal e_Ds_c : signed(41 downto 0);  -- Ds_c exact
     signal bs_Ds_c : signed(41 downto 0);  -- biased for rounding
     signal r_Ds_c : signed(24 downto 0);  -- rounded
     signal q_Ds_c : std_logic_vector(24 downto 0);  -- Ds_c <+-25,5>
-    signal e_u_c : signed(25 downto 0);  -- u_c exact
     signal oa_u_c : signed(25 downto 0);
     signal ob_u_c : signed(25 downto 0);
+    signal e_u_c : signed(25 downto 0);  -- u_c exact
     signal r_u_c : signed(34 downto 0);  -- rounded
-    signal q_u_c : std_logic_vector(24 downto 0);  -- u_c <+-25,-4>
     signal hi_u_c : std_logic;
     signal lo_u_c : std_logic;
     signal ov_u_c : std_logic;
-    signal e_s_d : signed(32 downto 0);  -- s_d exact
+    signal q_u_c : std_logic_vector(24 downto 0);  -- u_c <+-25,-4>
     signal oa_s_d : signed(32 downto 0);
     signal ob_s_d : signed(32 downto 0);
+    signal e_s_d : signed(32 downto 0);  -- s_d exact
     signal bs_s_d : signed(32 downto 0);  -- biased for rounding
     signal r_s_d : signed(25 downto 0);  -- rounded
-    signal q_s_d : std_logic_vector(24 downto 0);  -- s_d <+-25,1>
     signal hi_s_d : std_logic;
     signal lo_s_d : std_logic;
     signal ov_s_d : std_logic;
-    signal e_Ds_d : signed(41 downto 0);  -- Ds_d exact
+    signal q_s_d : std_logic_vector(24 downto 0);  -- s_d <+-25,1>
     signal ma_Ds_d : signed(17 downto 0);
     signal mb_Ds_d : signed(24 downto 0);
+    signal e_Ds_d : signed(41 downto 0);  -- Ds_d exact
     signal bs_Ds_d : signed(41 downto 0);  -- biased for rounding
     signal r_Ds_d : signed(24 downto 0);  -- rounded
     signal q_Ds_d : std_logic_vector(24 downto 0);  -- Ds_d <+-25,9>
-    signal e_u_d : signed(29 downto 0);  -- u_d exact
     signal oa_u_d : signed(29 downto 0);
     signal ob_u_d : signed(29 downto 0);
+    signal e_u_d : signed(29 downto 0);  -- u_d exact
     signal bs_u_d : signed(29 downto 0);  -- biased for rounding
     signal r_u_d : signed(25 downto 0);  -- rounded
-    signal q_u_d : std_logic_vector(24 downto 0);  -- u_d <+-25,9>
     signal hi_u_d : std_logic;
     signal lo_u_d : std_logic;
     signal ov_u_d : std_logic;
-    signal e_u_cpd : signed(38 downto 0);  -- u_cpd exact
+    signal q_u_d : std_logic_vector(24 downto 0);  -- u_d <+-25,9>
     signal oa_u_cpd : signed(38 downto 0);
     signal ob_u_cpd : signed(38 downto 0);
+    signal e_u_cpd : signed(38 downto 0);  -- u_cpd exact
     signal bs_u_cpd : signed(38 downto 0);  -- biased for rounding
     signal r_u_cpd : signed(25 downto 0);  -- rounded
-    signal q_u_cpd : std_logic_vector(24 downto 0);  -- u_cpd <+-25,9>
     signal hi_u_cpd : std_logic;
     signal lo_u_cpd : std_logic;
     signal ov_u_cpd : std_logic;
-    signal e_u_cmd : signed(38 downto 0);  -- u_cmd exact
+    signal q_u_cpd : std_logic_vector(24 downto 0);  -- u_cpd <+-25,9>
     signal oa_u_cmd : signed(38 downto 0);
     signal ob_u_cmd : signed(38 downto 0);
+    signal e_u_cmd : signed(38 downto 0);  -- u_cmd exact
     signal bs_u_cmd : signed(38 downto 0);  -- biased for rounding
     signal r_u_cmd : signed(25 downto 0);  -- rounded
-    signal q_u_cmd : std_logic_vector(24 downto 0);  -- u_cmd <+-25,9>
     signal hi_u_cmd : std_logic;
     signal lo_u_cmd : std_logic;
     signal ov_u_cmd : std_logic;
-    signal e_f_m : signed(41 downto 0);  -- f_m exact
+    signal q_u_cmd : std_logic_vector(24 downto 0);  -- u_cmd <+-25,9>
     signal ma_f_m : signed(17 downto 0);
     signal mb_f_m : signed(24 downto 0);
+    signal e_f_m : signed(41 downto 0);  -- f_m exact
     signal bs_f_m : signed(41 downto 0);  -- biased for rounding
     signal r_f_m : signed(24 downto 0);  -- rounded
     signal q_f_m : std_logic_vector(24 downto 0);  -- f_m <+-25,4>
-    signal e_f_s : signed(41 downto 0);  -- f_s exact
     signal ma_f_s : signed(17 downto 0);
     signal mb_f_s : signed(24 downto 0);
+    signal e_f_s : signed(41 downto 0);  -- f_s exact
     signal bs_f_s : signed(41 downto 0);  -- biased for rounding
     signal r_f_s : signed(24 downto 0);  -- rounded
     signal q_f_s : std_logic_vector(24 downto 0);  -- f_s <+-25,4>
-    signal e_fc_m : signed(24 downto 0);  -- fc_m exact
     signal oa_fc_m : signed(24 downto 0);
     signal ob_fc_m : signed(24 downto 0);
+    signal e_fc_m : signed(24 downto 0);  -- fc_m exact
     signal r_fc_m : signed(24 downto 0);  -- rounded
     signal q_fc_m : std_logic_vector(24 downto 0);  -- fc_m <+-25,4>
-    signal e_dac_m : signed(41 downto 0);  -- dac_m exact
     signal ma_dac_m : signed(17 downto 0);
     signal mb_dac_m : signed(24 downto 0);
+    signal e_dac_m : signed(41 downto 0);  -- dac_m exact
     signal bs_dac_m : signed(41 downto 0);  -- biased for rounding
     signal r_dac_m : signed(17 downto 0);  -- rounded
-    signal q_dac_m : std_logic_vector(15 downto 0);  -- dac_m <+-16,16>
     signal hi_dac_m : std_logic;
     signal lo_dac_m : std_logic;
     signal ov_dac_m : std_logic;
-    signal e_fq_m : signed(32 downto 0);  -- fq_m exact
+    signal q_dac_m : std_logic_vector(15 downto 0);  -- dac_m <+-16,16>
     signal ma_fq_m : signed(17 downto 0);
     signal mb_fq_m : signed(15 downto 0);
+    signal e_fq_m : signed(32 downto 0);  -- fq_m exact
     signal bs_fq_m : signed(32 downto 0);  -- biased for rounding
     signal r_fq_m : signed(24 downto 0);  -- rounded
     signal q_fq_m : std_logic_vector(24 downto 0);  -- fq_m <+-25,4>
-    signal e_fc_s : signed(24 downto 0);  -- fc_s exact
     signal oa_fc_s : signed(24 downto 0);
     signal ob_fc_s : signed(24 downto 0);
+    signal e_fc_s : signed(24 downto 0);  -- fc_s exact
     signal r_fc_s : signed(24 downto 0);  -- rounded
     signal q_fc_s : std_logic_vector(24 downto 0);  -- fc_s <+-25,4>
-    signal e_dac_s : signed(41 downto 0);  -- dac_s exact
     signal ma_dac_s : signed(17 downto 0);
     signal mb_dac_s : signed(24 downto 0);
+    signal e_dac_s : signed(41 downto 0);  -- dac_s exact
     signal bs_dac_s : signed(41 downto 0);  -- biased for rounding
     signal r_dac_s : signed(17 downto 0);  -- rounded
-    signal q_dac_s : std_logic_vector(15 downto 0);  -- dac_s <+-16,16>
     signal hi_dac_s : std_logic;
     signal lo_dac_s : std_logic;
     signal ov_dac_s : std_logic;
-    signal e_fq_s : signed(32 downto 0);  -- fq_s exact
+    signal q_dac_s : std_logic_vector(15 downto 0);  -- dac_s <+-16,16>
     signal ma_fq_s : signed(17 downto 0);
     signal mb_fq_s : signed(15 downto 0);
+    signal e_fq_s : signed(32 downto 0);  -- fq_s exact
     signal bs_fq_s : signed(32 downto 0);  -- biased for rounding
     signal r_fq_s : signed(24 downto 0);  -- rounded
     signal q_fq_s : std_logic_vector(24 downto 0);  -- fq_s <+-25,4>
