@@ -41,12 +41,13 @@ from typing import Any, TypeVar
 import numpy as np
 from fxpmath import Fxp
 
-from fxp_bilateral.config import Config, load_config
+from fxp_bilateral.config import Config
 from fxp_bilateral.controllers import build_graph
 from fxp_bilateral.engines import reference, vm
 from fxp_bilateral.engines.sim import FloatController, Run, open_loop, open_loop_batch, simulate
 from fxp_bilateral.fixedpoint.design import Design, resolve_design
 from fxp_bilateral.fixedpoint.fxtype import Overflow, Round
+from fxp_bilateral.load import load_config
 from fxp_bilateral.model.graph import Graph, Op
 from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.params import Params, Scenario
@@ -407,7 +408,7 @@ def bench_simulators(pipe: Pipeline, quick: bool) -> dict[str, Any]:
     from pathlib import Path
 
     from fxp_bilateral.errors import UserError
-    from fxp_bilateral.targets.base import target
+    from fxp_bilateral.targets.registry import target
     from fxp_bilateral.targets.vectors import read_meta
     from fxp_bilateral.targets.verify import required_tools, run_set, write_target
 

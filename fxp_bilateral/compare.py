@@ -79,8 +79,8 @@ def pipeline_for(cfg: Config, name: str) -> Pipeline:
     """The pipeline of ``cfg`` with controller ``name``. The config's [types] apply to the
     controller it names; another controller gets its own default: its committed design on
     the built-in configuration, else its design rules (IWLs from its own ranges)."""
-    from .config import load_config
     from .controllers import controller_info
+    from .load import load_config
 
     if name == cfg.params.controller.name:
         return Pipeline(cfg)

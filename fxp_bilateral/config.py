@@ -1,9 +1,10 @@
-"""TOML configuration: load, validate, merge with the built-in defaults, write (SPEC §3, §9).
+"""TOML configuration: parse, validate, merge with the built-in defaults, write.
 
 A user file overrides the built-in values key by key; its ``[scenarios.NAME]`` tables are
 added to the built-in scenarios (same name: the built-in one is replaced as a whole).
 Unknown keys and invalid values are rejected with a one-line :class:`UserError` naming the
-file, the key and the fix, before any work starts.
+file, the key and the fix, before any work starts. This module only parses and writes; the
+``[types]`` table is resolved against the controller by :mod:`fxp_bilateral.load`.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from .params import (
     Sensors,
     Tolerance,
     TrajPoint,
+    four_channel_gains,
 )
 
 #: the [types] table, validated here for keys and shapes; interpreted by
@@ -159,10 +161,12 @@ def _scenario(src: str, name: str, data: Any) -> Scenario:
     return sc
 
 
-def config_from_dict(data: dict[str, Any], src: str = "<dict>",
-                     controller: str | None = None) -> Config:
+def parse_config(data: dict[str, Any], src: str = "<dict>",
+                 controller: str | None = None) -> Config:
     """Validate a parsed TOML document and merge it onto the defaults; ``controller``
-    (``--controller``) overrides its ``[controller] name``."""
+    (``--controller``) overrides its ``[controller] name``. Pure parsing: ``types`` is the
+    document's own ``[types]`` table (checked for shape only); :mod:`fxp_bilateral.load`
+    resolves it against the controller."""
     allowed = ["plant", "controller", "4ch", "sensors", "hardware", "tolerance", "scenarios",
                "types"]
     for k in data:
@@ -197,62 +201,12 @@ def config_from_dict(data: dict[str, Any], src: str = "<dict>",
         raise UserError(f"{src}: [types] must be a table")
     params = Params(plant=plant, controller=ctrl, sensors=sens, scenarios=tuple(scen.values()),
                     hardware=hw, tolerance=tol, four_channel=four)
-    from .controllers import build_graph, controller_info
-
-    graph = build_graph(params)  # the controller loads and its graph is valid
-    if types:  # keys, names, type strings and modes: checked before any work starts
-        from .fixedpoint.design import parse_types_table
-
-        types = merge_types(controller_info(ctrl.name).rules, types)
-        parse_types_table(types, graph, src)
-    else:
-        # the controller's design rules, IWLs from this config's own ranges (a committed
-        # explicit design was derived for the default parameters and need not fit others)
-        from .fixedpoint.design import parse_types_table
-
-        types = controller_info(ctrl.name).rules
-        parse_types_table(types, graph, f"controller '{ctrl.name}' DESIGN_RULES")
     return Config(params=params, types=types, source=src)
 
 
-def merge_types(base: TypesTable, user: TypesTable) -> TypesTable:
-    """``user``'s [types] over ``base``'s, key by key: [types.default] keys, and per group or
-    node an entry of its own (an inline table merges into the base's, a type string replaces
-    it; a ``type`` drops the base's ``wl`` and a ``wl`` its ``type``)."""
-    def first(user_part: dict[str, Any], base_part: dict[str, Any]) -> dict[str, Any]:
-        # the user's keys in the user's order, then the base's other keys
-        return {**user_part, **{k: v for k, v in base_part.items() if k not in user_part}}
-
-    out: TypesTable = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
-    for sub, val in user.items():
-        if sub == "default" and isinstance(val, dict) and isinstance(out.get(sub), dict):
-            out[sub] = first(val, out[sub])
-        elif sub in ("groups", "nodes") and isinstance(val, dict) and \
-                isinstance(out.get(sub), dict):
-            merged: dict[str, Any] = {}
-            for name, entry in val.items():
-                old = out[sub].get(name)
-                if isinstance(entry, dict) and isinstance(old, dict):
-                    keep = {k: v for k, v in old.items() if not (
-                        (k == "wl" and "type" in entry) or (k == "type" and "wl" in entry))}
-                    merged[name] = first(entry, keep)
-                else:
-                    merged[name] = entry
-            out[sub] = first(merged, out[sub])
-        else:
-            out[sub] = val  # anything else: validated (and refused) by parse_types_table
-    return out
-
-
-def load_config(path: str | Path | None, controller: str | None = None) -> Config:
-    """The built-in default, or the default overridden by the TOML file at ``path``;
-    ``controller`` selects the controller (``--controller``) over the file's choice."""
-    if path is None:
-        from .controllers import controller_info
-
-        if controller is None or controller == Params().controller.name:
-            return Config(types=controller_info(Params().controller.name).default_types)
-        return config_from_dict({}, "--controller", controller=controller)
+def read_config_file(path: str | Path) -> dict[str, Any]:
+    """The TOML document at ``path`` (UserError naming the file when it cannot be read or
+    parsed)."""
     p = Path(path)
     src = str(path)
     try:
@@ -262,10 +216,9 @@ def load_config(path: str | Path | None, controller: str | None = None) -> Confi
     except (OSError, UnicodeDecodeError) as e:
         raise UserError(f"{src}: cannot read config file ({e.__class__.__name__})") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise UserError(f"{src}: invalid TOML ({e}); fix the syntax") from None
-    return config_from_dict(data, src, controller=controller)
 
 
 # --------------------------------------------------------------------------------------
@@ -325,9 +278,8 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
 
     section("plant", p.plant)
     section("controller", p.controller)
-    from .controllers.fourch import gains
-
-    section("4ch", p.four_channel, "derived from [controller], eq. 21", gains(p))
+    section("4ch", p.four_channel, "derived from [controller], eq. 21",
+            four_channel_gains(p))
     section("sensors", p.sensors)
     section("hardware", p.hardware)
     section("tolerance", p.tolerance)

@@ -175,3 +175,18 @@ class Params:
     @property
     def scenario_names(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.scenarios)
+
+
+def four_channel_gains(p: Params) -> dict[str, float]:
+    """Kp_i, Kv_i, Cf_i of the 4-channel controller: the ``[4ch]`` values, or derived from
+    ``[controller]`` (:class:`FourChannel`): Kp_i = m_i·k_p/2, Kv_i = m_i·k_v/2,
+    Cf_i = m_i/(2·M_c) − 1 with the model masses m_i."""
+    c, f = p.controller, p.four_channel
+    mass = {"m": p.m_m_nom, "s": p.m_s_nom}
+    out: dict[str, float] = {}
+    for i, m in mass.items():
+        derived = {"Kp": m * c.k_p / 2.0, "Kv": m * c.k_v / 2.0, "Cf": m / (2.0 * c.M_c) - 1.0}
+        for k, v in derived.items():
+            given = getattr(f, f"{k}_{i}")
+            out[f"{k}_{i}"] = v if given is None else float(given)
+    return out

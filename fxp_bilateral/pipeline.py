@@ -13,12 +13,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from functools import cached_property
 
-from .config import Config, config_hash, load_config
+from .config import Config, config_hash
 from .controllers import build_graph
 from .engines.compare import node_ranges
 from .engines.sim import FloatController, Run, RunResult, simulate
 from .errors import UserError
 from .fixedpoint.design import Design, resolve_design
+from .load import load_config
 from .model.graph import Graph
 from .netlist.netlist import Netlist, lower
 from .params import Scenario

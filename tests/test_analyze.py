@@ -26,9 +26,10 @@ from fxp_bilateral.analysis.stability import Spectrum
 from fxp_bilateral.analysis.stiffness import B_E_GRID, stiffness_map
 from fxp_bilateral.analysis.twoport import two_port, wall_impedance
 from fxp_bilateral.cli.main import cli
-from fxp_bilateral.config import Config, config_from_dict
+from fxp_bilateral.config import Config
 from fxp_bilateral.engines.sim import PHYS_FIELDS, Run, RunResult, simulate
 from fxp_bilateral.errors import UserError
+from fxp_bilateral.load import config_from_dict
 from fxp_bilateral.model.graph import GraphBuilder, Op
 from fxp_bilateral.params import Scenario, Sensors
 from fxp_bilateral.pipeline import Pipeline

@@ -19,12 +19,12 @@ import pytest
 from click.testing import CliRunner
 
 from fxp_bilateral.cli.main import cli
-from fxp_bilateral.config import load_config
 from fxp_bilateral.errors import UserError
+from fxp_bilateral.load import load_config
 from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.pipeline import Pipeline, design_for
 from fxp_bilateral.regenerate import expected_outputs, stale_files
-from fxp_bilateral.targets.base import target as target_class
+from fxp_bilateral.targets.registry import target as target_class
 from fxp_bilateral.targets.vectors import read_meta
 from fxp_bilateral.targets.verify import required_tools, run_set, verify, write_target
 from fxp_bilateral.targets.writer import render_target

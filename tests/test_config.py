@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from fxp_bilateral.config import config_from_dict, config_to_toml, load_config
+from fxp_bilateral.config import config_to_toml
 from fxp_bilateral.errors import UserError
+from fxp_bilateral.load import config_from_dict, load_config
 from fxp_bilateral.params import Params
 
 

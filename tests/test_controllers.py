@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fxp_bilateral.config import load_config
 from fxp_bilateral.controllers import BUILTIN, GraphBuilder, GraphError, Op, build_graph
 from fxp_bilateral.errors import UserError
+from fxp_bilateral.load import load_config
 from fxp_bilateral.params import Params
 
 from .test_physics import X_M, X_S, pick, prony, sim

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from fxp_bilateral.api import fixed_report
-from fxp_bilateral.config import Config, config_from_dict, load_config
+from fxp_bilateral.config import Config
 from fxp_bilateral.controllers import build_graph
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.fixedpoint.design import (
@@ -21,6 +21,7 @@ from fxp_bilateral.fixedpoint.design import (
 from fxp_bilateral.fixedpoint.fxtype import FxType, Overflow, Round
 from fxp_bilateral.fixedpoint.ranges import propose
 from fxp_bilateral.fixedpoint.report import design_report
+from fxp_bilateral.load import config_from_dict, load_config
 from fxp_bilateral.netlist.dsp import dsp48e_count, dsp48e_total, products
 from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.params import Params

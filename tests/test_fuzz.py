@@ -27,16 +27,17 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fxp_bilateral.config import Config, load_config
+from fxp_bilateral.config import Config
 from fxp_bilateral.engines.reference import fixed_run
 from fxp_bilateral.engines.sim import open_loop
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.fixedpoint.design import default_rules_table, iwl_for
+from fxp_bilateral.load import load_config
 from fxp_bilateral.model.graph import Graph, GraphBuilder, Op
 from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.params import Params, Sensors
 from fxp_bilateral.pipeline import Pipeline
-from fxp_bilateral.targets.base import target
+from fxp_bilateral.targets.registry import target
 from fxp_bilateral.targets.vectors import VectorSet
 from fxp_bilateral.targets.verify import required_tools, run_set, write_target
 

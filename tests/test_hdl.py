@@ -19,15 +19,15 @@ import pytest
 from click.testing import CliRunner
 
 from fxp_bilateral.cli.main import cli
-from fxp_bilateral.config import load_config
 from fxp_bilateral.fixedpoint.design import resolve_design
+from fxp_bilateral.load import load_config
 from fxp_bilateral.model.graph import GraphBuilder, Op
 from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.netlist.schedule import schedule
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.base import Testbench
-from fxp_bilateral.targets.base import target as target_class
 from fxp_bilateral.targets.hw_report import find_yosys, hw_report
+from fxp_bilateral.targets.registry import target as target_class
 from fxp_bilateral.targets.vectors import read_meta
 from fxp_bilateral.targets.verify import required_tools, run_set, verify, write_target
 from fxp_bilateral.targets.writer import render_target

@@ -13,7 +13,7 @@ import pytest
 from click.testing import CliRunner
 
 from fxp_bilateral.cli.main import cli
-from fxp_bilateral.config import load_config
+from fxp_bilateral.load import load_config
 from fxp_bilateral.params import Sensors
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.c import WIDE_BITS

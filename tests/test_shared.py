@@ -13,12 +13,13 @@ import pytest
 from click.testing import CliRunner
 
 from fxp_bilateral.cli.main import cli
-from fxp_bilateral.config import load_config
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.fixedpoint.design import resolve_design
+from fxp_bilateral.load import load_config
 from fxp_bilateral.model.graph import GraphBuilder, Op
 from fxp_bilateral.netlist.netlist import lower
-from fxp_bilateral.netlist.share import list_schedule, shared_schedule
+from fxp_bilateral.netlist.schedule import list_schedule
+from fxp_bilateral.netlist.share import shared_schedule
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.hw_report import find_yosys, hw_report
 from fxp_bilateral.targets.vectors import read_meta

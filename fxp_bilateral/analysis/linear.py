@@ -11,7 +11,7 @@ node. Nothing here knows the controller's node names: any graph of these cells w
     x_c[k+1] = A·x_c[k] + B·u[k]
     y[k]     = C·x_c[k] + D·u[k]        u = (ADC codes in graph order[, f_h, f_e]), y = DAC codes
 
-With ``sensing="ideal"`` the nodes the graph declares as force estimates (``graph.estimates``)
+With ``Sensing.IDEAL`` the nodes the graph declares as force estimates (``graph.estimates``)
 are replaced by the true forces f_h (operator on master) and f_e (environment on slave),
 which become two more inputs. States that no output depends on (structurally) are dropped:
 the input–output behaviour is unchanged, and e.g. an unused observer does not show its modes.
@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from enum import StrEnum
 from fractions import Fraction
 
 import numpy as np
@@ -29,8 +30,12 @@ from ..errors import UserError
 from ..fixedpoint.design import Design
 from ..model.graph import Graph, Op
 
-#: force-sensing models: the graph's own estimators, or the true forces in their place
-SENSING = ("observer", "ideal")
+
+class Sensing(StrEnum):
+    """Force-sensing models: the graph's own estimators, or the true forces in their place."""
+
+    OBSERVER = "observer"
+    IDEAL = "ideal"
 
 
 @dataclass(frozen=True)
@@ -44,7 +49,7 @@ class ControllerSS:
     states: tuple[str, ...]  #: the registers kept, in graph order
     inputs: tuple[str, ...]  #: ADC-code inputs, then "f_h", "f_e" with ideal sensing
     outputs: tuple[str, ...]  #: DAC-code outputs
-    sensing: str
+    sensing: Sensing
 
     @property
     def n(self) -> int:
@@ -64,15 +69,14 @@ def constant_values(graph: Graph, design: Design | None) -> dict[str, float]:
     return out
 
 
-def controller_ss(graph: Graph, consts: Mapping[str, float], sensing: str = "observer"
-                  ) -> ControllerSS:
+def controller_ss(graph: Graph, consts: Mapping[str, float],
+                  sensing: Sensing = Sensing.OBSERVER) -> ControllerSS:
     """The graph as a linear state-space model (module doc)."""
-    if sensing not in SENSING:
-        raise ValueError(f"sensing must be one of {SENSING}, not {sensing}")
+    sensing = Sensing(sensing)
     regs = [n.name for n in graph.delays]
     ins = [n.name for n in graph.inputs]
-    est = dict(graph.estimates) if sensing == "ideal" else {}
-    if sensing == "ideal":
+    est = dict(graph.estimates) if sensing is Sensing.IDEAL else {}
+    if sensing is Sensing.IDEAL:
         missing = {"f_h", "f_e"} - set(est.values())
         if missing:
             raise UserError(f"ideal force sensing needs the graph to declare its estimate of "

@@ -23,7 +23,7 @@ import scipy.linalg
 
 from ..errors import UserError
 from ..params import Params
-from .linear import ControllerSS
+from .linear import ControllerSS, Sensing
 
 #: the closed loop's external inputs and recorded outputs
 INPUTS = ("F_h", "F_e")
@@ -77,7 +77,7 @@ def closed_loop(p: Params, ctrl: ControllerSS, K_h: float | np.ndarray,
     delay = p.controller.delay_steps if delay_steps is None else delay_steps
     if delay not in (0, 1):
         raise ValueError("delay_steps must be 0 or 1")
-    n_codes = len(ctrl.inputs) - (2 if ctrl.sensing == "ideal" else 0)
+    n_codes = len(ctrl.inputs) - (2 if ctrl.sensing is Sensing.IDEAL else 0)
     if n_codes != 2 or len(ctrl.outputs) != 2:
         raise UserError(f"the teleoperator loop needs a controller with 2 ADC inputs (master, "
                         f"slave) and 2 DAC outputs; this one has {n_codes} and "
@@ -92,7 +92,7 @@ def closed_loop(p: Params, ctrl: ControllerSS, K_h: float | np.ndarray,
     Sp = np.zeros(shape + (n_in, 4))
     SF = np.zeros(shape + (n_in, 2))
     Sp[..., 0, 0] = Sp[..., 1, 2] = 1.0 / p.LSB_x
-    if ctrl.sensing == "ideal":
+    if ctrl.sensing is Sensing.IDEAL:
         Sp[..., 2, 0], Sp[..., 2, 1], SF[..., 2, 0] = -kh, -bh, 1.0
         Sp[..., 3, 2], Sp[..., 3, 3], SF[..., 3, 1] = ke, be, 1.0
     # forces the DAC codes represent: f = LSB_f·(C·x_c + D·u)

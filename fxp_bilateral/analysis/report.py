@@ -14,7 +14,7 @@ from ..fixedpoint.design import Design
 from ..params import Scenario
 from ..pipeline import Pipeline
 from .limit_cycle import OFFSET_LSB, TAIL_S, RestCase, rest_cases
-from .linear import ControllerSS, constant_values, controller_ss
+from .linear import ControllerSS, Sensing, constant_values, controller_ss
 from .plant import closed_loop
 from .stability import Spectrum
 from .stiffness import K_MAX, MapPoint, format_map, stiffness_map
@@ -58,7 +58,7 @@ class Analysis:
     cases: list[Case]
     hand: tuple[float, float]  #: (K_h, B_h) of the stiffness map
     smap: list[MapPoint]
-    twoports: dict[str, TwoPort]  #: by sensing
+    twoports: dict[Sensing, TwoPort]  #: by sensing
     walls: list[Scenario]
     rest: list[RestCase]
     narrow: str  #: the narrow design's label, or why it was refused
@@ -269,9 +269,10 @@ def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_
     consts = constant_values(g, design)
     ctrl = controller_ss(g, consts)
     ctrl_exact = ctrl if exact else controller_ss(g, constant_values(g, None))
-    ctrls = {"observer": ctrl}  # the controller as built (its own force estimates, if any)
+    # the controller as built (its own force estimates, if any)
+    ctrls = {Sensing.OBSERVER: ctrl}
     if {q for _, q in g.estimates} == {"f_h", "f_e"}:  # it names them: ideal sensing too
-        ctrls["ideal"] = controller_ss(g, consts, "ideal")
+        ctrls[Sensing.IDEAL] = controller_ss(g, consts, Sensing.IDEAL)
     cases = []
     for sc in pipe.scenarios:
         wall = sc.x_w is not None

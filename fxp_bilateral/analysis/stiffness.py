@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..params import Params
-from .linear import ControllerSS
+from .linear import ControllerSS, Sensing
 from .plant import closed_loop
 from .stability import spectral_radius
 
@@ -34,7 +34,7 @@ class MapPoint:
     B_e: float
     K_e_max: float | None  #: None: stable up to K_MAX
     delay_steps: int
-    sensing: str
+    sensing: Sensing
 
     def to_json(self) -> dict[str, Any]:
         k = None if self.K_e_max is None else float(f"{self.K_e_max:.6g}")
@@ -42,7 +42,7 @@ class MapPoint:
                 "sensing": self.sensing}
 
 
-def stiffness_map(p: Params, ctrls: dict[str, ControllerSS], K_h: float, B_h: float,
+def stiffness_map(p: Params, ctrls: dict[Sensing, ControllerSS], K_h: float, B_h: float,
                   B_e: Sequence[float] = B_E_GRID, delays: Sequence[int] = (0, 1),
                   K_max: float = K_MAX, per_decade: int = 8, bisections: int = 24
                   ) -> list[MapPoint]:
@@ -83,7 +83,7 @@ def _edge(p: Params, ctrl: ControllerSS, K_h: float, B_h: float, B_e: float, del
 def format_map(points: Sequence[MapPoint]) -> str:
     """A table: one row per B_e, one column per (sensing, delay)."""
     keys = sorted({(m.sensing, m.delay_steps) for m in points},
-                  key=lambda k: (k[0] != "observer", k[1]))
+                  key=lambda k: (k[0] is not Sensing.OBSERVER, k[1]))
     head = f"{'B_e [N·s/m]':>12s}" + "".join(f"  {s + ', delay ' + str(d):>20s}"
                                              for s, d in keys)
     rows = [head]

@@ -9,7 +9,8 @@ from typing import Any, TypeVar
 
 import click
 
-from ..config import Config, load_config
+from ..config import Config
+from ..load import load_config
 from ..pipeline import Pipeline
 from ..tolerance import Tolerance, parse_tolerance
 

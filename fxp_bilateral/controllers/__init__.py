@@ -31,6 +31,7 @@ from types import ModuleType
 from typing import Any
 
 from ..errors import UserError
+from ..fixedpoint.design import default_rules_table, merge_types
 from ..model.graph import Graph, GraphBuilder, GraphError, IoFormat, Node, Op
 from ..params import Params
 
@@ -44,8 +45,6 @@ BUILTIN: dict[str, str] = {"smc": "fxp_bilateral.controllers.smc",
 def generic_rules() -> dict[str, Any]:
     """The design rules every controller starts from ([types.default] of the seed file:
     25-bit data, 18-bit constants, round half-even, saturate, 1 margin bit)."""
-    from ..fixedpoint.design import default_rules_table
-
     return {"default": dict(default_rules_table()["default"])}
 
 
@@ -107,8 +106,6 @@ def controller_info(ref: str) -> ControllerInfo:
         if not isinstance(extra, dict):
             raise UserError(f"controller '{ref}': DESIGN_RULES must be a dict (a [types] "
                             "table)")
-        from ..config import merge_types
-
         rules = merge_types(rules, extra)
     # a built-in's committed explicit design (for the default parameters), else the rules
     default_types = getattr(mod, "DEFAULT_DESIGN", None) or rules

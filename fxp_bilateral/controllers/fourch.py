@@ -37,7 +37,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..model.graph import Graph, GraphBuilder, Op
-from ..params import Params
+from ..params import Params, four_channel_gains
 from . import blocks
 
 TITLE = "practical 4-channel bilateral controller (paper eqs. 16-21)"
@@ -54,22 +54,9 @@ DESIGN_RULES: dict[str, Any] = {
               "LSB_f": {"wl": 25}, "inv_LSB_f": {"wl": 25}}}
 
 
-def gains(p: Params) -> dict[str, float]:
-    """Kp_i, Kv_i, Cf_i: the ``[4ch]`` values, or the defaults of the module doc."""
-    c, f = p.controller, p.four_channel
-    mass = {"m": p.m_m_nom, "s": p.m_s_nom}
-    out: dict[str, float] = {}
-    for i, m in mass.items():
-        derived = {"Kp": m * c.k_p / 2.0, "Kv": m * c.k_v / 2.0, "Cf": m / (2.0 * c.M_c) - 1.0}
-        for k, v in derived.items():
-            given = getattr(f, f"{k}_{i}")
-            out[f"{k}_{i}"] = v if given is None else float(given)
-    return out
-
-
 def build(p: Params) -> Graph:
     """The practical 4-channel controller as a :class:`Graph`."""
-    k = gains(p)
+    k = four_channel_gains(p)
     b = GraphBuilder()
     blocks.adc_inputs(b, p.sensors.adc_bits)
     own = {

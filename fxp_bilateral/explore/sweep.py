@@ -17,9 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..config import merge_types
 from ..errors import UserError
-from ..fixedpoint.design import Design, resolve_design
+from ..fixedpoint.design import Design, merge_types, resolve_design
 from ..netlist.dsp import dsp48e_total
 from ..netlist.netlist import lower
 from ..params import Scenario

@@ -164,6 +164,35 @@ def parse_types_table(table: Mapping[str, Any], graph: Graph, src: str) -> Types
         groups=out_groups, nodes=out_nodes)
 
 
+def merge_types(base: Mapping[str, Any], user: Mapping[str, Any]) -> dict[str, Any]:
+    """``user``'s [types] over ``base``'s, key by key: [types.default] keys, and per group or
+    node an entry of its own (an inline table merges into the base's, a type string replaces
+    it; a ``type`` drops the base's ``wl`` and a ``wl`` its ``type``)."""
+    def first(user_part: dict[str, Any], base_part: dict[str, Any]) -> dict[str, Any]:
+        # the user's keys in the user's order, then the base's other keys
+        return {**user_part, **{k: v for k, v in base_part.items() if k not in user_part}}
+
+    out: dict[str, Any] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+    for sub, val in user.items():
+        if sub == "default" and isinstance(val, dict) and isinstance(out.get(sub), dict):
+            out[sub] = first(val, out[sub])
+        elif sub in ("groups", "nodes") and isinstance(val, dict) and \
+                isinstance(out.get(sub), dict):
+            merged: dict[str, Any] = {}
+            for name, entry in val.items():
+                old = out[sub].get(name)
+                if isinstance(entry, dict) and isinstance(old, dict):
+                    keep = {k: v for k, v in old.items() if not (
+                        (k == "wl" and "type" in entry) or (k == "type" and "wl" in entry))}
+                    merged[name] = first(entry, keep)
+                else:
+                    merged[name] = entry
+            out[sub] = first(merged, out[sub])
+        else:
+            out[sub] = val  # anything else: validated (and refused) by parse_types_table
+    return out
+
+
 def iwl_for(magnitude: float, signed: bool = True) -> int:
     """Smallest IWL whose range holds ±magnitude (LabVIEW IWL counts the sign bit)."""
     if not math.isfinite(magnitude):

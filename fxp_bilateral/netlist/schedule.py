@@ -1,115 +1,170 @@
-"""The stage schedule of the fully parallel HDL datapath (one operator per cell).
+"""The list scheduler of the HDL datapath: the netlist's cells in stages, every product on
+its own multiplier (fully parallel) or on N shared multiplier units.
 
-Timing of one control period (cycles counted in enabled clock cycles):
+Timing model (:mod:`.stages`): stages (cycles) 1..S between
+``start`` and ``done``, every product issued in a stage from registered operands, its exact
+product in the unit's product register at the end of that stage (the DSP48E's M/P register),
+its rounding and fitting in the next stage, chained with additions, subtractions and
+quantizers up to ``max_levels`` logic levels per stage. The fully parallel datapath is the
+schedule without a unit limit (ASAP); with N units:
 
-* cycle 0: ``start`` is high; the input codes are captured at the end of it;
-* cycles 1 … S (the *stages*): stage k computes its cells combinationally from values
-  registered in earlier stages (or from cells of the same stage, chained), and registers them
-  at its end. A product occupies a stage of its own: its operands come from registers and
-  its exact product is registered at the end of the stage (the DSP48E's M/P register); its
-  rounding and fitting are logic of the next stage, chained with what follows;
-* at the end of stage S the state registers, the sticky flags and the output codes are
-  updated and ``done`` goes high for cycle S + 1: the latency is L = S + 1 cycles, and the
-  next ``start`` may come in the cycle ``done`` is high (one period every L cycles at most).
+* **list scheduling** of the products onto ``n_units`` units (a unit takes one product per
+  stage and is pipelined): each stage, the ready products with the longest path to the end of
+  the period go first (ties: the evaluation order), so L(N) stays near the critical path;
+* **binding**: a product goes to the free unit whose port widths grow least (products of
+  similar widths share a unit); the wider operand feeds port A (the DSP48E's 25-bit port);
+* a **unit** is as wide as the widest operands bound to it: a narrower operand enters sign
+  extended (a signed word) or zero extended (an unsigned word, read as a signed word one bit
+  wider), so the unit's product equals the exact product and its low ``exact.width`` bits are
+  the cell's exact result;
+* **registers by lifetime** (:mod:`.registers`).
 
-Logic depth is counted in *levels*, a carry chain plus the LUT around it, per operation:
-an addition, subtraction, negation or clamp is one level; rounding that adds a bias (half-up,
-half-even) one more; a saturation check (compare and select) one more; truncation, wrapping
-and exact shifts are wiring (0). A stage chains cells up to ``max_levels`` levels; the
-hardware report measures the real depth of the synthesized netlist in LUTs and carry cells.
+The latency L(N) must fit the control period (Ts · clock): :func:`.share.shared_schedule`
+refuses with the smallest N that fits.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+import functools
+from dataclasses import dataclass, field
 
+from ..errors import UserError
 from ..model.graph import Op
-from .netlist import Cell, Netlist
-from .steps import AddBias, Saturate
-
-if TYPE_CHECKING:
-    from .share import Unit
-
-#: default levels chained in one stage (an add, its rounding and its saturation = 3 levels)
-MAX_LEVELS = 6
+from .dsp import dsp48e_count
+from .netlist import Cell, Kind, Netlist, Prime
+from .registers import allocate_registers
+from .stages import MAX_LEVELS, Schedule, Slot, Unit, op_levels, quantizer_levels
 
 
-#: logic levels of each quantization step (module doc): a bias adder and a saturation
-#: (compare and select) are one level each; shifts, wrapping and slices are wiring
-STEP_LEVELS: dict[type, int] = {AddBias: 1, Saturate: 1}
+@dataclass
+class _UnitBuild:
+    index: int
+    products: list[str] = field(default_factory=list)
+    a: int = 0
+    b: int = 0
+    busy: set[int] = field(default_factory=set)
 
 
-def quantizer_levels(c: Cell) -> int:
-    """Levels of a cell's quantization steps."""
-    return sum(STEP_LEVELS.get(type(st), 0) for st in c.q.steps)
+def _heights(nl: Netlist) -> dict[str, int]:
+    """Per cell: the products on its longest path to the end of the period (2 stages each:
+    issue and quantize), the list scheduler's priority."""
+    consumers: dict[str, list[str]] = {c.name: [] for c in nl.cells}
+    primed = {st.register: st.src for st in nl.order if isinstance(st, Prime)}
+    for c in nl.cells:
+        for o in c.operands:
+            src = primed.get(o.src, o.src) if o.kind is Kind.REGISTER else o.src
+            if src in consumers:
+                consumers[src].append(c.name)
+    h: dict[str, int] = {}
+    for c in reversed(nl.cells):
+        w = 2 if c.op is Op.MUL else 0
+        h[c.name] = w + max((h[x] for x in consumers[c.name]), default=0)
+    return h
 
 
-def op_levels(c: Cell) -> int:
-    """Levels of the operation itself (products: 0, they take a stage of their own)."""
-    return 0 if c.op is Op.MUL else 1
+def operand_widths(c: Cell) -> tuple[int, int, bool]:
+    """(port A width, port B width, swapped) of a product: the wider operand on A."""
+    wa, wb = (o.word.signed_width for o in c.operands)
+    return (wb, wa, True) if wb > wa else (wa, wb, False)
 
 
-@dataclass(frozen=True)
-class Slot:
-    """Where a cell is computed: its stage, the levels it settles at within the stage, and
-    for a product the stage whose end registers the exact product."""
-
-    stage: int
-    level: int
-    product_stage: int | None = None
-    unit: int | None = None  #: the shared multiplier unit of a product (shared datapath)
+def _binding_cost(u: _UnitBuild, wa: int, wb: int) -> tuple[int, ...]:
+    """Binding a product of port widths wa × wb to unit u: DSP48E added, then port bits
+    added (similar widths together), then units in use first, then the lowest index."""
+    grow = dsp48e_count(max(u.a, wa), max(u.b, wb)) - (dsp48e_count(u.a, u.b)
+                                                       if u.products else 0)
+    return (grow, max(u.a, wa) - u.a + max(u.b, wb) - u.b, 0 if u.products else 1, u.index)
 
 
-@dataclass(frozen=True)
-class Schedule:
-    """Stages of every cell of a netlist (module doc); for the resource-shared datapath
-    (:mod:`.share`) also the multiplier units and the shared value registers."""
+def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS,
+                  wide_units: int | None = None) -> Schedule:
+    """Stages of every cell with at most ``n_units`` products issued per stage (None: no
+    limit, the fully parallel datapath's ASAP schedule). With ``wide_units = k``, only the
+    first k units take products wider than one DSP48E (25 × 18); None: any unit takes any."""
+    if max_levels < 2:
+        raise ValueError("max_levels must be at least 2 (a cell with its quantizer)")
+    if n_units is not None and n_units < 1:
+        raise UserError(f"dsp = {n_units}: give at least 1 multiplier unit (0: parallel)")
+    ready: dict[str, tuple[int, int]] = {}  # value → (stage, level) where it can be read
+    for name in (*(i.name for i in nl.inputs), *(k.name for k in nl.consts),
+                 *(r.name for r in nl.registers if not r.prime)):
+        ready[name] = (1, 0)  # captured inputs, constants and state: from stage 1 on
+    order = list(nl.order)
+    done: set[int] = set()
+    heights = _heights(nl)
+    slots: dict[str, Slot] = {}
+    units = [_UnitBuild(i) for i in range(n_units or 0)]
+    swapped: set[str] = set()
+    t = 1
+    while len(done) < len(order):
+        changed = True
+        while changed:  # place every step whose operands are known, in evaluation order
+            changed = False
+            for i, st in enumerate(order):
+                if i in done:
+                    continue
+                if isinstance(st, Prime):
+                    if st.src in ready:  # the register reads its source on the first period
+                        ready[st.register] = max((1, 0), ready[st.src])
+                        done.add(i)
+                        changed = True
+                    continue
+                if st.op is Op.MUL or any(o.src not in ready for o in st.operands):
+                    continue
+                times = [ready[o.src] for o in st.operands if o.kind is not Kind.CONST]
+                s, lv = max(times or [(1, 0)])
+                cost = op_levels(st) + quantizer_levels(st)
+                slot = Slot(s, lv + cost) if lv + cost <= max_levels else Slot(s + 1, cost)
+                slots[st.name] = slot
+                ready[st.name] = (slot.stage, slot.level)
+                done.add(i)
+                changed = True
+        # the products that can issue in stage t, longest path first
+        cand = []
+        for i, st in enumerate(order):
+            if i in done or isinstance(st, Prime) or st.op is not Op.MUL:
+                continue
+            if any(o.src not in ready for o in st.operands):
+                continue
+            issue = max([s if lv == 0 else s + 1 for s, lv in
+                         (ready[o.src] for o in st.operands if o.kind is not Kind.CONST)] or [1])
+            if issue <= t:
+                cand.append((-heights[st.name], i, st))
+        for _, i, c in sorted(cand, key=lambda x: (x[0], x[1])):
+            unit = None
+            if units:
+                wa, wb, sw = operand_widths(c)
+                wide = dsp48e_count(wa, wb) > 1
+                free = [u for u in units if t not in u.busy and not (
+                    wide and wide_units is not None and u.index >= wide_units)]
+                if not free:
+                    continue
 
-    slots: dict[str, Slot]
-    stages: int  #: S, the number of compute stages
-    max_levels: int
-    units: tuple[Unit, ...] | None = None  #: None: one multiplier per product (parallel)
-    registers: tuple[tuple[str, ...], ...] | None = None  #: values each register holds
-    register_widths: tuple[int, ...] = ()
-
-    @property
-    def shared(self) -> bool:
-        return self.units is not None
-
-    def register_of(self, name: str) -> int | None:
-        """The shared register holding a cell's value (None: parallel, or not registered)."""
-        for i, vals in enumerate(self.registers or ()):
-            if name in vals:
-                return i
-        return None
-
-    def unit_of(self, name: str) -> int | None:
-        return self.slots[name].unit
-
-    @property
-    def dsp48e(self) -> int | None:
-        """DSP48E slices of the shared units (None: parallel, see netlist.dsp)."""
-        return None if self.units is None else sum(u.dsp48e for u in self.units)
-
-    @property
-    def latency(self) -> int:
-        """Cycles from ``start`` to ``done`` (L = S + 1), also the shortest start interval."""
-        return self.stages + 1
-
-    def stage_of(self, name: str) -> int:
-        return self.slots[name].stage
-
-    def cells_in(self, k: int) -> list[str]:
-        return [n for n, s in self.slots.items() if s.stage == k]
-
-    def products_in(self, k: int) -> list[str]:
-        return [n for n, s in self.slots.items() if s.product_stage == k]
+                unit = min(free, key=functools.partial(_binding_cost, wa=wa, wb=wb))
+                unit.products.append(c.name)
+                unit.a, unit.b = max(unit.a, wa), max(unit.b, wb)
+                unit.busy.add(t)
+                if sw:
+                    swapped.add(c.name)
+            slots[c.name] = Slot(t + 1, quantizer_levels(c), t,
+                                 None if unit is None else unit.index)
+            ready[c.name] = (t + 1, quantizer_levels(c))
+            done.add(i)
+        t += 1
+        if t > 100_000:
+            raise RuntimeError("scheduler did not converge")
+    slots = {c.name: slots[c.name] for c in nl.cells}  # evaluation order
+    stages = max((s.stage for s in slots.values()), default=1)
+    built = None
+    if n_units is not None:
+        built = tuple(Unit(u.index, tuple(u.products), u.a, u.b,
+                           frozenset(p for p in u.products if p in swapped))
+                      for u in units if u.products)
+    sched = Schedule(slots, stages, max_levels, built)
+    return sched if n_units is None else allocate_registers(nl, sched)
 
 
 def schedule(nl: Netlist, max_levels: int = MAX_LEVELS) -> Schedule:
     """The fully parallel datapath: ASAP, every product in the first stage its operands are
     registered, chaining up to ``max_levels`` levels (the list scheduler without a limit)."""
-    from .share import list_schedule
-
     return list_schedule(nl, None, max_levels)

@@ -3,8 +3,8 @@
 A target is one module of this package plus its templates: a :class:`Target` subclass that
 turns a :class:`~fxp_bilateral.netlist.netlist.Netlist` into files, and the
 :class:`Testbench` objects that build those files with real tools and run them on golden
-vector files. Nothing outside the module knows its files, tools or commands; the list
-:data:`TARGET_MODULES` names the modules.
+vector files. Nothing outside the module knows its files, tools or commands;
+:mod:`.registry` lists the target classes.
 
 Testbench contract (every target): run from reset on one vector file, print one line per
 file, ``PASS <file>: <N> steps`` or ``FAIL <file>: step <k> …`` naming the step and the
@@ -13,7 +13,6 @@ signal, exit 0 when all pass, 1 on a mismatch, 2 on a malformed or missing file.
 
 from __future__ import annotations
 
-import importlib
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,9 +21,6 @@ from typing import ClassVar
 from .. import __version__
 from ..errors import UserError
 from ..netlist.netlist import Netlist
-
-#: the modules of this package that define targets (in the order ``all`` runs them)
-TARGET_MODULES = ("c", "hls", "verilog", "vhdl")
 
 
 @dataclass(frozen=True)
@@ -203,20 +199,3 @@ class Target:
     def testbenches(cls, sanitize: bool = False) -> list[Testbench]:
         """The testbenches that verify this target (``sanitize``: add sanitizer builds)."""
         raise NotImplementedError
-
-
-def targets() -> dict[str, type[Target]]:
-    """Every target, by name, in :data:`TARGET_MODULES` order."""
-    out: dict[str, type[Target]] = {}
-    for mod in TARGET_MODULES:
-        m = importlib.import_module(f"{__package__}.{mod}")
-        cls = m.TARGET
-        out[cls.name] = cls
-    return out
-
-
-def target(name: str) -> type[Target]:
-    ts = targets()
-    if name not in ts:
-        raise UserError(f"unknown target '{name}'; choose {', '.join(ts)} or all")
-    return ts[name]

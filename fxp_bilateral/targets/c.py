@@ -237,5 +237,3 @@ class GccSanitizeTestbench(GccTestbench):
     flags = SAN_FLAGS
     stress_only = True
 
-
-TARGET = CTarget

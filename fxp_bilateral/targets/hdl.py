@@ -35,8 +35,9 @@ from typing import ClassVar
 from ..errors import UserError
 from ..model.graph import Op
 from ..netlist.netlist import Cell, Kind, Netlist, Register, Word
-from ..netlist.schedule import MAX_LEVELS, Schedule, schedule
+from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
+from ..netlist.stages import MAX_LEVELS, Schedule
 from .base import Target, TargetOptions, Testbench, header_lines, vector_columns
 
 #: widest port LabVIEW FPGA's IP Integration Node takes (fixed-point terminals ≤ 64 bits)

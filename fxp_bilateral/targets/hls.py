@@ -325,5 +325,3 @@ class GxxTestbench(Testbench):
                   str(src / "fxpb_top.cpp"), str(src / "fxpb_tb.cpp")], "hls")
         return [str(exe)]
 
-
-TARGET = HlsTarget

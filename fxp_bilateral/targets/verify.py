@@ -19,7 +19,8 @@ from typing import TYPE_CHECKING
 
 from ..errors import UserError
 from ..toolchain import require_ap_types, require_tool
-from .base import SetResult, Target, Testbench, target
+from .base import SetResult, Target, Testbench
+from .registry import target
 from .vectors import STRESS, check_vector_files, read_meta
 
 if TYPE_CHECKING:

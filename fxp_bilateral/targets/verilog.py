@@ -288,5 +288,3 @@ class VerilatorTestbench(Testbench):
     def run_args(self, vector_file: Path, max_steps: int | None) -> list[str]:
         return [str(vector_file)] + ([str(max_steps)] if max_steps else [])
 
-
-TARGET = VerilogTarget

@@ -233,5 +233,3 @@ class GhdlTestbench(EventDrivenTestbench):
                 f"-gMAX_STEPS={-1 if max_steps is None else max_steps}",
                 "--ieee-asserts=disable-at-0"]
 
-
-TARGET = VhdlTarget

@@ -8,7 +8,8 @@ from pathlib import Path
 from ..errors import UserError
 from ..fileio import MARKER, check_out_dir, make_parent, write_folder
 from ..netlist.netlist import Netlist
-from .base import TargetOptions, target, targets
+from .base import TargetOptions
+from .registry import target, targets
 
 
 def target_names() -> list[str]:

@@ -1,0 +1,54 @@
+"""Loading a configuration: parse it (:mod:`fxp_bilateral.config`), then resolve its
+``[types]`` table against its controller.
+
+The controller is loaded and its graph built (a malformed controller is refused here, before
+any work); a config without ``[types]`` gets the controller's design rules (IWLs from the
+config's own float ranges: a committed explicit design was derived for the default
+parameters and need not fit others); a config with one gets it merged over those rules, key
+by key; either is validated against the graph's node and group names.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from .config import Config, parse_config, read_config_file
+from .controllers import build_graph, controller_info
+from .fixedpoint.design import merge_types, parse_types_table
+from .params import Params
+
+__all__ = ["load_config", "config_from_dict", "resolve_types"]
+
+
+def resolve_types(cfg: Config) -> Config:
+    """``cfg`` with its effective ``[types]`` table (module doc), validated."""
+    name = cfg.params.controller.name
+    graph = build_graph(cfg.params)  # the controller loads and its graph is valid
+    rules = controller_info(name).rules
+    if cfg.types:  # keys, names, type strings and modes: checked before any work starts
+        types = merge_types(rules, cfg.types)
+        parse_types_table(types, graph, cfg.source)
+    else:
+        types = rules
+        parse_types_table(types, graph, f"controller '{name}' DESIGN_RULES")
+    return dataclasses.replace(cfg, types=types)
+
+
+def config_from_dict(data: dict[str, Any], src: str = "<dict>",
+                     controller: str | None = None) -> Config:
+    """A parsed TOML document validated, merged onto the defaults and resolved against its
+    controller; ``controller`` (``--controller``) overrides its ``[controller] name``."""
+    return resolve_types(parse_config(data, src, controller))
+
+
+def load_config(path: str | Path | None, controller: str | None = None) -> Config:
+    """The built-in default, or the default overridden by the TOML file at ``path``;
+    ``controller`` selects the controller (``--controller``) over the file's choice."""
+    if path is None:
+        default = Params().controller.name
+        if controller is None or controller == default:
+            return Config(types=controller_info(default).default_types)
+        return config_from_dict({}, "--controller", controller=controller)
+    return config_from_dict(read_config_file(path), str(path), controller=controller)
