@@ -1,4 +1,4 @@
-"""The one exception type the CLI turns into a one-line message (SPEC §9)."""
+"""The one exception type the CLI turns into a one-line message."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Per-scenario metrics (SPEC §4) from the kernels' accumulators and traces."""
+"""Per-scenario metrics (docs/reference.md) from the kernels' accumulators and traces."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Parameters of the teleoperator, the controller, the sensors and the scenarios (SPEC §3–4).
+"""Parameters of the teleoperator, the controller, the sensors and the scenarios (paper Tables 1–2, the experiments of Fig. 7).
 
 Defaults are the paper's Tables 1–2 and the three experiments of Fig. 7. Every value is
 overridable from a TOML config (see :mod:`fxp_bilateral.config`); all values are SI units.
@@ -24,7 +24,7 @@ class Plant:
 
 @dataclass(frozen=True)
 class Controller:
-    """The controller's gains and model (paper Table 2, SPEC §2)."""
+    """The controller's gains and model (paper Table 2; docs/reference.md)."""
 
     D: float = 250.0  #: robustness gain of the SMC (eqs. 50–51) [1/s]
     k_p: float = 12000.0  #: position gain of the differential mode (eq. 35) [1/s²]
@@ -85,7 +85,7 @@ class Tolerance:
 
 @dataclass(frozen=True)
 class Scenario:
-    """One experiment: operator hand, environment, sensor noise and hand trajectory (SPEC §4)."""
+    """One experiment: operator hand, environment, sensor noise and hand trajectory."""
 
     name: str
     trajectory: tuple[TrajPoint, ...]
@@ -103,7 +103,7 @@ class Scenario:
         return math.fsum(d for d, _ in self.trajectory)
 
     def steps(self, Ts: float) -> int:
-        """Number of control periods: round(T/Ts) (SPEC §2)."""
+        """Number of control periods: round(T/Ts)."""
         return int(round(self.duration / Ts))
 
 
@@ -111,7 +111,7 @@ def _mm(points: list[tuple[float, float | None]]) -> tuple[TrajPoint, ...]:
     return tuple((d, None if x is None else round(x * 1e-3, 12)) for d, x in points)
 
 
-#: the three experiments of Fig. 7 (SPEC §4), targets given in mm
+#: the three experiments of Fig. 7, targets given in mm
 DEFAULT_SCENARIOS: tuple[Scenario, ...] = (
     Scenario(
         name="free",

@@ -37,7 +37,7 @@ def require_tool(name: str) -> str:
 
 
 def find_ap_types(explicit: Path | None = None) -> Path | None:
-    """Directory holding Xilinx's ap_fixed.h (SPEC §7).
+    """Directory holding Xilinx's ap_fixed.h.
 
     Order: an explicit directory, $FXP_AP_TYPES, then an installed hls4ml package
     (located without importing it), under hls4ml/templates/vivado/ap_types.

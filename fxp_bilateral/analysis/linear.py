@@ -58,7 +58,7 @@ class ControllerSS:
 
 def constant_values(graph: Graph, design: Design | None) -> dict[str, float]:
     """The constants' values: quantized as the design holds them (raw · LSB, round-half-even
-    once, SPEC §5), or exact (``design`` None)."""
+    once), or exact (``design`` None)."""
     out: dict[str, float] = {}
     for n in graph.consts:
         assert n.value is not None

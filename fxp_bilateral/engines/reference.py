@@ -83,7 +83,7 @@ def fixed_run(design: Design, codes: Sequence[tuple[int, int]]) -> tuple[
 
 def float_run(graph: Graph, codes: Sequence[tuple[int, int]],
               probe: dict[str, list[float]] | None = None) -> list[tuple[int, int]]:
-    """The float64 reference controller on ADC codes (SPEC §2), DAC codes per step.
+    """The float64 reference controller on ADC codes (docs/reference.md), DAC codes per step.
 
     ``probe`` maps node names to lists that receive the node's value at every step."""
     v: dict[str, float] = {}

@@ -1,9 +1,9 @@
-"""Closed-loop simulation of the teleoperator under the controller (SPEC §4), batched.
+"""Closed-loop simulation of the teleoperator under the controller, batched.
 
 A batch is any list of runs — scenarios × parameter sets × designs. Runs that share a graph
 structure and an engine go to one call of a compiled kernel (:mod:`fxp_bilateral.engines.vm`),
 which loops over the steps inside; the batch is split over threads (the kernels release the
-GIL). Per-step interpreter overhead is gone (SPEC §10).
+GIL). Per-step interpreter overhead is gone.
 """
 
 from __future__ import annotations
@@ -100,7 +100,7 @@ def plant_row(p: Params, sc: Scenario) -> np.ndarray:
 
 
 def scenario_noise(sc: Scenario, n: int) -> np.ndarray:
-    """Standard normals from Generator(PCG64(seed)), master then slave each step (SPEC §4)."""
+    """Standard normals from Generator(PCG64(seed)), master then slave each step."""
     rng = np.random.Generator(np.random.PCG64(sc.seed))
     return rng.standard_normal(size=(n, 2))
 

@@ -1,16 +1,16 @@
-"""A fixed-point design: the controller graph with a type on every node (SPEC §5).
+"""A fixed-point design: the controller graph with a type on every node.
 
 The ``[types]`` table of a config assigns the types:
 
 * ``[types.default]``: ``wl`` (data nodes), ``const_wl`` (constants), ``round``, ``overflow``,
   ``margin_bits`` (headroom added to ranges when IWL is derived automatically);
 * ``[types.groups]`` and ``[types.nodes]``: a group or node name → a type string
-  (``"<±25,3>"``, any notation of SPEC §5) or an inline table ``{type, round, overflow}``;
+  (``"<±25,3>"``, any notation of docs/reference.md) or an inline table ``{type, round, overflow}``;
   ``{wl = N}`` without a type asks for a derived IWL with that word length.
 
 Precedence: node, then group, then default. A node without an explicit type gets its IWL
 from its value (constants) or from the float ranges of the scenarios plus ``margin_bits``
-(SPEC §8). Constants are quantized once, round-half-even (SPEC §5). I/O nodes keep their
+plus the margin. Constants are quantized once, round-half-even. I/O nodes keep their
 formats: ADC codes ⟨±adc_bits,adc_bits⟩ in, DAC codes ⟨±dac_bits,dac_bits⟩ out.
 """
 
@@ -234,7 +234,7 @@ class Design:
     # --- constants -----------------------------------------------------------------------
     @cached_property
     def const_raw(self) -> dict[str, int]:
-        """Raw integers of the constants: round-half-even, saturate (SPEC §5)."""
+        """Raw integers of the constants: round-half-even, saturate."""
         out = {}
         for n in self.graph.consts:
             assert n.value is not None

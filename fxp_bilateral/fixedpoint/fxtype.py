@@ -1,13 +1,13 @@
-"""Fixed-point types and exact quantization, LabVIEW FPGA compatible (SPEC §5).
+"""Fixed-point types and exact quantization, LabVIEW FPGA compatible.
 
 A type is ⟨signedness, WL, IWL⟩ as in LabVIEW FXP: ``value = raw · 2^(IWL−WL)``; IWL counts the
 sign bit and may be negative or larger than WL. Every quantization here is computed with
 integers only (Python ints, or numpy int64 where the widths provably allow it) and never goes
-through float64 (SPEC §5, "Bit-accuracy may never depend on float64").
+through float64: bit-accuracy never depends on float64.
 
 A quantization first rounds the exact value to the type's fraction bits by a :class:`Round`
 mode, then fits the result to the word length by an :class:`Overflow` mode, and reports whether
-it saturated or wrapped (the sticky overflow bit of SPEC §5). The semantics equal Xilinx
+it saturated or wrapped (the sticky overflow bit, as LabVIEW's optional overflow status). The semantics equal Xilinx
 ``ap_fixed<W,I,Q,O>`` with Q ∈ {AP_TRN, AP_RND, AP_RND_CONV} and O ∈ {AP_SAT, AP_WRAP}.
 """
 
@@ -45,7 +45,7 @@ __all__ = [
     "hex_word",
 ]
 
-#: word-length and integer-word-length limits of a type (SPEC §5)
+#: word-length and integer-word-length limits of a type
 WL_MIN, WL_MAX = 1, 64
 IWL_MIN, IWL_MAX = -64, 128
 
@@ -65,7 +65,7 @@ def _mode_key(s: str) -> str:
 
 
 class Round(StrEnum):
-    """Rounding modes of SPEC §5 (names as LabVIEW, mapping to HLS ``ap_q_mode``).
+    """Rounding modes (names as LabVIEW, mapping to HLS ``ap_q_mode``).
 
     A ``str`` enum (StrEnum = str + Enum): ``str(Round.HALF_EVEN) == 'half-even'``.
     """
@@ -103,7 +103,7 @@ _ROUND_AP: dict[Round, str] = {
 
 
 class Overflow(StrEnum):
-    """Overflow modes of SPEC §5 (names as LabVIEW, mapping to HLS ``ap_o_mode``).
+    """Overflow modes (names as LabVIEW, mapping to HLS ``ap_o_mode``).
 
     A ``str`` enum (StrEnum = str + Enum): ``str(Overflow.WRAP) == 'wrap'``.
     """
@@ -141,7 +141,7 @@ _OVERFLOW_AP: dict[Overflow, str] = {Overflow.SATURATE: "AP_SAT", Overflow.WRAP:
 
 @dataclass(frozen=True)
 class FxType:
-    """A LabVIEW FXP type ⟨signed, WL, IWL⟩ (SPEC §5): value = raw · 2^(IWL−WL).
+    """A LabVIEW FXP type ⟨signed, WL, IWL⟩: value = raw · 2^(IWL−WL).
 
     Raises ValueError when WL is outside 1..64 or IWL outside −64..128.
     """
@@ -258,7 +258,7 @@ def _match_type(s: str) -> tuple[bool, int, int] | None:
 
 
 def parse_type(s: str) -> FxType:
-    """A type from any notation of SPEC §5; UserError naming ``s`` and the accepted forms."""
+    """A type from any notation of docs/reference.md; UserError naming ``s`` and the accepted forms."""
     parsed = _match_type(s) if isinstance(s, str) else None
     if parsed is None:
         raise UserError(f"cannot parse fixed-point type '{s}'; accepted forms: {_ACCEPTED_FORMS}")
@@ -312,7 +312,7 @@ def _fit(q: int, t: FxType, ovf: Overflow) -> tuple[int, bool]:
 
 
 def requantize(raw: int, frac_in: int, t: FxType, rnd: Round, ovf: Overflow) -> tuple[int, bool]:
-    """Quantize the exact value raw · 2^−frac_in to type ``t`` (SPEC §5).
+    """Quantize the exact value raw · 2^−frac_in to type ``t``.
 
     Rounds to t.frac fraction bits by ``rnd`` (a left shift when frac_in ≤ t.frac, exact), then
     fits to t.wl bits by ``ovf``. Returns (raw integer of t, whether it saturated or wrapped).
@@ -324,7 +324,7 @@ def requantize(raw: int, frac_in: int, t: FxType, rnd: Round, ovf: Overflow) -> 
 
 
 def quantize_fraction(value: Fraction, t: FxType, rnd: Round, ovf: Overflow) -> tuple[int, bool]:
-    """Quantize an exact rational to type ``t`` (SPEC §5); (raw integer of t, overflowed)."""
+    """Quantize an exact rational to type ``t``; (raw integer of t, overflowed)."""
     scaled = Fraction(value) * (Fraction(2) ** t.frac)
     q = _round_div(scaled.numerator, scaled.denominator, rnd)
     return _fit(q, t, ovf)
@@ -416,7 +416,7 @@ def _requantize_obj(
 def requantize_array(
     raw: np.ndarray, frac_in: int, t: FxType, rnd: Round, ovf: Overflow
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorized :func:`requantize` (SPEC §5), exact for every input.
+    """Vectorized (:func:`requantize`), exact for every input.
 
     ``raw`` is an integer or object (Python int) array of exact values raw · 2^−frac_in.
     int64 input is computed in int64 when :func:`int64_path` allows, otherwise element by element
@@ -446,7 +446,7 @@ _MAX_EXPONENT = 10_000  # beyond this a decimal exponent is surely a mistake
 
 
 def parse_decimal(s: str) -> Fraction:
-    """An exact rational from a decimal string (SPEC §5), never through float.
+    """An exact rational from a decimal string, never through float.
 
     Accepts decimals ('-0.5', '.25', '3.'), scientific ('1e-3', '2.5E+4'), prefixed integers
     ('0x1F', '-0b101', '0o17') and ratios ('1/3'). UserError on anything else or non-finite.

@@ -1,9 +1,9 @@
-"""`fxp-bilateral quantize VALUE --type T`: quantize one exact decimal value (SPEC §5).
+"""`fxp-bilateral quantize VALUE --type T`: quantize one exact decimal value.
 
 The value is parsed exactly (never through float), rounded to the type's fraction bits by the
 rounding mode, fitted to its word length by the overflow mode, and reported as raw integer, hex
 word, exact represented value, overflow flag and exact quantization error. Defaults are
-LabVIEW's: round-half-even and saturate (SPEC §5).
+LabVIEW's: round-half-even and saturate.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ _OVERFLOW_WORD = {Overflow.SATURATE: "yes (saturated)", Overflow.WRAP: "yes (wra
 
 @dataclass(frozen=True)
 class QuantizeResult:
-    """One quantization: the input, its type and modes, and the exact result (SPEC §5)."""
+    """One quantization: the input, its type and modes, and the exact result."""
 
     value_in: str
     type: FxType
@@ -79,7 +79,7 @@ class QuantizeResult:
 def quantize_value(
     value: str, type_str: str, rnd: str = "half-even", ovf: str = "saturate"
 ) -> QuantizeResult:
-    """Quantize the decimal ``value`` to the type ``type_str`` (SPEC §5); UserError on bad input."""
+    """Quantize the decimal ``value`` to the type ``type_str``; UserError on bad input."""
     t = parse_type(type_str)
     rmode = Round.parse(rnd)
     omode = Overflow.parse(ovf)

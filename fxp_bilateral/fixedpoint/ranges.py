@@ -1,4 +1,4 @@
-"""Range analysis and the proposed design (SPEC §8).
+"""Range analysis and the proposed design.
 
 1. Run the float closed loop of every scenario, record min/max of every node.
 2. Propose IWL = bits for max |range| + margin, per node; keep the WL (and modes) the config

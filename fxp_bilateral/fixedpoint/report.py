@@ -1,5 +1,5 @@
 """The design report: every node's type, modes, range and overflow margin; constants and
-their quantization errors; products and their DSP48E mapping (SPEC §5, §8)."""
+their quantization errors; products and their DSP48E mapping."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The controller's dataflow graph: a small, flat, immutable netlist (SPEC §2).
+"""The controller's dataflow graph: a small, flat, immutable netlist.
 
 Every reader — the float engine, the bit-accurate engine, range analysis, the sweep and each
 code generator — walks this one graph, so the targets cannot drift apart.
@@ -57,7 +57,8 @@ class IoFormat:
     """Fixed format of an I/O node: a signed integer code of ``bits`` bits.
 
     ``round_half_up`` marks the output quantization the float reference applies too
-    (SPEC §2 step 9: code = round(f/LSB_f), half up, saturated to the code range).
+    (docs/reference.md, step 9: code = round(f/LSB_f), half up, saturated to the code
+    range).
     """
 
     bits: int
@@ -75,7 +76,7 @@ class Node:
     prime: bool = False  #: DELAY only: first step outputs the source's current value
     group: str = ""  #: a design group, e.g. "velocity", "observer", "const"
     io: IoFormat | None = None  #: fixed I/O format (ADC codes in, DAC codes out)
-    doc: str = ""  #: what the node is, citing SPEC/paper equations
+    doc: str = ""  #: what the node is, citing the paper's equations
 
     def __post_init__(self) -> None:
         if len(self.args) != ARITY[self.op]:
@@ -180,7 +181,7 @@ class Graph:
 
     @property
     def quantized(self) -> tuple[Node, ...]:
-        """Nodes that quantize, in graph order: the order of the overflow flag bits (SPEC §6)."""
+        """Nodes that quantize, in graph order: the order of the overflow flag bits."""
         return tuple(n for n in self.nodes if n.quantizes)
 
     def source_of(self, delay: Node) -> Node:

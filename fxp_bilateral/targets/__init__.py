@@ -2,7 +2,7 @@
 
 Each target reads only the bit-true :class:`~fxp_bilateral.netlist.netlist.Netlist`: every width,
 literal and shift comes from it, and Jinja2 templates in ``templates/`` only lay the code out
-(STYLE.md, "Templates"). Each module also says how its self-checking testbench is built and run
+(widths and literals computed in Python, never in a template). Each module also says how its self-checking testbench is built and run
 with the real tools (:class:`~fxp_bilateral.targets.base.Testbench`); :mod:`.verify` runs them on
 the golden vectors (:mod:`.vectors`).
 """

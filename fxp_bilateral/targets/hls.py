@@ -1,10 +1,10 @@
-"""HLS C++ target: a Vitis-HLS-style top function ``fxpb_top`` on ``ap_fixed`` types (SPEC §7).
+"""HLS C++ target: a Vitis-HLS-style top function ``fxpb_top`` on ``ap_fixed`` types.
 
 Files: ``fxpb_top.h`` (one typedef per node with the node's own rounding and overflow modes,
 the I/O and flag types, the prototype), ``fxpb_top.cpp`` (the top function) and
 ``fxpb_tb.cpp`` (a self-checking testbench with the C testbench's CLI and output contract).
 
-Every quantized node is computed in three explicit steps (SPEC §5), with every width chosen
+Every quantized node is computed in three explicit steps, with every width chosen
 here, in Python, from the operands' ranges, so that no result depends on ap_fixed's promotion
 rules:
 
@@ -114,7 +114,8 @@ class HlsEmitter:
         w = self.nl.word(name)
         if w.signed:
             return self.ref(name)
-        return f"{fixed(w.width + 1, w.iwl + 1)}({self.ref(name)})"
+        sw = w.as_signed()
+        return f"{fixed(sw.width, sw.iwl)}({self.ref(name)})"
 
     def _check_names(self) -> None:
         """Node names are C identifiers and every emitted identifier is distinct (the
@@ -208,17 +209,12 @@ class HlsEmitter:
             how = f"operands aligned by <<{sa}, <<{sb}"
         lines += [f"const {rd} q_{name} = {e};",
                   f"const {self.tname(name)} n_{name} = q_{name};"]
-        if c.can_overflow:
+        if c.check is not None:
             lines.append(f"ovf[{c.flag}] = q_{name} != {rd}(n_{name});")
-        sh = c.shift
-        shift = (f"round off {sh} bit{'s' if sh > 1 else ''}" if sh > 0 else
-                 "no rounding" if sh == 0 else f"exact <<{-sh}")
         w_ex, w_rd = c.exact, c.rounded
         comments = [
-            f"{name} = {c.expr}: {c.out} {c.rnd.value}/{c.ovf.value} "
-            f"({ap_type(c.out, c.rnd, c.ovf)}), flag bit {c.flag}"
-            + ("" if c.can_overflow else " (cannot overflow)"),
-            f"  exact {notation(w_ex.width, w_ex.iwl)} ({how}), {shift} to "
+            f"{c.describe()}; {ap_type(c.out, c.rnd, c.ovf)}",
+            f"  exact {notation(w_ex.width, w_ex.iwl)} ({how}), {c.rounding_words()} to "
             f"{notation(w_rd.width, w_rd.iwl)}, fit to {c.out}",
         ]
         if c.doc:

@@ -1,4 +1,4 @@
-"""Golden test vectors from the bit-accurate model (SPEC §6).
+"""Golden test vectors from the bit-accurate model.
 
 One plain-text file per set, one line per control period, fields separated by a space::
 
@@ -40,7 +40,7 @@ from ..metrics import code_diff_max, code_diff_rms
 
 META = "meta.json"
 STRESS = "stress"
-#: the stress set's length (SPEC §6: ≤ 20 k steps)
+#: the stress set's length (at most 20 k steps)
 STRESS_STEPS = 20_000
 
 

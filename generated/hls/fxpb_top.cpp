@@ -238,8 +238,8 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     const code_m_t n_code_m = code_m;
     const code_s_t n_code_s = code_s;
 
-    // x_m = LSB_x * code_m: <±25,-4> half-even/saturate (ap_fixed<25,-4,AP_RND_CONV,AP_SAT>), flag bit 0 (cannot overflow)
-    //   exact <±33,-4> (full product), round off 8 bits to <±25,-4>, fit to <±25,-4>
+    // x_m = LSB_x * code_m: <±25,-4> half-even/saturate, flag bit 0 (cannot overflow); ap_fixed<25,-4,AP_RND_CONV,AP_SAT>
+    //   exact <±33,-4> (full product), round off 8 bits half-even to <±25,-4>, fit to <±25,-4>
     //   master position (step 1)
     const x_m_ex_t e_x_m = K_LSB_x * n_code_m;
     const x_m_rd_t q_x_m = e_x_m;
@@ -249,7 +249,7 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     if (!primed)
         reg_x_m_prev = n_x_m;
 
-    // dx_m = x_m - x_m_prev: <±25,-17> half-even/saturate (ap_fixed<25,-17,AP_RND_CONV,AP_SAT>), flag bit 1
+    // dx_m = x_m - x_m_prev: <±25,-17> half-even/saturate, flag bit 1; ap_fixed<25,-17,AP_RND_CONV,AP_SAT>
     //   exact <±26,-3> (operands aligned by <<0, <<0), exact <<13 to <±39,-3>, fit to <±25,-17>
     //   x[k] − x[k−1] (step 2: velocity filter)
     const dx_m_ex_t e_dx_m = dx_m_ex_t(n_x_m) - dx_m_ex_t(reg_x_m_prev);
@@ -257,85 +257,85 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     const dx_m_t n_dx_m = q_dx_m;
     ovf[1] = q_dx_m != dx_m_rd_t(n_dx_m);
 
-    // r_m = inv_Ts * dx_m: <±25,-1> half-even/saturate (ap_fixed<25,-1,AP_RND_CONV,AP_SAT>), flag bit 2 (cannot overflow)
-    //   exact <±42,-1> (full product), round off 17 bits to <±25,-1>, fit to <±25,-1>
+    // r_m = inv_Ts * dx_m: <±25,-1> half-even/saturate, flag bit 2 (cannot overflow); ap_fixed<25,-1,AP_RND_CONV,AP_SAT>
+    //   exact <±42,-1> (full product), round off 17 bits half-even to <±25,-1>, fit to <±25,-1>
     //   raw velocity (x[k]−x[k−1])/Ts
     const r_m_ex_t e_r_m = K_inv_Ts * n_dx_m;
     const r_m_rd_t q_r_m = e_r_m;
     const r_m_t n_r_m = q_r_m;
 
-    // ev_m = r_m - v_m_prev: <±25,-2> half-even/saturate (ap_fixed<25,-2,AP_RND_CONV,AP_SAT>), flag bit 3
-    //   exact <±33,0> (operands aligned by <<7, <<0), round off 6 bits to <±27,0>, fit to <±25,-2>
+    // ev_m = r_m - v_m_prev: <±25,-2> half-even/saturate, flag bit 3; ap_fixed<25,-2,AP_RND_CONV,AP_SAT>
+    //   exact <±33,0> (operands aligned by <<7, <<0), round off 6 bits half-even to <±27,0>, fit to <±25,-2>
     //   velocity filter error
     const ev_m_ex_t e_ev_m = ev_m_ex_t(n_r_m) - ev_m_ex_t(reg_v_m_prev);
     const ev_m_rd_t q_ev_m = e_ev_m;
     const ev_m_t n_ev_m = q_ev_m;
     ovf[3] = q_ev_m != ev_m_rd_t(n_ev_m);
 
-    // dv_m = c_v * ev_m: <±25,-9> half-even/saturate (ap_fixed<25,-9,AP_RND_CONV,AP_SAT>), flag bit 4 (cannot overflow)
-    //   exact <±42,-9> (full product), round off 17 bits to <±25,-9>, fit to <±25,-9>
+    // dv_m = c_v * ev_m: <±25,-9> half-even/saturate, flag bit 4 (cannot overflow); ap_fixed<25,-9,AP_RND_CONV,AP_SAT>
+    //   exact <±42,-9> (full product), round off 17 bits half-even to <±25,-9>, fit to <±25,-9>
     //   (1−α)·(r − v[k−1])
     const dv_m_ex_t e_dv_m = K_c_v * n_ev_m;
     const dv_m_rd_t q_dv_m = e_dv_m;
     const dv_m_t n_dv_m = q_dv_m;
 
-    // v_m = v_m_prev + dv_m: <±32,-1> half-even/saturate (ap_fixed<32,-1,AP_RND_CONV,AP_SAT>), flag bit 5
-    //   exact <±34,0> (operands aligned by <<1, <<0), round off 1 bit to <±33,0>, fit to <±32,-1>
+    // v_m = v_m_prev + dv_m: <±32,-1> half-even/saturate, flag bit 5; ap_fixed<32,-1,AP_RND_CONV,AP_SAT>
+    //   exact <±34,0> (operands aligned by <<1, <<0), round off 1 bit half-even to <±33,0>, fit to <±32,-1>
     //   master velocity (step 2: velocity filter)
     const v_m_ex_t e_v_m = v_m_ex_t(reg_v_m_prev) + v_m_ex_t(n_dv_m);
     const v_m_rd_t q_v_m = e_v_m;
     const v_m_t n_v_m = q_v_m;
     ovf[5] = q_v_m != v_m_rd_t(n_v_m);
 
-    // p_m = gm_m * v_m: <±25,2> half-even/saturate (ap_fixed<25,2,AP_RND_CONV,AP_SAT>), flag bit 6
-    //   exact <±49,3> (full product), round off 23 bits to <±26,3>, fit to <±25,2>
+    // p_m = gm_m * v_m: <±25,2> half-even/saturate, flag bit 6; ap_fixed<25,2,AP_RND_CONV,AP_SAT>
+    //   exact <±49,3> (full product), round off 23 bits half-even to <±26,3>, fit to <±25,2>
     //   g·m·v (step 3, eq. 54)
     const p_m_ex_t e_p_m = K_gm_m * n_v_m;
     const p_m_rd_t q_p_m = e_p_m;
     const p_m_t n_p_m = q_p_m;
     ovf[6] = q_p_m != p_m_rd_t(n_p_m);
 
-    // w_m = f_m_prev + p_m: <±25,4> half-even/saturate (ap_fixed<25,4,AP_RND_CONV,AP_SAT>), flag bit 7
-    //   exact <±28,5> (operands aligned by <<2, <<0), round off 2 bits to <±26,5>, fit to <±25,4>
+    // w_m = f_m_prev + p_m: <±25,4> half-even/saturate, flag bit 7; ap_fixed<25,4,AP_RND_CONV,AP_SAT>
+    //   exact <±28,5> (operands aligned by <<2, <<0), round off 2 bits half-even to <±26,5>, fit to <±25,4>
     //   f[k−1] + g·m·v (step 3, eq. 54)
     const w_m_ex_t e_w_m = w_m_ex_t(reg_f_m_prev) + w_m_ex_t(n_p_m);
     const w_m_rd_t q_w_m = e_w_m;
     const w_m_t n_w_m = q_w_m;
     ovf[7] = q_w_m != w_m_rd_t(n_w_m);
 
-    // ez_m = w_m - z_m_prev: <±25,0> half-even/saturate (ap_fixed<25,0,AP_RND_CONV,AP_SAT>), flag bit 8
-    //   exact <±33,5> (operands aligned by <<7, <<0), round off 3 bits to <±30,5>, fit to <±25,0>
+    // ez_m = w_m - z_m_prev: <±25,0> half-even/saturate, flag bit 8; ap_fixed<25,0,AP_RND_CONV,AP_SAT>
+    //   exact <±33,5> (operands aligned by <<7, <<0), round off 3 bits half-even to <±30,5>, fit to <±25,0>
     //   observer low-pass error
     const ez_m_ex_t e_ez_m = ez_m_ex_t(n_w_m) - ez_m_ex_t(reg_z_m_prev);
     const ez_m_rd_t q_ez_m = e_ez_m;
     const ez_m_t n_ez_m = q_ez_m;
     ovf[8] = q_ez_m != ez_m_rd_t(n_ez_m);
 
-    // dz_m = c_z * ez_m: <±25,-7> half-even/saturate (ap_fixed<25,-7,AP_RND_CONV,AP_SAT>), flag bit 9 (cannot overflow)
-    //   exact <±42,-7> (full product), round off 17 bits to <±25,-7>, fit to <±25,-7>
+    // dz_m = c_z * ez_m: <±25,-7> half-even/saturate, flag bit 9 (cannot overflow); ap_fixed<25,-7,AP_RND_CONV,AP_SAT>
+    //   exact <±42,-7> (full product), round off 17 bits half-even to <±25,-7>, fit to <±25,-7>
     //   (1−β)·(w − z[k−1])
     const dz_m_ex_t e_dz_m = K_c_z * n_ez_m;
     const dz_m_rd_t q_dz_m = e_dz_m;
     const dz_m_t n_dz_m = q_dz_m;
 
-    // z_m = z_m_prev + dz_m: <±32,4> half-even/saturate (ap_fixed<32,4,AP_RND_CONV,AP_SAT>), flag bit 10
-    //   exact <±37,5> (operands aligned by <<4, <<0), round off 4 bits to <±33,5>, fit to <±32,4>
+    // z_m = z_m_prev + dz_m: <±32,4> half-even/saturate, flag bit 10; ap_fixed<32,4,AP_RND_CONV,AP_SAT>
+    //   exact <±37,5> (operands aligned by <<4, <<0), round off 4 bits half-even to <±33,5>, fit to <±32,4>
     //   observer state (step 3, eq. 54)
     const z_m_ex_t e_z_m = z_m_ex_t(reg_z_m_prev) + z_m_ex_t(n_dz_m);
     const z_m_rd_t q_z_m = e_z_m;
     const z_m_t n_z_m = q_z_m;
     ovf[10] = q_z_m != z_m_rd_t(n_z_m);
 
-    // fh_hat = p_m - z_m: <±25,4> half-even/saturate (ap_fixed<25,4,AP_RND_CONV,AP_SAT>), flag bit 11
-    //   exact <±33,5> (operands aligned by <<5, <<0), round off 7 bits to <±26,5>, fit to <±25,4>
+    // fh_hat = p_m - z_m: <±25,4> half-even/saturate, flag bit 11; ap_fixed<25,4,AP_RND_CONV,AP_SAT>
+    //   exact <±33,5> (operands aligned by <<5, <<0), round off 7 bits half-even to <±26,5>, fit to <±25,4>
     //   f̂_h = f̂ext_m = g·m_m·v_m − z_m (eq. 54)
     const fh_hat_ex_t e_fh_hat = fh_hat_ex_t(n_p_m) - fh_hat_ex_t(n_z_m);
     const fh_hat_rd_t q_fh_hat = e_fh_hat;
     const fh_hat_t n_fh_hat = q_fh_hat;
     ovf[11] = q_fh_hat != fh_hat_rd_t(n_fh_hat);
 
-    // x_s = LSB_x * code_s: <±25,-4> half-even/saturate (ap_fixed<25,-4,AP_RND_CONV,AP_SAT>), flag bit 12 (cannot overflow)
-    //   exact <±33,-4> (full product), round off 8 bits to <±25,-4>, fit to <±25,-4>
+    // x_s = LSB_x * code_s: <±25,-4> half-even/saturate, flag bit 12 (cannot overflow); ap_fixed<25,-4,AP_RND_CONV,AP_SAT>
+    //   exact <±33,-4> (full product), round off 8 bits half-even to <±25,-4>, fit to <±25,-4>
     //   slave position (step 1)
     const x_s_ex_t e_x_s = K_LSB_x * n_code_s;
     const x_s_rd_t q_x_s = e_x_s;
@@ -345,7 +345,7 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     if (!primed)
         reg_x_s_prev = n_x_s;
 
-    // dx_s = x_s - x_s_prev: <±25,-17> half-even/saturate (ap_fixed<25,-17,AP_RND_CONV,AP_SAT>), flag bit 13
+    // dx_s = x_s - x_s_prev: <±25,-17> half-even/saturate, flag bit 13; ap_fixed<25,-17,AP_RND_CONV,AP_SAT>
     //   exact <±26,-3> (operands aligned by <<0, <<0), exact <<13 to <±39,-3>, fit to <±25,-17>
     //   x[k] − x[k−1] (step 2: velocity filter)
     const dx_s_ex_t e_dx_s = dx_s_ex_t(n_x_s) - dx_s_ex_t(reg_x_s_prev);
@@ -353,85 +353,85 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     const dx_s_t n_dx_s = q_dx_s;
     ovf[13] = q_dx_s != dx_s_rd_t(n_dx_s);
 
-    // r_s = inv_Ts * dx_s: <±25,-1> half-even/saturate (ap_fixed<25,-1,AP_RND_CONV,AP_SAT>), flag bit 14 (cannot overflow)
-    //   exact <±42,-1> (full product), round off 17 bits to <±25,-1>, fit to <±25,-1>
+    // r_s = inv_Ts * dx_s: <±25,-1> half-even/saturate, flag bit 14 (cannot overflow); ap_fixed<25,-1,AP_RND_CONV,AP_SAT>
+    //   exact <±42,-1> (full product), round off 17 bits half-even to <±25,-1>, fit to <±25,-1>
     //   raw velocity (x[k]−x[k−1])/Ts
     const r_s_ex_t e_r_s = K_inv_Ts * n_dx_s;
     const r_s_rd_t q_r_s = e_r_s;
     const r_s_t n_r_s = q_r_s;
 
-    // ev_s = r_s - v_s_prev: <±25,-1> half-even/saturate (ap_fixed<25,-1,AP_RND_CONV,AP_SAT>), flag bit 15
-    //   exact <±33,0> (operands aligned by <<7, <<0), round off 7 bits to <±26,0>, fit to <±25,-1>
+    // ev_s = r_s - v_s_prev: <±25,-1> half-even/saturate, flag bit 15; ap_fixed<25,-1,AP_RND_CONV,AP_SAT>
+    //   exact <±33,0> (operands aligned by <<7, <<0), round off 7 bits half-even to <±26,0>, fit to <±25,-1>
     //   velocity filter error
     const ev_s_ex_t e_ev_s = ev_s_ex_t(n_r_s) - ev_s_ex_t(reg_v_s_prev);
     const ev_s_rd_t q_ev_s = e_ev_s;
     const ev_s_t n_ev_s = q_ev_s;
     ovf[15] = q_ev_s != ev_s_rd_t(n_ev_s);
 
-    // dv_s = c_v * ev_s: <±25,-9> half-even/saturate (ap_fixed<25,-9,AP_RND_CONV,AP_SAT>), flag bit 16
-    //   exact <±42,-8> (full product), round off 16 bits to <±26,-8>, fit to <±25,-9>
+    // dv_s = c_v * ev_s: <±25,-9> half-even/saturate, flag bit 16; ap_fixed<25,-9,AP_RND_CONV,AP_SAT>
+    //   exact <±42,-8> (full product), round off 16 bits half-even to <±26,-8>, fit to <±25,-9>
     //   (1−α)·(r − v[k−1])
     const dv_s_ex_t e_dv_s = K_c_v * n_ev_s;
     const dv_s_rd_t q_dv_s = e_dv_s;
     const dv_s_t n_dv_s = q_dv_s;
     ovf[16] = q_dv_s != dv_s_rd_t(n_dv_s);
 
-    // v_s = v_s_prev + dv_s: <±32,-1> half-even/saturate (ap_fixed<32,-1,AP_RND_CONV,AP_SAT>), flag bit 17
-    //   exact <±34,0> (operands aligned by <<1, <<0), round off 1 bit to <±33,0>, fit to <±32,-1>
+    // v_s = v_s_prev + dv_s: <±32,-1> half-even/saturate, flag bit 17; ap_fixed<32,-1,AP_RND_CONV,AP_SAT>
+    //   exact <±34,0> (operands aligned by <<1, <<0), round off 1 bit half-even to <±33,0>, fit to <±32,-1>
     //   slave velocity (step 2: velocity filter)
     const v_s_ex_t e_v_s = v_s_ex_t(reg_v_s_prev) + v_s_ex_t(n_dv_s);
     const v_s_rd_t q_v_s = e_v_s;
     const v_s_t n_v_s = q_v_s;
     ovf[17] = q_v_s != v_s_rd_t(n_v_s);
 
-    // p_s = gm_s * v_s: <±25,2> half-even/saturate (ap_fixed<25,2,AP_RND_CONV,AP_SAT>), flag bit 18
-    //   exact <±49,3> (full product), round off 23 bits to <±26,3>, fit to <±25,2>
+    // p_s = gm_s * v_s: <±25,2> half-even/saturate, flag bit 18; ap_fixed<25,2,AP_RND_CONV,AP_SAT>
+    //   exact <±49,3> (full product), round off 23 bits half-even to <±26,3>, fit to <±25,2>
     //   g·m·v (step 3, eq. 54)
     const p_s_ex_t e_p_s = K_gm_s * n_v_s;
     const p_s_rd_t q_p_s = e_p_s;
     const p_s_t n_p_s = q_p_s;
     ovf[18] = q_p_s != p_s_rd_t(n_p_s);
 
-    // w_s = f_s_prev + p_s: <±25,4> half-even/saturate (ap_fixed<25,4,AP_RND_CONV,AP_SAT>), flag bit 19
-    //   exact <±28,5> (operands aligned by <<2, <<0), round off 2 bits to <±26,5>, fit to <±25,4>
+    // w_s = f_s_prev + p_s: <±25,4> half-even/saturate, flag bit 19; ap_fixed<25,4,AP_RND_CONV,AP_SAT>
+    //   exact <±28,5> (operands aligned by <<2, <<0), round off 2 bits half-even to <±26,5>, fit to <±25,4>
     //   f[k−1] + g·m·v (step 3, eq. 54)
     const w_s_ex_t e_w_s = w_s_ex_t(reg_f_s_prev) + w_s_ex_t(n_p_s);
     const w_s_rd_t q_w_s = e_w_s;
     const w_s_t n_w_s = q_w_s;
     ovf[19] = q_w_s != w_s_rd_t(n_w_s);
 
-    // ez_s = w_s - z_s_prev: <±25,-2> half-even/saturate (ap_fixed<25,-2,AP_RND_CONV,AP_SAT>), flag bit 20
-    //   exact <±33,5> (operands aligned by <<7, <<0), round off 1 bit to <±32,5>, fit to <±25,-2>
+    // ez_s = w_s - z_s_prev: <±25,-2> half-even/saturate, flag bit 20; ap_fixed<25,-2,AP_RND_CONV,AP_SAT>
+    //   exact <±33,5> (operands aligned by <<7, <<0), round off 1 bit half-even to <±32,5>, fit to <±25,-2>
     //   observer low-pass error
     const ez_s_ex_t e_ez_s = ez_s_ex_t(n_w_s) - ez_s_ex_t(reg_z_s_prev);
     const ez_s_rd_t q_ez_s = e_ez_s;
     const ez_s_t n_ez_s = q_ez_s;
     ovf[20] = q_ez_s != ez_s_rd_t(n_ez_s);
 
-    // dz_s = c_z * ez_s: <±25,-9> half-even/saturate (ap_fixed<25,-9,AP_RND_CONV,AP_SAT>), flag bit 21 (cannot overflow)
-    //   exact <±42,-9> (full product), round off 17 bits to <±25,-9>, fit to <±25,-9>
+    // dz_s = c_z * ez_s: <±25,-9> half-even/saturate, flag bit 21 (cannot overflow); ap_fixed<25,-9,AP_RND_CONV,AP_SAT>
+    //   exact <±42,-9> (full product), round off 17 bits half-even to <±25,-9>, fit to <±25,-9>
     //   (1−β)·(w − z[k−1])
     const dz_s_ex_t e_dz_s = K_c_z * n_ez_s;
     const dz_s_rd_t q_dz_s = e_dz_s;
     const dz_s_t n_dz_s = q_dz_s;
 
-    // z_s = z_s_prev + dz_s: <±32,4> half-even/saturate (ap_fixed<32,4,AP_RND_CONV,AP_SAT>), flag bit 22
-    //   exact <±39,5> (operands aligned by <<6, <<0), round off 6 bits to <±33,5>, fit to <±32,4>
+    // z_s = z_s_prev + dz_s: <±32,4> half-even/saturate, flag bit 22; ap_fixed<32,4,AP_RND_CONV,AP_SAT>
+    //   exact <±39,5> (operands aligned by <<6, <<0), round off 6 bits half-even to <±33,5>, fit to <±32,4>
     //   observer state (step 3, eq. 54)
     const z_s_ex_t e_z_s = z_s_ex_t(reg_z_s_prev) + z_s_ex_t(n_dz_s);
     const z_s_rd_t q_z_s = e_z_s;
     const z_s_t n_z_s = q_z_s;
     ovf[22] = q_z_s != z_s_rd_t(n_z_s);
 
-    // fe_hat = z_s - p_s: <±25,4> half-even/saturate (ap_fixed<25,4,AP_RND_CONV,AP_SAT>), flag bit 23
-    //   exact <±33,5> (operands aligned by <<0, <<5), round off 7 bits to <±26,5>, fit to <±25,4>
+    // fe_hat = z_s - p_s: <±25,4> half-even/saturate, flag bit 23; ap_fixed<25,4,AP_RND_CONV,AP_SAT>
+    //   exact <±33,5> (operands aligned by <<0, <<5), round off 7 bits half-even to <±26,5>, fit to <±25,4>
     //   f̂_e = −f̂ext_s = z_s − g·m_s·v_s (eq. 54)
     const fe_hat_ex_t e_fe_hat = fe_hat_ex_t(n_z_s) - fe_hat_ex_t(n_p_s);
     const fe_hat_rd_t q_fe_hat = e_fe_hat;
     const fe_hat_t n_fe_hat = q_fe_hat;
     ovf[23] = q_fe_hat != fe_hat_rd_t(n_fe_hat);
 
-    // y_d = x_m - x_s: <±25,-9> half-even/saturate (ap_fixed<25,-9,AP_RND_CONV,AP_SAT>), flag bit 24
+    // y_d = x_m - x_s: <±25,-9> half-even/saturate, flag bit 24; ap_fixed<25,-9,AP_RND_CONV,AP_SAT>
     //   exact <±26,-3> (operands aligned by <<0, <<0), exact <<5 to <±31,-3>, fit to <±25,-9>
     //   differential position (step 4, eqs. 25–30)
     const y_d_ex_t e_y_d = y_d_ex_t(n_x_m) - y_d_ex_t(n_x_s);
@@ -439,23 +439,23 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     const y_d_t n_y_d = q_y_d;
     ovf[24] = q_y_d != y_d_rd_t(n_y_d);
 
-    // dy_c = v_m + v_s: <±25,0> half-even/saturate (ap_fixed<25,0,AP_RND_CONV,AP_SAT>), flag bit 25
-    //   exact <±33,0> (operands aligned by <<0, <<0), round off 8 bits to <±26,1>, fit to <±25,0>
+    // dy_c = v_m + v_s: <±25,0> half-even/saturate, flag bit 25; ap_fixed<25,0,AP_RND_CONV,AP_SAT>
+    //   exact <±33,0> (operands aligned by <<0, <<0), round off 8 bits half-even to <±26,1>, fit to <±25,0>
     //   common velocity (step 4, eqs. 25–30)
     const dy_c_ex_t e_dy_c = dy_c_ex_t(n_v_m) + dy_c_ex_t(n_v_s);
     const dy_c_rd_t q_dy_c = e_dy_c;
     const dy_c_t n_dy_c = q_dy_c;
     ovf[25] = q_dy_c != dy_c_rd_t(n_dy_c);
 
-    // dy_d = v_m - v_s: <±25,-3> half-even/saturate (ap_fixed<25,-3,AP_RND_CONV,AP_SAT>), flag bit 26
-    //   exact <±33,0> (operands aligned by <<0, <<0), round off 5 bits to <±29,1>, fit to <±25,-3>
+    // dy_d = v_m - v_s: <±25,-3> half-even/saturate, flag bit 26; ap_fixed<25,-3,AP_RND_CONV,AP_SAT>
+    //   exact <±33,0> (operands aligned by <<0, <<0), round off 5 bits half-even to <±29,1>, fit to <±25,-3>
     //   differential velocity (step 4, eqs. 25–30)
     const dy_d_ex_t e_dy_d = dy_d_ex_t(n_v_m) - dy_d_ex_t(n_v_s);
     const dy_d_rd_t q_dy_d = e_dy_d;
     const dy_d_t n_dy_d = q_dy_d;
     ovf[26] = q_dy_d != dy_d_rd_t(n_dy_d);
 
-    // df_hat = fh_hat - fe_hat: <±25,0> half-even/saturate (ap_fixed<25,0,AP_RND_CONV,AP_SAT>), flag bit 27
+    // df_hat = fh_hat - fe_hat: <±25,0> half-even/saturate, flag bit 27; ap_fixed<25,0,AP_RND_CONV,AP_SAT>
     //   exact <±26,5> (operands aligned by <<0, <<0), exact <<4 to <±30,5>, fit to <±25,0>
     //   f̂_h − f̂_e (step 5, eqs. 35–36, 48)
     const df_hat_ex_t e_df_hat = df_hat_ex_t(n_fh_hat) - df_hat_ex_t(n_fe_hat);
@@ -463,37 +463,37 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     const df_hat_t n_df_hat = q_df_hat;
     ovf[27] = q_df_hat != df_hat_rd_t(n_df_hat);
 
-    // ueq_c = inv_M_c * df_hat: <±25,5> half-even/saturate (ap_fixed<25,5,AP_RND_CONV,AP_SAT>), flag bit 28 (cannot overflow)
-    //   exact <±42,5> (full product), round off 17 bits to <±25,5>, fit to <±25,5>
+    // ueq_c = inv_M_c * df_hat: <±25,5> half-even/saturate, flag bit 28 (cannot overflow); ap_fixed<25,5,AP_RND_CONV,AP_SAT>
+    //   exact <±42,5> (full product), round off 17 bits half-even to <±25,5>, fit to <±25,5>
     //   (f̂_h − f̂_e)/M_c (step 5, eqs. 35–36, 48)
     const ueq_c_ex_t e_ueq_c = K_inv_M_c * n_df_hat;
     const ueq_c_rd_t q_ueq_c = e_ueq_c;
     const ueq_c_t n_ueq_c = q_ueq_c;
 
-    // kv_dy_d = k_v * dy_d: <±25,5> half-even/saturate (ap_fixed<25,5,AP_RND_CONV,AP_SAT>), flag bit 29 (cannot overflow)
-    //   exact <±42,5> (full product), round off 17 bits to <±25,5>, fit to <±25,5>
+    // kv_dy_d = k_v * dy_d: <±25,5> half-even/saturate, flag bit 29 (cannot overflow); ap_fixed<25,5,AP_RND_CONV,AP_SAT>
+    //   exact <±42,5> (full product), round off 17 bits half-even to <±25,5>, fit to <±25,5>
     //   k_v·ẏ_d (step 5, eqs. 35–36, 48)
     const kv_dy_d_ex_t e_kv_dy_d = K_k_v * n_dy_d;
     const kv_dy_d_rd_t q_kv_dy_d = e_kv_dy_d;
     const kv_dy_d_t n_kv_dy_d = q_kv_dy_d;
 
-    // kp_y_d = k_p * y_d: <±25,4> half-even/saturate (ap_fixed<25,4,AP_RND_CONV,AP_SAT>), flag bit 30
-    //   exact <±42,5> (full product), round off 16 bits to <±26,5>, fit to <±25,4>
+    // kp_y_d = k_p * y_d: <±25,4> half-even/saturate, flag bit 30; ap_fixed<25,4,AP_RND_CONV,AP_SAT>
+    //   exact <±42,5> (full product), round off 16 bits half-even to <±26,5>, fit to <±25,4>
     //   k_p·y_d (step 5, eqs. 35–36, 48)
     const kp_y_d_ex_t e_kp_y_d = K_k_p * n_y_d;
     const kp_y_d_rd_t q_kp_y_d = e_kp_y_d;
     const kp_y_d_t n_kp_y_d = q_kp_y_d;
     ovf[30] = q_kp_y_d != kp_y_d_rd_t(n_kp_y_d);
 
-    // pd_d = kv_dy_d + kp_y_d: <±25,5> half-even/saturate (ap_fixed<25,5,AP_RND_CONV,AP_SAT>), flag bit 31
-    //   exact <±27,6> (operands aligned by <<1, <<0), round off 1 bit to <±26,6>, fit to <±25,5>
+    // pd_d = kv_dy_d + kp_y_d: <±25,5> half-even/saturate, flag bit 31; ap_fixed<25,5,AP_RND_CONV,AP_SAT>
+    //   exact <±27,6> (operands aligned by <<1, <<0), round off 1 bit half-even to <±26,6>, fit to <±25,5>
     //   k_v·ẏ_d + k_p·y_d
     const pd_d_ex_t e_pd_d = pd_d_ex_t(n_kv_dy_d) + pd_d_ex_t(n_kp_y_d);
     const pd_d_rd_t q_pd_d = e_pd_d;
     const pd_d_t n_pd_d = q_pd_d;
     ovf[31] = q_pd_d != pd_d_rd_t(n_pd_d);
 
-    // ueq_d = -pd_d: <±25,5> half-even/saturate (ap_fixed<25,5,AP_RND_CONV,AP_SAT>), flag bit 32
+    // ueq_d = -pd_d: <±25,5> half-even/saturate, flag bit 32; ap_fixed<25,5,AP_RND_CONV,AP_SAT>
     //   exact <±26,6> (negation), no rounding to <±26,6>, fit to <±25,5>
     //   −(k_v·ẏ_d + k_p·y_d) (step 5, eqs. 35–36, 48)
     const ueq_d_ex_t e_ueq_d = -n_pd_d;
@@ -501,53 +501,53 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     const ueq_d_t n_ueq_d = q_ueq_d;
     ovf[32] = q_ueq_d != ueq_d_rd_t(n_ueq_d);
 
-    // di_c = Ts * ueq_c: <±25,-11> half-even/saturate (ap_fixed<25,-11,AP_RND_CONV,AP_SAT>), flag bit 33
-    //   exact <±42,-10> (full product), round off 16 bits to <±26,-10>, fit to <±25,-11>
+    // di_c = Ts * ueq_c: <±25,-11> half-even/saturate, flag bit 33; ap_fixed<25,-11,AP_RND_CONV,AP_SAT>
+    //   exact <±42,-10> (full product), round off 16 bits half-even to <±26,-10>, fit to <±25,-11>
     //   Ts·ueq_c (step 6, eqs. 50–51)
     const di_c_ex_t e_di_c = K_Ts * n_ueq_c;
     const di_c_rd_t q_di_c = e_di_c;
     const di_c_t n_di_c = q_di_c;
     ovf[33] = q_di_c != di_c_rd_t(n_di_c);
 
-    // i_c = i_c_prev + di_c: <±32,0> half-even/saturate (ap_fixed<32,0,AP_RND_CONV,AP_SAT>), flag bit 34
-    //   exact <±37,1> (operands aligned by <<4, <<0), round off 4 bits to <±33,1>, fit to <±32,0>
+    // i_c = i_c_prev + di_c: <±32,0> half-even/saturate, flag bit 34; ap_fixed<32,0,AP_RND_CONV,AP_SAT>
+    //   exact <±37,1> (operands aligned by <<4, <<0), round off 4 bits half-even to <±33,1>, fit to <±32,0>
     //   ∫ueq_c (step 6, eqs. 50–51)
     const i_c_ex_t e_i_c = i_c_ex_t(reg_i_c_prev) + i_c_ex_t(n_di_c);
     const i_c_rd_t q_i_c = e_i_c;
     const i_c_t n_i_c = q_i_c;
     ovf[34] = q_i_c != i_c_rd_t(n_i_c);
 
-    // di_d = Ts * ueq_d: <±25,-10> half-even/saturate (ap_fixed<25,-10,AP_RND_CONV,AP_SAT>), flag bit 35 (cannot overflow)
-    //   exact <±42,-10> (full product), round off 17 bits to <±25,-10>, fit to <±25,-10>
+    // di_d = Ts * ueq_d: <±25,-10> half-even/saturate, flag bit 35 (cannot overflow); ap_fixed<25,-10,AP_RND_CONV,AP_SAT>
+    //   exact <±42,-10> (full product), round off 17 bits half-even to <±25,-10>, fit to <±25,-10>
     //   Ts·ueq_d (step 6, eqs. 50–51)
     const di_d_ex_t e_di_d = K_Ts * n_ueq_d;
     const di_d_rd_t q_di_d = e_di_d;
     const di_d_t n_di_d = q_di_d;
 
-    // i_d = i_d_prev + di_d: <±32,1> half-even/saturate (ap_fixed<32,1,AP_RND_CONV,AP_SAT>), flag bit 36
-    //   exact <±37,2> (operands aligned by <<4, <<0), round off 4 bits to <±33,2>, fit to <±32,1>
+    // i_d = i_d_prev + di_d: <±32,1> half-even/saturate, flag bit 36; ap_fixed<32,1,AP_RND_CONV,AP_SAT>
+    //   exact <±37,2> (operands aligned by <<4, <<0), round off 4 bits half-even to <±33,2>, fit to <±32,1>
     //   ∫ueq_d (step 6, eqs. 50–51)
     const i_d_ex_t e_i_d = i_d_ex_t(reg_i_d_prev) + i_d_ex_t(n_di_d);
     const i_d_rd_t q_i_d = e_i_d;
     const i_d_t n_i_d = q_i_d;
     ovf[36] = q_i_d != i_d_rd_t(n_i_d);
 
-    // s_c = i_c - dy_c: <±25,-3> half-even/saturate (ap_fixed<25,-3,AP_RND_CONV,AP_SAT>), flag bit 37
-    //   exact <±33,1> (operands aligned by <<0, <<7), round off 4 bits to <±30,2>, fit to <±25,-3>
+    // s_c = i_c - dy_c: <±25,-3> half-even/saturate, flag bit 37; ap_fixed<25,-3,AP_RND_CONV,AP_SAT>
+    //   exact <±33,1> (operands aligned by <<0, <<7), round off 4 bits half-even to <±30,2>, fit to <±25,-3>
     //   ∫ueq_c − ẏ_c (eq. 50)
     const s_c_ex_t e_s_c = s_c_ex_t(n_i_c) - s_c_ex_t(n_dy_c);
     const s_c_rd_t q_s_c = e_s_c;
     const s_c_t n_s_c = q_s_c;
     ovf[37] = q_s_c != s_c_rd_t(n_s_c);
 
-    // Ds_c = D * s_c: <±25,5> half-even/saturate (ap_fixed<25,5,AP_RND_CONV,AP_SAT>), flag bit 38 (cannot overflow)
-    //   exact <±42,5> (full product), round off 17 bits to <±25,5>, fit to <±25,5>
+    // Ds_c = D * s_c: <±25,5> half-even/saturate, flag bit 38 (cannot overflow); ap_fixed<25,5,AP_RND_CONV,AP_SAT>
+    //   exact <±42,5> (full product), round off 17 bits half-even to <±25,5>, fit to <±25,5>
     //   D·(∫ueq_c − ẏ_c)
     const Ds_c_ex_t e_Ds_c = K_D * n_s_c;
     const Ds_c_rd_t q_Ds_c = e_Ds_c;
     const Ds_c_t n_Ds_c = q_Ds_c;
 
-    // u_c = ueq_c + Ds_c: <±25,-4> half-even/saturate (ap_fixed<25,-4,AP_RND_CONV,AP_SAT>), flag bit 39
+    // u_c = ueq_c + Ds_c: <±25,-4> half-even/saturate, flag bit 39; ap_fixed<25,-4,AP_RND_CONV,AP_SAT>
     //   exact <±26,6> (operands aligned by <<0, <<0), exact <<9 to <±35,6>, fit to <±25,-4>
     //   common-mode control (eq. 50)
     const u_c_ex_t e_u_c = u_c_ex_t(n_ueq_c) + u_c_ex_t(n_Ds_c);
@@ -555,60 +555,60 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     const u_c_t n_u_c = q_u_c;
     ovf[39] = q_u_c != u_c_rd_t(n_u_c);
 
-    // s_d = i_d - dy_d: <±25,1> half-even/saturate (ap_fixed<25,1,AP_RND_CONV,AP_SAT>), flag bit 40
-    //   exact <±33,2> (operands aligned by <<0, <<3), round off 7 bits to <±26,2>, fit to <±25,1>
+    // s_d = i_d - dy_d: <±25,1> half-even/saturate, flag bit 40; ap_fixed<25,1,AP_RND_CONV,AP_SAT>
+    //   exact <±33,2> (operands aligned by <<0, <<3), round off 7 bits half-even to <±26,2>, fit to <±25,1>
     //   ∫ueq_d − ẏ_d (eq. 51)
     const s_d_ex_t e_s_d = s_d_ex_t(n_i_d) - s_d_ex_t(n_dy_d);
     const s_d_rd_t q_s_d = e_s_d;
     const s_d_t n_s_d = q_s_d;
     ovf[40] = q_s_d != s_d_rd_t(n_s_d);
 
-    // Ds_d = D * s_d: <±25,9> half-even/saturate (ap_fixed<25,9,AP_RND_CONV,AP_SAT>), flag bit 41 (cannot overflow)
-    //   exact <±42,9> (full product), round off 17 bits to <±25,9>, fit to <±25,9>
+    // Ds_d = D * s_d: <±25,9> half-even/saturate, flag bit 41 (cannot overflow); ap_fixed<25,9,AP_RND_CONV,AP_SAT>
+    //   exact <±42,9> (full product), round off 17 bits half-even to <±25,9>, fit to <±25,9>
     //   D·(∫ueq_d − ẏ_d)
     const Ds_d_ex_t e_Ds_d = K_D * n_s_d;
     const Ds_d_rd_t q_Ds_d = e_Ds_d;
     const Ds_d_t n_Ds_d = q_Ds_d;
 
-    // u_d = ueq_d + Ds_d: <±25,9> half-even/saturate (ap_fixed<25,9,AP_RND_CONV,AP_SAT>), flag bit 42
-    //   exact <±30,10> (operands aligned by <<0, <<4), round off 4 bits to <±26,10>, fit to <±25,9>
+    // u_d = ueq_d + Ds_d: <±25,9> half-even/saturate, flag bit 42; ap_fixed<25,9,AP_RND_CONV,AP_SAT>
+    //   exact <±30,10> (operands aligned by <<0, <<4), round off 4 bits half-even to <±26,10>, fit to <±25,9>
     //   differential-mode control (eq. 51)
     const u_d_ex_t e_u_d = u_d_ex_t(n_ueq_d) + u_d_ex_t(n_Ds_d);
     const u_d_rd_t q_u_d = e_u_d;
     const u_d_t n_u_d = q_u_d;
     ovf[42] = q_u_d != u_d_rd_t(n_u_d);
 
-    // u_cpd = u_c + u_d: <±25,9> half-even/saturate (ap_fixed<25,9,AP_RND_CONV,AP_SAT>), flag bit 43
-    //   exact <±39,10> (operands aligned by <<0, <<13), round off 13 bits to <±26,10>, fit to <±25,9>
+    // u_cpd = u_c + u_d: <±25,9> half-even/saturate, flag bit 43; ap_fixed<25,9,AP_RND_CONV,AP_SAT>
+    //   exact <±39,10> (operands aligned by <<0, <<13), round off 13 bits half-even to <±26,10>, fit to <±25,9>
     //   u_c + u_d (eq. 52)
     const u_cpd_ex_t e_u_cpd = u_cpd_ex_t(n_u_c) + u_cpd_ex_t(n_u_d);
     const u_cpd_rd_t q_u_cpd = e_u_cpd;
     const u_cpd_t n_u_cpd = q_u_cpd;
     ovf[43] = q_u_cpd != u_cpd_rd_t(n_u_cpd);
 
-    // u_cmd = u_c - u_d: <±25,9> half-even/saturate (ap_fixed<25,9,AP_RND_CONV,AP_SAT>), flag bit 44
-    //   exact <±39,10> (operands aligned by <<0, <<13), round off 13 bits to <±26,10>, fit to <±25,9>
+    // u_cmd = u_c - u_d: <±25,9> half-even/saturate, flag bit 44; ap_fixed<25,9,AP_RND_CONV,AP_SAT>
+    //   exact <±39,10> (operands aligned by <<0, <<13), round off 13 bits half-even to <±26,10>, fit to <±25,9>
     //   u_c − u_d (eq. 52)
     const u_cmd_ex_t e_u_cmd = u_cmd_ex_t(n_u_c) - u_cmd_ex_t(n_u_d);
     const u_cmd_rd_t q_u_cmd = e_u_cmd;
     const u_cmd_t n_u_cmd = q_u_cmd;
     ovf[44] = q_u_cmd != u_cmd_rd_t(n_u_cmd);
 
-    // f_m = hm_m * u_cpd: <±25,4> half-even/saturate (ap_fixed<25,4,AP_RND_CONV,AP_SAT>), flag bit 45 (cannot overflow)
-    //   exact <±42,4> (full product), round off 17 bits to <±25,4>, fit to <±25,4>
+    // f_m = hm_m * u_cpd: <±25,4> half-even/saturate, flag bit 45 (cannot overflow); ap_fixed<25,4,AP_RND_CONV,AP_SAT>
+    //   exact <±42,4> (full product), round off 17 bits half-even to <±25,4>, fit to <±25,4>
     //   f_m = m_m·(u_c + u_d)/2 (eq. 52)
     const f_m_ex_t e_f_m = K_hm_m * n_u_cpd;
     const f_m_rd_t q_f_m = e_f_m;
     const f_m_t n_f_m = q_f_m;
 
-    // f_s = hm_s * u_cmd: <±25,4> half-even/saturate (ap_fixed<25,4,AP_RND_CONV,AP_SAT>), flag bit 46 (cannot overflow)
-    //   exact <±42,4> (full product), round off 17 bits to <±25,4>, fit to <±25,4>
+    // f_s = hm_s * u_cmd: <±25,4> half-even/saturate, flag bit 46 (cannot overflow); ap_fixed<25,4,AP_RND_CONV,AP_SAT>
+    //   exact <±42,4> (full product), round off 17 bits half-even to <±25,4>, fit to <±25,4>
     //   f_s = m_s·(u_c − u_d)/2 (eq. 52)
     const f_s_ex_t e_f_s = K_hm_s * n_u_cmd;
     const f_s_rd_t q_f_s = e_f_s;
     const f_s_t n_f_s = q_f_s;
 
-    // fc_m = clamp(f_m, ±f_max): <±25,4> half-even/saturate (ap_fixed<25,4,AP_RND_CONV,AP_SAT>), flag bit 47 (cannot overflow)
+    // fc_m = clamp(f_m, ±f_max): <±25,4> half-even/saturate, flag bit 47 (cannot overflow); ap_fixed<25,4,AP_RND_CONV,AP_SAT>
     //   exact <±25,4> (operands aligned by <<0, <<6), no rounding to <±25,4>, fit to <±25,4>
     //   saturate to ±f_max (step 9)
     fc_m_ex_t e_fc_m = n_f_m;
@@ -620,22 +620,22 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     const fc_m_rd_t q_fc_m = e_fc_m;
     const fc_m_t n_fc_m = q_fc_m;
 
-    // dac_m = inv_LSB_f * fc_m: <±16,16> half-even/saturate (ap_fixed<16,16,AP_RND_CONV,AP_SAT>), flag bit 48
-    //   exact <±42,18> (full product), round off 24 bits to <±18,18>, fit to <±16,16>
+    // dac_m = inv_LSB_f * fc_m: <±16,16> half-even/saturate, flag bit 48; ap_fixed<16,16,AP_RND_CONV,AP_SAT>
+    //   exact <±42,18> (full product), round off 24 bits half-even to <±18,18>, fit to <±16,16>
     //   DAC code = round(f/LSB_f), saturated (step 9)
     const dac_m_ex_t e_dac_m = K_inv_LSB_f * n_fc_m;
     const dac_m_rd_t q_dac_m = e_dac_m;
     const dac_m_t n_dac_m = q_dac_m;
     ovf[48] = q_dac_m != dac_m_rd_t(n_dac_m);
 
-    // fq_m = LSB_f * dac_m: <±25,4> half-even/saturate (ap_fixed<25,4,AP_RND_CONV,AP_SAT>), flag bit 49 (cannot overflow)
-    //   exact <±33,3> (full product), round off 9 bits to <±25,4>, fit to <±25,4>
+    // fq_m = LSB_f * dac_m: <±25,4> half-even/saturate, flag bit 49 (cannot overflow); ap_fixed<25,4,AP_RND_CONV,AP_SAT>
+    //   exact <±33,3> (full product), round off 9 bits half-even to <±25,4>, fit to <±25,4>
     //   force the DAC code represents
     const fq_m_ex_t e_fq_m = K_LSB_f * n_dac_m;
     const fq_m_rd_t q_fq_m = e_fq_m;
     const fq_m_t n_fq_m = q_fq_m;
 
-    // fc_s = clamp(f_s, ±f_max): <±25,4> half-even/saturate (ap_fixed<25,4,AP_RND_CONV,AP_SAT>), flag bit 50 (cannot overflow)
+    // fc_s = clamp(f_s, ±f_max): <±25,4> half-even/saturate, flag bit 50 (cannot overflow); ap_fixed<25,4,AP_RND_CONV,AP_SAT>
     //   exact <±25,4> (operands aligned by <<0, <<6), no rounding to <±25,4>, fit to <±25,4>
     //   saturate to ±f_max (step 9)
     fc_s_ex_t e_fc_s = n_f_s;
@@ -647,16 +647,16 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     const fc_s_rd_t q_fc_s = e_fc_s;
     const fc_s_t n_fc_s = q_fc_s;
 
-    // dac_s = inv_LSB_f * fc_s: <±16,16> half-even/saturate (ap_fixed<16,16,AP_RND_CONV,AP_SAT>), flag bit 51
-    //   exact <±42,18> (full product), round off 24 bits to <±18,18>, fit to <±16,16>
+    // dac_s = inv_LSB_f * fc_s: <±16,16> half-even/saturate, flag bit 51; ap_fixed<16,16,AP_RND_CONV,AP_SAT>
+    //   exact <±42,18> (full product), round off 24 bits half-even to <±18,18>, fit to <±16,16>
     //   DAC code = round(f/LSB_f), saturated (step 9)
     const dac_s_ex_t e_dac_s = K_inv_LSB_f * n_fc_s;
     const dac_s_rd_t q_dac_s = e_dac_s;
     const dac_s_t n_dac_s = q_dac_s;
     ovf[51] = q_dac_s != dac_s_rd_t(n_dac_s);
 
-    // fq_s = LSB_f * dac_s: <±25,4> half-even/saturate (ap_fixed<25,4,AP_RND_CONV,AP_SAT>), flag bit 52 (cannot overflow)
-    //   exact <±33,3> (full product), round off 9 bits to <±25,4>, fit to <±25,4>
+    // fq_s = LSB_f * dac_s: <±25,4> half-even/saturate, flag bit 52 (cannot overflow); ap_fixed<25,4,AP_RND_CONV,AP_SAT>
+    //   exact <±33,3> (full product), round off 9 bits half-even to <±25,4>, fit to <±25,4>
     //   force the DAC code represents
     const fq_s_ex_t e_fq_s = K_LSB_f * n_dac_s;
     const fq_s_rd_t q_fq_s = e_fq_s;

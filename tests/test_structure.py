@@ -1,0 +1,193 @@
+"""The package's structure: no import cycles, no quantization rule outside the netlist, one
+HDL statement model, no citation of the internal specification. Each checker is shown failing
+once on a planted defect."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PKG = ROOT / "fxp_bilateral"
+
+
+# --- import cycles ---------------------------------------------------------------------------
+def module_imports(pkg_dir: Path) -> dict[str, set[str]]:
+    """Module → the package's modules it imports, counting every import statement (module
+    level, inside functions and under TYPE_CHECKING); importing a submodule imports its
+    package's ``__init__`` too."""
+    top = pkg_dir.name
+    files = {}
+    for f in pkg_dir.rglob("*.py"):
+        parts = f.relative_to(pkg_dir.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        files[name] = f
+    graph: dict[str, set[str]] = {m: set() for m in files}
+    for m, f in files.items():
+        here = m.split(".") if f.name == "__init__.py" else m.split(".")[:-1]
+        for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+            targets: list[str] = []
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = here[: len(here) - node.level + 1]
+                    mod = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    mod = node.module or ""
+                targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
+            elif isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            for t in targets:
+                parts = t.split(".")
+                for k in range(1, len(parts) + 1):  # the packages on the way are imported too
+                    cand = ".".join(parts[:k])
+                    if cand in files and cand != m and cand.startswith(top):
+                        graph[m].add(cand)
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one module (Tarjan), as import cycles.
+    A package's own ``__init__`` reached from its submodules is not a cycle by itself (Python
+    runs the package first); an edge from the ``__init__`` back to a submodule that imports
+    the package is."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: list[list[str]] = []
+    counter = [0]
+
+    def edges(v: str) -> set[str]:
+        # a submodule's edge to its own package's __init__ is the import machinery's
+        return {w for w in graph[v] if not v.startswith(w + ".")}
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in edges(v):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_package_has_no_import_cycles() -> None:
+    assert cycles(module_imports(PKG)) == []
+
+
+def test_the_cycle_check_finds_a_planted_cycle(tmp_path: Path) -> None:
+    pkg = tmp_path / "fxp_bilateral"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("def f():\n    from .sub import b  # hidden in a function\n")
+    (pkg / "sub" / "b.py").write_text("from typing import TYPE_CHECKING\n"
+                                      "if TYPE_CHECKING:\n    from .. import a\n")
+    (pkg / "c.py").write_text("from .sub import b\n")
+    assert cycles(module_imports(pkg)) == [["fxp_bilateral.a", "fxp_bilateral.sub.b"]]
+
+
+# --- the quantization rules live in the netlist ---------------------------------------------------
+#: files that spell the netlist's steps: engines, emitters, schedulers, cost models, templates
+SPELLERS = [*(PKG / "targets" / f for f in ("c.py", "hdl.py", "rtl.py", "verilog.py",
+                                            "vhdl.py", "hls.py")),
+            *(PKG / "engines" / f for f in ("vm.py", "program.py", "sim.py", "models.py")),
+            *(PKG / "netlist" / f for f in ("schedule.py", "share.py", "stages.py",
+                                            "registers.py", "dsp.py")),
+            PKG / "explore" / "cost.py", *sorted((ROOT / "templates").rglob("*.j2"))]
+#: what re-deriving a rule looks like: a mode tested or a mode code, the overflow predicate,
+#: a rounding bias or a width rule computed on the spot
+RULE = re.compile(
+    r"\bRound\.|\bOverflow\.|\.rnd\b|\.ovf\b|\bcan_overflow\b|HALF_EVEN|HALF_UP|TRUNCATE\b"
+    r"|FXPB_(TRN|RND|SAT|WRAP)\b|1 << \(\w+ - 1\)|width \+ 1\b|width <= 6[34]\b")
+#: the one target that spells a mode itself: HLS names each node's ap_fixed<…, Q, O> type
+#: (the mode, never a rule derived from it)
+MODE_SPELLERS = {PKG / "targets" / "hls.py": re.compile(
+    r"\.rnd|\.ovf|Round\.|Overflow\.|HALF_EVEN|HALF_UP|TRUNCATE")}
+
+
+def rule_lines(files: list[Path]) -> list[str]:
+    out = []
+    for f in files:
+        allowed = MODE_SPELLERS.get(f)
+        for k, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1):
+            code = line.split("#", 1)[0] if f.suffix == ".py" else line
+            for m in RULE.finditer(code):
+                if allowed is None or not allowed.fullmatch(m.group(0)):
+                    out.append(f"{f.name}:{k}: {line.strip()}")
+                    break
+    return out
+
+
+def test_no_quantization_rule_outside_the_netlist() -> None:
+    assert all(f.is_file() for f in SPELLERS)
+    assert rule_lines(SPELLERS) == []
+
+
+def test_the_rule_check_finds_a_planted_rule(tmp_path: Path) -> None:
+    planted = tmp_path / "emitter.py"
+    planted.write_text("def bias(c):\n    return 1 << (c.shift - 1) if c.can_overflow else 0\n")
+    tmpl = tmp_path / "t.j2"
+    tmpl.write_text("#define FXPB_RND 1\n")
+    assert len(rule_lines([planted, tmpl])) == 2
+
+
+# --- one HDL statement model -------------------------------------------------------------------
+def test_verilog_and_vhdl_spell_one_statement_model() -> None:
+    """Both HDL targets render the statements of targets/rtl.py through a Dialect; neither
+    language module reads a cell, an op or a schedule."""
+    from fxp_bilateral.targets import rtl, verilog, vhdl
+
+    assert issubclass(verilog.VerilogDialect, rtl.Dialect)
+    assert issubclass(vhdl.VhdlDialect, rtl.Dialect)
+    for mod in ("verilog.py", "vhdl.py"):
+        text = (PKG / "targets" / mod).read_text(encoding="utf-8")
+        assert "rtl.build(" in text
+        assert not re.search(r"\bOp\.|\.cells\b|\.sched\b|\.quantizer\b|\bCell\b", text), mod
+
+
+# --- the internal specification is not cited -----------------------------------------------------
+def spec_citations(files: list[Path]) -> list[str]:
+    pat = re.compile(r"SPEC\s*§|\bSPEC \d|STYLE\.md|DEVELOPERS\.md")
+    return [f"{f}:{k}" for f in files
+            for k, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1)
+            if pat.search(line)]
+
+
+def shipped_texts() -> list[Path]:
+    files = [*PKG.rglob("*.py"), *PKG.rglob("*.toml"), *(ROOT / "templates").rglob("*.j2"),
+             ROOT / "README.md", *(ROOT / "docs").rglob("*.md"), *(ROOT / "docs").rglob("*.py"),
+             *(ROOT / "generated").rglob("*.*")]
+    return [f for f in files if f.is_file() and "__pycache__" not in f.parts]
+
+
+def test_no_citation_of_the_internal_specification() -> None:
+    assert spec_citations(shipped_texts()) == []
+
+
+@pytest.mark.parametrize("text", ["see SPEC §5", "(SPEC 8)", "as STYLE.md says"])
+def test_the_citation_check_finds_a_planted_citation(tmp_path: Path, text: str) -> None:
+    f = tmp_path / "x.py"
+    f.write_text(f'"""{text}"""\n')
+    assert spec_citations([f]) == [f"{f}:1"]
