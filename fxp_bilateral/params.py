@@ -1,4 +1,4 @@
-"""Parameters of the teleoperator, the controller, the sensors and the scenarios (paper Tables 1–2, the experiments of Fig. 7).
+"""Parameters of the teleoperator, the controller, the sensors and the scenarios.
 
 Defaults are the paper's Tables 1–2 and the three experiments of Fig. 7. Every value is
 overridable from a TOML config (see :mod:`fxp_bilateral.config`); all values are SI units.

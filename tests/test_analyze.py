@@ -30,7 +30,8 @@ from fxp_bilateral.config import Config
 from fxp_bilateral.engines.sim import PHYS_FIELDS, Run, RunResult, simulate
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.load import config_from_dict
-from fxp_bilateral.model.graph import GraphBuilder, Op
+from fxp_bilateral.model.builder import GraphBuilder
+from fxp_bilateral.model.graph import Op
 from fxp_bilateral.params import Scenario, Sensors
 from fxp_bilateral.pipeline import Pipeline
 

@@ -33,7 +33,8 @@ from fxp_bilateral.engines.sim import open_loop
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.fixedpoint.design import default_rules_table, iwl_for
 from fxp_bilateral.load import load_config
-from fxp_bilateral.model.graph import Graph, GraphBuilder, Op
+from fxp_bilateral.model.builder import GraphBuilder
+from fxp_bilateral.model.graph import Graph, Op
 from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.params import Params, Sensors
 from fxp_bilateral.pipeline import Pipeline

@@ -10,7 +10,8 @@ import pytest
 from fxp_bilateral.controllers import build_graph
 from fxp_bilateral.engines.reference import float_run
 from fxp_bilateral.engines.sim import FloatController, open_loop
-from fxp_bilateral.model.graph import Graph, GraphBuilder, Node, Op
+from fxp_bilateral.model.builder import GraphBuilder
+from fxp_bilateral.model.graph import Graph, Node, Op
 from fxp_bilateral.params import Params
 
 from .helpers import stress_codes

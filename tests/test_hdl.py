@@ -21,7 +21,8 @@ from click.testing import CliRunner
 from fxp_bilateral.cli.main import cli
 from fxp_bilateral.fixedpoint.design import resolve_design
 from fxp_bilateral.load import load_config
-from fxp_bilateral.model.graph import GraphBuilder, Op
+from fxp_bilateral.model.builder import GraphBuilder
+from fxp_bilateral.model.graph import Op
 from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.netlist.schedule import schedule
 from fxp_bilateral.pipeline import Pipeline

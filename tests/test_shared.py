@@ -16,7 +16,8 @@ from fxp_bilateral.cli.main import cli
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.fixedpoint.design import resolve_design
 from fxp_bilateral.load import load_config
-from fxp_bilateral.model.graph import GraphBuilder, Op
+from fxp_bilateral.model.builder import GraphBuilder
+from fxp_bilateral.model.graph import Op
 from fxp_bilateral.netlist.netlist import lower
 from fxp_bilateral.netlist.schedule import list_schedule
 from fxp_bilateral.netlist.share import shared_schedule

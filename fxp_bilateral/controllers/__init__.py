@@ -32,7 +32,8 @@ from typing import Any
 
 from ..errors import UserError
 from ..fixedpoint.design import default_rules_table, merge_types
-from ..model.graph import Graph, GraphBuilder, GraphError, IoFormat, Node, Op
+from ..model.builder import GraphBuilder
+from ..model.graph import Graph, GraphError, IoFormat, Node, Op
 from ..params import Params
 
 __all__ = ["BUILTIN", "ControllerInfo", "Graph", "GraphBuilder", "GraphError", "IoFormat",

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import math
 
-from ..model.graph import GraphBuilder, Op
+from ..model.builder import GraphBuilder
+from ..model.graph import Op
 from ..params import Params
 
 SIDES = ("m", "s")

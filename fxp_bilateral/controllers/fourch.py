@@ -36,7 +36,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..model.graph import Graph, GraphBuilder, Op
+from ..model.builder import GraphBuilder
+from ..model.graph import Graph, Op
 from ..params import Params, four_channel_gains
 from . import blocks
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 from typing import Any
 
 from ..fixedpoint.design import default_rules_table, default_types_table
-from ..model.graph import Graph, GraphBuilder, Op
+from ..model.builder import GraphBuilder
+from ..model.graph import Graph, Op
 from ..params import Params
 from . import blocks
 

@@ -7,8 +7,9 @@ through float64: bit-accuracy never depends on float64.
 
 A quantization first rounds the exact value to the type's fraction bits by a :class:`Round`
 mode, then fits the result to the word length by an :class:`Overflow` mode, and reports whether
-it saturated or wrapped (the sticky overflow bit, as LabVIEW's optional overflow status). The semantics equal Xilinx
-``ap_fixed<W,I,Q,O>`` with Q ∈ {AP_TRN, AP_RND, AP_RND_CONV} and O ∈ {AP_SAT, AP_WRAP}.
+it saturated or wrapped (the sticky overflow bit, as LabVIEW's optional overflow status). The
+semantics equal Xilinx ``ap_fixed<W,I,Q,O>`` with Q ∈ {AP_TRN, AP_RND, AP_RND_CONV} and
+O ∈ {AP_SAT, AP_WRAP}.
 """
 
 from __future__ import annotations
@@ -258,7 +259,8 @@ def _match_type(s: str) -> tuple[bool, int, int] | None:
 
 
 def parse_type(s: str) -> FxType:
-    """A type from any notation of docs/reference.md; UserError naming ``s`` and the accepted forms."""
+    """A type from any notation of docs/reference.md; UserError naming ``s`` and the accepted
+    forms."""
     parsed = _match_type(s) if isinstance(s, str) else None
     if parsed is None:
         raise UserError(f"cannot parse fixed-point type '{s}'; accepted forms: {_ACCEPTED_FORMS}")

@@ -5,32 +5,49 @@ code generator — walks this one graph, so the targets cannot drift apart.
 
 Cells (``Op``) and what they compute, exactly, before the node's own quantization:
 
-========  ===========  ==============================================================
-op        operands     exact result
-========  ===========  ==============================================================
-INPUT     —            an I/O value (ADC code), given per step
-CONST     —            ``value`` (a real number; quantized once to the node's type)
-DELAY     src          src's value of the previous step (a state register, same type as
-                       src, reset to 0; with ``prime`` it outputs src's current value on
-                       the first step: x[k−1] = x[k], no start-up kick)
-ADD       a, b         a + b
-SUB       a, b         a − b
-NEG       a            −a
-MUL       a, b         a · b
-CLAMP     a, lim       min(max(a, −lim), lim)   (lim is a constant > 0)
-========  ===========  ==============================================================
+========  ============  ============================================================
+op        operands      exact result
+========  ============  ============================================================
+INPUT     —             an I/O value (ADC code), given per step
+CONST     —             ``value`` (a real number; quantized once to the node's type)
+TABLE     —             ``table`` (real numbers on a uniform grid; quantized once, like
+                        constants, to the node's type): read only by TVAL, TDELTA, TFRAC
+DELAY     src           src's value of the previous step (a state register, same type as
+                        src, reset to 0; with ``prime`` it outputs src's current value on
+                        the first step: x[k−1] = x[k], no start-up kick)
+ADD       a, b          a + b
+SUB       a, b          a − b
+NEG       a             −a
+MUL       a, b          a · b
+CLAMP     a, lim        min(max(a, −lim), lim)   (lim is a constant > 0)
+ABS       a             |a|
+MIN, MAX  a, b          min(a, b), max(a, b)
+SELECT    c, a, b       a where the Boolean c is true, else b (LabVIEW Select)
+LT … NE   a, b          a < b, a ≤ b, a > b, a ≥ b, a = b, a ≠ b: a Boolean
+AND, OR   p, q          p ∧ q, p ∨ q of Booleans: a Boolean
+NOT       p             ¬p: a Boolean
+TVAL      t, tab        tab[i], i = min(floor(clamp(t, 0, N−1)), N−2), N = len(tab)
+TDELTA    t, tab        tab[i+1] − tab[i]
+TFRAC     t, tab        clamp(t, 0, N−1) − i, in [0, 1]
+========  ============  ============================================================
 
-Width rules for the bit-accurate engine (fraction bits F, integer value raw·2^−F): ADD/SUB/
-CLAMP align operands to F = max(Fa, Fb); MUL gives F = Fa + Fb; NEG keeps F. The exact
-result is then rounded to the node's fraction bits and fitted to its word length by the
-node's overflow mode. DELAY and INPUT nodes do not quantize (a register holds its source's
-type; I/O nodes have a fixed type, ``io_type``).
+TVAL, TDELTA and TFRAC are the parts of the builder's interpolating look-up table
+(:meth:`~fxp_bilateral.model.builder.GraphBuilder.lut`): y = TVAL + TDELTA · TFRAC.
+
+Booleans (LabVIEW Boolean, one bit: 0 false, 1 true) are the results of the comparisons
+and of AND, OR, NOT, and registers of them; they have no fixed-point type, no range and do
+not quantize. Every other operation is *numeric*.
+
+Width rules for the bit-accurate engine (fraction bits F, integer value raw·2^−F): ADD, SUB,
+CLAMP, MIN, MAX, SELECT and the comparisons align their numeric operands to F = max(Fa, Fb);
+MUL gives F = Fa + Fb; NEG and ABS keep F; TVAL and TDELTA have the table's F, TFRAC the
+index's. The exact result is then rounded to the node's fraction bits and fitted to its word
+length by the node's overflow mode. DELAY, INPUT, CONST and TABLE nodes do not quantize (a
+register holds its source's type; I/O nodes have a fixed type).
 """
 
 from __future__ import annotations
 
-import math
-import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -39,17 +56,47 @@ from enum import StrEnum
 class Op(StrEnum):
     INPUT = "input"
     CONST = "const"
+    TABLE = "table"
     DELAY = "delay"
     ADD = "add"
     SUB = "sub"
     NEG = "neg"
     MUL = "mul"
     CLAMP = "clamp"
+    ABS = "abs"
+    MIN = "min"
+    MAX = "max"
+    SELECT = "select"
+    LT = "lt"
+    LE = "le"
+    GT = "gt"
+    GE = "ge"
+    EQ = "eq"
+    NE = "ne"
+    AND = "and"
+    OR = "or"
+    NOT = "not"
+    TVAL = "tval"
+    TDELTA = "tdelta"
+    TFRAC = "tfrac"
 
+
+#: nodes that hold a value rather than compute one
+SOURCES = frozenset({Op.INPUT, Op.CONST, Op.TABLE, Op.DELAY})
+#: the comparisons (a Boolean from two numbers)
+COMPARE = frozenset({Op.LT, Op.LE, Op.GT, Op.GE, Op.EQ, Op.NE})
+#: the Boolean operations (a Boolean from Booleans)
+LOGIC = frozenset({Op.AND, Op.OR, Op.NOT})
+#: operations whose result is a Boolean
+BOOLEAN = COMPARE | LOGIC
+#: the look-up table's reads (operands: the index t and the TABLE)
+TABLE_READS = frozenset({Op.TVAL, Op.TDELTA, Op.TFRAC})
 
 #: arity of each op
-ARITY: dict[Op, int] = {Op.INPUT: 0, Op.CONST: 0, Op.DELAY: 1, Op.ADD: 2, Op.SUB: 2,
-                        Op.NEG: 1, Op.MUL: 2, Op.CLAMP: 2}
+ARITY: dict[Op, int] = {Op.INPUT: 0, Op.CONST: 0, Op.TABLE: 0, Op.DELAY: 1, Op.ADD: 2,
+                        Op.SUB: 2, Op.NEG: 1, Op.MUL: 2, Op.CLAMP: 2, Op.ABS: 1, Op.MIN: 2,
+                        Op.MAX: 2, Op.SELECT: 3, **{o: 2 for o in COMPARE}, Op.AND: 2,
+                        Op.OR: 2, Op.NOT: 1, **{o: 2 for o in TABLE_READS}}
 
 
 @dataclass(frozen=True)
@@ -73,6 +120,7 @@ class Node:
     op: Op
     args: tuple[str, ...] = ()
     value: float | None = None  #: CONST only: the exact real value
+    table: tuple[float, ...] | None = None  #: TABLE only: the exact entries (N ≥ 2)
     prime: bool = False  #: DELAY only: first step outputs the source's current value
     group: str = ""  #: a design group, e.g. "velocity", "observer", "const"
     io: IoFormat | None = None  #: fixed I/O format (ADC codes in, DAC codes out)
@@ -83,11 +131,31 @@ class Node:
             raise ValueError(f"node {self.name}: {self.op.value} takes {ARITY[self.op]} operands")
         if (self.op is Op.CONST) != (self.value is not None):
             raise ValueError(f"node {self.name}: only CONST nodes carry a value")
+        if (self.op is Op.TABLE) != (self.table is not None):
+            raise ValueError(f"node {self.name}: only TABLE nodes carry a table")
 
     @property
     def quantizes(self) -> bool:
-        """True for the nodes that round and fit their result (operations and I/O outputs)."""
-        return self.op not in (Op.INPUT, Op.CONST, Op.DELAY)
+        """True for the nodes that round and fit their result (the numeric operations and
+        the output codes)."""
+        return self.op not in SOURCES and self.op not in BOOLEAN
+
+
+def operand_kinds(op: Op) -> tuple[str, ...]:
+    """What each operand of ``op`` must be: "number", "Boolean" or "table"."""
+    if op in LOGIC:
+        return ("Boolean",) * ARITY[op]
+    if op is Op.SELECT:
+        return ("Boolean", "number", "number")
+    if op in TABLE_READS:
+        return ("number", "table")
+    if op is Op.DELAY:
+        return ("any",)
+    return ("number",) * ARITY[op]
+
+
+class GraphError(ValueError):
+    """A malformed controller graph (the message says what and how to fix it)."""
 
 
 @dataclass(frozen=True)
@@ -128,6 +196,31 @@ class Graph:
             if q not in ("f_h", "f_e"):
                 raise ValueError(f"estimate {e}: quantity must be f_h or f_e, not {q}")
         self._check_order()
+        self._check_kinds()
+
+    def _check_kinds(self) -> None:
+        """Booleans where Booleans are read, numbers where numbers are, tables only by the
+        table reads (a :class:`GraphError` naming the node and the fix)."""
+        for n in self.nodes:
+            wants = operand_kinds(n.op)
+            for k, (a, want) in enumerate(zip(n.args, wants, strict=True)):
+                src = self[a]
+                got = ("table" if src.op is Op.TABLE else "Boolean" if self.is_boolean(a)
+                       else "number")
+                if want in ("any", got):
+                    continue
+                what = {"table": "a table", "Boolean": "a Boolean", "number": "a number"}
+                fix = {"Boolean": "compare it first (lt, gt, …) or use a Boolean node",
+                       "number": "use a number here (select() turns a Boolean into one)",
+                       "table": "give the table made by lut()"}[want]
+                raise GraphError(f"node {n.name}: operand {k + 1} ({a}) is {what[got]} where "
+                                 f"{what[want]} is needed; {fix}")
+            if n.op is Op.DELAY and self[n.args[0]].op is Op.TABLE:
+                raise GraphError(f"register {n.name} delays the table {n.args[0]}")
+        for o in self.outputs:
+            if self.is_boolean(o):
+                raise GraphError(f"output {o} is a Boolean; an output code is a number "
+                                 "(select() between two values)")
 
     def _check_order(self) -> None:
         """Every operand must be available when a node is evaluated (see class doc)."""
@@ -180,6 +273,18 @@ class Graph:
         return self.of(Op.DELAY)
 
     @property
+    def tables(self) -> tuple[Node, ...]:
+        return self.of(Op.TABLE)
+
+    def is_boolean(self, name: str) -> bool:
+        """Whether a node's value is a Boolean (a comparison, AND/OR/NOT, or a register of
+        one)."""
+        n = self[name]
+        while n.op is Op.DELAY:
+            n = self[n.args[0]]
+        return n.op in BOOLEAN
+
+    @property
     def quantized(self) -> tuple[Node, ...]:
         """Nodes that quantize, in graph order: the order of the overflow flag bits."""
         return tuple(n for n in self.nodes if n.quantizes)
@@ -193,167 +298,3 @@ class Graph:
         while n.op is Op.DELAY:
             n = self[n.args[0]]
         return n.name
-
-
-#: a node name: a letter, then letters and digits in groups joined by single underscores (a
-#: legal identifier in C, C++, Verilog and VHDL, which forbids "__" and a trailing "_")
-NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*")
-
-
-class GraphError(ValueError):
-    """A malformed controller graph (the message says what and how to fix it)."""
-
-
-class GraphBuilder:
-    """Write a controller graph node by node (the public way to describe a controller).
-
-    Names are checked as they are added; :meth:`build` orders the operations so that every
-    operand is computed before it is read (the order written is kept where it allows) and
-    refuses a cycle that has no register in it. ``group`` (an attribute) is the design group
-    the following nodes join (the ``[types.groups]`` rules of a fixed-point design).
-    """
-
-    def __init__(self) -> None:
-        self._nodes: list[Node] = []
-        self._names: set[str] = set()
-        self.group = ""
-
-    def _add(self, node: Node) -> str:
-        if not NAME_RE.fullmatch(node.name):
-            raise GraphError(f"node name '{node.name}' is not an identifier (a letter, then "
-                             "letters, digits and single underscores, not at the end)")
-        if node.name.lower() in self._names:
-            raise GraphError(f"node {node.name} is defined twice (names that differ only in "
-                             "case count as one: VHDL ignores case)")
-        self._names.add(node.name.lower())
-        self._nodes.append(node)
-        return node.name
-
-    def input(self, name: str, bits: int, doc: str = "") -> str:
-        """An input code (ADC), a signed integer of ``bits`` bits."""
-        _check_bits(name, bits)
-        return self._add(Node(name, Op.INPUT, group="io", io=IoFormat(bits), doc=doc))
-
-    def const(self, name: str, value: float, doc: str = "") -> str:
-        """A constant: its exact real value (a design quantizes it once)."""
-        try:
-            v = float(value)
-        except (TypeError, ValueError):
-            raise GraphError(f"constant {name}: value {value!r} is not a number") from None
-        if not math.isfinite(v):
-            raise GraphError(f"constant {name} = {v}: not finite; check the parameters it is "
-                             "computed from")
-        if v == 0.0:
-            raise GraphError(f"constant {name} = 0: a zero constant has no fixed-point type "
-                             "of its own; remove it and the terms it multiplies")
-        if not 2.0**-100 < abs(v) < 2.0**100:
-            raise GraphError(f"constant {name} = {v:g}: outside 2^-100..2^100 in magnitude; "
-                             "rescale the units it is in")
-        return self._add(Node(name, Op.CONST, value=v, group="const", doc=doc))
-
-    def delay(self, name: str, src: str, prime: bool = False, doc: str = "") -> str:
-        """A register: ``src`` of the previous step (0 after reset; ``prime``: the first
-        step outputs ``src``'s current value)."""
-        return self._add(Node(name, Op.DELAY, (src,), prime=prime, group=self.group, doc=doc))
-
-    def op(self, name: str, op: Op | str, *args: str, doc: str = "",
-           io: IoFormat | None = None, group: str | None = None) -> str:
-        """An operation node (``add``, ``sub``, ``neg``, ``mul``, ``clamp``)."""
-        o = _op(name, op)
-        if o in (Op.INPUT, Op.CONST, Op.DELAY):
-            raise GraphError(f"node {name}: use input(), const() or delay() for {o.value}")
-        if len(args) != ARITY[o]:
-            raise GraphError(f"node {name}: {o.value} takes {ARITY[o]} operands, got "
-                             f"{len(args)}")
-        g = self.group if group is None else group
-        return self._add(Node(name, o, tuple(args), group=g, io=io, doc=doc))
-
-    def output(self, name: str, op: Op | str, *args: str, bits: int, doc: str = "") -> str:
-        """An output code (DAC): the operation's result rounded to a signed integer of
-        ``bits`` bits and saturated to its range (the float reference rounds half up)."""
-        _check_bits(name, bits)
-        return self.op(name, op, *args, doc=doc, io=IoFormat(bits, float_quantize=True),
-                       group="io")
-
-    def build(self, outputs: tuple[str, ...] | list[str],
-              estimates: tuple[tuple[str, str], ...] = (), title: str = "") -> Graph:
-        """The validated :class:`Graph`: inputs, constants, registers, then the operations in
-        an order where each operand is ready (:class:`GraphError` when it cannot be)."""
-        outputs = tuple(outputs)
-        if not outputs:
-            raise GraphError("the graph has no outputs; pass the output codes to build()")
-        by_name = {n.name: n for n in self._nodes}
-        for o in outputs:
-            n = by_name.get(o)
-            if n is None:
-                raise GraphError(f"output {o} is not a node of the graph")
-            if n.io is None or n.op is Op.INPUT:
-                raise GraphError(f"output {o} is not an output code; define it with output()")
-        for n in self._nodes:
-            for a in n.args:
-                if a not in by_name:
-                    raise GraphError(f"node {n.name}: unknown operand {a}")
-            if n.op is Op.CLAMP and (by_name[n.args[1]].op is not Op.CONST
-                                     or not (by_name[n.args[1]].value or 0.0) > 0.0):
-                raise GraphError(f"node {n.name}: the limit of a clamp must be a positive "
-                                 "constant")
-            if n.op is Op.DELAY and by_name[n.args[0]].op is Op.DELAY:
-                raise GraphError(f"register {n.name} reads register {n.args[0]}: chains of "
-                                 "registers are not supported; delay a computed node instead")
-            if n.op is Op.DELAY and by_name[n.args[0]].op in (Op.INPUT, Op.CONST):
-                raise GraphError(f"register {n.name} delays {n.args[0]}, an input or a "
-                                 "constant; delay a computed node")
-        head = [n for n in self._nodes if n.op in (Op.INPUT, Op.CONST)]
-        regs = [n for n in self._nodes if n.op is Op.DELAY and not n.prime]
-        rest = _schedule([n for n in self._nodes if n not in head and n not in regs],
-                         {n.name for n in head + regs})
-        return Graph(tuple(head + regs + rest), outputs, tuple(estimates), title)
-
-
-def _op(name: str, op: Op | str) -> Op:
-    try:
-        return Op(op)
-    except ValueError:
-        valid = ", ".join(o.value for o in Op if o not in (Op.INPUT, Op.CONST, Op.DELAY))
-        raise GraphError(f"node {name}: unknown op '{op}'; valid ops: {valid}") from None
-
-
-def _check_bits(name: str, bits: int) -> None:
-    if not isinstance(bits, int) or isinstance(bits, bool) or not 2 <= bits <= 32:
-        raise GraphError(f"node {name}: an I/O code has 2 to 32 bits, not {bits!r}")
-
-
-def _schedule(nodes: list[Node], ready: set[str]) -> list[Node]:
-    """Stable topological order: repeatedly the first node (in written order) whose operands
-    are ready; a node left over sits on a cycle with no register, reported as one."""
-    ready = set(ready)
-    todo = list(nodes)
-    out: list[Node] = []
-    while todo:
-        for k, n in enumerate(todo):
-            if all(a in ready for a in n.args):
-                out.append(n)
-                ready.add(n.name)
-                del todo[k]
-                break
-        else:
-            raise GraphError(_cycle_message(todo, ready))
-    return out
-
-
-def _cycle_message(todo: list[Node], ready: set[str]) -> str:
-    deps = {n.name: [a for a in n.args if a not in ready] for n in todo}
-    start = todo[0].name
-    path = [start]
-    seen = {start: 0}
-    cur = start
-    while True:
-        nxt = deps[cur][0]
-        if nxt in seen:
-            cyc = path[seen[nxt]:] + [nxt]
-            break
-        seen[nxt] = len(path)
-        path.append(nxt)
-        cur = nxt
-    return (f"cycle without a register: {' -> '.join(reversed(cyc))}; break it with a "
-            "delay() (a register)")

@@ -1,0 +1,238 @@
+"""The public builder of controller graphs: a controller is written node by node with
+:class:`GraphBuilder` (the operations of :mod:`.graph`)."""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+
+from .graph import ARITY, BOOLEAN, SOURCES, TABLE_READS, Graph, GraphError, IoFormat, Node, Op
+
+#: a node name: a letter, then letters and digits in groups joined by single underscores (a
+#: legal identifier in C, C++, Verilog and VHDL, which forbids "__" and a trailing "_")
+NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*")
+
+
+class GraphBuilder:
+    """Write a controller graph node by node (the public way to describe a controller).
+
+    Names are checked as they are added; :meth:`build` orders the operations so that every
+    operand is computed before it is read (the order written is kept where it allows) and
+    refuses a cycle that has no register in it. ``group`` (an attribute) is the design group
+    the following nodes join (the ``[types.groups]`` rules of a fixed-point design).
+    """
+
+    def __init__(self) -> None:
+        self._nodes: list[Node] = []
+        self._names: set[str] = set()
+        self.group = ""
+
+    def _add(self, node: Node) -> str:
+        if not NAME_RE.fullmatch(node.name):
+            raise GraphError(f"node name '{node.name}' is not an identifier (a letter, then "
+                             "letters, digits and single underscores, not at the end)")
+        if node.name.lower() in self._names:
+            raise GraphError(f"node {node.name} is defined twice (names that differ only in "
+                             "case count as one: VHDL ignores case)")
+        self._names.add(node.name.lower())
+        self._nodes.append(node)
+        return node.name
+
+    def input(self, name: str, bits: int, doc: str = "") -> str:
+        """An input code (ADC), a signed integer of ``bits`` bits."""
+        _check_bits(name, bits)
+        return self._add(Node(name, Op.INPUT, group="io", io=IoFormat(bits), doc=doc))
+
+    def const(self, name: str, value: float, doc: str = "") -> str:
+        """A constant: its exact real value (a design quantizes it once)."""
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise GraphError(f"constant {name}: value {value!r} is not a number") from None
+        if not math.isfinite(v):
+            raise GraphError(f"constant {name} = {v}: not finite; check the parameters it is "
+                             "computed from")
+        if v == 0.0:
+            raise GraphError(f"constant {name} = 0: a zero constant has no fixed-point type "
+                             "of its own; remove it and the terms it multiplies")
+        if not 2.0**-100 < abs(v) < 2.0**100:
+            raise GraphError(f"constant {name} = {v:g}: outside 2^-100..2^100 in magnitude; "
+                             "rescale the units it is in")
+        return self._add(Node(name, Op.CONST, value=v, group="const", doc=doc))
+
+    def delay(self, name: str, src: str, prime: bool = False, doc: str = "") -> str:
+        """A register: ``src`` of the previous step (0 after reset; ``prime``: the first
+        step outputs ``src``'s current value)."""
+        return self._add(Node(name, Op.DELAY, (src,), prime=prime, group=self.group, doc=doc))
+
+    def op(self, name: str, op: Op | str, *args: str, doc: str = "",
+           io: IoFormat | None = None, group: str | None = None) -> str:
+        """An operation node: ``add``, ``sub``, ``mul``, ``min``, ``max`` (two numbers),
+        ``neg``, ``abs`` (one), ``clamp`` (a number, a positive constant limit), ``select``
+        (a Boolean, then the two numbers it chooses between), the comparisons ``lt``, ``le``,
+        ``gt``, ``ge``, ``eq``, ``ne`` (two numbers: a Boolean), ``and``, ``or`` (two
+        Booleans), ``not`` (one)."""
+        o = _op(name, op)
+        if o in SOURCES:
+            raise GraphError(f"node {name}: use input(), const() or delay() for {o.value}")
+        if o in TABLE_READS:
+            raise GraphError(f"node {name}: {o.value} is a part of lut(); use b.lut()")
+        if len(args) != ARITY[o]:
+            raise GraphError(f"node {name}: {o.value} takes {ARITY[o]} operands, got "
+                             f"{len(args)}")
+        g = self.group if group is None else group
+        return self._add(Node(name, o, tuple(args), group=g, io=io, doc=doc))
+
+    def lut(self, name: str, x: str, values: Sequence[float], x_min: float, x_max: float,
+            doc: str = "") -> str:
+        """A 1-D look-up table with linear interpolation (LabVIEW's interpolating Look-Up
+        Table 1D): ``values`` (N ≥ 2) on the uniform grid x_min, x_min + h, …, x_max,
+        h = (x_max − x_min)/(N − 1); between grid points the straight line, outside the range
+        the end values. Written as nodes of the graph: ``<name>_t`` = (x − x_min)/h, the
+        grid position (with ``<name>_x0`` = x_min and ``<name>_dx`` = x − x_min unless x_min
+        is 0, ``<name>_k`` = 1/h unless it is 1), the table ``<name>_tab`` (its entries
+        quantized once, like constants), ``<name>_v`` = value at the grid point below,
+        ``<name>_d`` = the step to the next one, ``<name>_f`` = the fraction between them,
+        ``<name>_p`` = d·f and ``name`` = v + p (each typed by the design like any node).
+        Returns ``name``."""
+        try:
+            table = tuple(float(v) for v in values)
+        except (TypeError, ValueError):
+            raise GraphError(f"table {name}: values must be numbers") from None
+        if len(table) < 2:
+            raise GraphError(f"table {name}: give at least 2 values (the two ends), not "
+                             f"{len(table)}")
+        bad = [i for i, v in enumerate(table) if not math.isfinite(v)]
+        if bad:
+            raise GraphError(f"table {name}: value {bad[0]} is {table[bad[0]]}, not finite; "
+                             "give finite numbers")
+        if max((abs(v) for v in table), default=0.0) >= 2.0**100:
+            raise GraphError(f"table {name}: values beyond 2^100 in magnitude; rescale them")
+        lo, hi = _finite(name, "x_min", x_min), _finite(name, "x_max", x_max)
+        if not lo < hi:
+            raise GraphError(f"table {name}: x_min = {lo:g} must be below x_max = {hi:g} (the "
+                             "grid increases)")
+        k = (len(table) - 1) / (hi - lo)
+        here = f"of table {name}"
+        t = x
+        if lo != 0.0:
+            x0 = self.const(f"{name}_x0", lo, f"x_min {here}")
+            t = self.op(f"{name}_dx", Op.SUB, x, x0, doc=f"x − x_min {here}")
+        if k != 1.0:
+            kk = self.const(f"{name}_k", k, f"1/h, the grid step's inverse, {here}")
+            t = self.op(f"{name}_t", Op.MUL, t, kk, doc=f"grid position (x − x_min)/h {here}")
+        tab = self._add(Node(f"{name}_tab", Op.TABLE, table=table, group="const",
+                             doc=f"the {len(table)} entries {here}"))
+        v = self._add(Node(f"{name}_v", Op.TVAL, (t, tab), group=self.group,
+                           doc=f"entry at the grid point below {here}"))
+        d = self._add(Node(f"{name}_d", Op.TDELTA, (t, tab), group=self.group,
+                           doc=f"step to the next entry {here}"))
+        f = self._add(Node(f"{name}_f", Op.TFRAC, (t, tab), group=self.group,
+                           doc=f"fraction between the grid points {here}"))
+        p = self.op(f"{name}_p", Op.MUL, d, f, doc=f"interpolated part {here}")
+        return self.op(name, Op.ADD, v, p, doc=doc or f"look-up table {name}: v + d·f")
+
+    def output(self, name: str, op: Op | str, *args: str, bits: int, doc: str = "") -> str:
+        """An output code (DAC): the operation's result rounded to a signed integer of
+        ``bits`` bits and saturated to its range (the float reference rounds half up)."""
+        _check_bits(name, bits)
+        return self.op(name, op, *args, doc=doc, io=IoFormat(bits, float_quantize=True),
+                       group="io")
+
+    def build(self, outputs: tuple[str, ...] | list[str],
+              estimates: tuple[tuple[str, str], ...] = (), title: str = "") -> Graph:
+        """The validated :class:`Graph`: inputs, constants, registers, then the operations in
+        an order where each operand is ready (:class:`GraphError` when it cannot be)."""
+        outputs = tuple(outputs)
+        if not outputs:
+            raise GraphError("the graph has no outputs; pass the output codes to build()")
+        by_name = {n.name: n for n in self._nodes}
+        for o in outputs:
+            n = by_name.get(o)
+            if n is None:
+                raise GraphError(f"output {o} is not a node of the graph")
+            if n.io is None or n.op is Op.INPUT:
+                raise GraphError(f"output {o} is not an output code; define it with output()")
+            if n.op in BOOLEAN:
+                raise GraphError(f"output {o} is a Boolean; an output code is a number "
+                                 "(select() between two values)")
+        for n in self._nodes:
+            for a in n.args:
+                if a not in by_name:
+                    raise GraphError(f"node {n.name}: unknown operand {a}")
+            if n.op is Op.CLAMP and (by_name[n.args[1]].op is not Op.CONST
+                                     or not (by_name[n.args[1]].value or 0.0) > 0.0):
+                raise GraphError(f"node {n.name}: the limit of a clamp must be a positive "
+                                 "constant")
+            if n.op is Op.DELAY and by_name[n.args[0]].op is Op.DELAY:
+                raise GraphError(f"register {n.name} reads register {n.args[0]}: chains of "
+                                 "registers are not supported; delay a computed node instead")
+            if n.op is Op.DELAY and by_name[n.args[0]].op in (Op.INPUT, Op.CONST, Op.TABLE):
+                raise GraphError(f"register {n.name} delays {n.args[0]}, an input, a "
+                                 "constant or a table; delay a computed node")
+        head = [n for n in self._nodes if n.op in (Op.INPUT, Op.CONST, Op.TABLE)]
+        regs = [n for n in self._nodes if n.op is Op.DELAY and not n.prime]
+        rest = _schedule([n for n in self._nodes if n not in head and n not in regs],
+                         {n.name for n in head + regs})
+        return Graph(tuple(head + regs + rest), outputs, tuple(estimates), title)
+
+
+def _op(name: str, op: Op | str) -> Op:
+    try:
+        return Op(op)
+    except ValueError:
+        valid = ", ".join(o.value for o in Op if o not in SOURCES and o not in TABLE_READS)
+        raise GraphError(f"node {name}: unknown op '{op}'; valid ops: {valid} (and lut())"
+                         ) from None
+
+
+def _finite(name: str, key: str, v: float) -> float:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise GraphError(f"table {name}: {key} = {v!r} is not a number") from None
+    if not math.isfinite(x):
+        raise GraphError(f"table {name}: {key} = {x} is not finite")
+    return x
+
+
+def _check_bits(name: str, bits: int) -> None:
+    if not isinstance(bits, int) or isinstance(bits, bool) or not 2 <= bits <= 32:
+        raise GraphError(f"node {name}: an I/O code has 2 to 32 bits, not {bits!r}")
+
+
+def _schedule(nodes: list[Node], ready: set[str]) -> list[Node]:
+    """Stable topological order: repeatedly the first node (in written order) whose operands
+    are ready; a node left over sits on a cycle with no register, reported as one."""
+    ready = set(ready)
+    todo = list(nodes)
+    out: list[Node] = []
+    while todo:
+        for k, n in enumerate(todo):
+            if all(a in ready for a in n.args):
+                out.append(n)
+                ready.add(n.name)
+                del todo[k]
+                break
+        else:
+            raise GraphError(_cycle_message(todo, ready))
+    return out
+
+
+def _cycle_message(todo: list[Node], ready: set[str]) -> str:
+    deps = {n.name: [a for a in n.args if a not in ready] for n in todo}
+    start = todo[0].name
+    path = [start]
+    seen = {start: 0}
+    cur = start
+    while True:
+        nxt = deps[cur][0]
+        if nxt in seen:
+            cyc = path[seen[nxt]:] + [nxt]
+            break
+        seen[nxt] = len(path)
+        path.append(nxt)
+        cur = nxt
+    return (f"cycle without a register: {' -> '.join(reversed(cyc))}; break it with a "
+            "delay() (a register)")
