@@ -11,7 +11,7 @@ import numpy as np
 from ..fixedpoint.design import Design
 from ..model.graph import Graph
 from ..netlist.netlist import Netlist, lower
-from .program import const_row, fixed_table, float_table
+from .program import const_row, fixed_table, float_rom_row, float_table, rom_row
 
 
 class Dialect(StrEnum):
@@ -40,6 +40,9 @@ class FloatController:
 
     def type_table(self) -> np.ndarray:
         return float_table(self.graph)
+
+    def rom_row(self) -> np.ndarray:
+        return float_rom_row(self.graph)
 
 
 @dataclass(frozen=True)
@@ -71,9 +74,13 @@ class FixedController:
     def type_table(self) -> np.ndarray:
         return fixed_table(self.netlist)
 
+    def rom_row(self) -> np.ndarray:
+        return rom_row(self.netlist)
+
 
 #: what the kernels run: per model its graph, dialect, whether every intermediate fits the
-#: int64 kernels, the constants (graph order) and the per-cell table (program.py)
+#: int64 kernels, the constants (graph order), the per-cell table and the tables' entries
+#: (program.py)
 Model = FloatController | FixedController
 
 

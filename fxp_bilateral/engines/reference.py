@@ -9,12 +9,13 @@ engines must match it bit for bit.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from ..fixedpoint.design import Design
 from ..fixedpoint.fxtype import requantize
-from ..model.graph import Graph, Op
+from ..model.graph import COMPARE, SOURCES, Graph, Node, Op
 
 
 @dataclass
@@ -31,14 +32,74 @@ def _exact(op: Op, fa: int, fb: int, a: int, b: int) -> tuple[int, int]:
         return a * b, fa + fb
     if op is Op.NEG:
         return -a, fa
+    if op is Op.ABS:
+        return abs(a), fa
     F = max(fa, fb)
     A, B = a << (F - fa), b << (F - fb)
     if op is Op.ADD:
         return A + B, F
     if op is Op.SUB:
         return A - B, F
+    if op is Op.MIN:
+        return min(A, B), F
+    if op is Op.MAX:
+        return max(A, B), F
+    if op in COMPARE:
+        return int(_COMPARE[op](A, B)), 0
     assert op is Op.CLAMP
     return min(max(A, -B), B), F
+
+
+_COMPARE: dict[Op, Callable[[Any, Any], bool]] = {
+    Op.LT: lambda x, y: x < y, Op.LE: lambda x, y: x <= y, Op.GT: lambda x, y: x > y,
+    Op.GE: lambda x, y: x >= y, Op.EQ: lambda x, y: x == y, Op.NE: lambda x, y: x != y}
+
+
+def _grid(t: int, ft: int, n: int) -> tuple[int, int, int]:
+    """A table read's grid point, fraction and its fraction bits for index t (raw, ft
+    fraction bits): clamp to 0 … N − 1, i = min(floor, N − 2), f = the rest."""
+    F = max(ft, 0)
+    T = t << max(0, -ft)
+    T = min(max(T, 0), (n - 1) << F)
+    i = min(T >> F, n - 2)
+    return i, T - (i << F), F
+
+
+def _fixed_node(design: Design, n: Node, v: dict[str, int | float]) -> tuple[int, bool]:
+    """One operation node on the values so far: (its raw value, whether it overflowed)."""
+    g = design.graph
+    if n.op in (Op.AND, Op.OR):
+        p, q = int(v[n.args[0]]), int(v[n.args[1]])
+        return int(bool(p and q) if n.op is Op.AND else bool(p or q)), False
+    if n.op is Op.NOT:
+        return 1 - int(v[n.args[0]]), False
+    if n.op is Op.SELECT:
+        cond, x, y = n.args
+        fx_, fy = design.fx(x).frac, design.fx(y).frac
+        F = max(fx_, fy)
+        t = int(v[x]) << (F - fx_) if int(v[cond]) else int(v[y]) << (F - fy)
+    elif n.op in (Op.TVAL, Op.TDELTA, Op.TFRAC):
+        ix, tab = n.args
+        raws = design.table_raw[tab]
+        i, f, F = _grid(int(v[ix]), design.fx(ix).frac, len(raws))
+        if n.op is Op.TFRAC:
+            t = f
+        else:
+            F = design.fx(tab).frac
+            t = raws[i] if n.op is Op.TVAL else raws[i + 1] - raws[i]
+    else:
+        fa = design.fx(n.args[0]).frac
+        a = int(v[n.args[0]])
+        if len(n.args) > 1:
+            fb, b = design.fx(n.args[1]).frac, int(v[n.args[1]])
+        else:
+            fb, b = 0, 0
+        t, F = _exact(n.op, fa, fb, a, b)
+        if n.op in COMPARE:
+            return t, False
+    nt = design.type_of(n.name)
+    assert not g.is_boolean(n.name)
+    return requantize(t, F, nt.fx, nt.rnd, nt.ovf)
 
 
 def fixed_run(design: Design, codes: Sequence[tuple[int, int]]) -> tuple[
@@ -60,16 +121,8 @@ def fixed_run(design: Design, codes: Sequence[tuple[int, int]]) -> tuple[
             elif n.op is Op.DELAY:
                 if n.prime and k == 0:
                     v[n.name] = v[n.args[0]]
-            elif n.quantizes:
-                fa = design.fx(n.args[0]).frac
-                a = int(v[n.args[0]])
-                if len(n.args) > 1:
-                    fb, b = design.fx(n.args[1]).frac, int(v[n.args[1]])
-                else:
-                    fb, b = 0, 0
-                t, F = _exact(n.op, fa, fb, a, b)
-                nt = design.type_of(n.name)
-                r, ovf = requantize(t, F, nt.fx, nt.rnd, nt.ovf)
+            elif n.op not in SOURCES:
+                r, ovf = _fixed_node(design, n, v)
                 if ovf:
                     st.overflow_counts[n.name] = st.overflow_counts.get(n.name, 0) + 1
                     st.overflow_first.setdefault(n.name, k)
@@ -101,19 +154,8 @@ def float_run(graph: Graph, codes: Sequence[tuple[int, int]],
             elif n.op is Op.DELAY:
                 if n.prime and k == 0:
                     v[n.name] = v[n.args[0]]
-            elif n.quantizes:
-                a = v[n.args[0]]
-                b = v[n.args[1]] if len(n.args) > 1 else 0.0
-                if n.op is Op.MUL:
-                    r = a * b
-                elif n.op is Op.ADD:
-                    r = a + b
-                elif n.op is Op.SUB:
-                    r = a - b
-                elif n.op is Op.NEG:
-                    r = -a
-                else:
-                    r = min(max(a, -b), b)
+            elif n.op not in SOURCES:
+                r = float_node(graph, n, v)
                 if n.io is not None and n.io.float_quantize:
                     half = 2 ** (n.io.bits - 1)
                     r = float(min(max(math.floor(r + 0.5), -half), half - 1))
@@ -125,3 +167,38 @@ def float_run(graph: Graph, codes: Sequence[tuple[int, int]],
         for d in graph.delays:
             v[d.name] = v[d.args[0]]
     return out
+
+
+def float_node(graph: Graph, n: Node, v: Mapping[str, float]) -> float:
+    """One operation node in float64 on the values so far (Booleans 0.0 / 1.0)."""
+    args = [v[a] for a in n.args if graph[a].op is not Op.TABLE]
+    op = n.op
+    if op in _FLOAT2:
+        return float(_FLOAT2[op](args[0], args[1]))
+    if op is Op.NEG:
+        return -args[0]
+    if op is Op.ABS:
+        return abs(args[0])
+    if op is Op.NOT:
+        return 1.0 - args[0]
+    if op is Op.SELECT:
+        return args[1] if args[0] != 0.0 else args[2]
+    if op is Op.CLAMP:
+        return min(max(args[0], -args[1]), args[1])
+    assert op in (Op.TVAL, Op.TDELTA, Op.TFRAC), op
+    table = graph[n.args[1]].table
+    assert table is not None
+    N = len(table)
+    tc = min(max(args[0], 0.0), N - 1.0)
+    i = min(int(math.floor(tc)), N - 2)
+    if op is Op.TVAL:
+        return table[i]
+    if op is Op.TDELTA:
+        return table[i + 1] - table[i]
+    return tc - i
+
+
+_FLOAT2: dict[Op, Callable[[float, float], Any]] = {
+    Op.ADD: lambda a, b: a + b, Op.SUB: lambda a, b: a - b, Op.MUL: lambda a, b: a * b,
+    Op.MIN: min, Op.MAX: max, Op.AND: lambda a, b: a != 0.0 and b != 0.0,
+    Op.OR: lambda a, b: a != 0.0 or b != 0.0, **_COMPARE}

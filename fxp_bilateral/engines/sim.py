@@ -167,7 +167,8 @@ def simulate(runs: Sequence[Run], record: bool = True, nsub: int = 2,
 
 
 def _signature(graph: Graph) -> tuple[Any, ...]:
-    return tuple((n.name, n.op, n.args, n.prime, n.io) for n in graph) + (graph.outputs,)
+    return tuple((n.name, n.op, n.args, n.prime, n.io, None if n.table is None else
+                  len(n.table)) for n in graph) + (graph.outputs,)
 
 
 _programs: dict[tuple[Any, ...], Program] = {}
@@ -204,7 +205,12 @@ def _prog(prog: Program) -> vm.Prog:
 
 def _ctl(models: Sequence[Model], prog: Program, exact64: bool) -> vm.Ctl:
     dialect = models[0].dialect
-    return vm.Ctl(_initial_values(models, prog, exact64, dialect), _type_tables(models, exact64))
+    ROM = np.stack([m.rom_row() for m in models])
+    if not exact64:
+        ROM = ROM.astype(object)
+        ROM[:] = np.vectorize(int, otypes=[object])(ROM)
+    return vm.Ctl(_initial_values(models, prog, exact64, dialect),
+                  _type_tables(models, exact64), ROM)
 
 
 def _acc(B: int, prog: Program, dialect: Dialect, exact64: bool, track: bool) -> vm.Acc:

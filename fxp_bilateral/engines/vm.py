@@ -43,7 +43,7 @@ else:
 
 
 class Code(IntEnum):
-    """Opcodes of the instruction table (column 0)."""
+    """Opcodes of the instruction table (column OP)."""
 
     ADD = 0
     SUB = 1
@@ -51,16 +51,41 @@ class Code(IntEnum):
     NEG = 3
     CLAMP = 4
     PRIME = 5  #: a primed register on the first step: V[dst] = V[a]
+    ABS = 6
+    MIN = 7
+    MAX = 8
+    SELECT = 9
+    LT = 10
+    LE = 11
+    GT = 12
+    GE = 13
+    EQ = 14
+    NE = 15
+    AND = 16
+    OR = 17
+    NOT = 18
+    TVAL = 19
+    TDELTA = 20
+    TFRAC = 21
 
 
 class Ins(IntEnum):
-    """Columns of the instruction table: opcode, destination slot, operand slots, cell row."""
+    """Columns of the instruction table: opcode, destination slot, operand slots, the cell's
+    row in T, its overflow flag (−1: a Boolean), and for a table read the table's offset in
+    the ROM vector and its entry count N."""
 
     OP = 0
     DST = 1
     A = 2
     B = 3
-    ROW = 4
+    C = 4
+    ROW = 5
+    FLAG = 6
+    TAB = 7
+    N = 8
+
+
+N_INS = len(Ins)
 
 
 class Col(IntEnum):
@@ -68,14 +93,17 @@ class Col(IntEnum):
 
     SA = 0  #: operand a's alignment shift (left)
     SB = 1  #: operand b's alignment shift
-    BIAS = 2  #: AddBias constant (0: none)
-    ODD = 3  #: 1: AddBias also adds bit SH of the exact result (half-even)
-    SH = 4  #: > 0: ShiftRight by SH (floor); < 0: ShiftLeft by −SH; 0: Keep
-    CHECK = 5  #: 1: CheckRange against LO..HI (sticky flag, overflow count)
-    LO = 6
-    HI = 7
-    WRAP = 8  #: with CHECK: 1 Wrap (modulo HI − LO + 1), 0 Saturate
-    FQ = 9  #: float engine only: 1 rounds half up and saturates to LO..HI (an output code)
+    SC = 2  #: operand c's alignment shift (SELECT's b)
+    BIAS = 3  #: AddBias constant (0: none)
+    ODD = 4  #: 1: AddBias also adds bit SH of the exact result (half-even)
+    SH = 5  #: > 0: ShiftRight by SH (floor); < 0: ShiftLeft by −SH; 0: Keep
+    CHECK = 6  #: 1: CheckRange against LO..HI (sticky flag, overflow count)
+    LO = 7
+    HI = 8
+    WRAP = 9  #: with CHECK: 1 Wrap (modulo HI − LO + 1), 0 Saturate
+    FQ = 10  #: float engine only: 1 rounds half up and saturates to LO..HI (an output code)
+    TF = 11  #: table reads: fraction bits of the aligned index
+    TL = 12  #: table reads: the index's upper clamp (N − 1)·2^TF
 
 
 N_COLS = len(Col)
@@ -152,8 +180,9 @@ N_WORK = len(Wk)
 #: the program: instructions (n, 5), register updates (n_reg, 2: slot, source slot), the I/O
 #: slots (inputs, then outputs)
 Prog = namedtuple("Prog", "ins upd io")
-#: a batch's controllers: initial values V0[b, slot] (constants), cell tables T[b, row, col]
-Ctl = namedtuple("Ctl", "V0 T")
+#: a batch's controllers: initial values V0[b, slot] (constants), cell tables T[b, row, col],
+#: the tables' entries ROM[b, :] (per table: its N entries, then its N − 1 steps)
+Ctl = namedtuple("Ctl", "V0 T ROM")
 #: a batch's plants: parameters P[b, Pl], trajectory segments SEG[b, s, 4] and their counts,
 #: noise NOISE[b, k, 2], steps per run
 Plant = namedtuple("Plant", "P SEG NSEG NOISE NSTEPS")
@@ -165,11 +194,27 @@ Acc = namedtuple("Acc", "S OC OF R")
 
 
 @_jit
-def _step_fixed(prog, T, b, V, k, acc):
-    """One controller step, bit-accurate: per cell the netlist's steps.
+def _index(t, T, b, j, n):
+    """A table read's grid point i and fraction f of the aligned index t (netlist/exact.py)."""
+    lim = T[b, j, Col.TL]
+    if t < 0:
+        t = 0
+    elif t > lim:
+        t = lim
+    i = t >> T[b, j, Col.TF]
+    if i > n - 2:
+        i = (t - t) + (int(n) - 2)  # t's integer type (a Python int on the exact path)
+    return i, t - (i << T[b, j, Col.TF])
+
+
+@_jit
+def _step_fixed(prog, ctl, b, V, k, acc):
+    """One controller step, bit-accurate: per cell its operation and the netlist's
+    quantization steps; Booleans are 0 or 1 and do not quantize.
 
     Returns 1 if a CLAMP node limited its operand (actuator saturation)."""
     PROG = prog.ins
+    T = ctl.T
     OC = acc.OC
     OF = acc.OF
     sat = 0
@@ -191,7 +236,7 @@ def _step_fixed(prog, T, b, V, k, acc):
             t = (a << T[b, j, Col.SA]) - (c << T[b, j, Col.SB])
         elif op == Code.NEG:
             t = -a
-        else:  # CLAMP
+        elif op == Code.CLAMP:
             t = a << T[b, j, Col.SA]
             lim = c << T[b, j, Col.SB]
             if t > lim:
@@ -200,6 +245,52 @@ def _step_fixed(prog, T, b, V, k, acc):
             elif t < -lim:
                 t = -lim
                 sat = 1
+        elif op == Code.ABS:
+            t = -a if a < 0 else a
+        elif op == Code.MIN or op == Code.MAX:
+            x = a << T[b, j, Col.SA]
+            y = c << T[b, j, Col.SB]
+            t = x if (x < y) == (op == Code.MIN) else y
+        elif op == Code.SELECT:
+            if a != 0:
+                t = c << T[b, j, Col.SB]
+            else:
+                t = V[PROG[i, Ins.C]] << T[b, j, Col.SC]
+        elif op <= Code.NE:  # the comparisons: a Boolean
+            x = a << T[b, j, Col.SA]
+            y = c << T[b, j, Col.SB]
+            if op == Code.LT:
+                r = x < y
+            elif op == Code.LE:
+                r = x <= y
+            elif op == Code.GT:
+                r = x > y
+            elif op == Code.GE:
+                r = x >= y
+            elif op == Code.EQ:
+                r = x == y
+            else:
+                r = x != y
+            V[d] = 1 if r else 0
+            continue
+        elif op == Code.AND:
+            V[d] = 1 if (a != 0 and c != 0) else 0
+            continue
+        elif op == Code.OR:
+            V[d] = 1 if (a != 0 or c != 0) else 0
+            continue
+        elif op == Code.NOT:
+            V[d] = 1 - a
+            continue
+        else:  # TVAL, TDELTA, TFRAC
+            n = PROG[i, Ins.N]
+            g, f = _index(a << T[b, j, Col.SA], T, b, j, n)
+            if op == Code.TVAL:
+                t = ctl.ROM[b, PROG[i, Ins.TAB] + g]
+            elif op == Code.TDELTA:
+                t = ctl.ROM[b, PROG[i, Ins.TAB] + n + g]
+            else:
+                t = f
         sh = T[b, j, Col.SH]
         if sh > 0:  # AddBias, ShiftRight
             if T[b, j, Col.ODD] != 0:
@@ -213,9 +304,10 @@ def _step_fixed(prog, T, b, V, k, acc):
             lo = T[b, j, Col.LO]
             hi = T[b, j, Col.HI]
             if t > hi or t < lo:
-                OC[b, j] += 1
-                if OF[b, j] < 0:
-                    OF[b, j] = k
+                fl = PROG[i, Ins.FLAG]
+                OC[b, fl] += 1
+                if OF[b, fl] < 0:
+                    OF[b, fl] = k
                 if T[b, j, Col.WRAP] == 0:
                     t = hi if t > hi else lo
                 else:
@@ -225,9 +317,11 @@ def _step_fixed(prog, T, b, V, k, acc):
 
 
 @_jit
-def _step_float(prog, T, b, V, k):
-    """One controller step in float64; output codes round half up and saturate."""
+def _step_float(prog, ctl, b, V, k):
+    """One controller step in float64; output codes round half up and saturate; Booleans
+    are 0.0 or 1.0."""
     PROG = prog.ins
+    T = ctl.T
     sat = 0
     for i in range(PROG.shape[0]):
         op = PROG[i, Ins.OP]
@@ -247,7 +341,7 @@ def _step_float(prog, T, b, V, k):
             t = a - c
         elif op == Code.NEG:
             t = -a
-        else:
+        elif op == Code.CLAMP:
             t = a
             if t > c:
                 t = c
@@ -255,6 +349,46 @@ def _step_float(prog, T, b, V, k):
             elif t < -c:
                 t = -c
                 sat = 1
+        elif op == Code.ABS:
+            t = -a if a < 0.0 else a
+        elif op == Code.MIN:
+            t = a if a < c else c
+        elif op == Code.MAX:
+            t = a if a > c else c
+        elif op == Code.SELECT:
+            t = c if a != 0.0 else V[PROG[i, Ins.C]]
+        elif op <= Code.NE:
+            if op == Code.LT:
+                r = a < c
+            elif op == Code.LE:
+                r = a <= c
+            elif op == Code.GT:
+                r = a > c
+            elif op == Code.GE:
+                r = a >= c
+            elif op == Code.EQ:
+                r = a == c
+            else:
+                r = a != c
+            t = 1.0 if r else 0.0
+        elif op == Code.AND:
+            t = 1.0 if (a != 0.0 and c != 0.0) else 0.0
+        elif op == Code.OR:
+            t = 1.0 if (a != 0.0 or c != 0.0) else 0.0
+        elif op == Code.NOT:
+            t = 1.0 - a
+        else:  # TVAL, TDELTA, TFRAC: the index in grid units
+            n = PROG[i, Ins.N]
+            tc = 0.0 if a < 0.0 else (n - 1.0 if a > n - 1.0 else a)
+            g = int(math.floor(tc))
+            if g > n - 2:
+                g = n - 2
+            if op == Code.TVAL:
+                t = ctl.ROM[b, PROG[i, Ins.TAB] + g]
+            elif op == Code.TDELTA:
+                t = ctl.ROM[b, PROG[i, Ins.TAB] + n + g]
+            else:
+                t = tc - g
         if T[b, j, Col.FQ] == 1:
             t = math.floor(t + 0.5)
             if t > T[b, j, Col.HI]:
@@ -464,7 +598,7 @@ def closed_loop_fixed(prog, ctl, plant, nsub, rec, track, b0, b1, trace, acc):
             f_h, f_e, cm, cs = _sense(plant, W, b, k)
             V[IO[0]] = cm
             V[IO[1]] = cs
-            sat = _step_fixed(prog, ctl.T, b, V, k, acc)
+            sat = _step_fixed(prog, ctl, b, V, k, acc)
             if track:
                 _track(V, acc.R, b)
             dm = int(V[IO[2]])
@@ -487,7 +621,7 @@ def closed_loop_float(prog, ctl, plant, nsub, rec, track, b0, b1, trace, acc):
             f_h, f_e, cm, cs = _sense(plant, W, b, k)
             V[IO[0]] = cm
             V[IO[1]] = cs
-            sat = _step_float(prog, ctl.T, b, V, k)
+            sat = _step_float(prog, ctl, b, V, k)
             if track:
                 _track(V, acc.R, b)
             dm = int(V[IO[2]])
@@ -511,7 +645,7 @@ def open_loop_fixed(prog, ctl, CODES, NSTEPS, track, b0, b1, OUT, acc):
         for k in range(NSTEPS[b]):
             for i in range(ni):
                 V[IO[i]] = int(CODES[b, k, i])
-            _step_fixed(prog, ctl.T, b, V, k, acc)
+            _step_fixed(prog, ctl, b, V, k, acc)
             if track:
                 _track(V, acc.R, b)
             for i in range(no):
@@ -530,7 +664,7 @@ def open_loop_float(prog, ctl, CODES, NSTEPS, track, b0, b1, OUT, acc):
         for k in range(NSTEPS[b]):
             for i in range(ni):
                 V[IO[i]] = float(CODES[b, k, i])
-            _step_float(prog, ctl.T, b, V, k)
+            _step_float(prog, ctl, b, V, k)
             if track:
                 _track(V, acc.R, b)
             for i in range(no):
@@ -561,10 +695,10 @@ def closed_loop_fixed_vs_float(prog, ctl, fctl, REF, REFI, plant, LIM, nsub, b0,
             f_h, f_e, cm, cs = _sense(plant, W, b, k)
             V[IO[0]] = cm
             V[IO[1]] = cs
-            sat = _step_fixed(prog, ctl.T, b, V, k, acc)
+            sat = _step_fixed(prog, ctl, b, V, k, acc)
             VF[IO[0]] = float(cm)
             VF[IO[1]] = float(cs)
-            _step_float(prog, fctl.T, b, VF, k)
+            _step_float(prog, fctl, b, VF, k)
             dm = int(V[IO[2]])
             ds = int(V[IO[3]])
             em = abs(dm - int(VF[IO[2]]))

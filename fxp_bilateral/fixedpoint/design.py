@@ -139,7 +139,8 @@ def parse_types_table(table: Mapping[str, Any], graph: Graph, src: str) -> Types
             raise UserError(f"{src}: unknown key '{k}' in [types.default]; valid keys: "
                             f"{', '.join(allowed)}")
     groups_known = sorted({n.group for n in graph if n.group})
-    names_known = [n.name for n in graph if n.op is not Op.DELAY]
+    names_known = [n.name for n in graph
+                   if n.op is not Op.DELAY and not graph.is_boolean(n.name)]
     out_groups: dict[str, TypeSpec] = {}
     out_nodes: dict[str, TypeSpec] = {}
     for sub, known, out in (("groups", groups_known, out_groups),
@@ -150,9 +151,12 @@ def parse_types_table(table: Mapping[str, Any], graph: Graph, src: str) -> Types
         for name, v in t.items():
             if name not in known:
                 delay = sub == "nodes" and name in [n.name for n in graph.delays]
+                boolean = sub == "nodes" and name in [n.name for n in graph] and \
+                    graph.is_boolean(name)
                 hint = (f"'{name}' is a register and holds its source's type; type "
-                        f"'{graph.type_owner(name)}' instead" if delay else
-                        f"valid names: {', '.join(known)}")
+                        f"'{graph.type_owner(name)}' instead" if delay and not boolean else
+                        f"'{name}' is a Boolean (one bit, no fixed-point type)" if boolean
+                        else f"valid names: {', '.join(known)}")
                 raise UserError(f"{src}: unknown {sub[:-1]} '{name}' in [types.{sub}]; {hint}")
             out[name] = _spec(src, f"[types.{sub}].{name}", v)
     return TypesConfig(
@@ -220,9 +224,13 @@ class Design:
 
     def __post_init__(self) -> None:
         for n in self.graph:
-            if n.op is not Op.DELAY and n.name not in self.types:
+            if self.typed(n.name) and n.name not in self.types:
                 raise ValueError(f"node {n.name} has no type")
         self._check_constants()
+
+    def typed(self, name: str) -> bool:
+        """Whether a node has a type of its own (not a register, not a Boolean)."""
+        return self.graph[name].op is not Op.DELAY and not self.graph.is_boolean(name)
 
     # --- types ---------------------------------------------------------------------------
     def type_of(self, name: str) -> NodeType:
@@ -243,15 +251,42 @@ class Design:
             out[n.name] = raw
         return out
 
+    @cached_property
+    def table_raw(self) -> dict[str, tuple[int, ...]]:
+        """Raw integers of the tables' entries: round-half-even, saturate (as constants)."""
+        out = {}
+        for n in self.graph.tables:
+            assert n.table is not None
+            t = self.fx(n.name)
+            out[n.name] = tuple(quantize_fraction(Fraction(v), t, Round.HALF_EVEN,
+                                                  Overflow.SATURATE)[0] for v in n.table)
+        return out
+
     def const_error(self, name: str) -> tuple[float, float]:
-        """(absolute, relative) quantization error of a constant."""
+        """(absolute, relative) quantization error of a constant; of a table: its entries'
+        largest absolute error and the largest relative one."""
         n = self.graph[name]
+        lsb = self.fx(name).lsb
+        if n.table is not None:
+            errs = [float(Fraction(r) * lsb - Fraction(v))
+                    for r, v in zip(self.table_raw[name], n.table, strict=True)]
+            rel = [e / v for e, v in zip(errs, n.table, strict=True) if v]
+            return max(errs, key=abs), max(rel, key=abs, default=0.0)
         assert n.value is not None
-        q = Fraction(self.const_raw[name]) * self.fx(name).lsb
+        q = Fraction(self.const_raw[name]) * lsb
         err = float(q - Fraction(n.value))
         return err, (err / n.value if n.value else 0.0)
 
     def _check_constants(self) -> None:
+        for n in self.graph.tables:
+            assert n.table is not None
+            t = self.fx(n.name)
+            for k, v in enumerate(n.table):
+                if quantize_fraction(Fraction(v), t, Round.HALF_EVEN, Overflow.SATURATE)[1]:
+                    raise UserError(
+                        f"table {n.name}: entry {k} = {v:.6g} cannot be represented in {t} "
+                        f"(range {float(t.min_value):.6g}..{float(t.max_value):.6g}); widen "
+                        "its type in [types.nodes]")
         for n in self.graph.consts:
             assert n.value is not None
             t = self.fx(n.name)
@@ -274,13 +309,15 @@ class Design:
             row: dict[str, Any] = {"name": n.name, "op": n.op.value, "args": list(n.args)}
             if n.op is Op.DELAY:
                 row["prime"] = n.prime
-            else:
+            elif self.typed(n.name):
                 t = self.type_of(n.name)
                 row["type"] = str(t.fx)
                 if n.quantizes:
                     row["round"], row["overflow"] = t.rnd.value, t.ovf.value
             if n.op is Op.CONST:
                 row["raw"] = self.const_raw[n.name]
+            if n.op is Op.TABLE:
+                row["raw"] = list(self.table_raw[n.name])
             rows.append(row)
         return rows
 
@@ -300,7 +337,7 @@ def resolve_design(graph: Graph, table: Mapping[str, Any], src: str,
     ranges: Mapping[str, tuple[float, float]] | None = None
     types: dict[str, NodeType] = {}
     for n in graph:
-        if n.op is Op.DELAY:
+        if n.op is Op.DELAY or graph.is_boolean(n.name):
             continue
         spec = tc.nodes.get(n.name) or TypeSpec()
         gspec = tc.groups.get(n.group) or TypeSpec()
@@ -315,11 +352,11 @@ def resolve_design(graph: Graph, table: Mapping[str, Any], src: str,
                                 f"{io_t}; give only its round/overflow modes")
             types[n.name] = NodeType(io_t, rnd, ovf)
             continue
-        if n.op is Op.CONST:
-            assert n.value is not None
+        if n.op in (Op.CONST, Op.TABLE):
             if fx is None:
                 w = wl or tc.const_wl
-                fx = _const_type(n.value, w)
+                fx = (_table_type(n.table, w) if n.table is not None else
+                      _const_type(n.value or 0.0, w))
             types[n.name] = NodeType(fx, Round.HALF_EVEN, Overflow.SATURATE)
             continue
         if fx is None:
@@ -355,4 +392,13 @@ def _const_type(value: float, wl: int) -> FxType:
     _, ovf = quantize_fraction(Fraction(value), t, Round.HALF_EVEN, Overflow.SATURATE)
     if ovf:
         t = FxType(True, wl, t.iwl + 1)
+    return t
+
+
+def _table_type(values: tuple[float, ...], wl: int) -> FxType:
+    """The most precise signed type of ``wl`` bits holding every entry of a table."""
+    t = _const_type(max(values, key=abs), wl)
+    for v in (min(values), max(values)):
+        if quantize_fraction(Fraction(v), t, Round.HALF_EVEN, Overflow.SATURATE)[1]:
+            return FxType(True, wl, t.iwl + 1)
     return t

@@ -52,7 +52,8 @@ from functools import cached_property
 from ..errors import UserError
 from ..fixedpoint.design import Design
 from ..fixedpoint.fxtype import FxType, Overflow, Round
-from ..model.graph import Op
+from ..model.graph import BOOLEAN, COMPARE, SOURCES, TABLE_READS, Graph, Node, Op
+from .exact import exact_frac, exact_range, frac_range, index_bounds, index_frac, shifts
 from .steps import AddBias, CheckRange, Fit, Quantizer, Rounding, bias_bound, quantizer
 
 #: widest intermediate any target computes (an accepted design is exact on every target)
@@ -116,8 +117,14 @@ class Kind(StrEnum):
 
     INPUT = "input"
     CONST = "const"
+    TABLE = "table"
     REGISTER = "register"
     CELL = "cell"
+    LOGIC = "logic"  #: a Boolean cell
+
+
+#: the word of a Boolean (LabVIEW Boolean): one bit, 0 false, 1 true
+BOOL = Word(1, False, 0)
 
 
 @dataclass(frozen=True)
@@ -142,6 +149,41 @@ class Const:
     @property
     def quantized(self) -> Fraction:
         return Fraction(self.raw) * Fraction(2) ** (-self.word.frac)
+
+
+@dataclass(frozen=True)
+class Table:
+    """A look-up table's entries (a ROM): raw integers of its word, quantized once like
+    constants; read by the table cells at the grid point of their index."""
+
+    name: str
+    word: Word
+    raws: tuple[int, ...]
+    values: tuple[float, ...]  #: the exact entries they stand for
+    doc: str = ""
+
+    @property
+    def n(self) -> int:
+        return len(self.raws)
+
+    @cached_property
+    def deltas(self) -> tuple[int, ...]:
+        """raws[i + 1] − raws[i], i = 0 … N − 2 (the steps TDELTA reads)."""
+        return tuple(self.raws[i + 1] - self.raws[i] for i in range(self.n - 1))
+
+
+@dataclass(frozen=True)
+class TableIndex:
+    """How a table cell finds its grid point (netlist/exact.py): its aligned index word has
+    ``frac`` fraction bits; ``n`` entries; the index is clamped to 0 … ``lim``."""
+
+    table: str
+    n: int
+    frac: int
+
+    @property
+    def lim(self) -> int:
+        return (self.n - 1) << self.frac
 
 
 @dataclass(frozen=True)
@@ -190,6 +232,7 @@ class Cell:
     flag: int  #: sticky overflow flag bit (the cell's index among the cells)
     can_overflow: bool
     q: Quantizer  #: the quantization as primitive steps (netlist/steps.py)
+    index: TableIndex | None = None  #: TVAL, TDELTA, TFRAC: how the index is read
     io: bool = False  #: an output code (DAC)
     group: str = ""
     doc: str = ""
@@ -249,16 +292,52 @@ class Cell:
     @property
     def expr(self) -> str:
         """The operation in words (for comments): ``a * b``, ``clamp(a, ±b)``, …"""
-        a = self.operands[0].src
-        if self.op is Op.NEG:
-            return f"-{a}"
-        b = self.operands[1].src
-        if self.op is Op.CLAMP:
-            return f"clamp({a}, ±{b})"
-        return f"{a} {_SYMBOL[self.op]} {b}"
+        return expr_words(self.op, [o.src for o in self.operands])
 
 
-_SYMBOL = {Op.ADD: "+", Op.SUB: "-", Op.MUL: "*"}
+def expr_words(op: Op, args: list[str]) -> str:
+    """An operation in words: ``a * b``, ``clamp(a, ±b)``, ``c ? a : b``, …"""
+    if op is Op.NEG:
+        return f"-{args[0]}"
+    if op is Op.NOT:
+        return f"!{args[0]}"
+    if op is Op.CLAMP:
+        return f"clamp({args[0]}, ±{args[1]})"
+    if op is Op.SELECT:
+        return f"{args[0]} ? {args[1]} : {args[2]}"
+    if op in _SYMBOL:
+        return f"{args[0]} {_SYMBOL[op]} {args[1]}"
+    return f"{op.value}({', '.join(args)})"
+
+
+_SYMBOL = {Op.ADD: "+", Op.SUB: "-", Op.MUL: "*", Op.LT: "<", Op.LE: "<=", Op.GT: ">",
+           Op.GE: ">=", Op.EQ: "==", Op.NE: "!=", Op.AND: "&&", Op.OR: "||"}
+
+
+@dataclass(frozen=True)
+class Logic:
+    """A Boolean cell: a comparison of two numbers aligned to the signed word ``exact``
+    (netlist/exact.py), or AND, OR, NOT of Booleans (``exact`` None). It does not quantize
+    and has no flag."""
+
+    name: str
+    op: Op
+    operands: tuple[Operand, ...]
+    exact: Word | None
+    group: str = ""
+    doc: str = ""
+
+    @property
+    def out(self) -> Word:
+        return BOOL
+
+    @property
+    def expr(self) -> str:
+        return expr_words(self.op, [o.src for o in self.operands])
+
+    @property
+    def work_bits(self) -> int:
+        return 1 if self.exact is None else self.exact.width
 
 
 @dataclass(frozen=True)
@@ -270,7 +349,8 @@ class Prime:
     src: str
 
 
-Step = Cell | Prime
+Step = Cell | Logic | Prime
+Value = Input | Const | Table | Register | Cell | Logic
 
 
 @dataclass(frozen=True)
@@ -284,22 +364,40 @@ class Netlist:
     order: tuple[Step, ...]  #: evaluation order of the cells (and of the priming reads)
     outputs: tuple[str, ...]  #: the output cells (DAC codes), in port order
     title: str = ""  #: the controller's one-line title (file headers)
+    tables: tuple[Table, ...] = ()
 
     @cached_property
     def cells(self) -> tuple[Cell, ...]:
-        """The cells in evaluation order: cell k has flag bit k."""
+        """The quantizing cells in evaluation order: cell k has flag bit k."""
         return tuple(s for s in self.order if isinstance(s, Cell))
 
     @cached_property
-    def _index(self) -> dict[str, Input | Const | Register | Cell]:
-        out: dict[str, Input | Const | Register | Cell] = {}
-        for group in (self.inputs, self.consts, self.registers, self.cells):
+    def logic(self) -> tuple[Logic, ...]:
+        """The Boolean cells in evaluation order."""
+        return tuple(s for s in self.order if isinstance(s, Logic))
+
+    @cached_property
+    def computing(self) -> tuple[Cell | Logic, ...]:
+        """Every cell, quantizing or Boolean, in evaluation order."""
+        return tuple(s for s in self.order if not isinstance(s, Prime))
+
+    @cached_property
+    def _index(self) -> dict[str, Value]:
+        out: dict[str, Value] = {}
+        for group in (self.inputs, self.consts, self.tables, self.registers, self.cells,
+                      self.logic):
             for v in group:
                 out[v.name] = v
         return out
 
-    def __getitem__(self, name: str) -> Input | Const | Register | Cell:
+    def __getitem__(self, name: str) -> Value:
         return self._index[name]
+
+    def table(self, name: str) -> Table:
+        t = self._index[name]
+        if not isinstance(t, Table):
+            raise KeyError(f"{name} is not a table")
+        return t
 
     def cell(self, name: str) -> Cell:
         c = self._index[name]
@@ -308,14 +406,12 @@ class Netlist:
         return c
 
     def kind(self, name: str) -> Kind:
-        v = self._index[name]
-        return (Kind.INPUT if isinstance(v, Input) else Kind.CONST if isinstance(v, Const)
-                else Kind.REGISTER if isinstance(v, Register) else Kind.CELL)
+        return _KIND[type(self._index[name])]
 
     def word(self, name: str) -> Word:
-        """The word a value is read in (a cell: its out word)."""
+        """The word a value is read in (a cell: its out word; a Boolean: one bit)."""
         v = self._index[name]
-        return v.out if isinstance(v, Cell) else v.word
+        return v.out if isinstance(v, Cell | Logic) else v.word
 
     def __iter__(self) -> Iterator[Step]:
         return iter(self.order)
@@ -338,16 +434,16 @@ class Netlist:
         """Inputs, constants, registers and cells whose value nothing reads (no cell, register
         or output): a graph may hold them (such cells still quantize and flag); targets must
         not warn about them."""
-        read = {o.src for c in self.cells for o in c.operands}
+        read = {o.src for c in self.computing for o in c.operands}
         read |= {r.src for r in self.registers} | set(self.outputs)
         read |= {s.src for s in self.order if isinstance(s, Prime)}
-        names = [v.name for group in (self.inputs, self.consts, self.registers, self.cells)
-                 for v in group]
+        names = [v.name for group in (self.inputs, self.consts, self.tables, self.registers,
+                                      self.cells, self.logic) for v in group]
         return frozenset(n for n in names if n not in read)
 
     @cached_property
     def max_work_bits(self) -> int:
-        return max((c.work_bits for c in self.cells), default=1)
+        return max((c.work_bits for c in self.computing), default=1)
 
     @cached_property
     def fits_int64(self) -> bool:
@@ -359,27 +455,6 @@ class Netlist:
 # ------------------------------------------------------------------------------------------
 # lowering: graph + design → netlist
 # ------------------------------------------------------------------------------------------
-
-def _exact_range(op: Op, A: tuple[int, int], B: tuple[int, int]
-                 ) -> tuple[int, int, tuple[int, ...]]:
-    """Extremes of the exact result over operand ranges A, B (aligned), and of everything
-    the cell holds (aligned operands, result)."""
-    if op is Op.NEG:
-        return -A[1], -A[0], (A[0], A[1], -A[1], -A[0])
-    if op is Op.MUL:
-        prods = [x * y for x in A for y in B]
-        return min(prods), max(prods), (*A, *B, min(prods), max(prods))
-    if op is Op.ADD:
-        return A[0] + B[0], A[1] + B[1], (*A, *B, A[0] + B[0], A[1] + B[1])
-    if op is Op.SUB:
-        return A[0] - B[1], A[1] - B[0], (*A, *B, A[0] - B[1], A[1] - B[0])
-    # CLAMP: min(max(a, −lim), lim) with lim > 0 lies in [max(a_lo, −lim), min(a_hi, lim)];
-    # the exact word holds a, ±lim as well
-    held = (*A, *B, -B[0], -B[1])
-    lo = min(max(A[0], -B[1]), B[1])
-    hi = max(min(A[1], B[1]), -B[1])
-    return lo, hi, held
-
 
 def _round_range(lo: int, hi: int, sh: int) -> tuple[int, int]:
     """Rounding is monotone and moves a value by less than one output LSB: the rounded
@@ -423,54 +498,60 @@ def _lower(d: Design) -> Netlist:
         words[n.name] = w
         bounds[n.name] = (raw, raw)
         consts.append(Const(n.name, w, raw, n.value, n.doc))
+    tables = []
+    for n in g.tables:
+        assert n.table is not None
+        w = Word.of(d.fx(n.name))
+        words[n.name] = w
+        raws = d.table_raw[n.name]
+        bounds[n.name] = (min(raws), max(raws))
+        tables.append(Table(n.name, w, raws, n.table, n.doc))
     for n in g:
-        if n.op is Op.DELAY or n.quantizes:
+        if g.is_boolean(n.name):
+            words[n.name] = BOOL
+            bounds[n.name] = (0, 1)
+        elif n.op is Op.DELAY or n.quantizes:
             w = Word.of(d.fx(n.name))
             words[n.name] = w
             bounds[n.name] = (w.raw_min, w.raw_max)
     registers = tuple(Register(n.name, g.type_owner(n.name), words[n.name], n.prime, 0, n.doc)
                       for n in g.delays)
-    kinds = {n.name: (Kind.INPUT if n.op is Op.INPUT else Kind.CONST if n.op is Op.CONST
-                      else Kind.REGISTER if n.op is Op.DELAY else Kind.CELL) for n in g}
+    kinds = {n.name: _node_kind(g, n.name) for n in g}
+    table_of = {t.name: t for t in tables}
     order: list[Step] = []
     flag = 0
     for n in g:
         if n.op is Op.DELAY and n.prime:
             order.append(Prime(n.name, n.args[0]))
             continue
-        if not n.quantizes:
+        if n.op in SOURCES:
             continue
-        t = d.type_of(n.name)
-        out = Word.of(t.fx)
-        ws = [words[a] for a in n.args]
-        if n.op is Op.MUL:
-            F = ws[0].frac + ws[1].frac
-        elif n.op is Op.NEG:
-            F = ws[0].frac
-        else:
-            F = max(w.frac for w in ws)
-        shifts = [F - w.frac if n.op in (Op.ADD, Op.SUB, Op.CLAMP) else 0 for w in ws]
-        ops = tuple(Operand(a, kinds[a], words[a], s) for a, s in zip(n.args, shifts,
+        fracs = [words[a].frac for a in n.args]
+        F = exact_frac(n.op, fracs)
+        sh_ops = shifts(n.op, fracs, F)
+        ops = tuple(Operand(a, kinds[a], words[a], s) for a, s in zip(n.args, sh_ops,
                                                                       strict=True))
-        A = tuple(v << shifts[0] for v in bounds[n.args[0]])
-        B = tuple(v << shifts[1] for v in bounds[n.args[1]]) if len(n.args) > 1 else (0, 0)
-        elo, ehi, held = _exact_range(n.op, A, B)  # type: ignore[arg-type]
-        sh = F - out.frac
-        ex_w = max(signed_bits(*held), sh + 1)
-        if sh > 0:
-            round_w = max(ex_w, signed_bits(elo, ehi + bias_bound(sh, t.rnd)))
-        elif sh < 0:
-            round_w = signed_bits(elo << -sh, ehi << -sh)
+        aligned = [(bounds[a][0] << s, bounds[a][1] << s) for a, s in zip(n.args, sh_ops,
+                                                                           strict=True)]
+        if n.op in BOOLEAN:
+            logic_exact = None
+            if n.op in COMPARE:
+                _, _, held = exact_range(n.op, aligned)
+                logic_exact = Word(signed_bits(*held), True, F)
+            order.append(Logic(n.name, n.op, ops, logic_exact, n.group, n.doc))
+            continue
+        index = None
+        if n.op in TABLE_READS:
+            tab = table_of[n.args[1]]
+            index = TableIndex(tab.name, tab.n, F if n.op is Op.TFRAC else index_frac(fracs[0]))
+            if n.op is Op.TFRAC:
+                elo, ehi, held = frac_range(index.frac)
+            else:
+                elo, ehi, held = exact_range(n.op, aligned, tab.raws)
+            held = (*held, *index_bounds(aligned[0], tab.n, index.frac))
         else:
-            round_w = signed_bits(elo, ehi)
-        rlo, rhi = _round_range(elo, ehi, sh)
-        rd_w = signed_bits(rlo, rhi, out.raw_min, out.raw_max)
-        can = rlo < out.raw_min or rhi > out.raw_max
-        q = quantizer(sh, t.rnd, t.ovf, round_w, rd_w, out.raw_min, out.raw_max, out.width,
-                      can, flag)
-        cell = Cell(n.name, n.op, ops, Word(ex_w, True, F), elo, ehi, t.rnd, sh, round_w,
-                    Word(rd_w, True, out.frac), rlo, rhi, out, t.ovf, flag, can, q,
-                    io=n.io is not None, group=n.group, doc=n.doc)
+            elo, ehi, held = exact_range(n.op, aligned)
+        cell = _cell(n, d, F, ops, elo, ehi, held, flag, index)
         if cell.work_bits > MAX_INTERMEDIATE_BITS:
             raise UserError(
                 f"node {n.name} needs a {cell.work_bits}-bit exact intermediate (> "
@@ -479,4 +560,40 @@ def _lower(d: Design) -> Netlist:
         order.append(cell)
         flag += 1
     return Netlist(d.hash, tuple(inputs), tuple(consts), registers, tuple(order),
-                   tuple(g.outputs), g.title)
+                   tuple(g.outputs), g.title, tuple(tables))
+
+
+def _cell(n: Node, d: Design, F: int, ops: tuple[Operand, ...], elo: int, ehi: int,
+          held: tuple[int, ...], flag: int, index: TableIndex | None) -> Cell:
+    """A quantizing cell: the exact word, the rounding and the fit (netlist/steps.py)."""
+    t = d.type_of(n.name)
+    out = Word.of(t.fx)
+    sh = F - out.frac
+    ex_w = max(signed_bits(*held), sh + 1)
+    if sh > 0:
+        round_w = max(ex_w, signed_bits(elo, ehi + bias_bound(sh, t.rnd)))
+    elif sh < 0:
+        round_w = signed_bits(elo << -sh, ehi << -sh)
+    else:
+        round_w = signed_bits(elo, ehi)
+    rlo, rhi = _round_range(elo, ehi, sh)
+    rd_w = signed_bits(rlo, rhi, out.raw_min, out.raw_max)
+    can = rlo < out.raw_min or rhi > out.raw_max
+    q = quantizer(sh, t.rnd, t.ovf, round_w, rd_w, out.raw_min, out.raw_max, out.width,
+                  can, flag)
+    return Cell(n.name, n.op, ops, Word(ex_w, True, F), elo, ehi, t.rnd, sh, round_w,
+                Word(rd_w, True, out.frac), rlo, rhi, out, t.ovf, flag, can, q, index,
+                io=n.io is not None, group=n.group, doc=n.doc)
+
+
+def _node_kind(g: Graph, name: str) -> Kind:
+    op = g[name].op
+    if op in _SOURCE_KIND:
+        return _SOURCE_KIND[op]
+    return Kind.LOGIC if g.is_boolean(name) else Kind.CELL
+
+
+_SOURCE_KIND = {Op.INPUT: Kind.INPUT, Op.CONST: Kind.CONST, Op.TABLE: Kind.TABLE,
+                Op.DELAY: Kind.REGISTER}
+_KIND: dict[type, Kind] = {Input: Kind.INPUT, Const: Kind.CONST, Table: Kind.TABLE,
+                           Register: Kind.REGISTER, Cell: Kind.CELL, Logic: Kind.LOGIC}
