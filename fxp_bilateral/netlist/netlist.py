@@ -339,6 +339,11 @@ class Logic:
     def work_bits(self) -> int:
         return 1 if self.exact is None else self.exact.width
 
+    def describe(self) -> str:
+        """One line for the comments of generated code."""
+        return f"{self.name} = {self.expr}: Boolean" + (
+            f", operands aligned to {self.exact}" if self.exact is not None else "")
+
 
 @dataclass(frozen=True)
 class Prime:

@@ -13,13 +13,13 @@ from .stages import Schedule
 def value_reads(nl: Netlist, sched: Schedule) -> dict[str, list[int]]:
     """Per cell: the stages in which its value is read (a product's operands in its issue
     stage; the end of the period, stage S, for state sources and outputs)."""
-    reads: dict[str, list[int]] = {c.name: [] for c in nl.cells}
+    reads: dict[str, list[int]] = {c.name: [] for c in nl.computing}
     primed = {st.register: st.src for st in nl.order if isinstance(st, Prime)}
-    for c in nl.cells:
+    for c in nl.computing:
         slot = sched.slots[c.name]
         at = slot.product_stage if slot.product_stage is not None else slot.stage
         for o in c.operands:
-            if o.kind is Kind.CELL:
+            if o.kind in (Kind.CELL, Kind.LOGIC):
                 reads[o.src].append(at)
             elif o.kind is Kind.REGISTER and o.src in primed:
                 reads[primed[o.src]].append(at)  # the first period reads the source
@@ -32,7 +32,7 @@ def allocate_registers(nl: Netlist, sched: Schedule) -> Schedule:
     """Left-edge allocation of the values that outlive their stage (module doc)."""
     reads = value_reads(nl, sched)
     live = []
-    for c in nl.cells:
+    for c in nl.computing:
         s = sched.slots[c.name].stage
         later = [k for k in reads[c.name] if k > s]
         if later:

@@ -48,15 +48,15 @@ class _UnitBuild:
 def _heights(nl: Netlist) -> dict[str, int]:
     """Per cell: the products on its longest path to the end of the period (2 stages each:
     issue and quantize), the list scheduler's priority."""
-    consumers: dict[str, list[str]] = {c.name: [] for c in nl.cells}
+    consumers: dict[str, list[str]] = {c.name: [] for c in nl.computing}
     primed = {st.register: st.src for st in nl.order if isinstance(st, Prime)}
-    for c in nl.cells:
+    for c in nl.computing:
         for o in c.operands:
             src = primed.get(o.src, o.src) if o.kind is Kind.REGISTER else o.src
             if src in consumers:
                 consumers[src].append(c.name)
     h: dict[str, int] = {}
-    for c in reversed(nl.cells):
+    for c in reversed(nl.computing):
         w = 2 if c.op is Op.MUL else 0
         h[c.name] = w + max((h[x] for x in consumers[c.name]), default=0)
     return h
@@ -87,7 +87,7 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
         raise UserError(f"dsp = {n_units}: give at least 1 multiplier unit (0: parallel)")
     ready: dict[str, tuple[int, int]] = {}  # value → (stage, level) where it can be read
     for name in (*(i.name for i in nl.inputs), *(k.name for k in nl.consts),
-                 *(r.name for r in nl.registers if not r.prime)):
+                 *(t.name for t in nl.tables), *(r.name for r in nl.registers if not r.prime)):
         ready[name] = (1, 0)  # captured inputs, constants and state: from stage 1 on
     order = list(nl.order)
     done: set[int] = set()
@@ -111,7 +111,8 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
                     continue
                 if st.op is Op.MUL or any(o.src not in ready for o in st.operands):
                     continue
-                times = [ready[o.src] for o in st.operands if o.kind is not Kind.CONST]
+                times = [ready[o.src] for o in st.operands
+                         if o.kind not in (Kind.CONST, Kind.TABLE)]
                 s, lv = max(times or [(1, 0)])
                 cost = op_levels(st) + quantizer_levels(st)
                 slot = Slot(s, lv + cost) if lv + cost <= max_levels else Slot(s + 1, cost)
@@ -122,7 +123,7 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
         # the products that can issue in stage t, longest path first
         cand = []
         for i, st in enumerate(order):
-            if i in done or isinstance(st, Prime) or st.op is not Op.MUL:
+            if i in done or not isinstance(st, Cell) or st.op is not Op.MUL:
                 continue
             if any(o.src not in ready for o in st.operands):
                 continue
@@ -146,6 +147,7 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
                 unit.busy.add(t)
                 if sw:
                     swapped.add(c.name)
+            assert isinstance(c, Cell)
             slots[c.name] = Slot(t + 1, quantizer_levels(c), t,
                                  None if unit is None else unit.index)
             ready[c.name] = (t + 1, quantizer_levels(c))
@@ -153,7 +155,7 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
         t += 1
         if t > 100_000:
             raise RuntimeError("scheduler did not converge")
-    slots = {c.name: slots[c.name] for c in nl.cells}  # evaluation order
+    slots = {c.name: slots[c.name] for c in nl.computing}  # evaluation order
     stages = max((s.stage for s in slots.values()), default=1)
     built = None
     if n_units is not None:

@@ -13,9 +13,10 @@ Timing of one control period (cycles counted in enabled clock cycles):
   next ``start`` may come in the cycle ``done`` is high (one period every L cycles at most).
 
 Logic depth is counted in *levels*, a carry chain plus the LUT around it, per operation:
-an addition, subtraction, negation or clamp is one level; rounding that adds a bias (half-up,
-half-even) one more; a saturation check (compare and select) one more; truncation, wrapping
-and exact shifts are wiring (0). A stage chains cells up to ``max_levels`` levels; the
+an addition, subtraction, negation, clamp, comparison, select or Boolean gate is one level,
+abs, min and max two, a table read five (:data:`OP_LEVELS`); rounding that adds a bias
+(half-up, half-even) one more; a saturation check (compare and select) one more; truncation,
+wrapping and exact shifts are wiring (0). A stage chains cells up to ``max_levels`` levels; the
 hardware report measures the real depth of the synthesized netlist in LUTs and carry cells.
 """
 
@@ -25,7 +26,7 @@ from dataclasses import dataclass
 
 from ..model.graph import Op
 from .dsp import dsp48e_count
-from .netlist import Cell
+from .netlist import Cell, Logic
 from .steps import AddBias, Saturate
 
 #: default levels chained in one stage (an add, its rounding and its saturation = 3 levels)
@@ -37,14 +38,22 @@ MAX_LEVELS = 6
 STEP_LEVELS: dict[type, int] = {AddBias: 1, Saturate: 1}
 
 
-def quantizer_levels(c: Cell) -> int:
-    """Levels of a cell's quantization steps."""
-    return sum(STEP_LEVELS.get(type(st), 0) for st in c.q.steps)
+#: logic levels of the operations (products: 0, they take a stage of their own): an adder,
+#: a comparison, a select or a Boolean gate is one level; abs, min and max a comparison (or
+#: a negation) and a select; a table read clamps its index (2), takes the smaller of the grid
+#: point and N − 2 (2) and reads the ROM, TFRAC subtracts instead (1)
+OP_LEVELS: dict[Op, int] = {Op.MUL: 0, Op.ABS: 2, Op.MIN: 2, Op.MAX: 2, Op.TVAL: 5,
+                            Op.TDELTA: 5, Op.TFRAC: 5}
 
 
-def op_levels(c: Cell) -> int:
-    """Levels of the operation itself (products: 0, they take a stage of their own)."""
-    return 0 if c.op is Op.MUL else 1
+def quantizer_levels(c: Cell | Logic) -> int:
+    """Levels of a cell's quantization steps (a Boolean: none)."""
+    return 0 if isinstance(c, Logic) else sum(STEP_LEVELS.get(type(st), 0) for st in c.q.steps)
+
+
+def op_levels(c: Cell | Logic) -> int:
+    """Levels of the operation itself (:data:`OP_LEVELS`; 1 for the others)."""
+    return OP_LEVELS.get(c.op, 1)
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..model.graph import Op
-from ..netlist.netlist import INT64_BITS, Cell, Kind, Netlist, Prime
+from ..netlist.netlist import INT64_BITS, Cell, Kind, Logic, Netlist, Prime
 from ..netlist.steps import AddBias, Saturate, ShiftLeft, ShiftRight, Wrap
 from ..templating import render
 from .base import (
@@ -52,6 +52,14 @@ def pow2(s: int, wide: bool) -> str:
     return f"((fxpb_i128)1 << {s})" if wide else f"INT64_C({1 << s})"
 
 
+def _aligned(ct: str, x: str, s: int, wide: bool) -> str:
+    """Operand ``x`` in the cell's C type, shifted left by ``s`` (a product by 2^s)."""
+    return f"({ct}){x}" if s == 0 else f"({ct}){x} * {pow2(s, wide)}"
+
+
+_C_COMPARE = {Op.LT: "<", Op.LE: "<=", Op.GT: ">", Op.GE: ">=", Op.EQ: "==", Op.NE: "!="}
+
+
 @dataclass(frozen=True)
 class CNode:
     """Finished C for one quantized node (the template only places these lines)."""
@@ -77,33 +85,63 @@ class CEmitter:
             return f"(int64_t){name}"
         return f"n_{name}"
 
+    def logic(self, c: Logic) -> CNode:
+        """A Boolean cell: a comparison of the aligned operands, or &&, ||, ! (0 or 1)."""
+        ct = "fxpb_i128" if c.work_bits > WIDE_BITS else "int64_t"
+        a, b = self.ref(c.operands[0].src), self.ref(c.operands[-1].src)
+        if c.op in _C_COMPARE:
+            x, y = (_aligned(ct, self.ref(o.src), o.shift, ct == "fxpb_i128")
+                    for o in c.operands)
+            e = f"({x}) {_C_COMPARE[c.op]} ({y})"
+        elif c.op is Op.NOT:
+            e = f"!{a}"
+        else:
+            e = f"{a} {'&&' if c.op is Op.AND else '||'} {b}"
+        comment = c.describe() + (f"; {c.doc}" if c.doc else "")
+        return CNode(comment, [f"n_{c.name} = (int64_t)({e});"])
+
     def node(self, c: Cell) -> CNode:
         """The cell's operation, then its quantization steps (netlist/steps.py), in C."""
         wide = c.work_bits > WIDE_BITS
         ct = "fxpb_i128" if wide else "int64_t"
         w = "128" if wide else "64"
-        a = self.ref(c.operands[0].src)
-        b = self.ref(c.operands[1].src) if len(c.operands) > 1 else ""
-        sa = c.operands[0].shift
-        sb = c.operands[1].shift if len(c.operands) > 1 else 0
-
-        def al(x: str, s: int) -> str:
-            return f"({ct}){x}" if s == 0 else f"({ct}){x} * {pow2(s, wide)}"
-
+        args = [self.ref(o.src) for o in c.operands]
+        al = [_aligned(ct, x, o.shift, wide) for x, o in zip(args, c.operands, strict=True)]
         lines: list[str] = []
         v = "T" if wide else "t"
+        lim = "L" if wide else "l"
         if c.op is Op.MUL:
-            lines.append(f"{v} = ({ct}){a} * {b};")
+            lines.append(f"{v} = ({ct}){args[0]} * {args[1]};")
         elif c.op is Op.NEG:
-            lines.append(f"{v} = -({ct}){a};")
+            lines.append(f"{v} = -({ct}){args[0]};")
         elif c.op in (Op.ADD, Op.SUB):
             sym = "+" if c.op is Op.ADD else "-"
-            lines.append(f"{v} = {al(a, sa)} {sym} {al(b, sb)};")
-        else:  # CLAMP
-            lim = "L" if wide else "l"
-            lines += [f"{v} = {al(a, sa)};", f"{lim} = {al(b, sb)};",
+            lines.append(f"{v} = {al[0]} {sym} {al[1]};")
+        elif c.op is Op.CLAMP:
+            lines += [f"{v} = {al[0]};", f"{lim} = {al[1]};",
                       f"if ({v} > {lim}) {{ {v} = {lim}; *sat = 1; }}",
                       f"else if ({v} < -{lim}) {{ {v} = -{lim}; *sat = 1; }}"]
+        elif c.op is Op.ABS:
+            lines += [f"{v} = ({ct}){args[0]};", f"if ({v} < 0) {v} = -{v};"]
+        elif c.op in (Op.MIN, Op.MAX):
+            cmp = "<" if c.op is Op.MIN else ">"
+            lines += [f"{v} = {al[0]};", f"{lim} = {al[1]};",
+                      f"if ({lim} {cmp} {v}) {v} = {lim};"]
+        elif c.op is Op.SELECT:
+            lines.append(f"{v} = {args[0]} ? {al[1]} : {al[2]};")
+        else:  # a table read: the grid point below the clamped index (netlist/exact.py)
+            ix = c.index
+            assert ix is not None
+            lines += [f"{v} = {al[0]};",
+                      f"if ({v} < 0) {v} = 0; else if ({v} > {int_literal(ix.lim)}) "
+                      f"{v} = {int_literal(ix.lim)};",
+                      f"{lim} = {v} >> {ix.frac};",
+                      f"if ({lim} > {ix.n - 2}) {lim} = {ix.n - 2};"]
+            if c.op is Op.TFRAC:
+                lines.append(f"{v} = {v} - {lim} * {pow2(ix.frac, wide)};")
+            else:
+                rom = "FXPB_TAB" if c.op is Op.TVAL else "FXPB_DTAB"
+                lines.append(f"{v} = ({ct}){rom}_{ix.table}[{lim}];")
         for st in c.q.steps:
             if isinstance(st, AddBias):
                 terms = [v] + ([int_literal(st.const)] if st.const else [])
@@ -140,6 +178,22 @@ class CEmitter:
     def store_type(self, name: str) -> str:
         return "int64_t" if self.nl.word(name).fits_int64 else "fxpb_i128"
 
+    def tables(self) -> list[tuple[str, str, int, list[str], str]]:
+        """(array name, C type, length, literals, comment) of every ROM a table read reads:
+        a table's entries (TVAL) and its steps (TDELTA)."""
+        reads = {(c.op, c.index.table) for c in self.nl.cells if c.index is not None}
+        out = []
+        for t in self.nl.tables:
+            for op, rom, vals, what in ((Op.TVAL, "FXPB_TAB", t.raws, "entries"),
+                                        (Op.TDELTA, "FXPB_DTAB", t.deltas, "steps")):
+                if (op, t.name) not in reads:
+                    continue
+                ct = ("int64_t" if all(-(2**63) <= v < 2**63 for v in vals) else
+                      "fxpb_i128")
+                out.append((f"{rom}_{t.name}", ct, len(vals),
+                            [int_literal(v) for v in vals], f"{t.name} {what}, {t.word}"))
+        return out
+
 
 class CTarget(Target):
     name = "c"
@@ -148,7 +202,8 @@ class CTarget(Target):
     def files(self) -> list[GeneratedFile]:
         nl = self.netlist
         check_io_names(nl, "C", {"s", "sat", "t", "l", "T", "L", "i", "primed", "flags"}
-                       | {f"n_{c.name}" for c in nl.cells}, extra=[r.name for r in nl.registers])
+                       | {f"n_{c.name}" for c in nl.computing},
+                       extra=[r.name for r in nl.registers])
         e = CEmitter(nl)
         nq = nl.n_flags
         ins, outs = nl.inputs, nl.outputs
@@ -165,10 +220,11 @@ class CTarget(Target):
                           for r in nl.registers],
             "consts": [(k.name, int_literal(k.raw), str(k.word), k.doc, k.value)
                        for k in nl.consts],
-            "locals": [(c.name, e.store_type(c.name)) for c in nl.cells],
+            "locals": [(c.name, e.store_type(c.name)) for c in nl.computing],
+            "tables": e.tables(),
             "body": self._body(e),
             "updates": [(r.name, e.ref(r.src)) for r in nl.registers],
-            "unread": [f"n_{c.name}" for c in nl.cells if c.name in nl.unread]
+            "unread": [f"n_{c.name}" for c in nl.computing if c.name in nl.unread]
             + [i.name for i in ins if i.name in nl.unread],
             "inputs": [i.name for i in ins],
             "outputs": [(o, f"n_{o}") for o in outs],
@@ -200,7 +256,7 @@ class CTarget(Target):
                 body.append((f"{st.register}: x[k-1] = x[k] on the first step (no start-up "
                              "kick)", [f"if (!s->primed) s->{st.register} = n_{st.src};"]))
             else:
-                cn = e.node(st)
+                cn = e.node(st) if isinstance(st, Cell) else e.logic(st)
                 body.append((cn.comment, cn.lines))
         return body
 

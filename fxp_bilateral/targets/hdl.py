@@ -34,7 +34,7 @@ from typing import ClassVar
 
 from ..errors import UserError
 from ..model.graph import Op
-from ..netlist.netlist import Cell, Kind, Netlist, Register, Word
+from ..netlist.netlist import Cell, Kind, Logic, Netlist, Register, Word
 from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
 from ..netlist.stages import MAX_LEVELS, Schedule
@@ -105,7 +105,7 @@ class PrimedRead:
 class CellPlan:
     """Everything a language module needs to spell one cell."""
 
-    cell: Cell
+    cell: Cell | Logic
     stage: int
     product_stage: int | None
     reads: tuple[Read, ...]
@@ -128,6 +128,8 @@ class CellPlan:
         c = self.cell
         where = f"stage {self.stage}" + (f", product registered in stage {self.product_stage}"
                                          if self.product_stage is not None else "")
+        if isinstance(c, Logic):
+            return f"{c.describe()}; {where}"
         return (c.describe().replace(", flag bit ", ", flag ") + f"; {where}; exact {c.exact}, "
                 + c.rounding_words())
 
@@ -201,7 +203,7 @@ class HdlPlan:
         self.S = self.sched.stages
         _check_names(nl)
         registered = _registered(nl, self.sched)
-        self.cells = tuple(self._plan(c, c.name in registered) for c in nl.cells)
+        self.cells = tuple(self._plan(c, c.name in registered) for c in nl.computing)
         self.by_name = {cp.name: cp for cp in self.cells}
         self.primed = _primed_reads(nl, self.sched, self.cells)
         self.units = self._units()
@@ -249,9 +251,10 @@ class HdlPlan:
         names += [self.register_name(k) for k in range(len(self.sched.registers or ()))]
         for u in self.units:
             names += [f"{pre}_{u.name}" for pre in ("ua", "ub", "um", "up")]
-        for c in nl.cells:
+        for c in nl.computing:
             names += [f"{pre}_{c.name}" for pre in
-                      ("oa", "ob", "ma", "mb", "e", "p", "bs", "r", "hi", "lo", "ov", "q", "n")]
+                      ("oa", "ob", "oc", "ma", "mb", "e", "p", "bs", "r", "hi", "lo", "ov", "q",
+                       "n", "tc", "gi", "rom")]
         seen: dict[str, str] = {}
         for n in names:
             if n.lower() in seen:
@@ -264,7 +267,7 @@ class HdlPlan:
         """The vector holding value ``name`` as read in ``stage``."""
         return _value(self.nl, self.sched, name, stage)[0]
 
-    def _plan(self, c: Cell, registered: bool) -> CellPlan:
+    def _plan(self, c: Cell | Logic, registered: bool) -> CellPlan:
         slot = self.sched.slots[c.name]
         read_stage = slot.product_stage if slot.product_stage is not None else slot.stage
         reads = []
@@ -307,7 +310,7 @@ class HdlPlan:
                 else:  # a shared register: the value in its low bits
                     w = cp.cell.out.width
                     moves.append(Move(reg[0], cp.q, None if w == reg[1] else w))
-            if cp.cell.check is not None:
+            if isinstance(cp.cell, Cell) and cp.cell.check is not None:
                 flags.append((cp.cell.flag, f"ov_{name}"))
         last = k == self.S
         if last:
@@ -427,7 +430,7 @@ def _value(nl: Netlist, sched: Schedule, name: str, stage: int) -> tuple[str, Sr
     k = nl.kind(name)
     if k is Kind.INPUT:
         return f"r_{name}", Src.INPUT
-    if k is Kind.CONST:
+    if k in (Kind.CONST, Kind.TABLE):  # a table is read through its cells' ROMs
         return f"K_{name}", Src.CONST
     if k is Kind.REGISTER:
         reg = nl[name]
@@ -440,7 +443,7 @@ def _registered(nl: Netlist, sched: Schedule) -> set[str]:
     """The cells read in a later stage than their own (operands, state updates, outputs):
     their values need a register n_<name>."""
     out = set()
-    for c in nl.cells:
+    for c in nl.computing:
         slot = sched.slots[c.name]
         at = slot.product_stage if slot.product_stage is not None else slot.stage
         for o in c.operands:
@@ -451,7 +454,7 @@ def _registered(nl: Netlist, sched: Schedule) -> set[str]:
                 if not reg.prime:
                     continue
                 src = reg.src  # a primed read: its source on the first period
-            elif o.kind is not Kind.CELL:
+            elif o.kind not in (Kind.CELL, Kind.LOGIC):
                 continue
             if sched.stage_of(src) < at:
                 out.add(src)
@@ -478,7 +481,8 @@ def _primed_reads(nl: Netlist, sched: Schedule, cells: tuple[CellPlan, ...]
 
 def _check_names(nl: Netlist) -> None:
     names = [*(i.name for i in nl.inputs), *(k.name for k in nl.consts),
-             *(r.name for r in nl.registers), *(c.name for c in nl.cells)]
+             *(t.name for t in nl.tables), *(r.name for r in nl.registers),
+             *(c.name for c in nl.computing)]
     seen: dict[str, str] = {}
     for n in names:
         if not _VHDL_IDENT.fullmatch(n):

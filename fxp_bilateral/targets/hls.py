@@ -36,7 +36,7 @@ from pathlib import Path
 from ..errors import UserError
 from ..fixedpoint.fxtype import Overflow, Round
 from ..model.graph import Op
-from ..netlist.netlist import Cell, Kind, Netlist, Prime, Word
+from ..netlist.netlist import Cell, Kind, Logic, Netlist, Prime, Word, signed_bits
 from ..templating import render
 from .base import (
     GeneratedFile,
@@ -50,6 +50,7 @@ from .base import (
 )
 
 _OPS = {Op.ADD: "+", Op.SUB: "-", Op.MUL: "*"}
+_CMP = {Op.LT: "<", Op.LE: "<=", Op.GT: ">", Op.GE: ">=", Op.EQ: "==", Op.NE: "!="}
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
@@ -122,17 +123,19 @@ class HlsEmitter:
         prefixes K_, reg_, n_, e_, l_, q_, d_ differ; typedef suffixes might not)."""
         nl = self.nl
         names_all = [*(i.name for i in nl.inputs), *(k.name for k in nl.consts),
-                     *(r.name for r in nl.registers), *(c.name for c in nl.cells)]
+                     *(t.name for t in nl.tables), *(r.name for r in nl.registers),
+                     *(c.name for c in nl.computing)]
         for n in names_all:
             if not _IDENT.fullmatch(n):
                 raise UserError(f"HLS target: node name {n!r} is not a C identifier; rename "
                                 "the node")
         seen: set[str] = {"fxpb_adc_t", "fxpb_dac_t", "fxpb_flags_t", "fxpb_top",
                           "fxpb_from_raw", "ovf", "sticky", "primed", "reset", "flags"}
-        check_io_names(nl, "HLS", seen | {f"n_{c.name}" for c in nl.cells})
+        check_io_names(nl, "HLS", seen | {f"n_{c.name}" for c in nl.computing})
         names = [self.tname(n) for n in names_all]
-        names += [f"{c.name}_ex_t" for c in nl.cells]
+        names += [f"{c.name}_ex_t" for c in nl.computing]
         names += [f"{c.name}_rd_t" for c in nl.cells]
+        names += [f"{c.name}_ix_t" for c in nl.cells if c.index is not None]
         names += [n.name for n in nl.inputs] + list(nl.outputs)  # the top function's ports
         for x in names:
             if x in seen:
@@ -151,7 +154,13 @@ class HlsEmitter:
         for k in nl.consts:
             out.append((ap_type(k.word, Round.HALF_EVEN, Overflow.SATURATE), self.tname(k.name),
                         f"{k.word}: {k.doc}"))
-        for c in nl.cells:
+        for t in nl.tables:
+            out.append((ap_type(t.word, Round.HALF_EVEN, Overflow.SATURATE), self.tname(t.name),
+                        f"{t.word}: {t.doc}"))
+        for c in nl.computing:
+            if isinstance(c, Logic):
+                out.append(("ap_uint<1>", self.tname(c.name), f"Boolean: {c.doc}"))
+                continue
             out.append((ap_type(c.out, c.rnd, c.ovf), self.tname(c.name),
                         f"{c.out} {c.rnd.value}/{c.ovf.value}: {c.doc}"))
         for r in nl.registers:
@@ -161,12 +170,35 @@ class HlsEmitter:
     def step_typedefs(self) -> list[tuple[str, str, str]]:
         """(C++ type, name, comment) of the exact and rounded type of every cell."""
         out = []
-        for c in self.nl.cells:
-            ex, rd = c.exact, c.rounded
+        for c in self.nl.computing:
+            if c.exact is None:  # AND, OR, NOT
+                continue
+            ex = c.exact
             out.append((fixed(ex.width, ex.iwl), f"{c.name}_ex_t",
                         f"{c.name} exact: {notation(ex.width, ex.iwl)}, {ex.frac} fraction bits"))
+            if isinstance(c, Logic):
+                continue
+            rd = c.rounded
             out.append((fixed(rd.width, rd.iwl, c.rnd.ap), f"{c.name}_rd_t",
                         f"{c.name} rounded {c.rnd.value}: {notation(rd.width, rd.iwl)}"))
+            if c.index is not None:
+                W, F = ex.width, c.index.frac
+                out.append((fixed(W, W - F), f"{c.name}_ix_t",
+                            f"{c.name} index: {notation(W, W - F)}, {F} fraction bits"))
+        return out
+
+    def roms(self) -> list[tuple[str, str, int, list[str], str]]:
+        """(C++ word type, array name, length, literals, comment) of every ROM a table read
+        reads: a table's raw entries (TVAL) and its raw steps (TDELTA)."""
+        reads = {(c.op, c.index.table) for c in self.nl.cells if c.index is not None}
+        out = []
+        for t in self.nl.tables:
+            for op, suffix, vals, what in ((Op.TVAL, "raw", t.raws, "entries"),
+                                           (Op.TDELTA, "draw", t.deltas, "steps")):
+                if (op, t.name) in reads:
+                    w = signed_bits(*vals)
+                    out.append((f"ap_int<{w}>", f"{t.name}_{suffix}", len(vals),
+                                [int_literal(v) for v in vals], f"{t.name} {what}, {t.word}"))
         return out
 
     def consts(self) -> list[tuple[str, str, str]]:
@@ -184,14 +216,32 @@ class HlsEmitter:
                 for k in self.nl.consts]
 
     # --- statements ---------------------------------------------------------------------------
+    def logic(self, c: Logic) -> HlsNode:
+        """A Boolean cell: ap_uint<1>, from the aligned comparison or &, |, not."""
+        name, t = c.name, self.tname(c.name)
+        if c.op in _CMP:
+            ex = f"{name}_ex_t"
+            a, b = (self.signed_ref(o.src) for o in c.operands)
+            e = f"({ex}({a}) {_CMP[c.op]} {ex}({b}))"
+        elif c.op is Op.NOT:
+            e = f"({self.ref(c.operands[0].src)} == 0)"
+        else:
+            a, b = (self.ref(o.src) for o in c.operands)
+            e = f"{a} {'&' if c.op is Op.AND else '|'} {b}"
+        return HlsNode([c.describe()] + ([f"  {c.doc}"] if c.doc else []),
+                       [f"const {t} n_{name} = {e};"])
+
     def node(self, c: Cell) -> HlsNode:
         name = c.name
         ex, rd = f"{name}_ex_t", f"{name}_rd_t"
-        a = self.signed_ref(c.operands[0].src)
-        b = self.signed_ref(c.operands[1].src) if len(c.operands) > 1 else ""
+        refs = [self.ref(o.src) if self.nl.kind(o.src) is Kind.LOGIC else
+                self.signed_ref(o.src) for o in c.operands]
+        a = refs[0]
+        b = refs[1] if len(refs) > 1 else ""
         sa = c.operands[0].shift
         sb = c.operands[1].shift if len(c.operands) > 1 else 0
         e = f"e_{name}"
+        aligned = f"operands aligned by <<{sa}, <<{sb}"
         if c.op is Op.MUL:
             lines = [f"const {ex} {e} = {a} * {b};"]
             how = "full product"
@@ -200,13 +250,41 @@ class HlsEmitter:
             how = "negation"
         elif c.op in (Op.ADD, Op.SUB):
             lines = [f"const {ex} {e} = {ex}({a}) {_OPS[c.op]} {ex}({b});"]
-            how = f"operands aligned by <<{sa}, <<{sb}"
-        else:  # CLAMP, as min(max(a, -lim), lim)
+            how = aligned
+        elif c.op is Op.CLAMP:  # as min(max(a, -lim), lim)
             lim = f"l_{name}"
             lines = [f"{ex} {e} = {a};", f"const {ex} {lim} = {b};",
                      f"if ({e} < -{lim})", f"    {e} = -{lim};",
                      f"if ({e} > {lim})", f"    {e} = {lim};"]
-            how = f"operands aligned by <<{sa}, <<{sb}"
+            how = aligned
+        elif c.op is Op.ABS:
+            lines = [f"{ex} {e} = {a};", f"if ({e} < 0)", f"    {e} = -{e};"]
+            how = "magnitude"
+        elif c.op in (Op.MIN, Op.MAX):
+            lim = f"l_{name}"
+            cmp = "<" if c.op is Op.MIN else ">"
+            lines = [f"{ex} {e} = {ex}({a});", f"const {ex} {lim} = {ex}({b});",
+                     f"if ({lim} {cmp} {e})", f"    {e} = {lim};"]
+            how = aligned
+        elif c.op is Op.SELECT:
+            lines = [f"const {ex} {e} = ({a} == 1) ? {ex}({b}) : {ex}({refs[2]});"]
+            how = f"operands aligned by <<{c.operands[1].shift}, <<{c.operands[2].shift}"
+        else:  # a table read: the grid point below the clamped index
+            ix = c.index
+            assert ix is not None
+            it, tc, i = f"{name}_ix_t", f"t_{name}", f"i_{name}"
+            lines = [f"{it} {tc} = {it}({a});",
+                     f"if ({tc} < 0)", f"    {tc} = 0;",
+                     f"else if ({tc} > {ix.n - 1})", f"    {tc} = {ix.n - 1};",
+                     f"int {i} = {tc}.to_int();",
+                     f"if ({i} > {ix.n - 2})", f"    {i} = {ix.n - 2};"]
+            if c.op is Op.TFRAC:
+                lines.append(f"const {ex} {e} = {tc} - {it}({i});")
+            else:
+                rom = f"{ix.table}_{'raw' if c.op is Op.TVAL else 'draw'}"
+                lines.append(f"const {ex} {e} = fxpb_from_raw<{ex}>(ap_int<{c.exact.width}>"
+                             f"({rom}[{i}]));")
+            how = f"table {ix.table}, {ix.n} entries, index with {ix.frac} fraction bits"
         lines += [f"const {rd} q_{name} = {e};",
                   f"const {self.tname(name)} n_{name} = q_{name};"]
         if c.check is not None:
@@ -229,7 +307,7 @@ class HlsEmitter:
                     [f"{st.register}: x[k-1] = x[k] on the first step (no start-up kick)"],
                     ["if (!primed)", f"    reg_{st.register} = {self.ref(st.src)};"]))
             else:
-                out.append(self.node(st))
+                out.append(self.node(st) if isinstance(st, Cell) else self.logic(st))
         return out
 
     def updates(self) -> list[str]:
@@ -285,6 +363,7 @@ class HlsTarget(Target):
             "typedefs": e.typedefs(),
             "step_typedefs": e.step_typedefs(),
             "consts": e.consts(),
+            "roms": e.roms(),
             "const_comments": e.const_comments(),
             "registers": [(e.tname(r.name), f"reg_{r.name}", f"{r.word}: {r.doc}")
                           for r in nl.registers],

@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..model.graph import Op
+from ..netlist.netlist import Cell, Logic
 from ..netlist.steps import AddBias, Saturate
 from .hdl import CellPlan, HdlPlan, Read
 
@@ -176,8 +177,93 @@ class Slice:
     signed: bool
 
 
+@dataclass(frozen=True)
+class CompareSigs:
+    """Raw one bit: signed ``a`` ``op`` signed ``b`` (op: <, <=, >, >=, ==, !=)."""
+
+    op: str
+    a: str
+    b: str
+
+
+@dataclass(frozen=True)
+class Gate:
+    """Raw one bit: ``a`` and/or ``b``, or not ``a`` (``b`` None) of one-bit vectors."""
+
+    op: str  #: "and", "or", "not"
+    a: str
+    b: str | None = None
+
+
+@dataclass(frozen=True)
+class Magnitude:
+    """Signed ``width`` bits: |a| (the width holds −min)."""
+
+    a: str
+    width: int
+
+
+@dataclass(frozen=True)
+class Extreme:
+    """Signed: the smaller (``op`` "<") or the larger (">") of ``a`` and ``b``."""
+
+    op: str
+    a: str
+    b: str
+
+
+@dataclass(frozen=True)
+class Pick:
+    """Signed: ``a`` when the one-bit vector ``cond`` is 1, else ``b``."""
+
+    cond: str
+    a: str
+    b: str
+
+
+@dataclass(frozen=True)
+class Clip:
+    """Signed ``width`` bits: ``a`` clamped to 0 … ``hi``."""
+
+    a: str
+    width: int
+    hi: int
+
+
+@dataclass(frozen=True)
+class GridPoint:
+    """Raw ``to`` bits: min(⌊tc / 2^frac⌋, top) of the non-negative signed ``tc``
+    (``width`` bits)."""
+
+    tc: str
+    width: int
+    frac: int
+    top: int
+    to: int
+
+
+@dataclass(frozen=True)
+class RomRead:
+    """Signed: entry ``index`` of the ROM ``rom`` (index: a raw vector)."""
+
+    rom: str
+    index: str
+
+
+@dataclass(frozen=True)
+class FracOf:
+    """Signed ``width`` bits: tc − gi · 2^frac (gi: a raw ``gi_width``-bit vector)."""
+
+    tc: str
+    gi: str
+    gi_width: int
+    frac: int
+    width: int
+
+
 Expr = (Extend | AsSigned | Product | Negate | AddSub | Clamp | Biased | Rounded | Compare
-        | Or | Low | SatSelect | Choose | PhaseMux | Slice)
+        | Or | Low | SatSelect | Choose | PhaseMux | Slice | CompareSigs | Gate | Magnitude
+        | Extreme | Pick | Clip | GridPoint | RomRead | FracOf)
 
 
 # --- statements -------------------------------------------------------------------------------
@@ -217,6 +303,18 @@ class Const:
     name: str
     width: int
     raw: int
+    comment: str
+
+
+@dataclass(frozen=True)
+class Rom:
+    """A read-only table of signed ``width``-bit words, addressed by an ``index_width``-bit
+    unsigned index (a LUT ROM: read combinationally)."""
+
+    name: str
+    width: int
+    index_width: int
+    words: tuple[int, ...]
     comment: str
 
 
@@ -304,6 +402,7 @@ class Module:
     registers: tuple[Reg, ...]
     body: tuple[Stmt, ...]
     process: Process
+    roms: tuple[Rom, ...] = ()
 
 
 # --- building ------------------------------------------------------------------------------------
@@ -311,9 +410,68 @@ def _aligned(r: Read, E: int) -> Extend:
     return Extend(r.ident, r.word.width, r.word.signed, E, r.shift)
 
 
+_VERILOG_CMP = {Op.LT: "<", Op.LE: "<=", Op.GT: ">", Op.GE: ">=", Op.EQ: "==", Op.NE: "!="}
+
+
+def logic_statements(cp: CellPlan) -> list[Stmt]:
+    """A Boolean cell: its aligned operands compared, or a gate of one-bit vectors."""
+    c = cp.cell
+    assert isinstance(c, Logic)
+    n = c.name
+    out: list[Stmt] = [Comment(cp.comment())]
+    if c.doc:
+        out.append(Comment(f"  {c.doc}"))
+    if c.exact is not None:
+        E = c.exact.width
+        for tag, r in zip(("oa", "ob"), cp.reads, strict=True):
+            out.append(Assign(Sig(f"{tag}_{n}", E, True), _aligned(r, E)))
+        e: Expr = CompareSigs(_VERILOG_CMP[c.op], f"oa_{n}", f"ob_{n}")
+    elif c.op is Op.NOT:
+        e = Gate("not", cp.reads[0].ident)
+    else:
+        e = Gate(c.op.value, cp.reads[0].ident, cp.reads[1].ident)
+    out.append(Assign(Sig(cp.q, 1), e, f"{n}: Boolean"))
+    return out
+
+
+def table_statements(cp: CellPlan, c: Cell) -> list[Stmt]:
+    """A table read (netlist/exact.py): the aligned index clamped, its grid point, then the
+    ROM entry (TVAL, TDELTA) or the fraction (TFRAC), all at the exact width."""
+    ix = c.index
+    assert ix is not None
+    n, E = c.name, c.exact.width
+    gw = max(1, (ix.n - 2).bit_length())
+    out: list[Stmt] = [Assign(Sig(f"oa_{n}", E, True), _aligned(cp.reads[0], E)),
+                       Assign(Sig(f"tc_{n}", E, True), Clip(f"oa_{n}", E, ix.lim),
+                              "index clamped to the table"),
+                       Assign(Sig(f"gi_{n}", gw), GridPoint(f"tc_{n}", E, ix.frac, ix.n - 2, gw),
+                              "grid point below")]
+    e: Expr
+    if c.op is Op.TFRAC:
+        e = FracOf(f"tc_{n}", f"gi_{n}", gw, ix.frac, E)
+    else:
+        e = RomRead(f"rom_{n}", f"gi_{n}")
+    out.append(Assign(Sig(cp.e, E, True), e, f"{n} exact"))
+    return out
+
+
+def table_rom(plan: HdlPlan, c: Cell) -> Rom | None:
+    """The ROM of a TVAL (entries) or TDELTA (steps) cell, at its exact width."""
+    ix = c.index
+    if ix is None or c.op is Op.TFRAC:
+        return None
+    t = plan.nl.table(ix.table)
+    words = t.raws[:-1] if c.op is Op.TVAL else t.deltas
+    what = "entries" if c.op is Op.TVAL else "steps"
+    return Rom(f"rom_{c.name}", c.exact.width, max(1, (ix.n - 2).bit_length()), words,
+               f"{t.name} {what} for {c.name} (LUT ROM, {len(words)} x {c.exact.width} bits)")
+
+
 def cell_statements(plan: HdlPlan, cp: CellPlan) -> list[Stmt]:
     """One cell: its operands, its operation and its quantization steps."""
     c = cp.cell
+    if isinstance(c, Logic):
+        return logic_statements(cp)
     n, E = c.name, c.exact.width
     out: list[Stmt] = [Comment(cp.comment())]
     if c.doc:
@@ -326,6 +484,13 @@ def cell_statements(plan: HdlPlan, cp: CellPlan) -> list[Stmt]:
             out.append(Assign(Sig(f"{tag}_{n}", r.word.signed_width, True),
                               AsSigned(r.ident, r.word.width, r.word.signed)))
         out.append(Assign(Sig(cp.e, E, True), Product(f"ma_{n}", f"mb_{n}", E), f"{n} exact"))
+    elif c.index is not None:
+        out += table_statements(cp, c)
+    elif c.op is Op.SELECT:
+        for tag, r in zip(("oa", "ob"), cp.reads[1:], strict=True):
+            out.append(Assign(Sig(f"{tag}_{n}", E, True), _aligned(r, E)))
+        out.append(Assign(Sig(cp.e, E, True), Pick(cp.reads[0].ident, f"oa_{n}", f"ob_{n}"),
+                          f"{n} exact"))
     else:
         tags = ("oa", "ob")[:len(cp.reads)]
         for tag, r in zip(tags, cp.reads, strict=True):
@@ -333,8 +498,12 @@ def cell_statements(plan: HdlPlan, cp: CellPlan) -> list[Stmt]:
         e: Expr
         if c.op is Op.NEG:
             e = Negate(f"oa_{n}")
+        elif c.op is Op.ABS:
+            e = Magnitude(f"oa_{n}", E)
         elif c.op in (Op.ADD, Op.SUB):
             e = AddSub("+" if c.op is Op.ADD else "-", f"oa_{n}", f"ob_{n}")
+        elif c.op in (Op.MIN, Op.MAX):
+            e = Extreme("<" if c.op is Op.MIN else ">", f"oa_{n}", f"ob_{n}")
         else:
             e = Clamp(f"oa_{n}", f"ob_{n}")
         out.append(Assign(Sig(cp.e, E, True), e, f"{n} exact"))
@@ -385,7 +554,9 @@ def _shared_reads(plan: HdlPlan) -> list[Stmt]:
         out.append(Unused(True, "rounding drops low bits"))
     for u in plan.units:
         for p, _, _, _ in u.issues:
-            E = plan.by_name[p].cell.exact.width
+            pc = plan.by_name[p].cell
+            assert isinstance(pc, Cell)
+            E = pc.exact.width
             out.append(Assign(Sig(f"p_{p}", E, True), Slice(f"up_{u.name}", u.p_width, E, True)))
     if plan.units:
         out.append(Unused(False))
@@ -430,7 +601,7 @@ def _registers(plan: HdlPlan) -> list[Reg]:
         return out
     out += [Reg(Sig(cp.p, cp.cell.exact.width, True), f"product of {cp.name} (DSP48E M/P "
                 f"register), stage {cp.product_stage}", True)
-            for cp in plan.cells if cp.cell.op is Op.MUL]
+            for cp in plan.cells if isinstance(cp.cell, Cell) and cp.cell.op is Op.MUL]
     out += [Reg(Sig(cp.n, cp.cell.out.width), f"{cp.name}, stage {cp.stage}")
             for cp in plan.registered_cells]
     return out
@@ -464,7 +635,9 @@ def build(plan: HdlPlan) -> Module:
     consts = tuple(Const(f"K_{k.name}", k.word.width, k.raw, f"{k.word} = {k.raw}·2^"
                          f"{-k.word.frac} ~ {k.value:.9g}: {k.doc}")
                    for k in nl.consts if k.name not in nl.unread)
-    return Module(consts, tuple(_registers(plan)), tuple(_body(plan)), _process(plan))
+    roms = tuple(r for cp in plan.cells if isinstance(cp.cell, Cell)
+                 for r in [table_rom(plan, cp.cell)] if r is not None)
+    return Module(consts, tuple(_registers(plan)), tuple(_body(plan)), _process(plan), roms)
 
 
 # --- spelling ----------------------------------------------------------------------------------
@@ -473,6 +646,7 @@ class Rendered:
     """A module's sections as lines of one language (the template places them)."""
 
     consts: list[str]
+    roms: list[str]  #: the ROMs' declarations (VHDL: types and constants; Verilog: functions)
     registers: list[str]
     signals: list[str]  #: declarations of the combinational signals (VHDL; Verilog: none)
     body: list[str]
@@ -500,6 +674,9 @@ class Dialect:
         raise NotImplementedError
 
     def const(self, c: Const) -> str:
+        raise NotImplementedError
+
+    def rom(self, r: Rom) -> list[str]:
         raise NotImplementedError
 
     def clear(self, c: Clear) -> str:
@@ -567,4 +744,5 @@ class Dialect:
                 body.append(line)
         regs = [ln for r in m.registers for ln in self.reg(r)]
         clocked = self.process(self._clocked(m.process.reset), self._clocked(m.process.run))
-        return Rendered([self.const(c) for c in m.consts], regs, signals, body, clocked)
+        return Rendered([self.const(c) for c in m.consts],
+                        [ln for r in m.roms for ln in self.rom(r)], regs, signals, body, clocked)

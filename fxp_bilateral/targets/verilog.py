@@ -136,6 +136,28 @@ class VerilogDialect(rtl.Dialect):
             for st, arm in reversed(e.arms[:-1]):
                 out = f"ph[{st}] ? {self.expr(arm)} : ({out})"
             return out
+        if isinstance(e, rtl.CompareSigs):
+            return f"{e.a} {e.op} {e.b}"
+        if isinstance(e, rtl.Gate):
+            return f"~{e.a}" if e.b is None else f"{e.a} {'&' if e.op == 'and' else '|'} {e.b}"
+        if isinstance(e, rtl.Magnitude):
+            return f"{e.a}[{e.width - 1}] ? -{e.a} : {e.a}"
+        if isinstance(e, rtl.Extreme):
+            return f"({e.a} {e.op} {e.b}) ? {e.a} : {e.b}"
+        if isinstance(e, rtl.Pick):
+            return f"{e.cond}[0] ? {e.a} : {e.b}"
+        if isinstance(e, rtl.Clip):
+            hi = slit(e.hi, e.width)
+            return (f"{e.a}[{e.width - 1}] ? {e.width}'sd0 : (({e.a} > {hi}) ? {hi} : "
+                    f"{e.a})")
+        if isinstance(e, rtl.GridPoint):
+            up = f"{e.tc}[{e.width - 1}:{e.frac}]"
+            return (f"({up} > {e.width - e.frac}'d{e.top}) ? {e.to}'d{e.top} : "
+                    f"{e.tc}[{e.frac + e.to - 1}:{e.frac}]")
+        if isinstance(e, rtl.RomRead):
+            return f"{e.rom}({e.index})"
+        if isinstance(e, rtl.FracOf):
+            return f"{e.tc} - {ext(e.gi, e.gi_width, False, e.width, e.frac)}"
         assert isinstance(e, rtl.Slice)
         if e.to == e.width:
             return e.src
@@ -162,6 +184,17 @@ class VerilogDialect(rtl.Dialect):
 
     def const(self, c: rtl.Const) -> str:
         return f"localparam {vec(c.width)} {c.name} = {ulit(c.raw, c.width)};  // {c.comment}"
+
+    def rom(self, r: rtl.Rom) -> list[str]:
+        """A function with one case per entry: a combinational ROM."""
+        i = self.indent
+        out = [f"// {r.comment}", f"function signed {vec(r.width)} {r.name};",
+               f"{i}input {vec(r.index_width)} i;", f"{i}begin", f"{i}{i}case (i)"]
+        out += [f"{i}{i}{i}{r.index_width}'d{k}: {r.name} = {slit(v, r.width)};"
+                for k, v in enumerate(r.words)]
+        out += [f"{i}{i}{i}default: {r.name} = {slit(r.words[-1], r.width)};",
+                f"{i}{i}endcase", f"{i}end", "endfunction"]
+        return out
 
     def clear(self, c: rtl.Clear) -> str:
         return f"{c.dst} <= 1'b0;" if c.width is None else f"{c.dst} <= {c.width}'d0;"
@@ -219,6 +252,7 @@ class VerilogTarget(HdlTarget):
             **self.common_context(),
             "ports": decl,
             "consts": r.consts,
+            "roms": r.roms,
             "flag_assigns": flag_assigns,
             "registers": r.registers,
             "body": r.body,

@@ -105,6 +105,30 @@ class VhdlDialect(rtl.Dialect):
         if isinstance(e, rtl.PhaseMux):
             arms = [f"{self.expr(a)} when ph({st}) = '1'" for st, a in e.arms[:-1]]
             return " else ".join([*arms, self.expr(e.arms[-1][1])])
+        if isinstance(e, rtl.CompareSigs):
+            op = {"==": "=", "!=": "/="}.get(e.op, e.op)
+            return f'"1" when {e.a} {op} {e.b} else "0"'
+        if isinstance(e, rtl.Gate):
+            return f"not {e.a}" if e.b is None else f"{e.a} {e.op} {e.b}"
+        if isinstance(e, rtl.Magnitude):
+            return f"abs({e.a})"
+        if isinstance(e, rtl.Extreme):
+            return f"{e.a} when {e.a} {e.op} {e.b} else {e.b}"
+        if isinstance(e, rtl.Pick):
+            return f"{e.a} when {e.cond}(0) = '1' else {e.b}"
+        if isinstance(e, rtl.Clip):
+            hi = slit(e.hi, e.width)
+            return (f"to_signed(0, {e.width}) when {e.a} < 0 else {hi} when {e.a} > {hi} else "
+                    f"{e.a}")
+        if isinstance(e, rtl.GridPoint):
+            return (f"std_logic_vector(to_unsigned({e.top}, {e.to})) when shift_right({e.tc}, "
+                    f"{e.frac}) > {e.top} else std_logic_vector({e.tc}({e.frac + e.to - 1} "
+                    f"downto {e.frac}))")
+        if isinstance(e, rtl.RomRead):
+            return f"{e.rom.upper()}(to_integer(unsigned({e.index})))"
+        if isinstance(e, rtl.FracOf):
+            return (f"{e.tc} - shift_left(signed(resize(unsigned({e.gi}), {e.width})), "
+                    f"{e.frac})")
         assert isinstance(e, rtl.Slice)
         if e.to <= e.width:
             return f"{e.src}({e.to - 1} downto 0)"
@@ -121,6 +145,15 @@ class VhdlDialect(rtl.Dialect):
     def const(self, c: rtl.Const) -> str:
         return (f"constant {c.name} : {slv(c.width)} := {blit(c.raw, c.width)};  -- "
                 f"{c.comment}")
+
+    def rom(self, r: rtl.Rom) -> list[str]:
+        """An array type and a constant of it: a combinational ROM."""
+        t, n = f"{r.name}_t", len(r.words)
+        out = [f"-- {r.comment}", f"type {t} is array (0 to {n - 1}) of {sgn(r.width)};",
+               f"constant {r.name.upper()} : {t} := ("]
+        out += [f"{self.indent}{k} => {slit(v, r.width)}" + ("," if k < n - 1 else "")
+                for k, v in enumerate(r.words)]
+        return out + [");"]
 
     def clear(self, c: rtl.Clear) -> str:
         return f"{c.dst} <= '0';" if c.width is None else f"{c.dst} <= (others => '0');"
@@ -175,6 +208,7 @@ class VhdlTarget(HdlTarget):
             "port_table": [(p, "std_logic" if p.width is None else slv(p.width))
                            for p in ports],
             "consts": r.consts,
+            "roms": r.roms,
             "flag_assigns": [f"{f.name} <= sticky({f.lo + f.width - 1} downto {f.lo});"
                              for f in fp],
             "registers": r.registers,
