@@ -8,6 +8,13 @@ A product needs one operand that is a constant expression (a form with only the 
 term), else the graph is not linear and :class:`~fxp_bilateral.errors.UserError` says which
 node. Nothing here knows the controller's node names: any graph of these cells works.
 
+A graph with nonlinear cells is linearized at an operating point (``at``: every node's value
+there, from the float reference): a comparison or Boolean is the constant it has there, a
+select takes the branch taken, abs the sign, min and max the active operand, a clamp that
+limits is the constant limit, a table read the entry and the step of the grid point there and
+the fraction with slope 1 (0 when the index is clamped at an end) — the table's local slope.
+``ControllerSS.linearized`` says what each nonlinear node was taken as.
+
     x_c[k+1] = A·x_c[k] + B·u[k]
     y[k]     = C·x_c[k] + D·u[k]        u = (ADC codes in graph order[, f_h, f_e]), y = DAC codes
 
@@ -28,7 +35,7 @@ import numpy as np
 
 from ..errors import UserError
 from ..fixedpoint.design import Design
-from ..model.graph import Graph, Op
+from ..model.graph import BOOLEAN, TABLE_READS, Graph, Node, Op
 
 
 class Sensing(StrEnum):
@@ -50,6 +57,8 @@ class ControllerSS:
     inputs: tuple[str, ...]  #: ADC-code inputs, then "f_h", "f_e" with ideal sensing
     outputs: tuple[str, ...]  #: DAC-code outputs
     sensing: Sensing
+    #: the nonlinear nodes and what each was taken as at the operating point
+    linearized: tuple[tuple[str, str], ...] = ()
 
     @property
     def n(self) -> int:
@@ -69,10 +78,22 @@ def constant_values(graph: Graph, design: Design | None) -> dict[str, float]:
     return out
 
 
+#: the cells that are not linear: linearized at an operating point
+NONLINEAR = frozenset({Op.ABS, Op.MIN, Op.MAX, Op.SELECT}) | BOOLEAN | TABLE_READS
+
+
+def is_linear(graph: Graph) -> bool:
+    """Whether the graph has no cell that needs an operating point (module doc)."""
+    return not any(n.op in NONLINEAR for n in graph)
+
+
 def controller_ss(graph: Graph, consts: Mapping[str, float],
-                  sensing: Sensing = Sensing.OBSERVER) -> ControllerSS:
-    """The graph as a linear state-space model (module doc)."""
+                  sensing: Sensing = Sensing.OBSERVER,
+                  at: Mapping[str, float] | None = None) -> ControllerSS:
+    """The graph as a linear state-space model (module doc), linearized at ``at`` where it
+    has nonlinear cells."""
     sensing = Sensing(sensing)
+    taken: list[tuple[str, str]] = []
     regs = [n.name for n in graph.delays]
     ins = [n.name for n in graph.inputs]
     est = dict(graph.estimates) if sensing is Sensing.IDEAL else {}
@@ -106,6 +127,8 @@ def controller_ss(graph: Graph, consts: Mapping[str, float],
             form[n.name] = consts[n.name] * unit(width - 1)
         elif n.op is Op.DELAY:
             form[n.name] = unit(col[n.name])
+        elif n.op is Op.TABLE:  # read only by the table cells, at the operating point
+            form[n.name] = np.zeros(width)
         else:
             a = form[n.args[0]]
             b = form[n.args[1]] if len(n.args) > 1 else None
@@ -118,7 +141,13 @@ def controller_ss(graph: Graph, consts: Mapping[str, float],
             elif n.op is Op.NEG:
                 form[n.name] = -a
             elif n.op is Op.CLAMP:
-                form[n.name] = a  # the linear region
+                lim = consts[n.args[1]]
+                if at is not None and abs(at[n.args[0]]) > lim:
+                    sign = 1.0 if at[n.args[0]] > 0 else -1.0
+                    form[n.name] = sign * lim * unit(width - 1)
+                    taken.append((n.name, f"limited at {sign * lim:+.6g}"))
+                else:
+                    form[n.name] = a  # the linear region
             elif n.op is Op.MUL:
                 assert b is not None
                 if is_const(a):
@@ -130,6 +159,14 @@ def controller_ss(graph: Graph, consts: Mapping[str, float],
                         f"node {n.name}: product of {n.args[0]} and {n.args[1]}, neither a "
                         "constant expression: the controller is not linear and has no "
                         "state-space model")
+            elif n.op in NONLINEAR:
+                if at is None:
+                    raise UserError(f"node {n.name}: {n.op.value} is not linear; it has a "
+                                    "state-space model only at an operating point (analyze "
+                                    "takes each scenario's)")
+                f, what = _linearized(graph, n, form, at, unit(width - 1))
+                form[n.name] = f
+                taken.append((n.name, what))
             else:  # pragma: no cover - every op is handled above
                 raise ValueError(f"node {n.name}: unknown op {n.op}")
     nxt = np.array([form[graph.source_of(graph[r]).name] for r in regs]).reshape(nx, width)
@@ -140,7 +177,35 @@ def controller_ss(graph: Graph, consts: Mapping[str, float],
     C = out[:, keep]
     D = out[:, nx:nx + nu]
     return ControllerSS(A, B, C, D, tuple(regs[i] for i in keep), tuple(ins),
-                        tuple(graph.outputs), sensing)
+                        tuple(graph.outputs), sensing, tuple(taken))
+
+
+def _linearized(graph: Graph, n: Node, form: Mapping[str, np.ndarray],
+                at: Mapping[str, float], one: np.ndarray) -> tuple[np.ndarray, str]:
+    """A nonlinear node's affine form at the operating point, and what it was taken as."""
+    args = n.args
+    if n.op in BOOLEAN:
+        v = at[n.name]
+        return v * one, f"{'true' if v else 'false'}"
+    if n.op is Op.ABS:
+        sign = -1.0 if at[args[0]] < 0 else 1.0
+        return sign * form[args[0]], f"sign {'-' if sign < 0 else '+'}"
+    if n.op in (Op.MIN, Op.MAX):
+        first = at[args[0]] <= at[args[1]] if n.op is Op.MIN else at[args[0]] >= at[args[1]]
+        k = 0 if first else 1
+        return form[args[k]], f"operand {args[k]}"
+    if n.op is Op.SELECT:
+        k = 1 if at[args[0]] else 2
+        return form[args[k]], f"branch {args[k]} ({args[0]} {'true' if k == 1 else 'false'})"
+    table = graph[args[1]].table
+    assert table is not None
+    if n.op is Op.TFRAC:
+        t, f = at[args[0]], at[n.name]
+        if 0.0 < t < len(table) - 1.0:
+            return form[args[0]] - (t - f) * one, "fraction, slope 1"
+        return f * one, "fraction, clamped at the table's end (slope 0)"
+    return at[n.name] * one, (f"entry {at[n.name]:.6g}" if n.op is Op.TVAL else
+                              f"step {at[n.name]:.6g} (the local slope per grid step)")
 
 
 def _needed_states(A: np.ndarray, C: np.ndarray) -> list[int]:

@@ -9,12 +9,12 @@ from typing import Any
 
 import numpy as np
 
-from ..engines.sim import Model
+from ..engines.sim import Model, values_at_end
 from ..fixedpoint.design import Design
 from ..params import Scenario
 from ..pipeline import Pipeline
 from .limit_cycle import OFFSET_LSB, TAIL_S, RestCase, rest_cases
-from .linear import ControllerSS, Sensing, constant_values, controller_ss
+from .linear import ControllerSS, Sensing, constant_values, controller_ss, is_linear
 from .plant import closed_loop
 from .stability import Spectrum
 from .stiffness import K_MAX, MapPoint, format_map, stiffness_map
@@ -62,6 +62,10 @@ class Analysis:
     walls: list[Scenario]
     rest: list[RestCase]
     narrow: str  #: the narrow design's label, or why it was refused
+    #: a nonlinear graph: per scenario its operating point's time and what each nonlinear
+    #: node was taken as there (the map, the two-port and the rest use ``reference``'s)
+    linearized: dict[str, tuple[float, tuple[tuple[str, str], ...]]] | None = None
+    reference: str = ""
 
     # --- transparency figures -------------------------------------------------------------
     def transparency_json(self, tp: TwoPort) -> dict[str, Any]:
@@ -117,6 +121,10 @@ class Analysis:
             "transparency": {s: self.transparency_json(tp) for s, tp in self.twoports.items()},
             "limit_cycles": [r.to_json() for r in self.rest],
             "narrow_design": self.narrow,
+            **({} if self.linearized is None else {"linearized": {
+                "reference_scenario": self.reference,
+                "scenarios": {name: {"t_s": t, "nodes": dict(nodes)}
+                              for name, (t, nodes) in self.linearized.items()}}}),
         }
 
     # --- text ---------------------------------------------------------------------------
@@ -125,7 +133,16 @@ class Analysis:
         lines = [f"linear model from the graph: {self.ctrl.n} controller states, constants "
                  f"{data['constants']}"
                  + (f" (design {data['design_hash']})" if self.quantized else "")
-                 + f", delay {data['delay_steps']} period(s)", "",
+                 + f", delay {data['delay_steps']} period(s)"]
+        if self.linearized is not None:
+            lines.append(f"the graph is not linear: linearized at each scenario's operating "
+                         f"point (the float reference at the end of its longest hold); the "
+                         f"stiffness map, the two-port and the rest cases at "
+                         f"{self.reference}'s")
+            for name, (t, nodes) in self.linearized.items():
+                lines.append(f"  {name} at t = {t:g} s: "
+                             + ", ".join(f"{n} {w}" for n, w in nodes))
+        lines += ["",
                  f"{'case':8s} {'K_e':>8s} {'B_e':>5s} {'radius':>10s} {'slowest':>22s} "
                  f"{'least damped':>24s}"]
         for name, c in data["cases"].items():
@@ -267,23 +284,32 @@ def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_
     g = pipe.graph
     design: Design | None = None if exact else pipe.design
     consts = constant_values(g, design)
-    ctrl = controller_ss(g, consts)
-    ctrl_exact = ctrl if exact else controller_ss(g, constant_values(g, None))
-    # the controller as built (its own force estimates, if any)
-    ctrls = {Sensing.OBSERVER: ctrl}
-    if {q for _, q in g.estimates} == {"f_h", "f_e"}:  # it names them: ideal sensing too
-        ctrls[Sensing.IDEAL] = controller_ss(g, consts, Sensing.IDEAL)
-    cases = []
-    for sc in pipe.scenarios:
-        wall = sc.x_w is not None
-        K_e, B_e = (sc.K_e, sc.B_e) if wall else (0.0, 0.0)
-        A = closed_loop(p, ctrl, sc.K_h, sc.B_h, K_e, B_e).A
-        A0 = closed_loop(p, ctrl_exact, sc.K_h, sc.B_h, K_e, B_e).A
-        cases.append(Case(sc, Spectrum.of(A, p.controller.Ts),
-                          float(np.abs(np.linalg.eigvals(A0)).max())))
+    exact_consts = constant_values(g, None)
     walls = [sc for sc in pipe.scenarios if sc.x_w is not None]
     hand_sc = walls[0] if walls else pipe.scenarios[0]
     hand = (hand_sc.K_h, hand_sc.B_h)
+    points = {} if is_linear(g) else {sc.name: operating_point(pipe, sc)
+                                      for sc in pipe.scenarios}
+    ref_at = points[hand_sc.name][1] if points else None
+    ctrl = controller_ss(g, consts, at=ref_at)
+    # the controller as built (its own force estimates, if any)
+    ctrls = {Sensing.OBSERVER: ctrl}
+    if {q for _, q in g.estimates} == {"f_h", "f_e"}:  # it names them: ideal sensing too
+        ctrls[Sensing.IDEAL] = controller_ss(g, consts, Sensing.IDEAL, at=ref_at)
+    cases = []
+    linearized: dict[str, tuple[float, tuple[tuple[str, str], ...]]] = {}
+    for sc in pipe.scenarios:
+        wall = sc.x_w is not None
+        K_e, B_e = (sc.K_e, sc.B_e) if wall else (0.0, 0.0)
+        at = points[sc.name][1] if points else None
+        c_sc = controller_ss(g, consts, at=at) if points else ctrl
+        c_exact = c_sc if exact else controller_ss(g, exact_consts, at=at)
+        if points:
+            linearized[sc.name] = (points[sc.name][0], c_sc.linearized)
+        A = closed_loop(p, c_sc, sc.K_h, sc.B_h, K_e, B_e).A
+        A0 = closed_loop(p, c_exact, sc.K_h, sc.B_h, K_e, B_e).A
+        cases.append(Case(sc, Spectrum.of(A, p.controller.Ts),
+                          float(np.abs(np.linalg.eigvals(A0)).max())))
     smap = stiffness_map(p, ctrls, *hand)
     omega = 2 * np.pi * FREQ_HZ
     tps = {s: two_port(p, c, omega) for s, c in ctrls.items()}
@@ -302,4 +328,27 @@ def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_
             else:
                 narrow = f"wl{narrow_wl} refused: {nd}"
         rest = rest_cases(p, pipe.scenarios, models, ctrl)
-    return Analysis(pipe, not exact, ctrl, cases, hand, smap, tps, walls, rest, narrow)
+    return Analysis(pipe, not exact, ctrl, cases, hand, smap, tps, walls, rest, narrow,
+                    linearized if points else None, hand_sc.name if points else "")
+
+
+def operating_step(sc: Scenario, Ts: float) -> int:
+    """The step at the end of the scenario's longest hold (the hand at rest; the last step
+    when it has none): where a nonlinear controller is linearized."""
+    t, best, end = 0.0, -1.0, sc.duration
+    x = 0.0
+    for d, target in sc.trajectory:
+        t += d
+        if (target is None or target == x) and d > best:
+            best, end = d, t
+        x = x if target is None else target
+    return max(0, min(sc.steps(Ts), int(round(end / Ts))) - 1)
+
+
+def operating_point(pipe: Pipeline, sc: Scenario) -> tuple[float, dict[str, float]]:
+    """(time, every node's value) of the float reference at the scenario's operating step."""
+    k = operating_step(sc, pipe.cfg.params.controller.Ts)
+    (run,) = pipe.float_runs([sc])
+    assert run.codes is not None
+    return (k + 1) * pipe.cfg.params.controller.Ts, values_at_end(pipe.float_model,
+                                                                  run.codes[: k + 1])

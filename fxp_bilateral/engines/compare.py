@@ -27,9 +27,18 @@ def node_ranges(graph: Graph, results: Sequence[RunResult], design: Design | Non
     raw ranges scaled by the design's types (fixed runs)."""
     out: dict[str, tuple[float, float]] = {}
     for i, n in enumerate(graph):
+        if n.op is Op.TABLE:  # its entries, as the design quantizes them (or exact)
+            assert n.table is not None
+            vals = ([float(r * design.fx(n.name).lsb) for r in design.table_raw[n.name]]
+                    if design is not None else list(n.table))
+            out[n.name] = (min(vals), max(vals))
+            continue
         if design is not None and n.op is Op.CONST:
             v = float(design.const_raw[n.name] * design.fx(n.name).lsb)
             out[n.name] = (v, v)
+            continue
+        if design is not None and graph.is_boolean(n.name):
+            out[n.name] = (0.0, 1.0)  # a Boolean has no type: false and true
             continue
         lo = min(r.ranges[i, 0] for r in results if r.ranges is not None)
         hi = max(r.ranges[i, 1] for r in results if r.ranges is not None)

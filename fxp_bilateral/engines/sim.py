@@ -213,11 +213,14 @@ def _ctl(models: Sequence[Model], prog: Program, exact64: bool) -> vm.Ctl:
                   _type_tables(models, exact64), ROM)
 
 
-def _acc(B: int, prog: Program, dialect: Dialect, exact64: bool, track: bool) -> vm.Acc:
+def _acc(B: int, prog: Program, dialect: Dialect, exact64: bool, track: bool,
+         last: bool = False) -> vm.Acc:
     nq, nn = len(prog.graph.quantized), len(prog.graph)
+    dtype = np.float64 if dialect is Dialect.FLOAT else (np.int64 if exact64 else object)
     return vm.Acc(np.zeros((B, len(vm.St))), np.zeros((B, nq), dtype=np.int64),
                   np.full((B, nq), -1, dtype=np.int64),
-                  _range_init(B, nn if track else 1, dialect, exact64))
+                  _range_init(B, nn if track else 1, dialect, exact64),
+                  np.zeros((B, nn if last else 1), dtype=dtype))
 
 
 def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
@@ -360,7 +363,25 @@ def open_loop(model: Model | Design, codes: Sequence[np.ndarray], track_ranges: 
 def open_loop_batch(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
                     track_ranges: bool = False
                     ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray | None]:
-    """Open loop over a batch: run b is models[b] fed codes[b] (same graph and engine)."""
+    """Open loop over a batch: run b is models[b] fed codes[b] (same graph and engine).
+
+    Returns the output codes per run, overflow counts (B, nq), first overflow steps (B, nq)
+    and (optionally) node ranges (B, n_nodes, 2)."""
+    outs, OC, OF, R, _ = _open_loop(models, codes, track_ranges)
+    return outs, OC, OF, R
+
+
+def values_at_end(model: Model | Design, codes: np.ndarray) -> dict[str, float]:
+    """Every node's value at the last step of the controller fed ``codes`` (open loop; the
+    raw integers of a fixed-point design, real values of the float reference)."""
+    *_, last = _open_loop([model], [codes], False)
+    return {n.name: float(v) for n, v in zip(as_model(model).graph, last[0], strict=True)}
+
+
+def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
+               track_ranges: bool
+               ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray | None,
+                          np.ndarray]:
     ms = [as_model(m) for m in models]
     prog = _program(ms[0].graph)
     dialect = ms[0].dialect
@@ -375,9 +396,9 @@ def open_loop_batch(models: Sequence[Model | Design], codes: Sequence[np.ndarray
     for b, c in enumerate(codes):
         CODES[b, : len(c)] = c
     OUT = np.zeros((B, nmax, n_out), dtype=np.int32)
-    acc = _acc(B, prog, dialect, exact64, track_ranges)
+    acc = _acc(B, prog, dialect, exact64, track_ranges, last=True)
     fn = eng.open_loop_float if dialect is Dialect.FLOAT else eng.open_loop_fixed
     head = (_prog(prog), _ctl(ms, prog, exact64), CODES, steps, track_ranges)
     _dispatch(fn, B, exact64, head, (OUT, acc))
     return ([OUT[b, : steps[b]].copy() for b in range(B)], acc.OC, acc.OF,
-            acc.R if track_ranges else None)
+            acc.R if track_ranges else None, acc.LAST)

@@ -189,8 +189,8 @@ Plant = namedtuple("Plant", "P SEG NSEG NOISE NSTEPS")
 #: recorded traces: ADC codes, DAC codes, physical quantities (or empty when not recorded)
 Trace = namedtuple("Trace", "code dac phys")
 #: accumulators: metrics S, overflow counts OC and first overflow steps OF per cell, node
-#: ranges R[b, slot, 2]
-Acc = namedtuple("Acc", "S OC OF R")
+#: ranges R[b, slot, 2], and every node's value at the last step LAST[b, slot]
+Acc = namedtuple("Acc", "S OC OF R LAST")
 
 
 @_jit
@@ -650,6 +650,8 @@ def open_loop_fixed(prog, ctl, CODES, NSTEPS, track, b0, b1, OUT, acc):
                 _track(V, acc.R, b)
             for i in range(no):
                 OUT[b, k, i] = int(V[IO[ni + i]])
+            if k == NSTEPS[b] - 1:
+                acc.LAST[b, :] = V
             _registers(prog.upd, V)
 
 
@@ -669,6 +671,8 @@ def open_loop_float(prog, ctl, CODES, NSTEPS, track, b0, b1, OUT, acc):
                 _track(V, acc.R, b)
             for i in range(no):
                 OUT[b, k, i] = int(V[IO[ni + i]])
+            if k == NSTEPS[b] - 1:
+                acc.LAST[b, :] = V
             _registers(prog.upd, V)
 
 

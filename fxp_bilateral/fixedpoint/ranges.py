@@ -45,10 +45,10 @@ def explicit_types(d: Design, base: dict[str, Any]) -> dict[str, Any]:
     default = dict(base.get("default", {}))
     nodes: dict[str, Any] = {}
     for n in d.graph:
-        if n.op in (Op.DELAY, Op.INPUT) or n.io is not None:
+        if not d.typed(n.name) or n.op is Op.INPUT or n.io is not None:
             continue
         t = d.types[n.name]
-        if n.op is Op.CONST:
+        if n.op in (Op.CONST, Op.TABLE):
             nodes[n.name] = str(t.fx)
             continue
         entry: dict[str, Any] = {"type": str(t.fx)}
@@ -85,8 +85,8 @@ def propose(pipe: Pipeline, margin_bits: int | None = None, max_iter: int = 8) -
     # WL and modes per node as the config gives them (explicit types keep their WL)
     base = resolve_design(graph, cfg.types, cfg.source, float_ranges=lambda: fr)
     iwl: dict[str, int] = {}
-    for n in graph:
-        if n.op in (Op.DELAY, Op.INPUT, Op.CONST) or n.io is not None:
+    for n in graph.quantized:
+        if n.io is not None:
             continue
         lo, hi = fr[n.name]
         iwl[n.name] = iwl_for(max(abs(lo), abs(hi))) + margin
@@ -137,7 +137,7 @@ def proposal_toml(cfg: Config, p: Proposal, margin_bits: int) -> str:
 def ranges_comment(p: Proposal) -> str:
     lines = ["# ranges per node: float closed loop | fixed closed loop (proposed design)"]
     for n in p.design.graph:
-        if n.op in (Op.DELAY, Op.CONST, Op.INPUT):
+        if not n.quantizes:
             continue
         flo, fhi = p.float_ranges[n.name]
         xlo, xhi = p.fixed_ranges[n.name]

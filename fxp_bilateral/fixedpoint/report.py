@@ -49,12 +49,16 @@ def design_report(pipe: Pipeline, with_fixed: bool = True) -> dict[str, Any]:
     for n in d.graph:
         if n.op is Op.DELAY:
             continue
+        if d.graph.is_boolean(n.name):  # one bit, no type, no range
+            nodes.append({"name": n.name, "op": n.op.value, "group": n.group,
+                          "type": "Boolean", "doc": n.doc})
+            continue
         t = d.types[n.name]
         row: dict[str, Any] = {"name": n.name, "op": n.op.value, "group": n.group,
                                "type": str(t.fx), "ap_type": t.fx.ap_type(t.rnd, t.ovf)}
         if n.quantizes:
             row["round"], row["overflow"] = t.rnd.value, t.ovf.value
-        if n.op is not Op.CONST:
+        if n.op not in (Op.CONST, Op.TABLE):
             lo, hi = fr[n.name]
             row["float_range"] = [lo, hi]
             m = margin_bits(d, n.name, lo, hi)
@@ -75,6 +79,14 @@ def design_report(pipe: Pipeline, with_fixed: bool = True) -> dict[str, Any]:
         consts.append({"name": n.name, "value": n.value, "type": str(ft),
                        "raw": d.const_raw[n.name],
                        "quantized": float(d.const_raw[n.name] * ft.lsb),
+                       "abs_error": err, "rel_error": rel})
+    for n in d.graph.tables:
+        assert n.table is not None
+        err, rel = d.const_error(n.name)
+        ft = d.fx(n.name)
+        consts.append({"name": n.name, "value": max(n.table, key=abs), "type": str(ft),
+                       "raw": list(d.table_raw[n.name]), "entries": len(n.table),
+                       "quantized": float(max(d.table_raw[n.name], key=abs) * ft.lsb),
                        "abs_error": err, "rel_error": rel})
     prods = [{"node": p.node, "a": p.a, "b": p.b, "width_a": p.wa, "width_b": p.wb,
               "const_operand": p.const_operand, "dsp48e": p.dsp48e, "fits_one_dsp48e": p.fits_one}
@@ -111,7 +123,7 @@ def format_design(rep: dict[str, Any]) -> str:
     lines.append(f"{'node':10s} {'op':6s} {'type':12s} {'round/overflow':20s} "
                  f"{'float range':>24s} {'margin':>7s} {'ovf':>5s}")
     for n in rep["nodes"]:
-        if n["op"] == "const":
+        if n["op"] in ("const", "table"):
             continue
         rng = n.get("float_range")
         rs = f"[{rng[0]:+.3e}, {rng[1]:+.3e}]" if rng else ""
