@@ -103,7 +103,7 @@ def _section(src: str, name: str, data: dict[str, Any], cls: type, base: Any) ->
             out[k] = _integer(src, key, v, 0, 1024)
         elif name == "tolerance" and k == "overflow":
             out[k] = _integer(src, key, v, 0, 2**62)
-        elif name == "tolerance":
+        elif name == "tolerance" or (name == "plant" and k == "f_coulomb"):
             out[k] = _number(src, key, v, allow_zero=True)
         else:
             out[k] = _number(src, key, v)
@@ -251,7 +251,8 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
     lines: list[str] = []
     if header:
         lines += [f"# {h}" if h else "#" for h in header.splitlines()] + [""]
-    units = {"m_m": "kg", "m_s": "kg", "f_max": "N", "D": "1/s", "k_p": "1/s^2", "k_v": "1/s",
+    units = {"m_m": "kg", "m_s": "kg", "f_max": "N", "f_coulomb": "N (Coulomb friction)",
+             "D": "1/s", "k_p": "1/s^2", "k_v": "1/s",
              "M_c": "kg", "g": "rad/s", "omega_v": "rad/s", "Ts": "s", "m_m_nom": "kg",
              "m_s_nom": "kg", "adc_range": "m (half range)", "x_w": "m", "K_h": "N/m",
              "B_h": "N*s/m", "K_e": "N/m", "B_e": "N*s/m", "noise_lsb": "LSB_x (sigma)",

@@ -20,6 +20,8 @@ class Plant:
     m_m: float = 0.035  #: master shaft mass [kg]
     m_s: float = 0.035  #: slave shaft mass [kg]
     f_max: float = 3.6  #: thrust limit of each motor [N]; also the DAC full scale
+    #: Coulomb friction of each motor's guide [N] (0: none, the paper's scenarios)
+    f_coulomb: float = 0.0
 
 
 @dataclass(frozen=True)

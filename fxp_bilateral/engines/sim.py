@@ -96,6 +96,7 @@ def plant_row(p: Params, sc: Scenario) -> np.ndarray:
     row[Pl.LSB_X], row[Pl.LSB_F], row[Pl.NOISE] = p.LSB_x, p.LSB_f, sc.noise_lsb
     row[Pl.DELAY] = float(p.controller.delay_steps)
     row[Pl.ADC_LO], row[Pl.ADC_HI], row[Pl.TS] = -half, half - 1, p.controller.Ts
+    row[Pl.F_C] = p.plant.f_coulomb
     return row
 
 

@@ -127,6 +127,7 @@ class Pl(IntEnum):
     ADC_LO = 12
     ADC_HI = 13
     TS = 14
+    F_C = 15  #: Coulomb friction of each motor [N] (0: none)
 
 
 N_PLANT = len(Pl)
@@ -446,10 +447,29 @@ def _wall(x, v, x_w, K_e, B_e, has_wall):
 
 
 @_jit
+def _friction_sign(v, f0, F_c):
+    """The sign of the Coulomb friction over a sub-step (−F_c·sign acts), and whether the
+    motor stays stuck: moving, friction opposes the motion; at rest (v = 0), it sticks while
+    the force at rest f0 stays within ±F_c, else it breaks away against f0."""
+    if F_c <= 0.0:
+        return 0.0, False
+    if v > 0.0:
+        return 1.0, False
+    if v < 0.0:
+        return -1.0, False
+    if abs(f0) <= F_c:
+        return 0.0, True
+    return (1.0 if f0 > 0.0 else -1.0), False
+
+
+@_jit
 def _plant_period(SEG, b, nseg, t, Ts, nsub, W, P):
     """RK4 over one period, ``nsub`` sub-steps, forces W[FAM], W[FAS] held (ZOH).
 
-    m·a = f + fext: master fext = f_h, slave fext = −f_e."""
+    m·a = f + fext − F_c·sign(v): master fext = f_h, slave fext = −f_e. Coulomb friction
+    (docs/reference.md, the plant): its sign is fixed over a sub-step (:func:`_friction_sign`);
+    a motor whose velocity changes sign within a sub-step stops there (v = 0), and sticks
+    while the force at rest stays within ±F_c."""
     m_m = P[b, Pl.M_M]
     m_s = P[b, Pl.M_S]
     K_h = P[b, Pl.K_H]
@@ -458,6 +478,7 @@ def _plant_period(SEG, b, nseg, t, Ts, nsub, W, P):
     K_e = P[b, Pl.K_E]
     B_e = P[b, Pl.B_E]
     hw = P[b, Pl.HAS_WALL]
+    F_c = P[b, Pl.F_C]
     f_m = W[Wk.FAM]
     f_s = W[Wk.FAS]
     xm = W[Wk.XM]
@@ -471,32 +492,42 @@ def _plant_period(SEG, b, nseg, t, Ts, nsub, W, P):
         xh0, vh0, j = _hand(SEG, b, nseg, t0, j)
         xh1, vh1, j = _hand(SEG, b, nseg, t0 + 0.5 * h, j)
         xh2, vh2, j = _hand(SEG, b, nseg, t0 + h, j)
-        # master: m_m·a = f_m + f_h, f_h = K_h·(x_hd − x) + B_h·(ẋ_hd − v)
-        a1 = (f_m + K_h * (xh0 - xm) + B_h * (vh0 - vm)) / m_m
-        x2 = xm + 0.5 * h * vm
-        v2 = vm + 0.5 * h * a1
-        a2 = (f_m + K_h * (xh1 - x2) + B_h * (vh1 - v2)) / m_m
-        x3 = xm + 0.5 * h * v2
-        v3 = vm + 0.5 * h * a2
-        a3 = (f_m + K_h * (xh1 - x3) + B_h * (vh1 - v3)) / m_m
-        x4 = xm + h * v3
-        v4 = vm + h * a3
-        a4 = (f_m + K_h * (xh2 - x4) + B_h * (vh2 - v4)) / m_m
-        xm = xm + h / 6.0 * (vm + 2.0 * v2 + 2.0 * v3 + v4)
-        vm = vm + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        # slave: m_s·a = f_s − f_e
-        a1 = (f_s - _wall(xs, vs, x_w, K_e, B_e, hw)) / m_s
-        x2 = xs + 0.5 * h * vs
-        v2 = vs + 0.5 * h * a1
-        a2 = (f_s - _wall(x2, v2, x_w, K_e, B_e, hw)) / m_s
-        x3 = xs + 0.5 * h * v2
-        v3 = vs + 0.5 * h * a2
-        a3 = (f_s - _wall(x3, v3, x_w, K_e, B_e, hw)) / m_s
-        x4 = xs + h * v3
-        v4 = vs + h * a3
-        a4 = (f_s - _wall(x4, v4, x_w, K_e, B_e, hw)) / m_s
-        xs = xs + h / 6.0 * (vs + 2.0 * v2 + 2.0 * v3 + v4)
-        vs = vs + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        # master: m_m·a = f_m + f_h − F_c·sign, f_h = K_h·(x_hd − x) + B_h·(ẋ_hd − v)
+        sm, stuck = _friction_sign(vm, f_m + K_h * (xh0 - xm) + B_h * vh0, F_c)
+        if not stuck:
+            fr = F_c * sm
+            a1 = (f_m + K_h * (xh0 - xm) + B_h * (vh0 - vm) - fr) / m_m
+            x2 = xm + 0.5 * h * vm
+            v2 = vm + 0.5 * h * a1
+            a2 = (f_m + K_h * (xh1 - x2) + B_h * (vh1 - v2) - fr) / m_m
+            x3 = xm + 0.5 * h * v2
+            v3 = vm + 0.5 * h * a2
+            a3 = (f_m + K_h * (xh1 - x3) + B_h * (vh1 - v3) - fr) / m_m
+            x4 = xm + h * v3
+            v4 = vm + h * a3
+            a4 = (f_m + K_h * (xh2 - x4) + B_h * (vh2 - v4) - fr) / m_m
+            xm = xm + h / 6.0 * (vm + 2.0 * v2 + 2.0 * v3 + v4)
+            vm = vm + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            if sm * vm < 0.0:  # the velocity changed sign: friction stopped the motor
+                vm = 0.0
+        # slave: m_s·a = f_s − f_e − F_c·sign
+        ss, stuck = _friction_sign(vs, f_s - _wall(xs, 0.0, x_w, K_e, B_e, hw), F_c)
+        if not stuck:
+            fr = F_c * ss
+            a1 = (f_s - _wall(xs, vs, x_w, K_e, B_e, hw) - fr) / m_s
+            x2 = xs + 0.5 * h * vs
+            v2 = vs + 0.5 * h * a1
+            a2 = (f_s - _wall(x2, v2, x_w, K_e, B_e, hw) - fr) / m_s
+            x3 = xs + 0.5 * h * v2
+            v3 = vs + 0.5 * h * a2
+            a3 = (f_s - _wall(x3, v3, x_w, K_e, B_e, hw) - fr) / m_s
+            x4 = xs + h * v3
+            v4 = vs + h * a3
+            a4 = (f_s - _wall(x4, v4, x_w, K_e, B_e, hw) - fr) / m_s
+            xs = xs + h / 6.0 * (vs + 2.0 * v2 + 2.0 * v3 + v4)
+            vs = vs + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            if ss * vs < 0.0:
+                vs = 0.0
     W[Wk.XM] = xm
     W[Wk.VM] = vm
     W[Wk.XS] = xs
