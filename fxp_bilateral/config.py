@@ -22,6 +22,7 @@ from .params import (
     DEFAULT_SCENARIOS,
     Controller,
     FourChannel,
+    FrictionComp,
     Hardware,
     Params,
     Plant,
@@ -95,6 +96,8 @@ def _section(src: str, name: str, data: dict[str, Any], cls: type, base: Any) ->
             out[k] = v.strip()
         elif name == "4ch" and k.startswith("Cf_"):
             out[k] = _number(src, key, v, positive=False)
+        elif name == "smc_fc" and k in ("F_c", "b_max"):
+            out[k] = _number(src, key, v, allow_zero=True)
         elif name == "sensors" and k in ("adc_bits", "dac_bits"):
             out[k] = _integer(src, key, v, 2, 32)
         elif name == "hardware" and k == "max_levels":
@@ -167,8 +170,8 @@ def parse_config(data: dict[str, Any], src: str = "<dict>",
     (``--controller``) overrides its ``[controller] name``. Pure parsing: ``types`` is the
     document's own ``[types]`` table (checked for shape only); :mod:`fxp_bilateral.load`
     resolves it against the controller."""
-    allowed = ["plant", "controller", "4ch", "sensors", "hardware", "tolerance", "scenarios",
-               "types"]
+    allowed = ["plant", "controller", "4ch", "smc_fc", "sensors", "hardware", "tolerance",
+               "scenarios", "types"]
     for k in data:
         if k not in allowed:
             raise UserError(f"{src}: unknown table [{k}]; valid tables: {', '.join(allowed)}")
@@ -178,6 +181,10 @@ def parse_config(data: dict[str, Any], src: str = "<dict>",
     if controller is not None:
         ctrl = replace(ctrl, name=controller)
     four = _section(src, "4ch", data.get("4ch", {}), FourChannel, p.four_channel)
+    fcomp = _section(src, "smc_fc", data.get("smc_fc", {}), FrictionComp, p.friction_comp)
+    if not fcomp.f_off < fcomp.f_on:
+        raise UserError(f"{src}: [smc_fc] f_off = {fcomp.f_off:g} must be below f_on = "
+                        f"{fcomp.f_on:g} (the contact detector's hysteresis)")
     sens = _section(src, "sensors", data.get("sensors", {}), Sensors, p.sensors)
     hw = _section(src, "hardware", data.get("hardware", {}), Hardware, p.hardware)
     tol = _section(src, "tolerance", data.get("tolerance", {}), Tolerance, p.tolerance)
@@ -200,7 +207,7 @@ def parse_config(data: dict[str, Any], src: str = "<dict>",
     if not isinstance(types, dict):
         raise UserError(f"{src}: [types] must be a table")
     params = Params(plant=plant, controller=ctrl, sensors=sens, scenarios=tuple(scen.values()),
-                    hardware=hw, tolerance=tol, four_channel=four)
+                    hardware=hw, tolerance=tol, four_channel=four, friction_comp=fcomp)
     return Config(params=params, types=types, source=src)
 
 
@@ -262,7 +269,9 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
              "dac": "DAC LSB, open-loop force vs float",
              "overflow": "overflows allowed, all scenarios",
              "name": "smc, 4ch or path/to/module.py:build",
-             "Kp_m": "N/m", "Kp_s": "N/m", "Kv_m": "N*s/m", "Kv_s": "N*s/m"}
+             "Kp_m": "N/m", "Kp_s": "N/m", "Kv_m": "N*s/m", "Kv_s": "N*s/m",
+             "F_c": "N", "v_dead": "m/s", "v_ramp": "m/s", "f_on": "N", "f_off": "N",
+             "b_max": "N*s/m", "f_top": "N"}
 
     def section(name: str, obj: Any, none: str = "the plant's value",
                 derived: dict[str, float] | None = None) -> None:
@@ -281,6 +290,8 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
     section("controller", p.controller)
     section("4ch", p.four_channel, "derived from [controller], eq. 21",
             four_channel_gains(p))
+    section("smc_fc", p.friction_comp, "the plant's f_coulomb",
+            {"F_c": p.plant.f_coulomb})
     section("sensors", p.sensors)
     section("hardware", p.hardware)
     section("tolerance", p.tolerance)

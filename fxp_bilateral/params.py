@@ -59,6 +59,22 @@ class FourChannel:
 
 
 @dataclass(frozen=True)
+class FrictionComp:
+    """The friction-compensated sliding-mode controller (``smc_fc``): the paper's controller
+    plus a Coulomb friction compensation F_c·sign(v̂) on each motor, off in a dead zone of the
+    filtered velocity and ramped in beyond it, and in contact (detected on the estimated
+    environment force, with hysteresis) a common-mode damping scheduled by a table on it."""
+
+    F_c: float | None = None  #: compensated Coulomb force per motor [N] (None: f_coulomb)
+    v_dead: float = 2e-4  #: no compensation while |v̂| < v_dead [m/s]
+    v_ramp: float = 5e-4  #: beyond the dead zone it ramps to F_c over v_ramp [m/s]
+    f_on: float = 0.05  #: contact detected when f̂_e rises above f_on [N]
+    f_off: float = 0.02  #: contact released when f̂_e falls to f_off [N] (hysteresis)
+    b_max: float = 1.0  #: common-mode damping in contact at f̂_e ≥ f_top [N·s/m]
+    f_top: float = 2.0  #: the damping schedule's range 0 … f_top [N]
+
+
+@dataclass(frozen=True)
 class Sensors:
     """ADC (positions) and DAC (force commands), 16-bit two's complement by default."""
 
@@ -146,6 +162,7 @@ class Params:
     hardware: Hardware = field(default_factory=Hardware)
     tolerance: Tolerance = field(default_factory=Tolerance)
     four_channel: FourChannel = field(default_factory=FourChannel)
+    friction_comp: FrictionComp = field(default_factory=FrictionComp)
 
     # --- derived quantities -------------------------------------------------------------
     @property

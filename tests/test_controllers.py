@@ -127,10 +127,10 @@ def test_builder_orders_operations_and_refuses_a_cycle_without_a_register() -> N
 
 @pytest.mark.parametrize("make, message", [
     (lambda b: b.op("x", "div", "a", "c"),
-     "unknown op 'div'; valid ops: add, sub, neg, mul, clamp"),
+     "unknown op 'div'; valid ops: add, sub, neg, mul, clamp, abs, min, max, select, lt, le, "
+     "gt, ge, eq, ne, and, or, not"),
     (lambda b: b.const("inf", math.inf), "constant inf = inf: not finite"),
     (lambda b: b.const("nan", float("nan")), "constant nan = nan: not finite"),
-    (lambda b: b.const("zero", 0.0), "constant zero = 0: a zero constant"),
     (lambda b: b.const("huge", 1e300), "outside 2^-100..2^100"),
     (lambda b: b.op("x", Op.ADD, "a"), "add takes 2 operands, got 1"),
     (lambda b: b.op("K", Op.ADD, "a", "c"), "node K is defined twice"),

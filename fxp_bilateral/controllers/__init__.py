@@ -41,7 +41,8 @@ __all__ = ["BUILTIN", "ControllerInfo", "Graph", "GraphBuilder", "GraphError", "
 
 #: the built-in controllers: name → module
 BUILTIN: dict[str, str] = {"smc": "fxp_bilateral.controllers.smc",
-                           "4ch": "fxp_bilateral.controllers.fourch"}
+                           "4ch": "fxp_bilateral.controllers.fourch",
+                           "smc_fc": "fxp_bilateral.controllers.smc_fc"}
 
 def generic_rules() -> dict[str, Any]:
     """The design rules every controller starts from ([types.default] of the seed file:

@@ -89,12 +89,12 @@ def sensing(b: GraphBuilder) -> None:
         observer(b, i)
 
 
-def dac_outputs(b: GraphBuilder, dac_bits: int) -> None:
-    """f_i saturated to ±f_max, DAC code = round(f/LSB_f) (saturated to the code range), and
-    the force the code represents (the observers' f[k−1])."""
+def dac_outputs(b: GraphBuilder, dac_bits: int, force: str = "f") -> None:
+    """``<force>_i`` saturated to ±f_max, DAC code = round(f/LSB_f) (saturated to the code
+    range), and the force the code represents (the observers' f[k−1])."""
     for i in SIDES:
         b.group = "force"
-        b.op(f"fc_{i}", Op.CLAMP, f"f_{i}", "f_max", doc="saturate to ±f_max (step 9)")
+        b.op(f"fc_{i}", Op.CLAMP, f"{force}_{i}", "f_max", doc="saturate to ±f_max (step 9)")
         b.output(f"dac_{i}", Op.MUL, "inv_LSB_f", f"fc_{i}", bits=dac_bits,
                  doc="DAC code = round(f/LSB_f), saturated (step 9)")
         b.op(f"fq_{i}", Op.MUL, "LSB_f", f"dac_{i}", doc="force the DAC code represents")

@@ -39,17 +39,36 @@ def smc_constants(p: Params) -> dict[str, tuple[float, str]]:
 def build(p: Params) -> Graph:
     """The controller as a :class:`Graph` (evaluation order, documented names)."""
     b = GraphBuilder()
+    smc_forces(b, p)
+    blocks.dac_outputs(b, p.sensors.dac_bits)
+    return b.build(blocks.OUTPUTS, estimates=blocks.ESTIMATES, title=TITLE)
+
+
+def smc_forces(b: GraphBuilder, p: Params) -> None:
+    """Inputs, constants, sensing and the sliding-mode control law up to the motor forces
+    f_m, f_s (eq. 52), before their saturation and the DAC."""
+    smc_sensing(b, p)
+    smc_law(b)
+
+
+def smc_sensing(b: GraphBuilder, p: Params) -> None:
+    """The ADC inputs, the constants, and the sensing blocks (steps 1–3)."""
     blocks.adc_inputs(b, p.sensors.adc_bits)
     blocks.add_constants(b, blocks.sensing_constants(p) | smc_constants(p)
                          | blocks.output_constants(p))
     blocks.sensing(b)
+
+
+def smc_law(b: GraphBuilder, fh: str = "fh_hat", fe: str = "fe_hat") -> None:
+    """Steps 4–8 on the force estimates ``fh``, ``fe``: modes, equivalent controls,
+    integrators, the sliding-mode law and the motor forces f_m, f_s (eqs. 50–52)."""
 
     b.group = "modes"
     b.op("y_d", Op.SUB, "x_m", "x_s", doc="differential position (step 4, eqs. 25–30)")
     b.op("dy_c", Op.ADD, "v_m", "v_s", doc="common velocity (step 4, eqs. 25–30)")
     b.op("dy_d", Op.SUB, "v_m", "v_s", doc="differential velocity (step 4, eqs. 25–30)")
     b.group = "ueq"
-    b.op("df_hat", Op.SUB, "fh_hat", "fe_hat", doc="f̂_h − f̂_e (step 5, eqs. 35–36, 48)")
+    b.op("df_hat", Op.SUB, fh, fe, doc="f̂_h − f̂_e (step 5, eqs. 35–36, 48)")
     b.op("ueq_c", Op.MUL, "inv_M_c", "df_hat",
          doc="(f̂_h − f̂_e)/M_c (step 5, eqs. 35–36, 48)")
     b.op("kv_dy_d", Op.MUL, "k_v", "dy_d", doc="k_v·ẏ_d (step 5, eqs. 35–36, 48)")
@@ -75,5 +94,3 @@ def build(p: Params) -> Graph:
     b.op("u_cmd", Op.SUB, "u_c", "u_d", doc="u_c − u_d (eq. 52)")
     b.op("f_m", Op.MUL, "hm_m", "u_cpd", doc="f_m = m_m·(u_c + u_d)/2 (eq. 52)")
     b.op("f_s", Op.MUL, "hm_s", "u_cmd", doc="f_s = m_s·(u_c − u_d)/2 (eq. 52)")
-    blocks.dac_outputs(b, p.sensors.dac_bits)
-    return b.build(blocks.OUTPUTS, estimates=blocks.ESTIMATES, title=TITLE)

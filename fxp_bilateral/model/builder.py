@@ -45,7 +45,8 @@ class GraphBuilder:
         return self._add(Node(name, Op.INPUT, group="io", io=IoFormat(bits), doc=doc))
 
     def const(self, name: str, value: float, doc: str = "") -> str:
-        """A constant: its exact real value (a design quantizes it once)."""
+        """A constant: its exact real value (a design quantizes it once). Zero is a constant
+        too (a select's "else 0", a comparison with 0)."""
         try:
             v = float(value)
         except (TypeError, ValueError):
@@ -53,10 +54,7 @@ class GraphBuilder:
         if not math.isfinite(v):
             raise GraphError(f"constant {name} = {v}: not finite; check the parameters it is "
                              "computed from")
-        if v == 0.0:
-            raise GraphError(f"constant {name} = 0: a zero constant has no fixed-point type "
-                             "of its own; remove it and the terms it multiplies")
-        if not 2.0**-100 < abs(v) < 2.0**100:
+        if v != 0.0 and not 2.0**-100 < abs(v) < 2.0**100:
             raise GraphError(f"constant {name} = {v:g}: outside 2^-100..2^100 in magnitude; "
                              "rescale the units it is in")
         return self._add(Node(name, Op.CONST, value=v, group="const", doc=doc))
