@@ -201,14 +201,17 @@ def test_random_designs_every_target_agrees(d: tuple[Params, dict[str, Any]],
 # --------------------------------------------------------------------------------------------
 # Random controller graphs: the engines, the netlist and every target serve any graph
 # --------------------------------------------------------------------------------------------
-OPS = ("add", "sub", "mul", "neg", "clamp")
+OPS = ("add", "sub", "mul", "neg", "clamp", "abs", "min", "max", "select", "select", "lut")
+COMPARES = ("lt", "le", "gt", "ge", "eq", "ne")
 
 
 @st.composite
 def random_graphs(draw: st.DrawFn) -> tuple[Graph, dict[str, Any]]:
     """A random controller written with the public builder: 2 inputs, 2–5 constants, 3–16
-    operations on any earlier node or register, 0–3 registers (feedback from any operation,
-    some primed), 2 outputs; every node given an explicit random type and modes."""
+    operations on any earlier node or register — arithmetic, abs/min/max, selects on random
+    Booleans (comparisons, and/or/not of them, registers of them) and look-up tables of
+    random entries on random grids —, 0–3 registers (feedback from any operation, some
+    primed), 2 outputs; every typed node given an explicit random type and modes."""
     b = GraphBuilder()
     b.input("in_a", 16)
     b.input("in_b", 16)
@@ -222,21 +225,49 @@ def random_graphs(draw: st.DrawFn) -> tuple[Graph, dict[str, Any]]:
             positive.append(consts[-1])
     regs = [f"r{i}" for i in range(draw(st.integers(0, 3)))]
     pool += regs
+    bools: list[str] = []
+
+    def boolean(tag: str) -> str:
+        """A random Boolean: a new comparison, or and/or/not of earlier ones."""
+        if bools and draw(st.booleans()):
+            kind = draw(st.sampled_from(("and", "or", "not", "reg")))
+            if kind == "not":
+                bools.append(b.op(f"{tag}n", Op.NOT, draw(st.sampled_from(bools))))
+            elif kind == "reg":
+                bools.append(b.delay(f"{tag}r", draw(st.sampled_from(bools))))
+            else:
+                bools.append(b.op(f"{tag}l", kind, draw(st.sampled_from(bools)),
+                                  draw(st.sampled_from(bools))))
+        else:
+            x, y = draw(st.sampled_from(pool + consts)), draw(st.sampled_from(pool))
+            bools.append(b.op(f"{tag}c", draw(st.sampled_from(COMPARES)), x, y))
+        return bools[-1]
+
     ops = []
     for i in range(draw(st.integers(3, 16))):
         op = draw(st.sampled_from(OPS))
         a = draw(st.sampled_from(pool + consts if op == "mul" else pool))
-        if op == "neg":
-            ops.append(b.op(f"n{i}", op, a))
+        name = f"n{i}"
+        if op in ("neg", "abs"):
+            ops.append(b.op(name, op, a))
         elif op == "clamp":
             if not positive:
                 continue
-            ops.append(b.op(f"n{i}", op, a, draw(st.sampled_from(positive))))
+            ops.append(b.op(name, op, a, draw(st.sampled_from(positive))))
+        elif op == "select":
+            cond = boolean(f"b{i}")
+            ops.append(b.op(name, op, cond, a, draw(st.sampled_from(pool + consts))))
+        elif op == "lut":
+            n = draw(st.integers(2, 6))
+            values = [draw(st.integers(-64, 64)) / 16.0 for _ in range(n)]
+            lo = float(draw(st.integers(-40000, 30000)))
+            hi = lo + float(draw(st.sampled_from([512 * (n - 1), draw(st.integers(1, 60000))])))
+            ops.append(b.lut(name, a, values, lo, hi))
         else:
             other = draw(st.sampled_from(consts if op == "mul" and a not in consts else pool))
             if op == "mul" and a in consts and other in consts:
                 other = "in_a"
-            ops.append(b.op(f"n{i}", op, a, other))
+            ops.append(b.op(name, op, a, other))
         pool.append(ops[-1])
     computed = list(ops)
     for r in regs:
@@ -252,7 +283,7 @@ def random_graphs(draw: st.DrawFn) -> tuple[Graph, dict[str, Any]]:
     g = b.build(["out0", "out1"], title="fuzzed controller")
     nodes: dict[str, Any] = {}
     for n in g:
-        if n.op in (Op.INPUT, Op.DELAY, Op.CONST):
+        if n.op in (Op.INPUT, Op.DELAY, Op.CONST, Op.TABLE) or g.is_boolean(n.name):
             continue
         entry: dict[str, Any] = {"round": draw(st.sampled_from(ROUNDS)),
                                  "overflow": draw(st.sampled_from(OVERFLOWS))}

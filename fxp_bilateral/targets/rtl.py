@@ -421,6 +421,7 @@ def logic_statements(cp: CellPlan) -> list[Stmt]:
     out: list[Stmt] = [Comment(cp.comment())]
     if c.doc:
         out.append(Comment(f"  {c.doc}"))
+    out.append(Unused(True, "a Boolean that only a flag or nothing reads"))
     if c.exact is not None:
         E = c.exact.width
         for tag, r in zip(("oa", "ob"), cp.reads, strict=True):
@@ -431,6 +432,7 @@ def logic_statements(cp: CellPlan) -> list[Stmt]:
     else:
         e = Gate(c.op.value, cp.reads[0].ident, cp.reads[1].ident)
     out.append(Assign(Sig(cp.q, 1), e, f"{n}: Boolean"))
+    out.append(Unused(False))
     return out
 
 
