@@ -66,7 +66,7 @@ class FrictionComp:
     environment force, with hysteresis) a common-mode damping scheduled by a table on it."""
 
     F_c: float | None = None  #: compensated Coulomb force per motor [N] (None: f_coulomb)
-    v_dead: float = 2e-4  #: no compensation while |v̂| < v_dead [m/s]
+    v_dead: float = 1e-3  #: no compensation while |v̂| < v_dead [m/s]
     v_ramp: float = 5e-4  #: beyond the dead zone it ramps to F_c over v_ramp [m/s]
     f_on: float = 0.05  #: contact detected when f̂_e rises above f_on [N]
     f_off: float = 0.02  #: contact released when f̂_e falls to f_off [N] (hysteresis)

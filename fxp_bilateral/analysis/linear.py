@@ -12,7 +12,8 @@ A graph with nonlinear cells is linearized at an operating point (``at``: every 
 there, from the float reference): a comparison or Boolean is the constant it has there, a
 select takes the branch taken, abs the sign, min and max the active operand, a clamp that
 limits is the constant limit, a table read the entry and the step of the grid point there and
-the fraction with slope 1 (0 when the index is clamped at an end) — the table's local slope.
+the fraction with slope 1 (0 when the index is clamped at an end) — the table's local slope —
+and a product of two variables its first-order expansion a0·b + b0·a − a0·b0.
 ``ControllerSS.linearized`` says what each nonlinear node was taken as.
 
     x_c[k+1] = A·x_c[k] + B·u[k]
@@ -154,6 +155,11 @@ def controller_ss(graph: Graph, consts: Mapping[str, float],
                     form[n.name] = a[-1] * b
                 elif is_const(b):
                     form[n.name] = b[-1] * a
+                elif at is not None:  # the product rule at the operating point
+                    a0, b0 = at[n.args[0]], at[n.args[1]]
+                    form[n.name] = a0 * b + b0 * a - a0 * b0 * unit(width - 1)
+                    taken.append((n.name, f"product at {n.args[0]} = {a0:.6g}, "
+                                          f"{n.args[1]} = {b0:.6g}"))
                 else:
                     raise UserError(
                         f"node {n.name}: product of {n.args[0]} and {n.args[1]}, neither a "
