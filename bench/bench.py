@@ -49,7 +49,7 @@ from fxp_bilateral.fixedpoint.design import Design, resolve_design
 from fxp_bilateral.fixedpoint.fxtype import Overflow, Round
 from fxp_bilateral.load import load_config
 from fxp_bilateral.model.graph import Graph, Op
-from fxp_bilateral.netlist.netlist import lower
+from fxp_bilateral.netlist.lowering import lower
 from fxp_bilateral.params import Params, Scenario
 from fxp_bilateral.pipeline import Pipeline
 

@@ -21,7 +21,8 @@ from .errors import UserError
 from .fixedpoint.design import Design, resolve_design
 from .load import load_config
 from .model.graph import Graph
-from .netlist.netlist import Netlist, lower
+from .netlist.lowering import lower
+from .netlist.netlist import Netlist
 from .params import Scenario
 from .targets.base import TargetOptions
 

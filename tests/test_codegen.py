@@ -21,7 +21,7 @@ from click.testing import CliRunner
 from fxp_bilateral.cli.main import cli
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.load import load_config
-from fxp_bilateral.netlist.netlist import lower
+from fxp_bilateral.netlist.lowering import lower
 from fxp_bilateral.pipeline import Pipeline, design_for
 from fxp_bilateral.regenerate import expected_outputs, stale_files
 from fxp_bilateral.targets.registry import target as target_class

@@ -11,7 +11,7 @@ from fxp_bilateral.controllers import build_graph
 from fxp_bilateral.engines.reference import fixed_run
 from fxp_bilateral.engines.sim import open_loop, open_loop_batch
 from fxp_bilateral.fixedpoint.design import Design, resolve_design
-from fxp_bilateral.netlist.netlist import lower
+from fxp_bilateral.netlist.lowering import lower
 from fxp_bilateral.params import Params
 
 from .helpers import stress_codes

@@ -35,7 +35,7 @@ from fxp_bilateral.fixedpoint.design import default_rules_table, iwl_for
 from fxp_bilateral.load import load_config
 from fxp_bilateral.model.builder import GraphBuilder
 from fxp_bilateral.model.graph import Graph, Op
-from fxp_bilateral.netlist.netlist import lower
+from fxp_bilateral.netlist.lowering import lower
 from fxp_bilateral.params import Params, Sensors
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.registry import target

@@ -22,7 +22,7 @@ from fxp_bilateral.errors import UserError
 from fxp_bilateral.fixedpoint.design import resolve_design
 from fxp_bilateral.model.builder import GraphBuilder
 from fxp_bilateral.model.graph import Graph, Op
-from fxp_bilateral.netlist.netlist import lower
+from fxp_bilateral.netlist.lowering import lower
 from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.registry import target

@@ -18,7 +18,7 @@ from fxp_bilateral.fixedpoint.design import resolve_design
 from fxp_bilateral.load import load_config
 from fxp_bilateral.model.builder import GraphBuilder
 from fxp_bilateral.model.graph import Op
-from fxp_bilateral.netlist.netlist import lower
+from fxp_bilateral.netlist.lowering import lower
 from fxp_bilateral.netlist.schedule import list_schedule
 from fxp_bilateral.netlist.share import shared_schedule
 from fxp_bilateral.pipeline import Pipeline

@@ -110,8 +110,8 @@ def test_the_cycle_check_finds_a_planted_cycle(tmp_path: Path) -> None:
 
 # --- the quantization rules live in the netlist ---------------------------------------------------
 #: files that spell the netlist's steps: engines, emitters, schedulers, cost models, templates
-SPELLERS = [*(PKG / "targets" / f for f in ("c.py", "hdl.py", "rtl.py", "verilog.py",
-                                            "vhdl.py", "hls.py")),
+SPELLERS = [*(PKG / "targets" / f for f in ("c.py", "hdl.py", "rtl.py", "rtl_build.py",
+                                            "verilog.py", "vhdl.py", "hls.py")),
             *(PKG / "engines" / f for f in ("vm.py", "program.py", "sim.py", "models.py")),
             *(PKG / "netlist" / f for f in ("schedule.py", "share.py", "stages.py",
                                             "registers.py", "dsp.py")),
@@ -155,15 +155,15 @@ def test_the_rule_check_finds_a_planted_rule(tmp_path: Path) -> None:
 
 # --- one HDL statement model -------------------------------------------------------------------
 def test_verilog_and_vhdl_spell_one_statement_model() -> None:
-    """Both HDL targets render the statements of targets/rtl.py through a Dialect; neither
-    language module reads a cell, an op or a schedule."""
+    """Both HDL targets render the statements of targets/rtl.py (built by rtl_build.py)
+    through a Dialect; neither language module reads a cell, an op or a schedule."""
     from fxp_bilateral.targets import rtl, verilog, vhdl
 
     assert issubclass(verilog.VerilogDialect, rtl.Dialect)
     assert issubclass(vhdl.VhdlDialect, rtl.Dialect)
     for mod in ("verilog.py", "vhdl.py"):
         text = (PKG / "targets" / mod).read_text(encoding="utf-8")
-        assert "rtl.build(" in text
+        assert "rtl_build.build(" in text
         assert not re.search(r"\bOp\.|\.cells\b|\.sched\b|\.quantizer\b|\bCell\b", text), mod
 
 

@@ -10,7 +10,7 @@ from ..fileio import check_writable, write_atomic
 from ..fixedpoint.design import parse_types_table
 from ..fixedpoint.ranges import proposal_toml, propose
 from ..netlist.dsp import dsp48e_total
-from ..netlist.netlist import lower
+from ..netlist.lowering import lower
 from .options import config_option, force_option, get_pipeline
 
 

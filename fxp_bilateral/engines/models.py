@@ -10,7 +10,8 @@ import numpy as np
 
 from ..fixedpoint.design import Design
 from ..model.graph import Graph
-from ..netlist.netlist import Netlist, lower
+from ..netlist.lowering import lower
+from ..netlist.netlist import Netlist
 from .program import const_row, fixed_table, float_rom_row, float_table, rom_row
 
 

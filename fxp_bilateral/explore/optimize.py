@@ -33,7 +33,7 @@ from ..engines.sim import open_loop
 from ..errors import UserError
 from ..fixedpoint.design import Design
 from ..fixedpoint.ranges import explicit_types
-from ..netlist.netlist import lower
+from ..netlist.lowering import lower
 from ..params import Scenario
 from ..pipeline import Pipeline
 from ..targets.vectors import stress_codes

@@ -20,7 +20,7 @@ from typing import Any
 from ..errors import UserError
 from ..fixedpoint.design import Design, merge_types, resolve_design
 from ..netlist.dsp import dsp48e_total
-from ..netlist.netlist import lower
+from ..netlist.lowering import lower
 from ..params import Scenario
 from ..pipeline import Pipeline
 from ..tolerance import Tolerance

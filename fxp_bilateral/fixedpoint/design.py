@@ -214,7 +214,7 @@ class Design:
     """The graph with a :class:`NodeType` on every non-register node: plain data.
 
     Registers (DELAY) hold their source's type. The bit-true netlist
-    (:func:`fxp_bilateral.netlist.netlist.lower`) reads the types from here, and every engine
+    (:func:`fxp_bilateral.netlist.lowering.lower`) reads the types from here, and every engine
     and code generator reads the netlist.
     """
 

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..model.graph import Op
 from ..netlist.dsp import DSP48E_BUDGET, dsp48e_total, products
-from ..netlist.netlist import lower
+from ..netlist.lowering import lower
 from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
 from .design import Design

@@ -23,7 +23,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..templating import render
-from . import rtl
+from . import rtl, rtl_build
 from .base import GeneratedFile, Testbench, header_lines, run_tool
 from .hdl import EventDrivenTestbench, HdlTarget, ascii_text
 from .rtl import Sig
@@ -234,7 +234,7 @@ class VerilogTarget(HdlTarget):
 
     def context(self) -> dict[str, object]:
         plan, nl = self.plan, self.netlist
-        r = VerilogDialect().render(rtl.build(plan))
+        r = VerilogDialect().render(rtl_build.build(plan))
         ports = plan.ports()
         decl = []
         for i, p in enumerate(ports):

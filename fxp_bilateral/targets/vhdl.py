@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ..templating import render
 from ..toolchain import find_tool
-from . import rtl
+from . import rtl, rtl_build
 from .base import GeneratedFile, Testbench, header_lines, run_tool
 from .hdl import EventDrivenTestbench, HdlTarget, ascii_text, bits
 from .rtl import Sig
@@ -194,7 +194,7 @@ class VhdlTarget(HdlTarget):
 
     def context(self) -> dict[str, object]:
         plan = self.plan
-        r = VhdlDialect().render(rtl.build(plan))
+        r = VhdlDialect().render(rtl_build.build(plan))
         ports = plan.ports()
         decl = []
         for i, p in enumerate(ports):

@@ -1,0 +1,292 @@
+"""Building the statement model (:mod:`.rtl`) of a datapath plan: per cell its operands, its
+operation and its quantization steps; the shared units, the registers and the clocked
+process. Every width and literal comes from the netlist and the plan."""
+
+from __future__ import annotations
+
+from ..model.graph import Op
+from ..netlist.netlist import Cell, Logic
+from ..netlist.steps import AddBias, Saturate
+from .hdl import CellPlan, HdlPlan, Read
+from .rtl import (
+    AddSub,
+    Assign,
+    AsSigned,
+    Biased,
+    Blank,
+    Choose,
+    Clamp,
+    Clear,
+    Clip,
+    Clocked,
+    Comment,
+    Compare,
+    CompareSigs,
+    Const,
+    Expr,
+    Extend,
+    Extreme,
+    FracOf,
+    Gate,
+    GridPoint,
+    Load,
+    LoadBit,
+    Low,
+    Magnitude,
+    Module,
+    Negate,
+    Or,
+    PhaseMux,
+    Pick,
+    Process,
+    Product,
+    Reg,
+    Rom,
+    RomRead,
+    Rounded,
+    SatSelect,
+    Sequence,
+    SetFlag,
+    SetOne,
+    Sig,
+    Slice,
+    Stmt,
+    Unused,
+    When,
+)
+
+
+def _aligned(r: Read, E: int) -> Extend:
+    return Extend(r.ident, r.word.width, r.word.signed, E, r.shift)
+
+
+_VERILOG_CMP = {Op.LT: "<", Op.LE: "<=", Op.GT: ">", Op.GE: ">=", Op.EQ: "==", Op.NE: "!="}
+
+
+def logic_statements(cp: CellPlan) -> list[Stmt]:
+    """A Boolean cell: its aligned operands compared, or a gate of one-bit vectors."""
+    c = cp.cell
+    assert isinstance(c, Logic)
+    n = c.name
+    out: list[Stmt] = [Comment(cp.comment())]
+    if c.doc:
+        out.append(Comment(f"  {c.doc}"))
+    out.append(Unused(True, "a Boolean that only a flag or nothing reads"))
+    if c.exact is not None:
+        E = c.exact.width
+        for tag, r in zip(("oa", "ob"), cp.reads, strict=True):
+            out.append(Assign(Sig(f"{tag}_{n}", E, True), _aligned(r, E)))
+        e: Expr = CompareSigs(_VERILOG_CMP[c.op], f"oa_{n}", f"ob_{n}")
+    elif c.op is Op.NOT:
+        e = Gate("not", cp.reads[0].ident)
+    else:
+        e = Gate(c.op.value, cp.reads[0].ident, cp.reads[1].ident)
+    out.append(Assign(Sig(cp.q, 1), e, f"{n}: Boolean"))
+    out.append(Unused(False))
+    return out
+
+
+def table_statements(cp: CellPlan, c: Cell) -> list[Stmt]:
+    """A table read (netlist/exact.py): the aligned index clamped, its grid point, then the
+    ROM entry (TVAL, TDELTA) or the fraction (TFRAC), all at the exact width."""
+    ix = c.index
+    assert ix is not None
+    n, E = c.name, c.exact.width
+    gw = max(1, (ix.n - 2).bit_length())
+    out: list[Stmt] = [Assign(Sig(f"oa_{n}", E, True), _aligned(cp.reads[0], E)),
+                       Assign(Sig(f"tc_{n}", E, True), Clip(f"oa_{n}", E, ix.lim),
+                              "index clamped to the table"),
+                       Assign(Sig(f"gi_{n}", gw), GridPoint(f"tc_{n}", E, ix.frac, ix.n - 2, gw),
+                              "grid point below")]
+    e: Expr
+    if c.op is Op.TFRAC:
+        e = FracOf(f"tc_{n}", f"gi_{n}", gw, ix.frac, E)
+    else:
+        e = RomRead(f"rom_{n}", f"gi_{n}")
+    out.append(Assign(Sig(cp.e, E, True), e, f"{n} exact"))
+    return out
+
+
+def table_rom(plan: HdlPlan, c: Cell) -> Rom | None:
+    """The ROM of a TVAL (entries) or TDELTA (steps) cell, at its exact width."""
+    ix = c.index
+    if ix is None or c.op is Op.TFRAC:
+        return None
+    t = plan.nl.table(ix.table)
+    words = t.raws[:-1] if c.op is Op.TVAL else t.deltas
+    what = "entries" if c.op is Op.TVAL else "steps"
+    return Rom(f"rom_{c.name}", c.exact.width, max(1, (ix.n - 2).bit_length()), words,
+               f"{t.name} {what} for {c.name} (LUT ROM, {len(words)} x {c.exact.width} bits)")
+
+
+def cell_statements(plan: HdlPlan, cp: CellPlan) -> list[Stmt]:
+    """One cell: its operands, its operation and its quantization steps."""
+    c = cp.cell
+    if isinstance(c, Logic):
+        return logic_statements(cp)
+    n, E = c.name, c.exact.width
+    out: list[Stmt] = [Comment(cp.comment())]
+    if c.doc:
+        out.append(Comment(f"  {c.doc}"))
+    out.append(Unused(True, "rounding and fitting drop bits"))
+    if c.op is Op.MUL and plan.shared:
+        out.append(Comment(f"the product: unit u{plan.sched.unit_of(n)}, registered in {cp.p}"))
+    elif c.op is Op.MUL:
+        for tag, r in zip(("ma", "mb"), cp.reads, strict=True):
+            out.append(Assign(Sig(f"{tag}_{n}", r.word.signed_width, True),
+                              AsSigned(r.ident, r.word.width, r.word.signed)))
+        out.append(Assign(Sig(cp.e, E, True), Product(f"ma_{n}", f"mb_{n}", E), f"{n} exact"))
+    elif c.index is not None:
+        out += table_statements(cp, c)
+    elif c.op is Op.SELECT:
+        for tag, r in zip(("oa", "ob"), cp.reads[1:], strict=True):
+            out.append(Assign(Sig(f"{tag}_{n}", E, True), _aligned(r, E)))
+        out.append(Assign(Sig(cp.e, E, True), Pick(cp.reads[0].ident, f"oa_{n}", f"ob_{n}"),
+                          f"{n} exact"))
+    else:
+        tags = ("oa", "ob")[:len(cp.reads)]
+        for tag, r in zip(tags, cp.reads, strict=True):
+            out.append(Assign(Sig(f"{tag}_{n}", E, True), _aligned(r, E)))
+        e: Expr
+        if c.op is Op.NEG:
+            e = Negate(f"oa_{n}")
+        elif c.op is Op.ABS:
+            e = Magnitude(f"oa_{n}", E)
+        elif c.op in (Op.ADD, Op.SUB):
+            e = AddSub("+" if c.op is Op.ADD else "-", f"oa_{n}", f"ob_{n}")
+        elif c.op in (Op.MIN, Op.MAX):
+            e = Extreme("<" if c.op is Op.MIN else ">", f"oa_{n}", f"ob_{n}")
+        else:
+            e = Clamp(f"oa_{n}", f"ob_{n}")
+        out.append(Assign(Sig(cp.e, E, True), e, f"{n} exact"))
+    src, sw = cp.exact_src, E
+    for st in c.q.steps:
+        if isinstance(st, AddBias):
+            out.append(Assign(Sig(f"bs_{n}", st.width, True),
+                              Biased(src, sw, st.width, st.const, st.odd_bit),
+                              "biased for rounding"))
+            src, sw = f"bs_{n}", st.width
+    R, W = c.rounding.width, c.out.width
+    out.append(Assign(Sig(f"r_{n}", R, True), Rounded(src, sw, c.q.shift, R), "rounded"))
+    if c.check is not None:
+        out.append(Assign(Sig(f"hi_{n}", None), Compare(">", f"r_{n}", R, c.check.hi)))
+        out.append(Assign(Sig(f"lo_{n}", None), Compare("<", f"r_{n}", R, c.check.lo)))
+        out.append(Assign(Sig(f"ov_{n}", None), Or(f"hi_{n}", f"lo_{n}")))
+    q = Sig(cp.q, W)
+    if isinstance(c.fit, Saturate):
+        out.append(Assign(q, SatSelect(f"hi_{n}", f"lo_{n}", c.fit.hi, c.fit.lo, f"r_{n}", W),
+                          f"{n} {c.out}"))
+    else:
+        out.append(Assign(q, Low(f"r_{n}", W), f"{n} {c.out}" + (", wrap" if c.fit else "")))
+    out.append(Unused(False))
+    return out
+
+
+def _units(plan: HdlPlan) -> list[Stmt]:
+    """Each shared unit: its port multiplexers (by stage) and its product."""
+    out: list[Stmt] = []
+    for u in plan.units:
+        out += [Blank(), Comment(f"unit {u.name}: {u.a_width} x {u.b_width} signed; narrower "
+                                 "operands sign-extended (signed words) or zero-extended "
+                                 "(unsigned)")]
+        for port, width, side in (("ua", u.a_width, 0), ("ub", u.b_width, 1)):
+            arms = tuple((st, Extend(r.ident, r.word.width, r.word.signed, width))
+                         for st, r in ((st, (a, b)[side]) for _, st, a, b in u.issues))
+            out.append(Assign(Sig(f"{port}_{u.name}", width, True), PhaseMux(arms, width)))
+        out.append(Assign(Sig(f"um_{u.name}", u.p_width, True),
+                          Product(f"ua_{u.name}", f"ub_{u.name}", u.p_width)))
+    return out
+
+
+def _shared_reads(plan: HdlPlan) -> list[Stmt]:
+    """The exact products read out of the units' product registers and the values read out
+    of the shared registers."""
+    out: list[Stmt] = []
+    if plan.units:
+        out.append(Unused(True, "rounding drops low bits"))
+    for u in plan.units:
+        for p, _, _, _ in u.issues:
+            pc = plan.by_name[p].cell
+            assert isinstance(pc, Cell)
+            E = pc.exact.width
+            out.append(Assign(Sig(f"p_{p}", E, True), Slice(f"up_{u.name}", u.p_width, E, True)))
+    if plan.units:
+        out.append(Unused(False))
+    for k, vals in enumerate(plan.sched.registers or ()):
+        R, W = plan.register_name(k), plan.sched.register_widths[k]
+        for v in vals:
+            w = plan.by_name[v].cell.out.width
+            out.append(Assign(Sig(f"n_{v}", w), Slice(R, W, w, False),
+                              f"{v}, stage {plan.by_name[v].stage}"))
+    return out
+
+
+def _body(plan: HdlPlan) -> list[Stmt]:
+    out: list[Stmt] = _shared_reads(plan)
+    first = plan.primed_first_read_by()
+    for cp in plan.cells:
+        for pr in first.get(cp.name, []):
+            out += [Blank(), Comment(f"{pr.register}: the register, or on the first period "
+                                     "after reset its source (no start-up kick)"),
+                    Assign(Sig(pr.ident, pr.width), Choose("primed", pr.state, pr.src),
+                           f"{pr.register} as read in its stage")]
+        out.append(Blank())
+        out += cell_statements(plan, cp)
+    return out + _units(plan)
+
+
+def _registers(plan: HdlPlan) -> list[Reg]:
+    nl = plan.nl
+    out = [Reg(Sig(f"r_{i.name}", i.word.width), f"captured {i.name}") for i in nl.inputs
+           if i.name not in nl.unread]
+    out += [Reg(Sig(f"s_{r.name}", r.word.width), f"{r.word}: {r.doc}", r.name in nl.unread)
+            for r in nl.registers]
+    out += [Reg(Sig(f"o_{o}", nl.cell(o).out.width), f"output {o}") for o in nl.outputs]
+    if plan.shared:
+        for u in plan.units:
+            names = ", ".join(f"{p} (stage {st})" for p, st, _, _ in u.issues)
+            out.append(Reg(Sig(f"up_{u.name}", u.p_width, True),
+                           f"unit {u.name} product (DSP48E M/P register): {names}", True))
+        for k, vals in enumerate(plan.sched.registers or ()):
+            out.append(Reg(Sig(plan.register_name(k), plan.sched.register_widths[k]),
+                           "holds " + ", ".join(vals)))
+        return out
+    out += [Reg(Sig(cp.p, cp.cell.exact.width, True), f"product of {cp.name} (DSP48E M/P "
+                f"register), stage {cp.product_stage}", True)
+            for cp in plan.cells if isinstance(cp.cell, Cell) and cp.cell.op is Op.MUL]
+    out += [Reg(Sig(cp.n, cp.cell.out.width), f"{cp.name}, stage {cp.stage}")
+            for cp in plan.registered_cells]
+    return out
+
+
+def _process(plan: HdlPlan) -> Process:
+    """Reset, then per stage the registers its strobe loads."""
+    nl, S = plan.nl, plan.S
+    reset: list[Clocked] = [Clear("ph", S), Clear("done_r", None)]
+    reset += [Clear("primed", None)] * nl.has_primed
+    reset += [Clear("sticky", nl.n_flags)]
+    reset += [Clear(r, w) for r, w in plan.reset_registers]
+    run: list[Clocked] = [Sequence(S), LoadBit("done_r", "ph", S),
+                          When("accept", tuple(Load(f"r_{i.name}", i.name) for i in nl.inputs
+                                               if i.name not in nl.unread))]
+    run += [Load(f"up_{u.name}", f"um_{u.name}", None, "every cycle: the unit's product")
+            for u in plan.units]
+    for k in range(1, S + 1):
+        u = plan.stage_updates(k)
+        body: list[Clocked] = [Load(m.dst, m.src, m.bits) for m in u.moves]
+        body += [SetFlag(j, ov) for j, ov in u.flags]
+        body += [SetOne("primed")] if u.last and nl.has_primed else []
+        if body:
+            run.append(When("ph", tuple(body), k, f"stage {k}"))
+    return Process(tuple(reset), tuple(run))
+
+
+def build(plan: HdlPlan) -> Module:
+    """The statements of the plan's datapath."""
+    nl = plan.nl
+    consts = tuple(Const(f"K_{k.name}", k.word.width, k.raw, f"{k.word} = {k.raw}·2^"
+                         f"{-k.word.frac} ~ {k.value:.9g}: {k.doc}")
+                   for k in nl.consts if k.name not in nl.unread)
+    roms = tuple(r for cp in plan.cells if isinstance(cp.cell, Cell)
+                 for r in [table_rom(plan, cp.cell)] if r is not None)
+    return Module(consts, tuple(_registers(plan)), tuple(_body(plan)), _process(plan), roms)
