@@ -21,7 +21,6 @@ from .config import Config
 from .engines.sim import RunResult
 from .errors import UserError
 from .metrics import scenario_metrics
-from .model.graph import Op
 from .netlist.dsp import dsp48e_total
 from .pipeline import Pipeline
 
@@ -65,7 +64,7 @@ def controller_runs(pipe: Pipeline, scenarios: Sequence[str] | None = None) -> C
     g = pipe.graph
     data = [d.fx(n.name).wl for n in g if n.quantizes and n.io is None]
     consts = [d.fx(n.name).wl for n in g.consts]
-    total = sum(d.fx(n.name).wl for n in g if n.op is not Op.DELAY)
+    total = sum(d.fx(n.name).wl for n in g if d.typed(n.name))
     scs = pipe.scenarios if scenarios is None else [pipe.cfg.params.scenario(s)
                                                     for s in scenarios]
     return ControllerRuns(

@@ -92,6 +92,9 @@ def corner_graph() -> Graph:
     b.op("ha", Op.MUL, "half", "in_a")  # in_a / 2: one fraction bit more than in_b
     for op in (Op.LT, Op.LE, Op.GT, Op.GE, Op.EQ, Op.NE):
         b.op(f"c_{op.value}", op, "ha", "in_b")  # ties when in_a = 2·in_b
+    b.const("tiny", 2.0**-20)
+    b.op("fine", Op.MUL, "tiny", "in_b")  # a narrow word with many fraction bits
+    b.op("c_z", Op.LT, "zero", "fine")  # the 18-bit constant 0 aligned into a narrower word
     b.op("both", Op.AND, "c_le", "c_ge")  # = c_eq
     b.op("either", Op.OR, "c_lt", "c_gt")  # = c_ne
     b.op("neither", Op.NOT, "either")
@@ -101,7 +104,8 @@ def corner_graph() -> Graph:
     b.op("mn", Op.MIN, "ha", "in_b")
     b.op("mx", Op.MAX, "ha", "in_b")
     b.op("sel", Op.SELECT, "neither", "ha", "in_b")  # a <±17,16> and a <±16,16> into <±20,19>
-    b.op("sel_p", Op.SELECT, "eq_prev", "mx", "zero")
+    b.op("pos", Op.AND, "eq_prev", "c_z")
+    b.op("sel_p", Op.SELECT, "pos", "mx", "zero")
     b.lut("tp", "in_a", [3.0, -1.5, 0.25, 7.0, -4.0], -1024.0, 1024.0)  # grid step 512: exact
     b.lut("tn", "in_b", [0.0, 1.0, 4.0, 9.0], -3000.0, 3000.0)  # step 2000: k = 1/2000
     b.op("s1", Op.ADD, "ab_sat", "ab_wrap")
@@ -117,7 +121,7 @@ def corner_graph() -> Graph:
 CORNER_TYPES: dict[str, Any] = {
     "default": {"wl": 24, "const_wl": 18},
     "nodes": {
-        "ha": "<±17,16>", "ab_sat": "<±16,16>",
+        "ha": "<±17,16>", "ab_sat": "<±16,16>", "fine": "<±12,-8>",
         "ab_wrap": {"type": "<±16,16>", "overflow": "wrap"},
         "mn": "<±20,19>", "mx": {"type": "<+18,17>", "round": "truncate"},
         "sel": {"type": "<±20,19>", "round": "half-up"}, "sel_p": "<±20,19>",

@@ -42,10 +42,16 @@ def ulit(v: int, w: int) -> str:
 
 def ext(ident: str, w: int, signed: bool, to: int, shift: int = 0) -> str:
     """``ident`` (``w`` bits) sign- or zero-extended and shifted left by ``shift``: ``to``
-    bits, as a concatenation."""
+    bits, as a concatenation. A word wider than ``to − shift`` bits (a constant whose value
+    is narrower than its word) gives its low bits: the netlist's widths guarantee the value
+    fits."""
     pad = to - w - shift
     if pad < 0:
-        raise ValueError(f"{ident}: {w} bits << {shift} do not fit {to}")
+        keep = to - shift
+        if keep <= 0:
+            return f"{{{to}{{1'b0}}}}"
+        low = f"{ident}[{keep - 1}:0]"
+        return low if not shift else f"{{{low}, {{{shift}{{1'b0}}}}}}"
     parts = []
     if pad:
         parts.append(f"{{{pad}{{{ident}[{w - 1}]}}}}" if signed else f"{{{pad}{{1'b0}}}}")
