@@ -13,7 +13,7 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,6 +25,11 @@ from .model.graph import Op
 from .netlist.dsp import dsp48e_total
 from .pipeline import Pipeline
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+#: (line style, width) per controller of the figure: the first drawn widest, under the others
+LINE_STYLES = (("-", 2.6), (":", 1.6), ("--", 1.2), ("-.", 1.0))
 #: metrics of the table: (key of scenario_metrics, column title, format)
 COLUMNS = (("pos_err_rms_um", "e_x rms um", "{:9.2f}"), ("pos_err_max_um", "e_x max um", "{:9.1f}"),
            ("force_err_contact_rms_mN", "e_f cont rms mN", "{:15.2f}"),
@@ -46,6 +51,14 @@ class ControllerRuns:
     total_bits: int  #: sum of the word lengths of all typed nodes
     nodes: int  #: operation nodes of the graph
     runs: tuple[RunResult, ...]
+
+    @property
+    def label(self) -> str:
+        """How figures name it: a built-in by its name, a module by its TITLE (never its
+        path)."""
+        from .controllers import BUILTIN
+
+        return self.name if self.name in BUILTIN else self.title
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -119,41 +132,46 @@ class Comparison:
         return "\n".join(lines)
 
     def plot(self, path: Path) -> None:
-        """Fig. 7 layout: positions (row 1) and forces (row 2) per scenario, one colour per
-        controller, master solid and slave dashed; row 3 the position error x_m − x_s."""
+        from .plot import save_png
+
+        save_png(self.figure(), path)
+
+    def figure(self) -> Figure:
+        """Fig. 7 layout: positions (row 1) and forces (row 2) per scenario, master and slave
+        in Fig. 7's colours, one line style per controller (the first widest, so that
+        coinciding curves all show); row 3 the position error x_m − x_s in µm."""
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        from .plot import save_png
-
         runs0 = self.controllers[0].runs
         cols = len(runs0)
-        fig, axes = plt.subplots(3, cols, figsize=(4.0 * cols + 2.4, 8.0), squeeze=False,
+        fig, axes = plt.subplots(3, cols, figsize=(4.0 * cols + 2.8, 8.0), squeeze=False,
                                  sharex="col", dpi=110)
         fig.patch.set_facecolor("white")
         for k in range(cols):
+            ax_x, ax_f, ax_e = axes[0, k], axes[1, k], axes[2, k]
             for ci, c in enumerate(self.controllers):
                 r = c.runs[k]
                 assert r.phys is not None
                 t = np.arange(r.steps) * r.run.params.controller.Ts
-                col, lw = f"C{ci}", 1.3 if ci == 0 else 0.9
-                ax_x, ax_f, ax_e = axes[0, k], axes[1, k], axes[2, k]
-                ax_x.plot(t, 1e3 * r.phys[:, 0], "-", color=col, lw=lw, label=f"x_m {c.name}")
-                ax_x.plot(t, 1e3 * r.phys[:, 1], "--", color=col, lw=lw, label=f"x_s {c.name}")
-                ax_f.plot(t, r.phys[:, 2], "-", color=col, lw=lw, label=f"f_h {c.name}")
-                ax_f.plot(t, r.phys[:, 3], "--", color=col, lw=lw, label=f"f_e {c.name}")
-                ax_e.plot(t, 1e6 * (r.phys[:, 0] - r.phys[:, 1]), "-", color=col, lw=0.8,
-                          label=f"x_m - x_s {c.name}")
+                ls, lw = LINE_STYLES[ci % len(LINE_STYLES)]
+                name = c.label
+                ax_x.plot(t, 1e3 * r.phys[:, 0], ls, color="C0", lw=lw, label=f"x_m {name}")
+                ax_x.plot(t, 1e3 * r.phys[:, 1], ls, color="C3", lw=lw, label=f"x_s {name}")
+                ax_f.plot(t, r.phys[:, 2], ls, color="C0", lw=lw, label=f"f_h {name}")
+                ax_f.plot(t, r.phys[:, 3], ls, color="C3", lw=lw, label=f"f_e {name}")
+                ax_e.plot(t, 1e6 * (r.phys[:, 0] - r.phys[:, 1]), ls, color=f"C{ci + 4}",
+                          lw=lw, label=f"x_m − x_s {name}")
             sc = runs0[k].run.scenario
             if sc.x_w is not None:
-                axes[0, k].axhline(1e3 * sc.x_w, color="0.6", lw=0.8, ls="-.", label="wall x_w")
-            axes[0, k].set_title(f"({'abcdefghijklmnopqrstuvwxyz'[k % 26]}) {sc.name}")
-            axes[0, k].set_ylabel("position [mm]")
-            axes[1, k].set_ylabel("force [N]")
-            axes[2, k].set_ylabel("x_m - x_s [um]")
-            axes[2, k].set_xlabel("time [s]")
+                ax_x.axhline(1e3 * sc.x_w, color="0.6", lw=0.8, ls="-.", label="wall x_w")
+            ax_x.set_title(f"({'abcdefghijklmnopqrstuvwxyz'[k % 26]}) {sc.name}")
+            ax_x.set_ylabel("position [mm]")
+            ax_f.set_ylabel("force [N]")
+            ax_e.set_ylabel("x_m − x_s [µm]")
+            ax_e.set_xlabel("time [s]")
             for ax in axes[:, k]:
                 ax.grid(True, lw=0.4, alpha=0.6)
         for row in range(3):
@@ -164,9 +182,10 @@ class Comparison:
             axes[row, -1].legend(list(handles.values()), list(handles), fontsize=7,
                                  loc="upper left", bbox_to_anchor=(1.02, 1.0),
                                  borderaxespad=0.0)
-        fig.suptitle("controllers side by side, fixed-point closed loop (master solid, "
-                     "slave dashed)", fontsize=10)
-        save_png(fig, path)
+        fig.suptitle("controllers side by side, fixed-point closed loop (master blue, slave "
+                     "red; one line style per controller)", fontsize=10)
+        fig.tight_layout()
+        return fig
 
 
 def compare(cfg: Config, names: Sequence[str], scenario: str = "all") -> Comparison:

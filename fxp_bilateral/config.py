@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field, fields, replace
@@ -265,7 +266,20 @@ def load_config(path: str | Path | None, controller: str | None = None) -> Confi
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise UserError(f"{src}: invalid TOML ({e}); fix the syntax") from None
+    table = data.get("controller")
+    if isinstance(table, dict) and isinstance(table.get("name"), str):
+        table["name"] = _beside(table["name"], p.parent)
     return config_from_dict(data, src, controller=controller)
+
+
+def _beside(ref: str, folder: Path) -> str:
+    """A controller module named in a config file is relative to the file's folder (given
+    back as a path from the working folder); built-in names and absolute paths stay."""
+    ref = ref.strip()
+    path, sep, func = ref.partition(":") if not ref.endswith(".py") else (ref, "", "")
+    if not path.endswith(".py") or Path(path).is_absolute():
+        return ref
+    return os.path.normpath(os.path.join(folder, path)) + sep + func
 
 
 # --------------------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Per-scenario metrics (SPEC §4) from the kernels' accumulators and traces."""
+"""Per-scenario metrics (docs/reference.md) from the kernels' accumulators and traces."""
 
 from __future__ import annotations
 
@@ -27,6 +27,7 @@ def scenario_metrics(r: RunResult) -> dict[str, Any]:
         "peak_fm_N": s["peak_fm"],
         "peak_fs_N": s["peak_fs"],
         "saturated_steps": int(s["sat_steps"]),
+        "adc_saturated_steps": int(s["adc_sat_steps"]),
         "steps": n,
         "duration_s": round(n * r.run.params.controller.Ts, 9),
     }

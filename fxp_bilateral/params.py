@@ -1,4 +1,4 @@
-"""Parameters of the teleoperator, the controller, the sensors and the scenarios (SPEC §3–4).
+"""Parameters of the teleoperator, the controller, the sensors and the scenarios.
 
 Defaults are the paper's Tables 1–2 and the three experiments of Fig. 7. Every value is
 overridable from a TOML config (see :mod:`fxp_bilateral.config`); all values are SI units.
@@ -24,7 +24,7 @@ class Plant:
 
 @dataclass(frozen=True)
 class Controller:
-    """The controller's gains and model (paper Table 2, SPEC §2)."""
+    """The controller's gains and model (paper Table 2)."""
 
     D: float = 250.0  #: robustness gain of the SMC (eqs. 50–51) [1/s]
     k_p: float = 12000.0  #: position gain of the differential mode (eq. 35) [1/s²]
@@ -60,9 +60,9 @@ class FourChannel:
 class Sensors:
     """ADC (positions) and DAC (force commands), 16-bit two's complement by default."""
 
-    adc_bits: int = 16
+    adc_bits: int = 16  #: bits of each position ADC code (signed two's complement)
     adc_range: float = 0.025  #: half range of the position ADC [m]: codes span ±adc_range
-    dac_bits: int = 16  #: the DAC spans ±f_max
+    dac_bits: int = 16  #: bits of each force DAC code (signed); the DAC spans ±f_max
 
 
 @dataclass(frozen=True)
@@ -85,9 +85,11 @@ class Tolerance:
 
 @dataclass(frozen=True)
 class Scenario:
-    """One experiment: operator hand, environment, sensor noise and hand trajectory (SPEC §4)."""
+    """One experiment: operator hand, environment, sensor noise and hand trajectory."""
 
-    name: str
+    name: str  #: the scenario's name ([scenarios.NAME]; "all" is reserved)
+    #: the hand's target: (duration [s], position [m] or None: hold; "hold" in TOML)
+    #: points, joined by minimum-jerk segments from rest at 0
     trajectory: tuple[TrajPoint, ...]
     K_h: float = 300.0  #: hand stiffness [N/m]
     B_h: float = 4.0  #: hand damping [N·s/m]
@@ -103,7 +105,7 @@ class Scenario:
         return math.fsum(d for d, _ in self.trajectory)
 
     def steps(self, Ts: float) -> int:
-        """Number of control periods: round(T/Ts) (SPEC §2)."""
+        """Number of control periods: round(T/Ts)."""
         return int(round(self.duration / Ts))
 
 
@@ -111,7 +113,7 @@ def _mm(points: list[tuple[float, float | None]]) -> tuple[TrajPoint, ...]:
     return tuple((d, None if x is None else round(x * 1e-3, 12)) for d, x in points)
 
 
-#: the three experiments of Fig. 7 (SPEC §4), targets given in mm
+#: the three experiments of Fig. 7, targets given in mm
 DEFAULT_SCENARIOS: tuple[Scenario, ...] = (
     Scenario(
         name="free",
@@ -148,11 +150,13 @@ class Params:
     # --- derived quantities -------------------------------------------------------------
     @property
     def m_m_nom(self) -> float:
+        """The controller's model of the master mass [kg]: m_m_nom, else the plant's m_m."""
         c = self.controller
         return self.plant.m_m if c.m_m_nom is None else c.m_m_nom
 
     @property
     def m_s_nom(self) -> float:
+        """The controller's model of the slave mass [kg]: m_s_nom, else the plant's m_s."""
         c = self.controller
         return self.plant.m_s if c.m_s_nom is None else c.m_s_nom
 
@@ -174,4 +178,5 @@ class Params:
 
     @property
     def scenario_names(self) -> tuple[str, ...]:
+        """The scenarios' names, in order."""
         return tuple(s.name for s in self.scenarios)

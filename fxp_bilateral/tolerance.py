@@ -76,15 +76,22 @@ class Verdict:
 
 def judge(tol: Tolerance, scenarios: Mapping[str, Mapping[str, Any]]) -> Verdict:
     """The verdict on per-scenario fixed-point metrics (``metrics_fixed.json``'s scenarios:
-    ``pos_diff_max_lsb``, ``fm_diff_max_lsb``, ``fs_diff_max_lsb``, ``overflow_count``)."""
+    ``pos_diff_max_lsb``, ``fm_diff_max_lsb``, ``fs_diff_max_lsb``, ``overflow_count``,
+    ``adc_saturated_steps``). A scenario whose positions leave the ADC range fails: its
+    controller saw clipped codes, so its figures judge nothing."""
     fails = []
     worst_adc = worst_dac = 0.0
-    total = 0
+    total = clipped = 0
     for name, m in scenarios.items():
         pos = float(m["pos_diff_max_lsb"])
         force = float(max(m["fm_diff_max_lsb"], m["fs_diff_max_lsb"]))
         worst_adc, worst_dac = max(worst_adc, pos), max(worst_dac, force)
         total += int(m["overflow_count"])
+        sat = int(m.get("adc_saturated_steps", 0))
+        clipped += sat
+        if sat:
+            fails.append(f"{name}: ADC saturated in {sat} steps (a position outside the ADC "
+                         "range)")
         if pos > tol.adc:
             fails.append(f"{name}: position {pos:g} ADC LSB > {tol.adc:g}")
         if force > tol.dac:
@@ -92,4 +99,5 @@ def judge(tol: Tolerance, scenarios: Mapping[str, Mapping[str, Any]]) -> Verdict
     if total > tol.overflow:
         fails.append(f"{total} overflows > {tol.overflow}")
     return Verdict(tol, tuple(fails), {"adc": worst_adc, "dac": worst_dac,
-                                       "overflow": float(total)})
+                                       "overflow": float(total),
+                                       "adc_saturated_steps": float(clipped)})

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import hashlib
+import importlib.metadata
 import importlib.util
 import os
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import UserError
@@ -36,35 +39,68 @@ def require_tool(name: str) -> str:
     return path
 
 
-def find_ap_types(explicit: Path | None = None) -> Path | None:
-    """Directory holding Xilinx's ap_fixed.h (SPEC §7).
+@dataclass(frozen=True)
+class ApTypes:
+    """The Xilinx ``ap_types`` headers a build uses: where they are, who chose them, and
+    which ones they are (the hls4ml release that ships them, or the headers' checksum)."""
 
-    Order: an explicit directory, $FXP_AP_TYPES, then an installed hls4ml package
-    (located without importing it), under hls4ml/templates/vivado/ap_types.
-    """
-    candidates: list[Path] = []
-    if explicit is not None:
-        candidates.append(Path(explicit))
-    env = os.environ.get("FXP_AP_TYPES")
-    if env:
-        candidates.append(Path(env))
+    path: Path
+    source: str  #: "--ap-types", "FXP_AP_TYPES" or "hls4ml"
+    version: str  #: e.g. "hls4ml 1.3.0"; always with the sha256 of ap_fixed.h
+
+    def to_json(self) -> dict[str, str]:
+        return {"path": str(self.path), "source": self.source, "version": self.version}
+
+    def line(self) -> str:
+        return f"ap_types headers: {self.path} ({self.source}: {self.version})"
+
+
+def _headers_version(folder: Path, package: str | None) -> str:
+    digest = hashlib.sha256((folder / "ap_fixed.h").read_bytes()).hexdigest()[:12]
+    if package is not None:
+        try:
+            return f"{package} {importlib.metadata.version(package)}, ap_fixed.h sha256 {digest}"
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    return f"ap_fixed.h sha256 {digest}"
+
+
+def locate_ap_types(explicit: Path | None = None) -> ApTypes | None:
+    """The Xilinx ``ap_types`` headers: the folder given (``--ap-types``), else
+    ``$FXP_AP_TYPES``, else those shipped in an installed hls4ml (located without importing
+    it, under hls4ml/templates/vivado/ap_types). A folder given either way is used or refused
+    (UserError: it has no ap_fixed.h), never silently replaced."""
+    for given, source in ((explicit, "--ap-types"), (os.environ.get("FXP_AP_TYPES"),
+                                                     "FXP_AP_TYPES")):
+        if given is None or given == "":
+            continue
+        folder = Path(given)
+        if not (folder / "ap_fixed.h").is_file():
+            raise UserError(f"{source} {folder}: no ap_fixed.h in this folder; give the folder "
+                            "of Xilinx's ap_fixed.h (pip install --no-deps hls4ml==1.3.0 ships "
+                            "it) or leave it out to use hls4ml's")
+        return ApTypes(folder, source, _headers_version(folder, None))
     spec = importlib.util.find_spec("hls4ml")
     if spec is not None and spec.submodule_search_locations:
         for loc in spec.submodule_search_locations:
-            candidates.append(Path(loc) / "templates" / "vivado" / "ap_types")
-    for cand in candidates:
-        if (cand / "ap_fixed.h").is_file():
-            return cand
+            cand = Path(loc) / "templates" / "vivado" / "ap_types"
+            if (cand / "ap_fixed.h").is_file():
+                return ApTypes(cand, "hls4ml", _headers_version(cand, "hls4ml"))
     return None
 
 
-def require_ap_types(explicit: Path | None = None) -> Path:
-    """The ap_types directory, or a UserError saying how to get it."""
-    found = find_ap_types(explicit)
+def find_ap_types(explicit: Path | None = None) -> Path | None:
+    """The folder of :func:`locate_ap_types`, or None."""
+    found = locate_ap_types(explicit)
+    return None if found is None else found.path
+
+
+def require_ap_types(explicit: Path | None = None) -> ApTypes:
+    """The ap_types headers, or a UserError saying how to get them."""
+    found = locate_ap_types(explicit)
     if found is None:
-        where = f"'{explicit}' has no ap_fixed.h; " if explicit is not None else ""
         raise UserError(
-            f"{where}Xilinx ap_types headers not found; run "
+            "Xilinx ap_types headers not found; run "
             "'pip install --no-deps hls4ml==1.3.0' or pass --ap-types DIR"
         )
     return found

@@ -57,6 +57,12 @@ def build(p):
     b.output("z", Op.NEG, "q", bits=16)
     return b.build(["y", "z"])
 """
+#: a user controller whose build function evaluates {expr} (line 3)
+RAISES = """from fxp_bilateral.controllers import GraphBuilder
+def build(p):
+    k = {expr}
+    return GraphBuilder().build([])
+"""
 #: (id, files to create, arguments, text the error line must contain); {d} is the folder
 CASES: list[tuple[str, dict[str, str], list[str], str]] = [
     ("toml-syntax", {"c.toml": "[plant\nm_m = 1"}, ["simulate", "--config", "{d}/c.toml"],
@@ -211,6 +217,18 @@ CASES: list[tuple[str, dict[str, str], list[str], str]] = [
     ("compare-scenario", {}, ["compare", "--scenario", "moon"], "unknown scenario 'moon'"),
     ("code-other-design", {"@code": "other"},
      ["verify", "c", "--vectors", str(VECTORS), "--code", "{d}/gen"], "code is for design"),
+    ("ap-types-without-header", {"apt/README": "no headers here"},
+     ["verify", "hls", "--vectors", str(VECTORS), "--ap-types", "{d}/apt"], "no ap_fixed.h"),
+    ("controller-wrong-field", {"bad.py": RAISES.format(expr="p.plant.fmax")},
+     ["design", "--controller", "{d}/bad.py"], "p.plant fields: m_m, m_s, f_max"),
+    ("controller-raises", {"bad.py": RAISES.format(expr="1.0 / (p.plant.m_m - p.plant.m_m)")},
+     ["simulate", "--controller", "{d}/bad.py"], "bad.py:3 in build"),
+    ("controller-reserved-at-load", {"kw.py": NAMED.format(a="int", b="pos_s")},
+     ["design", "--controller", "{d}/kw.py"], "C target: node 'int'"),
+    ("controller-relative-to-config", {"sub/c.toml": '[controller]\nname = "none.py"\n'},
+     ["design", "--config", "{d}/sub/c.toml"], "sub/none.py not found"),
+    ("simulate-tolerance", {}, ["simulate", "--engine", "fixed", "--tolerance", "dac=x"],
+     "--tolerance: dac"),
 ]
 
 

@@ -108,7 +108,7 @@ def test_quantize_calculator() -> None:
     code, out, _ = run("quantize", "-0.5", "--type", "<±8,2>", "--json")
     assert code == 0
     d = json.loads(out)
-    assert (d["raw"], d["hex"], d["value"], d["overflow"]) == (-32, "e0", "-0.5", False)
+    assert (d["raw"], d["hex"], d["value"], d["overflow"]) == (-32, "0xe0", "-0.5", False)
     code, out, _ = run("quantize", "3.99", "--type", "<+-8,2>", "--json")
     d = json.loads(out)
     assert (d["raw"], d["value"], d["overflow"]) == (127, "1.984375", True)

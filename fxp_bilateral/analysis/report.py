@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -13,6 +13,7 @@ from ..engines.sim import ControllerModel
 from ..fixedpoint.design import Design
 from ..params import Scenario
 from ..pipeline import Pipeline
+from ..textable import table
 from .limit_cycle import OFFSET_LSB, TAIL_S, RestCase, rest_cases
 from .linear import ControllerSS, constant_values, controller_ss
 from .plant import closed_loop
@@ -28,6 +29,11 @@ QUOTE_HZ = (1.0, 10.0, 100.0)
 ETA_TOL = 1e-6
 #: the word length of the narrow design whose limit cycles are reported by default
 NARROW_WL = 22
+#: |η − 1| below this is round-off of η ≡ 1 (figures draw it as 0)
+ROUND_OFF = 1e-9
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 @dataclass(frozen=True)
@@ -125,99 +131,127 @@ class Analysis:
         lines = [f"linear model from the graph: {self.ctrl.n} controller states, constants "
                  f"{data['constants']}"
                  + (f" (design {data['design_hash']})" if self.quantized else "")
-                 + f", delay {data['delay_steps']} period(s)", "",
-                 f"{'case':8s} {'K_e':>8s} {'B_e':>5s} {'radius':>10s} {'slowest':>22s} "
-                 f"{'least damped':>24s}"]
+                 + f", delay {data['delay_steps']} period(s)", ""]
+        rows: list[tuple[str, ...]] = [("case", "K_e", "B_e", "radius", "slowest |z|", "Hz",
+                                        "ζ", "least damped |z|", "Hz", "ζ")]
         for name, c in data["cases"].items():
-            s, d = c["slowest"], c["least_damped"]
-            lines.append(
-                f"{name:8s} {c['K_e']:8g} {c['B_e']:5g} {c['spectral_radius']:10.7f} "
-                f"{_mode(s):>22s} {_mode(d):>24s}")
+            rows.append((name, f"{c['K_e']:g}", f"{c['B_e']:g}", f"{c['spectral_radius']:.7f}",
+                         *_mode(c["slowest"]), *_mode(c["least_damped"])))
+        lines += table(rows, "lrrrrrrrrr")
         lines += ["", f"stiffness map: largest stable K_e [N/m] (hand K_h = {self.hand[0]:g}, "
-                  f"B_h = {self.hand[1]:g})", format_map(self.smap), ""]
+                  f"B_h = {self.hand[1]:g}; 'stable to 1e9': no edge below the search's top)",
+                  format_map(self.smap), ""]
         for s, t in data["transparency"].items():
             walls = ", ".join(
                 f"{n} |Z_t/Z_e| " + " / ".join(f"{v['abs']:.3g}" for v in w["Zt_over_Ze"].values())
                 + " at " + " / ".join(w["Zt_over_Ze"]) + " Hz" for n, w in t["walls"].items())
-            lines.append(f"{s:8s}: eta min {t['eta_min']:.4g} at {t['eta_min_hz']:.3g} Hz, "
-                         f"Re h11 min {t['re_h11_min']:.3g} at {t['re_h11_min_hz']:.3g} Hz, "
-                         f"Llewellyn {'holds' if t['llewellyn'] else 'fails'}; {walls}")
+            lines.append(f"{self.sensing_label(s)}: eta min {t['eta_min']:.4g} at "
+                         f"{t['eta_min_hz']:.3g} Hz, Re h11 min {t['re_h11_min']:.3g} at "
+                         f"{t['re_h11_min_hz']:.3g} Hz, Llewellyn "
+                         f"{'holds' if t['llewellyn'] else 'fails'}; {walls}")
         lines += ["", f"at rest ({len(self.rest)} runs, offset {OFFSET_LSB:g} ADC LSB; amplitude "
-                  f"= (max-min)/2 over the last {TAIL_S:g} s):",
-                  f"{'design':10s} {'case':6s} {'verdict':12s} {'ADC m/s':>9s} {'DAC m/s':>11s} "
-                  f"{'period':>14s} {'rest err':>8s} {'ovf':>5s}"]
+                  f"= (max-min)/2 over the last {TAIL_S:g} s):"]
+        rows = [("design", "case", "verdict", "ADC m/s", "DAC m/s", "period", "rest err", "ovf")]
         for r in self.rest:
             per = "-" if r.period_steps is None else (
                 f"{r.period_steps:.0f} st" + ("" if r.period_exact else " ~"))
-            lines.append(
-                f"{r.design:10s} {r.case:6s} {r.verdict:12s} "
-                f"{r.amplitude_adc_lsb[0]:4g}/{r.amplitude_adc_lsb[1]:<4g} "
-                f"{r.amplitude_dac_lsb[0]:5g}/{r.amplitude_dac_lsb[1]:<5g} {per:>14s} "
-                f"{r.rest_error_adc_lsb:8.2f} {r.overflow_count:5d}")
+            rows.append((r.design, r.case, r.verdict,
+                         f"{r.amplitude_adc_lsb[0]:g}/{r.amplitude_adc_lsb[1]:g}",
+                         f"{r.amplitude_dac_lsb[0]:g}/{r.amplitude_dac_lsb[1]:g}", per,
+                         f"{r.rest_error_adc_lsb:.2f}", str(r.overflow_count)))
+        lines += table(rows, "lllrrrrr") if self.rest else []
         return "\n".join(lines)
+
+    def sensing_label(self, sensing: str) -> str:
+        """How figures and text name a sensing: the graph's force estimates are observers
+        (eq. 54 for the built-in controllers); a graph without any runs as built."""
+        if sensing == "ideal":
+            return "ideal force sensing"
+        if "ideal" not in self.twoports:
+            return "as built (no force estimates)"
+        from ..controllers import BUILTIN
+
+        builtin = self.pipe.cfg.params.controller.name in BUILTIN
+        return "observer (eq. 54)" if builtin else "observer (the graph's estimates)"
 
     # --- figures ------------------------------------------------------------------------
     def plot_stiffness(self, path: Path) -> None:
-        """K_e_max against B_e per sensing and delay; the scenarios' walls as points."""
+        from ..plot import save_png
+
+        save_png(self.stiffness_figure(), path)
+
+    def stiffness_figure(self) -> Figure:
+        """K_e_max against B_e per sensing and delay (a measured edge: a line; stable up to
+        the search's top: ▲ at the top, not joined), the scenarios' walls as stars."""
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        from ..plot import save_png
-
         fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
         fig.patch.set_facecolor("white")
-        styles = {("observer", 0): ("C0", "-"), ("observer", 1): ("C0", "--"),
-                  ("ideal", 0): ("C3", "-"), ("ideal", 1): ("C3", "--")}
-        top = 1e9
-        for (s, d), (color, ls) in styles.items():
+        styles = {("observer", 0): ("C0", "-", "o"), ("observer", 1): ("C9", "--", "s"),
+                  ("ideal", 0): ("C3", "-", "D"), ("ideal", 1): ("C1", "--", "v")}
+        top = K_MAX
+        for (s, d), (color, ls, marker) in styles.items():
             pts = sorted((m for m in self.smap if m.sensing == s and m.delay_steps == d),
                          key=lambda m: m.B_e)
             if not pts:
                 continue
             b = [m.B_e for m in pts]
-            k = [top if m.K_e_max is None else max(m.K_e_max, 1.0) for m in pts]
-            ax.plot(b, k, ls, color=color, marker="o", ms=4,
-                    label=f"{'observer (eq. 54)' if s == 'observer' else 'ideal sensing'}, "
-                          f"delay {d}")
-            for bb, m in zip(b, pts, strict=True):
-                if m.K_e_max is None:
-                    ax.plot([bb], [top], marker="^", color=color, ms=7)
+            k = [np.nan if m.K_e_max is None else max(m.K_e_max, 1.0) for m in pts]
+            ax.plot(b, k, ls, color=color, marker=marker, ms=4,
+                    label=f"{self.sensing_label(s)}, delay {d}")
+            above = [bb for bb, m in zip(b, pts, strict=True) if m.K_e_max is None]
+            if above:  # at the top, offset per delay so the two do not hide each other
+                ax.plot(above, [top * (1.6 if d else 1.0)] * len(above), linestyle="none",
+                        marker="^", color=color, ms=7, mfc="none" if d else color)
+        ax.axhline(top, color="0.5", lw=0.8, ls=":", label="search top 1e9 N/m "
+                   "(▲: stable up to it)")
         for w in self.walls:
             ax.plot([w.B_e], [w.K_e], "k*", ms=10)
             ax.annotate(f" {w.name} wall", (w.B_e, w.K_e), fontsize=8)
         ax.set_xscale("symlog", linthresh=1.0)
         ax.set_yscale("log")
-        ax.set_ylim(1e2, 3e9)
+        ax.set_ylim(1e2, 5e9)
         ax.set_xlabel("wall damping B_e [N·s/m]")
         ax.set_ylabel("largest stable K_e [N/m]")
-        ax.set_title("stiffness map (stable below the line; ▲: stable up to 1e9 N/m)",
+        ax.set_title("stiffness map: stable below the line (▲ filled: delay 0, open: delay 1)",
                      fontsize=9)
         ax.grid(True, which="both", lw=0.4, alpha=0.6)
         ax.legend(fontsize=7, loc="lower right")
-        save_png(fig, path)
+        fig.tight_layout()
+        return fig
 
     def plot_transparency(self, path: Path) -> None:
-        """|Z_t/Z_e| for the scenarios' walls, Llewellyn's η and Re{h11}, against frequency."""
+        from ..plot import save_png
+
+        save_png(self.transparency_figure(), path)
+
+    def transparency_figure(self) -> Figure:
+        """|Z_t/Z_e| for the scenarios' walls, Llewellyn's η and Re{h11}, against frequency.
+        |η − 1| below ROUND_OFF is round-off of η ≡ 1 and drawn as 0."""
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-
-        from ..plot import save_png
 
         fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.6), sharex=True, dpi=110)
         fig.patch.set_facecolor("white")
         f = FREQ_HZ
         for s, tp in self.twoports.items():
             ls = "-" if s == "observer" else "--"
+            name = self.sensing_label(s)
             for i, w in enumerate(self.walls):
                 r = np.abs(tp.Z_t(w.K_e, w.B_e) / wall_impedance(tp.omega, w.K_e, w.B_e))
                 axes[0].semilogx(f, 20 * np.log10(r), ls, color=f"C{i}", lw=1.2,
-                                 label=f"{w.name} wall ({s})")
-            axes[1].semilogx(f, tp.eta - 1.0, ls, color="k", lw=1.2, label=f"η − 1 ({s})")
-            axes[2].semilogx(f, tp.h11.real, ls, color="k", lw=1.2, label=f"Re h11 ({s})")
+                                 label=f"{w.name} wall ({name})")
+            d = tp.eta - 1.0
+            flat = bool(np.all(np.abs(d) < ROUND_OFF))
+            d = np.where(np.abs(d) < ROUND_OFF, 0.0, d)
+            axes[1].semilogx(f, d, ls, color="k", lw=1.2, label=f"η − 1 ({name})" + (
+                f": 0 within round-off (|η − 1| < {ROUND_OFF:g})" if flat else ""))
+            axes[2].semilogx(f, tp.h11.real, ls, color="k", lw=1.2, label=f"Re h11 ({name})")
         axes[0].axhline(0.0, color="0.5", lw=0.8)
         axes[0].set_ylabel("|Z_t/Z_e| [dB]")
         axes[0].set_ylim(-40, 40)
@@ -232,7 +266,8 @@ class Analysis:
         for ax in axes:
             ax.grid(True, which="both", lw=0.4, alpha=0.6)
             ax.legend(fontsize=7, loc="best")
-        save_png(fig, path)
+        fig.tight_layout()
+        return fig
 
 
 def _bands(mask: np.ndarray) -> list[list[float]]:
@@ -254,8 +289,8 @@ def _g(x: float, digits: int = 6) -> float:
     return float(f"{x:.{digits}g}")
 
 
-def _mode(m: dict[str, Any]) -> str:
-    return f"|z| {m['abs']:.6f} {m['freq_hz']:.3g} Hz ζ {m['damping']:.3g}"
+def _mode(m: dict[str, Any]) -> tuple[str, str, str]:
+    return f"{m['abs']:.6f}", f"{m['freq_hz']:.3g}", f"{m['damping']:.3g}"
 
 
 def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_WL,

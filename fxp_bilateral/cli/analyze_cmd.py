@@ -7,13 +7,9 @@ from pathlib import Path
 
 import click
 
-from ..fileio import check_writable, write_atomic, write_with
+from .. import api
+from ..fileio import check_png, check_writable, write_atomic, write_with
 from .options import config_option, force_option, get_pipeline
-
-
-def _png(path: Path | None, option: str) -> None:
-    if path is not None and path.suffix.lower() != ".png":
-        raise click.UsageError(f"{option} {path}: the plot is a PNG; give a .png file name")
 
 
 @click.command(short_help="Sampled-data analysis of the quantized controller: eigenvalues, "
@@ -45,15 +41,12 @@ def analyze(config_path: Path | None, exact: bool, narrow_wl: int, as_json: bool
     force sensing; the hybrid matrix h(jω) (paper eq. 12), the transmitted impedance Z_t
     (eq. 14) for each wall and Llewellyn's η(ω) (eq. 15); and the fixed-point closed loop at
     rest from a small offset: limit cycles and dead bands. Keys: docs/reference.md."""
-    _png(plot_path, "--plot")
-    _png(bode_path, "--bode")
+    check_png(plot_path, "--plot")
+    check_png(bode_path, "--bode")
     for f in (out, plot_path, bode_path):
         if f is not None:
             check_writable(f, force)
-    from ..analysis.report import analyze as run
-
-    pipe = get_pipeline(config_path)
-    a = run(pipe, exact=exact, narrow_wl=narrow_wl)
+    a = api.analyze(get_pipeline(config_path), exact=exact, narrow_wl=narrow_wl)
     data = a.to_json()
     if out is not None:
         write_atomic(out, json.dumps(data, indent=2) + "\n", force=force)
@@ -68,7 +61,3 @@ def analyze(config_path: Path | None, exact: bool, narrow_wl: int, as_json: bool
     for f in (out, plot_path, bode_path):
         if f is not None:
             click.echo(f"wrote {f}")
-
-
-def register(cli: click.Group) -> None:
-    cli.add_command(analyze)

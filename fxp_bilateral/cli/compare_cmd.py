@@ -7,13 +7,13 @@ from pathlib import Path
 
 import click
 
-from ..compare import compare
-from ..errors import UserError
-from ..fileio import check_writable
-from .options import config_option, force_option, get_config
+from .. import api
+from ..fileio import check_png, check_writable, write_with
+from .options import config_option, force_option, get_pipeline
 
 
-@click.command(short_help="Controllers side by side: Fig. 7 overlay and a metrics table.")
+@click.command("compare", short_help="Controllers side by side: Fig. 7 overlay and a metrics "
+                                     "table.")
 @config_option
 @click.option("--controllers", "names", default="smc,4ch", show_default=True,
               metavar="A,B,...", help="Controllers to compare: built-in names or "
@@ -27,21 +27,15 @@ def compare_cmd(config_path: Path | None, names: str, scenario: str, plot_path: 
                 as_json: bool, force: bool) -> None:
     """Run each controller's default design (fixed point, closed loop) on the scenarios and
     compare position error, force error in contact, peak forces, DSP48E and word lengths."""
+    check_png(plot_path)
     if plot_path is not None:
-        if plot_path.suffix.lower() != ".png":
-            raise UserError(f"{plot_path}: the plot is a PNG; give a .png file name")
         check_writable(plot_path, force)
-    wanted = [n.strip() for n in names.split(",") if n.strip()]
-    cmp = compare(get_config(config_path), wanted, scenario)
+    cmp = api.compare(get_pipeline(config_path), names.split(","), scenario)
     if plot_path is not None:
-        cmp.plot(plot_path)
+        write_with(plot_path, cmp.plot, force=force)
     if as_json:
         click.echo(json.dumps(cmp.to_json(), indent=2))
     else:
         click.echo(cmp.table())
         if plot_path is not None:
             click.echo(f"wrote {plot_path}")
-
-
-def register(cli: click.Group) -> None:
-    cli.add_command(compare_cmd, name="compare")

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from ..fixedpoint.report import design_report, format_design
+from .. import api
 from .options import config_option, get_pipeline
 
 
@@ -16,12 +16,5 @@ from .options import config_option, get_pipeline
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object.")
 def design(config_path: Path | None, as_json: bool) -> None:
     """Every node's type, modes, range and overflow margin; constants; DSP48E use."""
-    rep = design_report(get_pipeline(config_path))
-    if as_json:
-        click.echo(json.dumps(rep, indent=2))
-    else:
-        click.echo(format_design(rep))
-
-
-def register(cli: click.Group) -> None:
-    cli.add_command(design)
+    rep = api.design(get_pipeline(config_path))
+    click.echo(json.dumps(rep.to_json(), indent=2) if as_json else rep.text())

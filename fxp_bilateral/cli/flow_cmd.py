@@ -6,13 +6,12 @@ from pathlib import Path
 
 import click
 
-from ..flow import run_flow
-from ..tolerance import parse_tolerance
-from .options import config_option, get_pipeline
+from .. import api
+from .options import config_option, echo_err, get_pipeline, tolerance_option
 
 
 @click.command(short_help="The main job: reference, fixed point, vectors, C/HLS/Verilog/VHDL, "
-                          "hardware report, verdict.")
+                          "hardware report, verdict, report.html.")
 @config_option
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
               default=Path("build"), show_default=True,
@@ -22,24 +21,21 @@ from .options import config_option, get_pipeline
 @click.option("--verify", "do_verify", is_flag=True,
               help="Also build the generated C, HLS C++, Verilog and VHDL with gcc, g++, "
                    "Verilator, Icarus and GHDL and run them on the vectors.")
-@click.option("--tolerance", "tolerance", default=None, metavar="adc=N,dac=N,overflow=N",
-              help="Judge the design by this tolerance (default: the config's [tolerance], "
-                   "adc=2,dac=8,overflow=0).")
+@tolerance_option
 def flow(config_path: Path | None, out: Path, force: bool, do_verify: bool,
          tolerance: str | None) -> None:
     """Run the main job: float reference and Fig. 7, fixed point against float, design
     report, golden vectors, C / HLS C++ / Verilog / VHDL, the hardware report (where Yosys
-    is found), and the verdict of the design against the tolerance.
+    is found), the verdict of the design against the tolerance, and report.html (one page
+    of it all).
 
     Exit status: 0 the design meets the tolerance (and, with --verify, every target is
     bit-exact); 1 a generated target failed its vectors; 2 bad input or a missing tool;
     3 the design fails the tolerance (its outputs are written, marked failing)."""
     pipe = get_pipeline(config_path)
-    tol = parse_tolerance(tolerance, pipe.cfg.params.tolerance) if tolerance else None
-    res = run_flow(pipe, out, force=force, log=lambda s: click.echo(s, err=True),
-                   verify=do_verify, tolerance=tol)
+    res = api.flow(pipe, out, force=force, verify=do_verify, tolerance=tolerance, log=echo_err)
     click.echo(res.summary)
-    click.echo(f"wrote {out}/")
+    click.echo(f"wrote {out}/ (one page of it all: {out}/report.html)")
     if not res.ok:
         click.echo(f"MISMATCH: the generated code failed its vectors (see {out}/verify.json)")
         raise SystemExit(1)

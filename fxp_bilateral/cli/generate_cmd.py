@@ -1,4 +1,4 @@
-"""``fxp-bilateral generate``: C / HLS C++ (and HDL) from the templates."""
+"""``fxp-bilateral generate``: C, HLS C++, Verilog and VHDL from the templates."""
 
 from __future__ import annotations
 
@@ -6,15 +6,15 @@ from pathlib import Path
 
 import click
 
-from ..targets.writer import expand_targets, write_targets
-from .options import config_option, dsp_option, get_pipeline
+from .. import api
+from .options import config_option, dsp_option, echo_err, get_pipeline
 
 
 @click.command(short_help="Generate C, HLS C++, Verilog or VHDL of the design.")
 @click.argument("target")
 @config_option
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("build/generated"), show_default=True,
+              default=api.DEFAULT_GENERATED, show_default=True,
               help="Output folder; each target goes to OUT/<target>/, replaced as a whole (the "
                    "committed generated/ is written only by 'fxp-bilateral regenerate').")
 @dsp_option
@@ -23,12 +23,7 @@ from .options import config_option, dsp_option, get_pipeline
 def generate(target: str, config_path: Path | None, out: Path, dsp: int | None,
              force: bool) -> None:
     """Generate the code of the configured design (TARGET: c, hls, verilog, vhdl or all)."""
-    pipe = get_pipeline(config_path, dsp)
-    d = pipe.design
-    targets = expand_targets(target)
-    write_targets(pipe.netlist, pipe.target_options, targets, out, force=force)
-    click.echo(f"wrote {', '.join(f'{out}/{t}/' for t in targets)} (design {d.hash})")
-
-
-def register(cli: click.Group) -> None:
-    cli.add_command(generate)
+    g = api.generate(get_pipeline(config_path, dsp), target, out, force)
+    if g.note:
+        echo_err(f"note: {g.note}")
+    click.echo(f"wrote {', '.join(f'{out}/{t}/' for t in g.targets)} (design {g.design_hash})")

@@ -66,25 +66,33 @@ def cli() -> None:
     """
 
 
-def _register() -> None:
-    from . import config_cmd, flow_cmd, simulate_cmd
+# Every command, registered by its object: a missing module is an ImportError, never a
+# silently missing command.
+from . import (  # noqa: E402  (the commands import the group's helpers, not the group)
+    analyze_cmd,
+    compare_cmd,
+    config_cmd,
+    design_cmd,
+    flow_cmd,
+    generate_cmd,
+    hw_report_cmd,
+    optimize_cmd,
+    quantize_cmd,
+    ranges_cmd,
+    regenerate_cmd,
+    simulate_cmd,
+    sweep_cmd,
+    vectors_cmd,
+    verify_cmd,
+)
 
-    cli.add_command(config_cmd.config)
-    cli.add_command(simulate_cmd.simulate)
-    cli.add_command(flow_cmd.flow)
-    for mod in ("design_cmd", "ranges_cmd", "quantize_cmd", "vectors_cmd", "generate_cmd",
-                "verify_cmd", "hw_report_cmd", "sweep_cmd", "optimize_cmd", "regenerate_cmd",
-                "analyze_cmd", "compare_cmd"):
-        try:
-            m = __import__(f"fxp_bilateral.cli.{mod}", fromlist=["register"])
-        except ModuleNotFoundError as e:
-            if e.name != f"fxp_bilateral.cli.{mod}":
-                raise
-            continue
-        m.register(cli)
-
-
-_register()
+COMMANDS: tuple[click.Command, ...] = (
+    flow_cmd.flow, simulate_cmd.simulate, design_cmd.design, ranges_cmd.ranges,
+    quantize_cmd.quantize, vectors_cmd.vectors, generate_cmd.generate, verify_cmd.verify,
+    hw_report_cmd.hw_report_cmd, sweep_cmd.sweep_cmd, optimize_cmd.optimize_cmd,
+    analyze_cmd.analyze, compare_cmd.compare_cmd, config_cmd.config, regenerate_cmd.regenerate)
+for _cmd in COMMANDS:
+    cli.add_command(_cmd)
 
 
 def _terminate(signum: int, frame: object) -> None:

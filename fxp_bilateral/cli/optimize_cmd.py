@@ -8,23 +8,23 @@ from pathlib import Path
 
 import click
 
+from .. import api
 from ..explore.cost import COSTS
-from ..explore.optimize import config_text, optimize
-from ..explore.sweep import data_nodes
-from ..fileio import check_writable, write_atomic
+from ..fileio import check_writable
 from .options import (
     ProgressBar,
     config_option,
+    echo_err,
     force_option,
     get_pipeline,
-    get_tolerance,
     scale_options,
     selection_options,
     tolerance_option,
 )
 
 
-@click.command(short_help="Per-node word lengths: the cheapest design meeting the tolerance.")
+@click.command("optimize",
+               short_help="Per-node word lengths: the cheapest design meeting the tolerance.")
 @tolerance_option
 @click.option("--cost", "cost_kind", type=click.Choice(COSTS), default="bits",
               show_default=True,
@@ -49,23 +49,16 @@ def optimize_cmd(tolerance: str | None, cost_kind: str, groups: tuple[str, ...],
     runtime; writes the design as a config for flow, generate and verify. Deterministic."""
     check_writable(out, force)
     pipe = get_pipeline(config_path)
-    tol = get_tolerance(pipe, tolerance)
-    names = data_nodes(pipe, groups, nodes)
-    scs = pipe.select(scenario)
-    log = (lambda s: None) if as_json else (lambda s: click.echo(s, err=True))
     bar = ProgressBar("optimize", enabled=not as_json)
     try:
-        res = optimize(pipe, tol, cost_kind, names, scs, jobs, scheduler, bar, log)
+        res = api.optimize(pipe, tolerance, cost_kind, groups, nodes, scenario, jobs,
+                           scheduler, bar, (lambda s: None) if as_json else echo_err)
     finally:
         bar.close()
-    write_atomic(out, config_text(pipe, res), force=force)
+    res.write_config(out, force=force)
     if as_json:
-        click.echo(json.dumps({**res.summary(), "out": str(out)}, indent=2))
+        click.echo(json.dumps({**res.to_json(), "out": str(out)}, indent=2))
         return
-    click.echo(res.format())
+    click.echo(res.text())
     click.echo(f"wrote {out}; generate and verify it: fxp-bilateral flow --config {out} "
                "--out optimized --verify")
-
-
-def register(cli: click.Group) -> None:
-    cli.add_command(optimize_cmd, "optimize")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -56,14 +55,17 @@ def get_config(path: Path | None) -> Config:
 
 
 def get_pipeline(path: Path | None, dsp: int | None = None) -> Pipeline:
-    """The pipeline of the config at ``path`` (None: the built-in default); ``dsp``
-    overrides its ``[hardware] dsp`` (the HDL datapath's multiplier units)."""
-    cfg = get_config(path)
-    if dsp is not None:
-        p = cfg.params
-        cfg = dataclasses.replace(cfg, params=dataclasses.replace(
-            p, hardware=dataclasses.replace(p.hardware, dsp=dsp)))
-    return Pipeline(cfg)
+    """The pipeline of the config at ``path`` (None: the built-in default) with the
+    ``--controller`` chosen; ``dsp`` overrides its ``[hardware] dsp`` (the HDL datapath's
+    multiplier units)."""
+    from .. import api
+
+    return api.load(path, controller=selected_controller(), dsp=dsp)
+
+
+def echo_err(msg: str) -> None:
+    """A progress line, a note or a warning: on stderr (stdout holds the result)."""
+    click.echo(msg, err=True)
 
 
 def dsp_option(f: F) -> F:

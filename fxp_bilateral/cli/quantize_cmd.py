@@ -6,10 +6,20 @@ import json
 
 import click
 
-from ..fixedpoint.quantize import quantize_value
+from .. import api
 
 
-@click.command(context_settings={"ignore_unknown_options": True},
+class _ValueCommand(click.Command):
+    """VALUE may be negative, and may follow ``--`` with the options after it
+    (``quantize -- -0.5 --type T``): the ``--`` only says that VALUE is not an option."""
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        if "--" in args:
+            args = [a for i, a in enumerate(args) if not (a == "--" and i == args.index("--"))]
+        return super().parse_args(ctx, args)
+
+
+@click.command(cls=_ValueCommand, context_settings={"ignore_unknown_options": True},
                short_help="Quantize one exact decimal value to a fixed-point type.")
 @click.argument("value", type=str)
 @click.option("--type", "type_str", required=True,
@@ -22,14 +32,11 @@ from ..fixedpoint.quantize import quantize_value
 def quantize(value: str, type_str: str, rnd: str, ovf: str, as_json: bool) -> None:
     """Quantize the decimal VALUE exactly (never through float) to a type.
 
-    VALUE may be negative without '--': fxp-bilateral quantize -0.5 --type '<±8,2>'.
+    VALUE may be negative, with or without '--': fxp-bilateral quantize -0.5 --type
+    '<±8,2>', or fxp-bilateral quantize -- -0.5 --type '<±8,2>'.
     """
-    res = quantize_value(value, type_str, rnd, ovf)
+    res = api.quantize(value, type_str, rnd, ovf)
     if as_json:
         click.echo(json.dumps(res.to_json(), indent=2))
     else:
         click.echo(res.to_text())
-
-
-def register(cli: click.Group) -> None:
-    cli.add_command(quantize)

@@ -40,7 +40,3 @@ def ranges(config_path: Path | None, margin_bits: int | None, out: Path | None,
     if out is not None:
         write_atomic(out, text, force=force)
         click.echo(f"wrote {out}")
-
-
-def register(cli: click.Group) -> None:
-    cli.add_command(ranges)

@@ -30,7 +30,3 @@ def regenerate(root: Path, check: bool) -> None:
         return
     do_regenerate(root)
     click.echo(f"wrote {root}/generated/ and {root}/vectors/")
-
-
-def register(cli: click.Group) -> None:
-    cli.add_command(regenerate)

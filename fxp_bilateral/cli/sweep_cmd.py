@@ -7,21 +7,22 @@ from pathlib import Path
 
 import click
 
-from ..explore.sweep import data_nodes, parse_wl_range, sweep
-from ..fileio import check_writable, write_atomic
+from .. import api
+from ..explore.sweep import parse_wl_range
+from ..fileio import check_png, check_writable, write_atomic
 from .options import (
     ProgressBar,
     config_option,
     force_option,
     get_pipeline,
-    get_tolerance,
     scale_options,
     selection_options,
     tolerance_option,
 )
 
 
-@click.command(short_help="Word-length sweep: error, overflows and DSP48E per WL, closed loop.")
+@click.command("sweep",
+               short_help="Word-length sweep: error, overflows and DSP48E per WL, closed loop.")
 @click.option("--wl", "wl_spec", default="12:32", show_default=True, metavar="A:B[:STEP]",
               help="Word lengths to sweep (inclusive).")
 @selection_options
@@ -45,18 +46,15 @@ def sweep_cmd(wl_spec: str, groups: tuple[str, ...], nodes: tuple[str, ...], sce
     overflows and the DSP48E estimate; then the smallest WL meeting the tolerance. Columns
     and CSV fields: docs/reference.md."""
     wls = parse_wl_range(wl_spec)
-    if plot_path is not None and plot_path.suffix.lower() != ".png":
-        raise click.UsageError(f"{plot_path}: the plot is a PNG; give a .png file name")
+    check_png(plot_path)
     for f in (csv_path, plot_path):
         if f is not None:
             check_writable(f, force)
     pipe = get_pipeline(config_path)
-    tol = get_tolerance(pipe, tolerance)
-    names = data_nodes(pipe, groups, nodes)
-    scs = pipe.select(scenario)
-    bar = ProgressBar("sweep", total=len(wls) * len(scs), enabled=not as_json)
+    n_scs = len(pipe.select(scenario))
+    bar = ProgressBar("sweep", total=len(wls) * n_scs, enabled=not as_json)
     try:
-        res = sweep(pipe, wls, names, scs, tol, jobs, scheduler, bar)
+        res = api.sweep(pipe, wls, groups, nodes, scenario, tolerance, jobs, scheduler, bar)
     finally:
         bar.close()
     if csv_path is not None:
@@ -66,13 +64,9 @@ def sweep_cmd(wl_spec: str, groups: tuple[str, ...], nodes: tuple[str, ...], sce
     if as_json:
         click.echo(json.dumps(res.to_json(), indent=2))
         return
-    click.echo(f"sweep of {len(names)} nodes over WL {wls[0]}..{wls[-1]} on "
-               f"{', '.join(s.name for s in scs)}")
+    click.echo(f"sweep of {len(res.nodes)} nodes over WL {wls[0]}..{wls[-1]} on "
+               f"{', '.join(res.scenarios)}")
     click.echo(res.table())
     for f in (csv_path, plot_path):
         if f is not None:
             click.echo(f"wrote {f}")
-
-
-def register(cli: click.Group) -> None:
-    cli.add_command(sweep_cmd, "sweep")

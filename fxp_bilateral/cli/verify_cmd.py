@@ -7,22 +7,23 @@ from pathlib import Path
 
 import click
 
-from ..targets.base import SetResult
-from ..targets.verify import verify as run_verify
-from ..targets.writer import expand_targets
-from .options import config_option, dsp_option, get_pipeline
+from .. import api
+from .options import config_option, dsp_option, echo_err, get_pipeline
 
 
 @click.command(short_help="Prove the generated code bit-exact on the vectors with the real tools.")
 @click.argument("target")
 @click.option("--vectors", "vectors_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("vectors"), show_default=True, help="Golden vector folder.")
+              default=api.DEFAULT_VECTORS, show_default=True,
+              help="Golden vector folder (where 'fxp-bilateral vectors' writes them; the "
+                   "committed ones of the default design: --vectors vectors).")
 @config_option
 @click.option("--code", "code_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=None, help="Verify this generated folder (with c/, hls/) instead of "
-                                 "generating the code afresh.")
+              default=None, help="Verify this generated folder (with c/, hls/ ...) instead "
+                                 "of generating the code afresh.")
 @click.option("--ap-types", "ap_types", type=click.Path(file_okay=False, path_type=Path),
-              default=None, help="Folder of Xilinx's ap_fixed.h (default: an installed hls4ml).")
+              default=None, help="Folder of Xilinx's ap_fixed.h (default: $FXP_AP_TYPES, "
+                                 "else an installed hls4ml's); refused if it has none.")
 @click.option("--sanitize", is_flag=True,
               help="Also run the C on the stress set under -fsanitize=undefined,address.")
 @click.option("--full", is_flag=True,
@@ -35,40 +36,17 @@ def verify(target: str, vectors_dir: Path, config_path: Path | None, code_dir: P
            as_json: bool) -> None:
     """Prove the generated TARGET (c, hls, verilog, vhdl or all) bit-exact on every vector set.
 
-    C with gcc, HLS C++ with g++ and the ap_fixed headers, Verilog with Verilator (every step)
-    and Icarus, VHDL with GHDL. Exit 1 on a mismatch, 2 on a missing tool or bad input."""
-    names = expand_targets(target)
+    C with gcc, HLS C++ with g++ and the ap_fixed headers (named in the output), Verilog with
+    Verilator (every step) and Icarus, VHDL with GHDL. Exit 1 on a mismatch, 2 on a missing
+    tool or bad input."""
     pipe = get_pipeline(config_path, dsp)
-    if not vectors_dir.is_dir():
-        raise click.UsageError(f"{vectors_dir}: vector folder not found; run "
-                               "'fxp-bilateral vectors' or pass --vectors DIR")
-    log = (lambda s: None) if as_json else (lambda s: click.echo(s, err=True))
-    res = run_verify(pipe, names, vectors_dir, code_dir, ap_types, sanitize,
-                     full=full, log=log)
-    ok = all(r.passed for r in res)
+    res = api.verify(pipe, target, vectors_dir, code_dir, ap_types, sanitize, full,
+                     log=(lambda s: None) if as_json else echo_err)
     if as_json:
-        click.echo(json.dumps({"passed": ok, "results": [r.to_json() for r in res]}, indent=2))
+        click.echo(json.dumps(res.to_json(), indent=2))
     else:
-        click.echo(format_results(res))
-        n = sum(r.steps for r in res)
-        click.echo(f"{'all passed' if ok else 'MISMATCH'}: {len(res)} runs, {n} steps checked")
-    if not ok:
+        click.echo(res.table())
+        click.echo(f"{'all passed' if res.passed else 'MISMATCH'}: {len(res.results)} runs, "
+                   f"{res.steps} steps checked")
+    if not res.passed:
         raise SystemExit(1)
-
-
-def format_results(res: list[SetResult]) -> str:
-    """One line per (target, tool, set): pass/FAIL, steps checked of the set's steps."""
-    lines = [f"{'result':6s} {'target':8s} {'tool':13s} {'set':8s} {'steps':>15s}"]
-    for r in res:
-        steps = f"{r.steps}" if r.complete else f"{r.steps} of {r.total}"
-        lines.append(f"{'pass' if r.passed else 'FAIL':6s} {r.target:8s} {r.tool:13s} "
-                     f"{r.vector_set:8s} {steps:>15s}" + ("" if r.passed else f"  {r.message}"))
-    partial = sorted({r.tool for r in res if r.passed and not r.complete})
-    if partial:
-        lines.append(f"({', '.join(partial)}: the stress set in full and the first steps of "
-                     "each scenario; the other simulators ran every step; --full for all)")
-    return "\n".join(lines)
-
-
-def register(cli: click.Group) -> None:
-    cli.add_command(verify)

@@ -123,7 +123,8 @@ def controller_info(ref: str) -> ControllerInfo:
 
 def build_graph(p: Params) -> Graph:
     """The graph of the controller ``p.controller.name`` for the parameters ``p``, checked
-    against the teleoperator's interface (two ADC inputs, two DAC outputs)."""
+    against the teleoperator's interface (two ADC inputs, two DAC outputs) and against every
+    target's reserved names (a node no target can spell is refused here, by every command)."""
     ref = p.controller.name
     info = controller_info(ref)
     try:
@@ -133,15 +134,60 @@ def build_graph(p: Params) -> Graph:
     except (GraphError, ValueError) as e:
         raise UserError(f"controller '{ref}': {e}") from None
     except Exception as e:  # a user's build function failing is a bad input, one line
-        raise UserError(f"controller '{ref}': build() failed ({e.__class__.__name__}: {e}); "
-                        "fix the module") from None
+        raise UserError(f"controller '{ref}': build() failed{_user_frame(ref, e)} "
+                        f"({e.__class__.__name__}: {e}{_fields_hint(p, e)}); fix the module"
+                        ) from None
     if not isinstance(g, Graph):
         raise UserError(f"controller '{ref}': build() returned {type(g).__name__}, not a "
                         "Graph; return GraphBuilder.build(outputs)")
     if not g.title:
         g = Graph(g.nodes, g.outputs, g.estimates, info.title)
     _check_interface(ref, g, p)
+    from ..targets.names import check_names
+
+    try:
+        check_names(g)
+    except UserError as e:
+        raise UserError(f"controller '{ref}': {e}") from None
     return g
+
+
+def _user_frame(ref: str, e: BaseException) -> str:
+    """`` at FILE:LINE in FUNC: SOURCE`` of the innermost frame in the user's module's folder
+    (empty for a built-in controller)."""
+    import traceback
+
+    if ref in BUILTIN:
+        return ""
+    folder = Path(ref.partition(":")[0] if not ref.endswith(".py") else ref).resolve().parent
+    frames = [f for f in traceback.extract_tb(e.__traceback__)
+              if Path(f.filename).resolve().parent == folder]
+    if not frames:
+        return ""
+    f = frames[-1]
+    return f" at {Path(f.filename).name}:{f.lineno} in {f.name}: {(f.line or '').strip()}"
+
+
+def _fields_hint(p: Params, e: BaseException) -> str:
+    """For a wrong attribute of the parameters: the fields the object has."""
+    import dataclasses
+
+    obj = getattr(e, "obj", None)
+    if not isinstance(e, AttributeError) or obj is None or not dataclasses.is_dataclass(obj):
+        return ""
+    where = "p"
+    for f in dataclasses.fields(p):
+        v = getattr(p, f.name)
+        if v is obj:
+            where = f"p.{f.name}"
+        elif isinstance(v, tuple) and any(x is obj for x in v):
+            where = f"p.{f.name}[i]"
+    names = ", ".join(f.name for f in dataclasses.fields(obj))
+    extra = ""
+    if obj is p:
+        props = [k for k, v in vars(Params).items() if isinstance(v, property)]
+        extra = f"; derived: {', '.join(props)}; method: scenario(name)"
+    return f"; {where} fields: {names}{extra}; every field: docs/reference.md"
 
 
 def _check_interface(ref: str, g: Graph, p: Params) -> None:

@@ -23,7 +23,7 @@ from .program import Program
 
 #: layout of the per-run metric accumulators S[b, :] written by the kernels
 STAT_FIELDS = ("sum_e2", "max_e", "sum_ef2", "max_ef", "sum_efc2", "n_contact", "peak_fh",
-               "peak_fe", "peak_fm", "peak_fs", "sat_steps", "max_efc")
+               "peak_fe", "peak_fm", "peak_fs", "sat_steps", "max_efc", "adc_sat_steps")
 
 
 #: columns of the physical trace: positions [m], hand and wall forces [N], velocities [m/s],

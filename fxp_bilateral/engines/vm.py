@@ -30,8 +30,8 @@ else:
 
     _jit = njit(cache=True, nogil=True, error_model="numpy")
 
-#: plant-state slots of the per-run work vector
-_XM, _VM, _XS, _VS, _FNM, _FNS, _FAM, _FAS, _JSEG = range(9)
+#: plant-state slots of the per-run work vector (_ADCSAT: 1 when this step's ADC clipped)
+_XM, _VM, _XS, _VS, _FNM, _FNS, _FAM, _FAS, _JSEG, _ADCSAT = range(10)
 
 
 @_jit
@@ -264,6 +264,8 @@ def _sense(SEG, NSEG, NOISE, P, W, b, k):
     ns = sigma * NOISE[b, k, 1] if sigma > 0.0 else 0.0
     adc_m = _adc(W[_XM], nm, P[b, 8], P[b, 12], P[b, 13])
     adc_s = _adc(W[_XS], ns, P[b, 8], P[b, 12], P[b, 13])
+    W[_ADCSAT] = 1.0 if (math.floor(W[_XM] / P[b, 8] + nm + 0.5) != adc_m or
+                         math.floor(W[_XS] / P[b, 8] + ns + 0.5) != adc_s) else 0.0
     return f_h, f_e, adc_m, adc_s
 
 
@@ -302,6 +304,7 @@ def _period(SEG, NSEG, NOISE, P, W, S, b, k, nsub, dm, ds, sat, f_h, f_e, rec,
     if abs(W[_FAS]) > S[b, 9]:
         S[b, 9] = abs(W[_FAS])
     S[b, 10] += sat
+    S[b, 12] += W[_ADCSAT]
     if rec:
         OUT_DAC[b, k, 0] = dm
         OUT_DAC[b, k, 1] = ds
@@ -326,7 +329,7 @@ def closed_loop_fixed(PROG, UPD, IO, V0, T, P, SEG, NSEG, NOISE, NSTEPS, nsub, r
     """Closed loop, controller bit-accurate, runs b0..b1−1 of the batch."""
     for b in range(b0, b1):
         V = V0[b].copy()
-        W = np.zeros(9)
+        W = np.zeros(10)
         for k in range(NSTEPS[b]):
             f_h, f_e, cm, cs = _sense(SEG, NSEG, NOISE, P, W, b, k)
             V[IO[0]] = cm
@@ -350,7 +353,7 @@ def closed_loop_float(PROG, UPD, IO, V0, T, P, SEG, NSEG, NOISE, NSTEPS, nsub, r
     """Closed loop, float64 reference controller, runs b0..b1−1 of the batch."""
     for b in range(b0, b1):
         V = V0[b].copy()
-        W = np.zeros(9)
+        W = np.zeros(10)
         for k in range(NSTEPS[b]):
             f_h, f_e, cm, cs = _sense(SEG, NSEG, NOISE, P, W, b, k)
             V[IO[0]] = cm
@@ -427,7 +430,7 @@ def closed_loop_fixed_vs_float(PROG, UPD, IO, V0, T, VF0, TF, REF, REFI, P, SEG,
     for b in range(b0, b1):
         V = V0[b].copy()
         VF = VF0[b].copy()
-        W = np.zeros(9)
+        W = np.zeros(10)
         r = REFI[b]
         for k in range(NSTEPS[b]):
             f_h, f_e, cm, cs = _sense(SEG, NSEG, NOISE, P, W, b, k)

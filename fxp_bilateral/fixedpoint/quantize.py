@@ -1,9 +1,9 @@
-"""`fxp-bilateral quantize VALUE --type T`: quantize one exact decimal value (SPEC §5).
+"""`fxp-bilateral quantize VALUE --type T`: quantize one exact decimal value.
 
 The value is parsed exactly (never through float), rounded to the type's fraction bits by the
 rounding mode, fitted to its word length by the overflow mode, and reported as raw integer, hex
 word, exact represented value, overflow flag and exact quantization error. Defaults are
-LabVIEW's: round-half-even and saturate (SPEC §5).
+LabVIEW's: round-half-even and saturate.
 """
 
 from __future__ import annotations
@@ -31,14 +31,14 @@ _OVERFLOW_WORD = {Overflow.SATURATE: "yes (saturated)", Overflow.WRAP: "yes (wra
 
 @dataclass(frozen=True)
 class QuantizeResult:
-    """One quantization: the input, its type and modes, and the exact result (SPEC §5)."""
+    """One quantization: the input, its type and modes, and the exact result."""
 
     value_in: str
     type: FxType
     round: Round
     overflow_mode: Overflow
     raw: int
-    hex: str
+    hex: str  #: the raw word in hexadecimal, two's complement, WL bits wide (no 0x)
     value: str
     overflow: bool
     #: exact represented value − input, as an exact decimal ('p/q' if the input was a ratio)
@@ -53,7 +53,7 @@ class QuantizeResult:
             "round": self.round.value,
             "overflow_mode": self.overflow_mode.value,
             "raw": self.raw,
-            "hex": self.hex,
+            "hex": f"0x{self.hex}",
             "value": self.value,
             "overflow": self.overflow,
             "error": self.error,
@@ -79,7 +79,7 @@ class QuantizeResult:
 def quantize_value(
     value: str, type_str: str, rnd: str = "half-even", ovf: str = "saturate"
 ) -> QuantizeResult:
-    """Quantize the decimal ``value`` to the type ``type_str`` (SPEC §5); UserError on bad input."""
+    """Quantize the decimal ``value`` to the type ``type_str``; UserError on bad input."""
     t = parse_type(type_str)
     rmode = Round.parse(rnd)
     omode = Overflow.parse(ovf)

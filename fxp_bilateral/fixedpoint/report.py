@@ -1,15 +1,18 @@
 """The design report: every node's type, modes, range and overflow margin; constants and
-their quantization errors; products and their DSP48E mapping (SPEC §5, §8)."""
+their quantization errors; products and their DSP48E mapping (``fxp-bilateral design``,
+``design.txt``, ``design.json``; keys in docs/reference.md)."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..model.graph import Op
 from ..netlist.dsp import DSP48E_BUDGET, dsp48e_total, products
 from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
+from ..textable import table
 from .design import Design
 
 if TYPE_CHECKING:
@@ -26,7 +29,114 @@ def margin_bits(d: Design, name: str, lo: float, hi: float) -> float | None:
     return math.log2(lim / mag) if lim > 0 else -math.inf
 
 
-def design_report(pipe: Pipeline, with_fixed: bool = True) -> dict[str, Any]:
+def _margin(m: float | None) -> float | None:
+    return None if m is None else round(m, 3)
+
+
+@dataclass(frozen=True)
+class NodeRow:
+    """One node that is not a register (a register holds its source's type)."""
+
+    name: str
+    op: str
+    group: str
+    type: str  #: LabVIEW notation
+    ap_type: str  #: the Xilinx ap_fixed type
+    round: str | None  #: None for nodes that do not quantize (inputs, constants)
+    overflow: str | None
+    float_range: tuple[float, float] | None  #: None for constants
+    margin_bits: float | None
+    fixed_range: tuple[float, float] | None
+    fixed_margin_bits: float | None
+    overflow_count: int | None  #: None where not counted (constants, inputs, no fixed runs)
+    doc: str
+
+    def to_json(self) -> dict[str, Any]:
+        row: dict[str, Any] = {"name": self.name, "op": self.op, "group": self.group,
+                               "type": self.type, "ap_type": self.ap_type}
+        if self.round is not None:
+            row["round"], row["overflow"] = self.round, self.overflow
+        if self.float_range is not None:
+            row["float_range"] = list(self.float_range)
+            row["margin_bits"] = self.margin_bits
+        if self.fixed_range is not None:
+            row["fixed_range"] = list(self.fixed_range)
+            row["fixed_margin_bits"] = self.fixed_margin_bits
+        if self.overflow_count is not None:
+            row["overflow_count"] = self.overflow_count
+        row["doc"] = self.doc
+        return row
+
+
+@dataclass(frozen=True)
+class ConstRow:
+    name: str
+    value: float  #: exact
+    type: str
+    raw: int  #: the quantized word
+    quantized: float  #: raw · LSB
+    abs_error: float
+    rel_error: float  #: quantized / value − 1
+
+    def to_json(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class ProductRow:
+    node: str
+    a: str
+    b: str
+    width_a: int  #: bits the multiplier needs for operand a
+    width_b: int
+    const_operand: bool  #: one operand is a constant
+    dsp48e: int  #: 25x18 slices (0: a product by ±2^k, a shift)
+    fits_one_dsp48e: bool
+
+    def to_json(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class DesignReport:
+    """What ``fxp-bilateral design`` prints and ``design.json`` holds."""
+
+    design_hash: str
+    hdl_latency_cycles: int
+    hdl_stages: int
+    hdl_max_levels: int
+    hdl_units: int  #: shared multiplier units the schedule uses (0: fully parallel)
+    hdl_dsp48e: int
+    engine: str  #: "int64" or "python-int"
+    max_exact_bits: int
+    dsp48e_total: int
+    dsp48e_budget: int
+    products_fitting_one_dsp48e: int
+    products: tuple[ProductRow, ...]
+    constants: tuple[ConstRow, ...]
+    nodes: tuple[NodeRow, ...]
+    overflow_count: int | None  #: all scenarios, fixed-point closed loop (None: not run)
+    overflow_by_node: dict[str, int] | None
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            k: getattr(self, k) for k in (
+                "design_hash", "hdl_latency_cycles", "hdl_stages", "hdl_max_levels",
+                "hdl_units", "hdl_dsp48e", "engine", "max_exact_bits", "dsp48e_total",
+                "dsp48e_budget", "products_fitting_one_dsp48e")}
+        out["products"] = [p.to_json() for p in self.products]
+        out["constants"] = [c.to_json() for c in self.constants]
+        out["nodes"] = [n.to_json() for n in self.nodes]
+        if self.overflow_count is not None:
+            out["overflow_count"] = self.overflow_count
+            out["overflow_by_node"] = dict(self.overflow_by_node or {})
+        return out
+
+    def text(self) -> str:
+        return format_design(self)
+
+
+def design_of(pipe: Pipeline, with_fixed: bool = True) -> DesignReport:
     """The design of a pipeline: types, modes, ranges and margins per node (float ranges,
     and the fixed-point closed loops' ranges and overflows when ``with_fixed``)."""
     d = pipe.design
@@ -49,100 +159,74 @@ def design_report(pipe: Pipeline, with_fixed: bool = True) -> dict[str, Any]:
         if n.op is Op.DELAY:
             continue
         t = d.types[n.name]
-        row: dict[str, Any] = {"name": n.name, "op": n.op.value, "group": n.group,
-                               "type": str(t.fx), "ap_type": t.fx.ap_type(t.rnd, t.ovf)}
-        if n.quantizes:
-            row["round"], row["overflow"] = t.rnd.value, t.ovf.value
-        if n.op is not Op.CONST:
-            lo, hi = fr[n.name]
-            row["float_range"] = [lo, hi]
-            m = margin_bits(d, n.name, lo, hi)
-            row["margin_bits"] = None if m is None else round(m, 3)
-            if n.name in xr:
-                row["fixed_range"] = list(xr[n.name])
-                mf = margin_bits(d, n.name, *xr[n.name])
-                row["fixed_margin_bits"] = None if mf is None else round(mf, 3)
-            if n.quantizes and with_fixed:
-                row["overflow_count"] = by_node.get(n.name, 0)
-        row["doc"] = n.doc
-        nodes.append(row)
+        rng = None if n.op is Op.CONST else fr[n.name]
+        fixed = xr.get(n.name) if n.op is not Op.CONST else None
+        nodes.append(NodeRow(
+            n.name, n.op.value, n.group, str(t.fx), t.fx.ap_type(t.rnd, t.ovf),
+            t.rnd.value if n.quantizes else None, t.ovf.value if n.quantizes else None,
+            rng, None if rng is None else _margin(margin_bits(d, n.name, *rng)),
+            None if fixed is None else (fixed[0], fixed[1]),
+            None if fixed is None else _margin(margin_bits(d, n.name, *fixed)),
+            by_node.get(n.name, 0) if n.quantizes and with_fixed else None, n.doc))
     consts = []
     for n in d.graph.consts:
         assert n.value is not None
         err, rel = d.const_error(n.name)
         ft = d.fx(n.name)
-        consts.append({"name": n.name, "value": n.value, "type": str(ft),
-                       "raw": d.const_raw[n.name],
-                       "quantized": float(d.const_raw[n.name] * ft.lsb),
-                       "abs_error": err, "rel_error": rel})
-    prods = [{"node": p.node, "a": p.a, "b": p.b, "width_a": p.wa, "width_b": p.wb,
-              "const_operand": p.const_operand, "dsp48e": p.dsp48e, "fits_one_dsp48e": p.fits_one}
+        consts.append(ConstRow(n.name, n.value, str(ft), d.const_raw[n.name],
+                               float(d.const_raw[n.name] * ft.lsb), err, rel))
+    prods = [ProductRow(p.node, p.a, p.b, p.wa, p.wb, p.const_operand, p.dsp48e, p.fits_one)
              for p in products(nl)]
     hw = pipe.cfg.params.hardware
     sched = (shared_schedule(nl, hw.dsp, hw.max_levels, pipe.target_options.period_cycles)
              if hw.dsp > 0 else schedule(nl, hw.max_levels))
-    out: dict[str, Any] = {
-        "design_hash": d.hash,
-        "hdl_latency_cycles": sched.latency,
-        "hdl_stages": sched.stages,
-        "hdl_max_levels": sched.max_levels,
-        "hdl_units": len(sched.units) if sched.units is not None else 0,
-        "hdl_dsp48e": sched.dsp48e if sched.dsp48e is not None else dsp48e_total(nl),
-        "engine": "int64" if d.exact_int64 else "python-int",
-        "max_exact_bits": d.max_exact_bits,
-        "dsp48e_total": dsp48e_total(nl),
-        "dsp48e_budget": DSP48E_BUDGET,
-        "products_fitting_one_dsp48e": sum(1 for p in products(nl) if p.fits_one),
-        "products": prods,
-        "constants": consts,
-        "nodes": nodes,
-    }
-    if with_fixed:
-        out["overflow_count"] = overflow_total
-        out["overflow_by_node"] = by_node
-    return out
+    return DesignReport(
+        d.hash, sched.latency, sched.stages, sched.max_levels,
+        len(sched.units) if sched.units is not None else 0,
+        sched.dsp48e if sched.dsp48e is not None else dsp48e_total(nl),
+        "int64" if d.exact_int64 else "python-int", d.max_exact_bits, dsp48e_total(nl),
+        DSP48E_BUDGET, sum(1 for p in prods if p.fits_one_dsp48e), tuple(prods),
+        tuple(consts), tuple(nodes), overflow_total, by_node if with_fixed else None)
 
 
-def format_design(rep: dict[str, Any]) -> str:
-    lines = [f"design {rep['design_hash']}  engine {rep['engine']}  widest exact intermediate "
-             f"{rep['max_exact_bits']} bits"]
-    lines.append("")
-    lines.append(f"{'node':10s} {'op':6s} {'type':12s} {'round/overflow':20s} "
-                 f"{'float range':>24s} {'margin':>7s} {'ovf':>5s}")
-    for n in rep["nodes"]:
-        if n["op"] == "const":
+def design_report(pipe: Pipeline, with_fixed: bool = True) -> dict[str, Any]:
+    """:func:`design_of` as its JSON (``design.json``)."""
+    return design_of(pipe, with_fixed).to_json()
+
+
+def format_design(rep: DesignReport) -> str:
+    lines = [f"design {rep.design_hash}  engine {rep.engine}  widest exact intermediate "
+             f"{rep.max_exact_bits} bits", ""]
+    rows: list[tuple[str, ...]] = [
+        ("node", "op", "type", "round/overflow", "float range", "margin", "ovf")]
+    for n in rep.nodes:
+        if n.op == "const":
             continue
-        rng = n.get("float_range")
-        rs = f"[{rng[0]:+.3e}, {rng[1]:+.3e}]" if rng else ""
-        m = n.get("margin_bits")
-        ms = "" if m is None else f"{m:6.2f}b"
-        modes = f"{n['round']}/{n['overflow']}" if "round" in n else ""
-        ov = str(n.get("overflow_count", ""))
-        lines.append(f"{n['name']:10s} {n['op']:6s} {n['type']:12s} {modes:20s} {rs:>24s} "
-                     f"{ms:>7s} {ov:>5s}")
-    lines.append("")
-    lines.append(f"{'constant':10s} {'type':12s} {'value':>14s} {'quantized':>14s} "
-                 f"{'rel err':>10s}")
-    for c in rep["constants"]:
-        lines.append(f"{c['name']:10s} {c['type']:12s} {c['value']:14.8g} "
-                     f"{c['quantized']:14.8g} {c['rel_error']:10.2e}")
-    lines.append("")
-    lines.append(f"{'product':10s} {'operands':24s} {'widths':>8s} {'DSP48E':>7s}")
-    for p in rep["products"]:
-        ops = f"{p['a']} x {p['b']}"
-        lines.append(f"{p['node']:10s} {ops:24s} {p['width_a']:>3d}x{p['width_b']:<4d} "
-                     f"{p['dsp48e']:>7d}" + {0: "  (by ±2^k: a shift)", 1: ""}.get(
-                         p["dsp48e"], "  (> 25x18)"))
-    lines.append(f"DSP48E total {rep['dsp48e_total']} of {rep['dsp48e_budget']} (Virtex-5 LX30); "
-                 f"{rep['products_fitting_one_dsp48e']} of {len(rep['products'])} products fit "
+        rng = n.float_range
+        rows.append((n.name, n.op, n.type, f"{n.round}/{n.overflow}" if n.round else "",
+                     f"[{rng[0]:+.3e}, {rng[1]:+.3e}]" if rng else "",
+                     "" if n.margin_bits is None else f"{n.margin_bits:.2f}b",
+                     "" if n.overflow_count is None else str(n.overflow_count)))
+    lines += table(rows, "lllllrr") + [""]
+    rows = [("constant", "type", "value", "quantized", "rel err")]
+    rows += [(c.name, c.type, f"{c.value:.8g}", f"{c.quantized:.8g}", f"{c.rel_error:.2e}")
+             for c in rep.constants]
+    lines += table(rows, "llrrr") + [""]
+    rows = [("product", "operands", "widths", "DSP48E", "")]
+    for p in rep.products:
+        rows.append((p.node, f"{p.a} x {p.b}", f"{p.width_a}x{p.width_b}", str(p.dsp48e),
+                     {0: "(by ±2^k: a shift)", 1: ""}.get(p.dsp48e, "(> 25x18)")))
+    lines += table(rows, "llrrl")
+    lines.append(f"DSP48E total {rep.dsp48e_total} of {rep.dsp48e_budget} (Virtex-5 LX30); "
+                 f"{rep.products_fitting_one_dsp48e} of {len(rep.products)} products fit "
                  "one DSP48E (25x18 signed) or none (a shift)")
-    arch = ("fully parallel" if not rep["hdl_units"] else
-            f"{rep['hdl_units']} shared multiplier unit(s), {rep['hdl_dsp48e']} DSP48E")
-    lines.append(f"HDL datapath ({arch}): latency {rep['hdl_latency_cycles']} cycles, "
-                 f"{rep['hdl_stages']} stages of at most {rep['hdl_max_levels']} logic levels")
-    if "overflow_count" in rep:
-        s = f"overflows in the fixed-point closed loop of all scenarios: {rep['overflow_count']}"
-        if rep["overflow_by_node"]:
-            s += " (" + ", ".join(f"{k} {v}" for k, v in rep["overflow_by_node"].items()) + ")"
+    arch = ("fully parallel" if not rep.hdl_units else
+            f"{rep.hdl_units} shared multiplier unit(s), {rep.hdl_dsp48e} DSP48E")
+    lines.append(f"HDL datapath ({arch}): latency {rep.hdl_latency_cycles} cycles, "
+                 f"{rep.hdl_stages} stages of at most {rep.hdl_max_levels} logic levels")
+    if rep.overflow_count is not None:
+        s = f"overflows in the fixed-point closed loop of all scenarios: {rep.overflow_count}"
+        if rep.overflow_by_node:
+            s += " (" + ", ".join(f"{k} {v}" for k, v in rep.overflow_by_node.items()) + ")"
         lines.append(s)
     return "\n".join(lines)

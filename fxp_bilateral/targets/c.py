@@ -128,14 +128,18 @@ class CEmitter:
         return "int64_t" if fits else "fxpb_i128"
 
 
+#: identifiers the generated C declares beside the nodes' (no I/O or register may take one)
+C_TAKEN = frozenset({"s", "sat", "t", "l", "T", "L", "i", "primed", "flags"})
+
+
 class CTarget(Target):
     name = "c"
     hash_file = "fxpb_controller.h"
 
     def files(self) -> list[GeneratedFile]:
         nl = self.netlist
-        check_io_names(nl, "C", {"s", "sat", "t", "l", "T", "L", "i", "primed", "flags"}
-                       | {f"n_{c.name}" for c in nl.cells}, extra=[r.name for r in nl.registers])
+        check_io_names(nl, "C", set(C_TAKEN) | {f"n_{c.name}" for c in nl.cells},
+                       extra=[r.name for r in nl.registers])
         e = CEmitter(nl)
         nq = nl.n_flags
         ins, outs = nl.inputs, nl.outputs

@@ -51,6 +51,9 @@ from .base import (
 
 _OPS = {Op.ADD: "+", Op.SUB: "-", Op.MUL: "*"}
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+#: identifiers the generated HLS C++ declares beside the nodes' (no I/O may take one)
+HLS_TAKEN = frozenset({"fxpb_adc_t", "fxpb_dac_t", "fxpb_flags_t", "fxpb_top", "fxpb_from_raw",
+                       "ovf", "sticky", "primed", "reset", "flags"})
 
 
 def int_literal(v: int, signed: bool = True) -> str:
@@ -126,8 +129,7 @@ class HlsEmitter:
             if not _IDENT.fullmatch(n):
                 raise UserError(f"HLS target: node name {n!r} is not a C identifier; rename "
                                 "the node")
-        seen: set[str] = {"fxpb_adc_t", "fxpb_dac_t", "fxpb_flags_t", "fxpb_top",
-                          "fxpb_from_raw", "ovf", "sticky", "primed", "reset", "flags"}
+        seen: set[str] = set(HLS_TAKEN)
         check_io_names(nl, "HLS", seen | {f"n_{c.name}" for c in nl.cells})
         names = [self.tname(n) for n in names_all]
         names += [f"{c.name}_ex_t" for c in nl.cells]

@@ -155,7 +155,7 @@ class HwReport:
             "synth_xilinx -family xc5v (an estimate, not an ISE result)",
             f"{'resource':22s} {'used':>8s} {'LX30':>8s} {'share':>7s}",
         ]
-        for key, label in (("dsp48e", "DSP48E"), ("lut", "LUT6 (incl. INV)"), ("ff", "FF")):
+        for key, label in (("dsp48e", "DSP48E"), ("lut", "LUT (LUT1-6, INV)"), ("ff", "FF")):
             v = getattr(self, key)
             lines.append(f"{label:22s} {v:8d} {b[key]:8d} {100 * v / b[key]:6.1f}%")
         lines += [

@@ -60,7 +60,7 @@ def required_tools(names: Sequence[str], sanitize: bool = False,
             for t in tb.tools:
                 tools[t] = require_tool(t)
             if tb.needs_ap_types:
-                tools["ap_types"] = str(require_ap_types(ap_types))
+                tools["ap_types"] = str(require_ap_types(ap_types).path)
     return tools
 
 

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import UserError
-from ..fileio import MARKER, check_out_dir, make_parent, write_folder
+from ..fileio import check_out_dir, make_marked_dir, make_parent, write_folder
 from ..netlist.netlist import Netlist
 from .base import TargetOptions, target, targets
 
@@ -29,7 +29,14 @@ def render_target(nl: Netlist, opts: TargetOptions, name: str) -> dict[str, byte
 
 def write_targets(nl: Netlist, opts: TargetOptions, names: Sequence[str], out: Path,
                   force: bool = False) -> None:
-    rendered = {t: render_target(nl, opts, t) for t in names}  # all before any write
+    write_rendered({t: render_target(nl, opts, t) for t in names}, out, force)
+
+
+def write_rendered(rendered: dict[str, dict[str, bytes]], out: Path, force: bool = False
+                   ) -> None:
+    """Rendered targets (name → path → bytes) into ``out/<target>/``, each replaced as a
+    whole (``out`` made, and marked, if missing)."""
+    names = list(rendered)
     if out.exists() and not out.is_dir():
         raise UserError(f"{out}: exists and is not a folder; choose another --out")
     make_parent(out)
@@ -39,7 +46,6 @@ def write_targets(nl: Netlist, opts: TargetOptions, names: Sequence[str], out: P
         if out.exists():
             check_out_dir(out / t, force)
     if not out.exists():
-        out.mkdir()
-        (out / MARKER).write_text("made by fxp-bilateral; replaced as a whole on each run\n")
+        make_marked_dir(out)
     for t, files in rendered.items():
         write_folder(out / t, files, force=force)

@@ -1,0 +1,157 @@
+"""The Python API of fxp-bilateral: everything the command line does, as functions returning
+dataclasses (``to_json()``, numpy arrays, ``table()``/``text()``, ``plot()``), never printed
+text. The CLI is a thin layer over it; bad input raises :class:`UserError` with the CLI's
+one-line message. Worked example and reference: ``docs/api.md``.
+
+    from fxp_bilateral import api
+
+    p = api.load()                                  # the paper's parameters, design, graph
+    sim = api.simulate(p, "hard", engine="fixed")   # arrays, metrics, the verdict
+    sim.traces["hard"].x_m                          # numpy array [m], one entry per period
+    api.generate(p, "c", out="build/generated")     # C99 into build/generated/c/
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..analysis.report import Analysis
+from ..compare import Comparison
+from ..config import Config, load_config
+from ..controllers import ControllerInfo, controller_info
+from ..errors import UserError
+from ..fixedpoint.quantize import QuantizeResult, quantize_value
+from ..fixedpoint.report import DesignReport, design_of
+from ..params import Params
+from ..pipeline import Pipeline
+from ..tolerance import Tolerance, Verdict
+from .codegen import (
+    DEFAULT_GENERATED,
+    DEFAULT_VECTORS,
+    Generated,
+    Vectors,
+    Verification,
+    generate,
+    units_note,
+    vectors,
+    verify,
+)
+from .explore import Optimization, SweepResult, optimize, sweep
+from .hardware import HwReport, TradeOff, hw_report, trade_off
+from .simulation import Simulation, Trace, fixed_report, simulate
+
+__all__ = [
+    "Analysis", "Comparison", "Config", "ControllerInfo", "DEFAULT_GENERATED",
+    "DEFAULT_VECTORS", "DesignReport", "Generated", "HwReport", "Optimization", "Params",
+    "Pipeline", "QuantizeResult", "Simulation", "SweepResult", "Tolerance", "Trace",
+    "TradeOff", "UserError", "Vectors", "Verdict", "Verification", "analyze", "compare",
+    "controller", "design", "fixed_report", "flow", "generate", "hw_report", "load",
+    "optimize", "quantize", "simulate", "sweep", "trade_off", "units_note", "vectors",
+    "verify", "with_dsp", "FlowResult",
+]
+
+if TYPE_CHECKING:
+    from ..flow import FlowResult
+
+Log = Callable[[str], None]
+
+
+def load(config: str | os.PathLike[str] | Config | None = None, controller: str | None = None,
+         dsp: int | None = None) -> Pipeline:
+    """The pipeline of a configuration: the TOML file ``config`` over the built-in default
+    (None: the default, the paper's parameters), the controller ``controller`` (``smc``,
+    ``4ch`` or ``path/to/module.py:build``) over its ``[controller] name``, and ``dsp``
+    over its ``[hardware] dsp``. The graph, design and closed loops are computed once, on
+    first use, and shared by every function that takes the pipeline."""
+    if isinstance(config, Config):
+        cfg = config
+        if controller is not None and controller != cfg.params.controller.name:
+            from ..compare import pipeline_for
+
+            cfg = pipeline_for(cfg, controller).cfg
+    else:
+        cfg = load_config(None if config is None else Path(config), controller=controller)
+    pipe = Pipeline(cfg)
+    return pipe if dsp is None else with_dsp(pipe, dsp)
+
+
+def with_dsp(pipe: Pipeline, dsp: int) -> Pipeline:
+    """The same configuration with the HDL datapath on ``dsp`` shared multiplier units
+    (0: fully parallel)."""
+    if isinstance(dsp, bool) or not isinstance(dsp, int) or not 0 <= dsp <= 1024:
+        raise UserError(f"--dsp {dsp}: give a number of multiplier units in 0..1024")
+    p = pipe.cfg.params
+    if dsp == p.hardware.dsp:
+        return pipe
+    params = dataclasses.replace(p, hardware=dataclasses.replace(p.hardware, dsp=dsp))
+    return Pipeline(dataclasses.replace(pipe.cfg, params=params))
+
+
+def controller(ref: str) -> ControllerInfo:
+    """A controller by name (``smc``, ``4ch``) or ``path/to/module.py:build``: its title,
+    build function and design rules (the graph of a pipeline: ``load(...).graph``)."""
+    return controller_info(ref)
+
+
+def design(pipe: Pipeline) -> DesignReport:
+    """Every node's type, modes, range and overflow margin, the constants and their
+    quantization errors, the products and their DSP48E use, the HDL latency."""
+    return design_of(pipe)
+
+
+def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = 22) -> Analysis:
+    """The sampled-data analysis of the controller that will run: eigenvalues per scenario,
+    the stiffness map, the hybrid matrix, Z_t and Llewellyn's η, limit cycles at rest."""
+    from ..analysis.report import analyze as run
+
+    if narrow_wl is not None and not 2 <= narrow_wl <= 64:
+        raise UserError(f"--narrow-wl {narrow_wl}: give a word length in 2..64")
+    return run(pipe, exact=exact, narrow_wl=narrow_wl)
+
+
+def compare(pipe: Pipeline, controllers: Sequence[str] = ("smc", "4ch"),
+            scenario: str = "all") -> Comparison:
+    """The controllers side by side on the pipeline's configuration, each with its own
+    default design, fixed point, closed loop (the pipeline's own runs are reused)."""
+    from ..compare import compare_pipelines, pipeline_for
+
+    names = [c.strip() for c in controllers if c.strip()]
+    if not names:
+        raise UserError("--controllers: give at least one controller, e.g. smc,4ch")
+    if len(set(names)) != len(names):
+        raise UserError(f"--controllers: {','.join(names)} names a controller twice")
+    own = pipe.cfg.params.controller.name
+    return compare_pipelines([pipe if n == own else pipeline_for(pipe.cfg, n) for n in names],
+                             scenario)
+
+
+def quantize(value: str | float, type: str, round: str = "half-even",
+             overflow: str = "saturate") -> QuantizeResult:
+    """One exact decimal value (a string is parsed exactly, never through float) quantized to
+    a fixed-point type (``"<±16,4>"``, ``"fixed<16,4>"``, ``"fxp-s16/12"`` …)."""
+    return quantize_value(value if isinstance(value, str) else repr(float(value)), type,
+                          round, overflow)
+
+
+def flow(pipe: Pipeline, out: str | os.PathLike[str] = "build", force: bool = False,
+         verify: bool = False, tolerance: Tolerance | str | None = None,
+         log: Log = lambda s: None) -> FlowResult:
+    """The main job into the folder ``out`` (replaced as a whole): every stage's result as
+    an object, and the files written from them (docs/reference.md)."""
+    from ..flow import run_flow
+    from .simulation import tolerance_of
+
+    return run_flow(pipe, Path(out), force=force, log=log, verify=verify,
+                    tolerance=tolerance_of(pipe, tolerance))
+
+
+def __getattr__(name: str) -> object:
+    if name == "FlowResult":  # flow.py reads this package: imported when asked for
+        from ..flow import FlowResult
+
+        return FlowResult
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

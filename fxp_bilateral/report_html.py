@@ -1,0 +1,253 @@
+"""``report.html`` of the main job: one self-contained page (figures embedded as data URIs,
+no script, no network) built from the stages' results: the verdict, the Fig. 7 pair, the
+fixed-point figures, the design table, the stability and transparency analysis, the
+controllers side by side, the hardware report, the verification table and links to every
+file of the output folder. The layout is the template ``templates/report/report.html.j2``;
+every string in it is made here."""
+
+from __future__ import annotations
+
+import base64
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import jinja2
+
+from .templating import templates_dir
+
+if TYPE_CHECKING:
+    from .flow import FlowResult
+
+TEMPLATE = "report/report.html.j2"
+
+
+@dataclass(frozen=True)
+class Table:
+    """Header cells and rows of strings; ``numeric``: the columns aligned right."""
+
+    head: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    numeric: frozenset[int] = frozenset()
+    links: frozenset[int] = frozenset()  #: the columns whose cells are relative links
+
+
+@dataclass(frozen=True)
+class Figure:
+    title: str
+    file: str  #: the PNG in the output folder (the link under the embedded image)
+    data_uri: str
+    caption: str
+
+
+@dataclass(frozen=True)
+class Section:
+    id: str
+    title: str
+    text: tuple[str, ...] = ()  #: paragraphs
+    figures: tuple[Figure, ...] = ()
+    tables: tuple[tuple[str, Table], ...] = ()  #: (caption, table)
+    pre: str = ""  #: preformatted text (a report as the command line prints it)
+
+
+@cache
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(templates_dir())),
+                              undefined=jinja2.StrictUndefined, autoescape=True,
+                              trim_blocks=True, lstrip_blocks=True,
+                              keep_trailing_newline=True)
+
+
+def _figure(folder: Path, name: str, title: str, caption: str) -> Figure | None:
+    f = folder / name
+    if not f.is_file():
+        return None
+    uri = "data:image/png;base64," + base64.b64encode(f.read_bytes()).decode("ascii")
+    return Figure(title, name, uri, caption)
+
+
+def _figures(folder: Path, *specs: tuple[str, str, str]) -> tuple[Figure, ...]:
+    return tuple(f for f in (_figure(folder, *s) for s in specs) if f is not None)
+
+
+def _g(x: float, fmt: str = ".4g") -> str:
+    return format(x, fmt)
+
+
+def _metrics_table(res: FlowResult) -> Table:
+    rows = []
+    tol = res.verdict.tolerance
+    for name, t in res.fixed_sim.traces.items():
+        m, f = t.metrics, res.float_sim.traces[name].metrics
+        force = max(m["fm_diff_max_lsb"], m["fs_diff_max_lsb"])
+        rows.append((name, f"{f['pos_err_rms_um']:.2f}", f"{m['pos_err_rms_um']:.2f}",
+                     f"{f['force_err_contact_rms_mN']:.2f}",
+                     f"{m['force_err_contact_rms_mN']:.2f}", f"{m['peak_fe_N']:.3f}",
+                     f"{m['pos_diff_max_lsb']}" + (" ✗" if m["pos_diff_max_lsb"] > tol.adc
+                                                   else ""),
+                     f"{force}" + (" ✗" if force > tol.dac else ""),
+                     str(m["overflow_count"]), str(m["saturated_steps"]),
+                     str(m["adc_saturated_steps"])))
+    return Table(("scenario", "e_x RMS float [µm]", "e_x RMS fixed [µm]",
+                  "e_f contact RMS float [mN]", "e_f contact RMS fixed [mN]", "peak f_e [N]",
+                  f"position vs float [ADC LSB] (≤ {tol.adc:g})",
+                  f"force vs float [DAC LSB] (≤ {tol.dac:g})", "overflows",
+                  "force-saturated steps", "ADC-saturated steps"),
+                 tuple(rows), frozenset(range(1, 11)))
+
+
+def _design_tables(res: FlowResult) -> tuple[tuple[str, Table], ...]:
+    d = res.design
+    nodes = []
+    for n in d.nodes:
+        if n.op == "const":
+            continue
+        rng = "" if n.float_range is None else f"[{n.float_range[0]:+.3e}, " \
+                                               f"{n.float_range[1]:+.3e}]"
+        nodes.append((n.name, n.op, n.group, n.type, n.round or "", n.overflow or "", rng,
+                      "" if n.margin_bits is None else f"{n.margin_bits:.2f}",
+                      "" if n.overflow_count is None else str(n.overflow_count), n.doc))
+    consts = tuple((c.name, c.type, f"{c.value:.10g}", f"{c.quantized:.10g}",
+                    f"{c.rel_error:.2e}") for c in d.constants)
+    prods = tuple((p.node, f"{p.a} × {p.b}", f"{p.width_a} × {p.width_b}", str(p.dsp48e))
+                  for p in d.products)
+    return (
+        (f"every node of design {d.design_hash} but the registers (a register holds its "
+         "source's type): type ⟨±WL,IWL⟩, modes, float range over every scenario, headroom "
+         "(bits) and overflows in the fixed-point closed loops",
+         Table(("node", "op", "group", "type", "round", "overflow", "float range",
+                "margin [bits]", "overflows", "doc"), tuple(nodes), frozenset({7, 8}))),
+        ("constants: exact value, quantized value, relative error",
+         Table(("constant", "type", "value", "quantized", "rel. error"), consts,
+               frozenset({2, 3, 4}))),
+        (f"products: {d.dsp48e_total} DSP48E of {d.dsp48e_budget} (Virtex-5 LX30)",
+         Table(("product", "operands", "widths", "DSP48E"), prods, frozenset({2, 3}))),
+    )
+
+
+def _analysis_section(res: FlowResult, folder: Path) -> Section:
+    a = res.analysis
+    if a is None:
+        note = next((n for n in res.notes if "analysis" in n), "not made")
+        return Section("stability", "Stability and transparency", (note,))
+    data = a.to_json()
+    cases = tuple((name, f"{c['K_e']:g}", f"{c['B_e']:g}", f"{c['spectral_radius']:.7f}",
+                   f"{c['slowest']['freq_hz']:.3g} Hz, ζ {c['slowest']['damping']:.3g}",
+                   f"{c['least_damped']['freq_hz']:.3g} Hz, ζ "
+                   f"{c['least_damped']['damping']:.3g}", "yes" if c["stable"] else "NO")
+                  for name, c in data["cases"].items())
+    text = tuple(f"{a.sensing_label(s)}: η min {t['eta_min']:.4g} at {t['eta_min_hz']:.3g} Hz, "
+                 f"Re h11 min {t['re_h11_min']:.3g} N·s/m at {t['re_h11_min_hz']:.3g} Hz, "
+                 f"Llewellyn's criterion {'holds' if t['llewellyn'] else 'fails'}"
+                 for s, t in data["transparency"].items())
+    return Section(
+        "stability", "Stability and transparency", text,
+        _figures(folder, ("stiffness_map.png", "stiffness map",
+                          "the largest wall stiffness the sampled, quantized loop stays "
+                          "stable on, against wall damping"),
+                 ("transparency.png", "transparency",
+                  "|Z_t/Z_e| (eq. 14), Llewellyn's η (eq. 15) and Re h11 against frequency")),
+        (("closed-loop eigenvalues per scenario (the wall in permanent contact)",
+          Table(("case", "K_e [N/m]", "B_e [N·s/m]", "spectral radius", "slowest mode",
+                 "least damped mode", "stable"), cases, frozenset({1, 2, 3}))),))
+
+
+def _hw_section(res: FlowResult) -> Section:
+    hw = res.hw
+    if hw is None:
+        return Section("hardware", "Hardware report",
+                       (next((n for n in res.notes if "hardware" in n), "not made"),))
+    b = hw.budget
+    rows = tuple((label, str(getattr(hw, key)), f"{b[key]:,}",
+                  f"{100 * getattr(hw, key) / b[key]:.1f} %")
+                 for key, label in (("dsp48e", "DSP48E"), ("lut", "LUT (LUT1-6, INV)"),
+                                    ("ff", "FF")))
+    text = (f"{hw.tool}, synth_xilinx -family xc5v: an estimate, not an ISE result",
+            f"logic depth {hw.logic_depth} LUT levels (+{hw.path_carry4} CARRY4), latency "
+            f"{hw.latency_cycles} cycles at {hw.clock_hz / 1e6:g} MHz, control-rate limit "
+            f"{hw.control_rate_hz / 1e3:.0f} kHz; {hw.axes_per_datapath} axes per period, "
+            f"{hw.copies_in_lx30} datapath(s) in the LX30")
+    return Section("hardware", "Hardware report (Yosys, Virtex-5 LX30)", text, (),
+                   (("resources against the PXI-7841R's XC5VLX30",
+                     Table(("resource", "used", "LX30", "share"), rows, frozenset({1, 2, 3}))),))
+
+
+def _verify_section(res: FlowResult) -> Section:
+    v = res.verification
+    if v is None:
+        rows = tuple((t, "-", "-", "-", "generated, not verified (flow --verify)")
+                     for t in res.generated.targets)
+        return Section("verification", "Verification",
+                       ("the generated code was not built: run fxp-bilateral flow --verify",),
+                       (), (("targets", Table(("target", "tool", "set", "steps", "result"),
+                                              rows, frozenset({3}))),))
+    rows = tuple((r.target, r.tool, r.vector_set,
+                  f"{r.steps}" if r.complete else f"{r.steps} of {r.total}",
+                  "bit-exact" if r.passed else f"MISMATCH: {r.message}") for r in v.results)
+    text = (f"{'every target bit-exact' if v.passed else 'MISMATCH'}: {len(v.results)} runs, "
+            f"{v.steps:,} steps checked",) + (
+        (f"HLS C++ compiled against the ap_types headers of {v.ap_types.version}",)
+        if v.ap_types is not None else ())
+    return Section("verification", "Verification", text, (),
+                   (("every target, tool and vector set",
+                     Table(("target", "tool", "set", "steps", "result"), rows,
+                           frozenset({3}))),))
+
+
+def _files_section(res: FlowResult, folder: Path) -> Section:
+    rows = []
+    for t, files in res.generated.files.items():
+        for name in sorted(files):
+            rows.append((t, f"generated/{t}/{name}"))
+    for name in sorted(res.vectors.files):
+        rows.append(("vectors", f"vectors/{name}"))
+    for f in sorted(p.name for p in folder.iterdir() if p.is_file() and
+                    not p.name.startswith(".") and p.name != "report.html"):
+        rows.append(("outputs", f))
+    return Section("files", "Files", ("every file of this folder (links relative to it)",),
+                   (), (("", Table(("what", "file"), tuple(rows), links=frozenset({1}))),))
+
+
+def sections(res: FlowResult, folder: Path) -> list[Section]:
+    v = res.verdict
+    fix = res.fixed_sim
+    verdict = Section(
+        "verdict", "Verdict", (v.line(), *v.failures, *res.notes), (),
+        (("the fixed-point design against the float reference, every scenario",
+          _metrics_table(res)),), res.summary)
+    fig7 = Section("fig7", "Fig. 7: the three experiments", (
+        "float reference (master solid, slave dashed) and the bit-accurate controller (float "
+        "dotted; bottom row: fixed minus float position in ADC LSB)",), _figures(
+        folder, ("fig7.png", "float reference", "positions and forces, float controller"),
+        ("fig7_fixed.png", f"fixed-point design {fix.design_hash}",
+         "the same with the bit-accurate controller, the float reference in black")))
+    d = res.design
+    design = Section("design", "Fixed-point design", (
+        f"design {d.design_hash}, engine {d.engine}, widest exact intermediate "
+        f"{d.max_exact_bits} bits; HDL datapath: latency {d.hdl_latency_cycles} cycles, "
+        f"{d.hdl_stages} stages; overflows in the closed loops: {d.overflow_count}",), (),
+        _design_tables(res))
+    cmp = res.comparison
+    compare = Section("compare", "Controllers side by side",
+                      ("each controller with its own default design, fixed point, closed "
+                       "loop",),
+                      _figures(folder, ("compare.png", "controllers side by side",
+                                        "one line style per controller")), (), cmp.table())
+    return [verdict, fig7, design, _analysis_section(res, folder), compare, _hw_section(res),
+            _verify_section(res), _files_section(res, folder)]
+
+
+def render_report(res: FlowResult, folder: Path) -> str:
+    """The page for the results ``res`` whose files are in ``folder``."""
+    title = f"fxp-bilateral flow: {res.design.design_hash}"
+    controller = res.comparison.controllers[0].title  # this flow's own controller
+    return _environment().get_template(TEMPLATE).render(
+        title=title, controller=controller, ok=res.verdict.ok and res.ok,
+        verdict=res.verdict.line(), sections=sections(res, folder))
+
+
+def write_report(res: FlowResult, folder: Path) -> Path:
+    f = Path(folder) / "report.html"
+    f.write_text(render_report(res, folder), encoding="utf-8")
+    return f
