@@ -309,3 +309,10 @@ def test_an_interrupted_main_job_leaves_the_previous_outputs_intact(
     if sig != signal.SIGKILL:  # the run cleaned up after itself
         assert [q.name for q in tmp_path.iterdir()] == ["build"]
         assert "error: aborted" in err
+    else:  # its half-written folder is left; the next run's lock holder removes it
+        from fxp_bilateral import fileio
+
+        assert any(q.name.startswith(".build.") for q in tmp_path.iterdir())
+        with fileio.folder_lock(out):  # what the next run into build/ does first
+            fileio.remove_stale(out)
+        assert [q.name for q in tmp_path.iterdir()] == ["build"]

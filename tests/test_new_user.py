@@ -18,11 +18,9 @@ import pytest
 from click.testing import CliRunner
 
 from fxp_bilateral import fileio
-from fxp_bilateral.api import Verification
 from fxp_bilateral.cli.main import cli
 from fxp_bilateral.config import load_config
 from fxp_bilateral.pipeline import Pipeline
-from fxp_bilateral.toolchain import require_ap_types
 
 from .conftest import need_ap_types, need_tool
 
@@ -90,6 +88,9 @@ def test_verify_names_the_headers_it_compiled_against(tmp_path: Path) -> None:
     code, out, err = run("verify", "hls", "--controller", str(PD), "--vectors", str(vec))
     assert code == 0, err
     assert f"ap_types headers: {ap}" in out and "hls4ml 1.3.0" in out
+    from fxp_bilateral.api import Verification
+    from fxp_bilateral.toolchain import require_ap_types
+
     copy = tmp_path / "mine"
     shutil.copytree(ap, copy)
     found = require_ap_types(copy)  # what verify --ap-types compiles against

@@ -53,7 +53,8 @@ class FxpGroup(click.Group):
 @click.group(cls=FxpGroup, context_settings={"help_option_names": ["-h", "--help"],
                                              "max_content_width": 100},
              epilog="Every metric, report column and file format is defined in "
-                    "docs/reference.md (installed as fxp_bilateral/_docs/reference.md).")
+                    "docs/reference.md (installed as fxp_bilateral/_docs/reference.md); the "
+                    "Python API in docs/api.md (fxp_bilateral/_docs/api.md).")
 @click.version_option(__version__, prog_name="fxp-bilateral")
 def cli() -> None:
     """Bit-exact fixed-point FPGA flow for the robust bilateral controller.
