@@ -53,7 +53,7 @@ class Trace:
         m = scenario_metrics(r)
         m.update(extra or {})
         ph = r.phys
-        return cls(r.name, r.run.model.dialect, np.arange(r.steps) * p.controller.Ts,
+        return cls(r.name, str(r.run.model.dialect.value), np.arange(r.steps) * p.controller.Ts,
                    r.codes[:, 0], r.codes[:, 1], r.dac[:, 0], r.dac[:, 1],
                    r.dac[:, 0] * p.LSB_f, r.dac[:, 1] * p.LSB_f, ph[:, 0], ph[:, 1], ph[:, 2],
                    ph[:, 3], ph[:, 4], ph[:, 5], m, r)
@@ -171,8 +171,9 @@ def simulate(pipe: Pipeline, scenario: str = "all", engine: str = "float",
     if engine == "float":
         return Simulation("float", {r.name: Trace.of(r) for r in pipe.float_runs(scs)})
     d = pipe.design
-    if not d.exact_int64:
-        log(f"note: design {d.hash} needs {d.max_exact_bits}-bit intermediates (> 62); "
+    nl = pipe.netlist
+    if not nl.fits_int64:
+        log(f"note: design {d.hash} needs {nl.max_work_bits}-bit intermediates (> 62); "
             "running the exact Python-integer engine (about 14 k steps/s)")
     fixed = pipe.fixed_runs(scs)
     ref = pipe.float_runs(scs)

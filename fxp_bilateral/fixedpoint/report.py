@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..model.graph import Op
 from ..netlist.dsp import DSP48E_BUDGET, dsp48e_total, products
+from ..netlist.netlist import lower
 from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
 from ..textable import table
@@ -140,7 +141,7 @@ def design_of(pipe: Pipeline, with_fixed: bool = True) -> DesignReport:
     """The design of a pipeline: types, modes, ranges and margins per node (float ranges,
     and the fixed-point closed loops' ranges and overflows when ``with_fixed``)."""
     d = pipe.design
-    nl = d.netlist
+    nl = lower(d)
     fr = pipe.float_ranges
     xr: dict[str, tuple[float, float]] = {}
     overflow_total = None
@@ -184,7 +185,7 @@ def design_of(pipe: Pipeline, with_fixed: bool = True) -> DesignReport:
         d.hash, sched.latency, sched.stages, sched.max_levels,
         len(sched.units) if sched.units is not None else 0,
         sched.dsp48e if sched.dsp48e is not None else dsp48e_total(nl),
-        "int64" if d.exact_int64 else "python-int", d.max_exact_bits, dsp48e_total(nl),
+        "int64" if nl.fits_int64 else "python-int", nl.max_work_bits, dsp48e_total(nl),
         DSP48E_BUDGET, sum(1 for p in prods if p.fits_one_dsp48e), tuple(prods),
         tuple(consts), tuple(nodes), overflow_total, by_node if with_fixed else None)
 
