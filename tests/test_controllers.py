@@ -206,13 +206,17 @@ def test_a_module_imports_its_sibling_files(tmp_path: Path) -> None:
 
 
 def test_c_refuses_a_register_named_after_a_keyword(tmp_path: Path) -> None:
+    from fxp_bilateral.controllers import controller_info
     from fxp_bilateral.pipeline import Pipeline
     from fxp_bilateral.targets.writer import render_target
 
     f = tmp_path / "kw.py"
     f.write_text(EXAMPLE.read_text().replace('"err_prev"', '"int"'))
     ref = f"{f}:build"
-    pipe = Pipeline(load_config(None, controller=ref))
+    with pytest.raises(UserError, match="C target: node 'int'"):  # when the graph loads
+        load_config(None, controller=ref)
+    cfg = load_config(None, controller=str(EXAMPLE))  # and the target's own check
+    pipe = Pipeline(cfg, graph=controller_info(ref).build(cfg.params))
     with pytest.raises(UserError, match="C target: node 'int'"):
         render_target(pipe.netlist, pipe.target_options, "c")
 

@@ -633,7 +633,7 @@ def test_quantize_value_defaults_are_labview() -> None:
     assert (r.raw, r.hex, r.value, r.overflow, r.error) == (16, "10", "1", False, "-0.03125")
     j = r.to_json()
     assert {k: j[k] for k in ("raw", "hex", "value", "overflow", "type", "round")} == {
-        "raw": 16, "hex": "10", "value": "1", "overflow": False, "type": "<±8,4>",
+        "raw": 16, "hex": "0x10", "value": "1", "overflow": False, "type": "<±8,4>",
         "round": "half-even",
     }  # fmt: skip
     assert (j["overflow_mode"], j["error"]) == ("saturate", "-0.03125")

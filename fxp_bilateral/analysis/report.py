@@ -191,7 +191,7 @@ class Analysis:
         fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
         fig.patch.set_facecolor("white")
         styles = {("observer", 0): ("C0", "-", "o"), ("observer", 1): ("C9", "--", "s"),
-                  ("ideal", 0): ("C3", "-", "D"), ("ideal", 1): ("C1", "--", "v")}
+                  ("ideal", 0): ("C3", "-", "P"), ("ideal", 1): ("C1", "--", "v")}
         top = K_MAX
         for (s, d), (color, ls, marker) in styles.items():
             pts = sorted((m for m in self.smap if m.sensing == s and m.delay_steps == d),

@@ -11,7 +11,8 @@ from typing import Any
 from ..errors import UserError
 from ..fileio import make_parent
 from ..pipeline import Pipeline
-from ..targets.base import SetResult, target
+from ..targets.base import SetResult
+from ..targets.base import target as target_class
 from ..targets.vectors import META, render, sets_from_runs, write_vectors
 from ..targets.writer import expand_targets, render_target, write_rendered
 from ..textable import table
@@ -112,11 +113,11 @@ def units_note(pipe: Pipeline) -> str | None:
             f"more than {used} products); the datapath has {used}, not {hw.dsp}")
 
 
-def generate(pipe: Pipeline, target_name: str = "all", out: Path | None = None,
+def generate(pipe: Pipeline, target: str = "all", out: Path | None = None,
              force: bool = False) -> Generated:
     """The code of the pipeline's design for one target (c, hls, verilog, vhdl) or ``all``;
     written to ``out/<target>/`` when ``out`` is given."""
-    names = expand_targets(target_name)
+    names = expand_targets(target)
     nl = pipe.netlist
     files = {t: render_target(nl, pipe.target_options, t) for t in names}  # all, then write
     g = Generated(pipe.design.hash, files, None, units_note(pipe))
@@ -166,7 +167,7 @@ class Verification:
         return "\n".join(lines)
 
 
-def verify(pipe: Pipeline, target_name: str = "all", vectors_dir: Path = DEFAULT_VECTORS,
+def verify(pipe: Pipeline, target: str = "all", vectors_dir: Path = DEFAULT_VECTORS,
            code_dir: Path | None = None, ap_types: Path | None = None, sanitize: bool = False,
            full: bool = False, log: Log = lambda s: None) -> Verification:
     """Build the targets (``all`` or one) with the real tools — the code generated afresh,
@@ -174,13 +175,13 @@ def verify(pipe: Pipeline, target_name: str = "all", vectors_dir: Path = DEFAULT
     of ``vectors_dir``."""
     from ..targets.verify import verify as run_verify
 
-    names = expand_targets(target_name)
+    names = expand_targets(target)
     vectors_dir = Path(vectors_dir)
     if not vectors_dir.is_dir():
         raise UserError(f"{vectors_dir}: vector folder not found; run 'fxp-bilateral vectors' "
                         f"(writes {DEFAULT_VECTORS}) or pass --vectors DIR")
     headers = None
-    if any(tb.needs_ap_types for n in names for tb in target(n).testbenches(sanitize)):
+    if any(tb.needs_ap_types for n in names for tb in target_class(n).testbenches(sanitize)):
         headers = require_ap_types(ap_types)
     res = run_verify(pipe, names, vectors_dir, code_dir, ap_types, sanitize, full=full, log=log)
     return Verification(tuple(res), headers)

@@ -134,9 +134,8 @@ def build_graph(p: Params) -> Graph:
     except (GraphError, ValueError) as e:
         raise UserError(f"controller '{ref}': {e}") from None
     except Exception as e:  # a user's build function failing is a bad input, one line
-        raise UserError(f"controller '{ref}': build() failed{_user_frame(ref, e)} "
-                        f"({e.__class__.__name__}: {e}{_fields_hint(p, e)}); fix the module"
-                        ) from None
+        raise UserError(f"controller '{ref}': build() failed ({e.__class__.__name__}: {e}"
+                        f"{_fields_hint(p, e)}){_user_frame(ref, e)}; fix the module") from None
     if not isinstance(g, Graph):
         raise UserError(f"controller '{ref}': build() returned {type(g).__name__}, not a "
                         "Graph; return GraphBuilder.build(outputs)")
