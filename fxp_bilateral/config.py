@@ -268,7 +268,7 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
              "adc": "ADC LSB, closed-loop position vs float",
              "dac": "DAC LSB, open-loop force vs float",
              "overflow": "overflows allowed, all scenarios",
-             "name": "smc, 4ch or path/to/module.py:build",
+             "name": "smc, 4ch, smc_fc or path/to/module.py:build",
              "Kp_m": "N/m", "Kp_s": "N/m", "Kv_m": "N*s/m", "Kv_s": "N*s/m",
              "F_c": "N", "v_dead": "m/s", "v_ramp": "m/s", "f_on": "N", "f_off": "N",
              "b_max": "N*s/m", "f_top": "N"}

@@ -11,6 +11,7 @@ by key; either is validated against the graph's node and group names.
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 from typing import Any
 
@@ -51,4 +52,19 @@ def load_config(path: str | Path | None, controller: str | None = None) -> Confi
         if controller is None or controller == default:
             return Config(types=controller_info(default).default_types)
         return config_from_dict({}, "--controller", controller=controller)
-    return config_from_dict(read_config_file(path), str(path), controller=controller)
+    data = read_config_file(path)
+    table = data.get("controller")
+    if isinstance(table, dict) and isinstance(table.get("name"), str):
+        table["name"] = _beside(table["name"], Path(path).parent)
+    return config_from_dict(data, str(path), controller=controller)
+
+
+def _beside(ref: str, folder: Path) -> str:
+    """A controller module named in a config file is relative to the file's folder (given
+    back as a path from the working folder); built-in names and absolute paths stay."""
+    ref = ref.strip()
+    path, sep, func = ref.partition(":") if not ref.endswith(".py") else (ref, "", "")
+    if not path.endswith(".py") or Path(path).is_absolute():
+        return ref
+    return os.path.normpath(os.path.join(folder, path)) + sep + func
+

@@ -26,7 +26,7 @@ class Plant:
 
 @dataclass(frozen=True)
 class Controller:
-    """The controller's gains and model (paper Table 2; docs/reference.md)."""
+    """The controller's gains and model (paper Table 2)."""
 
     D: float = 250.0  #: robustness gain of the SMC (eqs. 50–51) [1/s]
     k_p: float = 12000.0  #: position gain of the differential mode (eq. 35) [1/s²]
@@ -39,7 +39,8 @@ class Controller:
     m_s_nom: float | None = None  #: controller's model of m_s (None: the plant's) [kg]
     delay_steps: int = 0  #: 0: forces act in the same period; 1: one period of delay
     #: which controller runs: a built-in one ("smc", the paper's sliding-mode controller;
-    #: "4ch", its practical 4-channel architecture) or a user's "path/to/module.py:build"
+    #: "4ch", its practical 4-channel architecture; "smc_fc", smc with friction
+    #: compensation and a contact schedule) or a user's "path/to/module.py:build"
     name: str = "smc"
 
 
@@ -78,9 +79,9 @@ class FrictionComp:
 class Sensors:
     """ADC (positions) and DAC (force commands), 16-bit two's complement by default."""
 
-    adc_bits: int = 16
+    adc_bits: int = 16  #: bits of each position ADC code (signed two's complement)
     adc_range: float = 0.025  #: half range of the position ADC [m]: codes span ±adc_range
-    dac_bits: int = 16  #: the DAC spans ±f_max
+    dac_bits: int = 16  #: bits of each force DAC code (signed); the DAC spans ±f_max
 
 
 @dataclass(frozen=True)
@@ -105,7 +106,9 @@ class Tolerance:
 class Scenario:
     """One experiment: operator hand, environment, sensor noise and hand trajectory."""
 
-    name: str
+    name: str  #: the scenario's name ([scenarios.NAME]; "all" is reserved)
+    #: the hand's target: (duration [s], position [m] or None: hold; "hold" in TOML)
+    #: points, joined by minimum-jerk segments from rest at 0
     trajectory: tuple[TrajPoint, ...]
     K_h: float = 300.0  #: hand stiffness [N/m]
     B_h: float = 4.0  #: hand damping [N·s/m]
@@ -167,11 +170,13 @@ class Params:
     # --- derived quantities -------------------------------------------------------------
     @property
     def m_m_nom(self) -> float:
+        """The controller's model of the master mass [kg]: m_m_nom, else the plant's m_m."""
         c = self.controller
         return self.plant.m_m if c.m_m_nom is None else c.m_m_nom
 
     @property
     def m_s_nom(self) -> float:
+        """The controller's model of the slave mass [kg]: m_s_nom, else the plant's m_s."""
         c = self.controller
         return self.plant.m_s if c.m_s_nom is None else c.m_s_nom
 
@@ -193,6 +198,7 @@ class Params:
 
     @property
     def scenario_names(self) -> tuple[str, ...]:
+        """The scenarios' names, in order."""
         return tuple(s.name for s in self.scenarios)
 
 

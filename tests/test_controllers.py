@@ -206,19 +206,23 @@ def test_a_module_imports_its_sibling_files(tmp_path: Path) -> None:
 
 
 def test_c_refuses_a_register_named_after_a_keyword(tmp_path: Path) -> None:
+    from fxp_bilateral.controllers import controller_info
     from fxp_bilateral.pipeline import Pipeline
     from fxp_bilateral.targets.writer import render_target
 
     f = tmp_path / "kw.py"
     f.write_text(EXAMPLE.read_text().replace('"err_prev"', '"int"'))
     ref = f"{f}:build"
-    pipe = Pipeline(load_config(None, controller=ref))
+    with pytest.raises(UserError, match="C target: node 'int'"):  # when the graph loads
+        load_config(None, controller=ref)
+    cfg = load_config(None, controller=str(EXAMPLE))  # and the target's own check
+    pipe = Pipeline(cfg, graph=controller_info(ref).build(cfg.params))
     with pytest.raises(UserError, match="C target: node 'int'"):
         render_target(pipe.netlist, pipe.target_options, "c")
 
 
 def test_loader_refuses_unknown_names_and_missing_files(tmp_path: Path) -> None:
-    with pytest.raises(UserError, match="not a built-in .smc, 4ch. nor a Python file"):
+    with pytest.raises(UserError, match="not a built-in .smc, 4ch, smc_fc. nor a Python file"):
         load_config(None, controller="lqr")
     with pytest.raises(UserError, match="not found; check the path"):
         load_config(None, controller=str(tmp_path / "none.py"))

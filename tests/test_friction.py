@@ -155,8 +155,8 @@ def test_analyze_linearizes_smc_fc_at_each_operating_point() -> None:
     assert set(lin) == {"free", "soft", "hard"}
     # at rest at the end of the longest hold: the compensation in its dead zone
     for name in lin:
-        assert lin[name]["nodes"]["fcomp_m"].startswith("branch zero")
-    assert lin["hard"]["nodes"]["contact"] == "true" and lin["free"]["nodes"]["contact"] == \
-        "false"
+        assert lin[name]["nodes"]["fcomp_m"].startswith("branch k_zero")
+    assert lin["hard"]["nodes"]["in_contact"] == "true" and \
+        lin["free"]["nodes"]["in_contact"] == "false"
     assert "not linear" in a.format() and all(
         c["spectral_radius"] < 1.0 for c in data["cases"].values())

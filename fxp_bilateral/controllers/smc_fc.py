@@ -61,7 +61,7 @@ def build(p: Params) -> Graph:
     b = GraphBuilder()
     smc_sensing(b, p)
     for name, value, doc in (
-            ("zero", 0.0, "0 (the dead zone's and the free motion's output)"),
+            ("k_zero", 0.0, "0 (the dead zone's and the free motion's output)"),
             ("F_c", F_c, "compensated Coulomb force per motor [N]"),
             ("v_dead", fc.v_dead, "dead zone of the compensation [m/s]"),
             ("k_fc", F_c / fc.v_ramp, "the compensation's ramp F_c/v_ramp [N·s/m]"),
@@ -77,11 +77,11 @@ def build(p: Params) -> Graph:
         b.op(f"ex_{i}", Op.SUB, f"av_{i}", "v_dead", doc="|v̂| beyond the dead zone")
         b.op(f"rp_{i}", Op.MUL, "k_fc", f"ex_{i}", doc="the ramp")
         b.op(f"mag_{i}", Op.MIN, f"rp_{i}", "F_c", doc="the ramp, at most F_c")
-        b.op(f"fw_{i}", Op.GE, f"v_{i}", "zero", doc="moving forward (v̂ ≥ 0)")
+        b.op(f"fw_{i}", Op.GE, f"v_{i}", "k_zero", doc="moving forward (v̂ ≥ 0)")
         b.op(f"nmag_{i}", Op.NEG, f"mag_{i}")
         b.op(f"sg_{i}", Op.SELECT, f"fw_{i}", f"mag_{i}", f"nmag_{i}",
              doc="F̂_c·sign(v̂), ramped")
-        b.op(f"fcomp_{i}", Op.SELECT, f"still_{i}", "zero", f"sg_{i}",
+        b.op(f"fcomp_{i}", Op.SELECT, f"still_{i}", "k_zero", f"sg_{i}",
              doc=f"friction compensation of the {side} (0 in the dead zone)")
     b.group = "observer"
     b.op("fh_cor", Op.ADD, "fh_hat", "fcomp_m",
@@ -89,18 +89,18 @@ def build(p: Params) -> Graph:
     b.op("fe_cor", Op.SUB, "fe_hat", "fcomp_s",
          doc="the environment's force: the observer's estimate with the friction model back")
     b.group = "contact"
-    b.op("fe_c", Op.MAX, "fe_cor", "zero", doc="f̂_e ≥ 0: a wall only pushes")
+    b.op("fe_c", Op.MAX, "fe_cor", "k_zero", doc="f̂_e ≥ 0: a wall only pushes")
     b.op("c_on", Op.GT, "fe_c", "f_on", doc="contact begins")
     b.op("c_rel", Op.LE, "fe_c", "f_off", doc="contact ends")
-    b.delay("c_prev", "contact", doc="contact in the previous period")
+    b.delay("c_prev", "in_contact", doc="contact in the previous period")
     b.op("c_hold", Op.AND, "c_prev", "c_kept", doc="in contact and not released")
     b.op("c_kept", Op.NOT, "c_rel", doc="not released")
-    b.op("contact", Op.OR, "c_on", "c_hold", doc="in contact (with hysteresis)")
+    b.op("in_contact", Op.OR, "c_on", "c_hold", doc="in contact (with hysteresis)")
     b.lut("b_c", "fe_c", schedule(p), 0.0, fc.f_top,
           doc="the contact's common-mode damping b(f̂_e) [N·s/m]")
     b.op("d_c", Op.MUL, "b_c", "dy_c", doc="b·ẏ_c, the common-mode damping force")
     b.op("dh_c", Op.MUL, "mhalf", "d_c", doc="−b·ẏ_c/2 on each motor")
-    b.op("fd_c", Op.SELECT, "contact", "dh_c", "zero", doc="damping in contact only")
+    b.op("fd_c", Op.SELECT, "in_contact", "dh_c", "k_zero", doc="damping in contact only")
     smc_law(b, "fh_cor", "fe_cor")
     for i in blocks.SIDES:
         b.group = "force"

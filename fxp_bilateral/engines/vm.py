@@ -148,6 +148,7 @@ class St(IntEnum):
     PEAK_FS = 9
     SAT_STEPS = 10
     MAX_EFC = 11
+    ADC_SAT_STEPS = 12  #: steps in which a position ADC clipped
 
 
 class Cmp(IntEnum):
@@ -174,6 +175,7 @@ class Wk(IntEnum):
     FAM = 6  #: forces acting in this period
     FAS = 7
     JSEG = 8  #: current trajectory segment
+    ADC_SAT = 9  #: 1.0 when this step's ADC codes clipped (a position outside the range)
 
 
 N_WORK = len(Wk)
@@ -562,6 +564,9 @@ def _sense(plant, W, b, k):
     ns = sigma * plant.NOISE[b, k, 1] if sigma > 0.0 else 0.0
     adc_m = _adc(W[Wk.XM], nm, P[b, Pl.LSB_X], P[b, Pl.ADC_LO], P[b, Pl.ADC_HI])
     adc_s = _adc(W[Wk.XS], ns, P[b, Pl.LSB_X], P[b, Pl.ADC_LO], P[b, Pl.ADC_HI])
+    clipped = (math.floor(W[Wk.XM] / P[b, Pl.LSB_X] + nm + 0.5) != adc_m
+               or math.floor(W[Wk.XS] / P[b, Pl.LSB_X] + ns + 0.5) != adc_s)
+    W[Wk.ADC_SAT] = 1.0 if clipped else 0.0
     return f_h, f_e, adc_m, adc_s
 
 
@@ -600,6 +605,7 @@ def _period(plant, W, S, b, k, nsub, dm, ds, sat, f_h, f_e, rec, trace):
     if abs(W[Wk.FAS]) > S[b, St.PEAK_FS]:
         S[b, St.PEAK_FS] = abs(W[Wk.FAS])
     S[b, St.SAT_STEPS] += sat
+    S[b, St.ADC_SAT_STEPS] += W[Wk.ADC_SAT]
     if rec:
         trace.dac[b, k, 0] = dm
         trace.dac[b, k, 1] = ds

@@ -38,7 +38,7 @@ class QuantizeResult:
     round: Round
     overflow_mode: Overflow
     raw: int
-    hex: str
+    hex: str  #: the raw word in hexadecimal, two's complement, WL bits wide (no 0x)
     value: str
     overflow: bool
     #: exact represented value − input, as an exact decimal ('p/q' if the input was a ratio)
@@ -53,7 +53,7 @@ class QuantizeResult:
             "round": self.round.value,
             "overflow_mode": self.overflow_mode.value,
             "raw": self.raw,
-            "hex": self.hex,
+            "hex": f"0x{self.hex}",
             "value": self.value,
             "overflow": self.overflow,
             "error": self.error,

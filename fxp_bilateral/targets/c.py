@@ -195,14 +195,17 @@ class CEmitter:
         return out
 
 
+#: identifiers the generated C declares beside the nodes' (no I/O or register may take one)
+C_TAKEN = frozenset({"s", "sat", "t", "l", "T", "L", "i", "primed", "flags"})
+
+
 class CTarget(Target):
     name = "c"
     hash_file = "fxpb_controller.h"
 
     def files(self) -> list[GeneratedFile]:
         nl = self.netlist
-        check_io_names(nl, "C", {"s", "sat", "t", "l", "T", "L", "i", "primed", "flags"}
-                       | {f"n_{c.name}" for c in nl.computing},
+        check_io_names(nl, "C", set(C_TAKEN) | {f"n_{c.name}" for c in nl.computing},
                        extra=[r.name for r in nl.registers])
         e = CEmitter(nl)
         nq = nl.n_flags
