@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..fixedpoint.design import default_rules_table
+from ..fixedpoint.design import default_rules_table, merge_types
 from ..model.builder import GraphBuilder
 from ..model.graph import Graph, Op
 from ..params import Params
@@ -39,8 +39,12 @@ from .smc import smc_law, smc_sensing
 TITLE = ("sliding-mode controller with friction compensation and a contact schedule "
          "(paper eqs. 50-54)")
 
-#: the sliding-mode controller's design rules (32-bit states)
-DESIGN_RULES: dict[str, Any] = default_rules_table()
+#: the sliding-mode controller's design rules (32-bit states), and 32 bits for the friction
+#: compensation: with Coulomb friction in the plant one DAC LSB of force decides whether a
+#: motor sticks or slides, so the closed loop magnifies the compensation's rounding (25 bits:
+#: 8 ADC LSB from the float reference on the hard wall, 32 bits: 1; measured)
+DESIGN_RULES: dict[str, Any] = merge_types(default_rules_table(),
+                                           {"groups": {"friction": {"wl": 32}}})
 
 #: points of the damping schedule's table
 SCHEDULE_POINTS = 9
