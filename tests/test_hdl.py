@@ -4,7 +4,8 @@ Verilator runs every step of every vector set of the default design; Icarus and 
 stress set and the first 20,000 steps of each scenario. Two other designs (overflowing
 truncate/wrap/half-up nodes; intermediates wider than 64 bits) run their stress sets in all
 three. Each testbench is shown failing on a corrupted DAC code and a corrupted flag; the
-netlist's DSP48E estimate is held against Yosys.
+netlist's DSP48E estimate is held against Yosys. (Place and route, the 7-series report,
+gate-level simulation, ghdl --synth and the metavalue checks: test_hardware.py.)
 """
 
 from __future__ import annotations
@@ -217,6 +218,12 @@ def test_netlist_dsp48e_estimate_equals_yosys(design: str) -> None:
     rep = hw_report(pipe.netlist, pipe.target_options, y, cache=False)  # Yosys itself
     assert rep.dsp48e == rep.netlist_dsp48e
     assert rep.lut > 0 and rep.ff > 0 and rep.carry4 > 0 and rep.logic_depth > 0
+    assert rep.family == "xc5v" and rep.dsp_packed == 0  # Yosys packs no DSP48E register
+    assert 0 < rep.inv < rep.lut and rep.lut_without_inv == rep.lut - rep.inv
+    nl = pipe.netlist
+    names = {*(c.name for c in nl.cells), *(r.name for r in nl.registers),
+             *(i.name for i in nl.inputs), *(k.name for k in nl.consts)}
+    assert rep.critical_path and set(rep.critical_path) <= names
     if design == "default":
         assert rep.dsp48e == 25 and rep.latency_cycles == 26
 
@@ -230,6 +237,8 @@ def test_hw_report_cli_json_keys() -> None:
     assert r.exit_code == 0, r.output
     d = json.loads(r.stdout)
     assert {"dsp48e", "lut", "ff", "latency_cycles", "logic_depth", "carry4", "srl",
-            "control_rate_hz", "tool"} <= set(d)
+            "control_rate_hz", "tool", "inv", "lut_without_inv", "family", "dsp_cell",
+            "critical_path", "path_model_levels", "dsp_packed", "fits_lx30"} <= set(d)
+    assert d["family"] == "xc5v" and d["dsp_cell"] == "DSP48E" and d["part"] == "XC5VLX30"
     assert d["control_rate_hz"] == 40e6 / d["latency_cycles"]
-    assert "not an ISE result" in d["note"]
+    assert "not an ISE or Vivado result" in d["note"]
