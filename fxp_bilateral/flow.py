@@ -125,6 +125,9 @@ def stage_hw(pipe: Pipeline, out: Path, log: Log) -> None:
     (out / "hw_report.txt").write_text(rep.format() + "\n")
     log(f"  DSP48E {rep.dsp48e}, LUT {rep.lut}, FF {rep.ff}, logic depth {rep.logic_depth} "
         f"LUT levels, latency {rep.latency_cycles} cycles")
+    from .targets.pnr import pnr_stage
+
+    pnr_stage(pipe, out, log)  # ECP5 place and route where nextpnr-ecp5 is found
 
 
 STAGES: list[tuple[str, Callable[[Pipeline, Path, Log], None]]] = [
@@ -162,6 +165,10 @@ def summary(pipe: Pipeline, checks: list[SetResult] | None, hw: dict[str, Any] |
                      f"{hw['budget']['dsp48e']}, LUT {hw['lut']}, FF {hw['ff']}, logic depth "
                      f"{hw['logic_depth']} LUT levels, latency {hw['latency_cycles']} cycles "
                      f"({hw['control_rate_hz'] / 1e3:.0f} kHz max)")
+        if hw.get("pnr"):
+            from .targets.pnr import summary_line
+
+            lines.append(summary_line(hw["pnr"]))
     else:
         lines.append("hardware report: not made (yosys not found)")
     return "\n".join(lines)

@@ -10,6 +10,9 @@ import pytest
 from fxp_bilateral.toolchain import find_ap_types, find_tool
 
 IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
+# the main job's ECP5 place and route (minutes per design) stays out of the tests that run
+# flow for other reasons; tests/test_hardware.py runs it on a small design
+os.environ.setdefault("FXPB_NO_PNR", "1")
 
 
 def need_tool(name: str) -> str:
