@@ -345,7 +345,11 @@ class IcarusTestbench(EventDrivenTestbench):
 
 
 class VerilatorTestbench(Testbench):
-    """fxpb_tb_verilator.cpp driving the Verilated fxpb_top (every step of every set)."""
+    """fxpb_tb_verilator.cpp driving the Verilated fxpb_top (every step of every set).
+
+    Verilator is 2-state (no X or Z): built with ``--x-assign unique --x-initial unique`` and
+    run with random reset values (seeded), an X the design assigns or a register read before
+    it is loaded gives random bits, so an output fed by one mismatches the vectors."""
 
     name = "verilator"
     tools = ("verilator", "g++", "make")
@@ -353,7 +357,7 @@ class VerilatorTestbench(Testbench):
     def build(self, src: Path, work: Path, tools: dict[str, str]) -> list[str]:
         obj = work / "obj_dir"
         run_tool([tools["verilator"], "-Wall", "--cc", "--exe", "--build", "-j", "2", "-O2",
-                  "--x-assign", "fast", "--x-initial", "fast", "--Mdir", str(obj),
+                  "--x-assign", "unique", "--x-initial", "unique", "--Mdir", str(obj),
                   "-o", "fxpb_tb", "--top-module", "fxpb_top", str((src / "fxpb_top.v").resolve()),
                   str((src / "fxpb_tb_verilator.cpp").resolve()), "-CFLAGS", "-O1"],
                  "verilog (verilator)", timeout=1200)

@@ -287,8 +287,10 @@ class VhdlTarget(HdlTarget):
 
 
 class GhdlTestbench(EventDrivenTestbench):
-    """fxpb_tb.vhd under GHDL (VHDL-2008; the design is also analysed as VHDL-93). GHDL's LLVM
-    back end (``ghdl-llvm``, about twice as fast here) is used when it is installed."""
+    """fxpb_tb.vhd under GHDL (VHDL-2008; the design is also analysed as VHDL-93 and
+    synthesized by ``ghdl --synth --std=93``: its exit status is the synthesizability check,
+    its output is not used). GHDL's LLVM back end (``ghdl-llvm``, about twice as fast here) is
+    used when it is installed."""
 
     name = "ghdl"
     tools = ("ghdl",)
@@ -299,6 +301,10 @@ class GhdlTestbench(EventDrivenTestbench):
         top = str((src / "fxpb_top.vhd").resolve())
         wd = f"--workdir={work}"
         run_tool([g, "-s", "--std=93", wd, top], "vhdl (ghdl, VHDL-93)", cwd=work)
+        synth = work / "synth93"  # its own library: the design as VHDL-93, synthesized
+        synth.mkdir(exist_ok=True)
+        run_tool([g, "--synth", "--std=93", f"--workdir={synth}", top, "-e", "fxpb_top"],
+                 "vhdl (ghdl --synth, VHDL-93)", cwd=work)
         ghdl = llvm or g
         for f in (top, str((src / "fxpb_tb.vhd").resolve())):
             run_tool([ghdl, "-a", "--std=08", wd, f], "vhdl (ghdl)", cwd=work)

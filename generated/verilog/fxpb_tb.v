@@ -9,8 +9,9 @@
 // ("code_m code_s dac_m dac_s flags", decimal; flags hex, bit j = flag j),
 // back to back (the next start in the cycle done is high), with enable low in every 7th cycle.
 // Checks every output code, the sticky flags and that done comes exactly 26 enabled
-// cycles after start. First mismatch: message naming the step and the signal, $fatal (exit 1);
-// a malformed or missing file: exit 2; all steps pass: "PASS <file>: <N> steps", exit 0.
+// cycles after start. An x or z on done, an output code or a flag fails. First mismatch:
+// message naming the step and the signal, $fatal (exit 1); a malformed or missing file: exit 2;
+// all steps pass: "PASS <file>: <N> steps", exit 0.
 `timescale 1ns / 1ps
 module fxpb_tb;
     localparam integer LATENCY = 26;
@@ -103,6 +104,11 @@ module fxpb_tb;
                     enable = (cyc % 7) != 3;
                     en_at_edge = enable;
                     @(negedge clk);
+                    if (done === 1'bx || done === 1'bz) begin
+                        $display("FAIL %0s: step %0d (line %0d): done has a metavalue (%b)",
+                                 path, k, k + 1, done);
+                        $fatal(1);
+                    end
                     if (en_at_edge)
                         waited = waited + 1;
                 end
@@ -111,14 +117,29 @@ module fxpb_tb;
                              path, k, k + 1, waited, LATENCY);
                     $fatal(1);
                 end
+                if ((^dac_m) === 1'bx) begin
+                    $display("FAIL %0s: step %0d (line %0d): dac_m has a metavalue (%b)",
+                             path, k, k + 1, dac_m);
+                    $fatal(1);
+                end
                 if (dac_m !== x_dac_m[15:0]) begin
                     $display("FAIL %0s: step %0d (line %0d): dac_m %0d, expected %0d",
                              path, k, k + 1, $signed(dac_m), x_dac_m);
                     $fatal(1);
                 end
+                if ((^dac_s) === 1'bx) begin
+                    $display("FAIL %0s: step %0d (line %0d): dac_s has a metavalue (%b)",
+                             path, k, k + 1, dac_s);
+                    $fatal(1);
+                end
                 if (dac_s !== x_dac_s[15:0]) begin
                     $display("FAIL %0s: step %0d (line %0d): dac_s %0d, expected %0d",
                              path, k, k + 1, $signed(dac_s), x_dac_s);
+                    $fatal(1);
+                end
+                if ((^flags_all) === 1'bx) begin
+                    $display("FAIL %0s: step %0d (line %0d): flags has a metavalue (%b)",
+                             path, k, k + 1, flags_all);
                     $fatal(1);
                 end
                 if (flags_all !== x_flags[NFLAGS-1:0]) begin

@@ -4,13 +4,17 @@
 // Do not edit: regenerate with fxp-bilateral generate.
 //
 // Self-checking testbench: a C++ main driving the Verilated fxpb_top.
-//   verilator -Wall --cc --exe --build fxpb_top.v fxpb_tb_verilator.cpp -o fxpb_tb
+//   verilator -Wall --cc --exe --build --x-assign unique --x-initial unique fxpb_top.v \
+//       fxpb_tb_verilator.cpp -o fxpb_tb
 //   obj_dir/fxpb_tb FILE [STEPS]
 // Runs the vector file from reset, one control period per line ("code_m code_s dac_m dac_s flags",
 // decimal; flags hex, bit j = flag j), back to back, with enable low in every 7th cycle; checks
 // every output code, the sticky flags and that done comes exactly 26 enabled cycles
 // after start. Exit 1 on the first mismatch (step and signal named), 2 on a malformed or missing
 // file, 0 when every step passes ("PASS <file>: <N> steps").
+// Verilator is 2-state: no X or Z exists in the model. Built with --x-assign unique and
+// --x-initial unique, every X the design assigns and every register without a reset value
+// reads random bits here (seeded: +verilator+seed+N), so an output fed by one mismatches.
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -90,6 +94,8 @@ int main(int argc, char **argv)
         printf("FAIL %s: cannot open\n", path);
         return 2;
     }
+    Verilated::randReset(2);  // X and uninitialized registers: random bits (header)
+    Verilated::randSeed(1);
     Verilated::commandArgs(argc, argv);
     top = new Vfxpb_top;
     top->clk = 0;

@@ -9,9 +9,10 @@
 -- Runs the vector file from reset, one control period per line ("code_m code_s dac_m dac_s flags",
 -- decimal; flags hex, bit j = flag j), back to back (the next start in the cycle done is high),
 -- with enable low in every 7th cycle. Checks every output code, the sticky flags and that done
--- comes exactly 26 enabled cycles after start. First mismatch: a line naming the step
--- and the signal, std.env.finish(1); a malformed or missing file: finish(2); all steps pass:
--- "PASS <file>: <N> steps", finish(0).
+-- comes exactly 26 enabled cycles after start. Any metavalue ('U', 'X', 'Z', 'W', '-')
+-- on done, an output code or a flag fails (numeric_std's to_integer would read it as 0). First
+-- mismatch: a line naming the step and the signal, std.env.finish(1); a malformed or missing
+-- file: finish(2); all steps pass: "PASS <file>: <N> steps", finish(0).
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
@@ -164,6 +165,12 @@ begin
                 end if;
                 enable <= en;
                 wait until falling_edge(clk);
+                if is_x(done) then
+                    say("FAIL " & VECTORS & ": step " & integer'image(k) & " (line " &
+                        integer'image(k + 1) & "): done has a metavalue (" &
+                        std_logic'image(done) & ")");
+                    finish(1);
+                end if;
                 if en = '1' then
                     waited := waited + 1;
                 end if;
@@ -174,16 +181,34 @@ begin
                     " enabled cycles, expected " & integer'image(LATENCY));
                 finish(1);
             end if;
+            if is_x(dac_m) then
+                say("FAIL " & VECTORS & ": step " & integer'image(k) & " (line " &
+                    integer'image(k + 1) & "): dac_m has a metavalue (" &
+                    to_string(dac_m) & ")");
+                finish(1);
+            end if;
             if to_integer(signed(dac_m)) /= x_dac_m then
                 say("FAIL " & VECTORS & ": step " & integer'image(k) & " (line " &
                     integer'image(k + 1) & "): dac_m " & integer'image(to_integer(signed(dac_m))) &
                     ", expected " & integer'image(x_dac_m));
                 finish(1);
             end if;
+            if is_x(dac_s) then
+                say("FAIL " & VECTORS & ": step " & integer'image(k) & " (line " &
+                    integer'image(k + 1) & "): dac_s has a metavalue (" &
+                    to_string(dac_s) & ")");
+                finish(1);
+            end if;
             if to_integer(signed(dac_s)) /= x_dac_s then
                 say("FAIL " & VECTORS & ": step " & integer'image(k) & " (line " &
                     integer'image(k + 1) & "): dac_s " & integer'image(to_integer(signed(dac_s))) &
                     ", expected " & integer'image(x_dac_s));
+                finish(1);
+            end if;
+            if is_x(flags_all) then
+                say("FAIL " & VECTORS & ": step " & integer'image(k) & " (line " &
+                    integer'image(k + 1) & "): flags has a metavalue (" &
+                    to_string(flags_all) & ")");
                 finish(1);
             end if;
             if flags_all /= x_flags then
