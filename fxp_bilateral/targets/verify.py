@@ -4,6 +4,10 @@ The code is generated for the config (or taken from a user's folder), built with
 in a temporary folder by each of the target's testbenches, and run on every vector set. The
 vectors' metadata hash must match the design: vectors of another design prove nothing. Every
 tool every requested testbench needs is looked up before any work starts.
+
+``netlist`` (``verify verilog --netlist xc7|ecp5``): instead of the RTL testbenches, the
+synthesized netlist of the Verilog under Verilator with Yosys's models of the primitives
+(:mod:`.gatelevel`), every step of every set.
 """
 
 from __future__ import annotations
@@ -50,13 +54,25 @@ def _check_code_hash(folder: Path, cls: type[Target], design_hash: str) -> None:
                         f"{design_hash}; regenerate the code or pass the matching --config")
 
 
+def testbenches_of(name: str, sanitize: bool = False, netlist: Testbench | None = None
+                   ) -> list[Testbench]:
+    """The testbenches that verify target ``name``: its own, or the gate-level one."""
+    if netlist is not None:
+        if name != "verilog":
+            raise UserError(f"--netlist simulates the synthesized Verilog; give the verilog "
+                            f"target, not {name}")
+        return [netlist]
+    return target(name).testbenches(sanitize)
+
+
 def required_tools(names: Sequence[str], sanitize: bool = False,
-                   ap_types: Path | None = None) -> dict[str, str]:
+                   ap_types: Path | None = None, netlist: Testbench | None = None
+                   ) -> dict[str, str]:
     """Every tool the testbenches of ``names`` need, found on PATH (UserError naming the first
     one missing and how to install it)."""
     tools: dict[str, str] = {}
     for n in names:
-        for tb in target(n).testbenches(sanitize):
+        for tb in testbenches_of(n, sanitize, netlist):
             for t in tb.tools:
                 tools[t] = require_tool(t)
             if tb.needs_ap_types:
@@ -85,12 +101,14 @@ def run_set(cmd: list[str], tb: Testbench, target_name: str, set_name: str, file
 def verify(pipe: Pipeline, names: Sequence[str], vectors_dir: Path,
            code_dir: Path | None = None, ap_types: Path | None = None,
            sanitize: bool = False, full: bool = False,
-           log: Callable[[str], None] = lambda s: None) -> list[SetResult]:
+           log: Callable[[str], None] = lambda s: None,
+           netlist: Testbench | None = None) -> list[SetResult]:
     """Build every testbench of the targets ``names`` and run it on every vector set.
 
     ``full``: every step of every set in every simulator (else slow simulators run the stress
     set and the first ``max_steps`` steps of the others, or on a resource-shared datapath the
-    first ``max_steps_shared`` steps of every set, as each testbench states)."""
+    first ``max_steps_shared`` steps of every set, as each testbench states). ``netlist``: the
+    gate-level testbench (:func:`.gatelevel.netlist_testbench`) instead of the RTL ones."""
     vectors_dir = Path(vectors_dir)
     meta = read_meta(vectors_dir)
     check_vector_files(vectors_dir, meta)
@@ -99,7 +117,7 @@ def verify(pipe: Pipeline, names: Sequence[str], vectors_dir: Path,
         raise UserError(
             f"{vectors_dir}: vectors are for design {meta.get('design_hash')}, the config "
             f"gives {design.hash}; regenerate the vectors or pass the matching --config")
-    tools = required_tools(names, sanitize, ap_types)  # every tool before any work
+    tools = required_tools(names, sanitize, ap_types, netlist)  # every tool before any work
     classes = [target(n) for n in names]
     if code_dir is not None:
         for cls in classes:
@@ -114,7 +132,7 @@ def verify(pipe: Pipeline, names: Sequence[str], vectors_dir: Path,
             else:
                 src = tmp / "src" / cls.name
                 write_target(pipe, cls.name, src)
-            for tb in cls.testbenches(sanitize):
+            for tb in testbenches_of(cls.name, sanitize, netlist):
                 work = tmp / "build" / f"{cls.name}-{tb.name}"
                 work.mkdir(parents=True)
                 builds.append((cls.name, tb, src, work))
