@@ -212,12 +212,18 @@ def test_xc7_dsp48e1_estimate_equals_yosys_on_three_designs(design: str) -> None
     assert rep.dsp48e == rep.netlist_dsp48e
 
 
-def test_hw_report_refuses_mixed_options() -> None:
-    for args, needle in ((["--pnr", "--family", "xc7"], "--family"),
-                         (["--device", "LFE5U-45F-6BG381C"], "--pnr"),
-                         (["--pnr", "--device", "XC7"], "LFE5U")):
-        r = CliRunner().invoke(cli, ["hw-report", *args])
-        assert r.exit_code == 2 and needle in r.output, r.output
+def test_hardware_options_refuse_bad_input_in_one_line() -> None:
+    for args, needle in ((["hw-report", "--pnr", "--family", "xc7"], "--family"),
+                         (["hw-report", "--device", "LFE5U-45F-6BG381C"], "--pnr"),
+                         (["hw-report", "--pnr", "--device", "XC7"], "LFE5U"),
+                         (["hw-report", "--yosys", "/no/such/yosys"], "--yosys"),
+                         (["hw-report", "--family", "xc6"], "xc6"),
+                         (["verify", "vhdl", "--netlist", "xc7"], "--netlist"),
+                         (["verify", "verilog", "--netlist", "xc5v"], "xc5v"),
+                         (["verify", "verilog", "--yosys", "yosys"], "--netlist")):
+        r = CliRunner().invoke(cli, args)
+        assert r.exit_code == 2 and needle in r.output, (args, r.output)
+        assert "Traceback" not in r.output
 
 
 # --------------------------------------------------------------------------------------------
@@ -397,3 +403,20 @@ def test_every_hdl_testbench_fails_on_a_planted_metavalue(
     assert r.returncode == 1 and "FAIL" in log and "step 0" in log and out in log, log
     if tool != "verilator":
         assert "metavalue" in log, log
+
+
+def test_reference_defines_every_key_of_the_hardware_reports() -> None:
+    from fxp_bilateral.targets.hw_report import HwReport
+    from fxp_bilateral.targets.pnr import PnrReport
+
+    doc = (ROOT / "docs" / "reference.md").read_text()
+    keys = {f.name for f in dataclasses.fields(PnrReport)} - {"log"}
+    keys |= {"period_ns", "note"}
+    keys |= {f.name for f in dataclasses.fields(HwReport)}
+    keys |= {"dsp_cell", "part", "board", "lut_without_inv", "delay_model_ns", "fits_budget",
+             "copies_in_budget", "fits_lx30", "copies_in_lx30", "axes_per_datapath", "pnr"}
+    missing = sorted(k for k in keys if f"`{k}`" not in doc)
+    assert not missing, missing
+    for word in ("--netlist", "verilator-xc7", "verilator-ecp5", "--pnr", "--device", "--seed",
+                 "--family", "FXPB_NO_PNR", "ghdl --synth"):
+        assert word in doc, word

@@ -192,15 +192,15 @@ class HwReport:
         rate = self.control_rate_hz
         arch = ("fully parallel datapath" if self.units == 0 else
                 f"resource-shared datapath, {self.units} multiplier unit(s)")
-        short = f.part[2:] if f.part.startswith("XC") else f.part
+        short = f.part
         lines = [
             f"hardware report of design {self.design_hash} ({arch}): {self.tool}, "
             f"synth_xilinx -family {f.name} (an estimate, not an ISE or Vivado result)",
-            f"{'resource':22s} {'used':>8s} {short:>8s} {'share':>7s}",
+            f"{'resource':22s} {'used':>8s} {short:>9s} {'share':>7s}",
         ]
         for key, label in (("dsp48e", f.dsp_cell), ("lut", "LUT6 (incl. INV)"), ("ff", "FF")):
             v = getattr(self, key)
-            lines.append(f"{label:22s} {v:8d} {b[key]:8d} {100 * v / b[key]:6.1f}%")
+            lines.append(f"{label:22s} {v:8d} {b[key]:9d} {100 * v / b[key]:6.1f}%")
         lines += [
             f"{'  LUT without INV':22s} {self.lut_without_inv:8d}",
             f"{'  INV':22s} {self.inv:8d}   (a vendor tool absorbs them into the LUTs "
@@ -453,7 +453,7 @@ def _row_name(r: HwReport) -> str:
 
 def format_trade_off(reps: list[HwReport]) -> str:
     r0 = reps[0]
-    short = r0.fam.part[2:]
+    short = r0.fam.part
     lines = [f"{'datapath':>14s} {r0.fam.dsp_cell:>7s} {'LUT':>6s} {'INV':>5s} {'FF':>6s} "
              f"{'latency':>8s} {'rate limit':>11s} {'axes/period':>12s} {'copies':>7s}"]
     for r in reps:
@@ -480,7 +480,7 @@ def plot_trade_off(reps: list[HwReport], path: Path) -> None:
 
     r0 = reps[0]
     f = r0.fam
-    short = f.part[2:]
+    short = f.part
     names = [("parallel" if r.units == 0 else
               f"N={r.units_requested}" + ("" if r.units == r.units_requested else
                                           f"\n({r.units} used)")) for r in reps]
@@ -493,13 +493,16 @@ def plot_trade_off(reps: list[HwReport], path: Path) -> None:
             ax.annotate(fmt.format(yi), (xi, yi), textcoords="offset points", xytext=(0, 2),
                         ha="center", va="bottom", fontsize=7.5)
 
+    def budget_label(ax: Any, y: float, text: str) -> None:
+        ax.annotate(text, (0, y), xycoords=("axes fraction", "data"), xytext=(4, 3),
+                    textcoords="offset points", va="bottom", fontsize=8)
+
     dsp = [r.dsp48e for r in reps]
     a1.bar(x, dsp, color="C0", width=0.6)
     labels(a1, [float(v) for v in x], dsp)
     a1.axhline(r0.budget["dsp48e"], color="k", lw=1, ls="--")
-    a1.text(-0.45, r0.budget["dsp48e"], f" {short}: {r0.budget['dsp48e']}", va="bottom",
-            fontsize=8)
-    a1.set_ylim(0, r0.budget["dsp48e"] * 1.18)
+    budget_label(a1, r0.budget["dsp48e"], f"{short}: {r0.budget['dsp48e']}")
+    a1.set_ylim(0, r0.budget["dsp48e"] * 1.25)
     a1.set_title(f"{f.dsp_cell} slices", fontsize=9)
 
     w = 0.38
@@ -513,10 +516,9 @@ def plot_trade_off(reps: list[HwReport], path: Path) -> None:
     labels(a2, xf, ff)
     top = max(r0.budget["lut"], r0.budget["ff"])
     a2.axhline(r0.budget["lut"], color="k", lw=1, ls="--")
-    a2.text(-0.45, r0.budget["lut"], f" {short}: {r0.budget['lut']:,} LUT"
-            + (f", {r0.budget['ff']:,} FF" if r0.budget["ff"] == r0.budget["lut"] else ""),
-            va="bottom", fontsize=8)
-    a2.set_ylim(0, top * 1.15)
+    budget_label(a2, r0.budget["lut"], f"{short}: {r0.budget['lut']:,} LUT"
+                 + (f", {r0.budget['ff']:,} FF" if r0.budget["ff"] == r0.budget["lut"] else ""))
+    a2.set_ylim(0, top * 1.2)
     a2.legend(fontsize=7.5, loc="center right")
     a2.set_title("LUT and FF", fontsize=9)
 
