@@ -14,8 +14,10 @@ proven on the vectors, not assumed.
 Why Verilator: on the default design's netlist (about 4,700 xc7 or 7,100 ECP5 primitive
 instances, 26 cycles per step) it runs 2,500–3,400 steps/s; Icarus Verilog runs the same
 netlist and testbench at about 12 steps/s, 10 hours for the committed vectors. Verilator's
-2-state model is no loss here: the FFs of both libraries start at their INIT value and reset
-clears the state, so no X exists to propagate. The models' vector-wide carry signals
+2-state model loses little here: reset clears the state, every other register is loaded before
+it is read, and a flip-flop without a reset value (Yosys writes INIT x) starts with random bits
+(``--x-initial unique`` and the testbench's random reset), so a read before the load would
+mismatch. The models' vector-wide carry signals
 (CARRY4's ``CO``, the DSP48E1's internal carries) are split per bit (a Verilator config
 ``split_var``), else Verilator evaluates the chains as combinational loops, 10x slower.
 
