@@ -420,3 +420,33 @@ def test_reference_defines_every_key_of_the_hardware_reports() -> None:
     for word in ("--netlist", "verilator-xc7", "verilator-ecp5", "--pnr", "--device", "--seed",
                  "--family", "FXPB_NO_PNR", "ghdl --synth"):
         assert word in doc, word
+
+
+def test_netlist_names_map_back_to_nodes() -> None:
+    from fxp_bilateral.targets.nodemap import NodeMap
+    from fxp_bilateral.targets.verilog import VerilogTarget
+
+    pipe = Pipeline()
+    text = next(f.text for f in VerilogTarget(pipe.netlist, pipe.target_options).files()
+                if f.path == "fxpb_top.v")
+    nm = NodeMap(pipe.netlist, text)
+    assert nm.node_of_signal("e_u_c") == "u_c" and nm.node_of_signal("\\q_u_cpd[3]") == "u_cpd"
+    assert nm.node_of_signal("mb_f_m") == "u_cpd"  # a product's operand: the value it reads
+    assert nm.node_of_signal("K_D") == "D" and nm.node_of_signal("r_code_m") == "code_m"
+    assert nm.node_of_signal("up_u0") == "u0" and nm.node_of_signal("R3") == "R3"
+    assert nm.node_of_signal("clk") is None and nm.node_of_signal("$abc$42") is None
+    line = next(k for k, ln in enumerate(text.splitlines(), 1) if "wire signed" in ln
+                and " e_u_c =" in ln)
+    assert nm.nodes_at(f"fxpb_top.v:{line}.5-{line}.40|/share/x.v:1.1-1.2") == ["u_c"]
+    assert nm.nodes_at("fxpb_top.v:900.5-1090.8") == []  # a whole process names nothing
+
+
+def test_ecp5_netlist_check_refuses_what_the_multiplier_model_does_not_cover() -> None:
+    from fxp_bilateral.targets.gatelevel import check_netlist
+
+    ok = "MULT18X18D m (.A0(a), .SOURCEA(1'h0), .SOURCEB(1'h0));"
+    check_netlist(ok, "ecp5")
+    with pytest.raises(UserError, match="parameters"):
+        check_netlist('MULT18X18D #(.REG_OUTPUT_CLK("CLK0")) m (.A0(a));', "ecp5")
+    with pytest.raises(UserError, match="SOURCEB"):
+        check_netlist(ok.replace(".SOURCEB(1'h0)", ".SOURCEB(x)"), "ecp5")
