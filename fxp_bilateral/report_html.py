@@ -161,13 +161,19 @@ def _hw_section(res: FlowResult) -> Section:
     b = hw.budget
     rows = tuple((label, str(getattr(hw, key)), f"{b[key]:,}",
                   f"{100 * getattr(hw, key) / b[key]:.1f} %")
-                 for key, label in (("dsp48e", "DSP48E"), ("lut", "LUT (LUT1-6, INV)"),
+                 for key, label in (("dsp48e", "DSP48E"), ("lut", "LUT (LUT1-6, incl. INV)"),
                                     ("ff", "FF")))
-    text = (f"{hw.tool}, synth_xilinx -family xc5v: an estimate, not an ISE result",
-            f"logic depth {hw.logic_depth} LUT levels (+{hw.path_carry4} CARRY4), latency "
-            f"{hw.latency_cycles} cycles at {hw.clock_hz / 1e6:g} MHz, control-rate limit "
-            f"{hw.control_rate_hz / 1e3:.0f} kHz; {hw.axes_per_datapath} axes per period, "
-            f"{hw.copies_in_lx30} datapath(s) in the LX30")
+    text: tuple[str, ...] = (
+        f"{hw.tool}, synth_xilinx -family xc5v: an estimate, not an ISE result",
+        f"logic depth {hw.logic_depth} LUT levels (+{hw.path_carry4} CARRY4), latency "
+        f"{hw.latency_cycles} cycles at {hw.clock_hz / 1e6:g} MHz, control-rate limit "
+        f"{hw.control_rate_hz / 1e3:.0f} kHz; {hw.axes_per_datapath} axes per period, "
+        f"{hw.copies_in_lx30} datapath(s) in the LX30")
+    if res.pnr is not None:
+        p = res.pnr
+        text += (f"placed and routed ({p.nextpnr}) on a Lattice {p.device}: Fmax "
+                 f"{p.fmax_mhz:.2f} MHz, slack {p.slack_ns:+.2f} ns at {p.clock_hz / 1e6:g} MHz;"
+                 f" critical path {' -> '.join(p.critical_path)} (hw_pnr.txt)",)
     return Section("hardware", "Hardware report (Yosys, Virtex-5 LX30)", text, (),
                    (("resources against the PXI-7841R's XC5VLX30",
                      Table(("resource", "used", "LX30", "share"), rows, frozenset({1, 2, 3}))),))

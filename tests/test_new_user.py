@@ -364,7 +364,7 @@ def test_hw_report_text_names_the_lut_cells() -> None:
     rep = HwReport("yosys", "0" * 16, 25, 2633, 2121, 801, 0, 0, 7, 23, 0, 9.0, 26, 25, 6,
                    40_000_000, 40e6 / 26, 800, 25, 944)
     text = rep.format()
-    assert "LUT6 (incl. INV)" not in text and "LUT1-6, INV" in text
+    assert "LUT6 (incl. INV)" not in text and "LUT (LUT1-6, incl. INV)" in text
 
 
 LONG = """def build(p):

@@ -42,19 +42,26 @@ from ..stages.codegen import (
     verify,
 )
 from ..stages.explore import Optimization, SweepResult, optimize, sweep
-from ..stages.hardware import HwReport, TradeOff, hw_report, trade_off
+from ..stages.hardware import (
+    HwReport,
+    PnrReport,
+    TradeOff,
+    hw_report,
+    place_and_route,
+    trade_off,
+)
 from ..stages.result import FlowResult
 from ..stages.simulation import Simulation, Trace, fixed_report, simulate
 from ..tolerance import Tolerance, Verdict
 
 __all__ = [
     "Analysis", "Comparison", "Config", "ControllerInfo", "DEFAULT_GENERATED",
-    "DEFAULT_VECTORS", "DesignReport", "Generated", "HwReport", "Optimization", "Params",
-    "Pipeline", "QuantizeResult", "Simulation", "SweepResult", "Tolerance", "Trace",
-    "TradeOff", "UserError", "Vectors", "Verdict", "Verification", "analyze", "compare",
-    "controller", "design", "fixed_report", "flow", "generate", "hw_report", "load",
-    "optimize", "quantize", "simulate", "sweep", "trade_off", "units_note", "vectors",
-    "verify", "with_dsp", "FlowResult",
+    "DEFAULT_VECTORS", "DesignReport", "FlowResult", "Generated", "HwReport", "Optimization",
+    "Params", "Pipeline", "PnrReport", "QuantizeResult", "Simulation", "SweepResult",
+    "Tolerance", "Trace", "TradeOff", "UserError", "Vectors", "Verdict", "Verification",
+    "analyze", "compare", "controller", "design", "fixed_report", "flow", "generate",
+    "hw_report", "load", "optimize", "place_and_route", "quantize", "simulate", "sweep",
+    "trade_off", "units_note", "vectors", "verify", "with_dsp",
 ]
 
 

@@ -169,13 +169,19 @@ class Verification:
 
 def verify(pipe: Pipeline, target: str = "all", vectors_dir: Path = DEFAULT_VECTORS,
            code_dir: Path | None = None, ap_types: Path | None = None, sanitize: bool = False,
-           full: bool = False, log: Log = lambda s: None) -> Verification:
+           full: bool = False, log: Log = lambda s: None, netlist: str | None = None,
+           yosys: str | None = None) -> Verification:
     """Build the targets (``all`` or one) with the real tools — the code generated afresh,
     or the folder ``code_dir`` holding ``<target>/`` — and prove them bit-exact on every set
-    of ``vectors_dir``."""
+    of ``vectors_dir``. ``netlist`` (``"xc7"`` or ``"ecp5"``, target ``verilog`` only):
+    simulate the Verilog's synthesized netlist (gate level) instead, with the Yosys
+    ``yosys`` (a name or path; default: the family's)."""
     from ..targets.verify import verify as run_verify
 
     names = expand_targets(target)
+    if netlist is not None and names != ["verilog"]:
+        raise UserError(f"--netlist simulates the synthesized Verilog; give the verilog "
+                        f"target, not {target}")
     vectors_dir = Path(vectors_dir)
     if not vectors_dir.is_dir():
         raise UserError(f"{vectors_dir}: vector folder not found; run 'fxp-bilateral vectors' "
@@ -183,5 +189,11 @@ def verify(pipe: Pipeline, target: str = "all", vectors_dir: Path = DEFAULT_VECT
     headers = None
     if any(tb.needs_ap_types for n in names for tb in target_class(n).testbenches(sanitize)):
         headers = require_ap_types(ap_types)
-    res = run_verify(pipe, names, vectors_dir, code_dir, ap_types, sanitize, full=full, log=log)
+    gate = None
+    if netlist is not None:
+        from ..targets.gatelevel import netlist_testbench
+
+        gate = netlist_testbench(netlist, yosys)
+    res = run_verify(pipe, names, vectors_dir, code_dir, ap_types, sanitize, full=full, log=log,
+                     netlist=gate)
     return Verification(tuple(res), headers)

@@ -1,4 +1,6 @@
-"""The hardware report (Yosys on the generated Verilog, against the Virtex-5 LX30) as data."""
+"""The hardware evidence as data: the Yosys report on the generated Verilog (against the
+Virtex-5 LX30, or a Kintex-7), the trade-off of the shared datapath, and place and route
+with timing on a Lattice ECP5 (nextpnr)."""
 
 from __future__ import annotations
 
@@ -9,27 +11,35 @@ from typing import Any
 
 from ..fileio import check_png, write_with
 from ..pipeline import Pipeline
-from ..targets.hw_report import (
-    HwReport,
-    Yosys,
-    format_trade_off,
-    plot_trade_off,
-    require_yosys,
-)
+from ..targets.hw_report import HwReport, format_trade_off, plot_trade_off
+from ..targets.pnr import Nextpnr, PnrReport
+from ..targets.yosys import ECP5_ORDER, XILINX_ORDER, Yosys, require_yosys
 
 Log = Callable[[str], None]
 
-__all__ = ["HwReport", "TradeOff", "hw_report", "trade_off"]
+__all__ = ["HwReport", "PnrReport", "TradeOff", "hw_report", "place_and_route", "trade_off"]
 
 
-def hw_report(pipe: Pipeline, yosys: Yosys | None = None, log: Log = lambda s: None
-              ) -> HwReport:
-    """Yosys ``synth_xilinx -family xc5v`` on the design's Verilog (the datapath of the
-    config's ``[hardware] dsp``): cells, logic depth, latency and rates."""
+def hw_report(pipe: Pipeline, yosys: Yosys | None = None, log: Log = lambda s: None,
+              family: str = "xc5v") -> HwReport:
+    """Yosys ``synth_xilinx -family xc5v`` (or ``xc7``) on the design's Verilog (the datapath
+    of the config's ``[hardware] dsp``): cells, logic depth, latency and rates."""
     from ..targets.hw_report import hw_report as run
 
-    y = yosys or require_yosys()
-    return run(pipe.netlist, pipe.target_options, y, log=log)
+    y = yosys or require_yosys(order=XILINX_ORDER)
+    return run(pipe.netlist, pipe.target_options, y, log=log, family=family)
+
+
+def place_and_route(pipe: Pipeline, device: str | None = None, seed: int = 1,
+                    yosys: Yosys | None = None, nextpnr: Nextpnr | None = None,
+                    log: Log = lambda s: None) -> PnrReport:
+    """``synth_ecp5`` and nextpnr-ecp5 on the design's Verilog: the routed Fmax, the slack at
+    ``[hardware] clock_hz``, the utilisation and the critical path by node name, on
+    ``device`` (default: the smallest LFE5U that holds it) with placement seed ``seed``."""
+    from ..targets.pnr import place_and_route as run
+
+    y = yosys or require_yosys(order=ECP5_ORDER)
+    return run(pipe.netlist, pipe.target_options, device, seed, y, nextpnr, log)
 
 
 @dataclass(frozen=True)
@@ -50,9 +60,11 @@ class TradeOff:
         write_with(Path(path), lambda p: plot_trade_off(list(self.reports), p), force=force)
 
 
-def trade_off(pipe: Pipeline, yosys: Yosys | None = None, log: Log = lambda s: None
-              ) -> TradeOff:
+def trade_off(pipe: Pipeline, yosys: Yosys | None = None, log: Log = lambda s: None,
+              family: str = "xc5v") -> TradeOff:
+    """The shared datapath with 1, 2, 4 and 8 multiplier units and the parallel one, each
+    through :func:`hw_report`."""
     from ..targets.hw_report import trade_off as run
 
-    y = yosys or require_yosys()
-    return TradeOff(tuple(run(pipe.netlist, pipe.target_options, y, log=log)))
+    y = yosys or require_yosys(order=XILINX_ORDER)
+    return TradeOff(tuple(run(pipe.netlist, pipe.target_options, y, log=log, family=family)))

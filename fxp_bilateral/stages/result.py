@@ -9,6 +9,7 @@ from ..analysis.report import Analysis
 from ..compare import Comparison
 from ..fixedpoint.report import DesignReport
 from ..targets.hw_report import HwReport
+from ..targets.pnr import PnrReport
 from ..tolerance import Verdict
 from .codegen import Generated, Vectors, Verification
 from .simulation import Simulation
@@ -31,6 +32,8 @@ class FlowResult:
     verification: Verification | None  #: verify.json (None: not asked for)
     notes: tuple[str, ...]  #: stages skipped and warnings, one line each
     summary: str  #: summary.txt: the verdict line, the targets table, the closing lines
+    pnr: PnrReport | None = None  #: hw_pnr.json, hw_pnr.txt (None: nextpnr-ecp5 not found,
+    #: FXPB_NO_PNR set, or place and route failed)
 
     @property
     def verdict(self) -> Verdict:
