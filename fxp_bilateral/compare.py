@@ -81,7 +81,8 @@ def controller_runs(pipe: Pipeline, scenarios: Sequence[str] | None = None) -> C
     scs = pipe.scenarios if scenarios is None else [pipe.cfg.params.scenario(s)
                                                     for s in scenarios]
     return ControllerRuns(
-        pipe.cfg.params.controller.name, g.title, d.hash, dsp48e_total(pipe.netlist),
+        pipe.cfg.params.controller.name, g.title, d.hash,
+        dsp48e_total(pipe.netlist, pipe.cfg.params.hardware.const_mult),
         (min(data), max(data)) if data else (0, 0),
         (min(consts), max(consts)) if consts else (0, 0), total,
         sum(1 for n in g if n.quantizes), tuple(pipe.fixed_runs(scs)))

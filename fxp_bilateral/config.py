@@ -19,6 +19,7 @@ from typing import Any
 
 from .errors import UserError
 from .params import (
+    CONST_MULT,
     DEFAULT_SCENARIOS,
     Controller,
     FourChannel,
@@ -104,6 +105,11 @@ def _section(src: str, name: str, data: dict[str, Any], cls: type, base: Any) ->
             out[k] = _integer(src, key, v, 2, 64)
         elif name == "hardware" and k == "dsp":
             out[k] = _integer(src, key, v, 0, 1024)
+        elif name == "hardware" and k == "const_mult":
+            if v not in CONST_MULT:
+                raise UserError(f"{src}: {key} = {v!r} is not a choice; give "
+                                + ", ".join(f'"{c}"' for c in CONST_MULT))
+            out[k] = v
         elif name == "tolerance" and k == "overflow":
             out[k] = _integer(src, key, v, 0, 2**62)
         elif name == "tolerance" or (name == "plant" and k == "f_coulomb"):
@@ -265,6 +271,7 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
              "B_h": "N*s/m", "K_e": "N/m", "B_e": "N*s/m", "noise_lsb": "LSB_x (sigma)",
              "clock_hz": "Hz", "max_levels": "logic levels per HDL pipeline stage",
              "dsp": "shared multiplier units of the HDL datapath (0: fully parallel)",
+             "const_mult": "products by a constant: dsp, csd (shift-adds) or auto",
              "adc": "ADC LSB, closed-loop position vs float",
              "dac": "DAC LSB, open-loop force vs float",
              "overflow": "overflows allowed, all scenarios",

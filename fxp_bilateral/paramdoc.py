@@ -60,6 +60,7 @@ SYMBOL: dict[tuple[type, str], str] = {
     (FourChannel, "Cf_m"): "C_m^f (eqs. 19, 21)", (FourChannel, "Cf_s"): "C_s^f (eqs. 19, 21)",
     (Sensors, "adc_bits"): "—", (Sensors, "adc_range"): "—", (Sensors, "dac_bits"): "—",
     (Hardware, "clock_hz"): "—", (Hardware, "max_levels"): "—", (Hardware, "dsp"): "—",
+    (Hardware, "const_mult"): "—",
     (Tolerance, "adc"): "—", (Tolerance, "dac"): "—", (Tolerance, "overflow"): "—",
     (Scenario, "trajectory"): "x_hd(t) (Fig. 7)",
     (Scenario, "K_h"): "K_h (eq. 10)", (Scenario, "B_h"): "B_h (eq. 10)",

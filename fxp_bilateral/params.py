@@ -84,6 +84,10 @@ class Sensors:
     dac_bits: int = 16  #: bits of each force DAC code (signed); the DAC spans ±f_max
 
 
+#: the ``[hardware] const_mult`` choices: how the HDL computes a product by a constant
+CONST_MULT = ("dsp", "csd", "auto")
+
+
 @dataclass(frozen=True)
 class Hardware:
     """The FPGA the HDL targets run on (NI PXI-7841R: Virtex-5 LX30, 40 MHz top-level clock)."""
@@ -91,6 +95,9 @@ class Hardware:
     clock_hz: float = 40e6  #: clock of the loop that holds the controller [Hz]
     max_levels: int = 6  #: logic levels chained in one pipeline stage of the HDL datapath
     dsp: int = 0  #: multiplier units of the resource-shared HDL datapath (0: fully parallel)
+    #: products by a constant in the HDL: "dsp" (multipliers), "csd" (shift-adds of the
+    #: constant's canonical signed digits) or "auto" (shift-adds where they save a DSP48E)
+    const_mult: str = "dsp"
 
 
 @dataclass(frozen=True)

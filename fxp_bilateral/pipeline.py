@@ -72,7 +72,7 @@ class Pipeline:
         hw = self.cfg.params.hardware
         return TargetOptions(self.config_hash, clock_hz=round(hw.clock_hz),
                              period_s=self.cfg.params.controller.Ts, max_levels=hw.max_levels,
-                             dsp=hw.dsp)
+                             dsp=hw.dsp, const_mult=hw.const_mult)
 
     # --- scenarios and runs -------------------------------------------------------------------
     @property

@@ -7,8 +7,11 @@ from typing import Any
 
 import numpy as np
 
+from fxp_bilateral.engines.sim import open_loop
 from fxp_bilateral.pipeline import Pipeline
-from fxp_bilateral.targets.vectors import render, sets_from_runs, write_vectors
+from fxp_bilateral.targets.registry import target
+from fxp_bilateral.targets.vectors import VectorSet, render, sets_from_runs, write_vectors
+from fxp_bilateral.targets.verify import required_tools, run_set, write_target
 
 
 def stress_codes(n: int = 3000, seed: int = 1) -> np.ndarray:
@@ -40,3 +43,45 @@ def write_stress_vectors(pipe: Pipeline, out: Path) -> None:
     d = pipe.design
     write_vectors(out, render(pipe.cfg, d, pipe.float_model,
                               sets_from_runs(pipe.cfg, d, [], stress=True)))
+
+
+def corrupt(vs: VectorSet, k: int, flag: bool) -> str:
+    """The vector text with one expected output code (or the flag word) changed at step k."""
+    lines = vs.text().splitlines(keepends=True)
+    f = lines[k].split()
+    if flag:
+        f[4] = format(int(f[4], 16) ^ 1, "x")
+    else:
+        f[2] = str(int(f[2]) + 1)
+    lines[k] = " ".join(f) + "\n"
+    return "".join(lines)
+
+
+def open_loop_set(pipe: Pipeline, name: str, codes: np.ndarray) -> VectorSet:
+    """The design's open-loop outputs and flags on ``codes`` as a vector set."""
+    run = codes.astype(np.int32) if pipe.netlist.fits_int64 else codes.astype(np.int64)
+    out, oc, of, _ = open_loop(pipe.design, [run])
+    return VectorSet(name, "stress", codes, out[0], of[0], oc[0])
+
+
+def check_every_testbench(pipe: Pipeline, names: list[str], vs: VectorSet, tmp: Path,
+                          bad_out: int, bad_flag: int) -> None:
+    """Every testbench of each target passes ``vs`` and fails it with the output code at step
+    ``bad_out`` or the flag word at step ``bad_flag`` corrupted."""
+    good, out_f, flag_f = (tmp / f for f in ("good.txt", "bad_out.txt", "bad_flag.txt"))
+    good.write_text(vs.text())
+    out_f.write_text(corrupt(vs, bad_out, flag=False))
+    flag_f.write_text(corrupt(vs, bad_flag, flag=True))
+    tools = required_tools(names)
+    for name in names:
+        src = tmp / name
+        write_target(pipe, name, src)
+        for tb in target(name).testbenches():
+            work = tmp / f"build-{name}-{tb.name}"
+            work.mkdir()
+            cmd = tb.build(src, work, tools)
+            ok = run_set(cmd, tb, name, vs.name, good, vs.steps, None)
+            assert ok.passed, f"{name}/{tb.name}: {ok.message}"
+            for bad in (out_f, flag_f):
+                r = run_set(cmd, tb, name, vs.name, bad, vs.steps, None)
+                assert not r.passed and "FAIL" in r.message, f"{name}/{tb.name}: {r.message}"

@@ -7,7 +7,8 @@ range. For each, the compiled (or exact Python-integer) engine must equal the in
 node-by-node reference, and the generated targets must reproduce the engine's DAC codes and
 sticky flags on every step: C (gcc, and gcc with UBSan/ASan) on every design, and on a few of
 them HLS C++ (g++ and the ap_fixed headers), Verilog (Verilator, Icarus) and VHDL (GHDL), the
-HDL as the parallel datapath or on 1 or 2 shared multipliers. A
+HDL as the parallel datapath or on 1 or 2 shared multipliers, its products by a constant on
+multipliers or as shift-adds (every ``[hardware] const_mult``). A
 design the tool refuses must be refused with one line (a UserError), never a traceback.
 
 Bounded and seeded (hypothesis, derandomized) for CI; ``FXPB_FUZZ_EXAMPLES=N`` runs N designs
@@ -36,7 +37,7 @@ from fxp_bilateral.load import load_config
 from fxp_bilateral.model.builder import GraphBuilder
 from fxp_bilateral.model.graph import Graph, Op
 from fxp_bilateral.netlist.lowering import lower
-from fxp_bilateral.params import Params, Sensors
+from fxp_bilateral.params import CONST_MULT, Params, Sensors
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.registry import target
 from fxp_bilateral.targets.vectors import VectorSet
@@ -158,9 +159,11 @@ def need_every_tool() -> None:
     need_ap_types()
 
 
-def with_dsp(params: Params, dsp: int) -> Params:
-    """The HDL as the fully parallel datapath (0) or on ``dsp`` shared multiplier units."""
-    return dataclasses.replace(params, hardware=dataclasses.replace(params.hardware, dsp=dsp))
+def with_dsp(params: Params, dsp: int, const_mult: str = "dsp") -> Params:
+    """The HDL as the fully parallel datapath (0) or on ``dsp`` shared multiplier units, its
+    products by a constant on multipliers or as shift-adds (``const_mult``)."""
+    return dataclasses.replace(params, hardware=dataclasses.replace(
+        params.hardware, dsp=dsp, const_mult=const_mult))
 
 
 def fuzz_settings(n: int) -> settings:
@@ -190,7 +193,8 @@ def test_random_designs_every_target_agrees(d: tuple[Params, dict[str, Any]],
                                             tmp_path_factory: pytest.TempPathFactory) -> None:
     need_every_tool()
     params, types = d
-    params = with_dsp(params, data.draw(st.sampled_from([0, 1, 2])))
+    params = with_dsp(params, data.draw(st.sampled_from([0, 1, 2])),
+                      data.draw(st.sampled_from(CONST_MULT)))
     pipe = design_or_refusal(params, types)
     if pipe is None:
         return
@@ -316,8 +320,9 @@ def test_random_graphs_every_target_agrees(gt: tuple[Graph, dict[str, Any]],
                                            tmp_path_factory: pytest.TempPathFactory) -> None:
     need_every_tool()
     graph, types = gt
-    pipe = design_or_refusal(with_dsp(Params(), data.draw(st.sampled_from([0, 1, 2]))), types,
-                             graph)
+    params = with_dsp(Params(), data.draw(st.sampled_from([0, 1, 2])),
+                      data.draw(st.sampled_from(CONST_MULT)))
+    pipe = design_or_refusal(params, types, graph)
     if pipe is None:
         return
     vs = model_outputs(pipe, data.draw(input_codes(16)))

@@ -31,8 +31,8 @@ import pytest
 from click.testing import CliRunner
 
 from fxp_bilateral.cli.main import cli
-from fxp_bilateral.load import load_config
 from fxp_bilateral.errors import UserError
+from fxp_bilateral.load import load_config
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.base import Testbench
 from fxp_bilateral.targets.gatelevel import (

@@ -25,11 +25,9 @@ from fxp_bilateral.model.graph import Graph, Op
 from fxp_bilateral.netlist.lowering import lower
 from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline
-from fxp_bilateral.targets.registry import target
-from fxp_bilateral.targets.vectors import VectorSet
-from fxp_bilateral.targets.verify import required_tools, run_set, write_target
 
 from .conftest import need_ap_types, need_tool
+from .helpers import check_every_testbench, open_loop_set
 
 MIN16, MAX16 = -32768, 32767
 
@@ -220,18 +218,6 @@ def test_the_corner_design_netlist() -> None:
 
 
 # --- every target ------------------------------------------------------------------------------
-def corrupt(vs: VectorSet, k: int, flag: bool) -> str:
-    """The vector text with one expected output code (or the flag word) changed at step k."""
-    lines = vs.text().splitlines(keepends=True)
-    f = lines[k].split()
-    if flag:
-        f[4] = format(int(f[4], 16) ^ 1, "x")
-    else:
-        f[2] = str(int(f[2]) + 1)
-    lines[k] = " ".join(f) + "\n"
-    return "".join(lines)
-
-
 @pytest.mark.parametrize("dsp", [0, 1])
 def test_every_target_is_bit_exact_on_the_corners_and_fails_a_corrupted_vector(
         dsp: int, tmp_path: Path) -> None:
@@ -243,25 +229,19 @@ def test_every_target_is_bit_exact_on_the_corners_and_fails_a_corrupted_vector(
 
     p = dataclasses.replace(p, hardware=dataclasses.replace(p.hardware, dsp=dsp))
     pipe = corner_pipe(p)
-    d = pipe.design
-    out, oc, of, _ = open_loop(d, [CORNER_CODES.astype(np.int32)])
-    vs = VectorSet("corners", "stress", CORNER_CODES, out[0], of[0], oc[0])
-    good, bad_out, bad_flag = (tmp_path / f for f in ("good.txt", "bad_out.txt",
-                                                       "bad_flag.txt"))
-    good.write_text(vs.text())
-    bad_out.write_text(corrupt(vs, 30, flag=False))
-    bad_flag.write_text(corrupt(vs, 5, flag=True))
+    vs = open_loop_set(pipe, "corners", CORNER_CODES)
     names = ["c", "hls", "verilog", "vhdl"] if dsp == 0 else ["verilog", "vhdl"]
-    tools = required_tools(names)
-    for name in names:
-        src = tmp_path / name
-        write_target(pipe, name, src)
-        for tb in target(name).testbenches():
-            work = tmp_path / f"build-{name}-{tb.name}"
-            work.mkdir()
-            cmd = tb.build(src, work, tools)
-            ok = run_set(cmd, tb, name, "corners", good, vs.steps, None)
-            assert ok.passed, f"{name}/{tb.name}: {ok.message}"
-            for bad in (bad_out, bad_flag):
-                r = run_set(cmd, tb, name, "corners", bad, vs.steps, None)
-                assert not r.passed and "FAIL" in r.message, f"{name}/{tb.name}: {r.message}"
+    check_every_testbench(pipe, names, vs, tmp_path, bad_out=30, bad_flag=5)
+
+
+def test_the_hardware_report_lists_each_tables_roms() -> None:
+    """tp: 5 entries, tn: 4, both 18-bit words (const_wl); the entry and step reads are ROMs
+    of N − 1 words, the fraction reads none."""
+    from fxp_bilateral.targets.hw_report import rom_rows
+
+    rows = {r["table"]: r for r in rom_rows(corner_pipe().netlist)}
+    assert rows == {
+        "tp_tab": {"table": "tp_tab", "entries": 5, "width": 18, "reads": ["tp_v", "tp_d"],
+                   "words_per_read": 4, "kind": "LUT ROM"},
+        "tn_tab": {"table": "tn_tab", "entries": 4, "width": 18, "reads": ["tn_v", "tn_d"],
+                   "words_per_read": 3, "kind": "LUT ROM"}}

@@ -37,7 +37,7 @@ def ranges(config_path: Path | None, margin_bits: int | None, out: Path | None,
         if line.startswith("#   "):
             click.echo(line[4:])
     click.echo(f"proposal checked in {p.iterations} fixed-point run(s): {p.overflows} overflows; "
-               f"DSP48E {dsp48e_total(lower(p.design))}")
+               f"DSP48E {dsp48e_total(lower(p.design), cfg.params.hardware.const_mult)}")
     if out is not None:
         write_atomic(out, text, force=force)
         click.echo(f"wrote {out}")

@@ -130,7 +130,8 @@ class _Search:
         d = design_with(self.pipe, wl, "candidate")
         if isinstance(d, str):
             return None
-        return Candidate(dict(wl), d, cost_of(lower(d), self.cost_kind, self.nodes))
+        return Candidate(dict(wl), d, cost_of(lower(d), self.cost_kind, self.nodes,
+                                              self.pipe.cfg.params.hardware.const_mult))
 
     def run(self, cands: list[Candidate]) -> list[Candidate]:
         """Simulate the candidates (one batch); returns those meeting the tolerance."""

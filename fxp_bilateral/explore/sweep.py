@@ -227,7 +227,8 @@ def sweep(pipe: Pipeline, wls: Sequence[int], nodes: Sequence[str],
             points.append(SweepPoint(w, d, None, None, False))
             continue
         f = next(figs)
-        points.append(SweepPoint(w, None, f, dsp48e_total(lower(d)), f.meets(tolerance)))
+        points.append(SweepPoint(w, None, f, dsp48e_total(
+            lower(d), pipe.cfg.params.hardware.const_mult), f.meets(tolerance)))
     return SweepResult(tuple(nodes), tolerance, tuple(s.name for s in scenarios),
                        tuple(points))
 

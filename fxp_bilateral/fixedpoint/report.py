@@ -9,7 +9,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..model.graph import Op
-from ..netlist.dsp import DSP48E_BUDGET, dsp48e_total, products
+from ..netlist.csd import shift_add_of
+from ..netlist.dsp import DSP48E_BUDGET, dsp48e_total, products, shift_adds
 from ..netlist.lowering import lower
 from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
@@ -100,8 +101,10 @@ class ProductRow:
     width_a: int  #: bits the multiplier needs for operand a
     width_b: int
     const_operand: bool  #: one operand is a constant
-    dsp48e: int  #: 25x18 slices (0: a product by ±2^k, a shift)
+    dsp48e: int  #: 25x18 slices (0: a product by ±2^k, a shift, or a shift-add)
     fits_one_dsp48e: bool
+    impl: str = "dsp48e"  #: dsp48e, shift-add ([hardware] const_mult) or logic (no multiplier)
+    csd_digits: int | None = None  #: non-zero signed digits of the constant operand
 
     def to_json(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -127,13 +130,14 @@ class DesignReport:
     nodes: tuple[NodeRow, ...]
     overflow_count: int | None  #: all scenarios, fixed-point closed loop (None: not run)
     overflow_by_node: dict[str, int] | None
+    const_mult: str = "dsp"  #: [hardware] const_mult: how the HDL multiplies by a constant
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {
             k: getattr(self, k) for k in (
                 "design_hash", "hdl_latency_cycles", "hdl_stages", "hdl_max_levels",
                 "hdl_units", "hdl_dsp48e", "engine", "max_exact_bits", "dsp48e_total",
-                "dsp48e_budget", "products_fitting_one_dsp48e")}
+                "dsp48e_budget", "products_fitting_one_dsp48e", "const_mult")}
         out["products"] = [p.to_json() for p in self.products]
         out["constants"] = [c.to_json() for c in self.constants]
         out["nodes"] = [n.to_json() for n in self.nodes]
@@ -197,18 +201,24 @@ def design_of(pipe: Pipeline, with_fixed: bool = True) -> DesignReport:
         top = max(range(len(raws)), key=lambda k: abs(raws[k]))
         consts.append(ConstRow(n.name, n.table[top], str(ft), raws, float(raws[top] * ft.lsb),
                                err, rel, len(raws)))
-    prods = [ProductRow(p.node, p.a, p.b, p.wa, p.wb, p.const_operand, p.dsp48e, p.fits_one)
-             for p in products(nl)]
     hw = pipe.cfg.params.hardware
-    sched = (shared_schedule(nl, hw.dsp, hw.max_levels, pipe.target_options.period_cycles)
-             if hw.dsp > 0 else schedule(nl, hw.max_levels))
+    prods = []
+    for p in products(nl, hw.const_mult):
+        sa = shift_add_of(nl, nl.cell(p.node))
+        prods.append(ProductRow(p.node, p.a, p.b, p.wa, p.wb, p.const_operand, p.dsp48e,
+                                p.fits_one, p.impl, None if sa is None else len(sa.digits)))
+    sas = frozenset(shift_adds(nl, hw.const_mult))
+    sched = (shared_schedule(nl, hw.dsp, hw.max_levels, pipe.target_options.period_cycles,
+                             sas) if hw.dsp > 0 else schedule(nl, hw.max_levels, sas))
     return DesignReport(
         d.hash, sched.latency, sched.stages, sched.max_levels,
         len(sched.units) if sched.units is not None else 0,
-        sched.dsp48e if sched.dsp48e is not None else dsp48e_total(nl),
-        "int64" if nl.fits_int64 else "python-int", nl.max_work_bits, dsp48e_total(nl),
+        sched.dsp48e if sched.dsp48e is not None else dsp48e_total(nl, hw.const_mult),
+        "int64" if nl.fits_int64 else "python-int", nl.max_work_bits,
+        dsp48e_total(nl, hw.const_mult),
         DSP48E_BUDGET, sum(1 for p in prods if p.fits_one_dsp48e), tuple(prods),
-        tuple(consts), tuple(nodes), overflow_total, by_node if with_fixed else None)
+        tuple(consts), tuple(nodes), overflow_total, by_node if with_fixed else None,
+        hw.const_mult)
 
 
 def design_report(pipe: Pipeline, with_fixed: bool = True) -> dict[str, Any]:
@@ -234,14 +244,20 @@ def format_design(rep: DesignReport) -> str:
     rows += [(c.name, c.type, f"{c.value:.8g}", f"{c.quantized:.8g}", f"{c.rel_error:.2e}")
              for c in rep.constants]
     lines += table(rows, "llrrr") + [""]
-    rows = [("product", "operands", "widths", "DSP48E", "")]
+    rows = [("product", "operands", "widths", "CSD digits", "DSP48E", "")]
     for p in rep.products:
-        rows.append((p.node, f"{p.a} x {p.b}", f"{p.width_a}x{p.width_b}", str(p.dsp48e),
-                     {0: "(by ±2^k: a shift)", 1: ""}.get(p.dsp48e, "(> 25x18)")))
-    lines += table(rows, "llrrl")
+        note = ("(shift-add)" if p.impl == "shift-add" else
+                {0: "(by ±2^k: a shift)", 1: ""}.get(p.dsp48e, "(> 25x18)"))
+        rows.append((p.node, f"{p.a} x {p.b}", f"{p.width_a}x{p.width_b}",
+                     "" if p.csd_digits is None else str(p.csd_digits), str(p.dsp48e), note))
+    lines += table(rows, "llrrrl")
     lines.append(f"DSP48E total {rep.dsp48e_total} of {rep.dsp48e_budget} (Virtex-5 LX30); "
                  f"{rep.products_fitting_one_dsp48e} of {len(rep.products)} products fit "
                  "one DSP48E (25x18 signed) or none (a shift)")
+    if rep.const_mult != "dsp":
+        k = sum(1 for p in rep.products if p.impl == "shift-add")
+        lines.append(f"const_mult = {rep.const_mult}: {k} product(s) by a constant as "
+                     "shift-adds (no DSP48E)")
     arch = ("fully parallel" if not rep.hdl_units else
             f"{rep.hdl_units} shared multiplier unit(s), {rep.hdl_dsp48e} DSP48E")
     lines.append(f"HDL datapath ({arch}): latency {rep.hdl_latency_cycles} cycles, "

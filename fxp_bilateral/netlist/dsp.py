@@ -8,8 +8,10 @@ rounding shift < 0) that never saturates without its always-zero low bits (with 
 the product is a few LUTs). A product wider than 25 × 18 is tiled as HDL synthesis does: the
 A port takes 24 unsigned bits per extra tile (plus the sign in the top tile), the B port 17.
 
-This is the netlist's own estimate; the hardware report holds it against Yosys's count on the
-generated Verilog (equal on the default design and on narrow, 32-bit and 40-bit designs).
+A product by a constant that ``[hardware] const_mult`` makes a shift-add (:mod:`.csd`) takes
+no DSP48E. This is the netlist's own estimate; the hardware report holds it against Yosys's
+count on the generated Verilog (equal on the default design and on narrow, 32-bit and 40-bit
+designs, and with shift-adds).
 """
 
 from __future__ import annotations
@@ -18,7 +20,8 @@ import math
 from dataclasses import dataclass
 
 from ..model.graph import Op
-from .netlist import Kind, Netlist, Operand, Register, signed_bits
+from .csd import AUTO_MAX_LEVELS, CONST_MULT, ShiftAdd, shift_add_of
+from .netlist import Cell, Kind, Netlist, Operand, Register, signed_bits
 from .steps import Saturate, ShiftLeft
 
 #: Virtex-5 DSP48E multiplier: 25 × 18 signed
@@ -41,7 +44,8 @@ def dsp48e_count(wa: int, wb: int) -> int:
 
 @dataclass(frozen=True)
 class Product:
-    """A multiplier cell: its operands' signed widths and its DSP48E slices."""
+    """A multiplier cell: its operands' signed widths and its DSP48E slices (0: a shift, a
+    product of a 1-bit operand, or a shift-add)."""
 
     node: str
     a: str
@@ -50,11 +54,19 @@ class Product:
     wb: int
     const_operand: bool
     dsp48e: int
+    shift_add: ShiftAdd | None = None  #: computed by shifts and adds (``const_mult``)
 
     @property
     def fits_one(self) -> bool:
         """At most one DSP48E (0: a product by ±2^k, a shift)."""
         return self.dsp48e <= 1
+
+    @property
+    def impl(self) -> str:
+        """``dsp48e``, ``shift-add`` (``const_mult``) or ``logic`` (a shift by ±2^k, a 1-bit
+        operand: no multiplier)."""
+        return "shift-add" if self.shift_add is not None else (
+            "dsp48e" if self.dsp48e else "logic")
 
 
 def _const_width(raw: int) -> int:
@@ -83,19 +95,51 @@ def _operand_width(nl: Netlist, o: Operand, consts: dict[str, int]) -> int:
     return max(1, o.word.signed_width - zeros)
 
 
-def products(nl: Netlist) -> list[Product]:
+def _widths(nl: Netlist, c: Cell, consts: dict[str, int]) -> tuple[int, int]:
+    a, b = c.operands
+    return _operand_width(nl, a, consts), _operand_width(nl, b, consts)
+
+
+def product_dsp48e(nl: Netlist, c: Cell) -> int:
+    """DSP48E slices of one product on a multiplier (module doc)."""
+    wa, wb = _widths(nl, c, {k.name: k.raw for k in nl.consts})
+    return 0 if min(wa, wb) <= 1 else dsp48e_count(wa, wb)
+
+
+def shift_adds(nl: Netlist, const_mult: str = "dsp") -> dict[str, ShiftAdd]:
+    """The products the datapath computes as shift-adds under ``const_mult``, by node:
+    ``dsp`` none, ``csd`` every product by a non-zero constant, ``auto`` those of them that
+    need a DSP48E and whose adder tree is at most ``AUTO_MAX_LEVELS`` deep (:mod:`.csd`)."""
+    if const_mult not in CONST_MULT:
+        raise ValueError(f"const_mult {const_mult!r}: choose one of {', '.join(CONST_MULT)}")
+    out: dict[str, ShiftAdd] = {}
+    if const_mult == "dsp":
+        return out
+    for c in nl.cells:
+        sa = shift_add_of(nl, c)
+        if sa is None or (const_mult == "auto" and (
+                product_dsp48e(nl, c) == 0 or sa.levels > AUTO_MAX_LEVELS)):
+            continue
+        out[c.name] = sa
+    return out
+
+
+def products(nl: Netlist, const_mult: str = "dsp") -> list[Product]:
+    """Every product of the netlist with its widths and slices (shift-adds: 0 slices)."""
     out = []
     consts = {k.name: k.raw for k in nl.consts}
+    sas = shift_adds(nl, const_mult)
     for c in nl.cells:
         if c.op is not Op.MUL:
             continue
         a, b = c.operands
-        wa, wb = (_operand_width(nl, o, consts) for o in (a, b))
+        wa, wb = _widths(nl, c, consts)
         isc = Kind.CONST in (a.kind, b.kind)
-        n = 0 if min(wa, wb) <= 1 else dsp48e_count(wa, wb)
-        out.append(Product(c.name, a.src, b.src, wa, wb, isc, n))
+        sa = sas.get(c.name)
+        n = 0 if sa is not None or min(wa, wb) <= 1 else dsp48e_count(wa, wb)
+        out.append(Product(c.name, a.src, b.src, wa, wb, isc, n, sa))
     return out
 
 
-def dsp48e_total(nl: Netlist) -> int:
-    return sum(p.dsp48e for p in products(nl))
+def dsp48e_total(nl: Netlist, const_mult: str = "dsp") -> int:
+    return sum(p.dsp48e for p in products(nl, const_mult))

@@ -6,6 +6,8 @@ narrower value uses its low bits."""
 
 from __future__ import annotations
 
+import dataclasses
+
 from .netlist import Kind, Netlist, Prime
 from .stages import Schedule
 
@@ -47,5 +49,5 @@ def allocate_registers(nl: Netlist, sched: Schedule) -> Schedule:
             regs[i] = (last, max(width, w), [*vals, name])
         else:
             regs.append((last, w, [name]))
-    return Schedule(sched.slots, sched.stages, sched.max_levels, sched.units,
-                    tuple(tuple(v) for _, _, v in regs), tuple(w for _, w, _ in regs))
+    return dataclasses.replace(sched, registers=tuple(tuple(v) for _, _, v in regs),
+                               register_widths=tuple(w for _, w, _ in regs))

@@ -17,7 +17,10 @@ schedule without a unit limit (ASAP); with N units:
   extended (a signed word) or zero extended (an unsigned word, read as a signed word one bit
   wider), so the unit's product equals the exact product and its low ``exact.width`` bits are
   the cell's exact result;
-* **registers by lifetime** (:mod:`.registers`).
+* **registers by lifetime** (:mod:`.registers`);
+* a product by a constant computed as a **shift-add** (``shift_adds``, :mod:`.csd`) issues in
+  the first stage its operand is registered, like a product of the parallel datapath, and
+  takes no unit: its adder tree and its own product register stand in for the multiplier.
 
 The latency L(N) must fit the control period (Ts · clock): :func:`.share.shared_schedule`
 refuses with the smallest N that fits.
@@ -77,10 +80,12 @@ def _binding_cost(u: _UnitBuild, wa: int, wb: int) -> tuple[int, ...]:
 
 
 def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS,
-                  wide_units: int | None = None) -> Schedule:
+                  wide_units: int | None = None,
+                  shift_adds: frozenset[str] = frozenset()) -> Schedule:
     """Stages of every cell with at most ``n_units`` products issued per stage (None: no
     limit, the fully parallel datapath's ASAP schedule). With ``wide_units = k``, only the
-    first k units take products wider than one DSP48E (25 × 18); None: any unit takes any."""
+    first k units take products wider than one DSP48E (25 × 18); None: any unit takes any.
+    The products named in ``shift_adds`` take no unit (module doc)."""
     if max_levels < 2:
         raise ValueError("max_levels must be at least 2 (a cell with its quantizer)")
     if n_units is not None and n_units < 1:
@@ -133,7 +138,7 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
                 cand.append((-heights[st.name], i, st))
         for _, i, c in sorted(cand, key=lambda x: (x[0], x[1])):
             unit = None
-            if units:
+            if units and c.name not in shift_adds:
                 wa, wb, sw = operand_widths(c)
                 wide = dsp48e_count(wa, wb) > 1
                 free = [u for u in units if t not in u.busy and not (
@@ -162,11 +167,12 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
         built = tuple(Unit(u.index, tuple(u.products), u.a, u.b,
                            frozenset(p for p in u.products if p in swapped))
                       for u in units if u.products)
-    sched = Schedule(slots, stages, max_levels, built)
+    sched = Schedule(slots, stages, max_levels, built, shift_adds=shift_adds)
     return sched if n_units is None else allocate_registers(nl, sched)
 
 
-def schedule(nl: Netlist, max_levels: int = MAX_LEVELS) -> Schedule:
+def schedule(nl: Netlist, max_levels: int = MAX_LEVELS,
+             shift_adds: frozenset[str] = frozenset()) -> Schedule:
     """The fully parallel datapath: ASAP, every product in the first stage its operands are
     registered, chaining up to ``max_levels`` levels (the list scheduler without a limit)."""
-    return list_schedule(nl, None, max_levels)
+    return list_schedule(nl, None, max_levels, shift_adds=shift_adds)

@@ -98,6 +98,8 @@ class Schedule:
     units: tuple[Unit, ...] | None = None  #: None: one multiplier per product (parallel)
     registers: tuple[tuple[str, ...], ...] | None = None  #: values each register holds
     register_widths: tuple[int, ...] = ()
+    #: products computed as shift-adds (``[hardware] const_mult``): no unit, no DSP48E
+    shift_adds: frozenset[str] = frozenset()
 
     @property
     def shared(self) -> bool:

@@ -39,6 +39,7 @@ class TargetOptions:
     period_s: float = 20e-6  #: control period Ts
     max_levels: int = 6  #: logic levels chained per stage of the HDL datapath
     dsp: int = 0  #: shared multiplier units of the HDL datapath (0: fully parallel)
+    const_mult: str = "dsp"  #: products by a constant: dsp, csd or auto (netlist.csd)
 
     @property
     def period_cycles(self) -> int:

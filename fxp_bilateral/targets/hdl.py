@@ -20,13 +20,16 @@ flags     out    sticky overflow flags, bit j = cell j (split in ≤ 64-bit port
 Signal names: ``r_<input>`` captured inputs, ``K_<const>`` constants, ``s_<register>``
 state registers, and per cell ``<name>``: ``oa_``/``ob_`` aligned operands, ``e_`` exact
 result, ``p_`` registered product, ``bs_`` biased value, ``r_`` rounded value, ``ov_``
-overflow, ``q_`` fitted result, ``n_`` its register. ``v_<register>_<k>`` is a primed
-register's value read in stage k (its source on the first period after reset).
+overflow, ``q_`` fitted result, ``n_`` its register; a product computed as a shift-add
+(``[hardware] const_mult``) adds ``t<j>_`` shifted terms and ``sa<l>_<j>_`` partial sums.
+``v_<register>_<k>`` is a primed register's value read in stage k (its source on the first
+period after reset).
 """
 
 from __future__ import annotations
 
 import re
+import textwrap
 import unicodedata
 from dataclasses import dataclass
 from enum import StrEnum
@@ -34,6 +37,8 @@ from typing import ClassVar
 
 from ..errors import UserError
 from ..model.graph import Op
+from ..netlist.csd import ShiftAdd
+from ..netlist.dsp import shift_adds
 from ..netlist.netlist import Cell, Kind, Logic, Netlist, Register, Word
 from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
@@ -198,8 +203,11 @@ class HdlPlan:
                  ) -> None:
         self.nl = nl
         self.opts = opts
-        self.sched = (shared_schedule(nl, opts.dsp, max_levels, opts.period_cycles)
-                      if opts.dsp > 0 else schedule(nl, max_levels))
+        #: the products computed as shift-adds (``[hardware] const_mult``)
+        self.shift_adds: dict[str, ShiftAdd] = shift_adds(nl, opts.const_mult)
+        sa = frozenset(self.shift_adds)
+        self.sched = (shared_schedule(nl, opts.dsp, max_levels, opts.period_cycles, sa)
+                      if opts.dsp > 0 else schedule(nl, max_levels, sa))
         self.S = self.sched.stages
         _check_names(nl)
         registered = _registered(nl, self.sched)
@@ -297,9 +305,9 @@ class HdlPlan:
         """What the end of stage k loads: products, cell values, sticky flags, and at the last
         stage the state registers and the output codes."""
         moves: list[Move] = []
-        if not self.shared:  # shared: the units' product registers load every cycle
-            moves += [Move(self.by_name[p].p, self.by_name[p].e)
-                      for p in self.sched.products_in(k)]
+        # shared: the units' product registers load every cycle; shift-adds have their own
+        moves += [Move(self.by_name[p].p, self.by_name[p].e) for p in self.sched.products_in(k)
+                  if not self.shared or p in self.shift_adds]
         flags = []
         for name in self.sched.cells_in(k):
             cp = self.by_name[name]
@@ -395,6 +403,17 @@ class HdlPlan:
             "wrapped since reset) are valid with done.",
             "",
         ]
+        if self.shift_adds:
+            n = len(self.shift_adds)
+            adders = sum(s.adders for s in self.shift_adds.values())
+            lines += [
+                f"Shift-adds (const_mult = {o.const_mult}): {n} product(s) by a constant "
+                f"computed as sums of the operand",
+                f"shifted by the constant's canonical signed digits ({adders} adders; "
+                "registered like a product):",
+                *("  " + t for t in textwrap.wrap(", ".join(self.shift_adds), 92)),
+                "",
+            ]
         if self.shared:
             units = ", ".join(f"{u.name} {u.a_width}x{u.b_width} ({len(u.issues)} products)"
                               for u in self.units)

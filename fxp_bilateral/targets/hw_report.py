@@ -143,7 +143,11 @@ class HwReport:
     inv: int = 0  #: INV cells among ``lut`` (a vendor tool absorbs them into LUTs)
     dsp_packed: int = 0  #: DSP slices with a register Yosys packed into them (A/B, M, P)
     critical_path: list[str] = field(default_factory=list)  #: nodes on the longest path
+    const_mult: str = "dsp"  #: ``[hardware] const_mult``: products by a constant
+    shift_adds: int = 0  #: products computed as shift-adds (no DSP slice)
+    shift_add_adders: int = 0  #: the adders of those shift-adds
     path_model_levels: int = 0  #: levels the stage schedule counts for the path's last node
+    roms: list[dict[str, Any]] = field(default_factory=list)  #: the tables' ROMs (rom_rows)
 
     @property
     def fam(self) -> Family:
@@ -215,6 +219,12 @@ class HwReport:
             + f"the product registers are {self.product_register_ff} FFs"
             + ("" if self.dsp_packed else " (counted above; a vendor flow packs them into "
                f"the {f.dsp_cell})"),
+            f"products by a constant: const_mult = {self.const_mult}"
+            + (f", {self.shift_adds} shift-add(s) with {self.shift_add_adders} adders in the "
+               "LUTs and carry chains, no DSP slice" if self.shift_adds else ""),
+            *(f"ROM {r['table']}: {r['entries']} entries x {r['width']} bits, read by "
+              f"{', '.join(r['reads'])} ({r['words_per_read']} words each): combinational LUT "
+              "ROMs (distributed; no block RAM)" for r in self.roms),
             f"logic depth: {self.logic_depth} LUT levels (+{self.path_carry4} CARRY4, "
             f"{self.path_dsp48e} {f.dsp_cell}) on the longest register-to-register path; "
             f"rough delay {self.est_path_ns:.1f} ns of a {1e9 / self.clock_hz:.0f} ns clock "
@@ -233,6 +243,17 @@ class HwReport:
             f"state per axis), {self.copies_in_budget} datapath(s) side by side in the {short}",
         ]
         return "\n".join(lines)
+
+
+def rom_rows(nl: Netlist) -> list[dict[str, Any]]:
+    """Each look-up table's ROMs: its entries and word width, and the cells that read it (the
+    entry and the step to the next one, each a ROM of N − 1 words). The HDL spells a ROM as
+    a combinational case function (Verilog) or a constant array (VHDL): LUTs, no block RAM
+    (which would need a registered read, one more stage)."""
+    return [{"table": t.name, "entries": t.n, "width": t.word.width,
+             "reads": [c.name for c in nl.cells if c.op in (Op.TVAL, Op.TDELTA)
+                       and c.index is not None and c.index.table == t.name],
+             "words_per_read": t.n - 1, "kind": "LUT ROM"} for t in nl.tables]
 
 
 def _connections(cell: dict[str, Any]) -> tuple[list[Any], list[Any]]:
@@ -408,9 +429,10 @@ def hw_report(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
     if plan.shared:
         prod_ff = sum(u.p_width for u in plan.units)
         est_dsp = plan.sched.dsp48e or 0
-    else:
-        prod_ff = sum(c.exact.width for c in nl.cells if c.op is Op.MUL)
-        est_dsp = dsp48e_total(nl)
+    else:  # a shift-add's product register stays in the fabric
+        prod_ff = sum(c.exact.width for c in nl.cells
+                      if c.op is Op.MUL and c.name not in plan.shift_adds)
+        est_dsp = dsp48e_total(nl, opts.const_mult)
     nodes = list(fig["nodes"])
     cell_nodes = [x for x in nodes if x in plan.sched.slots]
     model = plan.sched.slots[cell_nodes[-1]].level if cell_nodes else 0
@@ -430,7 +452,10 @@ def hw_report(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
         netlist_dsp48e=est_dsp, product_register_ff=prod_ff,
         units=len(plan.units) if plan.shared else 0, units_requested=opts.dsp,
         budget=dict(FAMILIES[family].budget), family=family, inv=n.get("INV", 0),
-        dsp_packed=int(fig["dsp_packed"]), critical_path=nodes, path_model_levels=model)
+        dsp_packed=int(fig["dsp_packed"]), critical_path=nodes, path_model_levels=model,
+        const_mult=opts.const_mult, shift_adds=len(plan.shift_adds),
+        shift_add_adders=sum(s.adders for s in plan.shift_adds.values()),
+        roms=rom_rows(nl))
 
 
 #: the unit counts of the trade-off (and the parallel datapath)

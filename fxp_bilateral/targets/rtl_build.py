@@ -5,6 +5,7 @@ process. Every width and literal comes from the netlist and the plan."""
 from __future__ import annotations
 
 from ..model.graph import Op
+from ..netlist.csd import ShiftAdd
 from ..netlist.netlist import Cell, Logic
 from ..netlist.steps import AddBias, Saturate
 from .hdl import CellPlan, HdlPlan, Read
@@ -119,6 +120,47 @@ def table_rom(plan: HdlPlan, c: Cell) -> Rom | None:
                f"{t.name} {what} for {c.name} (LUT ROM, {len(words)} x {c.exact.width} bits)")
 
 
+def shift_add_statements(cp: CellPlan, sa: ShiftAdd) -> list[Stmt]:
+    """A product by a constant as the sum of the operand shifted by the constant's signed
+    digits (netlist.csd), every term and partial sum on the exact word (exact modulo
+    2^width: the product fits), added in a balanced tree."""
+    c = cp.cell
+    assert isinstance(c, Cell)
+    n, E = cp.name, c.exact.width
+    r = cp.reads[sa.operand]
+    k = " ".join(f"{'+' if d.sign > 0 else '-'}2^{d.shift}" for d in reversed(sa.digits))
+    out: list[Stmt] = [Comment(f"shift-add: {sa.const} = {k}, {sa.adders} adder(s) in "
+                               f"{sa.levels} level(s), no multiplier")]
+    terms: list[tuple[int, str]] = []
+    for j, d in enumerate(sa.digits):
+        out.append(Assign(Sig(f"t{j}_{n}", E, True),
+                          Extend(r.ident, r.word.width, r.word.signed, E, d.shift)))
+        terms.append((d.sign, f"t{j}_{n}"))
+    level = 0
+    while len(terms) > 1:
+        nxt = []
+        for j in range(0, len(terms) - 1, 2):
+            (s1, a), (s2, b) = terms[j], terms[j + 1]
+            last = len(terms) == 2 and (s1 > 0 or s2 > 0)
+            name = cp.e if last else f"sa{level}_{j // 2}_{n}"
+            if s1 == s2:  # both added, or both subtracted (their sum negated later)
+                e, sign = AddSub("+", a, b), s1
+            else:
+                e, sign = (AddSub("-", a, b) if s1 > 0 else AddSub("-", b, a)), 1
+            out.append(Assign(Sig(name, E, True), e, f"{n} exact" if last else ""))
+            nxt.append((sign, name))
+        if len(terms) % 2:
+            nxt.append(terms[-1])
+        terms, level = nxt, level + 1
+    sign, top = terms[0]
+    if sign < 0:
+        out.append(Assign(Sig(cp.e, E, True), Negate(top), f"{n} exact"))
+    elif top != cp.e:  # one digit: the shifted operand itself
+        out[-1] = Assign(Sig(cp.e, E, True), Extend(r.ident, r.word.width, r.word.signed, E,
+                                                     sa.digits[0].shift), f"{n} exact")
+    return out
+
+
 def cell_statements(plan: HdlPlan, cp: CellPlan) -> list[Stmt]:
     """One cell: its operands, its operation and its quantization steps."""
     c = cp.cell
@@ -129,7 +171,10 @@ def cell_statements(plan: HdlPlan, cp: CellPlan) -> list[Stmt]:
     if c.doc:
         out.append(Comment(f"  {c.doc}"))
     out.append(Unused(True, "rounding and fitting drop bits"))
-    if c.op is Op.MUL and plan.shared:
+    sa = plan.shift_adds.get(n)
+    if sa is not None:
+        out += shift_add_statements(cp, sa)
+    elif c.op is Op.MUL and plan.shared:
         out.append(Comment(f"the product: unit u{plan.sched.unit_of(n)}, registered in {cp.p}"))
     elif c.op is Op.MUL:
         for tag, r in zip(("ma", "mb"), cp.reads, strict=True):
@@ -250,13 +295,23 @@ def _registers(plan: HdlPlan) -> list[Reg]:
         for k, vals in enumerate(plan.sched.registers or ()):
             out.append(Reg(Sig(plan.register_name(k), plan.sched.register_widths[k]),
                            "holds " + ", ".join(vals)))
-        return out
-    out += [Reg(Sig(cp.p, cp.cell.exact.width, True), f"product of {cp.name} (DSP48E M/P "
-                f"register), stage {cp.product_stage}", True)
-            for cp in plan.cells if isinstance(cp.cell, Cell) and cp.cell.op is Op.MUL]
+        return out + product_registers(plan, shared=True)
+    out += product_registers(plan, shared=False)
     out += [Reg(Sig(cp.n, cp.cell.out.width), f"{cp.name}, stage {cp.stage}")
             for cp in plan.registered_cells]
     return out
+
+
+def product_registers(plan: HdlPlan, shared: bool) -> list[Reg]:
+    """The exact product registers of the products not on a shared unit: every product of
+    the parallel datapath (the DSP48E M/P register, or a shift-add's), the shift-adds of the
+    shared one."""
+    return [Reg(Sig(cp.p, cp.cell.exact.width, True),
+                f"product of {cp.name} (" + ("shift-add" if cp.name in plan.shift_adds else
+                                             "DSP48E M/P register") +
+                f"), stage {cp.product_stage}", True)
+            for cp in plan.cells if isinstance(cp.cell, Cell) and cp.cell.op is Op.MUL
+            and (not shared or cp.name in plan.shift_adds)]
 
 
 def _process(plan: HdlPlan) -> Process:
@@ -284,9 +339,11 @@ def _process(plan: HdlPlan) -> Process:
 def build(plan: HdlPlan) -> Module:
     """The statements of the plan's datapath."""
     nl = plan.nl
+    read = {o.src for c in nl.computing for i, o in enumerate(c.operands)
+            if c.name not in plan.shift_adds or i == plan.shift_adds[c.name].operand}
     consts = tuple(Const(f"K_{k.name}", k.word.width, k.raw, f"{k.word} = {k.raw}·2^"
                          f"{-k.word.frac} ~ {k.value:.9g}: {k.doc}")
-                   for k in nl.consts if k.name not in nl.unread)
+                   for k in nl.consts if k.name in read)  # a shift-add spells its constant
     roms = tuple(r for cp in plan.cells if isinstance(cp.cell, Cell)
                  for r in [table_rom(plan, cp.cell)] if r is not None)
     return Module(consts, tuple(_registers(plan)), tuple(_body(plan)), _process(plan), roms)
