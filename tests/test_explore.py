@@ -191,6 +191,12 @@ def test_sweep_cli_table_csv_json_plot(small: Path, tmp_path: Path) -> None:
                        "--scenario", "hard")
     assert code == 0 and "sweep of 1 nodes over WL 20..24 on hard" in out
     assert "smallest WL meeting it" in out
+    lines = out.splitlines()
+    head = next(i for i, ln in enumerate(lines) if ln.lstrip().startswith("WL"))
+    end = lines[head].index("hard") + len("hard")  # a scenario's cells end under its name
+    for ln in lines[head + 2: head + 5]:
+        pos, force = ln[:end].split()[-1].split("/")
+        assert ln[end - 1] != " " and ln[end] == " " and pos.isdigit() and force.isdigit(), ln
     code, _, err = run("sweep", "--config", str(small), "--wl", "20:21", "--csv", str(c))
     assert code == 2 and "--force" in err
 

@@ -137,7 +137,7 @@ class SweepResult:
                 lines.append(f"{p.wl:3d} refused: {p.refused}")
                 continue
             f = p.figures
-            per = "  ".join(f"{r.pos_diff_max_lsb:>5d}/{r.force_diff_max_lsb:<6d}"
+            per = "  ".join(f"{f'{r.pos_diff_max_lsb}/{r.force_diff_max_lsb}':>12s}"
                             for r in f.runs)
             lines.append(f"{p.wl:3d} {f.pos_diff_max_lsb:9d} {f.force_diff_max_lsb:7d} "
                          f"{f.overflow_count:8d} {p.dsp48e:6d}  {per}  "
