@@ -13,6 +13,9 @@
 6. ``c_step_ns``: the generated C controller step, gcc -O2, timed in a loop over the soft
    scenario's ADC codes; and the HDL simulators' steps/s (Verilator, Icarus, GHDL) on the
    committed vectors, each with its build time.
+7. ``compiled_step_ns``, ``closed_loop_step_ns`` (the design kernel) and per kind (table
+   interpreter, graph kernel, design kernel: ``kernel_*``): the first call on a cold kernel
+   cache, the controller step on one core, the closed-loop step, the sweep of 4.
 
 Every compiled kernel is called once before timing (numba compiles on the first call, or loads
 its on-disk cache); the warm-up time is reported separately. Inputs are deterministic (the
@@ -375,6 +378,56 @@ def bench_optimize(cfg: Config, quick: bool) -> dict[str, Any]:
             "optimize_saved_percent": s["saved_percent"]}
 
 
+def bench_kernels(cfg: Config, design: Design, codes: np.ndarray, graph: Graph,
+                  ranges: dict[str, tuple[float, float]], wls: Sequence[int], repeat: int,
+                  kinds: Sequence[str] = ("table", "graph", "design")) -> dict[str, Any]:
+    """Section 7: the table interpreter, the graph kernel and the design kernel side by side
+    (engines/kernel.py): each kind's first call on a cold kernel cache (the compile), the
+    controller step on one core (open loop, one design), the closed-loop step (soft
+    scenario, fixed point, plant included) and the closed-loop sweep through the sweep
+    command's path."""
+    import tempfile
+
+    from fxp_bilateral.engines import kernel as kmod
+
+    sc = cfg.params.scenario("soft")
+    n_cl = sc.steps(cfg.params.controller.Ts)
+    first: dict[str, float] = {}
+    step: dict[str, float] = {}
+    closed: dict[str, float] = {}
+    sweep_s: dict[str, float] = {}
+    saved = {k: os.environ.get(k) for k in ("FXPB_KERNEL", "XDG_CACHE_HOME")}
+    try:
+        with tempfile.TemporaryDirectory(prefix="fxpb-bench-kernels-") as cold:
+            for kind in kinds:
+                os.environ["FXPB_KERNEL"] = kind
+                os.environ["XDG_CACHE_HOME"] = cold  # a cold kernel cache (not numba's vm)
+                kmod._loaded.clear()
+                t0 = time.perf_counter()
+                open_loop(design, [codes[:100]])
+                simulate([Run(cfg.params, tiny(sc), design)])
+                first[kind] = time.perf_counter() - t0
+                if saved["XDG_CACHE_HOME"] is None:
+                    del os.environ["XDG_CACHE_HOME"]
+                else:
+                    os.environ["XDG_CACHE_HOME"] = saved["XDG_CACHE_HOME"]
+                t, _ = best_of(lambda: open_loop(design, [codes]), repeat)
+                step[kind] = t / len(codes) * 1e9
+                t, _ = best_of(lambda: simulate([Run(cfg.params, sc, design)], record=False),
+                               repeat)
+                closed[kind] = t / n_cl * 1e9
+                sweep_s[kind] = bench_sweep(cfg, graph, ranges, wls)["sweep_s"]
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    return {"kernel_first_call_s": first, "kernel_step_ns": step,
+            "kernel_closed_loop_step_ns": closed, "kernel_sweep_s": sweep_s,
+            "compiled_step_ns": step["design"], "closed_loop_step_ns": closed["design"]}
+
+
 def bench_c_step(pipe: Pipeline, codes: np.ndarray, reps: int) -> dict[str, Any]:
     import shutil
     import subprocess
@@ -523,9 +576,16 @@ def run(quick: bool) -> dict[str, Any]:
     m_pure = 1000 if quick else 10_000
     log(f"   pure-Python exact VM (WL 40 design, {lower(d_wide).max_work_bits}-bit intermediates)"
         f" x {m_pure} ...")
+    os.environ["FXPB_KERNEL"] = "table"
     t_pure, _ = best_of(lambda: open_loop(d_wide, [codes[:m_pure]]), 1)
     res["pure_vm_wl40_steps"] = m_pure
     res["pure_vm_wl40_steps_per_s"] = m_pure / t_pure
+    log(f"   the same design on its design kernel as plain Python (the default) x {m_pure} ...")
+    os.environ["FXPB_KERNEL"] = "design"
+    open_loop(d_wide, [codes[:10]])
+    t_wide, _ = best_of(lambda: open_loop(d_wide, [codes[:m_pure]]), 1)
+    del os.environ["FXPB_KERNEL"]
+    res["wide_steps_per_s"] = m_pure / t_wide
     m_ref = 500 if quick else 5000
     log(f"   node-by-node reference (default design) x {m_ref} ...")
     pairs = [(int(a), int(b)) for a, b in codes[:m_ref]]
@@ -559,6 +619,11 @@ def run(quick: bool) -> dict[str, Any]:
     log("6. generated C step (gcc -O2); HDL simulators on the committed vectors ...")
     res |= bench_c_step(pipe, codes, 2 if quick else 20)
     res |= bench_simulators(pipe, quick)
+
+    # --- 7 ------------------------------------------------------------------------------
+    log("7. compiled kernels: table interpreter, graph kernel, design kernel ...")
+    res |= bench_kernels(cfg, design, codes, graph, ranges, wls, 1 if quick else repeat,
+                         ("table", "design") if quick else ("table", "graph", "design"))
 
     res["total_bench_s"] = time.perf_counter() - t_all
     res["machine"] = {"cpu_count": os.cpu_count(), "python": platform.python_version(),
@@ -610,6 +675,9 @@ def print_table(r: dict[str, Any]) -> None:
         f"{r['compiled_open_loop_truncate_steps_per_s']:.3e} steps/s")
     row(f"pure-Python exact VM (vm.pure(), WL-40 design), {r['pure_vm_wl40_steps']} steps",
         f"{r['pure_vm_wl40_steps_per_s']:.3e} steps/s")
+    row("  the same design on its design kernel as plain Python (wide_steps_per_s, default)",
+        f"{r['wide_steps_per_s']:.3e} steps/s "
+        f"({r['wide_steps_per_s'] / r['pure_vm_wl40_steps_per_s']:.0f}x)")
     row(f"node-by-node reference.fixed_run (default design), {r['reference_steps']} steps",
         f"{r['reference_steps_per_s']:.3e} steps/s")
 
@@ -657,6 +725,17 @@ def print_table(r: dict[str, Any]) -> None:
             v["note"] if "note" in v else
             f"{v['steps_per_s']:.3e} steps/s ({v['steps']} steps in {v['run_s']:.2f} s, "
             f"build {v['build_s']:.1f} s{'' if v['passed'] else ', FAILED'})")
+
+    section("7. compiled kernels (FXPB_KERNEL; engines/kernel.py)")
+    c = r["c_step_ns"]
+    for kind in r["kernel_step_ns"]:
+        ratio = "" if c is None else f", {r['kernel_step_ns'][kind] / c:.1f}x the C step"
+        row(f"{kind}: first call, cold kernel cache", f"{r['kernel_first_call_s'][kind]:.2f} s")
+        row(f"{kind}: controller step, one design, one core",
+            f"{r['kernel_step_ns'][kind]:.1f} ns/step{ratio}")
+        row(f"{kind}: closed-loop step (soft, fixed, plant included)",
+            f"{r['kernel_closed_loop_step_ns'][kind]:.1f} ns/step")
+        row(f"{kind}: sweep, sweep command's path", f"{r['kernel_sweep_s'][kind]:.2f} s")
 
     section("targets")
     for name, t in r["targets"].items():

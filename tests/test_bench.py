@@ -28,3 +28,8 @@ def test_bench_quick_json_reports_every_figure() -> None:
         assert data["simulators"][key]["passed"] and data["simulators"][key]["steps_per_s"] > 0
     assert {"sweep_21wl_x_3sc_s <= 5 (sweep command path)", "optimize_s <= 120 (default config)",
             "c_step_ns <= 100 (gcc -O2)"} <= set(data["targets"])
+    # the compiled kernels beside the interpreter (section 7) and the wide path
+    assert data["compiled_step_ns"] > 0 and data["closed_loop_step_ns"] > 0
+    assert set(data["kernel_step_ns"]) == {"table", "design"}  # --quick: no graph kernel
+    assert all(v > 0 for v in data["kernel_first_call_s"].values())
+    assert data["wide_steps_per_s"] > 0 and data["pure_vm_wl40_steps_per_s"] > 0

@@ -213,7 +213,7 @@ def test_shift_add_hdl_has_no_multiplier_for_them(tmp_path: Path) -> None:
 
 # --- against Yosys ---------------------------------------------------------------------------
 @pytest.mark.parametrize("design, const_mult, dsp", [("consts", "csd", 0), ("paper", "auto", 0),
-                                                     ("paper", "auto", 1)])
+                                                     ("consts", "auto", 1)])
 def test_dsp48e_estimate_equals_yosys_with_shift_adds(design: str, const_mult: str,
                                                       dsp: int) -> None:
     y = find_yosys("yosys") or find_yosys()

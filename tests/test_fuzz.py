@@ -4,7 +4,9 @@ Designs of the kind a user explores: per-node word lengths 1–64, IWLs a few bi
 analysis, signed and unsigned nodes, every rounding and overflow mode, narrow types that
 overflow and wide ones whose intermediates pass 64 bits, ADC/DAC widths across their accepted
 range. For each, the compiled (or exact Python-integer) engine must equal the independent
-node-by-node reference, and the generated targets must reproduce the engine's DAC codes and
+node-by-node reference — the table interpreter and the compiled kernels (the graph kernel on
+every design, the design kernel too on those through every target) — and the generated
+targets must reproduce the engine's DAC codes and
 sticky flags on every step: C (gcc, and gcc with UBSan/ASan) on every design, and on a few of
 them HLS C++ (g++ and the ap_fixed headers), Verilog (Verilator, Icarus) and VHDL (GHDL), the
 HDL as the parallel datapath or on 1 or 2 shared multipliers, its products by a constant on
@@ -113,14 +115,22 @@ def input_codes(draw: st.DrawFn, bits: int) -> np.ndarray:
     return np.clip(np.concatenate(parts), lo, hi).astype(np.int64)
 
 
-def model_outputs(pipe: Pipeline, codes: np.ndarray) -> VectorSet:
-    """The engine's DAC codes and flags, held against the independent reference."""
+def model_outputs(pipe: Pipeline, codes: np.ndarray, kernels: tuple[str, ...] = ("graph",)
+                  ) -> VectorSet:
+    """The engine's DAC codes and flags, held against the independent reference — the table
+    interpreter and the compiled ``kernels`` (engines/kernel.py) alike."""
     d = pipe.design
-    out, oc, of, _ = open_loop(d, [codes.astype(np.int32) if lower(d).fits_int64 else codes])
+    fits = lower(d).fits_int64
     ref, st_ = fixed_run(d, [(int(a), int(b)) for a, b in codes])
-    assert np.array_equal(out[0], np.array(ref)), "engine differs from the reference"
-    first = {n.name: k for n, k in zip(d.graph.quantized, of[0], strict=True) if k >= 0}
-    assert first == st_.overflow_first, "engine's overflow steps differ from the reference"
+    for kind in ("table", *kernels):  # wide designs: the kernels' source as plain Python
+        os.environ["FXPB_KERNEL"] = kind
+        try:
+            out, oc, of, _ = open_loop(d, [codes.astype(np.int32) if fits else codes])
+        finally:
+            del os.environ["FXPB_KERNEL"]
+        assert np.array_equal(out[0], np.array(ref)), f"engine ({kind}) differs from the reference"
+        first = {n.name: k for n, k in zip(d.graph.quantized, of[0], strict=True) if k >= 0}
+        assert first == st_.overflow_first, f"engine's ({kind}) overflow steps differ"
     return VectorSet("fuzz", "stress", codes, out[0], of[0], oc[0])
 
 
@@ -198,7 +208,8 @@ def test_random_designs_every_target_agrees(d: tuple[Params, dict[str, Any]],
     pipe = design_or_refusal(params, types)
     if pipe is None:
         return
-    vs = model_outputs(pipe, data.draw(input_codes(params.sensors.adc_bits)))
+    vs = model_outputs(pipe, data.draw(input_codes(params.sensors.adc_bits)),
+                       ("graph", "design"))
     check_targets(pipe, vs, ["c", "hls", "verilog", "vhdl"], tmp_path_factory.mktemp("fuzz"))
 
 
@@ -325,6 +336,6 @@ def test_random_graphs_every_target_agrees(gt: tuple[Graph, dict[str, Any]],
     pipe = design_or_refusal(params, types, graph)
     if pipe is None:
         return
-    vs = model_outputs(pipe, data.draw(input_codes(16)))
+    vs = model_outputs(pipe, data.draw(input_codes(16)), ("graph", "design"))
     check_targets(pipe, vs, ["c", "hls", "verilog", "vhdl"],
                   tmp_path_factory.mktemp("fuzz-graph"))

@@ -162,9 +162,9 @@ def test_shared_dsp48e_estimate_equals_yosys_and_trade_off_cli() -> None:
         if IN_CI:
             pytest.fail("yosys not installed (CI must install it: see .ci/run)")
         pytest.skip("yosys not installed")
-    for n in (1, 2):
+    for n in (1, 2):  # cached: the trade-off below reads these two from the cache
         pipe = shared(n)
-        rep = hw_report(pipe.netlist, pipe.target_options, y, cache=False)
+        rep = hw_report(pipe.netlist, pipe.target_options, y)
         assert rep.dsp48e == rep.netlist_dsp48e and rep.units == n
     r = CliRunner().invoke(cli, ["hw-report", "--trade-off", "--json"])
     assert r.exit_code == 0, r.output

@@ -20,6 +20,7 @@ from ..fixedpoint.design import Design
 from ..model.graph import Graph
 from ..params import Params, Scenario
 from . import vm
+from .kernel import kernel
 from .models import Dialect, FixedController, FloatController, Model, as_model
 from .program import Program
 
@@ -115,6 +116,13 @@ def _engine(model: Model) -> tuple[Any, bool]:
     if model.exact_int64:
         return vm, True
     return vm.pure(), False
+
+
+def _compiled(eng: Any, prog: Program, ctl: vm.Ctl | None) -> Any:
+    """The engine of a batch (``FXPB_KERNEL``, :mod:`.kernel`): the table interpreter, the
+    graph's kernel or (one fixed-point design, ``ctl``) the design's — compiled, or on the
+    exact Python-integer path (``eng`` is the pure module) as plain Python."""
+    return kernel(prog, ctl, pure=eng is not vm)
 
 
 def _initial_values(models: Sequence[Model], prog: Program, exact64: bool,
@@ -237,9 +245,10 @@ def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
     trace = vm.Trace(np.zeros((B, n, 2), dtype=np.int32), np.zeros((B, n, 2), dtype=np.int32),
                      np.zeros((B, n, len(PHYS_FIELDS)), dtype=np.float64))
     acc = _acc(B, prog, dialect, exact64, track_ranges)
+    ctl = _ctl([r.model for r in runs], prog, exact64)
+    eng = _compiled(eng, prog, None if dialect is Dialect.FLOAT else ctl)
     fn = eng.closed_loop_float if dialect is Dialect.FLOAT else eng.closed_loop_fixed
-    head = (_prog(prog), _ctl([r.model for r in runs], prog, exact64), plant, nsub, record,
-            track_ranges)
+    head = (_prog(prog), ctl, plant, nsub, record, track_ranges)
     _dispatch(fn, B, exact64, head, (trace, acc))
     out = []
     for b, r in enumerate(runs):
@@ -316,6 +325,7 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
         B = len(part)
         ctl = _ctl([r.model for r in part], prog, exact64)
         fctl = _ctl([float_model] * B, prog, True)
+        eng = _compiled(eng, prog, ctl)
         acc = _acc(B, prog, Dialect.FIXED, exact64, False)
         C = np.zeros((B, len(Cmp)))
         LIM = np.tile(np.array(limits if limits is not None else (np.inf,) * 3,
@@ -398,8 +408,10 @@ def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
         CODES[b, : len(c)] = c
     OUT = np.zeros((B, nmax, n_out), dtype=np.int32)
     acc = _acc(B, prog, dialect, exact64, track_ranges, last=True)
+    ctl = _ctl(ms, prog, exact64)
+    eng = _compiled(eng, prog, None if dialect is Dialect.FLOAT else ctl)
     fn = eng.open_loop_float if dialect is Dialect.FLOAT else eng.open_loop_fixed
-    head = (_prog(prog), _ctl(ms, prog, exact64), CODES, steps, track_ranges)
+    head = (_prog(prog), ctl, CODES, steps, track_ranges)
     _dispatch(fn, B, exact64, head, (OUT, acc))
     return ([OUT[b, : steps[b]].copy() for b in range(B)], acc.OC, acc.OF,
             acc.R if track_ranges else None, acc.LAST)
