@@ -576,15 +576,22 @@ def run(quick: bool) -> dict[str, Any]:
     m_pure = 1000 if quick else 10_000
     log(f"   pure-Python exact VM (WL 40 design, {lower(d_wide).max_work_bits}-bit intermediates)"
         f" x {m_pure} ...")
-    os.environ["FXPB_KERNEL"] = "table"
-    t_pure, _ = best_of(lambda: open_loop(d_wide, [codes[:m_pure]]), 1)
+    before = os.environ.get("FXPB_KERNEL")
+    try:
+        os.environ["FXPB_KERNEL"] = "table"
+        t_pure, _ = best_of(lambda: open_loop(d_wide, [codes[:m_pure]]), 1)
+        log(f"   the same design on its design kernel as plain Python (the default)"
+            f" x {m_pure} ...")
+        os.environ["FXPB_KERNEL"] = "design"
+        open_loop(d_wide, [codes[:10]])
+        t_wide, _ = best_of(lambda: open_loop(d_wide, [codes[:m_pure]]), 1)
+    finally:
+        if before is None:
+            os.environ.pop("FXPB_KERNEL", None)
+        else:
+            os.environ["FXPB_KERNEL"] = before
     res["pure_vm_wl40_steps"] = m_pure
     res["pure_vm_wl40_steps_per_s"] = m_pure / t_pure
-    log(f"   the same design on its design kernel as plain Python (the default) x {m_pure} ...")
-    os.environ["FXPB_KERNEL"] = "design"
-    open_loop(d_wide, [codes[:10]])
-    t_wide, _ = best_of(lambda: open_loop(d_wide, [codes[:m_pure]]), 1)
-    del os.environ["FXPB_KERNEL"]
     res["wide_steps_per_s"] = m_pure / t_wide
     m_ref = 500 if quick else 5000
     log(f"   node-by-node reference (default design) x {m_ref} ...")

@@ -122,12 +122,16 @@ def model_outputs(pipe: Pipeline, codes: np.ndarray, kernels: tuple[str, ...] = 
     d = pipe.design
     fits = lower(d).fits_int64
     ref, st_ = fixed_run(d, [(int(a), int(b)) for a, b in codes])
+    before = os.environ.get("FXPB_KERNEL")
     for kind in ("table", *kernels):  # wide designs: the kernels' source as plain Python
         os.environ["FXPB_KERNEL"] = kind
         try:
             out, oc, of, _ = open_loop(d, [codes.astype(np.int32) if fits else codes])
         finally:
-            del os.environ["FXPB_KERNEL"]
+            if before is None:
+                del os.environ["FXPB_KERNEL"]
+            else:
+                os.environ["FXPB_KERNEL"] = before
         assert np.array_equal(out[0], np.array(ref)), f"engine ({kind}) differs from the reference"
         first = {n.name: k for n, k in zip(d.graph.quantized, of[0], strict=True) if k >= 0}
         assert first == st_.overflow_first, f"engine's ({kind}) overflow steps differ"

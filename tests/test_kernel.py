@@ -1,9 +1,9 @@
 """The compiled kernels (engines/kernel.py), one more spelling of the netlist's primitive steps:
 the graph and the design kernel reproduce the committed golden vectors of the default design
-integer by integer (DAC codes and sticky flags, every set), equal the table interpreter on
-every built-in controller and on the closed loop, and a kernel generated with a planted
-off-by-one rounding bias fails the vectors. The fuzzer runs the kernels as another target
-(tests/test_fuzz.py)."""
+integer by integer (DAC codes and sticky flags, every set), the design kernel equals the table
+interpreter on 4ch, smc_fc and the closed loop, both equal the reference on a wide design,
+and a kernel generated with a planted off-by-one rounding bias fails the vectors. The fuzzer
+runs the kernels as another target (tests/test_fuzz.py)."""
 
 from __future__ import annotations
 

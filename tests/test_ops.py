@@ -236,12 +236,16 @@ def test_every_target_is_bit_exact_on_the_corners_and_fails_a_corrupted_vector(
 
 def test_the_hardware_report_lists_each_tables_roms() -> None:
     """tp: 5 entries, tn: 4, both 18-bit words (const_wl); the entry and step reads are ROMs
-    of N − 1 words, the fraction reads none."""
+    of N − 1 words at the reading cell's exact width, the fraction reads none."""
     from fxp_bilateral.targets.hw_report import rom_rows
 
-    rows = {r["table"]: r for r in rom_rows(corner_pipe().netlist)}
-    assert rows == {
+    nl = corner_pipe().netlist
+    rows = {r["table"]: r for r in rom_rows(nl)}
+    assert {k: {x: v for x, v in r.items() if x != "rom_bits"} for k, r in rows.items()} == {
         "tp_tab": {"table": "tp_tab", "entries": 5, "width": 18, "reads": ["tp_v", "tp_d"],
                    "words_per_read": 4, "kind": "LUT ROM"},
         "tn_tab": {"table": "tn_tab", "entries": 4, "width": 18, "reads": ["tn_v", "tn_d"],
                    "words_per_read": 3, "kind": "LUT ROM"}}
+    # the ROM words are the reading cells' exact words, as the HDL declares them
+    assert rows["tp_tab"]["rom_bits"] == {"tp_v": nl.cell("tp_v").exact.width,
+                                          "tp_d": nl.cell("tp_d").exact.width}

@@ -34,6 +34,7 @@ import importlib.util
 import os
 import sys
 import tempfile
+import threading
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -263,6 +264,7 @@ def step_sources(prog: Program, T: np.ndarray | None = None,
 
 _START, _END = "@_jit\ndef _step_fixed(", "@_jit\ndef _registers("
 _loaded: dict[str, ModuleType] = {}
+_lock = threading.RLock()
 
 
 def module_source(steps: str) -> str:
@@ -285,21 +287,22 @@ def _kernel_dir() -> Path:
 def load_source(src: str) -> ModuleType:
     """Import a kernel module's source from the kernel cache (written once, atomically)."""
     key = hashlib.sha256(src.encode()).hexdigest()[:24]
-    if key in _loaded:
-        return _loaded[key]
-    name = f"fxpb_kernel_{key}"
-    path = _kernel_dir() / f"{name}.py"
-    if not path.is_file() or path.read_text(encoding="utf-8") != src:
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(src, encoding="utf-8")
-        os.replace(tmp, path)
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    _loaded[key] = mod
-    return mod
+    with _lock:  # one loader per process at a time (threads calling simulate)
+        if key in _loaded:
+            return _loaded[key]
+        name = f"fxpb_kernel_{key}"
+        path = _kernel_dir() / f"{name}.py"
+        if not path.is_file() or path.read_text(encoding="utf-8") != src:
+            tmp = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
+            tmp.write_text(src, encoding="utf-8")
+            os.replace(tmp, path)  # atomic: another process sees the old file or this one
+        spec = importlib.util.spec_from_file_location(name, path)
+        assert spec is not None and spec.loader is not None
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)
+        _loaded[key] = mod
+        return mod
 
 
 def one_design(ctl: Any) -> bool:

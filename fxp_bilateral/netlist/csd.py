@@ -17,9 +17,10 @@ signal are unchanged.
 * ``csd``: every product by a constant a shift-add;
 * ``auto``: a shift-add where it saves a DSP48E (the product needs at least one) and its
   adder tree is at most :data:`AUTO_MAX_LEVELS` adders deep (K with at most 4 non-zero
-  digits): two carry-chain adders of a product's width (≤ 49 bits: 2 × (0.8 + 13 × 0.1) ns
-  in the hardware report's delay model) settle within the 4.5 ns of the DSP48E multiply they
-  replace, so the product's stage does not get longer.
+  digits): two carry-chain adders of a product's width (at ≤ 49 bits, the default design's
+  widest product word: 2 × (0.8 + 13 × 0.1) ns in the hardware report's delay model) settle
+  within the 4.5 ns of the DSP48E multiply they replace, so the product's stage does not get
+  longer. Only the depth is checked, not the width.
 """
 
 from __future__ import annotations

@@ -222,9 +222,10 @@ class HwReport:
             f"products by a constant: const_mult = {self.const_mult}"
             + (f", {self.shift_adds} shift-add(s) with {self.shift_add_adders} adders in the "
                "LUTs and carry chains, no DSP slice" if self.shift_adds else ""),
-            *(f"ROM {r['table']}: {r['entries']} entries x {r['width']} bits, read by "
-              f"{', '.join(r['reads'])} ({r['words_per_read']} words each): combinational LUT "
-              "ROMs (distributed; no block RAM)" for r in self.roms),
+            *(f"ROM {r['table']}: {r['entries']} entries of {r['width']} bits; ROMs "
+              + ", ".join(f"{n} {r['words_per_read']} x {b} bits"
+                          for n, b in r["rom_bits"].items())
+              + ": combinational LUT ROMs (distributed; no block RAM)" for r in self.roms),
             f"logic depth: {self.logic_depth} LUT levels (+{self.path_carry4} CARRY4, "
             f"{self.path_dsp48e} {f.dsp_cell}) on the longest register-to-register path; "
             f"rough delay {self.est_path_ns:.1f} ns of a {1e9 / self.clock_hz:.0f} ns clock "
@@ -246,14 +247,19 @@ class HwReport:
 
 
 def rom_rows(nl: Netlist) -> list[dict[str, Any]]:
-    """Each look-up table's ROMs: its entries and word width, and the cells that read it (the
-    entry and the step to the next one, each a ROM of N − 1 words). The HDL spells a ROM as
-    a combinational case function (Verilog) or a constant array (VHDL): LUTs, no block RAM
-    (which would need a registered read, one more stage)."""
-    return [{"table": t.name, "entries": t.n, "width": t.word.width,
-             "reads": [c.name for c in nl.cells if c.op in (Op.TVAL, Op.TDELTA)
-                       and c.index is not None and c.index.table == t.name],
-             "words_per_read": t.n - 1, "kind": "LUT ROM"} for t in nl.tables]
+    """Each look-up table's ROMs: its entries and their word width, and the ROMs the HDL
+    builds for the cells that read it (the entry and the step to the next one, each N − 1
+    words at the reading cell's exact width). The HDL spells a ROM as a combinational case
+    function (Verilog) or a constant array (VHDL): LUTs, no block RAM (which would need a
+    registered read, one more stage)."""
+    rows = []
+    for t in nl.tables:
+        reads = [c for c in nl.cells if c.op in (Op.TVAL, Op.TDELTA)
+                 and c.index is not None and c.index.table == t.name]
+        rows.append({"table": t.name, "entries": t.n, "width": t.word.width,
+                     "reads": [c.name for c in reads], "words_per_read": t.n - 1,
+                     "rom_bits": {c.name: c.exact.width for c in reads}, "kind": "LUT ROM"})
+    return rows
 
 
 def _connections(cell: dict[str, Any]) -> tuple[list[Any], list[Any]]:
