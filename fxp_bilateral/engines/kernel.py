@@ -35,6 +35,7 @@ import os
 import sys
 import tempfile
 import threading
+from functools import cache
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -267,11 +268,18 @@ _loaded: dict[str, ModuleType] = {}
 _lock = threading.RLock()
 
 
-def module_source(steps: str) -> str:
-    """The source of :mod:`.vm` with its step functions replaced by ``steps``."""
+@cache
+def _vm_parts() -> tuple[str, str]:
+    """:mod:`.vm`'s source before and after its step functions (read once per process)."""
     src = Path(vm.__file__).read_text(encoding="utf-8")
     i, j = src.index(_START), src.index(_END)
-    return src[:i] + steps + src[j:]
+    return src[:i], src[j:]
+
+
+def module_source(steps: str) -> str:
+    """The source of :mod:`.vm` with its step functions replaced by ``steps``."""
+    head, tail = _vm_parts()
+    return head + steps + tail
 
 
 def _kernel_dir() -> Path:
