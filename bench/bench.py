@@ -15,7 +15,10 @@
    committed vectors, each with its build time.
 7. ``compiled_step_ns``, ``closed_loop_step_ns`` (the design kernel) and per kind (table
    interpreter, graph kernel, design kernel: ``kernel_*``): the first call on a cold kernel
-   cache, the controller step on one core, the closed-loop step, the sweep of 4.
+   cache, the controller step on one core, the closed-loop step, the sweep of 4; the profile
+   (``profile_*``): the open and closed loop with an empty controller step.
+8. ``first_run_s`` / ``second_run_s``: ``fxp-bilateral flow`` in a fresh process on cold
+   caches (numba's and the kernels'), then warm; the engines' first use alone (not --quick).
 
 Every compiled kernel is called once before timing (numba compiles on the first call, or loads
 its on-disk cache); the warm-up time is reported separately. Inputs are deterministic (the
@@ -71,6 +74,13 @@ TARGETS: dict[str, tuple[str, str, float]] = {
     "sweep_21wl_x_3sc_s <= 5 (sweep command path)": ("sweep_s", "<=", 5.0),
     "optimize_s <= 120 (default config)": ("optimize_s", "<=", 120.0),
     "c_step_ns <= 100 (gcc -O2)": ("c_step_ns", "<=", 100.0),
+    # compiled kernels (the issue's targets, 2-core machine)
+    "batch_steps_per_s[1000] >= 3e7 (compiled kernels)": ("batch_steps_per_s.1000", ">=", 3e7),
+    "compiled_step_ns <= 2x c_step_ns": ("compiled_over_c_step", "<=", 2.0),
+    "sweep_s <= 0.7 (compiled kernels)": ("sweep_s", "<=", 0.7),
+    "optimize_s <= 30 (compiled kernels)": ("optimize_s", "<=", 30.0),
+    "wide_steps_per_s >= 1e6": ("wide_steps_per_s", ">=", 1e6),
+    "first_run_s <= 30 (flow, cold caches)": ("first_run_s", "<=", 30.0),
 }
 
 #: the C timing loop around the generated step (codes from a file, DAC codes folded into a
@@ -425,7 +435,95 @@ def bench_kernels(cfg: Config, design: Design, codes: np.ndarray, graph: Graph,
                 os.environ[k] = v
     return {"kernel_first_call_s": first, "kernel_step_ns": step,
             "kernel_closed_loop_step_ns": closed, "kernel_sweep_s": sweep_s,
-            "compiled_step_ns": step["design"], "closed_loop_step_ns": closed["design"]}
+            "compiled_step_ns": step["design"], "closed_loop_step_ns": closed["design"],
+            **bench_profile(cfg, design, codes, repeat)}
+
+
+#: a kernel module whose controller does nothing (outputs stay 0): what is left of a step
+#: is the loop around it — and in the closed loop, the plant
+EMPTY_STEPS = """@_jit
+def _step_fixed(prog, ctl, b, V, k, acc):
+    return 0
+
+
+@_jit
+def _step_float(prog, ctl, b, V, k):
+    return 0
+
+
+"""
+
+
+def bench_profile(cfg: Config, design: Design, codes: np.ndarray, repeat: int
+                  ) -> dict[str, Any]:
+    """Where a step's time goes: the open loop's and the closed loop's cost with an empty
+    controller step (the loop around the step, the ADC/DAC, the metrics, the plant's RK4),
+    beside the design kernel's full step (section 7)."""
+    from fxp_bilateral.engines import kernel as kmod
+    from fxp_bilateral.engines import sim
+
+    prog = sim._program(design.graph)
+    empty = kmod.load_source(kmod.module_source(EMPTY_STEPS, kmod.registers_source(prog)))
+    true_compiled = sim._compiled
+    sc = cfg.params.scenario("soft")
+    n_cl = sc.steps(cfg.params.controller.Ts)
+    try:
+        sim._compiled = lambda *a, **k: empty  # type: ignore[assignment]
+        open_loop(design, [codes[:100]])
+        simulate([Run(cfg.params, tiny(sc), design)])
+        t_open, _ = best_of(lambda: open_loop(design, [codes]), repeat)
+        t_closed, _ = best_of(lambda: simulate([Run(cfg.params, sc, design)], record=False),
+                              repeat)
+    finally:
+        sim._compiled = true_compiled  # type: ignore[assignment]
+    return {"profile_open_loop_empty_step_ns": t_open / len(codes) * 1e9,
+            "profile_closed_loop_empty_step_ns": t_closed / n_cl * 1e9}
+
+
+#: the engines' first use in a fresh process: float and fixed closed loop, the open loop
+ENGINES_FIRST_USE = """
+from fxp_bilateral.load import load_config
+from fxp_bilateral.pipeline import Pipeline
+from fxp_bilateral.engines.sim import Run, open_loop, simulate
+import dataclasses, numpy as np
+cfg = load_config(None)
+pipe = Pipeline(cfg)
+sc = cfg.params.scenario("soft")
+sc = dataclasses.replace(sc, trajectory=((0.001, None),))
+simulate([Run(cfg.params, sc, pipe.float_model)])
+simulate([Run(cfg.params, sc, pipe.design)])
+open_loop(pipe.design, [np.zeros((10, 2), dtype=np.int32)])
+"""
+
+
+def bench_first_run() -> dict[str, Any]:
+    """Section 8: the main job (``fxp-bilateral flow``) in a fresh process on cold caches —
+    numba's (NUMBA_CACHE_DIR) and fxp-bilateral's own (XDG_CACHE_HOME: kernels, Yosys
+    reports) — then again warm; and the engines' first use alone (cold, warm)."""
+    import shutil
+    import subprocess
+    import tempfile
+
+    exe = shutil.which("fxp-bilateral", path=os.path.dirname(sys.executable))
+    out: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory(prefix="fxpb-bench-first-") as tmp:
+        env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "numba"),
+                   XDG_CACHE_HOME=os.path.join(tmp, "cache"))
+        env.pop("FXPB_KERNEL", None)
+        for label in ("engines_cold_s", "engines_warm_s"):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-c", ENGINES_FIRST_USE], env=env, check=True,
+                           cwd=tmp)
+            out[f"first_run_{label}"] = time.perf_counter() - t0
+        if exe is None:
+            return out
+        env["NUMBA_CACHE_DIR"] = os.path.join(tmp, "numba-flow")
+        for key in ("first_run_s", "second_run_s"):
+            t0 = time.perf_counter()
+            subprocess.run([exe, "flow", "--out", os.path.join(tmp, "build"), "--force"],
+                           env=env, check=True, cwd=tmp, stdout=subprocess.DEVNULL)
+            out[key] = time.perf_counter() - t0
+    return out
 
 
 def bench_c_step(pipe: Pipeline, codes: np.ndarray, reps: int) -> dict[str, Any]:
@@ -580,11 +678,13 @@ def run(quick: bool) -> dict[str, Any]:
     try:
         os.environ["FXPB_KERNEL"] = "table"
         t_pure, _ = best_of(lambda: open_loop(d_wide, [codes[:m_pure]]), 1)
-        log(f"   the same design on its design kernel as plain Python (the default)"
-            f" x {m_pure} ...")
+        log(f"   the same design on its compiled double-word design kernel (the default),"
+            f" {len(trace)} steps ...")
         os.environ["FXPB_KERNEL"] = "design"
+        t0 = time.perf_counter()
         open_loop(d_wide, [codes[:10]])
-        t_wide, _ = best_of(lambda: open_loop(d_wide, [codes[:m_pure]]), 1)
+        res["wide_kernel_first_call_s"] = time.perf_counter() - t0
+        t_wide, _ = best_of(lambda: open_loop(d_wide, [trace]), repeat)
     finally:
         if before is None:
             os.environ.pop("FXPB_KERNEL", None)
@@ -592,7 +692,7 @@ def run(quick: bool) -> dict[str, Any]:
             os.environ["FXPB_KERNEL"] = before
     res["pure_vm_wl40_steps"] = m_pure
     res["pure_vm_wl40_steps_per_s"] = m_pure / t_pure
-    res["wide_steps_per_s"] = m_pure / t_wide
+    res["wide_steps_per_s"] = len(trace) / t_wide
     m_ref = 500 if quick else 5000
     log(f"   node-by-node reference (default design) x {m_ref} ...")
     pairs = [(int(a), int(b)) for a, b in codes[:m_ref]]
@@ -608,6 +708,18 @@ def run(quick: bool) -> dict[str, Any]:
     res["batch_design_resolve_s"] = time.perf_counter() - t0
     res |= bench_batch(designs, codes, sizes, res["compiled_open_loop_steps_per_s"],
                        0.15 if quick else 1.5, 1 if quick else 2)
+    if not quick:  # the largest batch again on the graph kernel (one kernel, 1000 designs)
+        before = os.environ.get("FXPB_KERNEL")
+        os.environ["FXPB_KERNEL"] = "graph"
+        try:
+            g = bench_batch(designs, codes, sizes[-1:], res["compiled_open_loop_steps_per_s"],
+                            1.5, 2)
+        finally:
+            if before is None:
+                os.environ.pop("FXPB_KERNEL", None)
+            else:
+                os.environ["FXPB_KERNEL"] = before
+        res["batch_graph_kernel_steps_per_s"] = g["batch_steps_per_s"]
 
     # --- 3 ------------------------------------------------------------------------------
     log("3. closed loop, soft scenario, float vs fixed; float batch ...")
@@ -631,6 +743,14 @@ def run(quick: bool) -> dict[str, Any]:
     log("7. compiled kernels: table interpreter, graph kernel, design kernel ...")
     res |= bench_kernels(cfg, design, codes, graph, ranges, wls, 1 if quick else repeat,
                          ("table", "design") if quick else ("table", "graph", "design"))
+
+    if res.get("c_step_ns"):
+        res["compiled_over_c_step"] = res["compiled_step_ns"] / res["c_step_ns"]
+
+    # --- 8 ------------------------------------------------------------------------------
+    if not quick:  # minutes of cold compiles: not a smoke test's
+        log("8. first run: the engines and the main job (flow) on cold caches, then warm ...")
+        res |= bench_first_run()
 
     res["total_bench_s"] = time.perf_counter() - t_all
     res["machine"] = {"cpu_count": os.cpu_count(), "python": platform.python_version(),
@@ -682,7 +802,7 @@ def print_table(r: dict[str, Any]) -> None:
         f"{r['compiled_open_loop_truncate_steps_per_s']:.3e} steps/s")
     row(f"pure-Python exact VM (vm.pure(), WL-40 design), {r['pure_vm_wl40_steps']} steps",
         f"{r['pure_vm_wl40_steps_per_s']:.3e} steps/s")
-    row("  the same design on its design kernel as plain Python (wide_steps_per_s, default)",
+    row("  the same design on its compiled double-word kernel (wide_steps_per_s, default)",
         f"{r['wide_steps_per_s']:.3e} steps/s "
         f"({r['wide_steps_per_s'] / r['pure_vm_wl40_steps_per_s']:.0f}x)")
     row(f"node-by-node reference.fixed_run (default design), {r['reference_steps']} steps",
@@ -693,6 +813,8 @@ def print_table(r: dict[str, Any]) -> None:
         row(f"B = {b:>4}, N = {r['batch_n_steps'][b]:>7} steps",
             f"{v:.3e} config-steps/s  ({r['batch_time_s'][b]:.3f} s, setup "
             f"{r['batch_setup_s'][b]:.3f} s; kernel-only {r['batch_kernel_steps_per_s'][b]:.3e})")
+    for b, v in r.get("batch_graph_kernel_steps_per_s", {}).items():
+        row(f"  B = {b}, graph kernel (FXPB_KERNEL=graph)", f"{v:.3e} config-steps/s")
 
     section(f"3. closed loop, soft scenario ({r['closed_loop_steps']} steps)")
     row("float closed loop", f"{r['closed_loop_float_s']:.3f} s")
@@ -743,6 +865,20 @@ def print_table(r: dict[str, Any]) -> None:
         row(f"{kind}: closed-loop step (soft, fixed, plant included)",
             f"{r['kernel_closed_loop_step_ns'][kind]:.1f} ns/step")
         row(f"{kind}: sweep, sweep command's path", f"{r['kernel_sweep_s'][kind]:.2f} s")
+    row("profile: open-loop step, controller empty (the loop around it)",
+        f"{r['profile_open_loop_empty_step_ns']:.1f} ns/step")
+    row("profile: closed-loop step, controller empty (plant RK4, ADC/DAC, metrics)",
+        f"{r['profile_closed_loop_empty_step_ns']:.1f} ns/step")
+    row("wide design (WL 40, 79-bit intermediates), compiled double-word kernel "
+        "(wide_steps_per_s)", f"{r['wide_steps_per_s']:.3e} steps/s")
+
+    section("8. first run (cold numba and kernel caches, fresh process)")
+    for key, label in (("first_run_engines_cold_s", "engines' first use, cold"),
+                       ("first_run_engines_warm_s", "engines' first use, warm"),
+                       ("first_run_s", "fxp-bilateral flow, cold (first_run_s)"),
+                       ("second_run_s", "fxp-bilateral flow, warm")):
+        if key in r:
+            row(label, f"{r[key]:.1f} s")
 
     section("targets")
     for name, t in r["targets"].items():

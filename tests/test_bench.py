@@ -33,3 +33,7 @@ def test_bench_quick_json_reports_every_figure() -> None:
     assert set(data["kernel_step_ns"]) == {"table", "design"}  # --quick: no graph kernel
     assert all(v > 0 for v in data["kernel_first_call_s"].values())
     assert data["wide_steps_per_s"] > 0 and data["pure_vm_wl40_steps_per_s"] > 0
+    assert data["wide_kernel_first_call_s"] > 0 and data["compiled_over_c_step"] > 0
+    assert data["profile_open_loop_empty_step_ns"] > 0
+    assert data["profile_closed_loop_empty_step_ns"] > 0
+    assert "first_run_s" not in data  # section 8 (cold compiles, minutes) is not --quick's

@@ -201,8 +201,8 @@ def test_sweep_cli_table_csv_json_plot(small: Path, tmp_path: Path) -> None:
     assert code == 2 and "--force" in err
 
 
-def test_optimize_small_case_meets_the_tolerance_and_is_verified(small: Path,
-                                                                 tmp_path: Path) -> None:
+def test_optimize_small_case_meets_the_tolerance_and_is_verified(
+        small: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     out = tmp_path / "opt.toml"
     args = ["optimize", "--config", str(small), "--group", "position", "--group", "modes",
             "--out", str(out), "--json"]
@@ -236,6 +236,12 @@ def test_optimize_small_case_meets_the_tolerance_and_is_verified(small: Path,
     assert code == 2 and "--force" in err
     code, _, _ = run(*args, "--force")
     assert code == 0 and out.read_bytes() == first
+    # the same bytes on the table interpreter and on the graph kernel (engines/kernel.py)
+    for kind in ("table", "graph"):
+        monkeypatch.setenv("FXPB_KERNEL", kind)
+        code, _, _ = run(*args, "--force")
+        assert code == 0 and out.read_bytes() == first, kind
+    monkeypatch.delenv("FXPB_KERNEL")
     # generated C of the optimised design, bit-exact on its own vectors
     need_tool("gcc")
     for cmd in (["vectors", "--out", str(tmp_path / "v")],

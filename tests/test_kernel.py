@@ -2,8 +2,11 @@
 the graph and the design kernel reproduce the committed golden vectors of the default design
 integer by integer (DAC codes and sticky flags, every set), the design kernel equals the table
 interpreter on 4ch, smc_fc and the closed loop, both equal the reference on a wide design,
-and a kernel generated with a planted off-by-one rounding bias fails the vectors. The fuzzer
-runs the kernels as another target (tests/test_fuzz.py)."""
+and a kernel generated with a planted off-by-one rounding bias fails the vectors. The
+double-word primitives (engines/wide.py) equal Python integers; the compiled double-word
+design kernel equals the Python-integer interpreter on smc and smc_fc designs with 79–80-bit
+intermediates, open and closed loop, and fails with a planted off-by-one. The fuzzer runs the
+kernels as another target (tests/test_fuzz.py)."""
 
 from __future__ import annotations
 
@@ -11,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fxp_bilateral.engines import kernel as kmod
 from fxp_bilateral.engines.sim import Run, open_loop, simulate
@@ -76,11 +81,16 @@ def test_closed_loop_on_the_design_kernel_equals_the_interpreter(
         monkeypatch: pytest.MonkeyPatch) -> None:
     pipe = Pipeline()
     sc = next(s for s in pipe.cfg.params.scenarios if s.name == "hard")
-    runs = [Run(pipe.cfg.params, sc, pipe.design)]
-    monkeypatch.setenv("FXPB_KERNEL", "table")
-    (a,) = simulate(runs)
-    monkeypatch.setenv("FXPB_KERNEL", "design")
-    (b,) = simulate(runs)
+    same_closed_loop(monkeypatch, Run(pipe.cfg.params, sc, pipe.design), "table", "design")
+
+
+def same_closed_loop(monkeypatch: pytest.MonkeyPatch, run: Run, *kinds: str) -> None:
+    """The run's ADC and DAC codes, metrics and overflow counts agree on both engines."""
+    res = []
+    for kind in kinds:
+        monkeypatch.setenv("FXPB_KERNEL", kind)
+        res += simulate([run])
+    a, b = res
     assert a.codes is not None and b.codes is not None and a.dac is not None
     assert np.array_equal(a.codes, b.codes) and np.array_equal(a.dac, b.dac)
     assert a.stats == b.stats and np.array_equal(a.overflow_counts, b.overflow_counts)
@@ -146,3 +156,149 @@ def test_wide_designs_run_the_kernels_exactly(kind: str,
     assert np.array_equal(out[0], np.array(ref))
     first = {n.name: int(k) for n, k in zip(d.graph.quantized, of[0], strict=True) if k >= 0}
     assert first == st.overflow_first and first  # WIDE's u_c wraps
+
+
+# --- double-word kernels (engines/wide.py): designs whose intermediates pass 62 bits ---------
+
+#: shift amounts the double-word primitives are checked at (each a literal of the code)
+DW_SHIFTS = (1, 31, 63, 64, 65, 100, 127)
+I128 = (-(1 << 127), (1 << 127) - 1)
+I64 = (-(1 << 63), (1 << 63) - 1)
+
+
+def _dw_checker() -> object:
+    """One numba function spelling every primitive of engines/wide.py on (a, b) and the
+    int64 x, y, its results as double words (h, l) in an array."""
+    import numba
+
+    from fxp_bilateral.engines import wide as W
+
+    body = ["ah = AH", "al = AL", "bh = BH", "bl = BL"]
+    outs: list[tuple[str, str]] = []
+
+    def emit(lines: list[str], hi: str, lo: str) -> None:
+        n = len(outs)
+        body.extend(lines + [f"r{n}h = {hi}", f"r{n}l = {lo}"])
+        outs.append((f"r{n}h", f"r{n}l"))
+
+    emit(W.add("h", "l", "ah", "al", "bh", "bl"), "h", "l")
+    emit(W.sub("h", "l", "ah", "al", "bh", "bl"), "h", "l")
+    emit(W.neg("h", "l", "ah", "al"), "h", "l")
+    emit(W.mul("h", "l", "X", "Y"), "h", "l")
+    for s in DW_SHIFTS:
+        emit(["h = ah", "l = al"] + W.shr("h", "l", s), "h", "l")
+        emit(["h = ah", "l = al"] + W.shl("h", "l", s), "h", "l")
+        emit([], "0", W.bit("ah", "al", s))
+        emit(W.load("h", "l", "X", s) if s < 64 else W.load("h", "l", "(X >> 63)", s), "h", "l")
+    for op in ("<", "<=", ">", ">=", "==", "!="):
+        emit([], "0", f"(1 if {W.compare(op, 'ah', 'al', 'bh', 'bl')} else 0)")
+    src = ["def dw(AH, AL, BH, BL, X, Y):"] + ["    " + x for x in body]
+    src += [f"    return np.array([{', '.join(a + ', ' + b for a, b in outs)}], dtype=np.int64)"]
+    ns: dict[str, object] = {"np": np}
+    exec("\n".join(src), ns)  # noqa: S102
+    return numba.njit(error_model="numpy")(ns["dw"])
+
+
+def _dw_expected(a: int, b: int, x: int, y: int) -> list[int]:
+    """The same results from Python integers, modulo 2^128 as (h, l)."""
+    from fxp_bilateral.engines.wide import split
+
+    def wrap(v: int) -> int:
+        v &= (1 << 128) - 1
+        return v - (1 << 128) if v >> 127 else v
+
+    vals = [wrap(a + b), wrap(a - b), wrap(-a), x * y]
+    for s in DW_SHIFTS:
+        vals += [a >> s, wrap(a << s), (a >> s) & 1, wrap((x if s < 64 else x >> 63) << s)]
+    vals += [int(a < b), int(a <= b), int(a > b), int(a >= b), int(a == b), int(a != b)]
+    return [w for v in vals for w in split(v)]
+
+
+_DW = None
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(st.integers(*I128), st.integers(*I128), st.integers(*I64), st.integers(*I64))
+def test_double_word_primitives_equal_python_integers(a: int, b: int, x: int, y: int) -> None:
+    """add, sub, neg, the signed 64 × 64 → 128 multiply, arithmetic shifts right and left,
+    bit reads, aligned loads and the six comparisons, integer by integer; the edges (±2^127,
+    ±2^63, equal operands) are among hypothesis's draws."""
+    global _DW
+    from fxp_bilateral.engines.wide import split
+
+    if _DW is None:
+        _DW = _dw_checker()
+    got = [int(v) for v in _DW(*split(a), *split(b), x, y)]  # type: ignore[operator]
+    assert got == _dw_expected(a, b, x, y)
+
+
+def _wide_design(controller: str) -> object:
+    import dataclasses
+
+    from .helpers import WIDE
+
+    cfg = load_config(None, controller)
+    types = WIDE if controller == "smc" else {"default": WIDE["default"]}
+    return Pipeline(dataclasses.replace(cfg, types=types, source="wide")).design
+
+
+@pytest.mark.parametrize("controller", ["smc", "smc_fc"])  # smc_fc: every nonlinear cell
+def test_the_double_word_kernel_equals_the_exact_interpreter(
+        controller: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A design with 79–80-bit intermediates runs compiled (int64 words, double-word cells)
+    and equals the Python-integer interpreter: DAC codes, overflow counts, first steps."""
+    from fxp_bilateral.engines import sim
+    from fxp_bilateral.netlist.lowering import lower
+
+    d = _wide_design(controller)
+    nl = lower(d)  # type: ignore[arg-type]
+    assert not nl.fits_int64 and nl.max_work_bits > 64
+    monkeypatch.setenv("FXPB_KERNEL", "design")
+    assert sim._wide([sim.as_model(d)]) is nl  # type: ignore[arg-type]
+    codes = [stress_codes(3000, seed=5)]
+    ref = run_kind(monkeypatch, "table", d, codes)  # vm.pure(): Python integers
+    got = run_kind(monkeypatch, "design", d, codes)
+    assert np.array_equal(ref[0][0], got[0][0])
+    assert np.array_equal(ref[1], got[1]) and np.array_equal(ref[2], got[2])
+    if controller == "smc":
+        assert ref[1].sum() > 0  # WIDE's u_c wraps: the wrap path runs
+
+
+def test_closed_loop_on_the_double_word_kernel_equals_the_exact_interpreter(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    d = _wide_design("smc")
+    cfg = load_config(None)
+    sc = dataclasses_replace_duration(next(s for s in cfg.params.scenarios
+                                           if s.name == "hard"), 0.2)
+    same_closed_loop(monkeypatch, Run(cfg.params, sc, d), "table", "auto")  # type: ignore[arg-type]
+
+
+def dataclasses_replace_duration(sc: object, seconds: float) -> object:
+    """The scenario cut to its first ``seconds`` (its trajectory's leading segments)."""
+    import dataclasses
+
+    traj, t = [], 0.0
+    for dur, x in sc.trajectory:  # type: ignore[attr-defined]
+        traj.append((min(dur, seconds - t), x))
+        t += dur
+        if t >= seconds:
+            break
+    return dataclasses.replace(sc, trajectory=tuple(traj))  # type: ignore[type-var]
+
+
+def test_a_planted_off_by_one_in_a_double_word_cell_fails(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every double-word cell's result one LSB too large (a rounding off by one): the exact
+    interpreter sees it. (A bias one too large at the exact product's LSB, the int64 plant,
+    changes nothing here: 38-bit shifts leave no ties in 3,000 steps.)"""
+    d = _wide_design("smc")
+    codes = [stress_codes(3000, seed=5)]
+    ref = run_kind(monkeypatch, "table", d, codes)
+    true_quantize = kmod._Wide.quantize_wide
+
+    def planted(self: kmod._Wide, r: np.ndarray, j: int) -> list[str]:
+        return [*true_quantize(self, r, j), "tl = tl + 1"]
+
+    monkeypatch.setattr(kmod._Wide, "quantize_wide", planted)
+    got = run_kind(monkeypatch, "design", d, codes)
+    assert not np.array_equal(ref[0][0], got[0][0])

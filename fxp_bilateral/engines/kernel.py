@@ -2,9 +2,10 @@
 netlist's primitive steps beside C and the HDL.
 
 The table interpreter (:mod:`.vm`) dispatches on an opcode and reads every operand slot and
-every quantization step from tables, per cell and per step. A kernel is the source of
-:mod:`.vm` with its two step functions replaced by generated ones: one statement list per
-cell, no dispatch, the slots as literals. Two kinds:
+every quantization step from tables, per cell and per step. A kernel is a module of
+generated step functions (one statement list per cell, no dispatch, the slots as literals)
+and register update, with :mod:`.vm`'s loops calling them; every other function (plant,
+ADC, metrics) is imported from :mod:`.vm`, compiled and cached once with it. Kinds:
 
 * **graph** kernels (``FXPB_KERNEL=graph``): the cells' operations, slots and flags are
   literals, the fixed-point steps (alignment shifts, bias, shift, range, wrap or saturate)
@@ -13,18 +14,20 @@ cell, no dispatch, the slots as literals. Two kinds:
   sweep or an optimisation round compiles nothing new;
 * **design** kernels (``FXPB_KERNEL=design``): also every step and every constant folded as
   an immediate (branches of modes the design does not use left out) — one kernel per design.
+  A design whose exact intermediates pass 62 bits (up to 128) but whose node words fit
+  int64 gets a compiled design kernel whose wide cells compute in two int64 words
+  (:mod:`.wide`).
 
-On the exact path (intermediates above 62 bits) a kernel's source runs as plain Python on
-Python integers, compiling nothing. ``FXPB_KERNEL=auto`` (the default) takes the table
-interpreter on the int64 path (no compilation: one numba compilation serves every graph and
-design) and the design kernel on the exact path (measured in bench/bench.py, section 7).
+``FXPB_KERNEL=auto`` (the default) weighs a kernel's compile against its saving
+(:func:`kernel`); any other exact design (an unsigned 64-bit word, a wide table index) runs
+the design kernel's source as plain Python on Python integers, compiling nothing.
 
 The float reference's step is specialised by the graph in both (its only table column, the
 output codes' rounding, is the graph's).
 
 A kernel's source is written once to ``$XDG_CACHE_HOME/fxp-bilateral/kernels/`` under the
-SHA-256 of its text and imported from there, so numba's own cache (``cache=True``) keeps the
-machine code beside it: a kernel compiles once per machine.
+SHA-256 of its text (which names vm.py's hash) and imported from there, so numba's own cache
+(``cache=True``) keeps the machine code beside it: a kernel compiles once per machine.
 """
 
 from __future__ import annotations
@@ -42,11 +45,15 @@ from typing import Any
 
 import numpy as np
 
+from ..model.graph import TABLE_READS
+from ..netlist.netlist import INT64_BITS, Netlist
 from . import vm
+from . import wide as W
 from .program import Program
 from .vm import Code, Col, Ins
 
-__all__ = ["KERNELS", "kernel", "kernel_kind", "step_sources"]
+__all__ = ["KERNELS", "cached", "kernel", "kernel_kind", "step_sources", "wide_kernel",
+           "wide_rows"]
 
 #: the kinds of engine ``FXPB_KERNEL`` chooses from (module doc)
 KERNELS = ("auto", "table", "graph", "design")
@@ -170,6 +177,96 @@ class _Fixed:
         return out
 
 
+class _Wide(_Fixed):
+    """The design kind with double-word cells (:mod:`.wide`): the rows in ``wide`` (exact
+    intermediates above 62 bits) compute in two int64 words, the others as :class:`_Fixed`."""
+
+    def __init__(self, T: np.ndarray, consts: dict[int, int], wide: frozenset[int]) -> None:
+        super().__init__(T, consts)
+        self.wide = wide
+
+    def slot(self, s: int) -> str:
+        return W.lit(self.consts[s]) if s in self.consts else f"v{s}"
+
+    def load(self, hw: str, lw: str, s: int, j: int, c: Col) -> list[str]:
+        assert self.T is not None
+        return W.load(hw, lw, self.slot(s), int(self.T[j, c]))
+
+    def cell(self, r: np.ndarray) -> list[str]:
+        op, d, a, b, c, j = (int(r[i]) for i in (Ins.OP, Ins.DST, Ins.A, Ins.B, Ins.C, Ins.ROW))
+        if j not in self.wide or op in (Code.PRIME, Code.AND, Code.OR, Code.NOT):
+            return super().cell(r)
+        if op in _CMP:
+            return (self.load("xh", "xl", a, j, Col.SA) + self.load("yh", "yl", b, j, Col.SB)
+                    + [f"v{d} = 1 if {W.compare(_CMP[Code(op)], 'xh', 'xl', 'yh', 'yl')} "
+                       "else 0"])
+        return self.operation_wide(op, a, b, c, j) + self.quantize_wide(r, j) + [f"v{d} = tl"]
+
+    def operation_wide(self, op: int, a: int, b: int, c: int, j: int) -> list[str]:
+        """The cell's operation on (th, tl)."""
+        A, B = self.slot(a), self.slot(b)
+        if op == Code.MUL:
+            return W.mul("th", "tl", A, B)
+        if op in (Code.ADD, Code.SUB):
+            f = W.add if op == Code.ADD else W.sub
+            return (self.load("xh", "xl", a, j, Col.SA) + self.load("yh", "yl", b, j, Col.SB)
+                    + f("th", "tl", "xh", "xl", "yh", "yl"))
+        if op == Code.NEG:
+            return W.load("xh", "xl", A, 0) + W.neg("th", "tl", "xh", "xl")
+        if op == Code.ABS:
+            return (W.load("th", "tl", A, 0) + ["if th < 0:"]
+                    + ["    " + x for x in W.neg("th", "tl", "th", "tl")])
+        if op in (Code.MIN, Code.MAX):
+            x, y = ("xh", "xl"), ("yh", "yl")
+            first, second = (x, y) if op == Code.MIN else (y, x)
+            return (self.load("xh", "xl", a, j, Col.SA) + self.load("yh", "yl", b, j, Col.SB)
+                    + [f"if {W.less('xh', 'xl', 'yh', 'yl')}:",
+                       f"    th = {first[0]}", f"    tl = {first[1]}", "else:",
+                       f"    th = {second[0]}", f"    tl = {second[1]}"])
+        if op == Code.CLAMP:
+            return (self.load("th", "tl", a, j, Col.SA) + self.load("yh", "yl", b, j, Col.SB)
+                    + W.neg("zh", "zl", "yh", "yl")
+                    + [f"if {W.less('yh', 'yl', 'th', 'tl')}:", "    th = yh", "    tl = yl",
+                       "    sat = 1", f"elif {W.less('th', 'tl', 'zh', 'zl')}:", "    th = zh",
+                       "    tl = zl", "    sat = 1"])
+        if op == Code.SELECT:
+            return ([f"if {A} != 0:"] + ["    " + x for x in self.load("th", "tl", b, j, Col.SB)]
+                    + ["else:"] + ["    " + x for x in self.load("th", "tl", c, j, Col.SC)])
+        raise ValueError(f"no double-word spelling of opcode {Code(op).name}")
+
+    def quantize_wide(self, r: np.ndarray, j: int) -> list[str]:
+        """AddBias, ShiftRight / ShiftLeft, CheckRange, Saturate / Wrap on (th, tl); the
+        result (in the node's word, at most 64 bits) in tl."""
+        assert self.T is not None
+        T, fl = self.T, int(r[Ins.FLAG])
+        sh, out = int(T[j, Col.SH]), []
+        if sh > 0:
+            if int(T[j, Col.ODD]):
+                out += [f"ob_ = {W.bit('th', 'tl', sh)}"]
+            bias = int(T[j, Col.BIAS])
+            if bias:
+                out += W.const("bh_", "bl_", bias) + W.add("th", "tl", "th", "tl", "bh_", "bl_")
+            if int(T[j, Col.ODD]):
+                out += W.add("th", "tl", "th", "tl", "0", "ob_")
+            out += W.shr("th", "tl", sh)
+        elif sh < 0:
+            out += W.shl("th", "tl", -sh)
+        if int(T[j, Col.CHECK]):
+            lo, hi = int(T[j, Col.LO]), int(T[j, Col.HI])
+            (hh, hl), (lh, ll) = W.split(hi), W.split(lo)
+            over = W.less(W.lit(hh), W.lit(hl), "th", "tl")
+            under = W.less("th", "tl", W.lit(lh), W.lit(ll))
+            if int(T[j, Col.WRAP]):
+                n = (hi - lo + 1).bit_length() - 1
+                fit = [] if n == 64 else [f"    tl = ((tl - {W.lit(lo)}) & {W.mask(n)}) + "
+                                          f"{W.lit(lo)}"]
+            else:
+                fit = [f"    tl = {W.lit(hi)} if {over} else {W.lit(lo)}"]
+            out += ([f"if {over} or {under}:", f"    OC[b, {fl}] += 1",
+                     f"    if OF[b, {fl}] < 0:", f"        OF[b, {fl}] = k"] + fit)
+        return out
+
+
 def _float_cell(r: np.ndarray, FT: np.ndarray) -> list[str]:
     """The float reference's step of one cell (vm._step_float, specialised)."""
     op, d, a, b, c, j = (int(r[i]) for i in (Ins.OP, Ins.DST, Ins.A, Ins.B, Ins.C, Ins.ROW))
@@ -232,12 +329,14 @@ def _slots(prog: Program) -> tuple[list[int], list[int]]:
 
 
 def step_sources(prog: Program, T: np.ndarray | None = None,
-                 consts: dict[int, int] | None = None) -> str:
+                 consts: dict[int, int] | None = None, wide: frozenset[int] = frozenset()
+                 ) -> str:
     """The two generated step functions (fixed, float) of a program: the graph kind when
-    ``T`` is None, else the design kind of that table and those constants (slot -> raw)."""
+    ``T`` is None, else the design kind of that table and those constants (slot -> raw),
+    the rows in ``wide`` in double words (:class:`_Wide`)."""
     from .program import float_table
 
-    fx = _Fixed(T, consts or {})
+    fx = _Wide(T, consts or {}, wide) if wide and T is not None else _Fixed(T, consts or {})
     FT = float_table(prog.graph)
     body_fixed: list[str] = []
     body_float: list[str] = []
@@ -263,38 +362,88 @@ def step_sources(prog: Program, T: np.ndarray | None = None,
                      + ["    " + x for x in load_float + body_float + store] + tail)
 
 
-_START, _END = "@_jit\ndef _step_fixed(", "@_jit\ndef _registers("
+_LOOPS, _LOOPS_END = "# The loops below come in twins", "_pure_module = None"
+#: the helpers of :mod:`.vm` a kernel module's loops call (imported, compiled once with vm)
+_IMPORTS = ("Cmp", "N_WORK", "Trace", "_last", "_period", "_sense", "_track")
+_HEADER = '''"""A compiled kernel (generated by fxp_bilateral/engines/kernel.py): the step functions
+and the register update of one controller graph or design, spelled from its netlist; the
+loops are fxp_bilateral.engines.vm's (vm.py sha256 {sha}), every other function is imported
+from it, compiled and cached with it."""
+# mypy: ignore-errors
+
+import math
+
+import numpy as np
+
+try:
+    _PURE  # noqa: B018  (True: run as plain Python on the pure module's helpers)
+except NameError:
+    _PURE = False
+
+if not _PURE:
+    from numba import njit
+
+    from fxp_bilateral.engines.vm import {imports}
+
+    _jit = njit(cache=True, nogil=True, error_model="numpy")
+
+
+'''
 _loaded: dict[str, ModuleType] = {}
 _lock = threading.RLock()
 
 
 @cache
 def _vm_parts() -> tuple[str, str]:
-    """:mod:`.vm`'s source before and after its step functions (read once per process)."""
+    """The kernel module's header (naming vm.py's hash: a change to vm.py's helpers, which
+    numba links into a kernel's cached machine code, changes every kernel's key) and
+    :mod:`.vm`'s loops (read once per process)."""
     src = Path(vm.__file__).read_text(encoding="utf-8")
-    i, j = src.index(_START), src.index(_END)
-    return src[:i], src[j:]
+    sha = hashlib.sha256(src.encode()).hexdigest()[:16]
+    head = _HEADER.format(sha=sha, imports="(" + ", ".join(_IMPORTS) + ")")
+    return head, src[src.index(_LOOPS): src.index(_LOOPS_END)]
 
 
-def module_source(steps: str) -> str:
-    """The source of :mod:`.vm` with its step functions replaced by ``steps``."""
-    head, tail = _vm_parts()
-    return head + steps + tail
+def registers_source(prog: Program) -> str:
+    """The end of a step as straight-line code: every register takes its source's value, in
+    the order of :func:`.vm._registers`."""
+    body = [f"    V[{int(d)}] = V[{int(s)}]" for d, s in prog.updates] or ["    pass"]
+    return "\n".join(["@_jit", "def _registers(UPD, V):",
+                      '    """End of step (generated, kernel.py): registers take their sources."""']
+                     + body + ["", "", ""])
+
+
+def module_source(steps: str, registers: str) -> str:
+    """A kernel module: the header, the generated step functions and register update, and
+    :mod:`.vm`'s loops calling them."""
+    head, loops = _vm_parts()
+    return head + steps + registers + loops
+
+
+@cache
+def _process_dir() -> Path:
+    """FXPB_NO_CACHE: one folder of kernels for this process, removed when it exits."""
+    import atexit
+    import shutil
+
+    d = Path(tempfile.mkdtemp(prefix="fxpb-kernels-"))
+    atexit.register(shutil.rmtree, d, ignore_errors=True)
+    return d
 
 
 def _kernel_dir() -> Path:
     from ..targets.yosys import cache_dir
 
     d = cache_dir("kernels")
-    if d is None:  # FXPB_NO_CACHE: a folder of this process
-        d = Path(tempfile.mkdtemp(prefix="fxpb-kernels-"))
+    if d is None:  # FXPB_NO_CACHE
+        return _process_dir()
     d.mkdir(parents=True, exist_ok=True)
     return d
 
 
 def load_source(src: str) -> ModuleType:
     """Import a kernel module's source from the kernel cache (written once, atomically)."""
-    key = hashlib.sha256(src.encode()).hexdigest()[:24]
+    key = _key(src)
     with _lock:  # one loader per process at a time (threads calling simulate)
         if key in _loaded:
             return _loaded[key]
@@ -324,31 +473,114 @@ _pure_loaded: dict[str, ModuleType] = {}
 
 def pure_source(src: str) -> ModuleType:
     """A kernel module's source run as plain Python on Python integers (the exact path for
-    intermediates above 62 bits, like :func:`.vm.pure`): no compilation."""
-    key = hashlib.sha256(src.encode()).hexdigest()[:24]
+    intermediates above 62 bits, like :func:`.vm.pure`), on the pure module's helpers: no
+    compilation."""
+    key = _key(src)
     if key not in _pure_loaded:
         mod = ModuleType(f"fxpb_kernel_pure_{key}")
+        base = vm.pure().__dict__
+        mod.__dict__.update({k: base[k] for k in (*_IMPORTS, "_jit")})
         mod.__dict__["_PURE"] = True
         exec(compile(src, f"<fxpb kernel {key}>", "exec"), mod.__dict__)  # noqa: S102
         _pure_loaded[key] = mod
     return _pure_loaded[key]
 
 
+def wide_rows(nl: Netlist) -> frozenset[int] | None:
+    """The per-cell rows of a design whose exact intermediates exceed 62 bits (the cells a
+    double-word kernel computes in two words); None when no compiled kernel can run it: a
+    node word wider than int64, or a wide table read (its index has no double-word
+    spelling)."""
+    if not nl.words_fit_int64:
+        return None
+    rows = frozenset(j for j, c in enumerate(nl.computing) if c.work_bits > INT64_BITS)
+    if any(nl.computing[j].op in TABLE_READS for j in rows):
+        return None
+    return rows
+
+
+def wide_kernel(prog: Program, nl: Netlist) -> ModuleType:
+    """The compiled design kernel of a design with intermediates above 62 bits: int64 node
+    values, double-word cells (:func:`wide_rows` must not be None). It reads no per-cell
+    table (every step is a literal): the batch's ``T`` may be any int64 array."""
+    rows = wide_rows(nl)
+    if rows is None:
+        raise ValueError("this design has no compiled kernel (wide_rows is None)")
+    from .program import const_row, fixed_table
+
+    consts = {int(s): int(v) for s, v in zip(prog.const_slots, const_row(nl), strict=True)}
+    steps = step_sources(prog, fixed_table(nl), consts, rows)
+    return load_source(module_source(steps, registers_source(prog)))
+
+
+#: what ``auto`` weighs (bench/bench.py, section 7, on a 2-core machine): a kernel module's
+#: cold compile (fixed open and closed loop) and its saving per controller step against the
+#: table interpreter — compiling pays for a batch of more than COMPILE_S / SAVING_S steps
+COMPILE_S = {"graph": 20.0, "design": 5.5}
+SAVING_S = {"graph": 100e-9, "design": 170e-9}
+
+
+def _key(src: str) -> str:
+    return hashlib.sha256(src.encode()).hexdigest()[:24]
+
+
+def cached(src: str) -> bool:
+    """Whether a kernel module's source is loaded, or in the kernel cache with numba's
+    machine code."""
+    key = _key(src)
+    if key in _loaded:
+        return True
+    from ..targets.yosys import cache_dir
+
+    d = cache_dir("kernels")
+    if d is None:
+        return False
+    name = f"fxpb_kernel_{key}"
+    return (d / f"{name}.py").is_file() and any((d / "__pycache__").glob(f"{name}.*.nbi"))
+
+
+#: the graph kernel's module source per program (id → (program, source)): ``auto`` asks for
+#: it on every batch of several designs (an optimisation round: thousands of batches)
+_graph_src: dict[int, tuple[Program, str]] = {}
+
+
+def _sources(prog: Program, ctl: Any | None, kind: str) -> str:
+    """The kernel module's source of a batch (graph kind for several designs)."""
+    if kind == "graph" or ctl is None or not one_design(ctl):
+        hit = _graph_src.get(id(prog))
+        if hit is None or hit[0] is not prog:
+            hit = (prog, module_source(step_sources(prog), registers_source(prog)))
+            _graph_src[id(prog)] = hit
+        return hit[1]
+    T = np.asarray(ctl.T[0])
+    consts = {int(s): int(ctl.V0[0, s]) for s in prog.const_slots}
+    return module_source(step_sources(prog, T, consts), registers_source(prog))
+
+
 def kernel(prog: Program, ctl: Any | None = None, kind: str | None = None,
-           pure: bool = False) -> ModuleType:
+           pure: bool = False, steps: int = 0) -> ModuleType:
     """The engine module for a batch of one graph: :mod:`.vm` itself (``table``; ``pure``:
     :func:`.vm.pure`), the graph kernel, or (``design``, with ``ctl`` holding one fixed-point
     design in every row) that design's kernel; a batch of several designs gets the graph
-    kernel. ``pure``: the kernel's source as plain Python on Python integers."""
+    kernel. ``pure``: the kernel's source as plain Python on Python integers.
+
+    ``auto``: on the exact path the design kernel; on int64, for a fixed-point batch
+    (``ctl``) of ``steps`` controller steps in all, the design kernel (one design) or the
+    graph kernel when it is already compiled in the kernel cache or the batch is long enough
+    to pay its compile (:data:`COMPILE_S`, :data:`SAVING_S`), else the interpreter. The float
+    reference stays on the interpreter."""
     kind = kind or kernel_kind()
-    if kind == "auto":  # int64: the interpreter (no compile); exact: the design kernel
-        kind = "design" if pure else "table"
+    if kind == "auto":
+        if pure:
+            kind = "design"
+        else:
+            kind = "table"
+            one = ctl is not None and one_design(ctl)
+            for k in (("design", "graph") if one else ("graph",)) if ctl is not None else ():
+                if steps * SAVING_S[k] > COMPILE_S[k] or cached(_sources(prog, ctl, k)):
+                    kind = k
+                    break
     if kind == "table":
         return vm.pure() if pure else vm
-    if kind == "graph" or ctl is None or not one_design(ctl):
-        src = module_source(step_sources(prog))
-    else:
-        T = np.asarray(ctl.T[0])
-        consts = {int(s): int(ctl.V0[0, s]) for s in prog.const_slots}
-        src = module_source(step_sources(prog, T, consts))
+    src = _sources(prog, ctl, kind)
     return pure_source(src) if pure else load_source(src)

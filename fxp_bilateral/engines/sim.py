@@ -18,9 +18,10 @@ import numpy as np
 
 from ..fixedpoint.design import Design
 from ..model.graph import Graph
+from ..netlist.netlist import Netlist
 from ..params import Params, Scenario
 from . import vm
-from .kernel import kernel
+from .kernel import kernel, kernel_kind, wide_kernel, wide_rows
 from .models import Dialect, FixedController, FloatController, Model, as_model
 from .program import Program
 
@@ -118,11 +119,30 @@ def _engine(model: Model) -> tuple[Any, bool]:
     return vm.pure(), False
 
 
-def _compiled(eng: Any, prog: Program, ctl: vm.Ctl | None) -> Any:
-    """The engine of a batch (``FXPB_KERNEL``, :mod:`.kernel`): the table interpreter, the
-    graph's kernel or (one fixed-point design, ``ctl``) the design's — compiled, or on the
-    exact Python-integer path (``eng`` is the pure module) as plain Python."""
-    return kernel(prog, ctl, pure=eng is not vm)
+def _wide(models: Sequence[Model]) -> Netlist | None:
+    """The netlist of a batch that runs on a compiled double-word design kernel
+    (:func:`.kernel.wide_kernel`): one fixed-point design whose intermediates exceed 62 bits
+    but whose words fit int64, under ``FXPB_KERNEL`` auto or design; else None."""
+    m0 = models[0]
+    if (not isinstance(m0, FixedController) or m0.exact_int64
+            or kernel_kind() not in ("auto", "design") or wide_rows(m0.netlist) is None):
+        return None
+    h = m0.design.hash
+    same = all(isinstance(m, FixedController) and m.design.hash == h for m in models)
+    return m0.netlist if same else None
+
+
+def _wide_key(model: Model) -> str | None:
+    """Batches are split by design where each design gets its own double-word kernel."""
+    return model.design.hash if _wide([model]) is not None else None  # type: ignore[union-attr]
+
+
+def _compiled(eng: Any, prog: Program, ctl: vm.Ctl | None, steps: int = 0) -> Any:
+    """The engine of a batch of ``steps`` controller steps in all (``FXPB_KERNEL``,
+    :mod:`.kernel`): the table interpreter, the graph's kernel or (one fixed-point design,
+    ``ctl``) the design's — compiled, or on the exact Python-integer path (``eng`` is the
+    pure module) as plain Python."""
+    return kernel(prog, ctl, pure=eng is not vm, steps=steps)
 
 
 def _initial_values(models: Sequence[Model], prog: Program, exact64: bool,
@@ -166,7 +186,8 @@ def simulate(runs: Sequence[Run], record: bool = True, nsub: int = 2,
     results: list[RunResult | None] = [None] * len(runs)
     groups: dict[tuple[Any, ...], list[int]] = {}
     for i, r in enumerate(runs):
-        key = (_signature(r.model.graph), r.model.dialect, r.model.exact_int64)
+        key = (_signature(r.model.graph), r.model.dialect, r.model.exact_int64,
+               _wide_key(r.model))
         groups.setdefault(key, []).append(i)
     for idx in groups.values():
         part = _simulate_group([runs[i] for i in idx], record, nsub, track_ranges)
@@ -212,9 +233,15 @@ def _prog(prog: Program) -> vm.Prog:
     return vm.Prog(prog.instructions, prog.updates, prog.io)
 
 
-def _ctl(models: Sequence[Model], prog: Program, exact64: bool) -> vm.Ctl:
+def _ctl(models: Sequence[Model], prog: Program, exact64: bool, wide: bool = False
+         ) -> vm.Ctl:
+    """The batch's controller arrays; ``wide``: a double-word kernel's (int64 values and
+    entries, no per-cell table: every step is a literal of the kernel)."""
     dialect = models[0].dialect
     ROM = np.stack([m.rom_row() for m in models])
+    if wide:
+        T = np.zeros((len(models), *models[0].type_table().shape), dtype=np.int64)
+        return vm.Ctl(_initial_values(models, prog, True, dialect), T, ROM.astype(np.int64))
     if not exact64:
         ROM = ROM.astype(object)
         ROM[:] = np.vectorize(int, otypes=[object])(ROM)
@@ -238,6 +265,8 @@ def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
     dialect = model0.dialect
     prog = _program(model0.graph)
     eng, exact64 = _engine(model0)
+    wide = _wide([r.model for r in runs])
+    exact64 = exact64 or wide is not None
     B = len(runs)
     plant = _plant(runs)
     steps = plant.NSTEPS
@@ -245,8 +274,10 @@ def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
     trace = vm.Trace(np.zeros((B, n, 2), dtype=np.int32), np.zeros((B, n, 2), dtype=np.int32),
                      np.zeros((B, n, len(PHYS_FIELDS)), dtype=np.float64))
     acc = _acc(B, prog, dialect, exact64, track_ranges)
-    ctl = _ctl([r.model for r in runs], prog, exact64)
-    eng = _compiled(eng, prog, None if dialect is Dialect.FLOAT else ctl)
+    ctl = _ctl([r.model for r in runs], prog, exact64, wide is not None)
+    eng = (wide_kernel(prog, wide) if wide is not None
+           else _compiled(eng, prog, None if dialect is Dialect.FLOAT else ctl,
+                          int(steps.sum())))
     fn = eng.closed_loop_float if dialect is Dialect.FLOAT else eng.closed_loop_fixed
     head = (_prog(prog), ctl, plant, nsub, record, track_ranges)
     _dispatch(fn, B, exact64, head, (trace, acc))
@@ -306,14 +337,16 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
     (its verdict is then known; none by default). Runs of one engine share a kernel call,
     split over threads."""
     out: list[CompareResult | None] = [None] * len(runs)
-    groups: dict[bool, list[int]] = {}
+    groups: dict[tuple[bool, str | None], list[int]] = {}
     for i, r in enumerate(runs):
-        groups.setdefault(r.model.exact_int64, []).append(i)
+        groups.setdefault((r.model.exact_int64, _wide_key(r.model)), []).append(i)
     names = sorted(reference)
     Cmp = vm.Cmp
-    for exact64, idx in groups.items():
+    for (exact64, _), idx in groups.items():
         part = [runs[i] for i in idx]
         eng = vm if exact64 else vm.pure()
+        wide = _wide([r.model for r in part])
+        exact64 = exact64 or wide is not None
         prog = _program(part[0].model.graph)
         plant = _plant(part)
         nmax = int(plant.NSTEPS.max())
@@ -323,9 +356,10 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
             REF[j, : min(len(c), nmax)] = c[:nmax]
         REFI = np.array([names.index(r.scenario.name) for r in part], dtype=np.int64)
         B = len(part)
-        ctl = _ctl([r.model for r in part], prog, exact64)
+        ctl = _ctl([r.model for r in part], prog, exact64, wide is not None)
         fctl = _ctl([float_model] * B, prog, True)
-        eng = _compiled(eng, prog, ctl)
+        eng = (wide_kernel(prog, wide) if wide is not None
+               else _compiled(eng, prog, ctl, int(plant.NSTEPS.sum())))
         acc = _acc(B, prog, Dialect.FIXED, exact64, False)
         C = np.zeros((B, len(Cmp)))
         LIM = np.tile(np.array(limits if limits is not None else (np.inf,) * 3,
@@ -399,6 +433,8 @@ def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
     eng, exact64 = _engine(ms[0])
     if any(m.exact_int64 != exact64 or m.dialect != dialect for m in ms):
         raise ValueError("open_loop_batch needs models of one engine")
+    wide = _wide(ms)
+    exact64 = exact64 or wide is not None
     B = len(codes)
     steps = np.array([len(c) for c in codes], dtype=np.int64)
     nmax = int(steps.max()) if B else 0
@@ -408,8 +444,10 @@ def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
         CODES[b, : len(c)] = c
     OUT = np.zeros((B, nmax, n_out), dtype=np.int32)
     acc = _acc(B, prog, dialect, exact64, track_ranges, last=True)
-    ctl = _ctl(ms, prog, exact64)
-    eng = _compiled(eng, prog, None if dialect is Dialect.FLOAT else ctl)
+    ctl = _ctl(ms, prog, exact64, wide is not None)
+    eng = (wide_kernel(prog, wide) if wide is not None
+           else _compiled(eng, prog, None if dialect is Dialect.FLOAT else ctl,
+                          int(steps.sum())))
     fn = eng.open_loop_float if dialect is Dialect.FLOAT else eng.open_loop_fixed
     head = (_prog(prog), ctl, CODES, steps, track_ranges)
     _dispatch(fn, B, exact64, head, (OUT, acc))

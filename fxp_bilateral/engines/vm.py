@@ -180,6 +180,10 @@ class Wk(IntEnum):
 
 N_WORK = len(Wk)
 
+if _PURE:  # plain int attributes: an IntEnum member's lookup costs about 1 µs in Python
+    Code, Ins, Col, Pl, St, Cmp, Wk = (type(e.__name__, (), {m.name: int(m) for m in e})
+                                       for e in (Code, Ins, Col, Pl, St, Cmp, Wk))
+
 #: the program: instructions (n, 5), register updates (n_reg, 2: slot, source slot), the I/O
 #: slots (inputs, then outputs)
 Prog = namedtuple("Prog", "ins upd io")
@@ -407,6 +411,14 @@ def _registers(UPD, V):
     """End of step: every register takes its source's value."""
     for i in range(UPD.shape[0]):
         V[UPD[i, 0]] = V[UPD[i, 1]]
+
+
+@_jit
+def _last(LAST, b, V):
+    """Every node's value at the last step (an element loop: numba's slice assignment costs
+    seconds of compilation in every kernel module)."""
+    for i in range(V.shape[0]):
+        LAST[b, i] = V[i]
 
 
 @_jit
@@ -688,7 +700,7 @@ def open_loop_fixed(prog, ctl, CODES, NSTEPS, track, b0, b1, OUT, acc):
             for i in range(no):
                 OUT[b, k, i] = int(V[IO[ni + i]])
             if k == NSTEPS[b] - 1:
-                acc.LAST[b, :] = V
+                _last(acc.LAST, b, V)
             _registers(prog.upd, V)
 
 
@@ -709,7 +721,7 @@ def open_loop_float(prog, ctl, CODES, NSTEPS, track, b0, b1, OUT, acc):
             for i in range(no):
                 OUT[b, k, i] = int(V[IO[ni + i]])
             if k == NSTEPS[b] - 1:
-                acc.LAST[b, :] = V
+                _last(acc.LAST, b, V)
             _registers(prog.upd, V)
 
 

@@ -448,10 +448,15 @@ class Netlist:
         return max((c.work_bits for c in self.computing), default=1)
 
     @cached_property
+    def words_fit_int64(self) -> bool:
+        """Whether every node's word (input, constant, table entry, register, cell) fits a
+        signed 64-bit integer (its intermediates may not)."""
+        return all(self.word(name).fits_int64 for name in self._index)
+
+    @cached_property
     def fits_int64(self) -> bool:
         """Whether every integer of every cell fits the compiled int64 engine."""
-        words = [self.word(name) for name in self._index]
-        return self.max_work_bits <= INT64_BITS and all(w.fits_int64 for w in words)
+        return self.max_work_bits <= INT64_BITS and self.words_fit_int64
 
 
 _KIND: dict[type, Kind] = {Input: Kind.INPUT, Const: Kind.CONST, Table: Kind.TABLE,
