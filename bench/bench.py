@@ -499,7 +499,8 @@ open_loop(pipe.design, [np.zeros((10, 2), dtype=np.int32)])
 def bench_first_run() -> dict[str, Any]:
     """Section 8: the main job (``fxp-bilateral flow``) in a fresh process on cold caches —
     numba's (NUMBA_CACHE_DIR) and fxp-bilateral's own (XDG_CACHE_HOME: kernels, Yosys
-    reports) — then again warm; and the engines' first use alone (cold, warm)."""
+    reports) — then again warm, without place and route (as the quick start's install,
+    which has no fpga extra); and the engines' first use alone (cold, warm)."""
     import shutil
     import subprocess
     import tempfile
@@ -518,6 +519,7 @@ def bench_first_run() -> dict[str, Any]:
         if exe is None:
             return out
         env["NUMBA_CACHE_DIR"] = os.path.join(tmp, "numba-flow")
+        env["FXPB_NO_PNR"] = "1"  # as the quick start's install (no fpga extra: no P&R)
         for key in ("first_run_s", "second_run_s"):
             t0 = time.perf_counter()
             subprocess.run([exe, "flow", "--out", os.path.join(tmp, "build"), "--force"],

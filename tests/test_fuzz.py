@@ -5,7 +5,8 @@ analysis, signed and unsigned nodes, every rounding and overflow mode, narrow ty
 overflow and wide ones whose intermediates pass 64 bits, ADC/DAC widths across their accepted
 range. For each, the compiled (or exact Python-integer) engine must equal the independent
 node-by-node reference — the table interpreter and the compiled kernels (the graph kernel on
-every design, the design kernel too on those through every target) — and the generated
+every design, the design kernel too on those through every target; a wide design's design
+kernel is the compiled double-word one where its words fit int64) — and the generated
 targets must reproduce the engine's DAC codes and
 sticky flags on every step: C (gcc, and gcc with UBSan/ASan) on every design, and on a few of
 them HLS C++ (g++ and the ap_fixed headers), Verilog (Verilator, Icarus) and VHDL (GHDL), the
@@ -123,7 +124,7 @@ def model_outputs(pipe: Pipeline, codes: np.ndarray, kernels: tuple[str, ...] = 
     fits = lower(d).fits_int64
     ref, st_ = fixed_run(d, [(int(a), int(b)) for a, b in codes])
     before = os.environ.get("FXPB_KERNEL")
-    for kind in ("table", *kernels):  # wide designs: the kernels' source as plain Python
+    for kind in ("table", *kernels):  # wide: Python integers, or double words (design)
         os.environ["FXPB_KERNEL"] = kind
         try:
             out, oc, of, _ = open_loop(d, [codes.astype(np.int32) if fits else codes])

@@ -10,6 +10,7 @@ kernels as another target (tests/test_fuzz.py)."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -107,6 +108,7 @@ def test_a_planted_off_by_one_rounding_fails_the_vectors(
         return [ln.replace("t = t + ", "t = t + 1 + ", 1) for ln in true_quantize(self, r, j)]
 
     monkeypatch.setattr(kmod._Fixed, "quantize", planted)
+    monkeypatch.setattr(kmod, "_design_src", {})  # not the true source memoised earlier
     out, _, _ = run_kind(monkeypatch, "design", d, [codes])
     assert not np.array_equal(out[0].astype(np.int64), dac)
 
@@ -302,3 +304,36 @@ def test_a_planted_off_by_one_in_a_double_word_cell_fails(
     monkeypatch.setattr(kmod._Wide, "quantize_wide", planted)
     got = run_kind(monkeypatch, "design", d, codes)
     assert not np.array_equal(ref[0][0], got[0][0])
+
+
+def test_auto_compiles_only_where_it_pays_or_is_cached(tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """``auto``: a short batch on a cold kernel cache runs the interpreter; a batch long
+    enough to pay the compile, or a design whose kernel is in the cache, runs the kernel;
+    several designs weigh the graph kernel; the float reference stays on the interpreter."""
+    from fxp_bilateral.engines import sim, vm
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setattr(kmod, "_loaded", {})
+    monkeypatch.setenv("FXPB_KERNEL", "auto")
+    pipe = Pipeline()
+    d = sim.as_model(pipe.design)
+    prog = sim._program(d.graph)
+    ctl = sim._ctl([d], prog, True)
+    assert kmod.kernel(prog, ctl, steps=1000) is vm
+    pays = int(kmod.COMPILE_S["design"] / kmod.SAVING_S["design"]) + 1
+    assert kmod.kernel(prog, ctl, steps=pays) is not vm  # imported, compiled on first call
+    cfg = load_config(None)
+    other = sim.as_model(Pipeline(dataclasses.replace(
+        cfg, types={"default": {"wl": 28, "const_wl": 18}}, source="wl28")).design)
+    two = sim._ctl([d, other], prog, True)
+    assert kmod.kernel(prog, two, steps=pays) is vm  # the graph kernel pays later
+    assert kmod.kernel(prog, None, steps=10**12) is vm  # the float reference
+    monkeypatch.setattr(kmod, "_loaded", {})
+    assert kmod.kernel(prog, ctl, steps=1000) is vm  # written, never compiled: not cached
+    monkeypatch.setenv("FXPB_KERNEL", "design")
+    open_loop(pipe.design, [stress_codes(600)])  # compiles it into the cache
+    monkeypatch.setenv("FXPB_KERNEL", "auto")
+    monkeypatch.setattr(kmod, "_loaded", {})
+    assert kmod.kernel(prog, ctl, steps=1000) is not vm  # cached: the design kernel

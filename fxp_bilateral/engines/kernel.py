@@ -536,12 +536,20 @@ def cached(src: str) -> bool:
     if d is None:
         return False
     name = f"fxpb_kernel_{key}"
-    return (d / f"{name}.py").is_file() and any((d / "__pycache__").glob(f"{name}.*.nbi"))
+    if not (d / f"{name}.py").is_file():
+        return False
+    nb = os.environ.get("NUMBA_CACHE_DIR")  # numba's index files live there when it is set
+    if nb:
+        return any(Path(nb).rglob(f"{name}.*.nbi"))
+    return any((d / "__pycache__").glob(f"{name}.*.nbi"))
 
 
 #: the graph kernel's module source per program (id → (program, source)): ``auto`` asks for
 #: it on every batch of several designs (an optimisation round: thousands of batches)
 _graph_src: dict[int, tuple[Program, str]] = {}
+#: the design kernel's module source per (program, table, constants): generating it costs
+#: ~2 ms, 14 ns per step of a 140 k-step run
+_design_src: dict[tuple[int, bytes, bytes], tuple[Program, str]] = {}
 
 
 def _sources(prog: Program, ctl: Any | None, kind: str) -> str:
@@ -553,8 +561,15 @@ def _sources(prog: Program, ctl: Any | None, kind: str) -> str:
             _graph_src[id(prog)] = hit
         return hit[1]
     T = np.asarray(ctl.T[0])
-    consts = {int(s): int(ctl.V0[0, s]) for s in prog.const_slots}
-    return module_source(step_sources(prog, T, consts), registers_source(prog))
+    key = (id(prog), T.tobytes(), np.asarray(ctl.V0[0]).tobytes())
+    hit = _design_src.get(key)
+    if hit is None or hit[0] is not prog:
+        consts = {int(s): int(ctl.V0[0, s]) for s in prog.const_slots}
+        hit = (prog, module_source(step_sources(prog, T, consts), registers_source(prog)))
+        if len(_design_src) > 256:  # an optimisation's designs: keep the memo bounded
+            _design_src.clear()
+        _design_src[key] = hit
+    return hit[1]
 
 
 def kernel(prog: Program, ctl: Any | None = None, kind: str | None = None,
