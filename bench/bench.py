@@ -11,7 +11,9 @@
    ``sweep_engine_s`` as one bare ``simulate`` batch.
 5. ``optimize_s``: ``optimize`` (bits) on the default config (``--quick``: two nodes).
 6. ``c_step_ns``: the generated C controller step, gcc -O2, timed in a loop over the soft
-   scenario's ADC codes; and the HDL simulators' steps/s (Verilator, Icarus, GHDL) on the
+   scenario's ADC codes; ``hand_step_ns``: the paper's controller written by hand in C
+   (double precision, bench/hand_step.c), checked against the float reference's DAC codes;
+   and the HDL simulators' steps/s (Verilator, Icarus, GHDL) on the
    committed vectors, each with its build time.
 7. ``compiled_step_ns``, ``closed_loop_step_ns`` (the design kernel) and per kind (table
    interpreter, graph kernel, design kernel: ``kernel_*``): the first call on a cold kernel
@@ -553,7 +555,47 @@ def bench_c_step(pipe: Pipeline, codes: np.ndarray, reps: int) -> dict[str, Any]
             n, t = int(out[0]), float(out[1])
             best = t / n if best is None else min(best, t / n)
     assert best is not None
-    return {"c_step_ns": best * 1e9, "c_step_steps": n, "c_compiler": "gcc -O2"}
+    return {"c_step_ns": best * 1e9, "c_step_steps": n, "c_compiler": "gcc -O2",
+            **bench_hand_step(pipe, codes, reps)}
+
+
+def bench_hand_step(pipe: Pipeline, codes: np.ndarray, reps: int,
+                    scale: dict[str, float] | None = None) -> dict[str, Any]:
+    """The paper's controller written by hand in C, double precision (bench/hand_step.c),
+    gcc -O2: its DAC codes checked code by code against the float reference's (open loop on
+    the same ADC codes), then timed like the generated step. ``scale``: constants the C step
+    is given scaled (the check's own test: it must then fail)."""
+    import shutil
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        return {"hand_step_ns": None}
+    src = Path(__file__).resolve().parent / "hand_step.c"
+    graph = pipe.float_model.graph
+    with tempfile.TemporaryDirectory(prefix="fxpb-bench-hand-") as d:
+        w = Path(d)
+        k = scale or {}
+        (w / "consts.txt").write_text("".join(f"{n.name} {n.value * k.get(n.name, 1.0)!r}\n"
+                                              for n in graph.consts))
+        (w / "codes.txt").write_text("".join(f"{a} {b}\n" for a, b in codes))
+        subprocess.run([gcc, "-O2", "-std=c99", "-ffp-contract=off", "-o", str(w / "hand"),
+                        str(src), "-lm"], check=True, capture_output=True)
+        args = [str(w / "hand"), str(w / "consts.txt"), str(w / "codes.txt")]
+        got = np.loadtxt(subprocess.run(args + ["0"], check=True, capture_output=True,
+                                        text=True).stdout.splitlines(), dtype=np.int64)
+        (ref,), *_ = open_loop(pipe.float_model, [codes])
+        same = bool(np.array_equal(got, ref.astype(np.int64)))
+        best = None
+        for _ in range(3):
+            out = subprocess.run(args + [str(reps)], check=True, capture_output=True,
+                                 text=True).stdout.split()
+            n, t = int(out[0]), float(out[1])
+            best = t / n if best is None else min(best, t / n)
+    assert best is not None
+    return {"hand_step_ns": best * 1e9, "hand_step_equals_float_reference": same}
 
 
 def bench_simulators(pipe: Pipeline, quick: bool) -> dict[str, Any]:
@@ -851,6 +893,10 @@ def print_table(r: dict[str, Any]) -> None:
     row("C controller step (gcc -O2, soft scenario's codes)",
         "gcc not found" if r["c_step_ns"] is None else
         f"{r['c_step_ns']:.1f} ns/step ({r['c_step_steps']} steps)")
+    if r.get("hand_step_ns") is not None:
+        same = "equal" if r["hand_step_equals_float_reference"] else "NOT equal"
+        row("hand-written C step, double precision (bench/hand_step.c, gcc -O2)",
+            f"{r['hand_step_ns']:.1f} ns/step (DAC codes {same} to the float reference's)")
     for k, v in r["simulators"].items():
         row(f"{k.replace('_', ' / ')} testbench" + (f", {v['set']} set" if "set" in v else ""),
             v["note"] if "note" in v else

@@ -296,8 +296,11 @@ def test_an_interrupted_main_job_leaves_the_previous_outputs_intact(
                        env=env, timeout=900)
     assert r.returncode == 0, r.stderr
     before = snapshot(out)
+    # SIGINT at its default in the child (a job a shell started in the background inherits
+    # it ignored, and Python then keeps ignoring it)
     p = subprocess.Popen([exe(), "flow", "--out", str(out)], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, env=env)
+                         stderr=subprocess.PIPE, text=True, env=env,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     # wait until it writes its temporary folder (mid-job), then interrupt it
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not any(

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from .conftest import need_tool
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -36,4 +38,21 @@ def test_bench_quick_json_reports_every_figure() -> None:
     assert data["wide_kernel_first_call_s"] > 0 and data["compiled_over_c_step"] > 0
     assert data["profile_open_loop_empty_step_ns"] > 0
     assert data["profile_closed_loop_empty_step_ns"] > 0
+    assert data["hand_step_ns"] > 0 and data["hand_step_equals_float_reference"] is True
     assert "first_run_s" not in data  # section 8 (cold compiles, minutes) is not --quick's
+
+
+def test_the_hand_written_step_equals_the_float_reference_and_the_check_can_fail() -> None:
+    """bench/hand_step.c (the benchmark's hand-written anchor) gives the float reference's
+    DAC codes on the soft scenario's ADC codes; given k_p 0.1 % off, the same check fails."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    from bench import bench_hand_step
+    from fxp_bilateral.pipeline import Pipeline
+
+    need_tool("gcc")
+    pipe = Pipeline()
+    codes = pipe.float_runs([pipe.cfg.params.scenario("soft")])[0].codes
+    assert codes is not None
+    assert bench_hand_step(pipe, codes, 1)["hand_step_equals_float_reference"] is True
+    off = bench_hand_step(pipe, codes, 1, scale={"k_p": 1.001})
+    assert off["hand_step_equals_float_reference"] is False

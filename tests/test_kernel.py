@@ -310,7 +310,8 @@ def test_auto_compiles_only_where_it_pays_or_is_cached(tmp_path: Path,
                                                         monkeypatch: pytest.MonkeyPatch) -> None:
     """``auto``: a short batch on a cold kernel cache runs the interpreter; a batch long
     enough to pay the compile, or a design whose kernel is in the cache, runs the kernel;
-    several designs weigh the graph kernel; the float reference stays on the interpreter."""
+    several designs weigh the graph kernel, inside a search against the search's steps; the
+    float reference stays on the interpreter."""
     from fxp_bilateral.engines import sim, vm
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
@@ -329,6 +330,11 @@ def test_auto_compiles_only_where_it_pays_or_is_cached(tmp_path: Path,
         cfg, types={"default": {"wl": 28, "const_wl": 18}}, source="wl28")).design)
     two = sim._ctl([d, other], prog, True)
     assert kmod.kernel(prog, two, steps=pays) is vm  # the graph kernel pays later
+    with kmod.expect_graph(10**10):  # a search: its many batches pay the graph kernel
+        g = kmod.kernel(prog, two, steps=1000)
+        assert g is not vm
+    monkeypatch.setattr(kmod, "_loaded", {})  # imported, never called: nothing compiled
+    assert kmod.kernel(prog, two, steps=1000) is vm
     assert kmod.kernel(prog, None, steps=10**12) is vm  # the float reference
     monkeypatch.setattr(kmod, "_loaded", {})
     assert kmod.kernel(prog, ctl, steps=1000) is vm  # written, never compiled: not cached

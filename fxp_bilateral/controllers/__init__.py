@@ -79,6 +79,8 @@ def _load_file(ref: str) -> tuple[ModuleType, str]:
     mod = importlib.util.module_from_spec(spec)
     folder = str(path.resolve().parent)  # the module may import its sibling files
     sys.path.insert(0, folder)
+    bytecode = sys.dont_write_bytecode
+    sys.dont_write_bytecode = True  # no __pycache__ written beside the user's files
     try:
         sys.modules[name] = mod
         spec.loader.exec_module(mod)
@@ -88,6 +90,7 @@ def _load_file(ref: str) -> tuple[ModuleType, str]:
                         f"({e.__class__.__name__}: {e}); fix the module") from None
     finally:
         sys.path.remove(folder)
+        sys.dont_write_bytecode = bytecode
     return mod, func
 
 

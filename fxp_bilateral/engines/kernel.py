@@ -38,6 +38,8 @@ import os
 import sys
 import tempfile
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 from types import ModuleType
@@ -52,8 +54,8 @@ from . import wide as W
 from .program import Program
 from .vm import Code, Col, Ins
 
-__all__ = ["KERNELS", "cached", "kernel", "kernel_kind", "step_sources", "wide_kernel",
-           "wide_rows"]
+__all__ = ["KERNELS", "cached", "expect_graph", "kernel", "kernel_kind", "step_sources",
+           "wide_kernel", "wide_rows"]
 
 #: the kinds of engine ``FXPB_KERNEL`` chooses from (module doc)
 KERNELS = ("auto", "table", "graph", "design")
@@ -520,6 +522,24 @@ COMPILE_S = {"graph": 20.0, "design": 5.5}
 SAVING_S = {"graph": 100e-9, "design": 170e-9}
 
 
+#: controller steps the current command expects to run on one graph in all (a search: many
+#: batches of different designs), set by :func:`expect_graph`; 0 outside one
+_expected = [0]
+
+
+@contextmanager
+def expect_graph(steps: int) -> Iterator[None]:
+    """Within: batches belong to a command that runs about ``steps`` controller steps of one
+    graph in all (``optimize``: hundreds of batches), so ``auto`` weighs the graph kernel's
+    compile against that total, not one batch (a design kernel still against its batch)."""
+    prev = _expected[0]
+    _expected[0] = max(prev, steps)
+    try:
+        yield
+    finally:
+        _expected[0] = prev
+
+
 def _key(src: str) -> str:
     return hashlib.sha256(src.encode()).hexdigest()[:24]
 
@@ -581,9 +601,10 @@ def kernel(prog: Program, ctl: Any | None = None, kind: str | None = None,
 
     ``auto``: on the exact path the design kernel; on int64, for a fixed-point batch
     (``ctl``) of ``steps`` controller steps in all, the design kernel (one design) or the
-    graph kernel when it is already compiled in the kernel cache or the batch is long enough
-    to pay its compile (:data:`COMPILE_S`, :data:`SAVING_S`), else the interpreter. The float
-    reference stays on the interpreter."""
+    graph kernel when it is already compiled in the kernel cache or the batch — for the graph
+    kernel, the command (:func:`expect_graph`) — is long enough to pay its compile
+    (:data:`COMPILE_S`, :data:`SAVING_S`), else the interpreter. The float reference stays on
+    the interpreter."""
     kind = kind or kernel_kind()
     if kind == "auto":
         if pure:
@@ -592,7 +613,8 @@ def kernel(prog: Program, ctl: Any | None = None, kind: str | None = None,
             kind = "table"
             one = ctl is not None and one_design(ctl)
             for k in (("design", "graph") if one else ("graph",)) if ctl is not None else ():
-                if steps * SAVING_S[k] > COMPILE_S[k] or cached(_sources(prog, ctl, k)):
+                total = max(steps, _expected[0]) if k == "graph" else steps
+                if total * SAVING_S[k] > COMPILE_S[k] or cached(_sources(prog, ctl, k)):
                     kind = k
                     break
     if kind == "table":

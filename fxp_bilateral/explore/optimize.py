@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..config import config_to_toml
+from ..engines.kernel import expect_graph
 from ..engines.sim import open_loop
 from ..errors import UserError
 from ..fixedpoint.design import Design
@@ -44,6 +45,8 @@ from .sweep import data_nodes, design_with, sweep
 
 Log = Callable[[str], None]
 STEPS = (4, 2, 1)
+#: designs a search simulates per node, about (the default: 1423 for 51 nodes)
+SEARCH_DESIGNS_PER_NODE = 28
 
 
 @dataclass
@@ -157,6 +160,19 @@ def optimize(pipe: Pipeline, tolerance: Tolerance, cost_kind: str = "bits",
     t0 = time.perf_counter()
     names = list(nodes) if nodes else data_nodes(pipe)
     scs = list(scenarios) if scenarios else pipe.scenarios
+    # about 28 designs per node in all (26 rounds, 1423 designs for 51 nodes on the
+    # default): the graph kernel's compile pays within one search (engines/kernel.py)
+    steps = SEARCH_DESIGNS_PER_NODE * len(names) * sum(
+        sc.steps(pipe.cfg.params.controller.Ts) for sc in scs)
+    with expect_graph(steps):
+        return _optimize(pipe, tolerance, cost_kind, names, scs, jobs, scheduler, progress, log,
+                         uniform_range, t0)
+
+
+def _optimize(pipe: Pipeline, tolerance: Tolerance, cost_kind: str, names: list[str],
+              scs: list[Scenario], jobs: int, scheduler: str | None,
+              progress: Progress | None, log: Log, uniform_range: tuple[int, int], t0: float
+              ) -> OptResult:
     s = _Search(pipe, names, scs, tolerance, cost_kind, jobs, scheduler, progress)
     log(f"  best uniform word length ({uniform_range[0]}..{uniform_range[1]}) ...")
     uni = sweep(pipe, range(uniform_range[0], uniform_range[1] + 1), names, scs, s.tol, jobs,
