@@ -255,8 +255,13 @@ def test_the_double_word_kernel_equals_the_exact_interpreter(
     d = _wide_design(controller)
     nl = lower(d)  # type: ignore[arg-type]
     assert not nl.fits_int64 and nl.max_work_bits > 64
+    model = sim.as_model(d)  # type: ignore[arg-type]
     monkeypatch.setenv("FXPB_KERNEL", "design")
-    assert sim._wide([sim.as_model(d)]) is nl  # type: ignore[arg-type]
+    assert sim._wide([model], 10) is nl
+    monkeypatch.setenv("FXPB_KERNEL", "auto")  # a short batch pays no compile, a long one does
+    if not kmod.cached(kmod._wide_source(sim._program(d.graph), nl)):  # type: ignore[attr-defined]
+        assert sim._wide([model], 1000) is None
+    assert sim._wide([model], 10**6) is nl
     codes = [stress_codes(3000, seed=5)]
     ref = run_kind(monkeypatch, "table", d, codes)  # vm.pure(): Python integers
     got = run_kind(monkeypatch, "design", d, codes)
@@ -272,7 +277,7 @@ def test_closed_loop_on_the_double_word_kernel_equals_the_exact_interpreter(
     cfg = load_config(None)
     sc = dataclasses_replace_duration(next(s for s in cfg.params.scenarios
                                            if s.name == "hard"), 0.2)
-    same_closed_loop(monkeypatch, Run(cfg.params, sc, d), "table", "auto")  # type: ignore[arg-type]
+    same_closed_loop(monkeypatch, Run(cfg.params, sc, d), "table", "design")  # type: ignore[arg-type]
 
 
 def dataclasses_replace_duration(sc: object, seconds: float) -> object:
@@ -343,3 +348,22 @@ def test_auto_compiles_only_where_it_pays_or_is_cached(tmp_path: Path,
     monkeypatch.setenv("FXPB_KERNEL", "auto")
     monkeypatch.setattr(kmod, "_loaded", {})
     assert kmod.kernel(prog, ctl, steps=1000) is not vm  # cached: the design kernel
+
+
+def test_the_design_kernel_memo_keys_on_values_not_addresses() -> None:
+    """Python-integer tables (the exact path): each design, built and dropped in turn, gets
+    its own constants' source — never a freed design's whose integers had the same
+    addresses (a key on object arrays' bytes did, in 48 of 50 rounds)."""
+    from fxp_bilateral.engines import sim, vm
+
+    m = sim.as_model(_wide_design("smc"))  # type: ignore[arg-type]
+    prog = sim._program(m.graph)
+    T64 = np.stack([m.type_table()]).astype(object)
+    slot = int(prog.const_slots[0])
+    for i in range(20):
+        V = np.zeros((1, len(prog.graph)), dtype=object)
+        V[:] = 0
+        V[0, slot] = 10**9 + i  # a design differing in one constant
+        ctl = vm.Ctl(V, T64.copy(), None)
+        assert f"({10**9 + i})" in kmod._sources(prog, ctl, "design"), i
+        del ctl, V

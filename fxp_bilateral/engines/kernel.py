@@ -55,7 +55,7 @@ from .program import Program
 from .vm import Code, Col, Ins
 
 __all__ = ["KERNELS", "cached", "expect_graph", "kernel", "kernel_kind", "step_sources",
-           "wide_kernel", "wide_rows"]
+           "wide_kernel", "wide_pays", "wide_rows"]
 
 #: the kinds of engine ``FXPB_KERNEL`` chooses from (module doc)
 KERNELS = ("auto", "table", "graph", "design")
@@ -501,18 +501,37 @@ def wide_rows(nl: Netlist) -> frozenset[int] | None:
     return rows
 
 
-def wide_kernel(prog: Program, nl: Netlist) -> ModuleType:
-    """The compiled design kernel of a design with intermediates above 62 bits: int64 node
-    values, double-word cells (:func:`wide_rows` must not be None). It reads no per-cell
-    table (every step is a literal): the batch's ``T`` may be any int64 array."""
+def _wide_source(prog: Program, nl: Netlist) -> str:
     rows = wide_rows(nl)
     if rows is None:
         raise ValueError("this design has no compiled kernel (wide_rows is None)")
     from .program import const_row, fixed_table
 
     consts = {int(s): int(v) for s, v in zip(prog.const_slots, const_row(nl), strict=True)}
-    steps = step_sources(prog, fixed_table(nl), consts, rows)
-    return load_source(module_source(steps, registers_source(prog)))
+    return module_source(step_sources(prog, fixed_table(nl), consts, rows),
+                         registers_source(prog))
+
+
+def wide_kernel(prog: Program, nl: Netlist) -> ModuleType:
+    """The compiled design kernel of a design with intermediates above 62 bits: int64 node
+    values, double-word cells (:func:`wide_rows` must not be None). It reads no per-cell
+    table (every step is a literal): the batch's ``T`` may be any int64 array."""
+    return load_source(_wide_source(prog, nl))
+
+
+#: what ``auto`` weighs for a double-word kernel (bench/bench.py): its cold compile (open and
+#: closed loop of the WL-40 design, about 8 s) and its saving per step against the
+#: Python-integer interpreter (4.4 k steps/s: 230 µs a step)
+WIDE_COMPILE_S, WIDE_SAVING_S = 10.0, 230e-6
+
+
+def wide_pays(prog: Program, nl: Netlist, steps: int) -> bool:
+    """Whether a batch of ``steps`` controller steps runs the double-word kernel: always
+    under ``FXPB_KERNEL=design``; under ``auto`` when it is compiled in the cache or the
+    batch pays its compile (about 43 k steps)."""
+    if kernel_kind() == "design":
+        return True
+    return steps * WIDE_SAVING_S > WIDE_COMPILE_S or cached(_wide_source(prog, nl))
 
 
 #: what ``auto`` weighs (bench/bench.py, section 7, on a 2-core machine): a kernel module's
@@ -567,8 +586,9 @@ def cached(src: str) -> bool:
 #: the graph kernel's module source per program (id → (program, source)): ``auto`` asks for
 #: it on every batch of several designs (an optimisation round: thousands of batches)
 _graph_src: dict[int, tuple[Program, str]] = {}
-#: the design kernel's module source per (program, table, constants): generating it costs
-#: ~2 ms, 14 ns per step of a 140 k-step run
+#: the design kernel's module source per (program, table, constants) — keyed by the values
+#: (int64 bytes, or the Python integers' repr): generating it costs ~2 ms, 14 ns per step of
+#: a 140 k-step run
 _design_src: dict[tuple[int, bytes, bytes], tuple[Program, str]] = {}
 
 
@@ -580,8 +600,11 @@ def _sources(prog: Program, ctl: Any | None, kind: str) -> str:
             hit = (prog, module_source(step_sources(prog), registers_source(prog)))
             _graph_src[id(prog)] = hit
         return hit[1]
-    T = np.asarray(ctl.T[0])
-    key = (id(prog), T.tobytes(), np.asarray(ctl.V0[0]).tobytes())
+    T, V0 = np.asarray(ctl.T[0]), np.asarray(ctl.V0[0])
+    if T.dtype == object or V0.dtype == object:  # Python integers: their values, not the
+        key = (id(prog), repr(T.tolist()).encode(), repr(V0.tolist()).encode())  # addresses
+    else:
+        key = (id(prog), T.tobytes(), V0.tobytes())
     hit = _design_src.get(key)
     if hit is None or hit[0] is not prog:
         consts = {int(s): int(ctl.V0[0, s]) for s in prog.const_slots}

@@ -21,7 +21,7 @@ from ..model.graph import Graph
 from ..netlist.netlist import Netlist
 from ..params import Params, Scenario
 from . import vm
-from .kernel import kernel, kernel_kind, wide_kernel, wide_rows
+from .kernel import kernel, kernel_kind, wide_kernel, wide_pays, wide_rows
 from .models import Dialect, FixedController, FloatController, Model, as_model
 from .program import Program
 
@@ -119,22 +119,27 @@ def _engine(model: Model) -> tuple[Any, bool]:
     return vm.pure(), False
 
 
-def _wide(models: Sequence[Model]) -> Netlist | None:
-    """The netlist of a batch that runs on a compiled double-word design kernel
-    (:func:`.kernel.wide_kernel`): one fixed-point design whose intermediates exceed 62 bits
-    but whose words fit int64, under ``FXPB_KERNEL`` auto or design; else None."""
+def _wide(models: Sequence[Model], steps: int | None) -> Netlist | None:
+    """The netlist of a batch of ``steps`` controller steps in all that runs on a compiled
+    double-word design kernel (:func:`.kernel.wide_kernel`): one fixed-point design whose
+    intermediates exceed 62 bits but whose words fit int64, under ``FXPB_KERNEL`` auto (when
+    it pays: :func:`.kernel.wide_pays`; ``steps`` None: not weighed) or design; else None."""
     m0 = models[0]
     if (not isinstance(m0, FixedController) or m0.exact_int64
             or kernel_kind() not in ("auto", "design") or wide_rows(m0.netlist) is None):
         return None
     h = m0.design.hash
-    same = all(isinstance(m, FixedController) and m.design.hash == h for m in models)
-    return m0.netlist if same else None
+    if not all(isinstance(m, FixedController) and m.design.hash == h for m in models):
+        return None
+    if steps is not None and not wide_pays(_program(m0.graph), m0.netlist, steps):
+        return None
+    return m0.netlist
 
 
 def _wide_key(model: Model) -> str | None:
-    """Batches are split by design where each design gets its own double-word kernel."""
-    return model.design.hash if _wide([model]) is not None else None  # type: ignore[union-attr]
+    """Batches are split by design where each design may get its own double-word kernel."""
+    return (model.design.hash  # type: ignore[union-attr]
+            if _wide([model], None) is not None else None)
 
 
 def _compiled(eng: Any, prog: Program, ctl: vm.Ctl | None, steps: int = 0) -> Any:
@@ -265,11 +270,11 @@ def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
     dialect = model0.dialect
     prog = _program(model0.graph)
     eng, exact64 = _engine(model0)
-    wide = _wide([r.model for r in runs])
-    exact64 = exact64 or wide is not None
     B = len(runs)
     plant = _plant(runs)
     steps = plant.NSTEPS
+    wide = _wide([r.model for r in runs], int(steps.sum()))
+    exact64 = exact64 or wide is not None
     n = int(steps.max()) if record else 0
     trace = vm.Trace(np.zeros((B, n, 2), dtype=np.int32), np.zeros((B, n, 2), dtype=np.int32),
                      np.zeros((B, n, len(PHYS_FIELDS)), dtype=np.float64))
@@ -345,7 +350,8 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
     for (exact64, _), idx in groups.items():
         part = [runs[i] for i in idx]
         eng = vm if exact64 else vm.pure()
-        wide = _wide([r.model for r in part])
+        wide = _wide([r.model for r in part], sum(r.scenario.steps(r.params.controller.Ts)
+                                                  for r in part))
         exact64 = exact64 or wide is not None
         prog = _program(part[0].model.graph)
         plant = _plant(part)
@@ -433,7 +439,7 @@ def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
     eng, exact64 = _engine(ms[0])
     if any(m.exact_int64 != exact64 or m.dialect != dialect for m in ms):
         raise ValueError("open_loop_batch needs models of one engine")
-    wide = _wide(ms)
+    wide = _wide(ms, sum(len(c) for c in codes))
     exact64 = exact64 or wide is not None
     B = len(codes)
     steps = np.array([len(c) for c in codes], dtype=np.int64)
