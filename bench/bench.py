@@ -36,6 +36,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import itertools
 import json
@@ -43,7 +44,7 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
 import numpy as np
@@ -118,6 +119,20 @@ int main(int argc, char **argv)
     return 0;
 }
 """
+
+
+@contextlib.contextmanager
+def kernel_env(kind: str) -> Iterator[None]:
+    """FXPB_KERNEL=kind within, restored after (engines/kernel.py)."""
+    before = os.environ.get("FXPB_KERNEL")
+    os.environ["FXPB_KERNEL"] = kind
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("FXPB_KERNEL", None)
+        else:
+            os.environ["FXPB_KERNEL"] = before
 
 
 def log(msg: str) -> None:
@@ -718,22 +733,14 @@ def run(quick: bool) -> dict[str, Any]:
     m_pure = 1000 if quick else 10_000
     log(f"   pure-Python exact VM (WL 40 design, {lower(d_wide).max_work_bits}-bit intermediates)"
         f" x {m_pure} ...")
-    before = os.environ.get("FXPB_KERNEL")
-    try:
-        os.environ["FXPB_KERNEL"] = "table"
+    with kernel_env("table"):
         t_pure, _ = best_of(lambda: open_loop(d_wide, [codes[:m_pure]]), 1)
-        log(f"   the same design on its compiled double-word design kernel (the default),"
-            f" {len(trace)} steps ...")
-        os.environ["FXPB_KERNEL"] = "design"
+    log(f"   the same design on its compiled double-word design kernel, {len(trace)} steps ...")
+    with kernel_env("design"):
         t0 = time.perf_counter()
         open_loop(d_wide, [codes[:10]])
         res["wide_kernel_first_call_s"] = time.perf_counter() - t0
         t_wide, _ = best_of(lambda: open_loop(d_wide, [trace]), repeat)
-    finally:
-        if before is None:
-            os.environ.pop("FXPB_KERNEL", None)
-        else:
-            os.environ["FXPB_KERNEL"] = before
     res["pure_vm_wl40_steps"] = m_pure
     res["pure_vm_wl40_steps_per_s"] = m_pure / t_pure
     res["wide_steps_per_s"] = len(trace) / t_wide
@@ -753,16 +760,9 @@ def run(quick: bool) -> dict[str, Any]:
     res |= bench_batch(designs, codes, sizes, res["compiled_open_loop_steps_per_s"],
                        0.15 if quick else 1.5, 1 if quick else 2)
     if not quick:  # the largest batch again on the graph kernel (one kernel, 1000 designs)
-        before = os.environ.get("FXPB_KERNEL")
-        os.environ["FXPB_KERNEL"] = "graph"
-        try:
+        with kernel_env("graph"):
             g = bench_batch(designs, codes, sizes[-1:], res["compiled_open_loop_steps_per_s"],
                             1.5, 2)
-        finally:
-            if before is None:
-                os.environ.pop("FXPB_KERNEL", None)
-            else:
-                os.environ["FXPB_KERNEL"] = before
         res["batch_graph_kernel_steps_per_s"] = g["batch_steps_per_s"]
 
     # --- 3 ------------------------------------------------------------------------------

@@ -350,11 +350,10 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
     for (exact64, _), idx in groups.items():
         part = [runs[i] for i in idx]
         eng = vm if exact64 else vm.pure()
-        wide = _wide([r.model for r in part], sum(r.scenario.steps(r.params.controller.Ts)
-                                                  for r in part))
-        exact64 = exact64 or wide is not None
         prog = _program(part[0].model.graph)
         plant = _plant(part)
+        wide = _wide([r.model for r in part], int(plant.NSTEPS.sum()))
+        exact64 = exact64 or wide is not None
         nmax = int(plant.NSTEPS.max())
         REF = np.zeros((len(names), nmax, 2), dtype=np.int64)
         for j, nm in enumerate(names):
