@@ -307,6 +307,7 @@ def test_a_planted_off_by_one_in_a_double_word_cell_fails(
         return [*true_quantize(self, r, j), "tl = tl + 1"]
 
     monkeypatch.setattr(kmod._Wide, "quantize_wide", planted)
+    monkeypatch.setattr(kmod, "_wide_src", {})  # not the true source memoised earlier
     got = run_kind(monkeypatch, "design", d, codes)
     assert not np.array_equal(ref[0][0], got[0][0])
 

@@ -86,7 +86,7 @@ class _Fixed:
         return f"T[b, {j}, {int(c)}]" if self.T is None else str(int(self.T[j, c]))
 
     def slot(self, s: int) -> str:
-        return f"({self.consts[s]})" if s in self.consts else f"v{s}"
+        return W.lit(self.consts[s]) if s in self.consts else f"v{s}"
 
     def shifted(self, s: int, j: int, c: Col) -> str:
         if self.T is not None and int(self.T[j, c]) == 0:
@@ -186,9 +186,6 @@ class _Wide(_Fixed):
     def __init__(self, T: np.ndarray, consts: dict[int, int], wide: frozenset[int]) -> None:
         super().__init__(T, consts)
         self.wide = wide
-
-    def slot(self, s: int) -> str:
-        return W.lit(self.consts[s]) if s in self.consts else f"v{s}"
 
     def load(self, hw: str, lw: str, s: int, j: int, c: Col) -> list[str]:
         assert self.T is not None
@@ -512,11 +509,26 @@ def _wide_source(prog: Program, nl: Netlist) -> str:
                          registers_source(prog))
 
 
+#: the double-word kernel's source per (program, netlist): ``wide_pays`` and ``wide_kernel``
+#: both ask for it on every batch of a wide design (~20 ms to generate)
+_wide_src: dict[tuple[int, int], tuple[Program, Netlist, str]] = {}
+
+
+def _wide_source_memo(prog: Program, nl: Netlist) -> str:
+    hit = _wide_src.get((id(prog), id(nl)))
+    if hit is None or hit[0] is not prog or hit[1] is not nl:
+        if len(_wide_src) > 64:
+            _wide_src.clear()
+        hit = (prog, nl, _wide_source(prog, nl))
+        _wide_src[(id(prog), id(nl))] = hit
+    return hit[2]
+
+
 def wide_kernel(prog: Program, nl: Netlist) -> ModuleType:
     """The compiled design kernel of a design with intermediates above 62 bits: int64 node
     values, double-word cells (:func:`wide_rows` must not be None). It reads no per-cell
     table (every step is a literal): the batch's ``T`` may be any int64 array."""
-    return load_source(_wide_source(prog, nl))
+    return load_source(_wide_source_memo(prog, nl))
 
 
 #: what ``auto`` weighs for a double-word kernel (bench/bench.py): its cold compile (open and
@@ -531,7 +543,7 @@ def wide_pays(prog: Program, nl: Netlist, steps: int) -> bool:
     batch pays its compile (about 43 k steps)."""
     if kernel_kind() == "design":
         return True
-    return steps * WIDE_SAVING_S > WIDE_COMPILE_S or cached(_wide_source(prog, nl))
+    return steps * WIDE_SAVING_S > WIDE_COMPILE_S or cached(_wide_source_memo(prog, nl))
 
 
 #: what ``auto`` weighs (bench/bench.py, section 7, on a 2-core machine): a kernel module's
