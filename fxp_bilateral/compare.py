@@ -207,6 +207,7 @@ def compare_controllers(pipe: Pipeline, controllers: Sequence[str] = ("smc", "4c
                         scenario: str = "all") -> Comparison:
     """The controllers side by side on the pipeline's configuration, each with its own
     default design, fixed point, closed loop (the pipeline's own runs are reused)."""
+    pipe.single_axis("compare")
     names = [c.strip() for c in controllers if c.strip()]
     if not names:
         raise UserError("--controllers: give at least one controller, e.g. smc,4ch")

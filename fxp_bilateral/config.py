@@ -13,14 +13,18 @@ import hashlib
 import math
 import re
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from .errors import UserError
 from .params import (
+    AXIS_PLANTS,
     CONST_MULT,
     DEFAULT_SCENARIOS,
+    PLANT_AXIS_KEYS,
+    Axes,
     Controller,
     FourChannel,
     FrictionComp,
@@ -119,27 +123,77 @@ def _section(src: str, name: str, data: dict[str, Any], cls: type, base: Any) ->
     return replace(base, **out)
 
 
-_SCENARIO_KEYS = [f.name for f in fields(Scenario) if f.name != "name"]
+_SCENARIO_KEYS = [f.name for f in fields(Scenario) if f.name not in ("name", "per_axis")]
+
+#: the largest [axes] n
+MAX_AXES = 64
 
 
-def _trajectory(src: str, key: str, v: Any) -> tuple[TrajPoint, ...]:
+def _axes(src: str, data: Any) -> Axes:
+    if not isinstance(data, dict):
+        raise UserError(f"{src}: [axes] must be a table")
+    _check_keys(src, "axes", data, ["n", "plant"])
+    n = _integer(src, "[axes].n", data.get("n", 1), 1, MAX_AXES)
+    plant = data.get("plant", "independent")
+    if plant not in AXIS_PLANTS:
+        raise UserError(f"{src}: [axes].plant = {plant!r} is not a choice; give "
+                        + ", ".join(f'"{c}"' for c in AXIS_PLANTS))
+    return Axes(n=n, plant=plant)
+
+
+def _lists(src: str, table: str, data: dict[str, Any], keys: Sequence[str], n: int
+           ) -> tuple[dict[str, Any], dict[str, list[Any]]]:
+    """Split a table into its scalar values and the per-axis lists of ``keys`` (each of
+    length ``n``; a one-axis config takes no lists)."""
+    scalars, lists = dict(data), {}
+    for k in keys:
+        v = data.get(k)
+        if not isinstance(v, list):
+            continue
+        key = f"[{table}].{k}"
+        if n == 1:
+            raise UserError(f"{src}: {key} is a list but [axes] n = 1; give one number, or "
+                            "set [axes] n to the number of axes")
+        if len(v) != n:
+            raise UserError(f"{src}: {key} has {len(v)} values but [axes] n = {n}; give one "
+                            f"number for every axis or a list of {n}")
+        lists[k] = list(v)
+        scalars[k] = v[0]
+    return scalars, lists
+
+
+def _target(src: str, key: str, v: Any) -> float | None:
+    return None if v == "hold" else _number(src, key, v, positive=False)
+
+
+def _trajectory(src: str, key: str, v: Any, n: int = 1) -> tuple[tuple[TrajPoint, ...], ...]:
+    """One trajectory per axis (every axis the same one unless a target is a list)."""
     hint = 'give a list of [duration_s, target_m] pairs, target a number or "hold"'
+    if n > 1:
+        hint += f" (or a list of {n} of them, one per axis)"
     if not isinstance(v, list) or not v:
         raise UserError(f"{src}: {key} must be a non-empty list; {hint}")
-    pts: list[TrajPoint] = []
+    pts: list[list[TrajPoint]] = [[] for _ in range(n)]
     for i, p in enumerate(v):
         if not isinstance(p, list) or len(p) != 2:
             raise UserError(f"{src}: {key}[{i}] = {p!r} is not a pair; {hint}")
         d = _number(src, f"{key}[{i}] duration", p[0])
-        if p[1] == "hold":
-            tgt: float | None = None
+        if isinstance(p[1], list):
+            if n == 1:
+                raise UserError(f"{src}: {key}[{i}] has a list of targets but [axes] n = 1; "
+                                "give one target, or set [axes] n to the number of axes")
+            if len(p[1]) != n:
+                raise UserError(f"{src}: {key}[{i}] has {len(p[1])} targets but [axes] n = "
+                                f"{n}; give one target for every axis or a list of {n}")
+            tgts = [_target(src, f"{key}[{i}] target {a}", t) for a, t in enumerate(p[1])]
         else:
-            tgt = _number(src, f"{key}[{i}] target", p[1], positive=False)
-        pts.append((d, tgt))
-    return tuple(pts)
+            tgts = [_target(src, f"{key}[{i}] target", p[1])] * n
+        for a in range(n):
+            pts[a].append((d, tgts[a]))
+    return tuple(tuple(t) for t in pts)
 
 
-def _scenario(src: str, name: str, data: Any) -> Scenario:
+def _scenario(src: str, name: str, data: Any, n: int = 1) -> Scenario:
     table = f"scenarios.{name}"
     if not _NAME_RE.match(name):
         raise UserError(f"{src}: scenario name '{name}' is invalid; use letters, digits, _ and -")
@@ -150,23 +204,38 @@ def _scenario(src: str, name: str, data: Any) -> Scenario:
     _check_keys(src, table, data, _SCENARIO_KEYS)
     if "trajectory" not in data:
         raise UserError(f"{src}: [{table}] has no trajectory; add trajectory = [[0.5, 0.01], ...]")
-    kw: dict[str, Any] = {"name": name, "trajectory": _trajectory(
-        src, f"[{table}].trajectory", data["trajectory"])}
-    for k, v in data.items():
-        key = f"[{table}].{k}"
-        if k == "trajectory":
-            continue
+    trajs = _trajectory(src, f"[{table}].trajectory", data["trajectory"], n)
+    scalars, lists = _lists(src, table, {k: v for k, v in data.items() if k != "trajectory"},
+                            [k for k in _SCENARIO_KEYS if k != "trajectory"], n)
+
+    def value(k: str, key: str, v: Any) -> Any:
         if k == "seed":
-            kw[k] = _integer(src, key, v, 0, 2**63 - 1)
-        elif k == "x_w":
-            kw[k] = _number(src, key, v, positive=False)
-        elif k in ("K_h",):
-            kw[k] = _number(src, key, v)
-        else:  # B_h, K_e, B_e, noise_lsb
-            kw[k] = _number(src, key, v, allow_zero=True)
-    sc = Scenario(**kw)
-    if sc.x_w is not None and sc.K_e <= 0:
-        raise UserError(f"{src}: [{table}] has a wall (x_w) but K_e is not > 0; set K_e")
+            return _integer(src, key, v, 0, 2**63 - 1)
+        if k == "x_w":
+            if n > 1 and v == "none":
+                return None
+            return _number(src, key, v, positive=False)
+        if k == "K_h":
+            return _number(src, key, v)
+        return _number(src, key, v, allow_zero=True)  # B_h, K_e, B_e, noise_lsb
+
+    kw: dict[str, Any] = {"name": name, "trajectory": trajs[0]}
+    for k, v in scalars.items():
+        kw[k] = value(k, f"[{table}].{k}", v)
+    per_axis: list[tuple[str, tuple[Any, ...]]] = []
+    if len(set(trajs)) > 1:
+        per_axis.append(("trajectory", trajs))
+    for k, vs in lists.items():
+        vals = tuple(value(k, f"[{table}].{k}[{a}]", v) for a, v in enumerate(vs))
+        kw[k] = vals[0]
+        per_axis.append((k, vals))
+    sc = Scenario(**kw, per_axis=tuple(per_axis))
+    for a in range(n):
+        s = sc.axis(a)
+        if s.x_w is not None and s.K_e <= 0:
+            where = "" if n == 1 else f" on axis {a}"
+            raise UserError(f"{src}: [{table}] has a wall (x_w){where} but K_e is not > 0; "
+                            "set K_e")
     return sc
 
 
@@ -177,12 +246,22 @@ def parse_config(data: dict[str, Any], src: str = "<dict>",
     document's own ``[types]`` table (checked for shape only); :mod:`fxp_bilateral.load`
     resolves it against the controller."""
     allowed = ["plant", "controller", "4ch", "smc_fc", "sensors", "hardware", "tolerance",
-               "scenarios", "types"]
+               "axes", "scenarios", "types"]
     for k in data:
         if k not in allowed:
             raise UserError(f"{src}: unknown table [{k}]; valid tables: {', '.join(allowed)}")
     p = Params()
-    plant = _section(src, "plant", data.get("plant", {}), Plant, p.plant)
+    axes = _axes(src, data.get("axes", {}))
+    plant_data = data.get("plant", {})
+    plant_lists: dict[str, list[Any]] = {}
+    if isinstance(plant_data, dict):
+        plant_data, plant_lists = _lists(src, "plant", plant_data, PLANT_AXIS_KEYS, axes.n)
+    plant = _section(src, "plant", plant_data, Plant, p.plant)
+    if plant_lists:
+        axes = replace(axes, plant_lists=tuple(
+            (k, tuple(_number(src, f"[plant].{k}[{a}]", v, allow_zero=k == "f_coulomb")
+                      for a, v in enumerate(vs)))
+            for k, vs in plant_lists.items()))
     ctrl = _section(src, "controller", data.get("controller", {}), Controller, p.controller)
     if controller is not None:
         ctrl = replace(ctrl, name=controller)
@@ -202,7 +281,7 @@ def parse_config(data: dict[str, Any], src: str = "<dict>",
     if not isinstance(user_sc, dict):
         raise UserError(f"{src}: [scenarios] must be a table of [scenarios.NAME] tables")
     for name, sd in user_sc.items():
-        scen[name] = _scenario(src, name, sd)
+        scen[name] = _scenario(src, name, sd, axes.n)
     for s in scen.values():
         n = s.steps(ctrl.Ts)
         if n < 1:
@@ -213,7 +292,8 @@ def parse_config(data: dict[str, Any], src: str = "<dict>",
     if not isinstance(types, dict):
         raise UserError(f"{src}: [types] must be a table")
     params = Params(plant=plant, controller=ctrl, sensors=sens, scenarios=tuple(scen.values()),
-                    hardware=hw, tolerance=tol, four_channel=four, friction_comp=fcomp)
+                    hardware=hw, tolerance=tol, four_channel=four, friction_comp=fcomp,
+                    axes=axes)
     return Config(params=params, types=types, source=src)
 
 
@@ -281,10 +361,14 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
              "b_max": "N*s/m", "f_top": "N"}
 
     def section(name: str, obj: Any, none: str = "the plant's value",
-                derived: dict[str, float] | None = None) -> None:
+                derived: dict[str, float] | None = None,
+                lists: tuple[tuple[str, tuple[Any, ...]], ...] = ()) -> None:
         lines.append(f"[{name}]")
+        per = dict(lists)
         for f in fields(obj):
             v = getattr(obj, f.name)
+            if f.name in per:
+                v = ["none" if x is None else x for x in per[f.name]]
             if v is None:
                 now = "" if derived is None else f"{derived[f.name]:.6g}  "
                 lines.append(f"# {f.name} = {now}(default: {none})")
@@ -293,7 +377,10 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
             lines.append(f"{f.name} = {_toml_value(v)}" + (f"  # {u}" if u else ""))
         lines.append("")
 
-    section("plant", p.plant)
+    if p.axes != Axes():
+        lines += ["[axes]", f"n = {p.axes.n}  # master-slave axis pairs",
+                  f"plant = {_toml_value(p.axes.plant)}", ""]
+    section("plant", p.plant, lists=p.axes.plant_lists)
     section("controller", p.controller)
     section("4ch", p.four_channel, "derived from [controller], eq. 21",
             four_channel_gains(p))
@@ -304,18 +391,25 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
     section("tolerance", p.tolerance)
     for s in p.scenarios:
         lines.append(f"[scenarios.{_toml_key(s.name)}]")
+        per = dict(s.per_axis)
         for f in fields(s):
-            if f.name in ("name", "trajectory"):
+            if f.name in ("name", "trajectory", "per_axis"):
                 continue
             v = getattr(s, f.name)
+            if f.name in per:
+                v = ["none" if x is None else x for x in per[f.name]]
             if v is None:
                 lines.append(f"# {f.name} = (no wall)")
                 continue
             u = units.get(f.name)
             lines.append(f"{f.name} = {_toml_value(v)}" + (f"  # {u}" if u else ""))
-        traj = ", ".join(
-            f"[{_toml_value(d)}, {_toml_value('hold' if x is None else x)}]"
-            for d, x in s.trajectory)
+        trajs = per.get("trajectory", (s.trajectory,))
+
+        def target(i: int, trajs: tuple[Any, ...] = trajs) -> str:
+            ts = ["hold" if t[i][1] is None else t[i][1] for t in trajs]
+            return _toml_value(ts[0] if len(set(ts)) == 1 else ts)
+        traj = ", ".join(f"[{_toml_value(d)}, {target(i)}]"
+                         for i, (d, _) in enumerate(s.trajectory))
         lines.append(f"trajectory = [{traj}]  # [duration_s, target_m or \"hold\"]")
         lines.append("")
     if cfg.types:

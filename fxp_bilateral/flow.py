@@ -73,8 +73,8 @@ def _fixed(pipe: Pipeline, tol: Tolerance, tmp: Path, log: Log) -> Simulation:
     _json(tmp, "metrics_fixed.json", sim.to_json())
     sim.plot(tmp / "fig7_fixed.png",
              title=f"fixed-point design {sim.design_hash} (black: float reference)")
-    for name, t in sim.traces.items():
-        m = t.metrics
+    for name in sim.traces:
+        m = sim.metrics(name)
         log(f"  {name}: overflows {m['overflow_count']}, position vs float max "
             f"{m['pos_diff_max_lsb']} ADC LSB, force vs float (open loop) max "
             f"{max(m['fm_diff_max_lsb'], m['fs_diff_max_lsb'])} DAC LSB")
@@ -269,6 +269,7 @@ def run_flow(pipe: Pipeline, out: Path, force: bool = False,
     """Build ``out`` as a whole (replaced atomically) and judge the design against the
     tolerance (default: the config's ``[tolerance]``); a failing design's outputs are written
     too, marked failing in summary.txt, verdict.json and report.html."""
+    pipe.single_axis("flow")
     tol = tolerance or pipe.cfg.params.tolerance
     from .targets.verify import required_tools
 

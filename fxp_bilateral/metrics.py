@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -33,6 +34,33 @@ def scenario_metrics(r: RunResult) -> dict[str, Any]:
     }
     if r.run.model.dialect is Dialect.FIXED:
         out["overflow_count"] = r.overflow_total
+    return out
+
+
+#: per-axis metrics that add up over the axes of a scenario (every other figure takes its
+#: worst axis)
+SUMMED_OVER_AXES = ("overflow_count",)
+
+
+def worst_axis(axes: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """One scenario's metrics over its axes (``[axes] n`` > 1): each figure the maximum over
+    the axes (the worst axis for that figure), overflow counts summed (every overflow
+    counts, as over scenarios), ``overflow_by_node`` summed node by node."""
+    out: dict[str, Any] = {}
+    for k, v in axes[0].items():
+        vals = [m[k] for m in axes]
+        if k == "overflow_by_node":
+            merged: dict[str, int] = {}
+            for d in vals:
+                for node, c in d.items():
+                    merged[node] = merged.get(node, 0) + c
+            out[k] = merged
+        elif k in SUMMED_OVER_AXES:
+            out[k] = sum(vals)
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            out[k] = max(vals)
+        else:
+            out[k] = v
     return out
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from . import params
 from .params import (
+    Axes,
     Controller,
     FourChannel,
     FrictionComp,
@@ -40,8 +41,12 @@ TABLES: tuple[tuple[str, str, type], ...] = (
     ("[sensors]", "p.sensors", Sensors),
     ("[hardware]", "p.hardware", Hardware),
     ("[tolerance]", "p.tolerance", Tolerance),
+    ("[axes]", "p.axes", Axes),
     ("[scenarios.NAME]", "p.scenario(NAME)", Scenario),
 )
+
+#: fields a config does not spell as keys (the per-axis lists, parsed from other keys)
+INTERNAL = {(Scenario, "per_axis"), (Axes, "plant_lists")}
 
 #: the paper's symbol of each field ("—": a choice of this tool, not in the paper)
 SYMBOL: dict[tuple[type, str], str] = {
@@ -66,7 +71,7 @@ SYMBOL: dict[tuple[type, str], str] = {
     (Scenario, "K_h"): "K_h (eq. 10)", (Scenario, "B_h"): "B_h (eq. 10)",
     (Scenario, "x_w"): "x_w (eq. 11)", (Scenario, "K_e"): "K_e (eq. 11)",
     (Scenario, "B_e"): "B_e (eq. 11)", (Scenario, "noise_lsb"): "—",
-    (Scenario, "seed"): "—",
+    (Scenario, "seed"): "—", (Axes, "n"): "—", (Axes, "plant"): "—",
 }
 #: derived quantities a build function reads: Params properties and their symbols
 DERIVED_SYMBOL = {"m_m_nom": "m̂_m", "m_s_nom": "m̂_s", "LSB_x": "LSB_x (Table 1)",
@@ -131,12 +136,21 @@ def section() -> str:
                   "| key | default | unit | meaning | paper |", "|---|---|---|---|---|"]
         comments = field_comments(cls)
         for f in dataclasses.fields(cls):
-            if cls is Scenario and f.name == "name":
-                continue  # the table's NAME, not a key
+            if (cls is Scenario and f.name == "name") or (cls, f.name) in INTERNAL:
+                continue  # the table's NAME, not a key; or not a key at all
             unit, meaning = unit_and_meaning(comments[f.name])
             lines.append(f"| `{f.name}` | {_default(f)} | {_cell(unit)} | {_cell(meaning)} | "
                          f"{SYMBOL[(cls, f.name)]} |")
-        if cls is Scenario:
+        if cls is Axes:
+            lines += ["", "Per axis (n > 1): `[plant]` " + ", ".join(
+                f"`{k}`" for k in params.PLANT_AXIS_KEYS) + " and every `[scenarios.NAME]` "
+                "key take a number (every axis) or a list of n values (axis 0 first; `x_w` "
+                "`\"none\"`: that axis has no wall); a trajectory point's target may be a list "
+                "of n targets (the durations are shared). `p.axis(k)` is axis k's single-axis "
+                "`Params`. The controller is one graph on every axis: a per-axis value that "
+                "would change one of its constants (a mass its model follows) is refused; "
+                "give `[controller] m_m_nom`/`m_s_nom` (`[smc_fc] F_c`).", ""]
+        elif cls is Scenario:
             lines += ["`p.scenario(NAME).name` is the table's NAME (`all` is reserved); the "
                       "built-in scenarios are replaced by a table of the same name.", ""]
         else:

@@ -7,7 +7,8 @@ overridable from a TOML config (see :mod:`fxp_bilateral.config`); all values are
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 #: a trajectory point: (duration in s, target in m, or None for "hold the last point")
 TrajPoint = tuple[float, float | None]
@@ -84,6 +85,26 @@ class Sensors:
     dac_bits: int = 16  #: bits of each force DAC code (signed); the DAC spans ±f_max
 
 
+#: the ``[axes] plant`` choices: "independent" — n uncoupled master–slave axis pairs (a
+#: Cartesian device)
+AXIS_PLANTS = ("independent",)
+
+#: the ``[plant]`` keys a config may give per axis (a list of n values)
+PLANT_AXIS_KEYS = ("m_m", "m_s", "f_coulomb")
+
+
+@dataclass(frozen=True)
+class Axes:
+    """The degrees of freedom: n master–slave axis pairs, one controller graph per axis (the
+    same graph, constants and fixed-point types on every axis: one datapath)."""
+
+    n: int = 1  #: master–slave axis pairs (1: the paper's single pair)
+    #: how the axes are coupled: "independent" (n uncoupled axis pairs: a Cartesian device)
+    plant: str = "independent"
+    #: per-axis ``[plant]`` values given as lists: (key, (axis 0, …, axis n−1)) pairs
+    plant_lists: tuple[tuple[str, tuple[float, ...]], ...] = ()
+
+
 #: the ``[hardware] const_mult`` choices: how the HDL computes a product by a constant
 CONST_MULT = ("dsp", "csd", "auto")
 
@@ -124,6 +145,16 @@ class Scenario:
     B_e: float = 0.0  #: wall damping [N·s/m]
     noise_lsb: float = 0.0  #: Gaussian position noise σ [LSB_x]
     seed: int = 0  #: seed of numpy's Generator(PCG64(seed)) for the noise
+    #: per-axis values of the keys a config gives as lists (``[axes] n`` > 1): pairs
+    #: (key, (value of axis 0, …, value of axis n−1)); "trajectory" holds one trajectory per
+    #: axis. Empty: every axis runs the values above.
+    per_axis: tuple[tuple[str, tuple[Any, ...]], ...] = ()
+
+    def axis(self, k: int) -> Scenario:
+        """The scenario as axis ``k`` (0-based) sees it: its per-axis values in place."""
+        if not self.per_axis:
+            return self
+        return replace(self, per_axis=(), **{key: vals[k] for key, vals in self.per_axis})
 
     @property
     def duration(self) -> float:
@@ -173,6 +204,17 @@ class Params:
     tolerance: Tolerance = field(default_factory=Tolerance)
     four_channel: FourChannel = field(default_factory=FourChannel)
     friction_comp: FrictionComp = field(default_factory=FrictionComp)
+    axes: Axes = field(default_factory=Axes)
+
+    def axis(self, k: int) -> Params:
+        """The single-axis parameters of axis ``k`` (0-based): its plant values and its
+        scenarios' per-axis values in place, ``[axes] n`` = 1. Axis 0 of a one-axis config
+        is the config itself."""
+        if self.axes.n == 1:
+            return self
+        plant = replace(self.plant, **{key: vals[k] for key, vals in self.axes.plant_lists})
+        return replace(self, plant=plant, scenarios=tuple(s.axis(k) for s in self.scenarios),
+                       axes=Axes())
 
     # --- derived quantities -------------------------------------------------------------
     @property

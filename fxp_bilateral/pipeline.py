@@ -16,7 +16,7 @@ from functools import cached_property
 from .config import Config, config_hash
 from .controllers import build_graph
 from .engines.compare import node_ranges
-from .engines.sim import FloatController, Run, RunResult, simulate
+from .engines.sim import FloatController, RunResult, axis_runs, simulate
 from .errors import UserError
 from .fixedpoint.design import Design, resolve_design
 from .load import load_config
@@ -26,6 +26,9 @@ from .netlist.netlist import Netlist
 from .params import Scenario
 from .targets.base import TargetOptions
 
+#: the targets that serve ``[axes] n`` > 1 axis pairs (every axis per call)
+AXES_TARGETS = ("c",)
+
 
 class Pipeline:
     """The graph, design, netlist and closed-loop runs of one config (each computed once)."""
@@ -34,16 +37,28 @@ class Pipeline:
         """``graph``: a graph built in code, in place of the config's controller (its I/O as
         the teleoperator's: two input codes, two output codes)."""
         self.cfg = cfg if cfg is not None else load_config(None)
-        self._float: dict[str, RunResult] = {}
-        self._fixed: dict[str, RunResult] = {}
+        self._float: dict[tuple[str, int], RunResult] = {}
+        self._fixed: dict[tuple[str, int], RunResult] = {}
         if graph is not None:
             self.__dict__["graph"] = graph  # the cached property, set
 
     # --- the models ---------------------------------------------------------------------------
     @cached_property
     def graph(self) -> Graph:
-        """The controller's dataflow graph, built from the parameters."""
-        return build_graph(self.cfg.params)
+        """The controller's dataflow graph, built from the parameters: one graph on every
+        axis (``[axes] n``), refused when an axis's parameters would change its constants."""
+        p = self.cfg.params
+        g = build_graph(p)
+        for k in range(p.axes.n if p.axes.n > 1 else 0):
+            gk = build_graph(p.axis(k))
+            if gk != g:
+                diff = next((a.name for a, b in zip(g, gk, strict=False) if a != b), "?")
+                raise UserError(
+                    f"{self.cfg.source}: axis {k}'s [plant] values change the controller's "
+                    f"constant {diff}: every axis runs one controller (one datapath); give "
+                    "the controller's model explicitly ([controller] m_m_nom, m_s_nom; "
+                    "[smc_fc] F_c) or the same plant value on every axis")
+        return g
 
     @cached_property
     def float_model(self) -> FloatController:
@@ -72,7 +87,30 @@ class Pipeline:
         hw = self.cfg.params.hardware
         return TargetOptions(self.config_hash, clock_hz=round(hw.clock_hz),
                              period_s=self.cfg.params.controller.Ts, max_levels=hw.max_levels,
-                             dsp=hw.dsp, const_mult=hw.const_mult)
+                             dsp=hw.dsp, const_mult=hw.const_mult,
+                             axes=self.cfg.params.axes.n)
+
+    def single_axis(self, what: str) -> None:
+        """Refuse ``what`` (a command) on a device of several axis pairs: the generated
+        targets, their vectors and hardware figures, the sampled-data analysis and the
+        controller comparison cover one axis pair in this version."""
+        n = self.cfg.params.axes.n
+        if n > 1:
+            raise UserError(
+                f"{self.cfg.source}: [axes] n = {n}: {what} covers one axis pair in this "
+                "version; simulate, sweep, optimize, ranges and design run every axis (set "
+                "[axes] n = 1 for the rest)")
+
+    def axis_targets(self, names: Sequence[str], what: str) -> None:
+        """Refuse ``what`` on targets that cover one axis pair in this version, on a device
+        of several (:data:`AXES_TARGETS` serve n axes)."""
+        n = self.cfg.params.axes.n
+        bad = [t for t in names if t not in AXES_TARGETS]
+        if n > 1 and bad:
+            raise UserError(
+                f"{self.cfg.source}: [axes] n = {n}: {what} {', '.join(bad)} covers one axis "
+                f"pair in this version; give target {' or '.join(AXES_TARGETS)} (n axes per "
+                "call)")
 
     # --- scenarios and runs -------------------------------------------------------------------
     @property
@@ -90,22 +128,24 @@ class Pipeline:
             raise UserError(f"unknown scenario '{name}'; choose one of: "
                             f"{', '.join(p.scenario_names)}, all") from None
 
-    def _runs(self, memo: dict[str, RunResult], model: object,
+    def _runs(self, memo: dict[tuple[str, int], RunResult], model: object,
               scenarios: Sequence[Scenario] | None) -> list[RunResult]:
         scs = self.scenarios if scenarios is None else list(scenarios)
-        todo = [s for s in scs if s.name not in memo]
+        want = [r for s in scs for r in axis_runs(self.cfg.params, s, model)]  # type: ignore[arg-type]
+        todo = [r for r in want if r.key not in memo]
         if todo:  # one batch: recorded traces and node ranges, reused by every stage
-            runs = [Run(self.cfg.params, s, model) for s in todo]  # type: ignore[arg-type]
-            for r in simulate(runs, record=True, track_ranges=True):
-                memo[r.name] = r
-        return [memo[s.name] for s in scs]
+            for res in simulate(todo, record=True, track_ranges=True):
+                memo[res.key] = res
+        return [memo[r.key] for r in want]
 
     def float_runs(self, scenarios: Sequence[Scenario] | None = None) -> list[RunResult]:
-        """Float closed loops (recorded, with node ranges) of the scenarios (default all)."""
+        """Float closed loops (recorded, with node ranges) of the scenarios (default all),
+        every axis of each (``[axes] n``) in turn."""
         return self._runs(self._float, self.float_model, scenarios)
 
     def fixed_runs(self, scenarios: Sequence[Scenario] | None = None) -> list[RunResult]:
-        """Fixed-point closed loops of the design (recorded, with raw node ranges)."""
+        """Fixed-point closed loops of the design (recorded, with raw node ranges), every
+        axis of each scenario in turn."""
         return self._runs(self._fixed, self.design, scenarios)
 
     @cached_property

@@ -28,6 +28,7 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
     fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols + 2.2, 2.8 * rows), squeeze=False,
                              sharex="col", dpi=110)
     fig.patch.set_facecolor("white")
+    several = any(r.axis for r in results)  # several axis pairs: a column per scenario and axis
     for c, r in enumerate(results):
         assert r.phys is not None, "plot needs recorded traces"
         Ts = r.run.params.controller.Ts
@@ -61,7 +62,7 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
             ax_d.set_ylabel(f"{label} − {lo} [LSB_x]")
             ax_d.grid(True, lw=0.4, alpha=0.6)
         letter = "abcdefghijklmnopqrstuvwxyz"[c % 26]
-        ax_x.set_title(f"({letter}) {sc.name}")
+        ax_x.set_title(f"({letter}) {sc.name}" + (f", axis {r.axis}" if several else ""))
         ax_x.set_ylabel("position [mm]")
         ax_f.set_ylabel("force [N]")
         axes[-1, c].set_xlabel("time [s]")

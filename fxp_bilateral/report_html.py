@@ -78,8 +78,8 @@ def _g(x: float, fmt: str = ".4g") -> str:
 def _metrics_table(res: FlowResult) -> Table:
     rows = []
     tol = res.verdict.tolerance
-    for name, t in res.fixed_sim.traces.items():
-        m, f = t.metrics, res.float_sim.traces[name].metrics
+    for name in res.fixed_sim.traces:
+        m, f = res.fixed_sim.metrics(name), res.float_sim.metrics(name)
         force = max(m["fm_diff_max_lsb"], m["fs_diff_max_lsb"])
         rows.append((name, f"{f['pos_err_rms_um']:.2f}", f"{m['pos_err_rms_um']:.2f}",
                      f"{f['force_err_contact_rms_mN']:.2f}",

@@ -43,6 +43,10 @@ def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
 
 def write_traces(path: Path, results: Sequence[RunResult], force: bool = False) -> None:
     fmt = trace_format(path)
+    several = any(r.axis for r in results)  # several axis pairs: scenario/axisK
+
+    def label(r: RunResult) -> str:
+        return f"{r.name}/axis{r.axis}" if several else r.name
 
     def write(tmp: Path) -> None:
         if fmt == "npz":
@@ -50,12 +54,12 @@ def write_traces(path: Path, results: Sequence[RunResult], force: bool = False) 
             for r in results:
                 assert r.codes is not None and r.dac is not None and r.phys is not None
                 lsb_f = r.run.params.LSB_f
-                arrays[f"{r.name}/t_s"] = np.arange(r.steps) * r.run.params.controller.Ts
-                arrays[f"{r.name}/codes"] = r.codes
-                arrays[f"{r.name}/dac"] = r.dac
-                arrays[f"{r.name}/f_applied_N"] = r.dac * lsb_f
+                arrays[f"{label(r)}/t_s"] = np.arange(r.steps) * r.run.params.controller.Ts
+                arrays[f"{label(r)}/codes"] = r.codes
+                arrays[f"{label(r)}/dac"] = r.dac
+                arrays[f"{label(r)}/f_applied_N"] = r.dac * lsb_f
                 for i, f in enumerate(PHYS_FIELDS):
-                    arrays[f"{r.name}/{PHYS_COLUMNS[f]}"] = r.phys[:, i]
+                    arrays[f"{label(r)}/{PHYS_COLUMNS[f]}"] = r.phys[:, i]
             write_npz(tmp, arrays)
             return
         with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
@@ -70,7 +74,7 @@ def write_traces(path: Path, results: Sequence[RunResult], force: bool = False) 
                     ["%.9g"] * len(PHYS_FIELDS)
                 buf = io.StringIO()
                 np.savetxt(buf, num, fmt=",".join(fmts))
-                prefix = r.name + ","
+                prefix = label(r) + ","
                 fh.write("".join(prefix + line + "\n" for line in buf.getvalue().splitlines()))
 
     write_with(path, write, force=force)

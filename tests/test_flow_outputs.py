@@ -180,7 +180,8 @@ def test_the_parameter_reference_is_generated_from_the_dataclasses() -> None:
     section = paramdoc.section()
     for _, _, cls in paramdoc.TABLES:
         for f in cls.__dataclass_fields__.values():
-            if f.name != "name" or cls.__name__ != "Scenario":
+            if (f.name != "name" or cls.__name__ != "Scenario") and \
+                    (cls, f.name) not in paramdoc.INTERNAL:
                 assert f"| `{f.name}` |" in section, (cls.__name__, f.name)
     assert "| `p.LSB_x` | m |" in section and "| `f_max` | `3.6` | N |" in section
 

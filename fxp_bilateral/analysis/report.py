@@ -315,6 +315,7 @@ def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_
     """The whole analysis of the pipeline's design (``exact``: constants at their exact
     values in the linear model; ``narrow_wl``: also the limit cycles of the design with every
     data node at that word length, as ``sweep`` builds it; None: not)."""
+    pipe.single_axis("analyze")
     p = pipe.cfg.params
     g = pipe.graph
     design: Design | None = None if exact else pipe.design

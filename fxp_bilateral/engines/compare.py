@@ -51,15 +51,17 @@ def node_ranges(graph: Graph, results: Sequence[RunResult], design: Design | Non
 
 
 def compare_with_float(float_model: FloatController, fixed: Sequence[RunResult],
-                       ref: Sequence[RunResult]) -> dict[str, dict[str, Any]]:
-    """Per scenario: closed-loop position and open-loop force differences."""
+                       ref: Sequence[RunResult]) -> dict[tuple[str, int], dict[str, Any]]:
+    """Per run (scenario name, axis): closed-loop position and open-loop force differences
+    against the float run of the same key."""
     codes = [r.codes for r in fixed]
     assert all(c is not None for c in codes)
     dac_float, _, _, _ = open_loop(float_model, codes)  # type: ignore[arg-type]
-    out: dict[str, dict[str, Any]] = {}
+    out: dict[tuple[str, int], dict[str, Any]] = {}
     for fx, fl, df in zip(fixed, ref, dac_float, strict=True):
         assert fx.codes is not None and fl.codes is not None and fx.dac is not None
-        out[fx.name] = {
+        assert fx.key == fl.key
+        out[fx.key] = {
             "pos_diff_max_lsb": code_diff_max(fx.codes, fl.codes),
             "pos_diff_rms_lsb": round(code_diff_rms(fx.codes, fl.codes), 6),
             "fm_diff_max_lsb": code_diff_max(fx.dac[:, 0], df[:, 0]),

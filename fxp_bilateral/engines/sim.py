@@ -25,7 +25,8 @@ from .kernel import kernel, kernel_kind, wide_kernel, wide_pays, wide_rows
 from .models import Dialect, FixedController, FloatController, Model, as_model
 from .program import Program
 
-__all__ = ["Dialect", "FixedController", "FloatController", "Model", "Run", "RunResult", "simulate",
+__all__ = ["Dialect", "FixedController", "FloatController", "Model", "Run", "RunResult",
+           "axis_runs", "simulate",
            "simulate_vs_float", "open_loop", "open_loop_batch", "STAT_FIELDS", "PHYS_FIELDS"]
 
 #: names of the per-run metric accumulators S[b, :] written by the kernels
@@ -45,11 +46,31 @@ class Run:
     params: Params
     scenario: Scenario
     model: Model
+    axis: int = 0  #: which axis pair of an ``[axes] n`` > 1 device this run is (0-based)
 
-    def __init__(self, params: Params, scenario: Scenario, model: Model | Design) -> None:
+    def __init__(self, params: Params, scenario: Scenario, model: Model | Design,
+                 axis: int = 0) -> None:
         object.__setattr__(self, "params", params)
         object.__setattr__(self, "scenario", scenario)
         object.__setattr__(self, "model", as_model(model))
+        object.__setattr__(self, "axis", axis)
+
+    @property
+    def key(self) -> tuple[str, int]:
+        """(scenario name, axis): what a run is the reference or the figures of."""
+        return (self.scenario.name, self.axis)
+
+
+def axis_runs(params: Params, scenario: Scenario, model: Model | Design) -> list[Run]:
+    """The runs of a scenario on every axis pair of the device (``[axes] n``): axis k runs
+    the single-axis parameters :meth:`Params.axis` and scenario :meth:`Scenario.axis` of k
+    under the same controller model (one graph on every axis). Independent axes are
+    independent runs; the engines batch them like designs. One axis: ``[Run(params,
+    scenario, model)]``."""
+    n = params.axes.n
+    if n == 1:
+        return [Run(params, scenario, model)]
+    return [Run(params.axis(k), scenario.axis(k), model, k) for k in range(n)]
 
 
 @dataclass
@@ -69,6 +90,14 @@ class RunResult:
     @property
     def name(self) -> str:
         return self.run.scenario.name
+
+    @property
+    def axis(self) -> int:
+        return self.run.axis
+
+    @property
+    def key(self) -> tuple[str, int]:
+        return self.run.key
 
     @property
     def overflow_total(self) -> int:
@@ -323,6 +352,10 @@ class CompareResult:
         return self.run.scenario.name
 
     @property
+    def axis(self) -> int:
+        return self.run.axis
+
+    @property
     def stopped(self) -> bool:
         """Stopped early: a limit was exceeded (the figures cover ``steps_run`` steps)."""
         return self.steps_run < self.steps
@@ -333,14 +366,14 @@ class CompareResult:
 
 
 def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
-                      reference: dict[str, np.ndarray],
+                      reference: dict[tuple[str, int], np.ndarray],
                       limits: tuple[float, float, float] | None = None, nsub: int = 2
                       ) -> list[CompareResult]:
     """Fixed-point closed loops with the float controller in lock-step (module doc of
-    :class:`CompareResult`); ``reference``: the float closed loop's ADC codes per scenario
-    name. ``limits`` = (position LSB, force LSB, overflows): a run stops once it exceeds one
-    (its verdict is then known; none by default). Runs of one engine share a kernel call,
-    split over threads."""
+    :class:`CompareResult`); ``reference``: the float closed loop's ADC codes per
+    :attr:`Run.key` (scenario name, axis). ``limits`` = (position LSB, force LSB,
+    overflows): a run stops once it exceeds one (its verdict is then known; none by
+    default). Runs of one engine share a kernel call, split over threads."""
     out: list[CompareResult | None] = [None] * len(runs)
     groups: dict[tuple[bool, str | None], list[int]] = {}
     for i, r in enumerate(runs):
@@ -359,7 +392,7 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
         for j, nm in enumerate(names):
             c = reference[nm]
             REF[j, : min(len(c), nmax)] = c[:nmax]
-        REFI = np.array([names.index(r.scenario.name) for r in part], dtype=np.int64)
+        REFI = np.array([names.index(r.key) for r in part], dtype=np.int64)
         B = len(part)
         ctl = _ctl([r.model for r in part], prog, exact64, wide is not None)
         fctl = _ctl([float_model] * B, prog, True)

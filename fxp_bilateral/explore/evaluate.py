@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..engines.sim import FloatController, Run, simulate_vs_float
+from ..engines.sim import FloatController, axis_runs, simulate_vs_float
 from ..errors import UserError
 from ..fixedpoint.design import Design
 from ..params import Params, Scenario
@@ -48,6 +48,27 @@ class RunFigures:
     pos_err_rms_um: float
     force_err_contact_rms_mN: float
     steps_run: int
+    axis: int = 0  #: the axis pair (``[axes] n`` > 1); a merged figure: its worst axis
+
+    @classmethod
+    def worst(cls, rs: Sequence[RunFigures]) -> RunFigures:
+        """One scenario's figures over its axes: each figure's worst axis (maxima of the
+        differences and errors, overflows summed, the fewest steps run); ``axis`` names the
+        axis of the largest position difference."""
+        if len(rs) == 1:
+            return rs[0]
+        by_node: dict[str, int] = {}
+        for r in rs:
+            for k, v in r.overflow_by_node.items():
+                by_node[k] = by_node.get(k, 0) + v
+        w = max(rs, key=lambda r: (r.pos_diff_max_lsb, r.force_diff_max_lsb))
+        return cls(
+            rs[0].scenario, rs[0].steps, max(r.pos_diff_max_lsb for r in rs),
+            max(r.pos_diff_rms_lsb for r in rs), max(r.fm_diff_max_lsb for r in rs),
+            max(r.fs_diff_max_lsb for r in rs), max(r.fm_diff_rms_lsb for r in rs),
+            max(r.fs_diff_rms_lsb for r in rs), sum(r.overflow_count for r in rs), by_node,
+            max(r.pos_err_rms_um for r in rs), max(r.force_err_contact_rms_mN for r in rs),
+            min(r.steps_run for r in rs), w.axis)
 
     @property
     def stopped(self) -> bool:
@@ -63,7 +84,29 @@ class RunFigures:
 class DesignFigures:
     """A design on every scenario: its worst figures and whether it meets a tolerance."""
 
-    runs: tuple[RunFigures, ...]
+    runs: tuple[RunFigures, ...]  #: every (scenario, axis), scenario by scenario
+
+    @property
+    def by_scenario(self) -> tuple[RunFigures, ...]:
+        """One figure per scenario: its worst axis (:meth:`RunFigures.worst`)."""
+        out: dict[str, list[RunFigures]] = {}
+        for r in self.runs:
+            out.setdefault(r.scenario, []).append(r)
+        return tuple(RunFigures.worst(rs) for rs in out.values())
+
+    def scenarios_json(self) -> dict[str, Any]:
+        """Per scenario its figures (the worst axis), and with several axes ``axes``: the
+        figures of each axis."""
+        out: dict[str, Any] = {}
+        for w in self.by_scenario:
+            d = {k: v for k, v in w.__dict__.items() if k not in ("scenario", "axis")}
+            axes = [r for r in self.runs if r.scenario == w.scenario]
+            if len(axes) > 1:
+                d["worst_axis"] = w.axis
+                d["axes"] = [{k: v for k, v in r.__dict__.items() if k != "scenario"}
+                             for r in axes]
+            out[w.scenario] = d
+        return out
 
     @property
     def pos_diff_max_lsb(self) -> int:
@@ -97,17 +140,18 @@ def _figures(res: Any, names: Sequence[str]) -> RunFigures:
         res.name, res.steps, res.pos_diff_max_lsb, res.pos_diff_rms_lsb, res.fm_diff_max_lsb,
         res.fs_diff_max_lsb, res.fm_diff_rms_lsb, res.fs_diff_rms_lsb, res.overflow_total,
         by_node, round(1e6 * float(np.sqrt(s["sum_e2"] / n)), 6),
-        round(1e3 * float(np.sqrt(s["sum_efc2"] / nc)) if nc else 0.0, 6), res.steps_run)
+        round(1e3 * float(np.sqrt(s["sum_efc2"] / nc)) if nc else 0.0, 6), res.steps_run,
+        res.axis)
 
 
 Limits = tuple[float, float, float] | None
 
 
 def _run_chunk(args: tuple[Params, list[Design], list[Scenario], FloatController,
-                           dict[str, np.ndarray], Limits]) -> list[RunFigures]:
-    """Worker: every design of the chunk on every scenario (one kernel batch)."""
+                           dict[tuple[str, int], np.ndarray], Limits]) -> list[RunFigures]:
+    """Worker: every design of the chunk on every scenario and axis (one kernel batch)."""
     params, designs, scenarios, float_model, reference, limits = args
-    runs = [Run(params, sc, d) for d in designs for sc in scenarios]
+    runs = [r for d in designs for sc in scenarios for r in axis_runs(params, sc, d)]
     names = [n.name for n in designs[0].graph.quantized] if designs else []
     return [_figures(r, names)
             for r in simulate_vs_float(runs, float_model, reference, limits)]
@@ -117,7 +161,7 @@ def evaluate(pipe: Pipeline, designs: Sequence[Design], scenarios: Sequence[Scen
              jobs: int = 1, scheduler: str | None = None, progress: Progress | None = None,
              chunk: int | None = None, stop_beyond: Tolerance | None = None
              ) -> list[DesignFigures]:
-    """Each design on every scenario, against the pipeline's float reference (its float
+    """Each design on every scenario and axis, against the pipeline's float reference (its float
     controller, and the ADC codes of its float closed loops). Split over ``jobs`` local
     processes or a Dask ``scheduler`` address. ``stop_beyond``: stop a run as soon as it
     exceeds this tolerance (its design fails it; the figures then cover the steps run, see
@@ -125,7 +169,7 @@ def evaluate(pipe: Pipeline, designs: Sequence[Design], scenarios: Sequence[Scen
     designs = list(designs)
     if not designs:
         return []
-    reference = {r.name: r.codes for r in pipe.float_runs(scenarios) if r.codes is not None}
+    reference = {r.key: r.codes for r in pipe.float_runs(scenarios) if r.codes is not None}
     params, float_model = pipe.cfg.params, pipe.float_model
     ns = len(scenarios)
     workers = max(1, jobs)
@@ -146,7 +190,8 @@ def evaluate(pipe: Pipeline, designs: Sequence[Design], scenarios: Sequence[Scen
             if progress:
                 progress(len(a[1]) * ns)
     flat = [f for part in results for f in part]
-    return [DesignFigures(tuple(flat[i * ns:(i + 1) * ns])) for i in range(len(designs))]
+    nr = ns * params.axes.n  # runs per design
+    return [DesignFigures(tuple(flat[i * nr:(i + 1) * nr])) for i in range(len(designs))]
 
 
 def _collect(futs: Sequence[Any], args: list[Any], progress: Progress | None, ns: int

@@ -98,7 +98,8 @@ class OptResult:
         kind = unit[self.cost_kind]
         lines = [
             f"optimised {len(self.nodes)} nodes for {kind}: tolerance adc={self.tolerance.adc:g}"
-            f", dac={self.tolerance.dac:g}, zero overflows, on {len(self.best.figures.runs)} "
+            f", dac={self.tolerance.dac:g}, zero overflows, on "
+            f"{len(self.best.figures.by_scenario)} "
             "scenarios" if self.best.figures else "",
             f"{'':24s} {'cost':>8s} {'bits':>6s} {'position':>9s} {'force':>6s} {'ovf':>4s}",
             f"{'best uniform WL ' + str(self.uniform_wl):24s} {u['cost']:8d} {u['bits']:6d} "

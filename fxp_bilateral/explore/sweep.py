@@ -92,8 +92,7 @@ class SweepPoint:
         out["pos_diff_max_lsb"] = self.figures.pos_diff_max_lsb
         out["force_diff_max_lsb"] = self.figures.force_diff_max_lsb
         out["overflow_count"] = self.figures.overflow_count
-        out["scenarios"] = {r.scenario: {k: v for k, v in r.__dict__.items() if k != "scenario"}
-                            for r in self.figures.runs}
+        out["scenarios"] = self.figures.scenarios_json()
         return out
 
 
@@ -138,7 +137,7 @@ class SweepResult:
                 continue
             f = p.figures
             per = "  ".join(f"{f'{r.pos_diff_max_lsb}/{r.force_diff_max_lsb}':>12s}"
-                            for r in f.runs)
+                            for r in f.by_scenario)
             lines.append(f"{p.wl:3d} {f.pos_diff_max_lsb:9d} {f.force_diff_max_lsb:7d} "
                          f"{f.overflow_count:8d} {p.dsp48e:6d}  {per}  "
                          f"{'meets' if p.meets else '-'}")
@@ -161,8 +160,10 @@ class SweepResult:
                 w.writerow([p.wl, "", "", "", "", "", "", "", "", "", "", "", False,
                             p.refused])
                 continue
+            n_axes = len(p.figures.runs) // max(1, len(self.scenarios))
             for r in p.figures.runs:
-                w.writerow([p.wl, r.scenario, r.pos_diff_max_lsb, r.pos_diff_rms_lsb,
+                w.writerow([p.wl, r.scenario if n_axes == 1 else f"{r.scenario}/axis{r.axis}",
+                            r.pos_diff_max_lsb, r.pos_diff_rms_lsb,
                             r.fm_diff_max_lsb, r.fs_diff_max_lsb, r.fm_diff_rms_lsb,
                             r.fs_diff_rms_lsb, r.overflow_count, r.pos_err_rms_um,
                             r.force_err_contact_rms_mN, p.dsp48e, p.meets, ""])
@@ -188,7 +189,7 @@ class SweepResult:
                 xs, ys, bad = [], [], []
                 for p in ok:
                     assert p.figures is not None
-                    r = p.figures.runs[j]
+                    r = p.figures.by_scenario[j]
                     v = r.pos_diff_max_lsb if what == "pos" else r.force_diff_max_lsb
                     xs.append(p.wl)
                     ys.append(max(v, 0.5))  # 0 on a log axis: drawn at 0.5

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..config import Config, config_to_toml
 from ..engines.compare import node_ranges, total_overflows
-from ..engines.sim import Run, simulate
+from ..engines.sim import axis_runs, simulate
 from ..errors import UserError
 from ..model.graph import Op
 from .design import Design, iwl_for, parse_types_table, resolve_design
@@ -102,8 +102,8 @@ def propose(pipe: Pipeline, margin_bits: int | None = None, max_iter: int = 8) -
                 raise UserError(f"ranges: node {name}: {e}") from None
             types[name] = replace(t, fx=fx)
         design = Design(graph, types, name="proposed")
-        res = simulate([Run(cfg.params, s, design) for s in scs], record=False,
-                       track_ranges=True)
+        res = simulate([r for s in scs for r in axis_runs(cfg.params, s, design)],
+                       record=False, track_ranges=True)  # every axis: one datapath
         xr = node_ranges(graph, res, design)
         ovf = total_overflows(res)
         changed = False

@@ -24,6 +24,7 @@ def hw_report(pipe: Pipeline, yosys: Yosys | None = None, log: Log = lambda s: N
               family: str = "xc5v") -> HwReport:
     """Yosys ``synth_xilinx -family xc5v`` (or ``xc7``) on the design's Verilog (the datapath
     of the config's ``[hardware] dsp``): cells, logic depth, latency and rates."""
+    pipe.single_axis("hw-report")
     from ..targets.hw_report import hw_report as run
 
     y = yosys or require_yosys(order=XILINX_ORDER)
@@ -36,6 +37,7 @@ def place_and_route(pipe: Pipeline, device: str | None = None, seed: int = 1,
     """``synth_ecp5`` and nextpnr-ecp5 on the design's Verilog: the routed Fmax, the slack at
     ``[hardware] clock_hz``, the utilisation and the critical path by node name, on
     ``device`` (default: the smallest LFE5U that holds it) with placement seed ``seed``."""
+    pipe.single_axis("hw-report --pnr")
     from ..targets.pnr import place_and_route as run
 
     y = yosys or require_yosys(order=ECP5_ORDER)
@@ -64,6 +66,7 @@ def trade_off(pipe: Pipeline, yosys: Yosys | None = None, log: Log = lambda s: N
               family: str = "xc5v") -> TradeOff:
     """The shared datapath with 1, 2, 4 and 8 multiplier units and the parallel one, each
     through :func:`hw_report`."""
+    pipe.single_axis("hw-report --trade-off")
     from ..targets.hw_report import trade_off as run
 
     y = yosys or require_yosys(order=XILINX_ORDER)

@@ -14,7 +14,7 @@ from ..engines.compare import compare_with_float
 from ..engines.sim import RunResult
 from ..errors import UserError
 from ..fileio import check_png
-from ..metrics import scenario_metrics
+from ..metrics import scenario_metrics, worst_axis
 from ..pipeline import Pipeline
 from ..textable import table
 from ..tolerance import Tolerance, Verdict, judge, parse_tolerance
@@ -68,21 +68,68 @@ class Simulation:
     reference of the same scenarios and the verdict of the design against the tolerance."""
 
     engine: str
-    traces: dict[str, Trace]  #: by scenario name, in the config's order
+    #: by scenario name, in the config's order (several axes: axis 0's time series)
+    traces: dict[str, Trace]
     reference: dict[str, Trace] | None = None  #: fixed engine: the float runs
     verdict: Verdict | None = None  #: fixed engine: the design against the tolerance
     design_hash: str | None = None  #: fixed engine: the design that ran
+    #: ``[axes] n`` > 1: every axis's trace by scenario name (empty: one axis)
+    axes: dict[str, tuple[Trace, ...]] = field(default_factory=dict)
+    axes_reference: dict[str, tuple[Trace, ...]] = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, engine: str, traces: list[Trace], reference: list[Trace] | None = None,
+           tol: Tolerance | None = None, design_hash: str | None = None) -> Simulation:
+        """The simulation of traces listed scenario by scenario, axis by axis."""
+        def group(ts: list[Trace]) -> dict[str, list[Trace]]:
+            out: dict[str, list[Trace]] = {}
+            for t in ts:
+                out.setdefault(t.scenario, []).append(t)
+            return out
+        by = group(traces)
+        ref = None if reference is None else group(reference)
+        several = any(len(v) > 1 for v in by.values())
+        verdict = None
+        if tol is not None:
+            verdict = judge(tol, {(n if len(ts) == 1 else f"{n} axis {t.run.axis}"): t.metrics
+                                  for n, ts in by.items() for t in ts})
+        return cls(engine, {n: ts[0] for n, ts in by.items()},
+                   None if ref is None else {n: ts[0] for n, ts in ref.items()}, verdict,
+                   design_hash, {n: tuple(ts) for n, ts in by.items()} if several else {},
+                   {n: tuple(ts) for n, ts in ref.items()} if several and ref else {})
 
     @property
     def results(self) -> list[RunResult]:
+        """Every run: scenario by scenario, axis by axis."""
+        if self.axes:
+            return [t.run for ts in self.axes.values() for t in ts]
         return [t.run for t in self.traces.values()]
 
+    @property
+    def reference_results(self) -> list[RunResult] | None:
+        if self.reference is None:
+            return None
+        if self.axes_reference:
+            return [t.run for ts in self.axes_reference.values() for t in ts]
+        return [t.run for t in self.reference.values()]
+
     def metrics(self, scenario: str) -> dict[str, Any]:
+        """A scenario's metrics; several axes: each figure's worst axis
+        (:func:`~fxp_bilateral.metrics.worst_axis`)."""
+        if scenario in self.axes:
+            return worst_axis([t.metrics for t in self.axes[scenario]])
         return self.traces[scenario].metrics
+
+    def scenario_json(self, scenario: str) -> dict[str, Any]:
+        """:meth:`metrics`, and with several axes ``axes``: each axis's own metrics."""
+        out = self.metrics(scenario)
+        if scenario in self.axes:
+            out["axes"] = [t.metrics for t in self.axes[scenario]]
+        return out
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {"engine": self.engine,
-                               "scenarios": {n: t.metrics for n, t in self.traces.items()}}
+                               "scenarios": {n: self.scenario_json(n) for n in self.traces}}
         if self.design_hash is not None:
             out["design_hash"] = self.design_hash
         if self.verdict is not None:
@@ -92,8 +139,9 @@ class Simulation:
     def warnings(self) -> list[str]:
         """One line per scenario whose positions left the ADC range."""
         out = []
-        for name, t in self.traces.items():
-            n = t.metrics["adc_saturated_steps"]
+        for name in self.traces:
+            t = self.traces[name]
+            n = self.metrics(name)["adc_saturated_steps"]
             if n:
                 p = t.run.run.params
                 out.append(f"scenario {name}: ADC saturated in {n} of {t.metrics['steps']} "
@@ -109,8 +157,7 @@ class Simulation:
         rows = [("scenario", "pos rms", "pos max", "F rms", "F contact", "peak f_e", "sat",
                  "ADC sat", "steps"),
                 ("", "[um]", "[um]", "[mN]", "rms [mN]", "[N]", "", "", "")]
-        for name, t in self.traces.items():
-            m = t.metrics
+        for name, m in self._rows():
             rows.append((name, f"{m['pos_err_rms_um']:.2f}", f"{m['pos_err_max_um']:.1f}",
                          f"{m['force_err_rms_mN']:.2f}", f"{m['force_err_contact_rms_mN']:.2f}",
                          f"{m['peak_fe_N']:.3f}", str(m["saturated_steps"]),
@@ -118,8 +165,7 @@ class Simulation:
         lines = table(rows, "lrrrrrrrr")
         if self.verdict is not None:
             tol = self.verdict.tolerance
-            for name, t in self.traces.items():
-                m = t.metrics
+            for name, m in self._rows():
 
                 def mark(v: float, lim: float) -> str:
                     return f"{v:g}" + (f" (> {lim:g})" if v > lim else "")
@@ -131,13 +177,20 @@ class Simulation:
             lines.append(self.verdict.line())
         return "\n".join(lines)
 
+    def _rows(self) -> list[tuple[str, dict[str, Any]]]:
+        """(label, metrics) per scenario, or per scenario and axis."""
+        if not self.axes:
+            return [(n, t.metrics) for n, t in self.traces.items()]
+        return [(f"{n} axis {t.run.axis}", t.metrics) for n, ts in self.axes.items()
+                for t in ts]
+
     def plot(self, path: Path, force: bool = False, title: str | None = None) -> None:
         """Fig. 7 of these runs (PNG; the fixed engine with the float reference overlaid)."""
         from ..fileio import write_with
         from ..plot import fig7
 
         check_png(path)
-        ref = None if self.reference is None else [t.run for t in self.reference.values()]
+        ref = self.reference_results
         if title is None:
             title = f"{self.engine} engine" + (" (black: float reference)" if ref else "")
         write_with(Path(path), lambda p: fig7(self.results, p, overlay=ref, title=title),
@@ -169,7 +222,7 @@ def simulate(pipe: Pipeline, scenario: str = "all", engine: str = "float",
     scs = pipe.select(scenario)  # a bad name fails before any work
     tol = tolerance_of(pipe, tolerance)
     if engine == "float":
-        return Simulation("float", {r.name: Trace.of(r) for r in pipe.float_runs(scs)})
+        return Simulation.of("float", [Trace.of(r) for r in pipe.float_runs(scs)])
     d = pipe.design
     nl = pipe.netlist
     if not nl.fits_int64:
@@ -178,9 +231,8 @@ def simulate(pipe: Pipeline, scenario: str = "all", engine: str = "float",
     fixed = pipe.fixed_runs(scs)
     ref = pipe.float_runs(scs)
     extra = compare_with_float(pipe.float_model, fixed, ref)
-    traces = {r.name: Trace.of(r, extra[r.name]) for r in fixed}
-    return Simulation("fixed", traces, {r.name: Trace.of(r) for r in ref},
-                      judge(tol, {n: t.metrics for n, t in traces.items()}), d.hash)
+    return Simulation.of("fixed", [Trace.of(r, extra[r.key]) for r in fixed],
+                         [Trace.of(r) for r in ref], tol, d.hash)
 
 
 def fixed_report(pipe: Pipeline, scenario: str = "all") -> Simulation:

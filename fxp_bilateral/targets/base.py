@@ -40,6 +40,7 @@ class TargetOptions:
     max_levels: int = 6  #: logic levels chained per stage of the HDL datapath
     dsp: int = 0  #: shared multiplier units of the HDL datapath (0: fully parallel)
     const_mult: str = "dsp"  #: products by a constant: dsp, csd or auto (netlist.csd)
+    axes: int = 1  #: master-slave axis pairs one call (C, HLS) or one datapath serves
 
     @property
     def period_cycles(self) -> int:

@@ -245,7 +245,13 @@ class CTarget(Target):
             "tb_call": wrap_call("fxpb_step", ["&s"] + [f"(int32_t)in[{k}]"
                                                          for k in range(len(ins))]
                                  + [f"&got[{k}]" for k in range(len(outs))], ";", indent=8),
+            "axes": self.options.axes,
         }
+        if self.options.axes > 1:
+            ctx["axes_call"] = wrap_call(
+                "sat |= fxpb_step", ["&s[a]"] + [f"in[a][{k}]" for k in range(len(ins))]
+                + [f"&out[a][{k}]" for k in range(len(outs))], " << a;", indent=8)
+            ctx["tb_call"] = ["        (void)fxpb_step_axes(s, (const int32_t(*)[N_IN])in, got);"]
         return [
             GeneratedFile("fxpb_controller.h", render("c/fxpb_controller.h.j2", **ctx)),
             GeneratedFile("fxpb_controller.c", render("c/fxpb_controller.c.j2", **ctx)),

@@ -21,6 +21,7 @@ and the float reference's statistics on the same inputs (max/RMS in DAC LSB).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from collections.abc import Sequence
@@ -42,6 +43,8 @@ META = "meta.json"
 STRESS = "stress"
 #: the stress set's length (at most 20 k steps)
 STRESS_STEPS = 20_000
+#: the stress codes' seed (axis k of a device of several axes: STRESS_SEED + k)
+STRESS_SEED = 20240611
 
 
 @dataclass(frozen=True)
@@ -52,10 +55,18 @@ class VectorSet:
     dac: np.ndarray  #: (N, outputs) expected DAC codes out
     first_overflow: np.ndarray  #: (nq,) first step each node overflowed, −1 never
     overflow_counts: np.ndarray  #: (nq,)
+    #: ``[axes] n`` > 1: the sets of axes 1 … n−1 (this one is axis 0's); the file holds n
+    #: lines per period, axis 0 first
+    axes: tuple[VectorSet, ...] = ()
 
     @property
     def steps(self) -> int:
         return len(self.codes)
+
+    @property
+    def every_axis(self) -> tuple[VectorSet, ...]:
+        """Axis 0's set, then the other axes'."""
+        return (self, *self.axes)
 
     def flags(self) -> np.ndarray:
         """(N,) sticky flag words as Python ints (bit j: node j overflowed at or before k)."""
@@ -66,14 +77,23 @@ class VectorSet:
                 words[int(k0):] = words[int(k0):] | (1 << j)
         return words
 
-    def text(self) -> str:
+    def lines(self) -> list[str]:
+        """One line per period of this axis."""
         fl = self.flags()
-        rows = [f"{c[0]} {c[1]} {d[0]} {d[1]} {f:x}\n"
+        return [f"{c[0]} {c[1]} {d[0]} {d[1]} {f:x}\n"
                 for c, d, f in zip(self.codes.tolist(), self.dac.tolist(), fl, strict=True)]
-        return "".join(rows)
+
+    def text(self) -> str:
+        """The file: one line per period, or with several axes n lines per period (axis 0
+        first)."""
+        if not self.axes:
+            return "".join(self.lines())
+        per = [v.lines() for v in self.every_axis]
+        return "".join(line for k in range(self.steps) for line in (p[k] for p in per))
 
 
-def stress_codes(n: int = STRESS_STEPS, seed: int = 20240611, bits: int = 16) -> np.ndarray:
+def stress_codes(n: int = STRESS_STEPS, seed: int = STRESS_SEED, bits: int = 16
+                 ) -> np.ndarray:
     """Seeded random and extreme ADC codes: walks, full-scale steps, rail holds, jumps.
 
     The first tenth samples every kind of input in short segments (a simulator that runs
@@ -111,46 +131,66 @@ def stress_codes(n: int = STRESS_STEPS, seed: int = 20240611, bits: int = 16) ->
 
 def sets_from_runs(cfg: Config, design: Design, runs: Sequence[RunResult],
                    stress: bool = True) -> list[VectorSet]:
-    """Vector sets from recorded fixed closed-loop runs, plus the stress set."""
-    sets: list[VectorSet] = []
+    """Vector sets from recorded fixed closed-loop runs (every axis of a scenario in one
+    set), plus the stress set (axis k: the stress codes of seed + k)."""
+    by: dict[str, list[VectorSet]] = {}
     for r in runs:
         assert r.codes is not None and r.dac is not None
-        sets.append(VectorSet(r.name, "closed-loop", r.codes, r.dac,
-                              r.overflow_first.copy(), r.overflow_counts.copy()))
+        by.setdefault(r.name, []).append(VectorSet(
+            r.name, "closed-loop", r.codes, r.dac, r.overflow_first.copy(),
+            r.overflow_counts.copy()))
+    sets = [dataclasses.replace(v[0], axes=tuple(v[1:])) for v in by.values()]
     if stress:
-        codes = stress_codes(bits=cfg.params.sensors.adc_bits)
-        out, OC, OF, _ = open_loop(design, [codes])
-        sets.append(VectorSet(STRESS, "stress", codes, out[0], OF[0], OC[0]))
+        n = cfg.params.axes.n
+        codes = [stress_codes(bits=cfg.params.sensors.adc_bits, seed=STRESS_SEED + k)
+                 for k in range(n)]
+        out, OC, OF, _ = open_loop(design, codes)
+        per = [VectorSet(STRESS, "stress", codes[k], out[k], OF[k], OC[k]) for k in range(n)]
+        sets.append(dataclasses.replace(per[0], axes=tuple(per[1:])))
     return sets
 
 
 def metadata(cfg: Config, design: Design, float_model: FloatController,
              sets: Sequence[VectorSet], texts: dict[str, str]) -> dict[str, Any]:
-    float_dac, _, _, _ = open_loop(float_model, [s.codes for s in sets])
+    every = [v for s in sets for v in s.every_axis]
+    float_dac, _, _, _ = open_loop(float_model, [v.codes for v in every])
+    by_set: dict[str, list[np.ndarray]] = {}
+    for v, fd in zip(every, float_dac, strict=True):
+        by_set.setdefault(v.name, []).append(fd)
     out_sets: dict[str, Any] = {}
-    for s, fd in zip(sets, float_dac, strict=True):
+    for s in sets:
         data = texts[s.name].encode()
+        fds = by_set[s.name]
+        vs = s.every_axis
+        counts = np.sum([v.overflow_counts for v in vs], axis=0)
         entry: dict[str, Any] = {
             "file": f"{s.name}.txt", "kind": s.kind, "steps": s.steps,
             "sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data),
             "overflow_counts": {n.name: int(c) for n, c in
-                                zip(design.graph.quantized, s.overflow_counts, strict=True) if c},
+                                zip(design.graph.quantized, counts, strict=True) if c},
             "float_reference": {
-                "fm_diff_max_lsb": code_diff_max(s.dac[:, 0], fd[:, 0]),
-                "fs_diff_max_lsb": code_diff_max(s.dac[:, 1], fd[:, 1]),
-                "fm_diff_rms_lsb": round(code_diff_rms(s.dac[:, 0], fd[:, 0]), 6),
-                "fs_diff_rms_lsb": round(code_diff_rms(s.dac[:, 1], fd[:, 1]), 6),
+                "fm_diff_max_lsb": max(code_diff_max(v.dac[:, 0], fd[:, 0])
+                                       for v, fd in zip(vs, fds, strict=True)),
+                "fs_diff_max_lsb": max(code_diff_max(v.dac[:, 1], fd[:, 1])
+                                       for v, fd in zip(vs, fds, strict=True)),
+                "fm_diff_rms_lsb": max(round(code_diff_rms(v.dac[:, 0], fd[:, 0]), 6)
+                                       for v, fd in zip(vs, fds, strict=True)),
+                "fs_diff_rms_lsb": max(round(code_diff_rms(v.dac[:, 1], fd[:, 1]), 6)
+                                       for v, fd in zip(vs, fds, strict=True)),
             },
         }
+        if s.axes:
+            entry["axes"] = len(vs)
         if s.kind == "closed-loop":
-            sc = cfg.params.scenario(s.name)
-            entry["scenario"] = {"K_h": sc.K_h, "B_h": sc.B_h, "x_w": sc.x_w, "K_e": sc.K_e,
-                                 "B_e": sc.B_e, "noise_lsb": sc.noise_lsb, "seed": sc.seed,
-                                 "trajectory": [[d, "hold" if x is None else x]
-                                                for d, x in sc.trajectory]}
+            sc0 = cfg.params.scenario(s.name)
+            per = [{"K_h": sc.K_h, "B_h": sc.B_h, "x_w": sc.x_w, "K_e": sc.K_e, "B_e": sc.B_e,
+                    "noise_lsb": sc.noise_lsb, "seed": sc.seed,
+                    "trajectory": [[d, "hold" if x is None else x] for d, x in sc.trajectory]}
+                   for sc in (sc0.axis(k) for k in range(len(vs)))]
+            entry["scenario"] = per[0] if len(per) == 1 else per  # several axes: each axis
         else:
             entry["stress"] = {"generator": "fxp_bilateral.targets.vectors.stress_codes",
-                               "seed": 20240611}
+                               "seed": STRESS_SEED}
         out_sets[s.name] = entry
     return {
         "format": "fxp-bilateral vectors 1",
@@ -165,6 +205,7 @@ def metadata(cfg: Config, design: Design, float_model: FloatController,
                   for n in design.canonical()},
         "config": config_to_toml(cfg),
         "sets": out_sets,
+        **({"axes": cfg.params.axes.n} if cfg.params.axes.n > 1 else {}),
     }
 
 

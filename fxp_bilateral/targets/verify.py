@@ -39,7 +39,8 @@ def write_target(pipe: Pipeline, name: str, folder: Path) -> None:
         (folder / f.path).write_text(f.text, encoding="utf-8")
 
 
-def _check_code_hash(folder: Path, cls: type[Target], design_hash: str) -> None:
+def _check_code_hash(folder: Path, cls: type[Target], design_hash: str, axes: int = 1
+                     ) -> None:
     f = folder / cls.hash_file
     try:
         text = f.read_text(encoding="utf-8")
@@ -53,6 +54,11 @@ def _check_code_hash(folder: Path, cls: type[Target], design_hash: str) -> None:
     if m.group(1) != design_hash:
         raise UserError(f"{f}: code is for design {m.group(1)}, the config gives "
                         f"{design_hash}; regenerate the code or pass the matching --config")
+    n = re.search(r"FXPB_N_AXES (\d+)", text)
+    if (int(n.group(1)) if n else 1) != axes:
+        raise UserError(f"{f}: code is for {int(n.group(1)) if n else 1} axis pair(s), the "
+                        f"config gives [axes] n = {axes}; regenerate the code or pass the "
+                        "matching --config")
 
 
 def testbenches_of(name: str, sanitize: bool = False, netlist: Testbench | None = None
@@ -118,11 +124,16 @@ def verify(pipe: Pipeline, names: Sequence[str], vectors_dir: Path,
         raise UserError(
             f"{vectors_dir}: vectors are for design {meta.get('design_hash')}, the config "
             f"gives {design.hash}; regenerate the vectors or pass the matching --config")
+    axes = pipe.cfg.params.axes.n
+    if meta.get("axes", 1) != axes:
+        raise UserError(
+            f"{vectors_dir}: vectors are for {meta.get('axes', 1)} axis pair(s), the config "
+            f"gives [axes] n = {axes}; regenerate the vectors or pass the matching --config")
     tools = required_tools(names, sanitize, ap_types, netlist)  # every tool before any work
     classes = [target(n) for n in names]
     if code_dir is not None:
         for cls in classes:
-            _check_code_hash(Path(code_dir) / cls.name, cls, design.hash)
+            _check_code_hash(Path(code_dir) / cls.name, cls, design.hash, axes)
     jobs = max(1, min(os.cpu_count() or 1, 4))
     with tempfile.TemporaryDirectory(prefix="fxpb-verify-") as tmpd:
         tmp = Path(tmpd)

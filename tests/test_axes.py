@@ -1,0 +1,319 @@
+"""Several master–slave axis pairs (``[axes] n``): configuration, the engines batching axes
+like designs, worst-axis judging, and each axis equal to its own single-axis run."""
+
+from __future__ import annotations
+
+import copy
+import json
+import subprocess
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from fxp_bilateral.config import config_hash, config_to_toml, parse_config
+from fxp_bilateral.controllers import controller_info
+from fxp_bilateral.errors import UserError
+from fxp_bilateral.explore.evaluate import evaluate
+from fxp_bilateral.load import config_from_dict, load_config
+from fxp_bilateral.params import Params
+from fxp_bilateral.pipeline import Pipeline
+from fxp_bilateral.stages.simulation import simulate
+
+from .test_bad_input import exe
+
+N = 3
+
+#: two short scenarios (0.3 s each), a wall and sensor noise: every plant path runs
+TAP = [[0.02, "hold"], [0.14, 0.008], [0.08, "hold"], [0.06, 0.0]]
+
+
+def _doc(n: int = 1, **sc: Any) -> dict[str, Any]:
+    """A config document: ``n`` axes, the default design's explicit types (so that every
+    config here runs one design), the scenarios ``tap`` (a soft wall, noise) and ``free2``."""
+    tap = {"trajectory": TAP, "x_w": 0.005, "K_e": 300.0, "B_e": 1.0, "noise_lsb": 0.6,
+           "seed": 7}
+    tap.update(sc)
+    doc: dict[str, Any] = {
+        "scenarios": {"tap": tap, "free2": {"trajectory": [[0.05, "hold"], [0.2, -0.006],
+                                                           [0.05, "hold"]]}},
+        "types": copy.deepcopy(controller_info("smc").default_types)}
+    if n > 1:
+        doc["axes"] = {"n": n}
+    return doc
+
+
+def _pipe(doc: dict[str, Any]) -> Pipeline:
+    return Pipeline(config_from_dict(copy.deepcopy(doc), "axes.toml"))
+
+
+def _only(pipe: Pipeline) -> list[Any]:
+    return pipe.select("tap") + pipe.select("free2")
+
+
+def test_one_axis_is_todays_config_byte_for_byte() -> None:
+    """``[axes] n = 1`` written out is the config without it: same TOML, same hash (the hash
+    heads every generated file and vector)."""
+    default = load_config(None)
+    explicit = parse_config({"axes": {"n": 1, "plant": "independent"}}, "a.toml")
+    assert explicit.params == Params()
+    text = config_to_toml(parse_config({}, "b.toml"))
+    assert config_to_toml(explicit) == text
+    assert "[axes]" not in text
+    assert config_hash(default) == config_hash(
+        parse_config({"axes": {"n": 1}, "types": default.types}, "c.toml"))
+
+
+def test_axes_config_round_trips_through_toml() -> None:
+    doc = _doc(N, trajectory=[[0.02, "hold"], [0.14, [0.008, 0.004, "hold"]], [0.14, 0.0]],
+               x_w=[0.005, "none", 0.003], seed=[1, 2, 3], K_h=[300.0, 250.0, 300.0])
+    doc["plant"] = {"m_s": [0.035, 0.05, 0.03]}
+    doc["controller"] = {"m_s_nom": 0.035}
+    cfg = config_from_dict(doc, "axes.toml")
+    text = config_to_toml(cfg)
+    assert "[axes]\nn = 3" in text
+    assert "m_s = [0.035, 0.05, 0.03]" in text
+    assert 'x_w = [0.005, "none", 0.003]' in text
+    assert '[0.14, [0.008, 0.004, "hold"]]' in text
+    again = parse_config(tomllib.loads(text), "again.toml")
+    assert again.params == cfg.params
+    a1 = cfg.params.axis(1)
+    assert a1.axes.n == 1 and a1.plant.m_s == 0.05
+    tap = a1.scenario("tap")
+    assert tap.x_w is None and tap.seed == 2 and tap.K_h == 250.0
+    assert tap.trajectory[1] == (0.14, 0.004) and not tap.per_axis
+    assert cfg.params.axis(2).scenario("tap").trajectory[1] == (0.14, None)
+
+
+def test_identical_axes_give_the_single_axis_metrics_exactly() -> None:
+    """N axes with one set of parameters and one trajectory: every axis's metrics and codes
+    equal the single-axis run's, bit for bit (the engines batch axes as independent runs)."""
+    one, many = _pipe(_doc()), _pipe(_doc(N))
+    assert one.design.hash == many.design.hash
+    for engine in ("float", "fixed"):
+        s1 = simulate(one, "all", engine)
+        sn = simulate(many, "all", engine)
+        for name in ("tap", "free2"):
+            axes = sn.axes[name]
+            assert len(axes) == N and [t.run.axis for t in axes] == list(range(N))
+            for t in axes:
+                assert t.metrics == s1.metrics(name)
+                assert np.array_equal(t.code_m, s1.traces[name].code_m)
+                assert np.array_equal(t.dac_s, s1.traces[name].dac_s)
+            top, m1 = sn.metrics(name), s1.metrics(name)  # the worst of equals; overflows add
+            if engine == "fixed":
+                assert top.pop("overflow_count") == N * m1.pop("overflow_count")
+                assert top.pop("overflow_by_node") == {
+                    k: N * v for k, v in m1.pop("overflow_by_node").items()}
+            assert top == m1
+        if engine == "fixed":
+            assert s1.verdict is not None and sn.verdict is not None
+            w1, wn = dict(s1.verdict.worst), dict(sn.verdict.worst)
+            assert wn.pop("overflow") == N * w1.pop("overflow") > 0
+            assert wn == w1
+
+
+def _axis_doc(doc: dict[str, Any], k: int) -> dict[str, Any]:
+    """The single-axis config document of axis ``k`` of an n-axis ``doc``."""
+    out = copy.deepcopy(doc)
+    out.pop("axes")
+    for table in (out.get("plant", {}), *out["scenarios"].values()):
+        for key, v in list(table.items()):
+            if key == "trajectory":
+                table[key] = [[d, t[k] if isinstance(t, list) else t] for d, t in v]
+            elif isinstance(v, list):
+                if v[k] == "none":
+                    del table[key]
+                else:
+                    table[key] = v[k]
+    return out
+
+
+PER_AXIS = {
+    "trajectory": [[0.02, "hold"], [0.14, [0.008, -0.004, 0.011]], [0.08, "hold"],
+                   [0.06, [0.0, 0.002, "hold"]]],
+    "x_w": [0.005, "none", 0.006], "K_e": [300.0, 300.0, 2000.0], "B_e": [1.0, 0.0, 5.0],
+    "seed": [7, 8, 9], "noise_lsb": [0.6, 0.0, 1.2], "K_h": [300.0, 200.0, 350.0]}
+
+
+def _per_axis_doc() -> dict[str, Any]:
+    doc = _doc(N, **PER_AXIS)
+    doc["plant"] = {"m_s": [0.035, 0.045, 0.03], "m_m": 0.035, "f_coulomb": [0.0, 0.01, 0.0]}
+    doc["controller"] = {"m_s_nom": 0.035}
+    return doc
+
+
+def test_each_axis_gets_the_metrics_of_its_own_single_axis_run() -> None:
+    """Different trajectories, walls, hands, noise seeds and slave masses per axis: axis k
+    of the n-axis run has exactly the metrics of the single-axis config made of axis k's
+    values (closed loop on both engines, and the exploration's figures)."""
+    doc = _per_axis_doc()
+    many = _pipe(doc)
+    singles = [_pipe(_axis_doc(doc, k)) for k in range(N)]
+    for engine in ("float", "fixed"):
+        sn = simulate(many, "all", engine)
+        for k, one in enumerate(singles):
+            s1 = simulate(one, "all", engine)
+            for name in ("tap", "free2"):
+                assert sn.axes[name][k].metrics == s1.metrics(name), (engine, name, k)
+        for name in ("tap", "free2"):  # the scenario's figures: each its worst axis
+            per = [t.metrics for t in sn.axes[name]]
+            top = sn.metrics(name)
+            assert top["pos_err_rms_um"] == max(m["pos_err_rms_um"] for m in per)
+            assert top["peak_fe_N"] == max(m["peak_fe_N"] for m in per)
+    # distinct axes really differ (the test above would pass on one run copied N times)
+    tap = [t.metrics["pos_err_rms_um"] for t in simulate(many, "tap", "float").axes["tap"]]
+    assert len(set(tap)) == N
+    figs = evaluate(many, [many.design], _only(many))[0]
+    assert [(r.scenario, r.axis) for r in figs.runs] == [
+        (s, k) for s in ("tap", "free2") for k in range(N)]
+    for k, one in enumerate(singles):
+        f1 = evaluate(one, [many.design], _only(one))[0]
+        for r1 in f1.runs:
+            rn = next(r for r in figs.runs if r.scenario == r1.scenario and r.axis == k)
+            assert {**r1.__dict__, "axis": k} == rn.__dict__
+    assert figs.pos_diff_max_lsb == max(r.pos_diff_max_lsb for r in figs.runs)
+    by = {r.scenario: r for r in figs.by_scenario}
+    assert by["tap"].overflow_count == sum(r.overflow_count for r in figs.runs
+                                           if r.scenario == "tap")
+
+
+def test_simulate_json_lists_every_axis_and_one_axis_has_no_axes_key(tmp_path: Path) -> None:
+    doc = _per_axis_doc()
+    path = tmp_path / "axes.toml"
+    path.write_text(config_to_toml(config_from_dict(copy.deepcopy(doc), "axes.toml")))
+    r = subprocess.run([exe(), "simulate", "--config", str(path), "--scenario", "tap",
+                        "--engine", "fixed", "--json"], capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 3, r.stderr  # the default design overflows on this fast tap
+    out = json.loads(r.stdout)
+    assert any(f.startswith("tap axis 2: ") for f in out["verdict"]["failures"])
+    tap = out["scenarios"]["tap"]
+    assert len(tap["axes"]) == N
+    for key in ("pos_err_rms_um", "pos_diff_max_lsb", "peak_fe_N", "fm_diff_max_lsb"):
+        assert tap[key] == max(a[key] for a in tap["axes"])
+    assert tap["overflow_count"] == sum(a["overflow_count"] for a in tap["axes"])
+    one = simulate(_pipe(_doc()), "tap", "fixed").to_json()
+    assert "axes" not in one["scenarios"]["tap"]
+
+
+@pytest.mark.parametrize("change, needle", [
+    ({"axes": {"n": 0}}, "[axes].n = 0 is out of range"),
+    ({"axes": {"n": 2, "dof": 1}}, "unknown key 'dof' in [axes]"),
+    ({"axes": {"n": 2, "plant": "delta"}}, "[axes].plant = 'delta' is not a choice"),
+    ({"plant": {"m_s": [0.035, 0.04]}}, "[plant].m_s is a list but [axes] n = 1"),
+    ({"axes": {"n": 3}, "plant": {"m_s": [0.035, 0.04]}},
+     "[plant].m_s has 2 values but [axes] n = 3"),
+    ({"axes": {"n": 2}, "plant": {"m_s": [0.035, "heavy"]}}, "[plant].m_s[1] = 'heavy'"),
+    ({"axes": {"n": 2}, "scenarios": {"s": {"trajectory": [[0.1, [0.01]]]}}},
+     "trajectory[0] has 1 targets but [axes] n = 2"),
+    ({"axes": {"n": 2}, "scenarios": {"s": {"trajectory": [[0.1, 0.0]],
+                                           "x_w": [0.005, "none"]}}},
+     "has a wall (x_w) on axis 0 but K_e is not > 0"),
+    ({"scenarios": {"s": {"trajectory": [[0.1, [0.0, 0.01]]]}}},
+     "has a list of targets but [axes] n = 1"),
+])
+def test_bad_axes_config_is_one_clear_line(change: dict[str, Any], needle: str) -> None:
+    doc: dict[str, Any] = {}
+    doc.update(change)
+    with pytest.raises(UserError) as e:
+        config_from_dict(doc, "bad.toml")
+    assert needle in str(e.value) and "\n" not in str(e.value)
+
+
+def test_an_axis_whose_plant_would_change_the_controller_is_refused(tmp_path: Path) -> None:
+    """One datapath: a per-axis mass that the controller's model would follow (m_s_nom not
+    given) is refused, naming the constant and the fix; every command that needs the graph
+    says so in one line and writes nothing."""
+    path = tmp_path / "bad.toml"
+    path.write_text('[axes]\nn = 2\n[plant]\nm_s = [0.035, 0.05]\n')
+    out = tmp_path / "fig.png"
+    r = subprocess.run([exe(), "simulate", "--config", str(path), "--plot", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and r.stdout == ""
+    assert "axis 1's [plant] values change the controller's constant" in r.stderr
+    assert "m_s_nom" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, what", [
+    (["generate", "verilog", "--out", "{d}/gen"], "generate verilog"),
+    (["verify", "all"], "verify hls, verilog, vhdl"), (["flow", "--out", "{d}/f"], "flow"),
+    (["analyze"], "analyze"), (["hw-report"], "hw-report")])
+def test_single_axis_commands_refuse_several_axes(argv: list[str], what: str, tmp_path: Path
+                                                  ) -> None:
+    path = tmp_path / "three.toml"
+    path.write_text("[axes]\nn = 3\n")
+    r = subprocess.run([exe(), *[a.replace("{d}", str(tmp_path)) for a in argv], "--config",
+                        str(path)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2, r.stderr
+    assert f"[axes] n = 3: {what} covers one axis pair" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["three.toml"]
+
+
+def _write(tmp_path: Path, doc: dict[str, Any]) -> Path:
+    path = tmp_path / "axes.toml"
+    path.write_text(config_to_toml(config_from_dict(copy.deepcopy(doc), "axes.toml")))
+    return path
+
+
+def test_c_serves_every_axis_per_call_bit_exact(gcc: str, tmp_path: Path) -> None:
+    """The vectors carry every axis (n lines per period, axis 0 first; the stress set of axis
+    k from its own seed); the C code's fxpb_step_axes computes all n per call and its
+    testbench checks every axis's codes and flags in every period, and fails on one wrong
+    DAC code of axis 1 or one wrong flag word of axis 2."""
+    path = _write(tmp_path, _per_axis_doc())
+    vec, gen = tmp_path / "vec", tmp_path / "gen"
+    for argv in (["vectors", "--out", str(vec)], ["generate", "c", "--out", str(gen)]):
+        r = subprocess.run([exe(), *argv, "--config", str(path)], capture_output=True,
+                           text=True, timeout=600)
+        assert r.returncode == 0, r.stderr
+    meta = json.loads((vec / "meta.json").read_text())
+    assert meta["axes"] == N and meta["sets"]["tap"]["axes"] == N
+    lines = (vec / "tap.txt").read_text().splitlines()
+    assert len(lines) == N * meta["sets"]["tap"]["steps"]
+    many = _pipe(_per_axis_doc())
+    runs = [r for r in many.fixed_runs() if r.name == "tap"]
+    for k, r in enumerate(runs):  # line k·N + a is axis a's period k, integer by integer
+        assert r.codes is not None and r.dac is not None
+        got = np.array([[int(x) for x in ln.split()[:4]] for ln in lines[k::N]])
+        assert np.array_equal(got[:, :2], r.codes) and np.array_equal(got[:, 2:], r.dac)
+    stress = (vec / "stress.txt").read_text().splitlines()
+    assert stress[0::N] != stress[1::N]  # each axis its own stress codes
+    assert "#define FXPB_N_AXES 3" in (gen / "c" / "fxpb_controller.h").read_text()
+    ok = subprocess.run([exe(), "verify", "c", "--config", str(path), "--vectors", str(vec),
+                         "--code", str(gen)], capture_output=True, text=True, timeout=900)
+    assert ok.returncode == 0, ok.stdout + ok.stderr
+    assert "all passed" in ok.stdout
+    exe_tb = tmp_path / "tb"
+    subprocess.run([gcc, "-std=c99", "-O2", "-o", str(exe_tb), str(gen / "c" / "fxpb_tb.c"),
+                    str(gen / "c" / "fxpb_controller.c")], check=True)
+    k = 120  # a period in the move, axis 1: its master DAC code off by one
+    bad = list(lines)
+    f = bad[k * N + 1].split()
+    f[2] = str(int(f[2]) + 1)
+    bad[k * N + 1] = " ".join(f)
+    (tmp_path / "bad1.txt").write_text("\n".join(bad) + "\n")
+    r = subprocess.run([str(exe_tb), str(tmp_path / "bad1.txt")], capture_output=True,
+                       text=True)
+    assert r.returncode == 1 and f"step {k} (line {k * N + 2}): axis 1 dac_m" in r.stdout
+    bad = list(lines)
+    f = bad[k * N + 2].split()
+    f[4] = format(int(f[4], 16) ^ 1, "x")
+    bad[k * N + 2] = " ".join(f)
+    (tmp_path / "bad2.txt").write_text("\n".join(bad) + "\n")
+    r = subprocess.run([str(exe_tb), str(tmp_path / "bad2.txt")], capture_output=True,
+                       text=True)
+    assert r.returncode == 1 and f"step {k} (line {k * N + 3}): axis 2 overflow flags" in r.stdout
+    (tmp_path / "short.txt").write_text("\n".join(lines[:N * 5 + 1]) + "\n")  # a period cut
+    r = subprocess.run([str(exe_tb), str(tmp_path / "short.txt")], capture_output=True,
+                       text=True)
+    assert r.returncode == 2 and "malformed line" in r.stdout
+    one = tmp_path / "one"  # vectors of one axis against the three-axis config: refused
+    subprocess.run([exe(), "vectors", "--out", str(one)], check=True, capture_output=True)
+    r = subprocess.run([exe(), "verify", "c", "--config", str(path), "--vectors", str(one)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and "vectors are for 1 axis pair(s)" in r.stderr
