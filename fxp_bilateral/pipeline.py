@@ -27,7 +27,7 @@ from .params import Scenario
 from .targets.base import TargetOptions
 
 #: the targets that serve ``[axes] n`` > 1 axis pairs (every axis per call)
-AXES_TARGETS = ("c",)
+AXES_TARGETS = ("c", "hls")
 
 
 class Pipeline:

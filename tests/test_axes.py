@@ -240,7 +240,7 @@ def test_an_axis_whose_plant_would_change_the_controller_is_refused(tmp_path: Pa
 
 @pytest.mark.parametrize("argv, what", [
     (["generate", "verilog", "--out", "{d}/gen"], "generate verilog"),
-    (["verify", "all"], "verify hls, verilog, vhdl"), (["flow", "--out", "{d}/f"], "flow"),
+    (["verify", "all"], "verify verilog, vhdl"), (["flow", "--out", "{d}/f"], "flow"),
     (["analyze"], "analyze"), (["hw-report"], "hw-report")])
 def test_single_axis_commands_refuse_several_axes(argv: list[str], what: str, tmp_path: Path
                                                   ) -> None:
@@ -260,14 +260,16 @@ def _write(tmp_path: Path, doc: dict[str, Any]) -> Path:
     return path
 
 
-def test_c_serves_every_axis_per_call_bit_exact(gcc: str, tmp_path: Path) -> None:
+def test_c_and_hls_serve_every_axis_per_call_bit_exact(gcc: str, gxx: str, ap_types: Path,
+                                                        tmp_path: Path) -> None:
     """The vectors carry every axis (n lines per period, axis 0 first; the stress set of axis
-    k from its own seed); the C code's fxpb_step_axes computes all n per call and its
-    testbench checks every axis's codes and flags in every period, and fails on one wrong
-    DAC code of axis 1 or one wrong flag word of axis 2."""
+    k from its own seed); the C code's fxpb_step_axes and the HLS top's axis loop compute all
+    n per call and their testbenches check every axis's codes and flags in every period, and
+    fail on one wrong DAC code of axis 1 or one wrong flag of axis 2."""
     path = _write(tmp_path, _per_axis_doc())
     vec, gen = tmp_path / "vec", tmp_path / "gen"
-    for argv in (["vectors", "--out", str(vec)], ["generate", "c", "--out", str(gen)]):
+    for argv in (["vectors", "--out", str(vec)], ["generate", "c", "--out", str(gen)],
+                 ["generate", "hls", "--out", str(gen), "--force"]):
         r = subprocess.run([exe(), *argv, "--config", str(path)], capture_output=True,
                            text=True, timeout=600)
         assert r.returncode == 0, r.stderr
@@ -284,13 +286,29 @@ def test_c_serves_every_axis_per_call_bit_exact(gcc: str, tmp_path: Path) -> Non
     stress = (vec / "stress.txt").read_text().splitlines()
     assert stress[0::N] != stress[1::N]  # each axis its own stress codes
     assert "#define FXPB_N_AXES 3" in (gen / "c" / "fxpb_controller.h").read_text()
-    ok = subprocess.run([exe(), "verify", "c", "--config", str(path), "--vectors", str(vec),
-                         "--code", str(gen)], capture_output=True, text=True, timeout=900)
-    assert ok.returncode == 0, ok.stdout + ok.stderr
-    assert "all passed" in ok.stdout
-    exe_tb = tmp_path / "tb"
-    subprocess.run([gcc, "-std=c99", "-O2", "-o", str(exe_tb), str(gen / "c" / "fxpb_tb.c"),
+    assert "#define FXPB_N_AXES 3" in (gen / "hls" / "fxpb_top.h").read_text()
+    for target in ("c", "hls"):
+        ok = subprocess.run([exe(), "verify", target, "--config", str(path), "--vectors",
+                             str(vec), "--code", str(gen)], capture_output=True, text=True,
+                            timeout=900)
+        assert ok.returncode == 0, ok.stdout + ok.stderr
+        assert "all passed" in ok.stdout
+    c_tb, hls_tb = tmp_path / "tb_c", tmp_path / "tb_hls"
+    subprocess.run([gcc, "-std=c99", "-O2", "-o", str(c_tb), str(gen / "c" / "fxpb_tb.c"),
                     str(gen / "c" / "fxpb_controller.c")], check=True)
+    subprocess.run([gxx, "-std=c++14", "-O1", "-isystem", str(ap_types), "-o", str(hls_tb),
+                    str(gen / "hls" / "fxpb_top.cpp"), str(gen / "hls" / "fxpb_tb.cpp")],
+                   check=True)
+    for tb in (c_tb, hls_tb):
+        _corrupted_axes_fail(tb, lines, tmp_path)
+    one = tmp_path / "one"  # vectors of one axis against the three-axis config: refused
+    subprocess.run([exe(), "vectors", "--out", str(one)], check=True, capture_output=True)
+    r = subprocess.run([exe(), "verify", "c", "--config", str(path), "--vectors", str(one)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and "vectors are for 1 axis pair(s)" in r.stderr
+
+
+def _corrupted_axes_fail(exe_tb: Path, lines: list[str], tmp_path: Path) -> None:
     k = 120  # a period in the move, axis 1: its master DAC code off by one
     bad = list(lines)
     f = bad[k * N + 1].split()
@@ -312,8 +330,3 @@ def test_c_serves_every_axis_per_call_bit_exact(gcc: str, tmp_path: Path) -> Non
     r = subprocess.run([str(exe_tb), str(tmp_path / "short.txt")], capture_output=True,
                        text=True)
     assert r.returncode == 2 and "malformed line" in r.stdout
-    one = tmp_path / "one"  # vectors of one axis against the three-axis config: refused
-    subprocess.run([exe(), "vectors", "--out", str(one)], check=True, capture_output=True)
-    r = subprocess.run([exe(), "verify", "c", "--config", str(path), "--vectors", str(one)],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 2 and "vectors are for 1 axis pair(s)" in r.stderr

@@ -95,8 +95,11 @@ class HlsNode:
 class HlsEmitter:
     """Names, types, literals and statements of the HLS C++ code of a netlist."""
 
-    def __init__(self, nl: Netlist) -> None:
+    def __init__(self, nl: Netlist, axes: int = 1) -> None:
         self.nl = nl
+        #: the state's index: several axis pairs keep every register, primed and sticky
+        #: per axis, in arrays indexed by the axis loop's a
+        self.ax = "[a]" if axes > 1 else ""
         self._check_names()
 
     # --- names ------------------------------------------------------------------------------
@@ -109,7 +112,7 @@ class HlsEmitter:
         if k is Kind.CONST:
             return f"K_{name}"
         if k is Kind.REGISTER:
-            return f"reg_{name}"
+            return f"reg_{name}{self.ax}"
         return f"n_{name}"
 
     def signed_ref(self, name: str) -> str:
@@ -307,7 +310,8 @@ class HlsEmitter:
             if isinstance(st, Prime):
                 out.append(HlsNode(
                     [f"{st.register}: x[k-1] = x[k] on the first step (no start-up kick)"],
-                    ["if (!primed)", f"    reg_{st.register} = {self.ref(st.src)};"]))
+                    [f"if (!primed{self.ax})",
+                     f"    reg_{st.register}{self.ax} = {self.ref(st.src)};"]))
             else:
                 out.append(self.node(st) if isinstance(st, Cell) else self.logic(st))
         return out
@@ -315,7 +319,7 @@ class HlsEmitter:
     def updates(self) -> list[str]:
         """Register updates at the end of a period (sources are computed nodes: the graph
         has no register chains, so the update order does not matter)."""
-        return [f"reg_{r.name} = {self.ref(r.src)};" for r in self.nl.registers]
+        return [f"reg_{r.name}{self.ax} = {self.ref(r.src)};" for r in self.nl.registers]
 
 
 def _io_bits(words: list[Word], what: str) -> int:
@@ -336,7 +340,8 @@ class HlsTarget(Target):
 
     def files(self) -> list[GeneratedFile]:
         nl = self.netlist
-        e = HlsEmitter(nl)
+        axes = self.options.axes
+        e = HlsEmitter(nl, axes)
         nq = nl.n_flags
         if nq == 0:
             raise ValueError("HLS target: needs a quantized node")
@@ -374,7 +379,18 @@ class HlsTarget(Target):
             "updates": e.updates(),
             "ii": ii,
             "f_clk_mhz": self.options.clock_hz // 1_000_000,
+            "axes": axes,
+            "pad": "    " if axes == 1 else "        ",
         }
+        if axes > 1:  # every port an array indexed by axis, one call per period
+            ctx["top_sig"] = wrap_call(
+                "void fxpb_top", [f"const fxpb_adc_t {i.name}[FXPB_N_AXES]" for i in nl.inputs]
+                + [f"fxpb_dac_t {o}[FXPB_N_AXES]" for o in nl.outputs]
+                + ["fxpb_flags_t flags[FXPB_N_AXES]", "bool reset"])
+            ctx["tb_call"] = wrap_call(
+                "fxpb_top", [f"in{k}" for k in range(len(nl.inputs))]
+                + [f"got{k}" for k in range(len(nl.outputs))] + ["got_flags", "k == 0"],
+                ";", indent=8)
         return [
             GeneratedFile("fxpb_top.h", render("hls/fxpb_top.h.j2", **ctx)),
             GeneratedFile("fxpb_top.cpp", render("hls/fxpb_top.cpp.j2", **ctx)),
