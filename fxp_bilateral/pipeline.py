@@ -27,7 +27,7 @@ from .params import Scenario
 from .targets.base import TargetOptions
 
 #: the targets that serve ``[axes] n`` > 1 axis pairs (every axis per call)
-AXES_TARGETS = ("c", "hls")
+AXES_TARGETS = ("c", "hls", "verilog", "vhdl")
 
 
 class Pipeline:

@@ -4,6 +4,7 @@ like designs, worst-axis judging, and each axis equal to its own single-axis run
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import subprocess
 import tomllib
@@ -22,6 +23,7 @@ from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.stages.simulation import simulate
 
+from .conftest import need_ap_types, need_tool
 from .test_bad_input import exe
 
 N = 3
@@ -330,3 +332,85 @@ def _corrupted_axes_fail(exe_tb: Path, lines: list[str], tmp_path: Path) -> None
     r = subprocess.run([str(exe_tb), str(tmp_path / "short.txt")], capture_output=True,
                        text=True)
     assert r.returncode == 2 and "malformed line" in r.stdout
+
+
+def _axes_set(pipe: Pipeline, steps: int, seed: int = 3) -> Any:
+    """A vector set of every axis of ``pipe`` (each axis its own stress codes, open loop)."""
+    from fxp_bilateral.engines.sim import open_loop
+    from fxp_bilateral.targets.vectors import VectorSet
+
+    from .helpers import stress_codes
+
+    n = pipe.cfg.params.axes.n
+    codes = [stress_codes(steps, seed=seed + k) for k in range(n)]
+    out, oc, of, _ = open_loop(pipe.design, codes)
+    per = [VectorSet("axes", "stress", codes[k], out[k], of[k], oc[k]) for k in range(n)]
+    return dataclasses.replace(per[0], axes=tuple(per[1:]))
+
+
+@pytest.mark.parametrize("controller, dsp, axes, targets", [
+    ("smc", 0, 3, ["c", "hls", "verilog", "vhdl"]),
+    ("4ch", 1, 2, ["verilog", "vhdl"]),
+])
+def test_hdl_time_multiplexes_every_axis_bit_exact(controller: str, dsp: int, axes: int,
+                                                   targets: list[str], tmp_path: Path) -> None:
+    """n axes through one datapath (a new axis every II cycles, per-axis state, outputs and
+    flags in memories indexed by axis), parallel and resource-shared: every testbench checks
+    every axis's codes and flags, done after exactly L + (n−1)·II enabled cycles, and fails
+    on one wrong output code of axis 1 and one wrong flag word of the last axis."""
+    from .helpers import check_every_testbench
+
+    for t in targets:
+        for tool in {"c": ["gcc"], "hls": ["g++"], "verilog": ["verilator", "iverilog"],
+                     "vhdl": ["ghdl"]}[t]:
+            need_tool(tool)
+    if "hls" in targets:
+        need_ap_types()
+    pipe = Pipeline(config_from_dict({"axes": {"n": axes}, "hardware": {"dsp": dsp}},
+                                     "axes.toml", controller=controller))
+    vs = _axes_set(pipe, 700)
+    k = 600  # a period late in the set: every axis has state by then
+    check_every_testbench(pipe, targets, vs, tmp_path, bad_out=k * axes + 1,
+                          bad_flag=k * axes + axes - 1)
+
+
+def test_the_axis_interval_is_needed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """II is the shortest interval at which no axis overwrites a value another still reads:
+    the datapath built with II − 1 fails its own vectors (on the simulator), while II passes
+    (test above); and L + (n−1)·II is what the header states."""
+    from fxp_bilateral.targets import hdl
+    from fxp_bilateral.targets.verify import required_tools, run_set, write_target
+
+    need_tool("iverilog")
+    pipe = Pipeline(config_from_dict({"axes": {"n": 3}}, "axes.toml"))
+    plan = hdl.HdlPlan(pipe.netlist, pipe.target_options)
+    assert 1 < plan.ii < plan.latency
+    assert plan.axes_latency == plan.latency + 2 * plan.ii
+    text = "".join(render_target_text(pipe))
+    assert f"II = {plan.ii}" in text and f"= {plan.axes_latency} (" in text
+    vs = _axes_set(pipe, 400)
+    good = tmp_path / "good.txt"
+    good.write_text(vs.text())
+    real = hdl.axis_interval
+    monkeypatch.setattr(hdl, "axis_interval", lambda p: real(p) - 1)
+    src = tmp_path / "src"
+    write_target(pipe, "verilog", src)
+    tb = next(t for t in hdl_target("verilog").testbenches() if t.name == "icarus")
+    work = tmp_path / "work"
+    work.mkdir()
+    cmd = tb.build(src, work, required_tools(["verilog"]))
+    r = run_set(cmd, tb, "verilog", "axes", good, vs.steps, None)
+    assert not r.passed and "FAIL" in r.message, r.message
+
+
+def render_target_text(pipe: Pipeline) -> list[str]:
+    from fxp_bilateral.targets.writer import render_target
+
+    files = render_target(pipe.netlist, pipe.target_options, "verilog")
+    return [b.decode() for b in files.values()]
+
+
+def hdl_target(name: str) -> Any:
+    from fxp_bilateral.targets.registry import target
+
+    return target(name)

@@ -48,7 +48,12 @@ from .base import Target, TargetOptions, Testbench, header_lines, vector_columns
 #: widest port LabVIEW FPGA's IP Integration Node takes (fixed-point terminals ≤ 64 bits)
 MAX_PORT_BITS = 64
 #: ports of the interface with fixed names
-CONTROL_PORTS = ("clk", "reset", "enable", "start", "done", "flags")
+CONTROL_PORTS = ("clk", "reset", "enable", "start", "done", "flags", "in_we", "in_axis",
+                 "out_axis")
+#: the sequencer's signals of a datapath of several axes (``[axes] n`` > 1)
+AXES_SIGNALS = ("issuing", "ia", "gap", "pm", "gap_zero", "cnt", "adv", "adv_last", "tok",
+                "ia_now", "ia_inc", "gap_dec", "II_GAP", "ONE", "done_n", "pv_out", "y_flags",
+                "LAST_AXIS")
 
 _VHDL_IDENT = re.compile(r"[A-Za-z](_?[A-Za-z0-9])*")
 #: words reserved in VHDL-2008 or Verilog-2005 (a port may not be named after one)
@@ -218,7 +223,79 @@ class HdlPlan:
         if self.shared:
             for cp in self.cells:  # the scheduler's lifetimes and the reads planned here agree
                 assert cp.registered == (self.sched.register_of(cp.name) is not None), cp.name
+        #: master-slave axis pairs time-multiplexed through this datapath (``[axes] n``)
+        self.axes = opts.axes
+        #: bits of an axis index
+        self.aw = max(1, (self.axes - 1).bit_length())
+        self.ii = axis_interval(self) if self.axes > 1 else self.latency
         self._check_identifiers()
+
+    # --- several axes: the axis schedule ----------------------------------------------------
+    def state_reads(self, reg: str) -> list[int]:
+        """The stages that read state register ``reg`` (as itself or as a primed value)."""
+        out = []
+        for cp in self.cells:
+            at = cp.product_stage if cp.product_stage is not None else cp.stage
+            for o, r in zip(cp.cell.operands, cp.reads, strict=True):
+                if o.src == reg and r.how in (Src.STATE, Src.PRIMED):
+                    out.append(at)
+        return out
+
+    def state_load_stage(self, reg: Register) -> int | None:
+        """Several axes: the stage whose end loads the working register ``s_<reg>`` from the
+        axis's state memory (0: as the axis enters) — just before its first read, and no
+        later than its source's stage (the memory takes the new value there); None: never
+        read."""
+        reads = self.state_reads(reg.name)
+        if not reads:
+            return None
+        return max(0, min(min(reads) - 1, self.sched.stage_of(reg.src)))
+
+    def input_reads(self, name: str) -> list[int]:
+        return [cp.product_stage if cp.product_stage is not None else cp.stage
+                for cp in self.cells for o in cp.cell.operands if o.src == name]
+
+    def occupancy(self) -> dict[str, list[tuple[int, int]]]:
+        """Per register of the datapath, the (write stage, last read stage) of every value it
+        holds for one axis (the axis schedule's lifetimes; stage 0: as the axis enters)."""
+        nl, S = self.nl, self.S
+        reads: dict[str, list[int]] = {}
+
+        def rd(ident: str, k: int) -> None:
+            reads.setdefault(ident, []).append(k)
+        for cp in self.cells:
+            at = cp.product_stage if cp.product_stage is not None else cp.stage
+            for r in cp.reads:
+                pr = self.primed_read(r.ident) if r.how is Src.PRIMED else None
+                if pr is not None:
+                    rd(pr.src, at)
+                elif r.how is not Src.PRIMED:
+                    rd(r.ident, at)
+            if cp.product_stage is not None:
+                rd(cp.exact_src, cp.stage)
+        out: dict[str, list[tuple[int, int]]] = {}
+        for i in nl.inputs:
+            rs = self.input_reads(i.name)
+            if rs:
+                out[f"r_{i.name}"] = [(0, max(rs))]
+        for reg in nl.registers:
+            k0 = self.state_load_stage(reg)
+            if k0 is not None:
+                out[f"s_{reg.name}"] = [(k0, max(self.state_reads(reg.name)))]
+        for cp in self.cells:
+            if cp.product_stage is not None and (not self.shared or cp.name in self.shift_adds):
+                out[cp.p] = [(cp.product_stage, cp.stage)]
+            if not cp.registered:
+                continue
+            last = max(reads.get(f"n_{cp.name}", [cp.stage]))
+            held = self.value_register(cp.name)
+            key = cp.n if held is None else held[0]
+            out.setdefault(key, []).append((cp.stage, max(last, cp.stage)))
+        for u in self.units:  # the product register: the stage after each issue
+            out[f"up_{u.name}"] = [(st, st + 1) for _, st, _, _ in u.issues]
+        assert all(0 <= w <= e <= S for v in out.values() for w, e in v)
+        return out
+
 
     @property
     def shared(self) -> bool:
@@ -253,6 +330,14 @@ class HdlPlan:
         nl = self.nl
         names = ["ph", "done_r", "primed", "sticky", "busy", "accept",
                  *(p.name for p in self.ports())]
+        if self.axes > 1:
+            names += [*AXES_SIGNALS, *(f"ax_{k}" for k in range(1, self.S + 1)),
+                      *(f"pv_{k}" for k in range(self.S + 1))]
+            names += [f"{pre}_{i.name}" for i in nl.inputs for pre in ("im", "mi")]
+            names += [f"{pre}_{r.name}" for r in nl.registers for pre in ("sm", "ms")]
+            names += [f"{pre}_{o}" for o in nl.outputs for pre in ("om", "y")]
+            names += [f"sticky_{a}" for a in range(self.axes)]
+            names += [f"at_{k}_{a}" for k in range(1, self.S + 1) for a in range(self.axes)]
         names += [f"r_{i.name}" for i in nl.inputs] + [f"K_{k.name}" for k in nl.consts]
         names += [f"s_{r.name}" for r in nl.registers] + [f"o_{o}" for o in nl.outputs]
         names += [p.ident for p in self.primed]
@@ -340,7 +425,13 @@ class HdlPlan:
     # --- interface -----------------------------------------------------------------------------
     @property
     def latency(self) -> int:
+        """L: one axis's cycles from start to done."""
         return self.sched.latency
+
+    @property
+    def axes_latency(self) -> int:
+        """L + (n − 1)·II: the cycles from start to done of all n axes (one axis: L)."""
+        return self.latency + (self.axes - 1) * self.ii
 
     @property
     def flag_ports(self) -> list[FlagPort]:
@@ -357,11 +448,23 @@ class HdlPlan:
                Port("reset", False, None, "synchronous reset, active high", "Boolean"),
                Port("enable", False, None, "clock enable (the enable chain)", "Boolean"),
                Port("start", False, None, "one-cycle strobe: input codes valid", "Boolean")]
+        n = self.axes
+        if n > 1:
+            out[-1] = Port("start", False, None, f"one-cycle strobe: the input codes of all "
+                           f"{n} axes written", "Boolean")
+            out.append(Port("in_we", False, None, "write the input codes below as axis "
+                            "in_axis's (one axis per enabled cycle)", "Boolean"))
+            out.append(Port("in_axis", False, self.aw, f"axis 0..{n - 1} the input codes are "
+                            "for", labview_fxp(Word(self.aw, False, 0))))
         for i in nl.inputs:
             out.append(Port(i.name, False, i.word.width, i.doc or "input code",
                             labview_fxp(i.word)))
-        out.append(Port("done", True, None, f"high for one enabled cycle, {self.latency} "
-                        "cycles after start: outputs valid", "Boolean"))
+        if n > 1:
+            out.append(Port("out_axis", False, self.aw, f"axis 0..{n - 1} whose output "
+                            "codes and flags the outputs show", labview_fxp(Word(self.aw,
+                                                                                False, 0))))
+        out.append(Port("done", True, None, f"high for one enabled cycle, "
+                        f"{self.axes_latency} cycles after start: outputs valid", "Boolean"))
         for o in nl.outputs:
             w = nl.cell(o).out
             out.append(Port(o, True, w.width, nl.cell(o).doc or "output code",
@@ -424,6 +527,30 @@ class HdlPlan:
                 "each product issued in its stage through the unit's port multiplexers; the "
                 "values that outlive",
                 f"their stage share {len(regs)} registers by lifetime ({sum(regs)} bits).",
+                "",
+            ]
+        if self.axes > 1:
+            n, ii = self.axes, self.ii
+            LN = self.axes_latency
+            lines += [
+                f"Axes: FXPB_N_AXES {n} master-slave axis pairs, time-multiplexed through this "
+                "one datapath: the host",
+                "writes each axis's input codes (in_we, in_axis), then start; axis 0 enters in "
+                f"the start cycle, axis a in cycle a*II, II = {ii}",
+                f"cycles; done is high in cycle L + (n-1)*II = {L} + {n - 1}*{ii} = {LN} "
+                f"({LN * 1e9 / o.clock_hz:g} ns of the {o.period_cycles}-cycle",
+                "period); then out_axis selects the axis whose output codes and sticky flags "
+                "the outputs show",
+                "(held to the next done). II is the shortest interval at which no axis "
+                "overwrites a value another",
+                "axis still reads (and, resource-shared, no two axes issue to one multiplier "
+                "in a cycle). Per axis",
+                "the state registers, the output codes and the sticky flags live in memories "
+                f"of {1 << self.aw} words",
+                "indexed by axis (no reset: LUT RAM where the tool maps them; an axis that "
+                "has not run since",
+                "reset reads 0, pm holds one bit per axis), the datapath's stage registers "
+                "once.",
                 "",
             ]
         lines.append("Ports:")
@@ -540,7 +667,10 @@ class HdlTarget(Target):
             "has_primed": nl.has_primed,
             "flag_names": list(nl.flag_names),
             "flag_ports": plan.flag_ports,
-            "outputs": [(o_, f"o_{o_}") for o_ in nl.outputs],
+            "outputs": [(o_, f"o_{o_}" if plan.axes == 1 else f"y_{o_}") for o_ in nl.outputs],
+            "axes": plan.axes, "ii": plan.ii, "aw": plan.aw,
+            "gw": max(1, (plan.ii - 1).bit_length()),
+            "axes_latency": plan.axes_latency,
             "inputs": [(i.name, i.word.width) for i in nl.inputs],
             "output_words": [(o_, nl.cell(o_).out.width) for o_ in nl.outputs],
             "columns": vector_columns(nl),
@@ -591,3 +721,23 @@ def ascii_text(text: str) -> str:
         else:
             out.append(f"<U+{ord(ch):04X}>")
     return "".join(out)
+
+
+def axis_interval(plan: HdlPlan) -> int:
+    """The smallest II (cycles between two axes entering) at which axes overlap safely: every
+    register's occupied cycles (write stage, last read] of all its values distinct modulo II
+    (no axis overwrites a value another still reads), and on the shared datapath every unit's
+    issue stages distinct modulo II (no two axes on one multiplier in a cycle). At most the
+    latency L (one axis after the other)."""
+    occ = plan.occupancy()
+    issues = [[st for _, st, _, _ in u.issues] for u in plan.units]
+    for ii in range(1, plan.latency + 1):
+        ok = True
+        for spans in occ.values():
+            cycles = [c for w, e in spans for c in range(w + 1, e + 1)]
+            if len({c % ii for c in cycles}) != len(cycles):
+                ok = False
+                break
+        if ok and all(len({st % ii for st in sts}) == len(sts) for sts in issues):
+            return ii
+    return plan.latency

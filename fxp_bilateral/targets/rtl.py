@@ -256,9 +256,48 @@ class FracOf:
     width: int
 
 
+@dataclass(frozen=True)
+class MemRead:
+    """Word ``index`` (an unsigned raw vector) of the per-axis memory ``mem``: read
+    combinationally (a LUT RAM's asynchronous read), or 0 while the one-bit ``valid`` is low
+    (an axis that has not run since reset: the memories have no reset)."""
+
+    mem: str
+    index: str
+    width: int
+    valid: str | None = None
+
+
+@dataclass(frozen=True)
+class IsAxis:
+    """One bit: the unsigned ``width``-bit raw vector ``index`` equals ``value``."""
+
+    index: str
+    width: int
+    value: int
+
+
+@dataclass(frozen=True)
+class AxisPick:
+    """``arms[index]`` of raw vectors of one width (the last arm for any larger index)."""
+
+    index: str
+    width: int
+    arms: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class BitAt:
+    """Bit ``index`` (an unsigned raw vector) of the raw vector ``src``."""
+
+    src: str
+    index: str
+
+
 Expr = (Extend | AsSigned | Product | Negate | AddSub | Clamp | Biased | Rounded | Compare
         | Or | Low | SatSelect | Choose | PhaseMux | Slice | CompareSigs | Gate | Magnitude
-        | Extreme | Pick | Clip | GridPoint | RomRead | FracOf)
+        | Extreme | Pick | Clip | GridPoint | RomRead | FracOf | MemRead | BitAt | IsAxis
+        | AxisPick)
 
 
 # --- statements -------------------------------------------------------------------------------
@@ -314,6 +353,17 @@ class Rom:
 
 
 @dataclass(frozen=True)
+class Mem:
+    """A per-axis memory: ``depth`` raw words of ``width`` bits, indexed by axis (no reset:
+    a LUT RAM where the tool infers one)."""
+
+    name: str
+    width: int
+    depth: int
+    comment: str
+
+
+@dataclass(frozen=True)
 class Reg:
     """A register (reset and power-up value 0)."""
 
@@ -343,9 +393,39 @@ class Load:
 
 @dataclass(frozen=True)
 class Sequence:
-    """The stage strobes move on: ``ph ← ph << 1 | accept`` over ``stages`` stages."""
+    """The stage strobes move on: ``ph ← ph << 1 | src`` over ``stages`` stages (``src``:
+    ``accept``, or ``tok`` on a datapath of several axes, where a new axis enters every II
+    cycles)."""
 
     stages: int
+    src: str = "accept"
+
+
+@dataclass(frozen=True)
+class Store:
+    """``mem[index]`` ← ``src`` (a per-axis memory's write port)."""
+
+    mem: str
+    index: str
+    src: str
+
+
+@dataclass(frozen=True)
+class StoreBit:
+    """Bit ``j`` of ``mem[index]`` ← itself or ``ov`` (a sticky flag of the axis ``index``)."""
+
+    mem: str
+    index: str
+    j: int
+    ov: str
+
+
+@dataclass(frozen=True)
+class SetBitAt:
+    """Bit ``index`` of the raw vector ``dst`` ← 1."""
+
+    dst: str
+    index: str
 
 
 @dataclass(frozen=True)
@@ -359,10 +439,11 @@ class LoadBit:
 
 @dataclass(frozen=True)
 class SetFlag:
-    """``sticky[j]`` ← ``sticky[j]`` or ``ov``."""
+    """``sticky[j]`` ← ``sticky[j]`` or ``ov`` (``vec``: another flags register)."""
 
     j: int
     ov: str
+    vec: str = "sticky"
 
 
 @dataclass(frozen=True)
@@ -380,7 +461,7 @@ class When:
     comment: str = ""
 
 
-Clocked = Clear | Load | Sequence | LoadBit | SetFlag | SetOne | When
+Clocked = Clear | Load | Sequence | LoadBit | SetFlag | SetOne | When | Store | StoreBit | SetBitAt
 
 
 @dataclass(frozen=True)
@@ -398,6 +479,7 @@ class Module:
     body: tuple[Stmt, ...]
     process: Process
     roms: tuple[Rom, ...] = ()
+    mems: tuple[Mem, ...] = ()
 
 
 # --- spelling ----------------------------------------------------------------------------------
@@ -461,6 +543,18 @@ class Dialect:
         """(opening, closing) line of a conditional block."""
         raise NotImplementedError
 
+    def mem(self, m: Mem) -> list[str]:
+        raise NotImplementedError
+
+    def store(self, x: Store) -> str:
+        raise NotImplementedError
+
+    def store_bit(self, x: StoreBit) -> str:
+        raise NotImplementedError
+
+    def set_bit_at(self, x: SetBitAt) -> str:
+        raise NotImplementedError
+
     def process(self, reset: list[str], run: list[str]) -> list[str]:
         raise NotImplementedError
 
@@ -481,6 +575,12 @@ class Dialect:
                 out.append(self.load_bit(x))
             elif isinstance(x, SetFlag):
                 out.append(self.set_flag(x))
+            elif isinstance(x, Store):
+                out.append(self.store(x))
+            elif isinstance(x, StoreBit):
+                out.append(self.store_bit(x))
+            elif isinstance(x, SetBitAt):
+                out.append(self.set_bit_at(x))
             else:
                 out.append(self.set_one(x))
         return out
@@ -503,6 +603,7 @@ class Dialect:
                     signals.append(decl)
                 body.append(line)
         regs = [ln for r in m.registers for ln in self.reg(r)]
+        regs += [ln for mem in m.mems for ln in self.mem(mem)]
         clocked = self.process(self._clocked(m.process.reset), self._clocked(m.process.run))
         return Rendered([self.const(c) for c in m.consts],
                         [ln for r in m.roms for ln in self.rom(r)], regs, signals, body, clocked)

@@ -13,7 +13,9 @@ from .rtl import (
     AddSub,
     Assign,
     AsSigned,
+    AxisPick,
     Biased,
+    BitAt,
     Blank,
     Choose,
     Clamp,
@@ -30,10 +32,13 @@ from .rtl import (
     FracOf,
     Gate,
     GridPoint,
+    IsAxis,
     Load,
     LoadBit,
     Low,
     Magnitude,
+    Mem,
+    MemRead,
     Module,
     Negate,
     Or,
@@ -47,11 +52,13 @@ from .rtl import (
     Rounded,
     SatSelect,
     Sequence,
+    SetBitAt,
     SetFlag,
     SetOne,
     Sig,
     Slice,
     Stmt,
+    Store,
     Unused,
     When,
 )
@@ -271,9 +278,11 @@ def _body(plan: HdlPlan) -> list[Stmt]:
     first = plan.primed_first_read_by()
     for cp in plan.cells:
         for pr in first.get(cp.name, []):
+            # several axes: whether the axis in this stage has run since reset
+            primed = "primed" if plan.axes == 1 else f"pv_{pr.ident.rsplit('_', 1)[1]}"
             out += [Blank(), Comment(f"{pr.register}: the register, or on the first period "
                                      "after reset its source (no start-up kick)"),
-                    Assign(Sig(pr.ident, pr.width), Choose("primed", pr.state, pr.src),
+                    Assign(Sig(pr.ident, pr.width), Choose(primed, pr.state, pr.src),
                            f"{pr.register} as read in its stage")]
         out.append(Blank())
         out += cell_statements(plan, cp)
@@ -336,6 +345,118 @@ def _process(plan: HdlPlan) -> Process:
     return Process(tuple(reset), tuple(run))
 
 
+# --- several axes through one datapath ----------------------------------------------------------
+def axis_at(k: int) -> str:
+    """The axis index of the token in stage ``k`` (0: the axis entering)."""
+    return "ia_now" if k == 0 else f"ax_{k}"
+
+
+def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
+                ) -> tuple[list[Reg], list[Mem], list[Stmt], list[Clocked], list[Const]]:
+    """Several axes (module doc of :mod:`.hdl`): the per-axis memories, their reads and
+    writes, the axis index of every stage, and the stage strobes of the datapath rewritten
+    to index them."""
+    nl, S, aw = plan.nl, plan.S, plan.aw
+    depth = 1 << aw
+    regs = [Reg(Sig(f"ax_{k}", aw), f"axis in stage {k}") for k in range(1, S + 1)]
+    mems: list[Mem] = []
+    wires: list[Stmt] = [Blank(), Comment("per-axis memories: reads (an axis that has not "
+                                           "run since reset reads 0)")]
+    valid: set[int] = set()
+    entry: list[Clocked] = []
+    by_stage: dict[int, list[Clocked]] = {}
+    for i in nl.inputs:
+        if i.name in nl.unread:
+            continue
+        mems.append(Mem(f"im_{i.name}", i.word.width, depth, f"{i.name} of every axis, "
+                        "written through in_we/in_axis"))
+        wires.append(Assign(Sig(f"mi_{i.name}", i.word.width),
+                            MemRead(f"im_{i.name}", "ia_now", i.word.width)))
+        entry.append(Load(f"r_{i.name}", f"mi_{i.name}"))
+    for r in nl.registers:
+        k0 = plan.state_load_stage(r)
+        if k0 is None:
+            continue
+        w = r.word.width
+        mems.append(Mem(f"sm_{r.name}", w, depth, f"{r.name} of every axis ({r.word})"))
+        valid.add(k0)
+        wires.append(Assign(Sig(f"ms_{r.name}", w), MemRead(f"sm_{r.name}", axis_at(k0), w,
+                                                             f"pv_{k0}")))
+        load = Load(f"s_{r.name}", f"ms_{r.name}")
+        (entry if k0 == 0 else by_stage.setdefault(k0, [])).append(load)
+        ws = plan.sched.stage_of(r.src)
+        by_stage.setdefault(ws, []).append(Store(f"sm_{r.name}", axis_at(ws), f"q_{r.src}"))
+    for o in nl.outputs:
+        w = nl.cell(o).out.width
+        mems.append(Mem(f"om_{o}", w, depth, f"output {o} of every axis"))
+        ws = plan.sched.stage_of(o)
+        by_stage.setdefault(ws, []).append(Store(f"om_{o}", axis_at(ws), f"q_{o}"))
+        wires.append(Assign(Sig(f"y_{o}", w), MemRead(f"om_{o}", "out_axis", w, "pv_out"),
+                            f"output {o} of axis out_axis"))
+    nf, n = nl.n_flags, plan.axes
+    # the sticky flags: a register per axis (set bit by bit in many stages: flip-flops)
+    regs += [Reg(Sig(f"sticky_{a}", nf), f"sticky overflow flags of axis {a}")
+             for a in range(n)]
+    wires.append(Assign(Sig("y_flags", nf), AxisPick("out_axis", aw, tuple(
+        f"sticky_{a}" for a in range(n))), "sticky flags of axis out_axis"))
+    at: set[tuple[int, int]] = set()
+    valid |= {int(pr.ident.rsplit("_", 1)[1]) for pr in plan.primed}
+    head: list[Stmt] = [Blank(), Comment("whether the axis in a stage has run since reset")]
+    head += [Assign(Sig(f"pv_{k}", None), BitAt("pm", axis_at(k))) for k in sorted(valid)]
+    head += [Assign(Sig("pv_out", None), BitAt("pm", "out_axis"))]
+    # the datapath's stage strobes: state and outputs to the memories, flags per axis
+    new_run: list[Clocked] = []
+    for x in run:
+        if isinstance(x, When) and x.cond == "accept":
+            new_run.append(When("in_we", tuple(Store(f"im_{i.name}", "in_axis", i.name)
+                                               for i in nl.inputs if i.name not in nl.unread),
+                                comment="the host writes an axis's input codes"))
+            new_run.append(When("tok", tuple(entry), comment="an axis enters"))
+            continue
+        if isinstance(x, Sequence):
+            new_run.append(Sequence(S, "tok"))
+            new_run.append(Load("ax_1", "ia_now"))
+            new_run += [Load(f"ax_{k}", f"ax_{k - 1}") for k in range(2, S + 1)]
+            continue
+        if isinstance(x, LoadBit):  # done once the last axis leaves
+            new_run.append(Load("done_r", "done_n"))
+            continue
+        if isinstance(x, When) and x.strobe is not None:
+            k = x.strobe
+            items: list[Clocked] = []
+            for y in x.body:
+                if isinstance(y, Load) and (y.dst.startswith("s_") or y.dst.startswith("o_")) \
+                        and k == S and y.dst[2:] in {*(r.name for r in nl.registers),
+                                                     *nl.outputs}:
+                    continue  # to the memories at their source's stage instead
+                if isinstance(y, SetFlag):
+                    for a in range(n):
+                        at.add((k, a))
+                        items.append(When(f"at_{k}_{a}", (SetFlag(y.j, y.ov, f"sticky_{a}"),)))
+                elif isinstance(y, SetOne):
+                    items.append(SetBitAt("pm", axis_at(k)))
+                else:
+                    items.append(y)
+            items += by_stage.pop(k, [])
+            if k == S and not any(isinstance(y, SetBitAt) for y in items):
+                items.append(SetBitAt("pm", axis_at(k)))
+            if items:
+                new_run.append(When("ph", tuple(items), k, x.comment))
+            continue
+        new_run.append(x)
+    for k in sorted(by_stage):  # stages that had no strobe of their own
+        new_run.append(When("ph", tuple(by_stage[k]), k, f"stage {k}"))
+    if S not in [x.strobe for x in new_run if isinstance(x, When)]:
+        new_run.append(When("ph", (SetBitAt("pm", axis_at(S)),), S, f"stage {S}"))
+    new_run += [When("cnt", (Load("gap", "gap_dec"),)),
+                When("adv", (Load("ia", "ia_inc"), Load("gap", "II_GAP"))),
+                When("adv_last", (Clear("issuing", None),)),
+                When("accept", (SetOne("issuing"), Load("ia", "ONE"), Load("gap", "II_GAP")))]
+    head += [Assign(Sig(f"at_{k}_{a}", None), IsAxis(f"ax_{k}", aw, a))
+             for k, a in sorted(at)]
+    return regs, mems, head + body + wires, new_run, []
+
+
 def build(plan: HdlPlan) -> Module:
     """The statements of the plan's datapath."""
     nl = plan.nl
@@ -346,4 +467,35 @@ def build(plan: HdlPlan) -> Module:
                    for k in nl.consts if k.name in read)  # a shift-add spells its constant
     roms = tuple(r for cp in plan.cells if isinstance(cp.cell, Cell)
                  for r in [table_rom(plan, cp.cell)] if r is not None)
-    return Module(consts, tuple(_registers(plan)), tuple(_body(plan)), _process(plan), roms)
+    if plan.axes == 1:
+        return Module(consts, tuple(_registers(plan)), tuple(_body(plan)), _process(plan),
+                      roms)
+    proc = _process(plan)
+    regs, mems, body, run, more = _axes_parts(plan, _body(plan), list(proc.run))
+    outs = {f"o_{o}" for o in nl.outputs}
+    read = {r.ident for cp in plan.cells for r in cp.reads} | {p.src for p in plan.primed}
+    # a value registered only for the period end (the memories now take it in its stage)
+    keep = [Reg(r.sig, r.comment, True) if r.sig.name.startswith("n_")
+            and r.sig.name not in read and not plan.shared else r
+            for r in _registers(plan) if r.sig.name not in outs]
+    reset = tuple(x for x in proc.reset
+                  if not (isinstance(x, Clear)
+                          and (x.dst in outs or x.dst in ("primed", "sticky"))))
+    reset += (Clear("issuing", None), Clear("ia", plan.aw), Clear("gap", gap_width(plan)),
+              Clear("pm", 1 << plan.aw),
+              *(Clear(f"sticky_{a}", nl.n_flags) for a in range(plan.axes)))
+    if plan.shared:  # a shared register's value read by nothing now (the period end's)
+        body = [st for st in body if not (isinstance(st, Assign) and st.sig.name.startswith(
+            "n_") and isinstance(st.expr, Slice) and st.sig.name not in read)]
+        sliced = {st.expr.src for st in body if isinstance(st, Assign)
+                  and isinstance(st.expr, Slice)}
+        shared_regs = {plan.register_name(k) for k in range(len(plan.sched.registers or ()))}
+        keep = [Reg(r.sig, r.comment, True) if r.sig.name in shared_regs - sliced else r
+                for r in keep]
+    return Module(consts + tuple(more), tuple(keep + regs), tuple(body),
+                  Process(reset, tuple(run)), roms, tuple(mems))
+
+
+def gap_width(plan: HdlPlan) -> int:
+    """Bits of the counter of cycles between two axes entering (II − 1 down to 0)."""
+    return max(1, (plan.ii - 1).bit_length())

@@ -164,6 +164,18 @@ class VerilogDialect(rtl.Dialect):
             return f"{e.rom}({e.index})"
         if isinstance(e, rtl.FracOf):
             return f"{e.tc} - {ext(e.gi, e.gi_width, False, e.width, e.frac)}"
+        if isinstance(e, rtl.MemRead):
+            word = f"{e.mem}[{e.index}]"
+            return word if e.valid is None else f"{e.valid} ? {word} : {e.width}'d0"
+        if isinstance(e, rtl.BitAt):
+            return f"{e.src}[{e.index}]"
+        if isinstance(e, rtl.IsAxis):
+            return f"{e.index} == {e.width}'d{e.value}"
+        if isinstance(e, rtl.AxisPick):
+            out = e.arms[-1]
+            for a in reversed(range(len(e.arms) - 1)):
+                out = f"({e.index} == {e.width}'d{a}) ? {e.arms[a]} : {out}"
+            return out
         assert isinstance(e, rtl.Slice)
         if e.to == e.width:
             return e.src
@@ -211,13 +223,25 @@ class VerilogDialect(rtl.Dialect):
 
     def sequence(self, x: rtl.Sequence) -> str:
         S = x.stages
-        return "ph <= accept;" if S == 1 else f"ph <= {{ph[{S - 1}:1], accept}};"
+        return f"ph <= {x.src};" if S == 1 else f"ph <= {{ph[{S - 1}:1], {x.src}}};"
+
+    def mem(self, m: rtl.Mem) -> list[str]:
+        return [f"reg {vec(m.width)} {m.name} [0:{m.depth - 1}];  // {m.comment}"]
+
+    def store(self, x: rtl.Store) -> str:
+        return f"{x.mem}[{x.index}] <= {x.src};"
+
+    def store_bit(self, x: rtl.StoreBit) -> str:
+        return f"{x.mem}[{x.index}][{x.j}] <= {x.mem}[{x.index}][{x.j}] | {x.ov};"
+
+    def set_bit_at(self, x: rtl.SetBitAt) -> str:
+        return f"{x.dst}[{x.index}] <= 1'b1;"
 
     def load_bit(self, x: rtl.LoadBit) -> str:
         return f"{x.dst} <= {x.src}[{x.k}];"
 
     def set_flag(self, x: rtl.SetFlag) -> str:
-        return f"sticky[{x.j}] <= sticky[{x.j}] | {x.ov};"
+        return f"{x.vec}[{x.j}] <= {x.vec}[{x.j}] | {x.ov};"
 
     def set_one(self, x: rtl.SetOne) -> str:
         return f"{x.dst} <= 1'b1;"
@@ -253,7 +277,8 @@ class VerilogTarget(HdlTarget):
                 d = f"{off} {d} {on}"
             decl.append((d, p.doc))
         fp = plan.flag_ports
-        flag_assigns = [f"assign {f.name} = sticky[{f.lo + f.width - 1}:{f.lo}];" for f in fp]
+        src = "sticky" if plan.axes == 1 else "y_flags"
+        flag_assigns = [f"assign {f.name} = {src}[{f.lo + f.width - 1}:{f.lo}];" for f in fp]
         return {
             **self.common_context(),
             "ports": decl,
@@ -275,6 +300,8 @@ class VerilogTarget(HdlTarget):
             "cpp_scan_args": ", ".join(f"&x_{n}" for n in [*(i.name for i in nl.inputs),
                                                             *nl.outputs]),
             "cpp_scan": " ".join(["%lld"] * (len(nl.inputs) + len(nl.outputs)) + ["%255s"]),
+            "cpp_scan_args_axes": ", ".join(f"&x_{n}[a]" for n in
+                                            [*(i.name for i in nl.inputs), *nl.outputs]),
         }
 
     def files(self) -> list[GeneratedFile]:

@@ -129,6 +129,18 @@ class VhdlDialect(rtl.Dialect):
         if isinstance(e, rtl.FracOf):
             return (f"{e.tc} - shift_left(signed(resize(unsigned({e.gi}), {e.width})), "
                     f"{e.frac})")
+        if isinstance(e, rtl.MemRead):
+            word = f"{e.mem}(to_integer(unsigned({e.index})))"
+            return word if e.valid is None else f"{word} when {e.valid} = '1' else " \
+                "(others => '0')"
+        if isinstance(e, rtl.BitAt):
+            return f"{e.src}(to_integer(unsigned({e.index})))"
+        if isinstance(e, rtl.IsAxis):
+            return f"'1' when {e.index} = {blit(e.value, e.width)} else '0'"
+        if isinstance(e, rtl.AxisPick):
+            arms = [f"{arm} when {e.index} = {blit(a, e.width)}"
+                    for a, arm in enumerate(e.arms[:-1])]
+            return " else ".join([*arms, e.arms[-1]])
         assert isinstance(e, rtl.Slice)
         if e.to <= e.width:
             return f"{e.src}({e.to - 1} downto 0)"
@@ -164,13 +176,27 @@ class VhdlDialect(rtl.Dialect):
 
     def sequence(self, x: rtl.Sequence) -> str:
         S = x.stages
-        return "ph(1) <= accept;" if S == 1 else f"ph <= ph({S - 1} downto 1) & accept;"
+        return f"ph(1) <= {x.src};" if S == 1 else f"ph <= ph({S - 1} downto 1) & {x.src};"
+
+    def mem(self, m: rtl.Mem) -> list[str]:
+        return [f"type {m.name}_t is array (0 to {m.depth - 1}) of {slv(m.width)};",
+                f"signal {m.name} : {m.name}_t;  -- {m.comment}"]
+
+    def store(self, x: rtl.Store) -> str:
+        return f"{x.mem}(to_integer(unsigned({x.index}))) <= {x.src};"
+
+    def store_bit(self, x: rtl.StoreBit) -> str:
+        w = f"{x.mem}(to_integer(unsigned({x.index})))({x.j})"
+        return f"{w} <= {w} or {x.ov};"
+
+    def set_bit_at(self, x: rtl.SetBitAt) -> str:
+        return f"{x.dst}(to_integer(unsigned({x.index}))) <= '1';"
 
     def load_bit(self, x: rtl.LoadBit) -> str:
         return f"{x.dst} <= {x.src}({x.k});"
 
     def set_flag(self, x: rtl.SetFlag) -> str:
-        return f"sticky({x.j}) <= sticky({x.j}) or {x.ov};"
+        return f"{x.vec}({x.j}) <= {x.vec}({x.j}) or {x.ov};"
 
     def set_one(self, x: rtl.SetOne) -> str:
         return f"{x.dst} <= '1';"
@@ -209,8 +235,8 @@ class VhdlTarget(HdlTarget):
                            for p in ports],
             "consts": r.consts,
             "roms": r.roms,
-            "flag_assigns": [f"{f.name} <= sticky({f.lo + f.width - 1} downto {f.lo});"
-                             for f in fp],
+            "flag_assigns": [f"{f.name} <= {'sticky' if plan.axes == 1 else 'y_flags'}"
+                             f"({f.lo + f.width - 1} downto {f.lo});" for f in fp],
             "registers": r.registers,
             "signals": r.signals,
             "body": r.body,
