@@ -20,7 +20,7 @@ import numpy as np
 from .config import Config
 from .engines.sim import RunResult
 from .errors import UserError
-from .metrics import scenario_metrics
+from .metrics import scenario_metrics, worst_axis
 from .netlist.dsp import dsp48e_total
 from .pipeline import Pipeline
 
@@ -64,8 +64,28 @@ class ControllerRuns:
             "title": self.title, "design_hash": self.design_hash, "dsp48e": self.dsp48e,
             "data_wl": list(self.data_wl), "const_wl": list(self.const_wl),
             "total_bits": self.total_bits, "nodes": self.nodes,
-            "scenarios": {r.name: _rounded(scenario_metrics(r)) for r in self.runs},
+            "scenarios": {name: self.metrics(name, axes=True) for name in self.names},
         }
+
+    @property
+    def names(self) -> list[str]:
+        """The scenarios, in order (several axes: each run once per axis)."""
+        return list(dict.fromkeys(r.name for r in self.runs))
+
+    def first(self, name: str) -> RunResult:
+        """A scenario's run (several axes: axis 0's)."""
+        return next(r for r in self.runs if r.name == name)
+
+    def metrics(self, name: str, axes: bool = False) -> dict[str, Any]:
+        """A scenario's metrics; several axes: each figure's worst axis, and with ``axes``
+        each axis's own under ``axes``."""
+        per = [_rounded(scenario_metrics(r)) for r in self.runs if r.name == name]
+        if len(per) == 1:
+            return per[0]
+        out = worst_axis(per)
+        if axes:
+            out["axes"] = per
+        return out
 
 
 def _rounded(m: dict[str, Any]) -> dict[str, Any]:
@@ -116,10 +136,10 @@ class Comparison:
         w = max(10, *(len(c.name) for c in self.controllers))
         head = f"{'scenario':8s} {'controller':{w}s} " + " ".join(t for _, t, _ in COLUMNS)
         lines = [head]
-        names = [r.name for r in self.controllers[0].runs]
-        for k, sc in enumerate(names):
+        names = self.controllers[0].names
+        for sc in names:
             for c in self.controllers:
-                m = scenario_metrics(c.runs[k])
+                m = c.metrics(sc)
                 cells = " ".join(f.format(m[key]) for key, _, f in COLUMNS)
                 lines.append(f"{sc:8s} {c.name:{w}s} {cells}")
         lines.append("")
@@ -145,15 +165,17 @@ class Comparison:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        runs0 = self.controllers[0].runs
+        names = self.controllers[0].names
+        runs0 = [self.controllers[0].first(n) for n in names]
         cols = len(runs0)
+        several = len(self.controllers[0].runs) > cols  # several axes: axis 0 drawn
         fig, axes = plt.subplots(3, cols, figsize=(4.0 * cols + 2.8, 8.0), squeeze=False,
                                  sharex="col", dpi=110)
         fig.patch.set_facecolor("white")
         for k in range(cols):
             ax_x, ax_f, ax_e = axes[0, k], axes[1, k], axes[2, k]
             for ci, c in enumerate(self.controllers):
-                r = c.runs[k]
+                r = c.first(names[k])
                 assert r.phys is not None
                 t = np.arange(r.steps) * r.run.params.controller.Ts
                 ls, lw = LINE_STYLES[ci % len(LINE_STYLES)]
@@ -167,7 +189,8 @@ class Comparison:
             sc = runs0[k].run.scenario
             if sc.x_w is not None:
                 ax_x.axhline(1e3 * sc.x_w, color="0.6", lw=0.8, ls="-.", label="wall x_w")
-            ax_x.set_title(f"({'abcdefghijklmnopqrstuvwxyz'[k % 26]}) {sc.name}")
+            ax_x.set_title(f"({'abcdefghijklmnopqrstuvwxyz'[k % 26]}) {sc.name}"
+                           + (", axis 0" if several else ""))
             ax_x.set_ylabel("position [mm]")
             ax_f.set_ylabel("force [N]")
             ax_e.set_ylabel("x_m − x_s [µm]")
@@ -207,7 +230,6 @@ def compare_controllers(pipe: Pipeline, controllers: Sequence[str] = ("smc", "4c
                         scenario: str = "all") -> Comparison:
     """The controllers side by side on the pipeline's configuration, each with its own
     default design, fixed point, closed loop (the pipeline's own runs are reused)."""
-    pipe.single_axis("compare")
     names = [c.strip() for c in controllers if c.strip()]
     if not names:
         raise UserError("--controllers: give at least one controller, e.g. smc,4ch")

@@ -91,18 +91,22 @@ def _design(pipe: Pipeline, tmp: Path, log: Log) -> DesignReport:
 
 
 def _analysis(pipe: Pipeline, tmp: Path, log: Log) -> tuple[Analysis | None, str | None]:
-    from .analysis.report import analyze
+    from .analysis.report import analyze, analyze_axes
 
     try:
-        a = analyze(pipe)
+        every = analyze_axes(pipe) if pipe.cfg.params.axes.n > 1 else [analyze(pipe)]
     except UserError as e:  # e.g. a controller graph that is not linear
         log(f"  skipped: {e}")
         return None, f"stability and transparency analysis skipped: {e}"
+    a = every[0]
     data = a.to_json()
-    _json(tmp, "analysis.json", data)
+    # several axes: every axis in analysis.json, the figures of axis 0
+    _json(tmp, "analysis.json", data if len(every) == 1 else
+          {"axes": [x.to_json() for x in every]})
     a.plot_stiffness(tmp / "stiffness_map.png")
     a.plot_transparency(tmp / "transparency.png")
-    radius = ", ".join(f"{n} {c['spectral_radius']:.6f}" for n, c in data["cases"].items())
+    radius = ", ".join(f"{n} {max(x.to_json()['cases'][n]['spectral_radius'] for x in every):.6f}"
+                       for n in data["cases"])
     log(f"  spectral radius {radius}; eta min {data['transparency']['observer']['eta_min']:.4g}"
         "; wrote analysis.json, stiffness_map.png, transparency.png")
     return a, None
@@ -112,10 +116,20 @@ def _compare(pipe: Pipeline, tmp: Path, log: Log) -> Comparison:
     """This flow's controller beside the other built-in ones (same config, each its own
     design)."""
     from .compare import compare_controllers as compare
+    from .compare import pipeline_for
     from .controllers import BUILTIN
 
     own = pipe.cfg.params.controller.name
-    names = [own, *(n for n in BUILTIN if n != own)]
+    names = [own]
+    for n in BUILTIN:
+        if n == own:
+            continue
+        try:  # a controller this configuration cannot build (e.g. per-axis constants)
+            _ = pipeline_for(pipe.cfg, n).graph
+        except UserError as e:
+            log(f"  {n} left out: {e}")
+            continue
+        names.append(n)
     cmp = compare(pipe, names)
     _json(tmp, "compare.json", cmp.to_json())
     (tmp / "compare.txt").write_text(cmp.table() + "\n")
@@ -171,6 +185,8 @@ def summary(checks: Verification | None, hw: HwReport | None,
     """The closing table of the main job: every target and tool with its sets, steps and
     result, and the hardware figures."""
     lines = [f"{'target':8s} {'tool':13s} {'sets':>4s} {'steps':>9s}  result"]
+    if hw is not None and hw.axes > 1:
+        lines[0] += f" (a step: a control period of all {hw.axes} axes)"
     by: dict[tuple[str, str], list[Any]] = {}
     for c in (checks.results if checks is not None else ()):
         by.setdefault((c.target, c.tool), []).append(c)
@@ -189,6 +205,11 @@ def summary(checks: Verification | None, hw: HwReport | None,
                      f"{hw.budget['dsp48e']}, LUT {hw.lut}, FF {hw.ff}, logic depth "
                      f"{hw.logic_depth} LUT levels, latency {hw.latency_cycles} cycles "
                      f"({hw.control_rate_hz / 1e3:.0f} kHz max)")
+        if hw.axes > 1:
+            lines.append(f"{hw.axes} axes every {hw.axis_interval} cycles through the one "
+                         f"datapath: all out after L + (n-1)*II = {hw.axes_latency_cycles} "
+                         f"cycles of the {hw.period_cycles}-cycle period; per-axis memories "
+                         f"{hw.lutram} LUT RAM cells, {hw.bram} block RAM")
         if pnr is not None:
             from .targets.pnr import summary_line
 
@@ -269,7 +290,6 @@ def run_flow(pipe: Pipeline, out: Path, force: bool = False,
     """Build ``out`` as a whole (replaced atomically) and judge the design against the
     tolerance (default: the config's ``[tolerance]``); a failing design's outputs are written
     too, marked failing in summary.txt, verdict.json and report.html."""
-    pipe.single_axis("flow")
     tol = tolerance or pipe.cfg.params.tolerance
     from .targets.verify import required_tools
 

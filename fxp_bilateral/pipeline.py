@@ -90,17 +90,6 @@ class Pipeline:
                              dsp=hw.dsp, const_mult=hw.const_mult,
                              axes=self.cfg.params.axes.n)
 
-    def single_axis(self, what: str) -> None:
-        """Refuse ``what`` (a command) on a device of several axis pairs: the generated
-        targets, their vectors and hardware figures, the sampled-data analysis and the
-        controller comparison cover one axis pair in this version."""
-        n = self.cfg.params.axes.n
-        if n > 1:
-            raise UserError(
-                f"{self.cfg.source}: [axes] n = {n}: {what} covers one axis pair in this "
-                "version; simulate, sweep, optimize, ranges and design run every axis (set "
-                "[axes] n = 1 for the rest)")
-
     def axis_targets(self, names: Sequence[str], what: str) -> None:
         """Refuse ``what`` on targets that cover one axis pair in this version, on a device
         of several (:data:`AXES_TARGETS` serve n axes)."""

@@ -23,7 +23,7 @@ from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.stages.simulation import simulate
 
-from .conftest import need_ap_types, need_tool
+from .conftest import IN_CI, need_ap_types, need_tool
 from .test_bad_input import exe
 
 N = 3
@@ -240,20 +240,57 @@ def test_an_axis_whose_plant_would_change_the_controller_is_refused(tmp_path: Pa
     assert not out.exists()
 
 
-@pytest.mark.parametrize("argv, what", [
-    (["generate", "verilog", "--out", "{d}/gen"], "generate verilog"),
-    (["verify", "all"], "verify verilog, vhdl"), (["flow", "--out", "{d}/f"], "flow"),
-    (["analyze"], "analyze"), (["hw-report"], "hw-report")])
-def test_single_axis_commands_refuse_several_axes(argv: list[str], what: str, tmp_path: Path
-                                                  ) -> None:
-    path = tmp_path / "three.toml"
-    path.write_text("[axes]\nn = 3\n")
-    r = subprocess.run([exe(), *[a.replace("{d}", str(tmp_path)) for a in argv], "--config",
-                        str(path)], capture_output=True, text=True, timeout=600)
-    assert r.returncode == 2, r.stderr
-    assert f"[axes] n = 3: {what} covers one axis pair" in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["three.toml"]
+def test_axes_beyond_the_period_are_refused_in_one_line(tmp_path: Path) -> None:
+    """L + (n−1)·II over the control period: every HDL command refuses in one line naming the
+    largest n that fits (and, shared, that the parallel datapath would serve them), writing
+    nothing."""
+    path = tmp_path / "many.toml"
+    path.write_text("[axes]\nn = 40\n[hardware]\ndsp = 1\n")
+    for argv in (["generate", "verilog", "--out", str(tmp_path / "gen")], ["hw-report"]):
+        r = subprocess.run([exe(), *argv, "--config", str(path)], capture_output=True,
+                           text=True, timeout=600)
+        assert r.returncode == 2, r.stderr
+        assert ("[axes] n = 40: the 1-unit datapath needs L + (n-1)*II = 28 + 39*26 = 1042 "
+                "cycles, more than the 800-cycle control period; at most 30 axes fit, or the "
+                "parallel datapath (--dsp 0) serves all of them") in r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["many.toml"]
+
+
+def test_flow_runs_a_device_of_several_axes(tmp_path: Path) -> None:
+    """The main job on two axes: every axis in the metrics, the analysis (each axis its own
+    plant) and the comparison, the vectors with two lines per period, the code for two axes,
+    the hardware report with II and L + (n−1)·II."""
+    doc = _per_axis_doc()
+    doc["axes"] = {"n": 2}
+    doc["plant"] = {"m_s": [0.035, 0.045], "f_coulomb": [0.0, 0.01]}
+    for sc in doc["scenarios"].values():
+        for k, v in list(sc.items()):
+            if k == "trajectory":
+                sc[k] = [[d, t[:2] if isinstance(t, list) else t] for d, t in v]
+            elif isinstance(v, list):
+                sc[k] = v[:2]
+    path = _write(tmp_path, doc)
+    out = tmp_path / "out"
+    r = subprocess.run([exe(), "flow", "--config", str(path), "--out", str(out)],
+                       capture_output=True, text=True, timeout=1200)
+    assert r.returncode in (0, 3), r.stdout + r.stderr
+    fixed = json.loads((out / "metrics_fixed.json").read_text())
+    assert [len(m["axes"]) for m in fixed["scenarios"].values()] == [2, 2, 2, 2, 2]
+    an = json.loads((out / "analysis.json").read_text())
+    assert len(an["axes"]) == 2 and an["axes"][0]["cases"] != an["axes"][1]["cases"]
+    cmp = json.loads((out / "compare.json").read_text())
+    assert len(cmp["controllers"]["smc"]["scenarios"]["tap"]["axes"]) == 2
+    meta = json.loads((out / "vectors" / "meta.json").read_text())
+    assert meta["axes"] == 2
+    assert "#define FXPB_N_AXES 2" in (out / "generated" / "c" / "fxpb_controller.h").read_text()
+    if (out / "hw_report.json").exists():
+        hw = json.loads((out / "hw_report.json").read_text())
+        assert hw["axes"] == 2 and hw["axes_latency_cycles"] == (
+            hw["latency_cycles"] + hw["axis_interval"])
+        assert "2 axes every" in (out / "summary.txt").read_text()
+    elif IN_CI:
+        pytest.fail("yosys missing in CI: no hardware report")
 
 
 def _write(tmp_path: Path, doc: dict[str, Any]) -> Path:

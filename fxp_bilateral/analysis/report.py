@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..engines.sim import Model, values_at_end
+from ..errors import UserError
 from ..fixedpoint.design import Design
 from ..params import Scenario
 from ..pipeline import Pipeline
@@ -314,8 +315,11 @@ def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_
             limit_cycles: bool = True) -> Analysis:
     """The whole analysis of the pipeline's design (``exact``: constants at their exact
     values in the linear model; ``narrow_wl``: also the limit cycles of the design with every
-    data node at that word length, as ``sweep`` builds it; None: not)."""
-    pipe.single_axis("analyze")
+    data node at that word length, as ``sweep`` builds it; None: not). One axis pair; a
+    device of several: :func:`analyze_axes`."""
+    if pipe.cfg.params.axes.n > 1:
+        raise UserError(f"{pipe.cfg.source}: [axes] n = {pipe.cfg.params.axes.n}: analyze() "
+                        "takes one axis pair; analyze_axes() analyzes every axis")
     p = pipe.cfg.params
     g = pipe.graph
     design: Design | None = None if exact else pipe.design
@@ -388,3 +392,25 @@ def operating_point(pipe: Pipeline, sc: Scenario) -> tuple[float, dict[str, floa
     assert run.codes is not None
     return (k + 1) * pipe.cfg.params.controller.Ts, values_at_end(pipe.float_model,
                                                                   run.codes[: k + 1])
+
+
+def axis_pipeline(pipe: Pipeline, k: int) -> Pipeline:
+    """The single-axis pipeline of axis ``k`` of a device of several axes: the axis's plant
+    and scenario values, the device's one controller graph and design."""
+    import dataclasses
+
+    from ..pipeline import Pipeline as P
+
+    one = P(dataclasses.replace(pipe.cfg, params=pipe.cfg.params.axis(k)), pipe.graph)
+    one.__dict__["design"] = pipe.design  # the one datapath of every axis
+    return one
+
+
+def analyze_axes(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_WL,
+                 limit_cycles: bool = True) -> list[Analysis]:
+    """The analysis of every axis pair (independent axes: each its own plant, hand, walls
+    and scenarios under the one design), axis 0 first; one axis: ``[analyze(pipe)]``."""
+    n = pipe.cfg.params.axes.n
+    if n == 1:
+        return [analyze(pipe, exact, narrow_wl, limit_cycles)]
+    return [analyze(axis_pipeline(pipe, k), exact, narrow_wl, limit_cycles) for k in range(n)]

@@ -43,9 +43,11 @@ from ..stages.codegen import (
 )
 from ..stages.explore import Optimization, SweepResult, optimize, sweep
 from ..stages.hardware import (
+    AxesTradeOff,
     HwReport,
     PnrReport,
     TradeOff,
+    axes_trade_off,
     hw_report,
     place_and_route,
     trade_off,
@@ -55,7 +57,8 @@ from ..stages.simulation import Simulation, Trace, fixed_report, simulate
 from ..tolerance import Tolerance, Verdict
 
 __all__ = [
-    "Analysis", "Comparison", "Config", "ControllerInfo", "DEFAULT_GENERATED",
+    "AxesTradeOff", "axes_trade_off", "analyze_axes", "Analysis", "Comparison", "Config",
+    "ControllerInfo", "DEFAULT_GENERATED",
     "DEFAULT_VECTORS", "DesignReport", "FlowResult", "Generated", "HwReport", "Optimization",
     "Params", "Pipeline", "PnrReport", "QuantizeResult", "Simulation", "SweepResult",
     "Tolerance", "Trace", "TradeOff", "UserError", "Vectors", "Verdict", "Verification",
@@ -115,6 +118,17 @@ def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = 22) -> 
     """The sampled-data analysis of the controller that will run: eigenvalues per scenario,
     the stiffness map, the hybrid matrix, Z_t and Llewellyn's η, limit cycles at rest."""
     from ..analysis.report import analyze as run
+
+    if narrow_wl is not None and not 2 <= narrow_wl <= 64:
+        raise UserError(f"--narrow-wl {narrow_wl}: give a word length in 2..64")
+    return run(pipe, exact=exact, narrow_wl=narrow_wl)
+
+
+def analyze_axes(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = 22
+                 ) -> list[Analysis]:
+    """:func:`analyze` of every axis pair of the device (``[axes] n``; independent axes:
+    each axis its own plant, hand, walls and scenarios under the one design), axis 0 first."""
+    from ..analysis.report import analyze_axes as run
 
     if narrow_wl is not None and not 2 <= narrow_wl <= 64:
         raise UserError(f"--narrow-wl {narrow_wl}: give a word length in 2..64")

@@ -46,8 +46,15 @@ def analyze(config_path: Path | None, exact: bool, narrow_wl: int, as_json: bool
     for f in (out, plot_path, bode_path):
         if f is not None:
             check_writable(f, force)
-    a = api.analyze(get_pipeline(config_path), exact=exact, narrow_wl=narrow_wl)
-    data = a.to_json()
+    pipe = get_pipeline(config_path)
+    if pipe.cfg.params.axes.n > 1:  # per axis; the figures: axis 0's
+        every = api.analyze_axes(pipe, exact=exact, narrow_wl=narrow_wl)
+        a = every[0]
+        data: dict[str, object] = {"axes": [x.to_json() for x in every]}
+        text = "\n\n".join(f"axis {k}:\n{x.format()}" for k, x in enumerate(every))
+    else:
+        a = api.analyze(pipe, exact=exact, narrow_wl=narrow_wl)
+        data, text = a.to_json(), a.format()
     if out is not None:
         write_atomic(out, json.dumps(data, indent=2) + "\n", force=force)
     if plot_path is not None:
@@ -57,7 +64,7 @@ def analyze(config_path: Path | None, exact: bool, narrow_wl: int, as_json: bool
     if as_json:
         click.echo(json.dumps(data, indent=2))
         return
-    click.echo(a.format())
+    click.echo(text)
     for f in (out, plot_path, bode_path):
         if f is not None:
             click.echo(f"wrote {f}")

@@ -41,6 +41,10 @@ from .options import config_option, dsp_option, echo_err, force_option, get_pipe
 @click.option("--trade-off", "trade", is_flag=True,
               help="The shared datapath with 1, 2, 4 and 8 multiplier units and the parallel "
                    "one side by side: DSP48, LUT, FF, latency, control rate, axes.")
+@click.option("--axes-trade-off", "axes_trade", is_flag=True,
+              help="The datapath serving 1, 2, 3, 6 and 12 axis pairs, fully parallel and "
+                   "with one shared multiplier unit: II, latency L + (n-1)*II, DSP48, LUT, FF, "
+                   "LUT RAM, block RAM.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="With --trade-off: write DSP48, LUT/FF and latency per "
                                  "datapath, the part's budget drawn (PNG).")
@@ -50,7 +54,8 @@ from .options import config_option, dsp_option, echo_err, force_option, get_pipe
 @force_option
 def hw_report_cmd(config_path: Path | None, dsp: int | None, family: str | None, pnr: bool,
                   device: str | None, seed: int, log_path: Path | None,
-                  yosys_name: str | None, trade: bool, plot_path: Path | None, as_json: bool,
+                  yosys_name: str | None, trade: bool, axes_trade: bool,
+                  plot_path: Path | None, as_json: bool,
                   out: Path | None, force: bool) -> None:
     """Synthesize the design's Verilog with Yosys (synth_xilinx -family xc5v, or xc7) and
     report DSP48, LUT (and the inverters among them), FF, CARRY4 and SRL counts against the
@@ -66,9 +71,12 @@ def hw_report_cmd(config_path: Path | None, dsp: int | None, family: str | None,
     if plot_path is not None and not trade:
         raise click.UsageError("--plot draws the trade-off; add --trade-off")
     check_png(plot_path)
-    if pnr and (family is not None or trade):
-        raise click.UsageError("--pnr places and routes on a Lattice ECP5; --family and "
-                               "--trade-off are for the Xilinx report: drop one")
+    if pnr and (family is not None or trade or axes_trade):
+        raise click.UsageError("--pnr places and routes on a Lattice ECP5; --family, "
+                               "--trade-off and --axes-trade-off are for the Xilinx report: "
+                               "drop one")
+    if trade and axes_trade:
+        raise click.UsageError("--trade-off and --axes-trade-off are two tables: give one")
     if not pnr and (device is not None or log_path is not None):
         raise click.UsageError("--device and --log are for place and route; add --pnr")
     if device is not None:
@@ -88,6 +96,9 @@ def hw_report_cmd(config_path: Path | None, dsp: int | None, family: str | None,
         text = prep.format()
         if log_path is not None:
             write_atomic(log_path, prep.log, force=force)
+    elif axes_trade:
+        at = api.axes_trade_off(pipe, y, log=log, family=fam)
+        data, text = at.to_json(), at.table()
     elif trade:
         t = api.trade_off(pipe, y, log=log, family=fam)
         data, text = t.to_json(), t.table()

@@ -11,20 +11,20 @@ from typing import Any
 
 from ..fileio import check_png, write_with
 from ..pipeline import Pipeline
-from ..targets.hw_report import HwReport, format_trade_off, plot_trade_off
+from ..targets.hw_report import HwReport, format_axes_trade_off, format_trade_off, plot_trade_off
 from ..targets.pnr import Nextpnr, PnrReport
 from ..targets.yosys import ECP5_ORDER, XILINX_ORDER, Yosys, require_yosys
 
 Log = Callable[[str], None]
 
-__all__ = ["HwReport", "PnrReport", "TradeOff", "hw_report", "place_and_route", "trade_off"]
+__all__ = ["AxesTradeOff", "HwReport", "PnrReport", "TradeOff", "axes_trade_off", "hw_report",
+           "place_and_route", "trade_off"]
 
 
 def hw_report(pipe: Pipeline, yosys: Yosys | None = None, log: Log = lambda s: None,
               family: str = "xc5v") -> HwReport:
     """Yosys ``synth_xilinx -family xc5v`` (or ``xc7``) on the design's Verilog (the datapath
     of the config's ``[hardware] dsp``): cells, logic depth, latency and rates."""
-    pipe.single_axis("hw-report")
     from ..targets.hw_report import hw_report as run
 
     y = yosys or require_yosys(order=XILINX_ORDER)
@@ -37,7 +37,6 @@ def place_and_route(pipe: Pipeline, device: str | None = None, seed: int = 1,
     """``synth_ecp5`` and nextpnr-ecp5 on the design's Verilog: the routed Fmax, the slack at
     ``[hardware] clock_hz``, the utilisation and the critical path by node name, on
     ``device`` (default: the smallest LFE5U that holds it) with placement seed ``seed``."""
-    pipe.single_axis("hw-report --pnr")
     from ..targets.pnr import place_and_route as run
 
     y = yosys or require_yosys(order=ECP5_ORDER)
@@ -66,8 +65,34 @@ def trade_off(pipe: Pipeline, yosys: Yosys | None = None, log: Log = lambda s: N
               family: str = "xc5v") -> TradeOff:
     """The shared datapath with 1, 2, 4 and 8 multiplier units and the parallel one, each
     through :func:`hw_report`."""
-    pipe.single_axis("hw-report --trade-off")
     from ..targets.hw_report import trade_off as run
 
     y = yosys or require_yosys(order=XILINX_ORDER)
     return TradeOff(tuple(run(pipe.netlist, pipe.target_options, y, log=log, family=family)))
+
+
+@dataclass(frozen=True)
+class AxesTradeOff:
+    """The datapath serving 1, 2, 3, 6 and 12 axes, parallel and with one shared unit: a
+    report each, or the refusal of a combination that exceeds the period."""
+
+    reports: tuple[HwReport | str, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"axes_trade_off": [r if isinstance(r, str) else r.to_json()
+                                   for r in self.reports]}
+
+    def table(self) -> str:
+        return format_axes_trade_off(list(self.reports))
+
+
+def axes_trade_off(pipe: Pipeline, yosys: Yosys | None = None, log: Log = lambda s: None,
+                   family: str = "xc5v", axes: tuple[int, ...] | None = None) -> AxesTradeOff:
+    """Latency L + (n−1)·II, DSP48, LUT, FF and RAM of the datapath serving each axis count
+    (default 1, 2, 3, 6, 12), fully parallel and with one shared multiplier unit."""
+    from ..targets.hw_report import AXES_TRADE_OFF
+    from ..targets.hw_report import axes_trade_off as run
+
+    y = yosys or require_yosys(order=XILINX_ORDER)
+    return AxesTradeOff(tuple(run(pipe.netlist, pipe.target_options, y, axes or AXES_TRADE_OFF,
+                                  log=log, family=family)))

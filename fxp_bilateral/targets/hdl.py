@@ -28,6 +28,7 @@ period after reset).
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import textwrap
 import unicodedata
@@ -228,6 +229,19 @@ class HdlPlan:
         #: bits of an axis index
         self.aw = max(1, (self.axes - 1).bit_length())
         self.ii = axis_interval(self) if self.axes > 1 else self.latency
+        if self.axes_latency > opts.period_cycles:
+            P, L, ii = opts.period_cycles, self.latency, self.ii
+            most = (P - L) // ii + 1 if P >= L else 0
+            arch = f"{opts.dsp}-unit" if self.shared else "parallel"
+            hint = ""
+            if self.shared:
+                par = HdlPlan(nl, dataclasses.replace(opts, dsp=0, axes=1), max_levels)
+                if par.latency + (self.axes - 1) * axis_interval(par) <= P:
+                    hint = ", or the parallel datapath (--dsp 0) serves all of them"
+            raise UserError(
+                f"[axes] n = {self.axes}: the {arch} datapath needs L + (n-1)*II = {L} + "
+                f"{self.axes - 1}*{ii} = {self.axes_latency} cycles, more than the {P}-cycle "
+                f"control period; at most {most} axes fit{hint}")
         self._check_identifiers()
 
     # --- several axes: the axis schedule ----------------------------------------------------

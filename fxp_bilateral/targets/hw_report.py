@@ -148,6 +148,13 @@ class HwReport:
     shift_add_adders: int = 0  #: the adders of those shift-adds
     path_model_levels: int = 0  #: levels the stage schedule counts for the path's last node
     roms: list[dict[str, Any]] = field(default_factory=list)  #: the tables' ROMs (rom_rows)
+    axes: int = 1  #: master-slave axis pairs time-multiplexed through the datapath
+    axis_interval: int = 0  #: II: cycles between two axes entering (several axes)
+    axes_latency_cycles: int = 0  #: L + (n - 1)·II: start to done of all axes
+    lutram: int = 0  #: LUT RAM cells (RAM32M, RAM64M, RAMnnX1D, ...): the per-axis memories
+    bram: int = 0  #: block RAM cells (RAMB*)
+
+    AXES_KEYS = ("axes", "axis_interval", "axes_latency_cycles", "lutram", "bram")
 
     @property
     def fam(self) -> Family:
@@ -189,6 +196,9 @@ class HwReport:
             d["fits_lx30"] = d["fits_budget"]
             d["copies_in_lx30"] = self.copies_in_lx30
         d["axes_per_datapath"] = self.axes_per_datapath
+        if self.axes == 1:  # one axis: the report as it was
+            for k in self.AXES_KEYS:
+                d.pop(k)
         return d
 
     def format(self) -> str:
@@ -243,6 +253,17 @@ class HwReport:
             f"axes in one period: {self.axes_per_datapath} per datapath (time-multiplexed, "
             f"state per axis), {self.copies_in_budget} datapath(s) side by side in the {short}",
         ]
+        if self.axes > 1:
+            lines[-1:] = [
+                f"{self.axes} axis pairs through this one datapath: a new axis every "
+                f"II = {self.axis_interval} cycles, L + (n-1)*II = {self.latency_cycles} + "
+                f"{self.axes - 1}*{self.axis_interval} = {self.axes_latency_cycles} cycles "
+                f"({self.axes_latency_cycles * 1e9 / self.clock_hz:.0f} ns) of the "
+                f"{self.period_cycles}-cycle period",
+                f"per-axis memories: {self.lutram} LUT RAM cell(s), {self.bram} block RAM(s) "
+                "(state registers, output codes); the sticky flags and one run-since-reset "
+                "bit per axis in FFs",
+            ]
         return "\n".join(lines)
 
 
@@ -461,7 +482,10 @@ def hw_report(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
         dsp_packed=int(fig["dsp_packed"]), critical_path=nodes, path_model_levels=model,
         const_mult=opts.const_mult, shift_adds=len(plan.shift_adds),
         shift_add_adders=sum(s.adders for s in plan.shift_adds.values()),
-        roms=rom_rows(nl))
+        roms=rom_rows(nl), axes=plan.axes, axis_interval=plan.ii if plan.axes > 1 else 0,
+        axes_latency_cycles=plan.axes_latency,
+        lutram=sum(v for k, v in n.items() if k.startswith("RAM") and not k.startswith("RAMB")),
+        bram=sum(v for k, v in n.items() if k.startswith("RAMB")))
 
 
 #: the unit counts of the trade-off (and the parallel datapath)
@@ -477,6 +501,49 @@ def trade_off(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
     y = yosys or require_yosys(order=XILINX_ORDER)
     return [hw_report(nl, dataclasses.replace(opts, dsp=n), y, log, family=family)
             for n in (*units, 0)]
+
+
+#: the axis counts of ``hw-report --axes-trade-off``
+AXES_TRADE_OFF = (1, 2, 3, 6, 12)
+
+
+def axes_trade_off(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
+                   axes: tuple[int, ...] = AXES_TRADE_OFF, units: tuple[int, ...] = (0, 1),
+                   log: Callable[[str], None] = lambda s: None, family: str = "xc5v"
+                   ) -> list[HwReport | str]:
+    """The hardware report of the datapath serving each axis count, parallel (0) and with
+    each shared unit count; a combination whose axes exceed the period is its refusal's
+    line instead."""
+    y = yosys or require_yosys(order=XILINX_ORDER)
+    out: list[HwReport | str] = []
+    for d in units:
+        for n in axes:
+            try:
+                out.append(hw_report(nl, dataclasses.replace(opts, dsp=d, axes=n), y, log,
+                                     family=family))
+            except UserError as e:
+                out.append(f"{n} axes, " + ("parallel" if d == 0 else f"--dsp {d}") + f": {e}")
+    return out
+
+
+def format_axes_trade_off(reps: list[HwReport | str]) -> str:
+    ok = [r for r in reps if isinstance(r, HwReport)]
+    r0 = ok[0]
+    lines = [f"{'datapath':>14s} {'axes':>4s} {'II':>4s} {'latency':>8s} {r0.fam.dsp_cell:>7s} "
+             f"{'LUT':>6s} {'FF':>6s} {'LUTRAM':>6s} {'BRAM':>4s}"]
+    for r in reps:
+        if isinstance(r, str):
+            lines.append(f"  refused: {r}")
+            continue
+        name = "parallel" if r.units == 0 else f"{r.units} unit" + ("s" if r.units > 1 else "")
+        ii = r.axis_interval if r.axes > 1 else r.latency_cycles
+        lines.append(f"{name:>14s} {r.axes:4d} {ii:4d} {r.axes_latency_cycles:8d} "
+                     f"{r.dsp48e:7d} {r.lut:6d} {r.ff:6d} {r.lutram:6d} {r.bram:4d}")
+    lines.append(f"(Yosys estimates, {r0.tool.split(' (')[0]}, -family {r0.family}; latency "
+                 f"L + (n-1)*II in cycles of {r0.clock_hz / 1e6:g} MHz, of a "
+                 f"{r0.period_cycles}-cycle period; II: cycles between two axes entering; LUT "
+                 "includes INV; LUTRAM/BRAM: the per-axis memories' cells)")
+    return "\n".join(lines)
 
 
 def _row_name(r: HwReport) -> str:
