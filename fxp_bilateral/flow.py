@@ -173,7 +173,9 @@ def _hw(pipe: Pipeline, tmp: Path, log: Log
     _json(tmp, "hw_report.json", rep.to_json())
     (tmp / "hw_report.txt").write_text(rep.format() + "\n")
     log(f"  DSP48E {rep.dsp48e}, LUT {rep.lut}, FF {rep.ff}, logic depth {rep.logic_depth} "
-        f"LUT levels, latency {rep.latency_cycles} cycles")
+        f"LUT levels, latency {rep.latency_cycles} cycles"
+        + (f"; {rep.axes} axes, one every {rep.axis_interval} cycles: "
+           f"{rep.axes_latency_cycles} cycles" if rep.axes > 1 else ""))
     from .targets.pnr import pnr_stage
 
     pnr = pnr_stage(pipe, tmp, log)  # ECP5 place and route where nextpnr-ecp5 is found

@@ -11,7 +11,8 @@ targets must reproduce the engine's DAC codes and
 sticky flags on every step: C (gcc, and gcc with UBSan/ASan) on every design, and on a few of
 them HLS C++ (g++ and the ap_fixed headers), Verilog (Verilator, Icarus) and VHDL (GHDL), the
 HDL as the parallel datapath or on 1 or 2 shared multipliers, its products by a constant on
-multipliers or as shift-adds (every ``[hardware] const_mult``). A
+multipliers or as shift-adds (every ``[hardware] const_mult``), serving 1–4 axis pairs
+(``[axes] n``: every axis its own input codes, time-multiplexed through the one datapath). A
 design the tool refuses must be refused with one line (a UserError), never a traceback.
 
 Bounded and seeded (hypothesis, derandomized) for CI; ``FXPB_FUZZ_EXAMPLES=N`` runs N designs
@@ -40,7 +41,7 @@ from fxp_bilateral.load import load_config
 from fxp_bilateral.model.builder import GraphBuilder
 from fxp_bilateral.model.graph import Graph, Op
 from fxp_bilateral.netlist.lowering import lower
-from fxp_bilateral.params import CONST_MULT, Params, Sensors
+from fxp_bilateral.params import CONST_MULT, Axes, Params, Sensors
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.registry import target
 from fxp_bilateral.targets.vectors import VectorSet
@@ -139,6 +140,19 @@ def model_outputs(pipe: Pipeline, codes: np.ndarray, kernels: tuple[str, ...] = 
     return VectorSet("fuzz", "stress", codes, out[0], of[0], oc[0])
 
 
+def axes_outputs(pipe: Pipeline, codes: list[np.ndarray], kernels: tuple[str, ...] = ("graph",)
+                 ) -> VectorSet:
+    """:func:`model_outputs` of every axis (axis k fed ``codes[k]``), as one vector set of
+    the device's axes."""
+    per = [model_outputs(pipe, c, kernels) for c in codes]
+    return dataclasses.replace(per[0], axes=tuple(per[1:]))
+
+
+def with_axes(params: Params, n: int) -> Params:
+    """The device as ``n`` independent axis pairs (``[axes] n``)."""
+    return dataclasses.replace(params, axes=Axes(n=n))
+
+
 def design_or_refusal(params: Params, types: dict[str, Any], graph: Graph | None = None
                       ) -> Pipeline | None:
     """The pipeline of the design (of ``graph``, else the config's controller), or None when
@@ -194,10 +208,13 @@ def test_random_designs_model_and_c_agree(d: tuple[Params, dict[str, Any]], data
                                           tmp_path_factory: pytest.TempPathFactory) -> None:
     need_tool("gcc")
     params, types = d
+    n = data.draw(st.integers(1, 4))
+    params = with_axes(params, n)
     pipe = design_or_refusal(params, types)
     if pipe is None:
         return
-    vs = model_outputs(pipe, data.draw(input_codes(params.sensors.adc_bits)))
+    vs = axes_outputs(pipe, [data.draw(input_codes(params.sensors.adc_bits))
+                             for _ in range(n)])
     check_targets(pipe, vs, ["c"], tmp_path_factory.mktemp("fuzz-c"))
 
 
@@ -210,11 +227,13 @@ def test_random_designs_every_target_agrees(d: tuple[Params, dict[str, Any]],
     params, types = d
     params = with_dsp(params, data.draw(st.sampled_from([0, 1, 2])),
                       data.draw(st.sampled_from(CONST_MULT)))
+    n = data.draw(st.integers(1, 4))  # axis pairs time-multiplexed through the datapath
+    params = with_axes(params, n)
     pipe = design_or_refusal(params, types)
     if pipe is None:
         return
-    vs = model_outputs(pipe, data.draw(input_codes(params.sensors.adc_bits)),
-                       ("graph", "design"))
+    vs = axes_outputs(pipe, [data.draw(input_codes(params.sensors.adc_bits))
+                             for _ in range(n)], ("graph", "design"))
     check_targets(pipe, vs, ["c", "hls", "verilog", "vhdl"], tmp_path_factory.mktemp("fuzz"))
 
 
@@ -338,9 +357,12 @@ def test_random_graphs_every_target_agrees(gt: tuple[Graph, dict[str, Any]],
     graph, types = gt
     params = with_dsp(Params(), data.draw(st.sampled_from([0, 1, 2])),
                       data.draw(st.sampled_from(CONST_MULT)))
+    n = data.draw(st.integers(1, 4))
+    params = with_axes(params, n)
     pipe = design_or_refusal(params, types, graph)
     if pipe is None:
         return
-    vs = model_outputs(pipe, data.draw(input_codes(16)), ("graph", "design"))
+    vs = axes_outputs(pipe, [data.draw(input_codes(16)) for _ in range(n)],
+                      ("graph", "design"))
     check_targets(pipe, vs, ["c", "hls", "verilog", "vhdl"],
                   tmp_path_factory.mktemp("fuzz-graph"))
