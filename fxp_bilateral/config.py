@@ -131,7 +131,7 @@ MAX_AXES = 64
 
 def _axes(src: str, data: Any) -> Axes:
     if not isinstance(data, dict):
-        raise UserError(f"{src}: [axes] must be a table")
+        raise UserError(f"{src}: [axes] must be a table; give [axes] with n = <axis pairs>")
     _check_keys(src, "axes", data, ["n", "plant"])
     n = _integer(src, "[axes].n", data.get("n", 1), 1, MAX_AXES)
     plant = data.get("plant", "independent")
@@ -214,14 +214,15 @@ def _scenario(src: str, name: str, data: Any, n: int = 1) -> Scenario:
         if k == "x_w":
             if n > 1 and v == "none":
                 return None
+            if n > 1 and not isinstance(v, (int, float)):
+                raise UserError(f"{src}: {key} = {v!r} is not a number; give a wall position "
+                                "[m] or \"none\" (no wall on that axis)")
             return _number(src, key, v, positive=False)
         if k == "K_h":
             return _number(src, key, v)
         return _number(src, key, v, allow_zero=True)  # B_h, K_e, B_e, noise_lsb
 
     kw: dict[str, Any] = {"name": name, "trajectory": trajs[0]}
-    for k, v in scalars.items():
-        kw[k] = value(k, f"[{table}].{k}", v)
     per_axis: list[tuple[str, tuple[Any, ...]]] = []
     if len(set(trajs)) > 1:
         per_axis.append(("trajectory", trajs))
@@ -229,6 +230,9 @@ def _scenario(src: str, name: str, data: Any, n: int = 1) -> Scenario:
         vals = tuple(value(k, f"[{table}].{k}[{a}]", v) for a, v in enumerate(vs))
         kw[k] = vals[0]
         per_axis.append((k, vals))
+    for k, v in scalars.items():
+        if k not in lists:
+            kw[k] = value(k, f"[{table}].{k}", v)
     sc = Scenario(**kw, per_axis=tuple(per_axis))
     for a in range(n):
         s = sc.axis(a)
@@ -256,12 +260,12 @@ def parse_config(data: dict[str, Any], src: str = "<dict>",
     plant_lists: dict[str, list[Any]] = {}
     if isinstance(plant_data, dict):
         plant_data, plant_lists = _lists(src, "plant", plant_data, PLANT_AXIS_KEYS, axes.n)
-    plant = _section(src, "plant", plant_data, Plant, p.plant)
-    if plant_lists:
+    if plant_lists:  # each entry checked, named by its index (axis 0's is the table's value)
         axes = replace(axes, plant_lists=tuple(
             (k, tuple(_number(src, f"[plant].{k}[{a}]", v, allow_zero=k == "f_coulomb")
                       for a, v in enumerate(vs)))
             for k, vs in plant_lists.items()))
+    plant = _section(src, "plant", plant_data, Plant, p.plant)
     ctrl = _section(src, "controller", data.get("controller", {}), Controller, p.controller)
     if controller is not None:
         ctrl = replace(ctrl, name=controller)

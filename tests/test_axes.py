@@ -209,6 +209,11 @@ def test_simulate_json_lists_every_axis_and_one_axis_has_no_axes_key(tmp_path: P
     ({"axes": {"n": 3}, "plant": {"m_s": [0.035, 0.04]}},
      "[plant].m_s has 2 values but [axes] n = 3"),
     ({"axes": {"n": 2}, "plant": {"m_s": [0.035, "heavy"]}}, "[plant].m_s[1] = 'heavy'"),
+    ({"axes": {"n": 2}, "plant": {"m_m": ["x", 0.03]}}, "[plant].m_m[0] = 'x'"),
+    ({"axes": {"n": 2}, "scenarios": {"s": {"trajectory": [[0.1, 0.0]], "K_e": 300.0,
+                                           "x_w": [0.005, "nope"]}}},
+     "x_w[1] = 'nope' is not a number; give a wall position [m] or \"none\""),
+    ({"axes": 3}, "[axes] must be a table; give [axes] with n = <axis pairs>"),
     ({"axes": {"n": 2}, "scenarios": {"s": {"trajectory": [[0.1, [0.01]]]}}},
      "trajectory[0] has 1 targets but [axes] n = 2"),
     ({"axes": {"n": 2}, "scenarios": {"s": {"trajectory": [[0.1, 0.0]],
@@ -307,7 +312,8 @@ def test_c_and_hls_serve_every_axis_per_call_bit_exact(gcc: str, gxx: str, ap_ty
     fail on one wrong DAC code of axis 1 or one wrong flag of axis 2."""
     path = _write(tmp_path, _per_axis_doc())
     vec, gen = tmp_path / "vec", tmp_path / "gen"
-    for argv in (["vectors", "--out", str(vec)], ["generate", "c", "--out", str(gen)],
+    for argv in (["vectors", "--out", str(vec), "--scenario", "tap"],
+                 ["generate", "c", "--out", str(gen)],
                  ["generate", "hls", "--out", str(gen), "--force"]):
         r = subprocess.run([exe(), *argv, "--config", str(path)], capture_output=True,
                            text=True, timeout=600)
@@ -385,9 +391,16 @@ def _axes_set(pipe: Pipeline, steps: int, seed: int = 3) -> Any:
     return dataclasses.replace(per[0], axes=tuple(per[1:]))
 
 
+PD = str(Path(__file__).resolve().parents[1] / "docs" / "examples" / "pd_controller.py") + \
+    ":build"
+
+
 @pytest.mark.parametrize("controller, dsp, axes, targets", [
     ("smc", 0, 3, ["c", "hls", "verilog", "vhdl"]),
     ("4ch", 1, 2, ["verilog", "vhdl"]),
+    # a shared register holding a value only the period end read (now the state memory's):
+    # its write must go, or it lands on another axis's live value (a review found it)
+    (PD, 1, 2, ["verilog"]),
 ])
 def test_hdl_time_multiplexes_every_axis_bit_exact(controller: str, dsp: int, axes: int,
                                                    targets: list[str], tmp_path: Path) -> None:

@@ -249,7 +249,8 @@ class CTarget(Target):
         }
         if self.options.axes > 1:
             ctx["axes_call"] = wrap_call(
-                "sat |= fxpb_step", ["&s[a]"] + [f"in[a][{k}]" for k in range(len(ins))]
+                "sat |= (uint64_t)fxpb_step", ["&s[a]"]
+                + [f"in[a][{k}]" for k in range(len(ins))]
                 + [f"&out[a][{k}]" for k in range(len(outs))], " << a;", indent=8)
             ctx["tb_call"] = ["        (void)fxpb_step_axes(s, (const int32_t(*)[N_IN])in, got);"]
         return [

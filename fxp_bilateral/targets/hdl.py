@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import ClassVar
 
+from ..config import MAX_AXES
 from ..errors import UserError
 from ..model.graph import Op
 from ..netlist.csd import ShiftAdd
@@ -49,12 +50,13 @@ from .base import Target, TargetOptions, Testbench, header_lines, vector_columns
 #: widest port LabVIEW FPGA's IP Integration Node takes (fixed-point terminals ≤ 64 bits)
 MAX_PORT_BITS = 64
 #: ports of the interface with fixed names
-CONTROL_PORTS = ("clk", "reset", "enable", "start", "done", "flags", "in_we", "in_axis",
-                 "out_axis")
+CONTROL_PORTS = ("clk", "reset", "enable", "start", "done", "flags")
+#: the further ports of a datapath of several axes (an I/O node of that name is refused there)
+AXES_PORTS = ("in_we", "in_axis", "out_axis")
 #: the sequencer's signals of a datapath of several axes (``[axes] n`` > 1)
 AXES_SIGNALS = ("issuing", "ia", "gap", "pm", "gap_zero", "cnt", "adv", "adv_last", "tok",
-                "ia_now", "ia_inc", "gap_dec", "II_GAP", "ONE", "done_n", "pv_out", "y_flags",
-                "LAST_AXIS")
+                "ia_now", "ia_inc", "gap_dec", "II_GAP", "ONE", "done_n", "y_flags",
+                "LAST_AXIS", "ob", "ob_w", "shown", "ow_addr", "or_addr")
 
 _VHDL_IDENT = re.compile(r"[A-Za-z](_?[A-Za-z0-9])*")
 #: words reserved in VHDL-2008 or Verilog-2005 (a port may not be named after one)
@@ -231,7 +233,7 @@ class HdlPlan:
         self.ii = axis_interval(self) if self.axes > 1 else self.latency
         if self.axes_latency > opts.period_cycles:
             P, L, ii = opts.period_cycles, self.latency, self.ii
-            most = (P - L) // ii + 1 if P >= L else 0
+            most = min(MAX_AXES, (P - L) // ii + 1) if P >= L else 0
             arch = f"{opts.dsp}-unit" if self.shared else "parallel"
             hint = ""
             if self.shared:
@@ -269,6 +271,14 @@ class HdlPlan:
         return [cp.product_stage if cp.product_stage is not None else cp.stage
                 for cp in self.cells for o in cp.cell.operands if o.src == name]
 
+    def dead_values(self) -> set[str]:
+        """Several axes: the registered cells whose register nothing reads any more (their
+        value went to the state memory in its own stage): their register is not written."""
+        occ_reads = {r.ident for cp in self.cells for r in cp.reads}
+        occ_reads |= {p.src for p in self.primed}
+        occ_reads |= {f"n_{o}" for o in self.nl.outputs}
+        return {cp.name for cp in self.cells if cp.registered and cp.n not in occ_reads}
+
     def occupancy(self) -> dict[str, list[tuple[int, int]]]:
         """Per register of the datapath, the (write stage, last read stage) of every value it
         holds for one axis (the axis schedule's lifetimes; stage 0: as the axis enters)."""
@@ -287,6 +297,9 @@ class HdlPlan:
                     rd(r.ident, at)
             if cp.product_stage is not None:
                 rd(cp.exact_src, cp.stage)
+        for o in nl.outputs:  # into the output memory at the last stage
+            if self.sched.stage_of(o) < S:
+                rd(f"n_{o}", S)
         out: dict[str, list[tuple[int, int]]] = {}
         for i in nl.inputs:
             rs = self.input_reads(i.name)
@@ -299,12 +312,13 @@ class HdlPlan:
         for cp in self.cells:
             if cp.product_stage is not None and (not self.shared or cp.name in self.shift_adds):
                 out[cp.p] = [(cp.product_stage, cp.stage)]
-            if not cp.registered:
-                continue
-            last = max(reads.get(f"n_{cp.name}", [cp.stage]))
+            if not cp.registered or f"n_{cp.name}" not in reads:
+                continue  # several axes: a value read by nothing is not written (dead_values)
+            last = max(reads[f"n_{cp.name}"])
             held = self.value_register(cp.name)
             key = cp.n if held is None else held[0]
-            out.setdefault(key, []).append((cp.stage, max(last, cp.stage)))
+            out.setdefault(key, []).append((cp.stage, last))
+
         for u in self.units:  # the product register: the stage after each issue
             out[f"up_{u.name}"] = [(st, st + 1) for _, st, _, _ in u.issues]
         assert all(0 <= w <= e <= S for v in out.values() for w, e in v)
@@ -502,6 +516,8 @@ class HdlPlan:
         o = self.opts
         L, S = self.latency, self.S
         ns = L * 1e9 / o.clock_hz
+        if self.axes > 1:
+            return self._about_axes()
         lines = [
             f"Timing: start high in cycle 0 (the input codes are captured at its end), stages "
             f"1..{S} compute,",
@@ -543,30 +559,52 @@ class HdlPlan:
                 f"their stage share {len(regs)} registers by lifetime ({sum(regs)} bits).",
                 "",
             ]
-        if self.axes > 1:
-            n, ii = self.axes, self.ii
-            LN = self.axes_latency
-            lines += [
-                f"Axes: FXPB_N_AXES {n} master-slave axis pairs, time-multiplexed through this "
-                "one datapath: the host",
-                "writes each axis's input codes (in_we, in_axis), then start; axis 0 enters in "
-                f"the start cycle, axis a in cycle a*II, II = {ii}",
-                f"cycles; done is high in cycle L + (n-1)*II = {L} + {n - 1}*{ii} = {LN} "
-                f"({LN * 1e9 / o.clock_hz:g} ns of the {o.period_cycles}-cycle",
-                "period); then out_axis selects the axis whose output codes and sticky flags "
-                "the outputs show",
-                "(held to the next done). II is the shortest interval at which no axis "
-                "overwrites a value another",
-                "axis still reads (and, resource-shared, no two axes issue to one multiplier "
-                "in a cycle). Per axis",
-                "the state registers, the output codes and the sticky flags live in memories "
-                f"of {1 << self.aw} words",
-                "indexed by axis (no reset: LUT RAM where the tool maps them; an axis that "
-                "has not run since",
-                "reset reads 0, pm holds one bit per axis), the datapath's stage registers "
-                "once.",
-                "",
-            ]
+        lines.append("Ports:")
+        for p in self.ports():
+            rng = f"[{p.width - 1}:0]" if p.width else ""
+            lines.append(f"  {p.name:8s} {'out' if p.out else 'in '} {rng:7s} {p.doc}")
+        return lines
+
+    def _about_axes(self) -> list[str]:
+        """The header text of a datapath of several axes: timing, memories and ports."""
+        o, n, ii, L, S = self.opts, self.axes, self.ii, self.latency, self.S
+        LN = self.axes_latency
+        lines = [
+            f"Axes: FXPB_N_AXES {n} master-slave axis pairs, time-multiplexed through this one "
+            "datapath. Before",
+            "start the host writes each axis's input codes (in_we high, in_axis = the axis, one "
+            "axis per enabled",
+            "cycle). start high in cycle 0: axis 0 enters (its codes are read at the end of "
+            "that cycle), axis a in",
+            f"cycle a*II, II = {ii} cycles; each axis computes in stages 1..{S} (L = {L} "
+            "cycles). done is high in cycle",
+            f"L + (n-1)*II = {L} + {n - 1}*{ii} = {LN} ({LN * 1e9 / o.clock_hz:g} ns at "
+            f"{o.clock_hz / 1e6:g} MHz; {o.period_cycles} cycles per control period); the next",
+            "start may come in the cycle done is high. A start while busy is ignored. While "
+            "enable is low nothing",
+            "changes (latency counts enabled cycles). From done to the next done out_axis "
+            "selects the axis whose",
+            "output codes the outputs show (read combinationally; two banks: held to the next "
+            "done) and whose",
+            "sticky flags (bit j = cell j saturated or wrapped since reset) show; the flags are "
+            "valid with done.",
+            "II is the shortest interval at which no axis overwrites a value another axis still "
+            "reads (and, on a",
+            "resource-shared datapath, no two axes issue to one multiplier in a cycle). Per axis "
+            "the state registers",
+            f"({1 << self.aw} words) and the output codes ({2 << self.aw}: two banks) live in "
+            "memories indexed by the axis (no reset: LUT RAM",
+            "where the tool maps them; pm holds one bit per axis, set once the axis has run, and "
+            "an axis that has not",
+            "reads 0), the sticky flags in one register per axis; the datapath's stage registers "
+            "exist once.",
+            "",
+        ]
+        if self.shared:
+            units = ", ".join(f"{u.name} {u.a_width}x{u.b_width} ({len(u.issues)} products)"
+                              for u in self.units)
+            lines += [f"Resource-shared: {len(self.units)} multiplier unit(s) ({units}; "
+                      f"{self.sched.dsp48e} DSP48E).", ""]
         lines.append("Ports:")
         for p in self.ports():
             rng = f"[{p.width - 1}:0]" if p.width else ""

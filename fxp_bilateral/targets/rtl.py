@@ -287,6 +287,15 @@ class AxisPick:
 
 
 @dataclass(frozen=True)
+class Cat:
+    """The one-bit ``hi`` above the ``width``-bit raw vector ``lo``: ``width + 1`` bits."""
+
+    hi: str
+    lo: str
+    width: int
+
+
+@dataclass(frozen=True)
 class BitAt:
     """Bit ``index`` (an unsigned raw vector) of the raw vector ``src``."""
 
@@ -297,7 +306,7 @@ class BitAt:
 Expr = (Extend | AsSigned | Product | Negate | AddSub | Clamp | Biased | Rounded | Compare
         | Or | Low | SatSelect | Choose | PhaseMux | Slice | CompareSigs | Gate | Magnitude
         | Extreme | Pick | Clip | GridPoint | RomRead | FracOf | MemRead | BitAt | IsAxis
-        | AxisPick)
+        | AxisPick | Cat)
 
 
 # --- statements -------------------------------------------------------------------------------

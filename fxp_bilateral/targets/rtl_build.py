@@ -17,6 +17,7 @@ from .rtl import (
     Biased,
     BitAt,
     Blank,
+    Cat,
     Choose,
     Clamp,
     Clear,
@@ -358,6 +359,7 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
     to index them."""
     nl, S, aw = plan.nl, plan.S, plan.aw
     depth = 1 << aw
+    dead = plan.dead_values()
     regs = [Reg(Sig(f"ax_{k}", aw), f"axis in stage {k}") for k in range(1, S + 1)]
     mems: list[Mem] = []
     wires: list[Stmt] = [Blank(), Comment("per-axis memories: reads (an axis that has not "
@@ -386,12 +388,16 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
         (entry if k0 == 0 else by_stage.setdefault(k0, [])).append(load)
         ws = plan.sched.stage_of(r.src)
         by_stage.setdefault(ws, []).append(Store(f"sm_{r.name}", axis_at(ws), f"q_{r.src}"))
+    # the output codes: two banks, written in the last stage into the bank not shown, shown
+    # from done on (held from done to the next done, as with one axis)
+    wires += [Assign(Sig("ow_addr", aw + 1), Cat("ob_w", axis_at(S), aw)),
+              Assign(Sig("or_addr", aw + 1), Cat("ob", "out_axis", aw)),
+              Assign(Sig("ob_w", None), Gate("not", "ob"))]
     for o in nl.outputs:
         w = nl.cell(o).out.width
-        mems.append(Mem(f"om_{o}", w, depth, f"output {o} of every axis"))
-        ws = plan.sched.stage_of(o)
-        by_stage.setdefault(ws, []).append(Store(f"om_{o}", axis_at(ws), f"q_{o}"))
-        wires.append(Assign(Sig(f"y_{o}", w), MemRead(f"om_{o}", "out_axis", w, "pv_out"),
+        mems.append(Mem(f"om_{o}", w, 2 * depth, f"output {o} of every axis, two banks"))
+        by_stage.setdefault(S, []).append(Store(f"om_{o}", "ow_addr", plan.end_value(o)))
+        wires.append(Assign(Sig(f"y_{o}", w), MemRead(f"om_{o}", "or_addr", w, "shown"),
                             f"output {o} of axis out_axis"))
     nf, n = nl.n_flags, plan.axes
     # the sticky flags: a register per axis (set bit by bit in many stages: flip-flops)
@@ -403,7 +409,8 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
     valid |= {int(pr.ident.rsplit("_", 1)[1]) for pr in plan.primed}
     head: list[Stmt] = [Blank(), Comment("whether the axis in a stage has run since reset")]
     head += [Assign(Sig(f"pv_{k}", None), BitAt("pm", axis_at(k))) for k in sorted(valid)]
-    head += [Assign(Sig("pv_out", None), BitAt("pm", "out_axis"))]
+    regs += [Reg(Sig("ob", None), "the output bank shown (flips at done)"),
+             Reg(Sig("shown", None), "a done since reset: the outputs are valid")]
     # the datapath's stage strobes: state and outputs to the memories, flags per axis
     new_run: list[Clocked] = []
     for x in run:
@@ -418,8 +425,9 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
             new_run.append(Load("ax_1", "ia_now"))
             new_run += [Load(f"ax_{k}", f"ax_{k - 1}") for k in range(2, S + 1)]
             continue
-        if isinstance(x, LoadBit):  # done once the last axis leaves
+        if isinstance(x, LoadBit):  # done once the last axis leaves; then its outputs show
             new_run.append(Load("done_r", "done_n"))
+            new_run.append(When("done_n", (Load("ob", "ob_w"), SetOne("shown"))))
             continue
         if isinstance(x, When) and x.strobe is not None:
             k = x.strobe
@@ -429,6 +437,8 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
                         and k == S and y.dst[2:] in {*(r.name for r in nl.registers),
                                                      *nl.outputs}:
                     continue  # to the memories at their source's stage instead
+                if isinstance(y, Load) and y.src.startswith("q_") and y.src[2:] in dead:
+                    continue  # a value nothing reads any more: not written (occupancy)
                 if isinstance(y, SetFlag):
                     for a in range(n):
                         at.add((k, a))
@@ -474,15 +484,16 @@ def build(plan: HdlPlan) -> Module:
     regs, mems, body, run, more = _axes_parts(plan, _body(plan), list(proc.run))
     outs = {f"o_{o}" for o in nl.outputs}
     read = {r.ident for cp in plan.cells for r in cp.reads} | {p.src for p in plan.primed}
-    # a value registered only for the period end (the memories now take it in its stage)
-    keep = [Reg(r.sig, r.comment, True) if r.sig.name.startswith("n_")
-            and r.sig.name not in read and not plan.shared else r
-            for r in _registers(plan) if r.sig.name not in outs]
+    read |= {f"n_{o}" for o in nl.outputs}
+    # a value registered only for the period end (the memories now take it in its stage):
+    # no register
+    keep = [r for r in _registers(plan) if r.sig.name not in outs and not (
+        r.sig.name.startswith("n_") and r.sig.name not in read and not plan.shared)]
     reset = tuple(x for x in proc.reset
                   if not (isinstance(x, Clear)
                           and (x.dst in outs or x.dst in ("primed", "sticky"))))
     reset += (Clear("issuing", None), Clear("ia", plan.aw), Clear("gap", gap_width(plan)),
-              Clear("pm", 1 << plan.aw),
+              Clear("pm", 1 << plan.aw), Clear("ob", None), Clear("shown", None),
               *(Clear(f"sticky_{a}", nl.n_flags) for a in range(plan.axes)))
     if plan.shared:  # a shared register's value read by nothing now (the period end's)
         body = [st for st in body if not (isinstance(st, Assign) and st.sig.name.startswith(
@@ -490,10 +501,22 @@ def build(plan: HdlPlan) -> Module:
         sliced = {st.expr.src for st in body if isinstance(st, Assign)
                   and isinstance(st.expr, Slice)}
         shared_regs = {plan.register_name(k) for k in range(len(plan.sched.registers or ()))}
+        written = _loaded(tuple(run))
         keep = [Reg(r.sig, r.comment, True) if r.sig.name in shared_regs - sliced else r
-                for r in keep]
+                for r in keep if r.sig.name not in shared_regs - sliced - written]
     return Module(consts + tuple(more), tuple(keep + regs), tuple(body),
                   Process(reset, tuple(run)), roms, tuple(mems))
+
+
+def _loaded(items: tuple[Clocked, ...]) -> set[str]:
+    """Every register a clocked process loads."""
+    out: set[str] = set()
+    for x in items:
+        if isinstance(x, When):
+            out |= _loaded(x.body)
+        elif isinstance(x, Load):
+            out.add(x.dst)
+    return out
 
 
 def gap_width(plan: HdlPlan) -> int:

@@ -169,6 +169,8 @@ class VerilogDialect(rtl.Dialect):
             return word if e.valid is None else f"{e.valid} ? {word} : {e.width}'d0"
         if isinstance(e, rtl.BitAt):
             return f"{e.src}[{e.index}]"
+        if isinstance(e, rtl.Cat):
+            return f"{{{e.hi}, {e.lo}}}"
         if isinstance(e, rtl.IsAxis):
             return f"{e.index} == {e.width}'d{e.value}"
         if isinstance(e, rtl.AxisPick):

@@ -135,6 +135,8 @@ class VhdlDialect(rtl.Dialect):
                 "(others => '0')"
         if isinstance(e, rtl.BitAt):
             return f"{e.src}(to_integer(unsigned({e.index})))"
+        if isinstance(e, rtl.Cat):
+            return f"{e.hi} & {e.lo}"
         if isinstance(e, rtl.IsAxis):
             return f"'1' when {e.index} = {blit(e.value, e.width)} else '0'"
         if isinstance(e, rtl.AxisPick):
@@ -152,7 +154,8 @@ class VhdlDialect(rtl.Dialect):
                 f"{a.sig.name} <= {self.expr(a.expr)};")
 
     def reg(self, r: rtl.Reg) -> list[str]:
-        return [f"signal {r.sig.name} : {sig_type(r.sig)}{ZERO};  -- {r.comment}"]
+        zero = ZERO if r.sig.width is not None else " := '0'"
+        return [f"signal {r.sig.name} : {sig_type(r.sig)}{zero};  -- {r.comment}"]
 
     def const(self, c: rtl.Const) -> str:
         return (f"constant {c.name} : {slv(c.width)} := {blit(c.raw, c.width)};  -- "
