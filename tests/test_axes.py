@@ -56,16 +56,17 @@ def _only(pipe: Pipeline) -> list[Any]:
 
 
 def test_one_axis_is_todays_config_byte_for_byte() -> None:
-    """``[axes] n = 1`` written out is the config without it: same TOML, same hash (the hash
-    heads every generated file and vector)."""
+    """``[axes] n = 1`` written out is the committed vectors' config, byte for byte (written
+    before axes existed), with the same hash (it heads every generated file and vector)."""
     default = load_config(None)
-    explicit = parse_config({"axes": {"n": 1, "plant": "independent"}}, "a.toml")
+    explicit = parse_config({"axes": {"n": 1, "plant": "independent"},
+                             "types": default.types}, "a.toml")
     assert explicit.params == Params()
-    text = config_to_toml(parse_config({}, "b.toml"))
-    assert config_to_toml(explicit) == text
-    assert "[axes]" not in text
-    assert config_hash(default) == config_hash(
-        parse_config({"axes": {"n": 1}, "types": default.types}, "c.toml"))
+    meta = json.loads((Path(__file__).resolve().parents[1] / "vectors" / "meta.json")
+                      .read_text())
+    assert config_to_toml(explicit) == meta["config"]
+    assert "[axes]" not in meta["config"] and "axes" not in meta
+    assert config_hash(explicit) == meta["config_hash"] == config_hash(default)
 
 
 def test_axes_config_round_trips_through_toml() -> None:

@@ -288,7 +288,7 @@ class AxisPick:
 
 @dataclass(frozen=True)
 class Cat:
-    """The one-bit ``hi`` above the ``width``-bit raw vector ``lo``: ``width + 1`` bits."""
+    """The one-bit ``hi`` above the ``width``-bit raw vector ``lo`` (one bit wider)."""
 
     hi: str
     lo: str

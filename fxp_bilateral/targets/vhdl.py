@@ -163,11 +163,14 @@ class VhdlDialect(rtl.Dialect):
 
     def rom(self, r: rtl.Rom) -> list[str]:
         """An array type and a constant of it: a combinational ROM."""
-        t, n = f"{r.name}_t", len(r.words)
+        # a one-word ROM (a table of two entries) is given its word twice: GHDL 2.0's
+        # --synth fails an assertion on a one-element array constant (its index is 0 anyway)
+        words = r.words if len(r.words) > 1 else r.words * 2
+        t, n = f"{r.name}_t", len(words)
         out = [f"-- {r.comment}", f"type {t} is array (0 to {n - 1}) of {sgn(r.width)};",
                f"constant {r.name.upper()} : {t} := ("]
         out += [f"{self.indent}{k} => {slit(v, r.width)}" + ("," if k < n - 1 else "")
-                for k, v in enumerate(r.words)]
+                for k, v in enumerate(words)]
         return out + [");"]
 
     def clear(self, c: rtl.Clear) -> str:
