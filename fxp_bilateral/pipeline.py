@@ -26,9 +26,6 @@ from .netlist.netlist import Netlist
 from .params import Scenario
 from .targets.base import TargetOptions
 
-#: the targets that serve ``[axes] n`` > 1 axis pairs (every axis per call)
-AXES_TARGETS = ("c", "hls", "verilog", "vhdl")
-
 
 class Pipeline:
     """The graph, design, netlist and closed-loop runs of one config (each computed once)."""
@@ -89,17 +86,6 @@ class Pipeline:
                              period_s=self.cfg.params.controller.Ts, max_levels=hw.max_levels,
                              dsp=hw.dsp, const_mult=hw.const_mult,
                              axes=self.cfg.params.axes.n)
-
-    def axis_targets(self, names: Sequence[str], what: str) -> None:
-        """Refuse ``what`` on targets that cover one axis pair in this version, on a device
-        of several (:data:`AXES_TARGETS` serve n axes)."""
-        n = self.cfg.params.axes.n
-        bad = [t for t in names if t not in AXES_TARGETS]
-        if n > 1 and bad:
-            raise UserError(
-                f"{self.cfg.source}: [axes] n = {n}: {what} {', '.join(bad)} covers one axis "
-                f"pair in this version; give target {' or '.join(AXES_TARGETS)} (n axes per "
-                "call)")
 
     # --- scenarios and runs -------------------------------------------------------------------
     @property

@@ -118,7 +118,6 @@ def generate(pipe: Pipeline, target: str = "all", out: Path | None = None,
     """The code of the pipeline's design for one target (c, hls, verilog, vhdl) or ``all``;
     written to ``out/<target>/`` when ``out`` is given."""
     names = expand_targets(target)
-    pipe.axis_targets(names, "generate")
     nl = pipe.netlist
     files = {t: render_target(nl, pipe.target_options, t) for t in names}  # all, then write
     g = Generated(pipe.design.hash, files, None, units_note(pipe))
@@ -180,7 +179,6 @@ def verify(pipe: Pipeline, target: str = "all", vectors_dir: Path = DEFAULT_VECT
     from ..targets.verify import verify as run_verify
 
     names = expand_targets(target)
-    pipe.axis_targets(names, "verify")
     if netlist is not None and names != ["verilog"]:
         raise UserError(f"--netlist simulates the synthesized Verilog; give the verilog "
                         f"target, not {target}")
