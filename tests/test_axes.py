@@ -465,3 +465,38 @@ def hdl_target(name: str) -> Any:
     from fxp_bilateral.targets.registry import target
 
     return target(name)
+
+
+@pytest.mark.parametrize("controller", ["smc", "4ch", "smc_fc", PD])
+def test_every_stage_write_is_in_the_axis_schedule(controller: str) -> None:
+    """The datapath as built writes each stage register only in a stage the axis schedule
+    counts as that register's (the occupancy II is chosen from): a write the schedule does
+    not know of could land on another axis's live value (a review found one on the shared
+    datapath), whatever the simulations happen to exercise. Every controller, parallel and
+    shared, every const_mult."""
+    from fxp_bilateral.params import CONST_MULT
+    from fxp_bilateral.targets import rtl, rtl_build
+    from fxp_bilateral.targets.hdl import HdlPlan
+
+    for dsp in (0, 1, 2):
+        for cm in CONST_MULT:
+            pipe = Pipeline(config_from_dict(
+                {"axes": {"n": 3}, "hardware": {"dsp": dsp, "const_mult": cm}}, "axes.toml",
+                controller=controller))
+            plan = HdlPlan(pipe.netlist, pipe.target_options)
+            occ = plan.occupancy()
+            writes: dict[str, set[int]] = {}
+            for x in rtl_build.build(plan).process.run:
+                if isinstance(x, rtl.When) and x.strobe is not None:
+                    for y in x.body:
+                        if isinstance(y, rtl.Load):
+                            writes.setdefault(y.dst, set()).add(x.strobe)
+            assert writes, "no stage writes found"
+            for reg, stages in writes.items():
+                if reg.startswith(("n_", "p_", "R", "s_")):
+                    spans = occ.get(reg, [])
+                    known = {w for w, _ in spans}
+                    assert stages <= known, (controller, dsp, cm, reg, stages, known)
+                    # a value written is read at least one cycle later (else it holds nothing
+                    # and its write is dead: it must not be made)
+                    assert all(e > w for w, e in spans), (controller, dsp, cm, reg, spans)
