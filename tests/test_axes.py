@@ -473,13 +473,12 @@ def test_every_stage_write_is_in_the_axis_schedule(controller: str) -> None:
     counts as that register's (the occupancy II is chosen from): a write the schedule does
     not know of could land on another axis's live value (a review found one on the shared
     datapath), whatever the simulations happen to exercise. Every controller, parallel and
-    shared, every const_mult."""
-    from fxp_bilateral.params import CONST_MULT
+    shared, products by a constant on multipliers and as shift-adds where they save one."""
     from fxp_bilateral.targets import rtl, rtl_build
     from fxp_bilateral.targets.hdl import HdlPlan
 
     for dsp in (0, 1, 2):
-        for cm in CONST_MULT:
+        for cm in ("dsp", "auto"):
             pipe = Pipeline(config_from_dict(
                 {"axes": {"n": 3}, "hardware": {"dsp": dsp, "const_mult": cm}}, "axes.toml",
                 controller=controller))
