@@ -420,16 +420,6 @@ class Store:
 
 
 @dataclass(frozen=True)
-class StoreBit:
-    """Bit ``j`` of ``mem[index]`` ← itself or ``ov`` (a sticky flag of the axis ``index``)."""
-
-    mem: str
-    index: str
-    j: int
-    ov: str
-
-
-@dataclass(frozen=True)
 class SetBitAt:
     """Bit ``index`` of the raw vector ``dst`` ← 1."""
 
@@ -470,7 +460,7 @@ class When:
     comment: str = ""
 
 
-Clocked = Clear | Load | Sequence | LoadBit | SetFlag | SetOne | When | Store | StoreBit | SetBitAt
+Clocked = Clear | Load | Sequence | LoadBit | SetFlag | SetOne | When | Store | SetBitAt
 
 
 @dataclass(frozen=True)
@@ -558,9 +548,6 @@ class Dialect:
     def store(self, x: Store) -> str:
         raise NotImplementedError
 
-    def store_bit(self, x: StoreBit) -> str:
-        raise NotImplementedError
-
     def set_bit_at(self, x: SetBitAt) -> str:
         raise NotImplementedError
 
@@ -586,8 +573,6 @@ class Dialect:
                 out.append(self.set_flag(x))
             elif isinstance(x, Store):
                 out.append(self.store(x))
-            elif isinstance(x, StoreBit):
-                out.append(self.store_bit(x))
             elif isinstance(x, SetBitAt):
                 out.append(self.set_bit_at(x))
             else:

@@ -233,9 +233,6 @@ class VerilogDialect(rtl.Dialect):
     def store(self, x: rtl.Store) -> str:
         return f"{x.mem}[{x.index}] <= {x.src};"
 
-    def store_bit(self, x: rtl.StoreBit) -> str:
-        return f"{x.mem}[{x.index}][{x.j}] <= {x.mem}[{x.index}][{x.j}] | {x.ov};"
-
     def set_bit_at(self, x: rtl.SetBitAt) -> str:
         return f"{x.dst}[{x.index}] <= 1'b1;"
 

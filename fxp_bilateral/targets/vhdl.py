@@ -191,10 +191,6 @@ class VhdlDialect(rtl.Dialect):
     def store(self, x: rtl.Store) -> str:
         return f"{x.mem}(to_integer(unsigned({x.index}))) <= {x.src};"
 
-    def store_bit(self, x: rtl.StoreBit) -> str:
-        w = f"{x.mem}(to_integer(unsigned({x.index})))({x.j})"
-        return f"{w} <= {w} or {x.ov};"
-
     def set_bit_at(self, x: rtl.SetBitAt) -> str:
         return f"{x.dst}(to_integer(unsigned({x.index}))) <= '1';"
 
