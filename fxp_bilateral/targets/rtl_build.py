@@ -353,7 +353,7 @@ def axis_at(k: int) -> str:
 
 
 def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
-                ) -> tuple[list[Reg], list[Mem], list[Stmt], list[Clocked], list[Const]]:
+                ) -> tuple[list[Reg], list[Mem], list[Stmt], list[Clocked]]:
     """Several axes (module doc of :mod:`.hdl`): the per-axis memories, their reads and
     writes, the axis index of every stage, and the stage strobes of the datapath rewritten
     to index them."""
@@ -448,23 +448,30 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
                 else:
                     items.append(y)
             items += by_stage.pop(k, [])
-            if k == S and not any(isinstance(y, SetBitAt) for y in items):
-                items.append(SetBitAt("pm", axis_at(k)))
             if items:
                 new_run.append(When("ph", tuple(items), k, x.comment))
             continue
         new_run.append(x)
     for k in sorted(by_stage):  # stages that had no strobe of their own
         new_run.append(When("ph", tuple(by_stage[k]), k, f"stage {k}"))
-    if S not in [x.strobe for x in new_run if isinstance(x, When)]:
+    # the axis has run since reset: set as it leaves the last stage (primed's place)
+    last = next((i for i, x in enumerate(new_run) if isinstance(x, When) and x.strobe == S),
+                None)
+    if last is None:
         new_run.append(When("ph", (SetBitAt("pm", axis_at(S)),), S, f"stage {S}"))
+    else:
+        strobe = new_run[last]
+        assert isinstance(strobe, When)
+        if not any(isinstance(y, SetBitAt) for y in strobe.body):
+            new_run[last] = When("ph", (*strobe.body, SetBitAt("pm", axis_at(S))), S,
+                                 strobe.comment)
     new_run += [When("cnt", (Load("gap", "gap_dec"),)),
                 When("adv", (Load("ia", "ia_inc"), Load("gap", "II_GAP"))),
                 When("adv_last", (Clear("issuing", None),)),
                 When("accept", (SetOne("issuing"), Load("ia", "ONE"), Load("gap", "II_GAP")))]
     head += [Assign(Sig(f"at_{k}_{a}", None), IsAxis(f"ax_{k}", aw, a))
              for k, a in sorted(at)]
-    return regs, mems, head + body + wires, new_run, []
+    return regs, mems, head + body + wires, new_run
 
 
 def build(plan: HdlPlan) -> Module:
@@ -481,7 +488,7 @@ def build(plan: HdlPlan) -> Module:
         return Module(consts, tuple(_registers(plan)), tuple(_body(plan)), _process(plan),
                       roms)
     proc = _process(plan)
-    regs, mems, body, run, more = _axes_parts(plan, _body(plan), list(proc.run))
+    regs, mems, body, run = _axes_parts(plan, _body(plan), list(proc.run))
     outs = {f"o_{o}" for o in nl.outputs}
     read = {r.ident for cp in plan.cells for r in cp.reads} | {p.src for p in plan.primed}
     read |= {f"n_{o}" for o in nl.outputs}
@@ -504,7 +511,7 @@ def build(plan: HdlPlan) -> Module:
         written = _loaded(tuple(run))
         keep = [Reg(r.sig, r.comment, True) if r.sig.name in shared_regs - sliced else r
                 for r in keep if r.sig.name not in shared_regs - sliced - written]
-    return Module(consts + tuple(more), tuple(keep + regs), tuple(body),
+    return Module(consts, tuple(keep + regs), tuple(body),
                   Process(reset, tuple(run)), roms, tuple(mems))
 
 
