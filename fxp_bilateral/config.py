@@ -24,6 +24,7 @@ from .params import (
     CONST_MULT,
     DEFAULT_SCENARIOS,
     PLANT_AXIS_KEYS,
+    Arm,
     Axes,
     Controller,
     FourChannel,
@@ -129,16 +130,39 @@ _SCENARIO_KEYS = [f.name for f in fields(Scenario) if f.name not in ("name", "pe
 MAX_AXES = 64
 
 
-def _axes(src: str, data: Any) -> Axes:
+def _axes(src: str, data: Any, arm: Any) -> Axes:
     if not isinstance(data, dict):
         raise UserError(f"{src}: [axes] must be a table; give [axes] with n = <axis pairs>")
     _check_keys(src, "axes", data, ["n", "plant"])
-    n = _integer(src, "[axes].n", data.get("n", 1), 1, MAX_AXES)
     plant = data.get("plant", "independent")
     if plant not in AXIS_PLANTS:
         raise UserError(f"{src}: [axes].plant = {plant!r} is not a choice; give "
                         + ", ".join(f'"{c}"' for c in AXIS_PLANTS))
+    if plant == "planar2":
+        n = _integer(src, "[axes].n", data.get("n", 2), 2, 2)
+        return Axes(n=n, plant=plant, arm=_arm(src, arm))
+    n = _integer(src, "[axes].n", data.get("n", 1), 1, MAX_AXES)
+    if arm is not None:
+        raise UserError(f"{src}: [arm] is the arm of [axes] plant = \"planar2\"; set that "
+                        "plant or remove [arm]")
     return Axes(n=n, plant=plant)
+
+
+def _arm(src: str, data: Any) -> Arm:
+    """The ``[arm]`` table: lengths and masses > 0, angles any; a home pose at the elbow's
+    singularity (|sin q2| < 0.1: the arm stretched or folded) is refused."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise UserError(f"{src}: [arm] must be a table")
+    _check_keys(src, "arm", data, [f.name for f in fields(Arm)])
+    out = {k: _number(src, f"[arm].{k}", v, positive=k not in ("q1", "q2"))
+           for k, v in data.items()}
+    arm = replace(Arm(), **out)
+    if abs(math.sin(arm.q2)) < 0.1:
+        raise UserError(f"{src}: [arm].q2 = {arm.q2:g} puts the home pose at the elbow's "
+                        "singularity (|sin q2| < 0.1); bend the elbow, e.g. q2 = 1.5708")
+    return arm
 
 
 def _lists(src: str, table: str, data: dict[str, Any], keys: Sequence[str], n: int
@@ -250,12 +274,12 @@ def parse_config(data: dict[str, Any], src: str = "<dict>",
     document's own ``[types]`` table (checked for shape only); :mod:`fxp_bilateral.load`
     resolves it against the controller."""
     allowed = ["plant", "controller", "4ch", "smc_fc", "sensors", "hardware", "tolerance",
-               "axes", "scenarios", "types"]
+               "axes", "arm", "scenarios", "types"]
     for k in data:
         if k not in allowed:
             raise UserError(f"{src}: unknown table [{k}]; valid tables: {', '.join(allowed)}")
     p = Params()
-    axes = _axes(src, data.get("axes", {}))
+    axes = _axes(src, data.get("axes", {}), data.get("arm"))
     plant_data = data.get("plant", {})
     plant_lists: dict[str, list[Any]] = {}
     if isinstance(plant_data, dict):
@@ -266,6 +290,10 @@ def parse_config(data: dict[str, Any], src: str = "<dict>",
                       for a, v in enumerate(vs)))
             for k, vs in plant_lists.items()))
     plant = _section(src, "plant", plant_data, Plant, p.plant)
+    if axes.plant == "planar2" and (plant.f_coulomb != 0
+                                    or any(k == "f_coulomb" for k, _ in axes.plant_lists)):
+        raise UserError(f"{src}: [plant].f_coulomb: the planar2 arm has no joint friction "
+                        "model; set f_coulomb = 0 or use [axes] plant = \"independent\"")
     ctrl = _section(src, "controller", data.get("controller", {}), Controller, p.controller)
     if controller is not None:
         ctrl = replace(ctrl, name=controller)
@@ -362,7 +390,8 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
              "name": "smc, 4ch, smc_fc or path/to/module.py:build",
              "Kp_m": "N/m", "Kp_s": "N/m", "Kv_m": "N*s/m", "Kv_s": "N*s/m",
              "F_c": "N", "v_dead": "m/s", "v_ramp": "m/s", "f_on": "N", "f_off": "N",
-             "b_max": "N*s/m", "f_top": "N"}
+             "b_max": "N*s/m", "f_top": "N", "l1": "m", "l2": "m", "m1": "kg",
+             "m2": "kg", "q1": "rad (home pose)", "q2": "rad (home pose, relative)"}
 
     def section(name: str, obj: Any, none: str = "the plant's value",
                 derived: dict[str, float] | None = None,
@@ -384,6 +413,8 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
     if p.axes != Axes():
         lines += ["[axes]", f"n = {p.axes.n}  # master-slave axis pairs",
                   f"plant = {_toml_value(p.axes.plant)}", ""]
+    if p.axes.plant == "planar2":
+        section("arm", p.axes.arm)
     section("plant", p.plant, lists=p.axes.plant_lists)
     section("controller", p.controller)
     section("4ch", p.four_channel, "derived from [controller], eq. 21",

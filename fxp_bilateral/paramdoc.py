@@ -16,6 +16,7 @@ from pathlib import Path
 
 from . import params
 from .params import (
+    Arm,
     Axes,
     Controller,
     FourChannel,
@@ -42,11 +43,12 @@ TABLES: tuple[tuple[str, str, type], ...] = (
     ("[hardware]", "p.hardware", Hardware),
     ("[tolerance]", "p.tolerance", Tolerance),
     ("[axes]", "p.axes", Axes),
+    ("[arm]", "p.axes.arm", Arm),
     ("[scenarios.NAME]", "p.scenario(NAME)", Scenario),
 )
 
 #: fields a config does not spell as keys (the per-axis lists, parsed from other keys)
-INTERNAL = {(Scenario, "per_axis"), (Axes, "plant_lists")}
+INTERNAL = {(Scenario, "per_axis"), (Axes, "plant_lists"), (Axes, "arm")}
 
 #: the paper's symbol of each field ("—": a choice of this tool, not in the paper)
 SYMBOL: dict[tuple[type, str], str] = {
@@ -72,6 +74,8 @@ SYMBOL: dict[tuple[type, str], str] = {
     (Scenario, "x_w"): "x_w (eq. 11)", (Scenario, "K_e"): "K_e (eq. 11)",
     (Scenario, "B_e"): "B_e (eq. 11)", (Scenario, "noise_lsb"): "—",
     (Scenario, "seed"): "—", (Axes, "n"): "—", (Axes, "plant"): "—",
+    (Arm, "l1"): "—", (Arm, "l2"): "—", (Arm, "m1"): "—", (Arm, "m2"): "—",
+    (Arm, "q1"): "—", (Arm, "q2"): "—",
 }
 #: derived quantities a build function reads: Params properties and their symbols
 DERIVED_SYMBOL = {"m_m_nom": "m̂_m", "m_s_nom": "m̂_s", "LSB_x": "LSB_x (Table 1)",

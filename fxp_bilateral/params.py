@@ -86,11 +86,34 @@ class Sensors:
 
 
 #: the ``[axes] plant`` choices: "independent" — n uncoupled master–slave axis pairs (a
-#: Cartesian device)
-AXIS_PLANTS = ("independent",)
+#: Cartesian device); "planar2" — a 2-DoF planar master arm and slave arm (n = 2 joints,
+#: :class:`Arm`)
+AXIS_PLANTS = ("independent", "planar2")
 
 #: the ``[plant]`` keys a config may give per axis (a list of n values)
 PLANT_AXIS_KEYS = ("m_m", "m_s", "f_coulomb")
+
+
+@dataclass(frozen=True)
+class Arm:
+    """The 2-DoF planar arm of ``[axes] plant = "planar2"`` (``[arm]``): master and slave
+    alike, horizontal (no gravity), two uniform links, a motor on each joint (joint 2's
+    driven from the base, its angle relative to link 1). Defaults: a desktop device with
+    12 cm carbon-tube links.
+
+    Each joint is one axis of the controller: its coordinate is the arc its link's tip
+    travels from the home pose, x_k = l_k·(q_k − q_k0) [m], and its force the torque over
+    the link length, f_k = τ_k/l_k [N], so a joint reads like a linear axis; ``[plant]
+    m_m``/``m_s`` are the motors' rotor inertia seen at the link tip (J_k/l_k²) [kg]. The
+    hand and the wall act at the end effector: axis k's trajectory targets, hand and wall
+    are along the k-th Cartesian axis (x, y), measured from the home end-effector point."""
+
+    l1: float = 0.12  #: link 1 length (shoulder to elbow) [m]
+    l2: float = 0.12  #: link 2 length (elbow to end effector) [m]
+    m1: float = 0.03  #: link 1 mass (uniform) [kg]
+    m2: float = 0.02  #: link 2 mass (uniform, the handle included) [kg]
+    q1: float = 0.0  #: home pose: shoulder angle from the x axis [rad]
+    q2: float = round(math.pi / 2, 12)  #: home pose: elbow angle, relative to link 1 [rad]
 
 
 @dataclass(frozen=True)
@@ -103,6 +126,7 @@ class Axes:
     plant: str = "independent"
     #: per-axis ``[plant]`` values given as lists: (key, (axis 0, …, axis n−1)) pairs
     plant_lists: tuple[tuple[str, tuple[float, ...]], ...] = ()
+    arm: Arm = field(default_factory=Arm)  #: the arm of ``plant = "planar2"``
 
 
 #: the ``[hardware] const_mult`` choices: how the HDL computes a product by a constant

@@ -19,7 +19,7 @@ import numpy as np
 from ..fixedpoint.design import Design
 from ..model.graph import Graph
 from ..netlist.netlist import Netlist
-from ..params import Params, Scenario
+from ..params import Arm, Params, Scenario
 from . import vm
 from .kernel import kernel, kernel_kind, wide_kernel, wide_pays, wide_rows
 from .models import Dialect, FixedController, FloatController, Model, as_model
@@ -47,13 +47,17 @@ class Run:
     scenario: Scenario
     model: Model
     axis: int = 0  #: which axis pair of an ``[axes] n`` > 1 device this run is (0-based)
+    #: the planar2 arm this run is joint ``axis`` of (None: an independent axis); the
+    #: engines step a device's two joints together, runs (joint 0, joint 1) adjacent
+    arm: Arm | None = None
 
     def __init__(self, params: Params, scenario: Scenario, model: Model | Design,
-                 axis: int = 0) -> None:
+                 axis: int = 0, arm: Arm | None = None) -> None:
         object.__setattr__(self, "params", params)
         object.__setattr__(self, "scenario", scenario)
         object.__setattr__(self, "model", as_model(model))
         object.__setattr__(self, "axis", axis)
+        object.__setattr__(self, "arm", arm)
 
     @property
     def key(self) -> tuple[str, int]:
@@ -65,12 +69,14 @@ def axis_runs(params: Params, scenario: Scenario, model: Model | Design) -> list
     """The runs of a scenario on every axis pair of the device (``[axes] n``): axis k runs
     the single-axis parameters :meth:`Params.axis` and scenario :meth:`Scenario.axis` of k
     under the same controller model (one graph on every axis). Independent axes are
-    independent runs; the engines batch them like designs. One axis: ``[Run(params,
-    scenario, model)]``."""
+    independent runs; the engines batch them like designs. The joints of a planar2 arm
+    are runs that carry the arm and step together (the engines keep each pair adjacent).
+    One axis: ``[Run(params, scenario, model)]``."""
     n = params.axes.n
     if n == 1:
         return [Run(params, scenario, model)]
-    return [Run(params.axis(k), scenario.axis(k), model, k) for k in range(n)]
+    arm = params.axes.arm if params.axes.plant == "planar2" else None
+    return [Run(params.axis(k), scenario.axis(k), model, k, arm) for k in range(n)]
 
 
 @dataclass
@@ -116,7 +122,7 @@ def trajectory_segments(sc: Scenario) -> np.ndarray:
     return np.array(rows, dtype=np.float64)
 
 
-def plant_row(p: Params, sc: Scenario) -> np.ndarray:
+def plant_row(p: Params, sc: Scenario, arm: Arm | None = None) -> np.ndarray:
     half = 2 ** (p.sensors.adc_bits - 1)
     row = np.zeros(vm.N_PLANT)
     Pl = vm.Pl
@@ -128,6 +134,9 @@ def plant_row(p: Params, sc: Scenario) -> np.ndarray:
     row[Pl.DELAY] = float(p.controller.delay_steps)
     row[Pl.ADC_LO], row[Pl.ADC_HI], row[Pl.TS] = -half, half - 1, p.controller.Ts
     row[Pl.F_C] = p.plant.f_coulomb
+    if arm is not None:
+        row[Pl.L1], row[Pl.L2], row[Pl.M1], row[Pl.M2] = arm.l1, arm.l2, arm.m1, arm.m2
+        row[Pl.Q1], row[Pl.Q2] = arm.q1, arm.q2
     return row
 
 
@@ -221,7 +230,7 @@ def simulate(runs: Sequence[Run], record: bool = True, nsub: int = 2,
     groups: dict[tuple[Any, ...], list[int]] = {}
     for i, r in enumerate(runs):
         key = (_signature(r.model.graph), r.model.dialect, r.model.exact_int64,
-               _wide_key(r.model))
+               _wide_key(r.model), r.arm is not None)
         groups.setdefault(key, []).append(i)
     for idx in groups.values():
         part = _simulate_group([runs[i] for i in idx], record, nsub, track_ranges)
@@ -255,12 +264,27 @@ def _plant(runs: Sequence[Run]) -> vm.Plant:
     for b, s in enumerate(segs):
         SEG[b, : len(s)] = s
     NSEG = np.array([len(s) for s in segs], dtype=np.int64)
-    P = np.stack([plant_row(r.params, r.scenario) for r in runs])
+    P = np.stack([plant_row(r.params, r.scenario, r.arm) for r in runs])
     noisy = [b for b, r in enumerate(runs) if r.scenario.noise_lsb > 0]
     NOISE = np.zeros((B, nmax if noisy else 1, 2))
     for b in noisy:
         NOISE[b, : steps[b]] = scenario_noise(runs[b].scenario, int(steps[b]))
     return vm.Plant(P, SEG, NSEG, NOISE, steps)
+
+
+def _pairs(runs: Sequence[Run]) -> int:
+    """The batch's unit of rows: 2 for planar2 joints (each device's joint 0 then joint 1,
+    adjacent — checked), else 1."""
+    if runs[0].arm is None:
+        return 1
+    ok = len(runs) % 2 == 0 and all(
+        a.arm is not None and a.axis == 0 and b.axis == 1 and a.arm == b.arm
+        and a.scenario.name == b.scenario.name
+        for a, b in zip(runs[::2], runs[1::2], strict=True))
+    if not ok:
+        raise ValueError("planar2 runs must come as adjacent (joint 0, joint 1) pairs of one "
+                         "scenario (engines.sim.axis_runs)")
+    return 2
 
 
 def _prog(prog: Program) -> vm.Prog:
@@ -312,9 +336,12 @@ def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
     eng = (wide_kernel(prog, wide) if wide is not None
            else _compiled(eng, prog, None if dialect is Dialect.FLOAT else ctl,
                           int(steps.sum())))
-    fn = eng.closed_loop_float if dialect is Dialect.FLOAT else eng.closed_loop_fixed
+    unit = _pairs(runs)
+    fn = (eng.closed_loop_float if dialect is Dialect.FLOAT else eng.closed_loop_fixed,
+          eng.closed_loop_float_arm if dialect is Dialect.FLOAT else eng.closed_loop_fixed_arm
+          )[unit - 1]
     head = (_prog(prog), ctl, plant, nsub, record, track_ranges)
-    _dispatch(fn, B, exact64, head, (trace, acc))
+    _dispatch(fn, B, exact64, head, (trace, acc), unit)
     out = []
     for b, r in enumerate(runs):
         nb = int(steps[b])
@@ -375,12 +402,13 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
     overflows): a run stops once it exceeds one (its verdict is then known; none by
     default). Runs of one engine share a kernel call, split over threads."""
     out: list[CompareResult | None] = [None] * len(runs)
-    groups: dict[tuple[bool, str | None], list[int]] = {}
+    groups: dict[tuple[bool, str | None, bool], list[int]] = {}
     for i, r in enumerate(runs):
-        groups.setdefault((r.model.exact_int64, _wide_key(r.model)), []).append(i)
+        groups.setdefault((r.model.exact_int64, _wide_key(r.model), r.arm is not None),
+                          []).append(i)
     names = sorted(reference)
     Cmp = vm.Cmp
-    for (exact64, _), idx in groups.items():
+    for (exact64, _, _), idx in groups.items():
         part = [runs[i] for i in idx]
         eng = vm if exact64 else vm.pure()
         prog = _program(part[0].model.graph)
@@ -403,7 +431,9 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
         LIM = np.tile(np.array(limits if limits is not None else (np.inf,) * 3,
                                dtype=np.float64), (B, 1))
         head = (_prog(prog), ctl, fctl, REF, REFI, plant, LIM, nsub)
-        _dispatch(eng.closed_loop_fixed_vs_float, B, exact64, head, (acc, C))
+        unit = _pairs(part)
+        fn = (eng.closed_loop_fixed_vs_float, eng.closed_loop_fixed_vs_float_arm)[unit - 1]
+        _dispatch(fn, B, exact64, head, (acc, C), unit)
         for b, (i, r) in enumerate(zip(idx, part, strict=True)):
             n = max(1, int(C[b, Cmp.STEPS_RUN]))
             out[i] = CompareResult(
@@ -419,13 +449,14 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
 
 
 def _dispatch(fn: Callable[..., None], B: int, parallel: bool, head: tuple[Any, ...],
-              tail: tuple[Any, ...]) -> None:
-    """Call a kernel over batch rows [b0, b1) — in threads when compiled (nogil)."""
-    n = _threads(B) if parallel else 1
+              tail: tuple[Any, ...], unit: int = 1) -> None:
+    """Call a kernel over batch rows [b0, b1) — in threads when compiled (nogil); every
+    bound a multiple of ``unit`` (the rows of one device)."""
+    n = _threads(B // unit) if parallel else 1
     if n == 1:
         fn(*head, 0, B, *tail)
         return
-    bounds = np.linspace(0, B, n + 1).astype(int)
+    bounds = np.linspace(0, B // unit, n + 1).astype(int) * unit
     with ThreadPoolExecutor(max_workers=n) as ex:
         futs = [ex.submit(fn, *head, int(bounds[i]), int(bounds[i + 1]), *tail)
                 for i in range(n) if bounds[i + 1] > bounds[i]]

@@ -128,6 +128,14 @@ class Pl(IntEnum):
     ADC_HI = 13
     TS = 14
     F_C = 15  #: Coulomb friction of each motor [N] (0: none)
+    #: the planar2 arm (both joints' rows alike, params.Arm): link lengths [m], link
+    #: masses [kg], home pose [rad]
+    L1 = 16
+    L2 = 17
+    M1 = 18
+    M2 = 19
+    Q1 = 20
+    Q2 = 21
 
 
 N_PLANT = len(Pl)
@@ -583,8 +591,57 @@ def _sense(plant, W, b, k):
 
 
 @_jit
+def _account(plant, W, S, b, k, dm, ds, sat, f_h, f_e, contact, rec, trace):
+    """After the controller: DAC timing, metrics and trace of one axis (``contact``: the
+    slave touches a wall)."""
+    P = plant.P
+    LSB_f = P[b, Pl.LSB_F]
+    if P[b, Pl.DELAY] == 0.0:  # forces act during [t_k, t_k+1)
+        W[Wk.FAM] = dm * LSB_f
+        W[Wk.FAS] = ds * LSB_f
+    else:  # one period of computation delay
+        W[Wk.FAM] = W[Wk.FNM]
+        W[Wk.FAS] = W[Wk.FNS]
+        W[Wk.FNM] = dm * LSB_f
+        W[Wk.FNS] = ds * LSB_f
+    e = W[Wk.XM] - W[Wk.XS]
+    ef = f_h - f_e
+    S[b, St.SUM_E2] += e * e
+    if abs(e) > S[b, St.MAX_E]:
+        S[b, St.MAX_E] = abs(e)
+    S[b, St.SUM_EF2] += ef * ef
+    if abs(ef) > S[b, St.MAX_EF]:
+        S[b, St.MAX_EF] = abs(ef)
+    if contact:
+        S[b, St.SUM_EFC2] += ef * ef
+        S[b, St.N_CONTACT] += 1.0
+        if abs(ef) > S[b, St.MAX_EFC]:
+            S[b, St.MAX_EFC] = abs(ef)
+    if abs(f_h) > S[b, St.PEAK_FH]:
+        S[b, St.PEAK_FH] = abs(f_h)
+    if abs(f_e) > S[b, St.PEAK_FE]:
+        S[b, St.PEAK_FE] = abs(f_e)
+    if abs(W[Wk.FAM]) > S[b, St.PEAK_FM]:
+        S[b, St.PEAK_FM] = abs(W[Wk.FAM])
+    if abs(W[Wk.FAS]) > S[b, St.PEAK_FS]:
+        S[b, St.PEAK_FS] = abs(W[Wk.FAS])
+    S[b, St.SAT_STEPS] += sat
+    S[b, St.ADC_SAT_STEPS] += W[Wk.ADC_SAT]
+    if rec:
+        trace.dac[b, k, 0] = dm
+        trace.dac[b, k, 1] = ds
+        trace.phys[b, k, 0] = W[Wk.XM]
+        trace.phys[b, k, 1] = W[Wk.XS]
+        trace.phys[b, k, 2] = f_h
+        trace.phys[b, k, 3] = f_e
+        trace.phys[b, k, 4] = W[Wk.VM]
+        trace.phys[b, k, 5] = W[Wk.VS]
+
+
+@_jit
 def _period(plant, W, S, b, k, nsub, dm, ds, sat, f_h, f_e, rec, trace):
-    """After the controller: DAC timing, metrics, trace, then the plant over the period."""
+    """After the controller: DAC timing, metrics, trace, then the plant over the period.
+    (:func:`_account` without the call: the independent axes' hot path stays as measured.)"""
     P = plant.P
     LSB_f = P[b, Pl.LSB_F]
     if P[b, Pl.DELAY] == 0.0:  # forces act during [t_k, t_k+1)
@@ -628,6 +685,183 @@ def _period(plant, W, S, b, k, nsub, dm, ds, sat, f_h, f_e, rec, trace):
         trace.phys[b, k, 4] = W[Wk.VM]
         trace.phys[b, k, 5] = W[Wk.VS]
     _plant_period(plant.SEG, b, plant.NSEG[b], k * P[b, Pl.TS], P[b, Pl.TS], nsub, W, P)
+
+
+# --- the planar2 arm: joints b (shoulder) and b + 1 (elbow) of one device -------------------
+# Joint k's axis coordinate is the arc of its link's tip, x_k = l_k·(q_k − q_k0), its force
+# f_k = τ_k/l_k; W[b] and W[b + 1] hold x, v (= l_k·q̇_k) and the forces of each joint.
+
+
+@_jit
+def _arm_kin(P, b, q1, q2):
+    """End effector (x, y) and Jacobian J = ∂p/∂q of the arm at (q1, q2) (q2 relative)."""
+    l1 = P[b, Pl.L1]
+    l2 = P[b, Pl.L2]
+    s1 = math.sin(q1)
+    c1 = math.cos(q1)
+    s12 = math.sin(q1 + q2)
+    c12 = math.cos(q1 + q2)
+    return (l1 * c1 + l2 * c12, l1 * s1 + l2 * s12,
+            -l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12)
+
+
+@_jit
+def _arm_accel(P, b, mot1, mot2, q2, d1, d2, u1, u2):
+    """Joint accelerations of M(q)·q̈ + C(q, q̇)·q̇ = u (u: joint torques, motors and
+    external), uniform links, each motor's rotor inertia mot_k·l_k² on its joint."""
+    l1 = P[b, Pl.L1]
+    l2 = P[b, Pl.L2]
+    m1 = P[b, Pl.M1]
+    m2 = P[b, Pl.M2]
+    alpha = m1 * l1 * l1 / 3.0 + m2 * (l1 * l1 + l2 * l2 / 3.0)
+    beta = m2 * l1 * l2 / 2.0
+    delta = m2 * l2 * l2 / 3.0
+    s2 = math.sin(q2)
+    c2 = math.cos(q2)
+    M11 = alpha + 2.0 * beta * c2 + mot1 * l1 * l1
+    M12 = delta + beta * c2
+    M22 = delta + mot2 * l2 * l2
+    r1 = u1 + beta * s2 * (2.0 * d1 * d2 + d2 * d2)
+    r2 = u2 - beta * s2 * d1 * d1
+    det = M11 * M22 - M12 * M12
+    return (M22 * r1 - M12 * r2) / det, (M11 * r2 - M12 * r1) / det
+
+
+@_jit
+def _arm_q(P, b, W0, W1, xi, vi):
+    """Joint angles and rates from the axis coordinates W[xi], W[vi] of both joints."""
+    l1 = P[b, Pl.L1]
+    l2 = P[b, Pl.L2]
+    return (P[b, Pl.Q1] + W0[xi] / l1, P[b, Pl.Q2] + W1[xi] / l2, W0[vi] / l1, W1[vi] / l2)
+
+
+@_jit
+def _arm_hand(P, b, q1, q2, d1, d2, xh0, vh0, xh1, vh1):
+    """The hand's force at the master's end effector, K_h·(p_hd − p) + B_h·(ṗ_hd − ṗ) per
+    Cartesian axis (axis k's K_h, B_h, targets from the home point), as joint torques Jᵀ·F."""
+    x0, y0, _, _, _, _ = _arm_kin(P, b, P[b, Pl.Q1], P[b, Pl.Q2])
+    x, y, j11, j12, j21, j22 = _arm_kin(P, b, q1, q2)
+    F1 = P[b, Pl.K_H] * (x0 + xh0 - x) + P[b, Pl.B_H] * (vh0 - (j11 * d1 + j12 * d2))
+    F2 = P[b + 1, Pl.K_H] * (y0 + xh1 - y) + P[b + 1, Pl.B_H] * (vh1 - (j21 * d1 + j22 * d2))
+    return j11 * F1 + j21 * F2, j12 * F1 + j22 * F2, F1, F2
+
+
+@_jit
+def _arm_wall(P, b, q1, q2, d1, d2):
+    """The walls' force on the slave's end effector (per Cartesian axis k a unilateral wall
+    at axis k's x_w from the home point, :func:`_wall`), as joint torques Jᵀ·F_e."""
+    x0, y0, _, _, _, _ = _arm_kin(P, b, P[b, Pl.Q1], P[b, Pl.Q2])
+    x, y, j11, j12, j21, j22 = _arm_kin(P, b, q1, q2)
+    F1 = _wall(x - x0, j11 * d1 + j12 * d2, P[b, Pl.X_W], P[b, Pl.K_E], P[b, Pl.B_E],
+               P[b, Pl.HAS_WALL])
+    F2 = _wall(y - y0, j21 * d1 + j22 * d2, P[b + 1, Pl.X_W], P[b + 1, Pl.K_E],
+               P[b + 1, Pl.B_E], P[b + 1, Pl.HAS_WALL])
+    return j11 * F1 + j21 * F2, j12 * F1 + j22 * F2, F1, F2
+
+
+@_jit
+def _arm_sense(plant, W0, W1, b, k):
+    """At t_k, both joints: hand and wall forces in axis units (torque/l_k), and the ADC
+    codes of the master's and the slave's joint (:func:`_sense`'s, per joint); ``contact``:
+    a wall pushes."""
+    P = plant.P
+    tk = k * P[b, Pl.TS]
+    xh0, vh0, j0 = _hand(plant.SEG, b, plant.NSEG[b], tk, int(W0[Wk.JSEG]))
+    xh1, vh1, j1 = _hand(plant.SEG, b + 1, plant.NSEG[b + 1], tk, int(W1[Wk.JSEG]))
+    W0[Wk.JSEG] = j0
+    W1[Wk.JSEG] = j1
+    q1, q2, d1, d2 = _arm_q(P, b, W0, W1, Wk.XM, Wk.VM)
+    th1, th2, _, _ = _arm_hand(P, b, q1, q2, d1, d2, xh0, vh0, xh1, vh1)
+    q1, q2, d1, d2 = _arm_q(P, b, W0, W1, Wk.XS, Wk.VS)
+    te1, te2, F1, F2 = _arm_wall(P, b, q1, q2, d1, d2)
+    cm0, cs0 = _arm_adc(plant, W0, b, k)
+    cm1, cs1 = _arm_adc(plant, W1, b + 1, k)
+    l1 = P[b, Pl.L1]
+    l2 = P[b, Pl.L2]
+    return (th1 / l1, te1 / l1, th2 / l2, te2 / l2, F1 > 0.0 or F2 > 0.0,
+            cm0, cs0, cm1, cs1)
+
+
+@_jit
+def _arm_adc(plant, W, b, k):
+    """A joint's two ADC codes, master and slave (as :func:`_sense`'s)."""
+    P = plant.P
+    sigma = P[b, Pl.NOISE]
+    nm = sigma * plant.NOISE[b, k, 0] if sigma > 0.0 else 0.0
+    ns = sigma * plant.NOISE[b, k, 1] if sigma > 0.0 else 0.0
+    lsb = P[b, Pl.LSB_X]
+    cm = _adc(W[Wk.XM], nm, lsb, P[b, Pl.ADC_LO], P[b, Pl.ADC_HI])
+    cs = _adc(W[Wk.XS], ns, lsb, P[b, Pl.ADC_LO], P[b, Pl.ADC_HI])
+    clipped = (math.floor(W[Wk.XM] / lsb + nm + 0.5) != cm
+               or math.floor(W[Wk.XS] / lsb + ns + 0.5) != cs)
+    W[Wk.ADC_SAT] = 1.0 if clipped else 0.0
+    return cm, cs
+
+
+@_jit
+def _arm_rates(P, b, SEG, NSEG, t, j0, j1, y, tau):
+    """dy/dt of the arms' state y = (master q1, q2, q̇1, q̇2, slave q1, q2, q̇1, q̇2) under
+    the held motor torques tau (master 1, 2, slave 1, 2), the hand at time t."""
+    xh0, vh0, j0 = _hand(SEG, b, NSEG[b], t, j0)
+    xh1, vh1, j1 = _hand(SEG, b + 1, NSEG[b + 1], t, j1)
+    th1, th2, _, _ = _arm_hand(P, b, y[0], y[1], y[2], y[3], xh0, vh0, xh1, vh1)
+    am1, am2 = _arm_accel(P, b, P[b, Pl.M_M], P[b + 1, Pl.M_M], y[1], y[2], y[3],
+                          tau[0] + th1, tau[1] + th2)
+    te1, te2, _, _ = _arm_wall(P, b, y[4], y[5], y[6], y[7])
+    as1, as2 = _arm_accel(P, b, P[b, Pl.M_S], P[b + 1, Pl.M_S], y[5], y[6], y[7],
+                          tau[2] - te1, tau[3] - te2)
+    dy = np.empty(8)
+    dy[0] = y[2]
+    dy[1] = y[3]
+    dy[2] = am1
+    dy[3] = am2
+    dy[4] = y[6]
+    dy[5] = y[7]
+    dy[6] = as1
+    dy[7] = as2
+    return dy, j0, j1
+
+
+@_jit
+def _arm_period(plant, W0, W1, b, k, nsub):
+    """RK4 over one period, ``nsub`` sub-steps, both arms, the motor torques
+    l_k·W[FAM], l_k·W[FAS] held (ZOH)."""
+    P = plant.P
+    Ts = P[b, Pl.TS]
+    l1 = P[b, Pl.L1]
+    l2 = P[b, Pl.L2]
+    y = np.empty(8)
+    y[0], y[1], y[2], y[3] = _arm_q(P, b, W0, W1, Wk.XM, Wk.VM)
+    y[4], y[5], y[6], y[7] = _arm_q(P, b, W0, W1, Wk.XS, Wk.VS)
+    tau = np.empty(4)
+    tau[0] = l1 * W0[Wk.FAM]
+    tau[1] = l2 * W1[Wk.FAM]
+    tau[2] = l1 * W0[Wk.FAS]
+    tau[3] = l2 * W1[Wk.FAS]
+    j0 = int(W0[Wk.JSEG])
+    j1 = int(W1[Wk.JSEG])
+    h = Ts / nsub
+    t = k * Ts
+    for i in range(nsub):
+        t0 = t + i * h
+        k1, j0, j1 = _arm_rates(P, b, plant.SEG, plant.NSEG, t0, j0, j1, y, tau)
+        k2, j0, j1 = _arm_rates(P, b, plant.SEG, plant.NSEG, t0 + 0.5 * h, j0, j1,
+                                y + 0.5 * h * k1, tau)
+        k3, j0, j1 = _arm_rates(P, b, plant.SEG, plant.NSEG, t0 + 0.5 * h, j0, j1,
+                                y + 0.5 * h * k2, tau)
+        k4, j0, j1 = _arm_rates(P, b, plant.SEG, plant.NSEG, t0 + h, j0, j1,
+                                y + h * k3, tau)
+        y = y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    W0[Wk.XM] = l1 * (y[0] - P[b, Pl.Q1])
+    W1[Wk.XM] = l2 * (y[1] - P[b, Pl.Q2])
+    W0[Wk.VM] = l1 * y[2]
+    W1[Wk.VM] = l2 * y[3]
+    W0[Wk.XS] = l1 * (y[4] - P[b, Pl.Q1])
+    W1[Wk.XS] = l2 * (y[5] - P[b, Pl.Q2])
+    W0[Wk.VS] = l1 * y[6]
+    W1[Wk.VS] = l2 * y[7]
+    W0[Wk.JSEG] = j0
+    W1[Wk.JSEG] = j1
 
 
 # The loops below come in twins, fixed and float, that differ only in the step they call:
@@ -680,6 +914,76 @@ def closed_loop_float(prog, ctl, plant, nsub, rec, track, b0, b1, trace, acc):
                 trace.code[b, k, 0] = cm
                 trace.code[b, k, 1] = cs
             _period(plant, W, acc.S, b, k, nsub, dm, ds, sat, f_h, f_e, rec, trace)
+
+
+@_jit
+def closed_loop_fixed_arm(prog, ctl, plant, nsub, rec, track, b0, b1, trace, acc):
+    """Closed loop of planar2 devices, controller bit-accurate: rows b, b + 1 (b0 even) are
+    one device's shoulder and elbow, stepped together through the coupled arms. (The joint
+    loop is written out here: a helper function taking the bundles costs ~250 ns a call.)"""
+    IO = prog.io
+    for b in range(b0, b1, 2):
+        V0 = ctl.V0[b].copy()
+        V1 = ctl.V0[b + 1].copy()
+        W0 = np.zeros(N_WORK)
+        W1 = np.zeros(N_WORK)
+        for k in range(plant.NSTEPS[b]):
+            fh0, fe0, fh1, fe1, touch, cm0, cs0, cm1, cs1 = _arm_sense(plant, W0, W1, b, k)
+            for j in range(2):
+                V = V0 if j == 0 else V1
+                cm = cm0 if j == 0 else cm1
+                cs = cs0 if j == 0 else cs1
+                V[IO[0]] = cm
+                V[IO[1]] = cs
+                sat = _step_fixed(prog, ctl, b + j, V, k, acc)
+                if track:
+                    _track(V, acc.R, b + j)
+                dm = int(V[IO[2]])
+                ds = int(V[IO[3]])
+                _registers(prog.upd, V)
+                if rec:
+                    trace.code[b + j, k, 0] = cm
+                    trace.code[b + j, k, 1] = cs
+                if j == 0:
+                    _account(plant, W0, acc.S, b, k, dm, ds, sat, fh0, fe0, touch, rec, trace)
+                else:
+                    _account(plant, W1, acc.S, b + 1, k, dm, ds, sat, fh1, fe1, touch, rec,
+                             trace)
+            _arm_period(plant, W0, W1, b, k, nsub)
+
+
+@_jit
+def closed_loop_float_arm(prog, ctl, plant, nsub, rec, track, b0, b1, trace, acc):
+    """Closed loop of planar2 devices, float64 reference controller (as the fixed twin)."""
+    IO = prog.io
+    for b in range(b0, b1, 2):
+        V0 = ctl.V0[b].copy()
+        V1 = ctl.V0[b + 1].copy()
+        W0 = np.zeros(N_WORK)
+        W1 = np.zeros(N_WORK)
+        for k in range(plant.NSTEPS[b]):
+            fh0, fe0, fh1, fe1, touch, cm0, cs0, cm1, cs1 = _arm_sense(plant, W0, W1, b, k)
+            for j in range(2):
+                V = V0 if j == 0 else V1
+                cm = cm0 if j == 0 else cm1
+                cs = cs0 if j == 0 else cs1
+                V[IO[0]] = cm
+                V[IO[1]] = cs
+                sat = _step_float(prog, ctl, b + j, V, k)
+                if track:
+                    _track(V, acc.R, b + j)
+                dm = int(V[IO[2]])
+                ds = int(V[IO[3]])
+                _registers(prog.upd, V)
+                if rec:
+                    trace.code[b + j, k, 0] = cm
+                    trace.code[b + j, k, 1] = cs
+                if j == 0:
+                    _account(plant, W0, acc.S, b, k, dm, ds, sat, fh0, fe0, touch, rec, trace)
+                else:
+                    _account(plant, W1, acc.S, b + 1, k, dm, ds, sat, fh1, fe1, touch, rec,
+                             trace)
+            _arm_period(plant, W0, W1, b, k, nsub)
 
 
 @_jit
@@ -776,6 +1080,71 @@ def closed_loop_fixed_vs_float(prog, ctl, fctl, REF, REFI, plant, LIM, nsub, b0,
                                    or C[b, Cmp.FM_DIFF_MAX] > LIM[b, 1]
                                    or C[b, Cmp.FS_DIFF_MAX] > LIM[b, 1]
                                    or acc.OC[b].sum() > LIM[b, 2]):
+                break
+
+
+@_jit
+def closed_loop_fixed_vs_float_arm(prog, ctl, fctl, REF, REFI, plant, LIM, nsub, b0, b1, acc,
+                                   C):
+    """closed_loop_fixed_vs_float for planar2 devices (rows b, b + 1: one device's joints,
+    stepped together; both stop once either exceeds a limit)."""
+    IO = prog.io
+    none = Trace(np.zeros((1, 1, 2), dtype=np.int32), np.zeros((1, 1, 2), dtype=np.int32),
+                 np.zeros((1, 1, 6)))  # nothing is recorded
+    for b in range(b0, b1, 2):
+        V0 = ctl.V0[b].copy()
+        V1 = ctl.V0[b + 1].copy()
+        VF0 = fctl.V0[b].copy()
+        VF1 = fctl.V0[b + 1].copy()
+        W0 = np.zeros(N_WORK)
+        W1 = np.zeros(N_WORK)
+        for k in range(plant.NSTEPS[b]):
+            fh0, fe0, fh1, fe1, touch, cm0, cs0, cm1, cs1 = _arm_sense(plant, W0, W1, b, k)
+            over = False
+            for j in range(2):
+                bj = b + j
+                V = V0 if j == 0 else V1
+                VF = VF0 if j == 0 else VF1
+                cm = cm0 if j == 0 else cm1
+                cs = cs0 if j == 0 else cs1
+                V[IO[0]] = cm
+                V[IO[1]] = cs
+                sat = _step_fixed(prog, ctl, bj, V, k, acc)
+                VF[IO[0]] = float(cm)
+                VF[IO[1]] = float(cs)
+                _step_float(prog, fctl, bj, VF, k)
+                dm = int(V[IO[2]])
+                ds = int(V[IO[3]])
+                em = abs(dm - int(VF[IO[2]]))
+                es = abs(ds - int(VF[IO[3]]))
+                if em > C[bj, Cmp.FM_DIFF_MAX]:
+                    C[bj, Cmp.FM_DIFF_MAX] = em
+                if es > C[bj, Cmp.FS_DIFF_MAX]:
+                    C[bj, Cmp.FS_DIFF_MAX] = es
+                C[bj, Cmp.FM_DIFF_SUM2] += em * em
+                C[bj, Cmp.FS_DIFF_SUM2] += es * es
+                r = REFI[bj]
+                pm = abs(cm - REF[r, k, 0])
+                ps = abs(cs - REF[r, k, 1])
+                pmax = pm if pm > ps else ps
+                if pmax > C[bj, Cmp.POS_DIFF_MAX]:
+                    C[bj, Cmp.POS_DIFF_MAX] = pmax
+                C[bj, Cmp.POS_DIFF_SUM2] += pm * pm + ps * ps
+                _registers(prog.upd, V)
+                _registers(prog.upd, VF)
+                if j == 0:
+                    _account(plant, W0, acc.S, b, k, dm, ds, sat, fh0, fe0, touch, False, none)
+                else:
+                    _account(plant, W1, acc.S, b + 1, k, dm, ds, sat, fh1, fe1, touch, False,
+                             none)
+                C[bj, Cmp.STEPS_RUN] = k + 1
+                if (k & 63) == 63 and (C[bj, Cmp.POS_DIFF_MAX] > LIM[bj, 0]
+                                       or C[bj, Cmp.FM_DIFF_MAX] > LIM[bj, 1]
+                                       or C[bj, Cmp.FS_DIFF_MAX] > LIM[bj, 1]
+                                       or acc.OC[bj].sum() > LIM[bj, 2]):
+                    over = True
+            _arm_period(plant, W0, W1, b, k, nsub)
+            if over:
                 break
 
 
