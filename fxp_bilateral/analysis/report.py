@@ -12,9 +12,10 @@ import numpy as np
 from ..engines.sim import Model, values_at_end
 from ..errors import UserError
 from ..fixedpoint.design import Design
-from ..params import Scenario
+from ..params import Params, Scenario
 from ..pipeline import Pipeline
 from ..textable import table
+from .arm import Pose, joint_pose, stand_in
 from .limit_cycle import OFFSET_LSB, TAIL_S, RestCase, rest_cases
 from .linear import ControllerSS, Sensing, constant_values, controller_ss, is_linear
 from .plant import closed_loop
@@ -73,6 +74,8 @@ class Analysis:
     #: node was taken as there (the map, the two-port and the rest use ``reference``'s)
     linearized: dict[str, tuple[float, tuple[tuple[str, str], ...]]] | None = None
     reference: str = ""
+    #: a joint of the planar2 arm: each scenario's pose and what the joint sees there
+    poses: tuple[Pose, ...] | None = None
 
     # --- transparency figures -------------------------------------------------------------
     def transparency_json(self, tp: TwoPort) -> dict[str, Any]:
@@ -132,6 +135,7 @@ class Analysis:
                 "reference_scenario": self.reference,
                 "scenarios": {name: {"t_s": t, "nodes": dict(nodes)}
                               for name, (t, nodes) in self.linearized.items()}}}),
+            **({} if self.poses is None else {"arm_poses": [x.to_json() for x in self.poses]}),
         }
 
     # --- text ---------------------------------------------------------------------------
@@ -141,6 +145,16 @@ class Analysis:
                  f"{data['constants']}"
                  + (f" (design {data['design_hash']})" if self.quantized else "")
                  + f", delay {data['delay_steps']} period(s)"]
+        if self.poses is not None:
+            lines.append("planar2 joint: linearized at each scenario's pose (the float "
+                         "reference at the end of its longest hold), the joint's own mass "
+                         "M_kk/l_k^2 and the hand and walls it sees (J^T K J)_kk/l_k^2; the "
+                         "coupling is left to the observers (the simulation keeps it); no "
+                         "rest cases")
+            for x in self.poses:
+                lines.append(f"  {x.scenario} at t = {x.t_s:g} s: m_m {x.m_m:.4g} kg, m_s "
+                             f"{x.m_s:.4g} kg, coupling {x.coupling:.3f}, K_h {x.K_h:.4g}, "
+                             f"K_e {x.K_e:.4g} N/m")
         if self.linearized is not None:
             lines.append(f"the graph is not linear: linearized at each scenario's operating "
                          f"point (the float reference at the end of its longest hold); the "
@@ -312,11 +326,12 @@ def _mode(m: dict[str, Any]) -> tuple[str, str, str]:
 
 
 def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_WL,
-            limit_cycles: bool = True) -> Analysis:
+            limit_cycles: bool = True, arm: ArmJoint | None = None) -> Analysis:
     """The whole analysis of the pipeline's design (``exact``: constants at their exact
     values in the linear model; ``narrow_wl``: also the limit cycles of the design with every
     data node at that word length, as ``sweep`` builds it; None: not). One axis pair; a
-    device of several: :func:`analyze_axes`."""
+    device of several: :func:`analyze_axes` (``arm``: a planar2 joint's poses, per-scenario
+    plants and operating points, :func:`_arm_joints`)."""
     if pipe.cfg.params.axes.n > 1:
         raise UserError(f"{pipe.cfg.source}: [axes] n = {pipe.cfg.params.axes.n}: analyze() "
                         "takes one axis pair; analyze_axes() analyzes every axis")
@@ -328,8 +343,8 @@ def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_
     walls = [sc for sc in pipe.scenarios if sc.x_w is not None]
     hand_sc = walls[0] if walls else pipe.scenarios[0]
     hand = (hand_sc.K_h, hand_sc.B_h)
-    points = {} if is_linear(g) else {sc.name: operating_point(pipe, sc)
-                                      for sc in pipe.scenarios}
+    points = {} if is_linear(g) else (arm.points if arm is not None else {
+        sc.name: operating_point(pipe, sc) for sc in pipe.scenarios})
     ref_at = points[hand_sc.name][1] if points else None
     ctrl = controller_ss(g, consts, at=ref_at)
     # the controller as built (its own force estimates, if any)
@@ -346,8 +361,9 @@ def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_
         c_exact = c_sc if exact else controller_ss(g, exact_consts, at=at)
         if points:
             linearized[sc.name] = (points[sc.name][0], c_sc.linearized)
-        A = closed_loop(p, c_sc, sc.K_h, sc.B_h, K_e, B_e).A
-        A0 = closed_loop(p, c_exact, sc.K_h, sc.B_h, K_e, B_e).A
+        p_sc = p if arm is None else arm.plants[sc.name]
+        A = closed_loop(p_sc, c_sc, sc.K_h, sc.B_h, K_e, B_e).A
+        A0 = closed_loop(p_sc, c_exact, sc.K_h, sc.B_h, K_e, B_e).A
         cases.append(Case(sc, Spectrum.of(A, p.controller.Ts),
                           float(np.abs(np.linalg.eigvals(A0)).max())))
     smap = stiffness_map(p, ctrls, *hand)
@@ -369,7 +385,8 @@ def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_
                 narrow = f"wl{narrow_wl} refused: {nd}"
         rest = rest_cases(p, pipe.scenarios, models, ctrl)
     return Analysis(pipe, not exact, ctrl, cases, hand, smap, tps, walls, rest, narrow,
-                    linearized if points else None, hand_sc.name if points else "")
+                    linearized if points else None, hand_sc.name if points else "",
+                    None if arm is None else arm.poses)
 
 
 def operating_step(sc: Scenario, Ts: float) -> int:
@@ -413,4 +430,55 @@ def analyze_axes(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NA
     n = pipe.cfg.params.axes.n
     if n == 1:
         return [analyze(pipe, exact, narrow_wl, limit_cycles)]
+    if pipe.cfg.params.axes.plant == "planar2":
+        return [analyze(one, exact, narrow_wl, False, joint) for one, joint in _arm_joints(pipe)]
     return [analyze(axis_pipeline(pipe, k), exact, narrow_wl, limit_cycles) for k in range(n)]
+
+
+@dataclass(frozen=True)
+class ArmJoint:
+    """A planar2 joint's linearization (:mod:`.arm`): per scenario its pose, the plant at
+    that pose and (a nonlinear graph) the controller's operating point."""
+
+    poses: tuple[Pose, ...]
+    plants: dict[str, Params]
+    points: dict[str, tuple[float, dict[str, float]]]
+
+
+def _arm_joints(pipe: Pipeline) -> list[tuple[Pipeline, ArmJoint]]:
+    """Each joint's single-axis pipeline (the device's graph and design; scenarios as the
+    joint sees them at their poses; the plant at the hand scenario's pose) and its
+    :class:`ArmJoint`. Poses and operating points come from the device's float closed loop."""
+    import dataclasses
+
+    from ..pipeline import Pipeline as P
+
+    p = pipe.cfg.params
+    Ts = p.controller.Ts
+    runs = {r.key: r for r in pipe.float_runs()}
+    linear = is_linear(pipe.graph)
+    out = []
+    for k in range(p.axes.n):
+        poses, scs, plants, points = [], [], {}, {}
+        for sc in p.scenarios:
+            i = operating_step(sc, Ts)
+            ph = [runs[(sc.name, j)].phys for j in range(p.axes.n)]
+            assert all(x is not None for x in ph)
+            pose = joint_pose(p, k, sc, (i + 1) * Ts, (ph[0][i, 0], ph[1][i, 0]),  # type: ignore[index]
+                              (ph[0][i, 1], ph[1][i, 1]))  # type: ignore[index]
+            one, s = stand_in(p, k, pose, sc)
+            poses.append(pose)
+            scs.append(s)
+            plants[sc.name] = dataclasses.replace(one, scenarios=())
+            if not linear:
+                codes = runs[(sc.name, k)].codes
+                assert codes is not None
+                points[sc.name] = ((i + 1) * Ts, values_at_end(pipe.float_model,
+                                                               codes[: i + 1]))
+        walls = [s for s in scs if s.x_w is not None]
+        ref = (walls or scs)[0].name
+        params = dataclasses.replace(plants[ref], scenarios=tuple(scs))
+        one_pipe = P(dataclasses.replace(pipe.cfg, params=params), pipe.graph)
+        one_pipe.__dict__["design"] = pipe.design  # the one datapath of every axis
+        out.append((one_pipe, ArmJoint(tuple(poses), plants, points)))
+    return out
