@@ -64,7 +64,11 @@ def _float(pipe: Pipeline, tmp: Path, log: Log) -> Simulation:
     sim = simulate(pipe, engine="float")
     _json(tmp, "metrics_float.json", sim.to_json())
     sim.plot(tmp / "fig7.png", title="float reference (master solid, slave dashed)")
-    log(f"  {len(sim.traces)} scenarios; wrote metrics_float.json, fig7.png")
+    arm = ""
+    if pipe.cfg.params.axes.plant == "planar2":
+        sim.plot_arm(tmp / "arm.png", title="planar2 arm, float reference")
+        arm = ", arm.png"
+    log(f"  {len(sim.traces)} scenarios; wrote metrics_float.json, fig7.png{arm}")
     return sim
 
 

@@ -68,16 +68,22 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
         axes[-1, c].set_xlabel("time [s]")
         for ax in (ax_x, ax_f):
             ax.grid(True, lw=0.4, alpha=0.6)
-    for row in range(rows):  # one legend per row, right of the last panel: hides nothing
+    row_legends(axes)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    save_png(fig, path)
+
+
+def row_legends(axes: Any) -> None:
+    """One legend per row of a panel grid, right of its last panel (hides no curve): every
+    label of the row's panels once."""
+    for row in range(axes.shape[0]):
         handles: dict[str, object] = {}
-        for c in range(cols):
+        for c in range(axes.shape[1]):
             for h, lab in zip(*axes[row, c].get_legend_handles_labels(), strict=True):
                 handles.setdefault(lab, h)
         axes[row, -1].legend(list(handles.values()), list(handles), fontsize=7,
                              loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
-    if title:
-        fig.suptitle(title, fontsize=10)
-    save_png(fig, path)
 
 
 def save_png(fig: Any, path: Path) -> None:

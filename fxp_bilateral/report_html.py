@@ -227,7 +227,10 @@ def sections(res: FlowResult, folder: Path) -> list[Section]:
         "dotted; bottom row: fixed minus float position in ADC LSB)",), _figures(
         folder, ("fig7.png", "float reference", "positions and forces, float controller"),
         ("fig7_fixed.png", f"fixed-point design {fix.design_hash}",
-         "the same with the bit-accurate controller, the float reference in black")))
+         "the same with the bit-accurate controller, the float reference in black"),
+        ("arm.png", "the planar2 arm",
+         "end-effector paths in the plane (master solid, slave dashed, walls grey) and the "
+         "hand's and the walls' Cartesian forces, float reference")))
     d = res.design
     design = Section("design", "Fixed-point design", (
         f"design {d.design_hash}, engine {d.engine}, widest exact intermediate "

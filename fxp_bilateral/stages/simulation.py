@@ -196,6 +196,20 @@ class Simulation:
         write_with(Path(path), lambda p: fig7(self.results, p, overlay=ref, title=title),
                    force=force)
 
+    def plot_arm(self, path: Path, force: bool = False, title: str | None = None) -> None:
+        """The planar2 arm's figure of these runs (PNG, :mod:`fxp_bilateral.plot_arm`):
+        end-effector paths in the plane and Cartesian forces, per scenario."""
+        from ..fileio import write_with
+        from ..plot_arm import arm_figure
+
+        check_png(path)
+        arm = self.results[0].run.arm
+        if arm is None:
+            raise UserError(f"{path}: the arm figure needs [axes] plant = \"planar2\"")
+        write_with(Path(path), lambda p: arm_figure(self.results, arm, p,
+                                                    title or f"{self.engine} engine"),
+                   force=force)
+
     def write_traces(self, path: Path, force: bool = False) -> None:
         """The time series as CSV or NPZ (by the extension; docs/reference.md)."""
         from ..traces import write_traces
