@@ -290,8 +290,8 @@ def parse_config(data: dict[str, Any], src: str = "<dict>",
                       for a, v in enumerate(vs)))
             for k, vs in plant_lists.items()))
     plant = _section(src, "plant", plant_data, Plant, p.plant)
-    if axes.plant == "planar2" and (plant.f_coulomb != 0
-                                    or any(k == "f_coulomb" for k, _ in axes.plant_lists)):
+    if axes.plant == "planar2" and (plant.f_coulomb != 0 or any(
+            k == "f_coulomb" and any(vs) for k, vs in axes.plant_lists)):
         raise UserError(f"{src}: [plant].f_coulomb: the planar2 arm has no joint friction "
                         "model; set f_coulomb = 0 or use [axes] plant = \"independent\"")
     ctrl = _section(src, "controller", data.get("controller", {}), Controller, p.controller)

@@ -97,14 +97,17 @@ PLANT_AXIS_KEYS = ("m_m", "m_s", "f_coulomb")
 @dataclass(frozen=True)
 class Arm:
     """The 2-DoF planar arm of ``[axes] plant = "planar2"`` (``[arm]``): master and slave
-    alike, horizontal (no gravity), two uniform links, a motor on each joint (joint 2's
-    driven from the base, its angle relative to link 1). Defaults: a desktop device with
-    12 cm carbon-tube links.
+    alike, horizontal (no gravity), two uniform links, a geared motor on each joint: the
+    shoulder's on the base, the elbow's between link 1 and link 2 (its angle q2 relative to
+    link 1, its torque reacting on link 1; its mass counted in link 1's). Defaults: a
+    desktop device with 12 cm carbon-tube links.
 
     Each joint is one axis of the controller: its coordinate is the arc its link's tip
     travels from the home pose, x_k = l_k·(q_k − q_k0) [m], and its force the torque over
     the link length, f_k = τ_k/l_k [N], so a joint reads like a linear axis; ``[plant]
-    m_m``/``m_s`` are the motors' rotor inertia seen at the link tip (J_k/l_k²) [kg]. The
+    m_m``/``m_s`` are the motors' rotor inertia through the gear, seen at the link tip
+    (J_k·n_k²/l_k²) [kg], on the diagonal of M(q) only (the high-gear-ratio model: the
+    rotor's own terms J_k and J_k·n_k, smaller by the ratio n_k, are left out). The
     hand and the wall act at the end effector: axis k's trajectory targets, hand and wall
     are along the k-th Cartesian axis (x, y), measured from the home end-effector point."""
 

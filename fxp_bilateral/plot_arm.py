@@ -38,7 +38,8 @@ def cartesian(j0: RunResult, j1: RunResult, arm: Arm, step: int = 1
             x, y, a, b, c, d = vm._arm_kin(P, 0, q1, q2)
             out[who][n] = (x - x0, y - y0)
             tau = ls * np.array([j0.phys[i, fcol], j1.phys[i, fcol]])
-            out[force][n] = np.linalg.solve(np.array([[a, b], [c, d]]).T, tau)
+            # least squares: a pose at the elbow's singularity draws, it does not raise
+            out[force][n] = np.linalg.lstsq(np.array([[a, b], [c, d]]).T, tau, rcond=None)[0]
     out["t"] = idx * j0.run.params.controller.Ts
     return out
 

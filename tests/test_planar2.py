@@ -163,10 +163,25 @@ def test_slave_pressed_into_a_corner_balances_its_torque() -> None:
     assert F == pytest.approx([3000.0 * (x - x0 - 0.002), 3000.0 * (y - y0 - 0.001)], rel=1e-6)
 
 
-def test_joints_of_a_device_step_together_and_the_coupling_shows() -> None:
+def test_a_shoulder_torque_alone_moves_the_elbow() -> None:
+    """The inertial coupling: from rest, a torque on the shoulder alone accelerates both
+    joints by M⁻¹·τ (the textbook M at the home pose; the elbow's share is −M_12/det·τ_1)."""
+    p = _params()
+    plant = _plant(p, p.scenarios[0])
+    W0, W1 = np.zeros(vm.N_WORK), np.zeros(vm.N_WORK)
+    W0[vm.Wk.FAM] = 0.5  # N at the shoulder's link tip: τ1 = 0.06 N·m
+    vm._arm_period(plant, W0, W1, 0, 0, 2)
+    _, dq = _state(W0, W1, vm.Wk.XM, vm.Wk.VM)
+    acc = np.linalg.solve(_textbook_M(ARM.q2, (p.plant.m_m, p.plant.m_m)),
+                          [0.5 * ARM.l1, 0.0])
+    assert acc[1] < 0 < acc[0]
+    np.testing.assert_allclose(dq / p.controller.Ts, acc, rtol=1e-4)
+
+
+def test_joints_of_a_device_step_together() -> None:
     """The coupled closed loop: each joint's DAC codes are the controller's on its own
-    recorded ADC codes (integer by integer), and the arm is not two independent axes (the
-    same config on "independent" gives other codes)."""
+    recorded ADC codes (integer by integer); a device's runs must come as adjacent joint
+    pairs."""
     pipe = _pipe()
     p = pipe.cfg.params
     sc = p.scenario("free")
@@ -176,9 +191,6 @@ def test_joints_of_a_device_step_together_and_the_coupling_shows() -> None:
     for r in res:
         dac, *_ = open_loop(pipe.design, [r.codes])
         assert np.array_equal(dac[0], r.dac)
-    ind = replace(p, axes=replace(p.axes, plant="independent"))
-    res_ind = simulate(axis_runs(ind, sc, pipe.design))
-    assert not np.array_equal(res[0].codes, res_ind[0].codes)
     with pytest.raises(ValueError, match="adjacent"):
         simulate([runs[1], runs[0]])
     with pytest.raises(ValueError, match="adjacent"):
@@ -230,6 +242,9 @@ def test_a_wide_design_device_runs_exactly(monkeypatch: pytest.MonkeyPatch) -> N
 
     p = _params()
     d = _wide_design("smc")
+    # table: vm.pure()'s loops; graph: a generated kernel module run as plain Python
+    # (kernel.pure_source); design: the compiled double-word kernel
+    _same_device(monkeypatch, axis_runs(p, p.scenario("soft"), d), "table", "graph")
     _same_device(monkeypatch, axis_runs(p, p.scenario("soft"), d), "table", "design")
 
 
@@ -296,3 +311,19 @@ def test_the_example_device_is_the_readmes() -> None:
     assert (p.axes.n, p.axes.plant, p.axes.arm) == (2, "planar2", ARM)
     assert [s.axis(1).x_w for s in p.scenarios] == [None, None, None]
     assert [s.axis(0).x_w for s in p.scenarios] == [None, 0.005, 0.005]
+
+
+def test_a_device_stops_early_as_one() -> None:
+    """The exploration's early stop: once either joint exceeds a limit the device stops
+    (both joints' figures cover the same steps, a multiple of 64, fewer than the run's)."""
+    from fxp_bilateral.engines.sim import simulate_vs_float
+
+    pipe = _pipe()
+    p = pipe.cfg.params
+    sc = p.scenario("soft")
+    fl = simulate(axis_runs(p, sc, pipe.float_model))
+    ref = {r.key: r.codes for r in fl}
+    cmp = simulate_vs_float(axis_runs(p, sc, pipe.design), pipe.float_model, ref,  # type: ignore[arg-type]
+                            limits=(-1.0, 1e9, 1e9))
+    assert [c.stopped for c in cmp] == [True, True]
+    assert cmp[0].steps_run == cmp[1].steps_run == 64

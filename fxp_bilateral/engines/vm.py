@@ -708,7 +708,8 @@ def _arm_kin(P, b, q1, q2):
 @_jit
 def _arm_accel(P, b, mot1, mot2, q2, d1, d2, u1, u2):
     """Joint accelerations of M(q)·q̈ + C(q, q̇)·q̇ = u (u: joint torques, motors and
-    external), uniform links, each motor's rotor inertia mot_k·l_k² on its joint."""
+    external), uniform links, each geared motor's rotor inertia mot_k·l_k² on its joint's
+    diagonal (the high-gear-ratio model, params.Arm)."""
     l1 = P[b, Pl.L1]
     l2 = P[b, Pl.L2]
     m1 = P[b, Pl.M1]
