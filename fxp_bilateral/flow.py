@@ -167,6 +167,10 @@ def _hw(pipe: Pipeline, tmp: Path, log: Log
     from .stages.hardware import hw_report
     from .targets.hw_report import find_yosys
 
+    if os.environ.get("FXPB_NO_HW"):
+        note = "hardware report: not made (FXPB_NO_HW is set)"
+        log(f"  skipped: {note}")
+        return None, None, note
     y = find_yosys()
     if y is None:
         note = "hardware report: not made (yosys not found: apt-get install yosys, or pip " \

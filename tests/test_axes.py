@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import os
 import subprocess
 import tomllib
 from pathlib import Path
@@ -23,7 +24,7 @@ from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.stages.simulation import simulate
 
-from .conftest import IN_CI, need_ap_types, need_tool
+from .conftest import need_ap_types, need_tool
 from .test_bad_input import exe
 
 N = 3
@@ -265,8 +266,9 @@ def test_axes_beyond_the_period_are_refused_in_one_line(tmp_path: Path) -> None:
 
 def test_flow_runs_a_device_of_several_axes(tmp_path: Path) -> None:
     """The main job on two axes: every axis in the metrics, the analysis (each axis its own
-    plant) and the comparison, the vectors with two lines per period, the code for two axes,
-    the hardware report with II and L + (n−1)·II."""
+    plant) and the comparison, the vectors with two lines per period, the code for two axes;
+    no hardware report (FXPB_NO_HW: CI time; tests/test_planar2.py checks the two-axis
+    hardware report through the main job)."""
     doc = _per_axis_doc()
     doc["axes"] = {"n": 2}
     doc["plant"] = {"m_s": [0.035, 0.045], "f_coulomb": [0.0, 0.01]}
@@ -279,7 +281,8 @@ def test_flow_runs_a_device_of_several_axes(tmp_path: Path) -> None:
     path = _write(tmp_path, doc)
     out = tmp_path / "out"
     r = subprocess.run([exe(), "flow", "--config", str(path), "--out", str(out)],
-                       capture_output=True, text=True, timeout=1200)
+                       capture_output=True, text=True, timeout=1200,
+                       env={**os.environ, "FXPB_NO_HW": "1"})
     assert r.returncode in (0, 3), r.stdout + r.stderr
     fixed = json.loads((out / "metrics_fixed.json").read_text())
     assert [len(m["axes"]) for m in fixed["scenarios"].values()] == [2, 2, 2, 2, 2]
@@ -290,13 +293,8 @@ def test_flow_runs_a_device_of_several_axes(tmp_path: Path) -> None:
     meta = json.loads((out / "vectors" / "meta.json").read_text())
     assert meta["axes"] == 2
     assert "#define FXPB_N_AXES 2" in (out / "generated" / "c" / "fxpb_controller.h").read_text()
-    if (out / "hw_report.json").exists():
-        hw = json.loads((out / "hw_report.json").read_text())
-        assert hw["axes"] == 2 and hw["axes_latency_cycles"] == (
-            hw["latency_cycles"] + hw["axis_interval"])
-        assert "2 axes every" in (out / "summary.txt").read_text()
-    elif IN_CI:
-        pytest.fail("yosys missing in CI: no hardware report")
+    assert not (out / "hw_report.json").exists()
+    assert "hardware report: not made (FXPB_NO_HW is set)" in r.stdout + r.stderr
 
 
 def _write(tmp_path: Path, doc: dict[str, Any]) -> Path:
