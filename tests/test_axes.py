@@ -267,8 +267,8 @@ def test_axes_beyond_the_period_are_refused_in_one_line(tmp_path: Path) -> None:
 def test_flow_runs_a_device_of_several_axes(tmp_path: Path) -> None:
     """The main job on two axes: every axis in the metrics, the analysis (each axis its own
     plant) and the comparison, the vectors with two lines per period, the code for two axes;
-    no hardware report (FXPB_NO_HW: CI time; tests/test_planar2.py checks the two-axis
-    hardware report through the main job)."""
+    no hardware report (FXPB_NO_HW: CI time; the n-axis hardware report is checked by the
+    hw-report tests below)."""
     doc = _per_axis_doc()
     doc["axes"] = {"n": 2}
     doc["plant"] = {"m_s": [0.035, 0.045], "f_coulomb": [0.0, 0.01]}
@@ -497,3 +497,25 @@ def test_every_stage_write_is_in_the_axis_schedule(controller: str) -> None:
                     # a value written is read at least one cycle later (else it holds nothing
                     # and its write is dead: it must not be made)
                     assert all(e > w for w, e in spans), (controller, dsp, cm, reg, spans)
+
+
+def test_hw_report_of_a_device_gives_ii_latency_and_ram() -> None:
+    """Yosys on a two-axis datapath (the small pd example on one unit): the report's n-axis
+    keys — II, L + (n−1)·II, the per-axis memories in LUT RAM and no block RAM — in JSON and
+    text, and a one-axis report has none of them."""
+    from fxp_bilateral.stages.hardware import hw_report
+    from fxp_bilateral.targets.hw_report import HwReport
+    from fxp_bilateral.targets.yosys import find_yosys
+
+    need_tool("yosys")
+    y = find_yosys("yosys")
+    assert y is not None
+    doc = {"axes": {"n": 2}, "controller": {"name": PD}, "hardware": {"dsp": 1}}
+    rep = hw_report(_pipe(doc), y)
+    data = rep.to_json()
+    assert data["axes"] == 2 and data["axis_interval"] > 0
+    assert data["axes_latency_cycles"] == data["latency_cycles"] + data["axis_interval"]
+    assert data["lutram"] > 0 and data["bram"] == 0
+    assert f"II = {rep.axis_interval} cycles" in rep.format()
+    one = hw_report(_pipe({"controller": {"name": PD}, "hardware": {"dsp": 1}}), y).to_json()
+    assert not set(HwReport.AXES_KEYS) & set(one)
