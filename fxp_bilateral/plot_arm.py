@@ -29,7 +29,7 @@ def cartesian(j0: RunResult, j1: RunResult, arm: Arm, step: int = 1
     P = plant_row(j0.run.params, j0.run.scenario, arm)[None, :]
     ls = np.array([arm.l1, arm.l2])
     idx = np.arange(0, j0.steps, step)
-    x0, y0 = vm._arm_kin(P, 0, arm.q1, arm.q2)[:2]
+    x0, y0 = P[0, vm.Pl.X0], P[0, vm.Pl.Y0]
     out: dict[str, np.ndarray] = {k: np.zeros((len(idx), 2)) for k in ("p_m", "p_s", "F_h", "F_e")}
     for n, i in enumerate(idx):
         for who, col, force, fcol in (("p_m", 0, "F_h", 2), ("p_s", 1, "F_e", 3)):

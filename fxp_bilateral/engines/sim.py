@@ -137,6 +137,8 @@ def plant_row(p: Params, sc: Scenario, arm: Arm | None = None) -> np.ndarray:
     if arm is not None:
         row[Pl.L1], row[Pl.L2], row[Pl.M1], row[Pl.M2] = arm.l1, arm.l2, arm.m1, arm.m2
         row[Pl.Q1], row[Pl.Q2] = arm.q1, arm.q2
+        # the home point once per run, not in every sub-step (the engine's own kinematics)
+        row[Pl.X0], row[Pl.Y0] = vm._arm_kin(row[None, :], 0, arm.q1, arm.q2)[:2]
     return row
 
 

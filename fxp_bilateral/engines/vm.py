@@ -136,6 +136,8 @@ class Pl(IntEnum):
     M2 = 19
     Q1 = 20
     Q2 = 21
+    X0 = 22  #: the home pose's end-effector point (x, y) [m], from _arm_kin (engines.sim)
+    Y0 = 23
 
 
 N_PLANT = len(Pl)
@@ -740,7 +742,8 @@ def _arm_q(P, b, W0, W1, xi, vi):
 def _arm_hand(P, b, q1, q2, d1, d2, xh0, vh0, xh1, vh1):
     """The hand's force at the master's end effector, K_h·(p_hd − p) + B_h·(ṗ_hd − ṗ) per
     Cartesian axis (axis k's K_h, B_h, targets from the home point), as joint torques Jᵀ·F."""
-    x0, y0, _, _, _, _ = _arm_kin(P, b, P[b, Pl.Q1], P[b, Pl.Q2])
+    x0 = P[b, Pl.X0]
+    y0 = P[b, Pl.Y0]
     x, y, j11, j12, j21, j22 = _arm_kin(P, b, q1, q2)
     F1 = P[b, Pl.K_H] * (x0 + xh0 - x) + P[b, Pl.B_H] * (vh0 - (j11 * d1 + j12 * d2))
     F2 = P[b + 1, Pl.K_H] * (y0 + xh1 - y) + P[b + 1, Pl.B_H] * (vh1 - (j21 * d1 + j22 * d2))
@@ -751,7 +754,8 @@ def _arm_hand(P, b, q1, q2, d1, d2, xh0, vh0, xh1, vh1):
 def _arm_wall(P, b, q1, q2, d1, d2):
     """The walls' force on the slave's end effector (per Cartesian axis k a unilateral wall
     at axis k's x_w from the home point, :func:`_wall`), as joint torques Jᵀ·F_e."""
-    x0, y0, _, _, _, _ = _arm_kin(P, b, P[b, Pl.Q1], P[b, Pl.Q2])
+    x0 = P[b, Pl.X0]
+    y0 = P[b, Pl.Y0]
     x, y, j11, j12, j21, j22 = _arm_kin(P, b, q1, q2)
     F1 = _wall(x - x0, j11 * d1 + j12 * d2, P[b, Pl.X_W], P[b, Pl.K_E], P[b, Pl.B_E],
                P[b, Pl.HAS_WALL])
