@@ -36,7 +36,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import itertools
 import json
@@ -44,7 +43,7 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
 import numpy as np
@@ -53,6 +52,7 @@ from fxpmath import Fxp
 from fxp_bilateral.config import Config
 from fxp_bilateral.controllers import build_graph
 from fxp_bilateral.engines import reference, vm
+from fxp_bilateral.engines.kernel import use_kernel
 from fxp_bilateral.engines.sim import FloatController, Run, open_loop, open_loop_batch, simulate
 from fxp_bilateral.fixedpoint.design import Design, resolve_design
 from fxp_bilateral.fixedpoint.fxtype import Overflow, Round
@@ -119,20 +119,6 @@ int main(int argc, char **argv)
     return 0;
 }
 """
-
-
-@contextlib.contextmanager
-def kernel_env(kind: str) -> Iterator[None]:
-    """FXPB_KERNEL=kind within, restored after (engines/kernel.py)."""
-    before = os.environ.get("FXPB_KERNEL")
-    os.environ["FXPB_KERNEL"] = kind
-    try:
-        yield
-    finally:
-        if before is None:
-            os.environ.pop("FXPB_KERNEL", None)
-        else:
-            os.environ["FXPB_KERNEL"] = before
 
 
 def log(msg: str) -> None:
@@ -733,10 +719,10 @@ def run(quick: bool) -> dict[str, Any]:
     m_pure = 1000 if quick else 10_000
     log(f"   pure-Python exact VM (WL 40 design, {lower(d_wide).max_work_bits}-bit intermediates)"
         f" x {m_pure} ...")
-    with kernel_env("table"):
+    with use_kernel("table"):
         t_pure, _ = best_of(lambda: open_loop(d_wide, [codes[:m_pure]]), 1)
     log(f"   the same design on its compiled double-word design kernel, {len(trace)} steps ...")
-    with kernel_env("design"):
+    with use_kernel("design"):
         t0 = time.perf_counter()
         open_loop(d_wide, [codes[:10]])
         res["wide_kernel_first_call_s"] = time.perf_counter() - t0
@@ -760,7 +746,7 @@ def run(quick: bool) -> dict[str, Any]:
     res |= bench_batch(designs, codes, sizes, res["compiled_open_loop_steps_per_s"],
                        0.15 if quick else 1.5, 1 if quick else 2)
     if not quick:  # the largest batch again on the graph kernel (one kernel, 1000 designs)
-        with kernel_env("graph"):
+        with use_kernel("graph"):
             g = bench_batch(designs, codes, sizes[-1:], res["compiled_open_loop_steps_per_s"],
                             1.5, 2)
         res["batch_graph_kernel_steps_per_s"] = g["batch_steps_per_s"]

@@ -175,28 +175,30 @@ def _dw_checker() -> object:
 
     from fxp_bilateral.engines import wide as W
 
-    body = ["ah = AH", "al = AL", "bh = BH", "bl = BL"]
+    body = ["ah = _U(AH)", "al = _U(AL)", "bh = _U(BH)", "bl = _U(BL)"]
     outs: list[tuple[str, str]] = []
 
     def emit(lines: list[str], hi: str, lo: str) -> None:
         n = len(outs)
-        body.extend(lines + [f"r{n}h = {hi}", f"r{n}l = {lo}"])
+        body.extend(lines + [f"r{n}h = _I({hi})", f"r{n}l = _I({lo})"])
         outs.append((f"r{n}h", f"r{n}l"))
 
     emit(W.add("h", "l", "ah", "al", "bh", "bl"), "h", "l")
     emit(W.sub("h", "l", "ah", "al", "bh", "bl"), "h", "l")
     emit(W.neg("h", "l", "ah", "al"), "h", "l")
     emit(W.mul("h", "l", "X", "Y"), "h", "l")
+    emit(W.mul("h", "l", "X", "X"), "h", "l")  # a square: one operand twice
+    emit(W.mul("h", "l", "Y", "(-3)"), "h", "l")  # by a literal
     for s in DW_SHIFTS:
         emit(["h = ah", "l = al"] + W.shr("h", "l", s), "h", "l")
         emit(["h = ah", "l = al"] + W.shl("h", "l", s), "h", "l")
-        emit([], "0", W.bit("ah", "al", s))
+        emit([], W.ulit(0), W.bit("ah", "al", s))
         emit(W.load("h", "l", "X", s) if s < 64 else W.load("h", "l", "(X >> 63)", s), "h", "l")
     for op in ("<", "<=", ">", ">=", "==", "!="):
-        emit([], "0", f"(1 if {W.compare(op, 'ah', 'al', 'bh', 'bl')} else 0)")
+        emit([], W.ulit(0), f"(1 if {W.compare(op, 'ah', 'al', 'bh', 'bl')} else 0)")
     src = ["def dw(AH, AL, BH, BL, X, Y):"] + ["    " + x for x in body]
     src += [f"    return np.array([{', '.join(a + ', ' + b for a, b in outs)}], dtype=np.int64)"]
-    ns: dict[str, object] = {"np": np}
+    ns: dict[str, object] = {"np": np, "_U": np.uint64, "_I": np.int64}
     exec("\n".join(src), ns)  # noqa: S102
     return numba.njit(error_model="numpy")(ns["dw"])
 
@@ -209,7 +211,7 @@ def _dw_expected(a: int, b: int, x: int, y: int) -> list[int]:
         v &= (1 << 128) - 1
         return v - (1 << 128) if v >> 127 else v
 
-    vals = [wrap(a + b), wrap(a - b), wrap(-a), x * y]
+    vals = [wrap(a + b), wrap(a - b), wrap(-a), x * y, x * x, -3 * y]
     for s in DW_SHIFTS:
         vals += [a >> s, wrap(a << s), (a >> s) & 1, wrap((x if s < 64 else x >> 63) << s)]
     vals += [int(a < b), int(a <= b), int(a > b), int(a >= b), int(a == b), int(a != b)]

@@ -55,7 +55,7 @@ from .program import Program
 from .vm import Code, Col, Ins
 
 __all__ = ["KERNELS", "cached", "expect_graph", "kernel", "kernel_kind", "step_sources",
-           "wide_kernel", "wide_pays", "wide_rows"]
+           "use_kernel", "wide_kernel", "wide_pays", "wide_rows"]
 
 #: the kinds of engine ``FXPB_KERNEL`` chooses from (module doc)
 KERNELS = ("auto", "table", "graph", "design")
@@ -64,8 +64,29 @@ DEFAULT_KERNEL = "auto"
 _CMP = {Code.LT: "<", Code.LE: "<=", Code.GT: ">", Code.GE: ">=", Code.EQ: "==", Code.NE: "!="}
 
 
+_override = threading.local()
+
+
+@contextmanager
+def use_kernel(kind: str) -> Iterator[None]:
+    """Within (this thread): batches run on ``kind`` whatever ``FXPB_KERNEL`` says (the
+    check of written vectors against the table interpreter; tests and benchmarks)."""
+    if kind not in KERNELS:
+        raise ValueError(f"unknown kernel kind {kind!r}")
+    before = getattr(_override, "kind", None)
+    _override.kind = kind
+    try:
+        yield
+    finally:
+        _override.kind = before
+
+
 def kernel_kind() -> str:
-    """``FXPB_KERNEL`` (default :data:`DEFAULT_KERNEL`); an unknown value is an error."""
+    """The kind of :func:`use_kernel` within it, else ``FXPB_KERNEL`` (default
+    :data:`DEFAULT_KERNEL`); an unknown value is an error."""
+    forced = getattr(_override, "kind", None)
+    if forced is not None:
+        return str(forced)
     k = os.environ.get("FXPB_KERNEL", DEFAULT_KERNEL)
     if k not in KERNELS:
         from ..errors import UserError
@@ -91,6 +112,8 @@ class _Fixed:
     def shifted(self, s: int, j: int, c: Col) -> str:
         if self.T is not None and int(self.T[j, c]) == 0:
             return self.slot(s)
+        if self.T is not None and s in self.consts:  # a constant aligned in Python
+            return W.lit(self.consts[s] << int(self.T[j, c]))
         return f"({self.slot(s)} << {self.col(j, c)})"
 
     def cell(self, r: np.ndarray) -> list[str]:
@@ -188,7 +211,11 @@ class _Wide(_Fixed):
         self.wide = wide
 
     def load(self, hw: str, lw: str, s: int, j: int, c: Col) -> list[str]:
+        """Operand slot ``s`` aligned by its shift (a constant aligned in Python: a literal
+        shifted in the source would be folded by numba into an integer beyond int64)."""
         assert self.T is not None
+        if s in self.consts:
+            return W.const(hw, lw, self.consts[s] << int(self.T[j, c]))
         return W.load(hw, lw, self.slot(s), int(self.T[j, c]))
 
     def cell(self, r: np.ndarray) -> list[str]:
@@ -199,7 +226,8 @@ class _Wide(_Fixed):
             return (self.load("xh", "xl", a, j, Col.SA) + self.load("yh", "yl", b, j, Col.SB)
                     + [f"v{d} = 1 if {W.compare(_CMP[Code(op)], 'xh', 'xl', 'yh', 'yl')} "
                        "else 0"])
-        return self.operation_wide(op, a, b, c, j) + self.quantize_wide(r, j) + [f"v{d} = tl"]
+        return (self.operation_wide(op, a, b, c, j) + self.quantize_wide(r, j)
+                + [f"v{d} = _I(tl)"])
 
     def operation_wide(self, op: int, a: int, b: int, c: int, j: int) -> list[str]:
         """The cell's operation on (th, tl)."""
@@ -211,9 +239,9 @@ class _Wide(_Fixed):
             return (self.load("xh", "xl", a, j, Col.SA) + self.load("yh", "yl", b, j, Col.SB)
                     + f("th", "tl", "xh", "xl", "yh", "yl"))
         if op == Code.NEG:
-            return W.load("xh", "xl", A, 0) + W.neg("th", "tl", "xh", "xl")
+            return self.load("xh", "xl", a, j, Col.SA) + W.neg("th", "tl", "xh", "xl")
         if op == Code.ABS:
-            return (W.load("th", "tl", A, 0) + ["if th < 0:"]
+            return (self.load("th", "tl", a, j, Col.SA) + ["if _I(th) < 0:"]
                     + ["    " + x for x in W.neg("th", "tl", "th", "tl")])
         if op in (Code.MIN, Code.MAX):
             x, y = ("xh", "xl"), ("yh", "yl")
@@ -246,21 +274,21 @@ class _Wide(_Fixed):
             if bias:
                 out += W.const("bh_", "bl_", bias) + W.add("th", "tl", "th", "tl", "bh_", "bl_")
             if int(T[j, Col.ODD]):
-                out += W.add("th", "tl", "th", "tl", "0", "ob_")
+                out += W.add("th", "tl", "th", "tl", W.ulit(0), "ob_")
             out += W.shr("th", "tl", sh)
         elif sh < 0:
             out += W.shl("th", "tl", -sh)
         if int(T[j, Col.CHECK]):
             lo, hi = int(T[j, Col.LO]), int(T[j, Col.HI])
             (hh, hl), (lh, ll) = W.split(hi), W.split(lo)
-            over = W.less(W.lit(hh), W.lit(hl), "th", "tl")
-            under = W.less("th", "tl", W.lit(lh), W.lit(ll))
+            over = W.less(W.ulit(hh), W.ulit(hl), "th", "tl")
+            under = W.less("th", "tl", W.ulit(lh), W.ulit(ll))
             if int(T[j, Col.WRAP]):
                 n = (hi - lo + 1).bit_length() - 1
-                fit = [] if n == 64 else [f"    tl = ((tl - {W.lit(lo)}) & {W.mask(n)}) + "
-                                          f"{W.lit(lo)}"]
+                fit = [] if n == 64 else [f"    tl = ((tl - {W.ulit(lo)}) & {W.mask(n)}) + "
+                                          f"{W.ulit(lo)}"]
             else:
-                fit = [f"    tl = {W.lit(hi)} if {over} else {W.lit(lo)}"]
+                fit = [f"    tl = {W.ulit(hi)} if {over} else {W.ulit(lo)}"]
             out += ([f"if {over} or {under}:", f"    OC[b, {fl}] += 1",
                      f"    if OF[b, {fl}] < 0:", f"        OF[b, {fl}] = k"] + fit)
         return out
@@ -386,6 +414,9 @@ if not _PURE:
     from fxp_bilateral.engines.vm import {imports}
 
     _jit = njit(cache=True, nogil=True, error_model="numpy")
+
+#: the double-word cells' word types (engines/wide.py: unsigned arithmetic wraps, signed may not)
+_U, _I = np.uint64, np.int64
 
 
 '''
