@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..fixedpoint.design import Design
-from ..fixedpoint.fxtype import requantize
+from ..fixedpoint.fxtype import FxType, Overflow, Round, requantize
 from ..model.graph import COMPARE, SOURCES, Graph, Node, Op
 
 
@@ -65,9 +65,45 @@ def _grid(t: int, ft: int, n: int) -> tuple[int, int, int]:
     return i, T - (i << F), F
 
 
-def _fixed_node(design: Design, n: Node, v: dict[str, int | float]) -> tuple[int, bool]:
-    """One operation node on the values so far: (its raw value, whether it overflowed)."""
+@dataclass(frozen=True)
+class _Step:
+    """One operation node as :func:`fixed_run` evaluates it: its operands' fraction bits and
+    its type, looked up once per run (not once per step)."""
+
+    node: Node
+    fracs: tuple[int, ...]  #: the operands' fraction bits (a table read: the index's)
+    fx: FxType | None  #: the node's type (None: a Boolean)
+    rnd: Round | None
+    ovf: Overflow | None
+    raws: tuple[int, ...] = ()  #: a table read's entries
+    tab_frac: int = 0  #: and their fraction bits
+
+
+def _steps(design: Design) -> list[_Step]:
     g = design.graph
+    out = []
+    for n in g:
+        if n.op in SOURCES:
+            continue
+        if n.op in (Op.TVAL, Op.TDELTA, Op.TFRAC):
+            ix, tab = n.args
+            extra: dict[str, Any] = {"raws": tuple(design.table_raw[tab]),
+                                     "tab_frac": design.fx(tab).frac}
+            fracs: tuple[int, ...] = (design.fx(ix).frac,)
+        else:
+            extra = {}
+            fracs = tuple(0 if g.is_boolean(a) else design.fx(a).frac for a in n.args)
+        if g.is_boolean(n.name):
+            out.append(_Step(n, fracs, None, None, None, **extra))
+        else:
+            nt = design.type_of(n.name)
+            out.append(_Step(n, fracs, nt.fx, nt.rnd, nt.ovf, **extra))
+    return out
+
+
+def _fixed_node(s: _Step, v: dict[str, int | float]) -> tuple[int, bool]:
+    """One operation node on the values so far: (its raw value, whether it overflowed)."""
+    n = s.node
     if n.op in (Op.AND, Op.OR):
         p, q = int(v[n.args[0]]), int(v[n.args[1]])
         return int(bool(p and q) if n.op is Op.AND else bool(p or q)), False
@@ -75,31 +111,27 @@ def _fixed_node(design: Design, n: Node, v: dict[str, int | float]) -> tuple[int
         return 1 - int(v[n.args[0]]), False
     if n.op is Op.SELECT:
         cond, x, y = n.args
-        fx_, fy = design.fx(x).frac, design.fx(y).frac
+        _, fx_, fy = s.fracs
         F = max(fx_, fy)
         t = int(v[x]) << (F - fx_) if int(v[cond]) else int(v[y]) << (F - fy)
     elif n.op in (Op.TVAL, Op.TDELTA, Op.TFRAC):
-        ix, tab = n.args
-        raws = design.table_raw[tab]
-        i, f, F = _grid(int(v[ix]), design.fx(ix).frac, len(raws))
+        i, f, F = _grid(int(v[n.args[0]]), s.fracs[0], len(s.raws))
         if n.op is Op.TFRAC:
             t = f
         else:
-            F = design.fx(tab).frac
-            t = raws[i] if n.op is Op.TVAL else raws[i + 1] - raws[i]
+            F = s.tab_frac
+            t = s.raws[i] if n.op is Op.TVAL else s.raws[i + 1] - s.raws[i]
     else:
-        fa = design.fx(n.args[0]).frac
-        a = int(v[n.args[0]])
+        fa, a = s.fracs[0], int(v[n.args[0]])
         if len(n.args) > 1:
-            fb, b = design.fx(n.args[1]).frac, int(v[n.args[1]])
+            fb, b = s.fracs[1], int(v[n.args[1]])
         else:
             fb, b = 0, 0
         t, F = _exact(n.op, fa, fb, a, b)
         if n.op in COMPARE:
             return t, False
-    nt = design.type_of(n.name)
-    assert not g.is_boolean(n.name)
-    return requantize(t, F, nt.fx, nt.rnd, nt.ovf)
+    assert s.fx is not None and s.rnd is not None and s.ovf is not None
+    return requantize(t, F, s.fx, s.rnd, s.ovf)
 
 
 def fixed_run(design: Design, codes: Sequence[tuple[int, int]]) -> tuple[
@@ -111,22 +143,27 @@ def fixed_run(design: Design, codes: Sequence[tuple[int, int]]) -> tuple[
         st.values[n.name] = design.const_raw[n.name]
     for n in g.delays:
         st.values[n.name] = 0
+    steps = _steps(design)
+    inputs = [n.name for n in g.inputs]
+    primed = [(n.name, n.args[0]) for n in g.delays if n.prime]
+    by_name = {s.node.name: s for s in steps}
+    order = [(n.name, by_name.get(n.name)) for n in g if n.op is Op.INPUT or n.name in by_name
+             or (n.op is Op.DELAY and n.prime)]
     out: list[tuple[int, int]] = []
-    for k, (cm, cs) in enumerate(codes):
-        v = st.values
-        ins = dict(zip((n.name for n in g.inputs), (cm, cs), strict=True))
-        for n in g:
-            if n.op is Op.INPUT:
-                v[n.name] = int(ins[n.name])
-            elif n.op is Op.DELAY:
-                if n.prime and k == 0:
-                    v[n.name] = v[n.args[0]]
-            elif n.op not in SOURCES:
-                r, ovf = _fixed_node(design, n, v)
+    v = st.values
+    for k, code in enumerate(codes):
+        ins = dict(zip(inputs, code, strict=True))
+        for name, s in order:
+            if s is not None:
+                r, ovf = _fixed_node(s, v)
                 if ovf:
-                    st.overflow_counts[n.name] = st.overflow_counts.get(n.name, 0) + 1
-                    st.overflow_first.setdefault(n.name, k)
-                v[n.name] = r
+                    st.overflow_counts[name] = st.overflow_counts.get(name, 0) + 1
+                    st.overflow_first.setdefault(name, k)
+                v[name] = r
+            elif name in ins:
+                v[name] = int(ins[name])
+            elif k == 0:  # a primed register: its source's value on the first step
+                v[name] = v[dict(primed)[name]]
         out.append((int(v[g.outputs[0]]), int(v[g.outputs[1]])))
         for d in g.delays:
             v[d.name] = v[d.args[0]]

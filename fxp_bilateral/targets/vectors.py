@@ -25,7 +25,6 @@ import dataclasses
 import hashlib
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +37,8 @@ from ..errors import UserError
 from ..fileio import write_folder
 from ..fixedpoint.design import Design
 from ..metrics import code_diff_max, code_diff_rms
+from .vector_check import check_sets
+from .vector_set import VectorSet
 
 META = "meta.json"
 STRESS = "stress"
@@ -45,51 +46,6 @@ STRESS = "stress"
 STRESS_STEPS = 20_000
 #: the stress codes' seed (axis k of a device of several axes: STRESS_SEED + k)
 STRESS_SEED = 20240611
-
-
-@dataclass(frozen=True)
-class VectorSet:
-    name: str
-    kind: str  #: "closed-loop" (a scenario) or "stress" (open loop)
-    codes: np.ndarray  #: (N, inputs) ADC codes in
-    dac: np.ndarray  #: (N, outputs) expected DAC codes out
-    first_overflow: np.ndarray  #: (nq,) first step each node overflowed, −1 never
-    overflow_counts: np.ndarray  #: (nq,)
-    #: ``[axes] n`` > 1: the sets of axes 1 … n−1 (this one is axis 0's); the file holds n
-    #: lines per period, axis 0 first
-    axes: tuple[VectorSet, ...] = ()
-
-    @property
-    def steps(self) -> int:
-        return len(self.codes)
-
-    @property
-    def every_axis(self) -> tuple[VectorSet, ...]:
-        """Axis 0's set, then the other axes'."""
-        return (self, *self.axes)
-
-    def flags(self) -> np.ndarray:
-        """(N,) sticky flag words as Python ints (bit j: node j overflowed at or before k)."""
-        words = np.zeros(self.steps, dtype=object)
-        words[:] = 0
-        for j, k0 in enumerate(self.first_overflow):
-            if k0 >= 0:
-                words[int(k0):] = words[int(k0):] | (1 << j)
-        return words
-
-    def lines(self) -> list[str]:
-        """One line per period of this axis."""
-        fl = self.flags()
-        return [f"{c[0]} {c[1]} {d[0]} {d[1]} {f:x}\n"
-                for c, d, f in zip(self.codes.tolist(), self.dac.tolist(), fl, strict=True)]
-
-    def text(self) -> str:
-        """The file: one line per period, or with several axes n lines per period (axis 0
-        first)."""
-        if not self.axes:
-            return "".join(self.lines())
-        per = [v.lines() for v in self.every_axis]
-        return "".join(line for k in range(self.steps) for line in (p[k] for p in per))
 
 
 def stress_codes(n: int = STRESS_STEPS, seed: int = STRESS_SEED, bits: int = 16
@@ -211,7 +167,9 @@ def metadata(cfg: Config, design: Design, float_model: FloatController,
 
 def render(cfg: Config, design: Design, float_model: FloatController,
            sets: Sequence[VectorSet]) -> dict[str, bytes]:
-    """All files of a vector folder, name → bytes (deterministic)."""
+    """All files of a vector folder, name → bytes (deterministic), once the sets are held
+    against the node-by-node reference and the table interpreter (:mod:`.vector_check`)."""
+    check_sets(design, sets)
     texts = {s.name: s.text() for s in sets}
     meta = metadata(cfg, design, float_model, sets, texts)
     files = {f"{n}.txt": t.encode() for n, t in texts.items()}
