@@ -31,7 +31,7 @@ import pytest
 from click.testing import CliRunner
 
 from fxp_bilateral.cli.main import cli
-from fxp_bilateral.errors import UserError
+from fxp_bilateral.errors import ToolFailure, UserError
 from fxp_bilateral.load import load_config
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.targets.base import Testbench
@@ -352,7 +352,7 @@ def test_ghdl_synth_refuses_vhdl_that_analyses_but_does_not_synthesize(
                                       + text[i:])
     work = tmp_path / "work"
     work.mkdir()
-    with pytest.raises(UserError, match="ghdl --synth"):
+    with pytest.raises(ToolFailure, match="ghdl --synth"):
         GhdlTestbench().build(src, work, required_tools(["vhdl"]))
 
 

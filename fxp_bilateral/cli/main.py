@@ -1,6 +1,8 @@
 """``fxp-bilateral``: the click command line, a thin layer over :mod:`fxp_bilateral.api`.
 
-Every user error ends as one line on stderr (``error: …``), exit status 2, no traceback.
+Every user error ends as one line on stderr (``error: …``), exit status 2, no traceback; a
+tool that fails on generated code (:class:`~fxp_bilateral.errors.ToolFailure`) the same way
+with exit status 1.
 """
 
 from __future__ import annotations
@@ -12,17 +14,26 @@ from typing import Any
 import click
 
 from .. import __version__
-from ..errors import UserError
+from ..errors import ToolFailure, UserError
+
+
+class _Failure(click.ClickException):
+    """A ToolFailure on its way out: one line, exit status 1."""
+
+    exit_code = 1
 
 
 class FxpGroup(click.Group):
-    """A group whose errors are one line: ``error: <message>`` and exit status 2."""
+    """A group whose errors are one line: ``error: <message>`` and exit status 2 (bad input,
+    a missing tool) or 1 (a tool failing on generated code)."""
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
             return super().invoke(ctx)
         except UserError as e:
             raise click.ClickException(str(e)) from None
+        except ToolFailure as e:
+            raise _Failure(str(e)) from None
         except OSError as e:  # an output path that cannot be written, a full disk, ...
             where = f"{e.filename}: " if e.filename else ""
             raise click.ClickException(f"{where}{e.strerror or e}; check the path, its "
@@ -47,7 +58,7 @@ class FxpGroup(click.Group):
             if isinstance(e, click.UsageError) and e.ctx is not None:
                 hint = f" (see '{e.ctx.command_path} --help')"
             click.echo(f"error: {msg}{hint}", err=True)
-            sys.exit(2)
+            sys.exit(1 if isinstance(e, _Failure) else 2)
 
 
 @click.group(cls=FxpGroup, context_settings={"help_option_names": ["-h", "--help"],

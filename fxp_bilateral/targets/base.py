@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import ClassVar
 
 from .. import __version__
-from ..errors import UserError
+from ..errors import ToolFailure, UserError
 from ..netlist.netlist import Netlist
 
 
@@ -167,17 +167,19 @@ class Testbench:
 
 def run_tool(cmd: list[str], what: str, cwd: Path | None = None, timeout: float = 1800.0
              ) -> subprocess.CompletedProcess[str]:
-    """Run a build step; a UserError with the tool's first error line when it fails."""
+    """Run a build step; a ToolFailure with the tool's first error line when it fails (the
+    generated code did not build: the tool's failure, exit 1, not bad input)."""
     try:
         r = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=timeout)
     except subprocess.TimeoutExpired:
-        raise UserError(f"{what}: {Path(cmd[0]).name} timed out after {timeout:.0f} s") from None
+        raise ToolFailure(f"{what}: {Path(cmd[0]).name} timed out after {timeout:.0f} s"
+                          ) from None
     if r.returncode != 0:
         lines = [ln for ln in (r.stderr + "\n" + r.stdout).splitlines() if ln.strip()]
         # the first diagnostic (Verilator names its warnings before "%Error: Exiting ...")
         err = next((ln for ln in lines if "error" in ln.lower() or "%warning" in ln.lower()),
                    lines[0] if lines else "")
-        raise UserError(f"{what}: build failed ({Path(cmd[0]).name}): {err.strip()}")
+        raise ToolFailure(f"{what}: build failed ({Path(cmd[0]).name}): {err.strip()}")
     return r
 
 

@@ -40,7 +40,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from ..errors import UserError
+from ..errors import ToolFailure, UserError
 from ..model.graph import Op
 from ..netlist.dsp import dsp48e_total
 from ..netlist.netlist import Netlist
@@ -521,7 +521,7 @@ def axes_trade_off(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
             try:
                 out.append(hw_report(nl, dataclasses.replace(opts, dsp=d, axes=n), y, log,
                                      family=family))
-            except UserError as e:
+            except (UserError, ToolFailure) as e:  # that combination's line
                 out.append(f"{n} axes, " + ("parallel" if d == 0 else f"--dsp {d}") + f": {e}")
     return out
 

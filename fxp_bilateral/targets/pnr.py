@@ -32,7 +32,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import UserError
+from ..errors import ToolFailure, UserError
 from ..netlist.netlist import Netlist
 from ..toolchain import find_tool
 from .base import TargetOptions
@@ -240,7 +240,7 @@ def final_fmax(log: str) -> tuple[str, float]:
     """The clock and the routed Fmax of nextpnr's last timing report in its log."""
     found = _FMAX.findall(log)
     if not found:
-        raise UserError("nextpnr-ecp5: no 'Max frequency' line in its log; the design has no "
+        raise ToolFailure("nextpnr-ecp5: no 'Max frequency' line in its log; the design has no "
                         "clocked path?")
     clk, mhz, _, _ = found[-1]
     return clk, float(mhz)
@@ -306,7 +306,7 @@ def _place_and_route(np: Nextpnr, net_json: str, dev: DeviceChoice, mhz: float, 
         try:
             r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp, timeout=timeout)
         except subprocess.TimeoutExpired:
-            raise UserError(f"nextpnr-ecp5: place and route timed out after {timeout:.0f} s"
+            raise ToolFailure(f"nextpnr-ecp5: place and route timed out after {timeout:.0f} s"
                             ) from None
         rep = tmp / "report.json"
         report = json.loads(rep.read_text()) if r.returncode == 0 and rep.is_file() else None
@@ -365,14 +365,17 @@ def place_and_route(nl: Netlist, opts: TargetOptions, device: str | None = None,
                 continue
             err = next((ln for ln in text_log.splitlines() if "ERROR" in ln),
                        text_log.strip().splitlines()[-1] if text_log.strip() else "?")
-            raise UserError(f"nextpnr-ecp5: place and route on {dev.part} failed: "
-                            f"{err.strip()}")
+            if choice is not None and _too_big(text_log):
+                raise UserError(f"--device {dev.part}: the design does not fit it "
+                                f"({err.strip()}); choose a larger LFE5U part")
+            raise ToolFailure(f"nextpnr-ecp5: place and route on {dev.part} failed: "
+                              f"{err.strip()}")
         assert report is not None
         t_pnr = time.monotonic() - t1
         clk, fmax = final_fmax(text_log)
         ach = report["fmax"].get(clk, {}).get("achieved")
         if ach is None or abs(ach - fmax) > 0.006:
-            raise UserError(f"nextpnr-ecp5: the log's Fmax {fmax} MHz and its report's {ach} "
+            raise ToolFailure(f"nextpnr-ecp5: the log's Fmax {fmax} MHz and its report's {ach} "
                             "disagree")
         path = _clock_path(report)
         nm = NodeMap(nl, text)
@@ -437,7 +440,7 @@ def pnr_stage(pipe: Any, out: Path, log: Callable[[str], None]) -> PnrReport | N
         return None
     try:
         rep = place_and_route(pipe.netlist, pipe.target_options, None, 1, y, np, log)
-    except UserError as e:  # the main job's other outputs stand
+    except (UserError, ToolFailure) as e:  # the main job's other outputs stand
         log(f"  place and route: not made: {e}")
         return None
     d = rep.to_json(timing=False)

@@ -21,7 +21,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..errors import UserError
+from ..errors import ToolFailure, UserError
 from ..toolchain import require_ap_types, require_tool
 from .base import SetResult, Target, Testbench
 from .registry import target
@@ -149,21 +149,29 @@ def verify(pipe: Pipeline, names: Sequence[str], vectors_dir: Path,
                 work.mkdir(parents=True)
                 builds.append((cls.name, tb, src, work))
 
-        def build(b: tuple[str, Testbench, Path, Path]) -> list[str]:
+        def build(b: tuple[str, Testbench, Path, Path]) -> list[str] | str:
+            """The testbench's command, or the one line of its build's failure."""
             name, tb, src, work = b
             log(f"  building {name} with {tb.name} ...")
-            return tb.build(src, work, tools)
+            try:
+                return tb.build(src, work, tools)
+            except ToolFailure as e:
+                return str(e)
 
         with ThreadPoolExecutor(max_workers=jobs) as ex:  # the tools run in subprocesses
             cmds = list(ex.map(build, builds))
-            runs = []
+            runs: list[tuple | SetResult] = []  # type: ignore[type-arg]
             for (name, tb, _, _), cmd in zip(builds, cmds, strict=True):
                 for set_name, s in meta["sets"].items():
                     if tb.stress_only and set_name != STRESS:
+                        continue
+                    if isinstance(cmd, str):  # every set of a testbench that did not build
+                        runs.append(SetResult(name, tb.name, set_name, False, 0,
+                                              int(s["steps"]), cmd))
                         continue
                     limit = None if full else tb.steps_for(
                         set_name, set_name == STRESS, pipe.target_options.dsp > 0)
                     runs.append((cmd, tb, name, set_name, vectors_dir / s["file"],
                                  int(s["steps"]), limit))
-            log(f"  running {len(runs)} vector sets ...")
-            return list(ex.map(lambda r: run_set(*r), runs))
+            log(f"  running {sum(not isinstance(r, SetResult) for r in runs)} vector sets ...")
+            return list(ex.map(lambda r: r if isinstance(r, SetResult) else run_set(*r), runs))

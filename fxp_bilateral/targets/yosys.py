@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import UserError
+from ..errors import ToolFailure, UserError
 from ..toolchain import find_tool
 
 #: the name of the Verilog file every script reads (source positions name it)
@@ -120,7 +120,7 @@ def require_yosys(choice: str | None = None, order: Sequence[str] = XILINX_ORDER
 def run_yosys(y: Yosys, verilog: str, script: str, outputs: Sequence[str],
               timeout: float = 3600, what: str = "synthesis") -> dict[str, str]:
     """Run ``script`` on ``verilog`` (as ``fxpb_top.v``) in a scratch folder; the text of each
-    file of ``outputs`` it writes. UserError with Yosys's first error line on a failure."""
+    file of ``outputs`` it writes. ToolFailure with Yosys's first error line on a failure."""
     with tempfile.TemporaryDirectory(prefix="fxpb-yosys-") as tmpd:
         tmp = Path(tmpd)
         (tmp / TOP_FILE).write_text(verilog, encoding="utf-8")
@@ -129,16 +129,16 @@ def run_yosys(y: Yosys, verilog: str, script: str, outputs: Sequence[str],
             r = subprocess.run([*y.cmd, "-q", "-s", "script.ys"], capture_output=True,
                                text=True, cwd=tmp, timeout=timeout)
         except subprocess.TimeoutExpired:
-            raise UserError(f"yosys: {what} timed out after {timeout:.0f} s") from None
+            raise ToolFailure(f"yosys: {what} timed out after {timeout:.0f} s") from None
         if r.returncode != 0:
             lines = (r.stderr + r.stdout).splitlines()
             err = next((ln for ln in lines if "ERROR" in ln), lines[-1] if lines else "?")
-            raise UserError(f"yosys: {what} failed: {err.strip()}")
+            raise ToolFailure(f"yosys: {what} failed: {err.strip()}")
         out = {}
         for name in outputs:
             f = tmp / name
             if not f.is_file():
-                raise UserError(f"yosys: {what} wrote no {name}")
+                raise ToolFailure(f"yosys: {what} wrote no {name}")
             out[name] = f.read_text(encoding="utf-8")
     return out
 
