@@ -95,9 +95,11 @@ def _lower(d: Design) -> Netlist:
     table_of = {t.name: t for t in tables}
     order: list[Step] = []
     flag = 0
+    read = {a for n in g for a in n.args} | set(g.outputs)
     for n in g:
         if n.op is Op.DELAY and n.prime:
-            order.append(Prime(n.name, n.args[0]))
+            if n.name in read:  # priming a register nothing reads changes nothing
+                order.append(Prime(n.name, n.args[0]))
             continue
         if n.op in SOURCES:
             continue

@@ -87,18 +87,24 @@ class CEmitter:
 
     def logic(self, c: Logic) -> CNode:
         """A Boolean cell: a comparison of the aligned operands, or &&, ||, ! (0 or 1)."""
-        ct = "fxpb_i128" if c.work_bits > WIDE_BITS else "int64_t"
+        wide = c.work_bits > WIDE_BITS
+        ct = "fxpb_i128" if wide else "int64_t"
         a, b = self.ref(c.operands[0].src), self.ref(c.operands[-1].src)
+        lines = []
         if c.op in _C_COMPARE:
-            x, y = (_aligned(ct, self.ref(o.src), o.shift, ct == "fxpb_i128")
-                    for o in c.operands)
-            e = f"({x}) {_C_COMPARE[c.op]} ({y})"
+            # the aligned operands in locals first: compared in place, an operand of a narrow
+            # type against a constant beyond its range fails -Werror=type-limits ("always
+            # true"), though the comparison is exact
+            v, lim = ("T", "L") if wide else ("t", "l")
+            x, y = (_aligned(ct, self.ref(o.src), o.shift, wide) for o in c.operands)
+            lines += [f"{v} = {x};", f"{lim} = {y};"]
+            e = f"{v} {_C_COMPARE[c.op]} {lim}"
         elif c.op is Op.NOT:
             e = f"!{a}"
         else:
             e = f"{a} {'&&' if c.op is Op.AND else '||'} {b}"
         comment = c.describe() + (f"; {c.doc}" if c.doc else "")
-        return CNode(comment, [f"n_{c.name} = (int64_t)({e});"])
+        return CNode(comment, [*lines, f"n_{c.name} = (int64_t)({e});"])
 
     def node(self, c: Cell) -> CNode:
         """The cell's operation, then its quantization steps (netlist/steps.py), in C."""

@@ -54,6 +54,7 @@ _CMP = {Op.LT: "<", Op.LE: "<=", Op.GT: ">", Op.GE: ">=", Op.EQ: "==", Op.NE: "!
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 #: identifiers the generated HLS C++ declares beside the nodes' (no I/O may take one)
 HLS_TAKEN = frozenset({"fxpb_adc_t", "fxpb_dac_t", "fxpb_flags_t", "fxpb_top", "fxpb_from_raw",
+                       "fxpb_zero",
                        "ovf", "sticky", "primed", "reset", "flags"})
 
 

@@ -4,6 +4,8 @@ process. Every width and literal comes from the netlist and the plan."""
 
 from __future__ import annotations
 
+import dataclasses
+
 from ..model.graph import Op
 from ..netlist.csd import ShiftAdd
 from ..netlist.netlist import Cell, Logic
@@ -186,8 +188,13 @@ def cell_statements(plan: HdlPlan, cp: CellPlan) -> list[Stmt]:
         out.append(Comment(f"the product: unit u{plan.sched.unit_of(n)}, registered in {cp.p}"))
     elif c.op is Op.MUL:
         for tag, r in zip(("ma", "mb"), cp.reads, strict=True):
-            out.append(Assign(Sig(f"{tag}_{n}", r.word.signed_width, True),
-                              AsSigned(r.ident, r.word.width, r.word.signed)))
+            if r.word.signed_width <= E:
+                out.append(Assign(Sig(f"{tag}_{n}", r.word.signed_width, True),
+                                  AsSigned(r.ident, r.word.width, r.word.signed)))
+            else:  # a word wider than the exact product (a constant narrower than its word):
+                # its low E bits; the product modulo 2^E is the exact one, which fits E bits
+                out.append(Assign(Sig(f"{tag}_{n}", E, True),
+                                  Extend(r.ident, r.word.width, r.word.signed, E)))
         out.append(Assign(Sig(cp.e, E, True), Product(f"ma_{n}", f"mb_{n}", E), f"{n} exact"))
     elif c.index is not None:
         out += table_statements(cp, c)
@@ -407,8 +414,11 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
         f"sticky_{a}" for a in range(n))), "sticky flags of axis out_axis"))
     at: set[tuple[int, int]] = set()
     valid |= {int(pr.ident.rsplit("_", 1)[1]) for pr in plan.primed}
-    head: list[Stmt] = [Blank(), Comment("whether the axis in a stage has run since reset")]
-    head += [Assign(Sig(f"pv_{k}", None), BitAt("pm", axis_at(k))) for k in sorted(valid)]
+    head: list[Stmt] = []
+    if valid:  # pm only where a stage reads it (no register read, none primed: no pm)
+        head += [Blank(), Comment("whether the axis in a stage has run since reset")]
+        head += [Assign(Sig(f"pv_{k}", None), BitAt("pm", axis_at(k))) for k in sorted(valid)]
+        regs.append(Reg(Sig("pm", depth), "bit a: axis a has run since reset"))
     regs += [Reg(Sig("ob", None), "the output bank shown (flips at done)"),
              Reg(Sig("shown", None), "a done since reset: the outputs are valid")]
     # the datapath's stage strobes: state and outputs to the memories, flags per axis
@@ -444,7 +454,7 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
                         at.add((k, a))
                         items.append(When(f"at_{k}_{a}", (SetFlag(y.j, y.ov, f"sticky_{a}"),)))
                 elif isinstance(y, SetOne):
-                    items.append(SetBitAt("pm", axis_at(k)))
+                    items += [SetBitAt("pm", axis_at(k))] if valid else []
                 else:
                     items.append(y)
             items += by_stage.pop(k, [])
@@ -457,9 +467,9 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
     # the axis has run since reset: set as it leaves the last stage (primed's place)
     last = next((i for i, x in enumerate(new_run) if isinstance(x, When) and x.strobe == S),
                 None)
-    if last is None:
+    if valid and last is None:
         new_run.append(When("ph", (SetBitAt("pm", axis_at(S)),), S, f"stage {S}"))
-    else:
+    elif valid and last is not None:
         strobe = new_run[last]
         assert isinstance(strobe, When)
         if not any(isinstance(y, SetBitAt) for y in strobe.body):
@@ -500,7 +510,8 @@ def build(plan: HdlPlan) -> Module:
                   if not (isinstance(x, Clear)
                           and (x.dst in outs or x.dst in ("primed", "sticky"))))
     reset += (Clear("issuing", None), Clear("ia", plan.aw), Clear("gap", gap_width(plan)),
-              Clear("pm", 1 << plan.aw), Clear("ob", None), Clear("shown", None),
+              *([Clear("pm", 1 << plan.aw)] if any(r.sig.name == "pm" for r in regs) else []),
+              Clear("ob", None), Clear("shown", None),
               *(Clear(f"sticky_{a}", nl.n_flags) for a in range(plan.axes)))
     if plan.shared:  # a shared register's value read by nothing now (the period end's)
         body = [st for st in body if not (isinstance(st, Assign) and st.sig.name.startswith(
@@ -511,6 +522,14 @@ def build(plan: HdlPlan) -> Module:
         written = _loaded(tuple(run))
         keep = [Reg(r.sig, r.comment, True) if r.sig.name in shared_regs - sliced else r
                 for r in keep if r.sig.name not in shared_regs - sliced - written]
+        # a shared register as wide as the values still written into it (one that only the
+        # period end read was the widest: its top bits would be neither driven nor read)
+        live: dict[str, list[str]] = {}
+        for k, vals in enumerate(plan.sched.registers or ()):
+            live[plan.register_name(k)] = [v for v in vals if f"n_{v}" in read]
+        keep = [Reg(dataclasses.replace(r.sig, width=max(nl.word(v).width for v in live[n])),
+                    "holds " + ", ".join(live[n]), r.unused)
+                if (n := r.sig.name) in live and live[n] else r for r in keep]
     return Module(consts, tuple(keep + regs), tuple(body),
                   Process(reset, tuple(run)), roms, tuple(mems))
 

@@ -130,8 +130,20 @@ static T fxpb_from_raw(const ap_int_base<W, S> &raw)
 #pragma HLS INLINE
 #endif
     static_assert(W == T::width, "a raw word has the width of its type");
-    T v = 0;
+    T v; // every bit set below (T v = 0 converts through ap_fixed<32,32>: assertions when I - W > 32)
     v.range(W - 1, 0) = raw;
+    return v;
+}
+
+// T's zero, its raw word cleared (as fxpb_from_raw: never converted from the int 0).
+template <class T>
+static T fxpb_zero()
+{
+#ifdef __SYNTHESIS__
+#pragma HLS INLINE
+#endif
+    T v;
+    v.range(T::width - 1, 0) = 0;
     return v;
 }
 
@@ -157,17 +169,17 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
 #pragma HLS PIPELINE II=800
 #endif
 
-    // Registers (x[k-1]), reset to 0; ap_rst resets them too.
-    static v_m_prev_t reg_v_m_prev = 0; // <±32,-1>: v[k−1]
-    static f_m_prev_t reg_f_m_prev = 0; // <±25,4>: f[k−1] as the DAC code represents it
-    static z_m_prev_t reg_z_m_prev = 0; // <±32,4>: z[k−1]
-    static v_s_prev_t reg_v_s_prev = 0; // <±32,-1>: v[k−1]
-    static f_s_prev_t reg_f_s_prev = 0; // <±25,4>: f[k−1] as the DAC code represents it
-    static z_s_prev_t reg_z_s_prev = 0; // <±32,4>: z[k−1]
-    static i_c_prev_t reg_i_c_prev = 0; // <±32,0>: i_c[k−1]
-    static i_d_prev_t reg_i_d_prev = 0; // <±32,1>: i_d[k−1]
-    static x_m_prev_t reg_x_m_prev = 0; // <±25,-4>: x[k−1]; x[−1] = x[0] (step 2: velocity filter)
-    static x_s_prev_t reg_x_s_prev = 0; // <±25,-4>: x[k−1]; x[−1] = x[0] (step 2: velocity filter)
+    // Registers (x[k-1]), 0 (static storage, then fxpb_zero on reset); ap_rst resets them too.
+    static v_m_prev_t reg_v_m_prev = {}; // <±32,-1>: v[k−1]
+    static f_m_prev_t reg_f_m_prev = {}; // <±25,4>: f[k−1] as the DAC code represents it
+    static z_m_prev_t reg_z_m_prev = {}; // <±32,4>: z[k−1]
+    static v_s_prev_t reg_v_s_prev = {}; // <±32,-1>: v[k−1]
+    static f_s_prev_t reg_f_s_prev = {}; // <±25,4>: f[k−1] as the DAC code represents it
+    static z_s_prev_t reg_z_s_prev = {}; // <±32,4>: z[k−1]
+    static i_c_prev_t reg_i_c_prev = {}; // <±32,0>: i_c[k−1]
+    static i_d_prev_t reg_i_d_prev = {}; // <±32,1>: i_d[k−1]
+    static x_m_prev_t reg_x_m_prev = {}; // <±25,-4>: x[k−1]; x[−1] = x[0] (step 2: velocity filter)
+    static x_s_prev_t reg_x_s_prev = {}; // <±25,-4>: x[k−1]; x[−1] = x[0] (step 2: velocity filter)
     static bool primed = false; // false until the first period has run
     static fxpb_flags_t sticky = 0; // sticky overflow flags since reset
 #ifdef __SYNTHESIS__
@@ -220,16 +232,16 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     const LSB_f_t K_LSB_f = fxpb_from_raw<LSB_f_t>(ap_int<18>(117965));
 
     if (reset) {
-        reg_v_m_prev = 0;
-        reg_f_m_prev = 0;
-        reg_z_m_prev = 0;
-        reg_v_s_prev = 0;
-        reg_f_s_prev = 0;
-        reg_z_s_prev = 0;
-        reg_i_c_prev = 0;
-        reg_i_d_prev = 0;
-        reg_x_m_prev = 0;
-        reg_x_s_prev = 0;
+        reg_v_m_prev = fxpb_zero<v_m_prev_t>();
+        reg_f_m_prev = fxpb_zero<f_m_prev_t>();
+        reg_z_m_prev = fxpb_zero<z_m_prev_t>();
+        reg_v_s_prev = fxpb_zero<v_s_prev_t>();
+        reg_f_s_prev = fxpb_zero<f_s_prev_t>();
+        reg_z_s_prev = fxpb_zero<z_s_prev_t>();
+        reg_i_c_prev = fxpb_zero<i_c_prev_t>();
+        reg_i_d_prev = fxpb_zero<i_d_prev_t>();
+        reg_x_m_prev = fxpb_zero<x_m_prev_t>();
+        reg_x_s_prev = fxpb_zero<x_s_prev_t>();
         primed = false;
         sticky = 0;
     }
