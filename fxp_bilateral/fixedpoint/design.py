@@ -198,14 +198,15 @@ def merge_types(base: Mapping[str, Any], user: Mapping[str, Any]) -> dict[str, A
 
 
 def iwl_for(magnitude: float, signed: bool = True) -> int:
-    """Smallest IWL whose range holds ±magnitude (LabVIEW IWL counts the sign bit)."""
+    """Smallest IWL whose range holds both +magnitude and −magnitude (LabVIEW's IWL counts
+    the sign bit): the e with 2^(e−1) ≤ magnitude < 2^e, plus the sign bit. So +2^k gets
+    IWL k + 2, and so does −2^k, one bit more than −2^k alone would need (the rule reads the
+    magnitude, not the sign)."""
     if not math.isfinite(magnitude):
         raise ValueError("non-finite range")
     if magnitude <= 0:
         return 1 if signed else 0
-    e = math.frexp(magnitude)[1]  # magnitude < 2^e
-    if magnitude == 2.0 ** (e - 1):  # an exact power of two needs the bit above
-        pass
+    e = math.frexp(magnitude)[1]  # 2^(e-1) <= magnitude < 2^e
     return e + (1 if signed else 0)
 
 
@@ -382,12 +383,17 @@ def _make_type(src: str, name: str, wl: int, iwl: int) -> FxType:
 
 
 def _const_type(value: float, wl: int) -> FxType:
-    """The most precise signed type of ``wl`` bits holding ``value`` (IWL from the value)."""
+    """The most precise signed type of ``wl`` bits holding ``value``: IWL from its magnitude
+    (:func:`iwl_for`). Below IWL −64 (magnitudes under 2^−66) the IWL stays −64 and the word
+    grows by the missing bits, up to 64, so the constant keeps its ``wl`` bits of precision
+    (2^−100 in ``const_wl`` 18: ``<±52,-64>``)."""
     mag = abs(value)
     if mag == 0:
         return FxType(True, wl, 1)
     iwl = iwl_for(mag)
-    t = FxType(True, wl, max(min(iwl, 128), -64))
+    if iwl < -64:
+        wl, iwl = min(64, wl + (-64 - iwl)), -64
+    t = FxType(True, wl, min(iwl, 128))
     # rounding can carry the value past the range (e.g. 0.99999 → 1.0): then one more bit
     _, ovf = quantize_fraction(Fraction(value), t, Round.HALF_EVEN, Overflow.SATURATE)
     if ovf:

@@ -45,7 +45,8 @@ class GraphBuilder:
         return self._add(Node(name, Op.INPUT, group="io", io=IoFormat(bits), doc=doc))
 
     def const(self, name: str, value: float, doc: str = "") -> str:
-        """A constant: its exact real value (a design quantizes it once). Zero is a constant
+        """A constant: its exact real value, 0 or 2^-100 ≤ |value| ≤ 2^100 (a design quantizes
+        it once, to a type of its own: docs/reference.md). Zero is a constant
         too (a select's "else 0", a comparison with 0)."""
         try:
             v = float(value)
@@ -54,9 +55,9 @@ class GraphBuilder:
         if not math.isfinite(v):
             raise GraphError(f"constant {name} = {v}: not finite; check the parameters it is "
                              "computed from")
-        if v != 0.0 and not 2.0**-100 < abs(v) < 2.0**100:
-            raise GraphError(f"constant {name} = {v:g}: outside 2^-100..2^100 in magnitude; "
-                             "rescale the units it is in")
+        if v != 0.0 and not 2.0**-100 <= abs(v) <= 2.0**100:
+            raise GraphError(f"constant {name} = {v:g}: outside 2^-100..2^100 in magnitude "
+                             "(both ends included); rescale the units it is in")
         return self._add(Node(name, Op.CONST, value=v, group="const", doc=doc))
 
     def delay(self, name: str, src: str, prime: bool = False, doc: str = "") -> str:
@@ -232,5 +233,11 @@ def _cycle_message(todo: list[Node], ready: set[str]) -> str:
         seen[nxt] = len(path)
         path.append(nxt)
         cur = nxt
-    return (f"cycle without a register: {' -> '.join(reversed(cyc))}; break it with a "
-            "delay() (a register)")
+    loop = " -> ".join(reversed(cyc))
+    primed = [n.name for n in todo if n.name in cyc and n.op is Op.DELAY and n.prime]
+    if primed:  # on the first step a primed register passes its source through: no register
+        return (f"the primed register {primed[0]} closes the loop {loop}: on the first step it "
+                f"outputs its source's value of the same step, so the loop has no register "
+                f"then; use delay({primed[0]!r}, ..., prime=False) in a loop (0 after reset), "
+                "or prime a register outside it")
+    return (f"cycle without a register: {loop}; break it with a delay() (a register)")
