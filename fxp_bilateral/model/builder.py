@@ -133,8 +133,9 @@ class GraphBuilder:
         return self.op(name, Op.ADD, v, p, doc=doc or f"look-up table {name}: v + d·f")
 
     def output(self, name: str, op: Op | str, *args: str, bits: int, doc: str = "") -> str:
-        """An output code (DAC): the operation's result rounded to a signed integer of
-        ``bits`` bits and saturated to its range (the float reference rounds half up)."""
+        """An output code (DAC), a signed integer of ``bits`` bits: the operation's result
+        rounded and fitted by the node's own modes (saturate unless its overflow mode is
+        wrap); the float reference rounds half up and saturates."""
         _check_bits(name, bits)
         return self.op(name, op, *args, doc=doc, io=IoFormat(bits, float_quantize=True),
                        group="io")
