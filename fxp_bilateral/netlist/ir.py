@@ -1,0 +1,404 @@
+"""The cell program: every cell of a netlist lowered once into a closed set of primitive
+statements, the one spelling of its arithmetic every back-end renders.
+
+A cell's program computes its exact result from its operands (:class:`Align`, :class:`Add`,
+:class:`Sub`, :class:`Neg`, :class:`Mul`, :class:`Compare`, :class:`Gate`,
+:class:`Select`, :class:`ShiftDown`, :class:`RomRead`), then quantizes it
+(:class:`RoundTo`, :class:`FitTo`); a clamp also reports that it limited its operand
+(:class:`Report`, the actuator-saturation count). The composite cells are lowerings into
+these, written here once:
+
+==========  ==================================================================================
+cell        program (after aligning the numbers to the exact word)
+==========  ==================================================================================
+clamp       gt = a > L, lt = a < −L, e = gt ? L : (lt ? −L : a), report gt or lt
+abs         lt = a < 0, e = lt ? −a : a
+min / max   c = a < b, e = c ? a : b (min) or c ? b : a (max)
+table read  T < 0 → 0, T > (N−1)·2^F → (N−1)·2^F (tc), g = ⌊tc / 2^F⌋, g > N−2 → N−2 (i);
+            then the ROM entry i (TVAL, TDELTA) or tc − i·2^F (TFRAC)
+==========  ==================================================================================
+
+Every value a primitive reads or writes carries its word (:class:`~.netlist.Word`): a
+netlist value (:class:`Val`: an input, constant, register, cell or Boolean, read in its own
+word), a temporary of the cell (:class:`Tmp`, a signed word wide enough for every value it
+takes, from the netlist's range analysis) or a literal (:class:`Lit`). The last primitive of
+a program writes the cell's own value. No back-end decides a width, a shift or a bound: it
+spells the primitives (a dialect per language with exhaustive dispatch; ``tests/test_ir.py``
+checks every primitive × every back-end).
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+from typing import assert_never
+
+from ..fixedpoint.fxtype import Overflow, Round
+from ..model.graph import COMPARE, Op
+from .netlist import BOOL, Cell, Kind, Logic, Netlist, Word, signed_bits
+from .steps import AddBias, CheckRange, Fit, Rounding, ShiftLeft, ShiftRight
+
+#: comparison operators by op (the spelling every language shares)
+CMP: dict[Op, str] = {Op.LT: "<", Op.LE: "<=", Op.GT: ">", Op.GE: ">=", Op.EQ: "==",
+                      Op.NE: "!="}
+
+
+@dataclass(frozen=True)
+class Val:
+    """A netlist value, read in its own word (inputs, constants, registers, cells, Booleans)."""
+
+    name: str
+    kind: Kind
+    word: Word
+
+
+@dataclass(frozen=True)
+class Tmp:
+    """A temporary of a cell's program: ``<tag>_<cell>`` in a signed word (a Boolean: BOOL)."""
+
+    tag: str
+    cell: str
+    word: Word
+
+    @property
+    def name(self) -> str:
+        return f"{self.tag}_{self.cell}"
+
+
+@dataclass(frozen=True)
+class Lit:
+    """An integer literal in a signed word."""
+
+    value: int
+    word: Word
+
+
+Ref = Val | Tmp | Lit
+Dst = Tmp | Val
+
+
+# --- value primitives -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Align:
+    """dst = src · 2^shift: the source's raw integer (sign-extended when its word is signed,
+    zero-extended when unsigned) shifted left, as dst's signed word (which holds it; a source
+    word wider than dst — a constant narrower than its word — gives dst its low bits)."""
+
+    dst: Tmp
+    src: Ref
+    shift: int
+
+
+@dataclass(frozen=True)
+class Add:
+    dst: Tmp
+    a: Ref
+    b: Ref
+
+
+@dataclass(frozen=True)
+class Sub:
+    dst: Tmp
+    a: Ref
+    b: Ref
+
+
+@dataclass(frozen=True)
+class Neg:
+    dst: Tmp
+    a: Ref
+
+
+@dataclass(frozen=True)
+class Mul:
+    """dst = a · b, exact (dst's word holds every product)."""
+
+    dst: Tmp
+    a: Ref
+    b: Ref
+
+
+@dataclass(frozen=True)
+class Compare:
+    """A Boolean: a ``op`` b (op in < <= > >= == !=) of two values of one signed word."""
+
+    dst: Dst
+    op: str
+    a: Ref
+    b: Ref
+
+
+@dataclass(frozen=True)
+class Gate:
+    """A Boolean: a and b, a or b, or not a (``b`` None) of Booleans."""
+
+    dst: Dst
+    op: str  #: "and", "or", "not"
+    a: Ref
+    b: Ref | None = None
+
+
+@dataclass(frozen=True)
+class Select:
+    """dst = a when the Boolean ``cond`` is 1, else b (a and b of dst's word)."""
+
+    dst: Tmp
+    cond: Ref
+    a: Ref
+    b: Ref
+
+
+@dataclass(frozen=True)
+class ShiftDown:
+    """dst = ⌊a / 2^n⌋ (n ≥ 0) of a non-negative a: the table index's grid point."""
+
+    dst: Tmp
+    a: Ref
+    n: int
+
+
+@dataclass(frozen=True)
+class RomRead:
+    """dst = entry ``index`` of the ROM ``rom`` (:class:`Rom`: raw integers of dst's word)."""
+
+    dst: Tmp
+    rom: str
+    index: Ref
+
+
+# --- quantization and reports ---------------------------------------------------------------
+@dataclass(frozen=True)
+class RoundTo:
+    """dst = a rounded to dst's fraction bits by ``rnd`` (a's word: the exact result): the
+    netlist's steps (``bias``, ``rounding``; :mod:`.steps`) for the languages that spell them,
+    the mode for those that name it (ap_fixed's AP_RND_CONV …)."""
+
+    dst: Tmp
+    a: Ref
+    rnd: Round
+    bias: AddBias | None
+    rounding: Rounding
+
+    @property
+    def shift(self) -> int:
+        """Fraction bits dropped (> 0) or added (< 0)."""
+        r = self.rounding
+        return r.n if isinstance(r, ShiftRight) else -r.n if isinstance(r, ShiftLeft) else 0
+
+
+@dataclass(frozen=True)
+class FitTo:
+    """dst (the cell's value, its out word) = a fitted by ``ovf``: ``check`` None when a
+    cannot leave the out word's range (then a's value is the result), else the sticky flag
+    ``flag`` is set when it does and the result is saturated or wrapped (``fit``)."""
+
+    dst: Val
+    a: Ref
+    ovf: Overflow
+    check: CheckRange | None
+    fit: Fit | None
+    flag: int
+
+
+@dataclass(frozen=True)
+class Report:
+    """The clamp limited its operand this period (the Boolean ``cond``): the actuator
+    saturation the closed loop counts."""
+
+    cond: Ref
+
+
+Prim = (Align | Add | Sub | Neg | Mul | Compare | Gate | Select | ShiftDown | RomRead
+        | RoundTo | FitTo | Report)
+#: every primitive, for the tests that loop over them
+PRIMS: tuple[type, ...] = (Align, Add, Sub, Neg, Mul, Compare, Gate, Select, ShiftDown,
+                           RomRead, RoundTo, FitTo, Report)
+
+
+@dataclass(frozen=True)
+class Rom:
+    """A ROM a table read reads: a table's entries (without the last) or its steps, raw
+    integers in a signed word."""
+
+    name: str
+    table: str
+    words: tuple[int, ...]
+    word: Word
+    what: str  #: "entries" or "steps"
+
+
+@dataclass(frozen=True)
+class CellProgram:
+    """One cell's primitives, in order; the last writes the cell's value."""
+
+    cell: Cell | Logic
+    prims: tuple[Prim, ...]
+
+    @property
+    def name(self) -> str:
+        return self.cell.name
+
+
+# --- lowering ---------------------------------------------------------------------------------
+def _val(nl: Netlist, name: str) -> Val:
+    return Val(name, nl.kind(name), nl.word(name))
+
+
+def _signed(width: int, frac: int) -> Word:
+    return Word(width, True, frac)
+
+
+def program(nl: Netlist, c: Cell | Logic) -> CellProgram:
+    """The primitives of cell ``c`` (module doc)."""
+    if isinstance(c, Logic):
+        return CellProgram(c, tuple(_logic(nl, c)))
+    body = _operation(nl, c)
+    e = Tmp("e", c.name, c.exact)  # what the operation's primitives write
+    r = Tmp("r", c.name, c.rounded)
+    q = RoundTo(r, e, c.rnd, c.bias, c.rounding)
+    fit = FitTo(Val(c.name, Kind.CELL, c.out), r, c.ovf, c.check, c.fit, c.flag)
+    return CellProgram(c, (*body, q, fit))
+
+
+def _logic(nl: Netlist, c: Logic) -> list[Prim]:
+    me = Val(c.name, Kind.LOGIC, BOOL)
+    srcs = [_val(nl, o.src) for o in c.operands]
+    if c.op in COMPARE:
+        assert c.exact is not None
+        E = c.exact
+        oa, ob = Tmp("oa", c.name, E), Tmp("ob", c.name, E)
+        return [Align(oa, srcs[0], c.operands[0].shift), Align(ob, srcs[1], c.operands[1].shift),
+                Compare(me, CMP[c.op], oa, ob)]
+    if c.op is Op.NOT:
+        return [Gate(me, "not", srcs[0])]
+    return [Gate(me, c.op.value, srcs[0], srcs[1])]
+
+
+def _operation(nl: Netlist, c: Cell) -> list[Prim]:
+    """The exact result's primitives; the last writes ``e_<cell>`` (the exact word)."""
+    n, E = c.name, c.exact
+    srcs = [_val(nl, o.src) for o in c.operands]
+    e = Tmp("e", n, E)
+
+    def aligned(k: int, tag: str) -> tuple[Align, Tmp]:
+        t = Tmp(tag, n, E)
+        return Align(t, srcs[k], c.operands[k].shift), t
+
+    op = c.op
+    if op is Op.MUL:
+        out: list[Prim] = []
+        ts = []
+        for k, tag in ((0, "ma"), (1, "mb")):
+            w = srcs[k].word.signed_width
+            # a word wider than the exact product (a constant narrower than its word): its
+            # low E bits; the product modulo 2^E is the exact one, which fits E bits
+            t = Tmp(tag, n, _signed(min(w, E.width), srcs[k].word.frac))
+            out.append(Align(t, srcs[k], 0))
+            ts.append(t)
+        return [*out, Mul(e, ts[0], ts[1])]
+    if op in (Op.ADD, Op.SUB, Op.MIN, Op.MAX, Op.CLAMP):
+        (pa, a), (pb, b) = aligned(0, "oa"), aligned(1, "ob")
+        if op is Op.ADD:
+            return [pa, pb, Add(e, a, b)]
+        if op is Op.SUB:
+            return [pa, pb, Sub(e, a, b)]
+        if op is Op.CLAMP:
+            nb = Tmp("nl", n, E)
+            gt, lt = Tmp("gt", n, BOOL), Tmp("lt", n, BOOL)
+            low = Tmp("lo", n, E)
+            sat = Tmp("sat", n, BOOL)
+            return [pa, pb, Neg(nb, b), Compare(gt, ">", a, b), Compare(lt, "<", a, nb),
+                    Select(low, lt, nb, a), Select(e, gt, b, low), Gate(sat, "or", gt, lt),
+                    Report(sat)]
+        less = Tmp("lt", n, BOOL)
+        first, second = (a, b) if op is Op.MIN else (b, a)
+        return [pa, pb, Compare(less, "<", a, b), Select(e, less, first, second)]
+    if op in (Op.NEG, Op.ABS):
+        pa, a = aligned(0, "oa")
+        if op is Op.NEG:
+            return [pa, Neg(e, a)]
+        na, lt = Tmp("na", n, E), Tmp("lt", n, BOOL)
+        return [pa, Neg(na, a), Compare(lt, "<", a, Lit(0, E)), Select(e, lt, na, a)]
+    if op is Op.SELECT:
+        pb, b = aligned(1, "oa")
+        pc, cc = aligned(2, "ob")
+        return [pb, pc, Select(e, srcs[0], b, cc)]
+    if op in (Op.TVAL, Op.TDELTA, Op.TFRAC):
+        return _table(nl, c, srcs[0], e)
+    raise AssertionError(f"no lowering of {op}")  # every cell op is lowered above
+
+
+def _table(nl: Netlist, c: Cell, src: Val, e: Tmp) -> list[Prim]:
+    """The table read's index, grid point and entry or fraction (module doc)."""
+    ix = c.index
+    assert ix is not None
+    n, E = c.name, c.exact
+    I = _signed(E.width, ix.frac)  # noqa: E741  (the index word: the exact width)
+    G = _signed(signed_bits(ix.n - 1), 0)  # the grid point before its clamp to N − 2
+    t, lt0, t1, gtl, tc = (Tmp("ti", n, I), Tmp("ln", n, BOOL), Tmp("tl", n, I),
+                           Tmp("gl", n, BOOL), Tmp("tc", n, I))
+    g0, gtop, gi = Tmp("g0", n, G), Tmp("gt", n, BOOL), Tmp("gi", n, G)
+    out: list[Prim] = [
+        Align(t, src, c.operands[0].shift),
+        Compare(lt0, "<", t, Lit(0, I)), Select(t1, lt0, Lit(0, I), t),
+        Compare(gtl, ">", t1, Lit(ix.lim, I)), Select(tc, gtl, Lit(ix.lim, I), t1),
+        ShiftDown(g0, tc, ix.frac),
+        Compare(gtop, ">", g0, Lit(ix.n - 2, G)), Select(gi, gtop, Lit(ix.n - 2, G), g0)]
+    if c.op is Op.TFRAC:
+        gs = Tmp("gs", n, I)
+        return [*out, Align(gs, gi, ix.frac), Sub(e, tc, gs)]
+    rom = rom_of(nl, c)
+    assert rom is not None
+    return [*out, RomRead(e, rom.name, gi)]
+
+
+def rom_of(nl: Netlist, c: Cell) -> Rom | None:
+    """The ROM of a TVAL (the entries but the last) or TDELTA (the steps) cell, at its exact
+    word; None for any other cell."""
+    ix = c.index
+    if ix is None or c.op is Op.TFRAC:
+        return None
+    t = nl.table(ix.table)
+    if c.op is Op.TVAL:
+        return Rom(f"rom_{c.name}", t.name, t.raws[:-1], c.exact, "entries")
+    return Rom(f"rom_{c.name}", t.name, t.deltas, c.exact, "steps")
+
+
+_lowered: dict[int, tuple[weakref.ref[Netlist], tuple[CellProgram, ...]]] = {}
+
+
+def programs(nl: Netlist) -> tuple[CellProgram, ...]:
+    """Every cell's program, in evaluation order (lowered once per netlist object)."""
+    key = id(nl)
+    hit = _lowered.get(key)
+    if hit is not None and hit[0]() is nl:
+        return hit[1]
+    progs = tuple(program(nl, c) for c in nl.computing)
+    _lowered[key] = (weakref.ref(nl, lambda _r: _lowered.pop(key, None)), progs)
+    return progs
+
+
+def roms(nl: Netlist) -> tuple[Rom, ...]:
+    """Every ROM the netlist's table reads read, in evaluation order."""
+    return tuple(r for c in nl.cells for r in [rom_of(nl, c)] if r is not None)
+
+
+def reads(p: Prim) -> tuple[Ref, ...]:
+    """The values a primitive reads."""
+    match p:
+        case Align(src=s):
+            return (s,)
+        case Add(a=a, b=b) | Sub(a=a, b=b) | Mul(a=a, b=b) | Compare(a=a, b=b):
+            return (a, b)
+        case Neg(a=a) | ShiftDown(a=a) | RoundTo(a=a) | FitTo(a=a):
+            return (a,)
+        case Gate(a=a, b=b):
+            return (a,) if b is None else (a, b)
+        case Select(cond=c, a=a, b=b):
+            return (c, a, b)
+        case RomRead(index=i):
+            return (i,)
+        case Report(cond=c):
+            return (c,)
+        case _:
+            assert_never(p)

@@ -1,0 +1,157 @@
+"""The cell programs (:mod:`.ir`) spelled in Python on Python integers: exact, slow, the
+primitives' meaning written once more as plain code (every other spelling is tested against
+this one and against :func:`fxp_bilateral.fixedpoint.fxtype.requantize`)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import assert_never
+
+from .ir import (
+    Add,
+    Align,
+    Compare,
+    FitTo,
+    Gate,
+    Lit,
+    Mul,
+    Neg,
+    Prim,
+    Ref,
+    Report,
+    RomRead,
+    RoundTo,
+    Select,
+    ShiftDown,
+    Sub,
+    Tmp,
+    Val,
+    programs,
+    roms,
+)
+from .netlist import Netlist, Prime, Word
+from .steps import Saturate, ShiftLeft, ShiftRight, Wrap
+
+_CMP = {"<": int.__lt__, "<=": int.__le__, ">": int.__gt__, ">=": int.__ge__,
+        "==": int.__eq__, "!=": int.__ne__}
+
+
+def _fits(v: int, w: Word) -> int:
+    """v read in w: its low w.width bits in w's signedness (a wider source's low bits)."""
+    low = v & ((1 << w.width) - 1)
+    return low - (1 << w.width) if w.signed and low >> (w.width - 1) else low
+
+
+@dataclass
+class State:
+    """Values of one run: netlist values by name, temporaries by name, the sticky flags (first
+    step, count per flag bit) and whether a clamp limited its operand this step."""
+
+    values: dict[str, int] = field(default_factory=dict)
+    first: dict[int, int] = field(default_factory=dict)
+    counts: dict[int, int] = field(default_factory=dict)
+    sat: bool = False
+
+
+def read(st: State, r: Ref, tmps: dict[str, int]) -> int:
+    if isinstance(r, Lit):
+        return r.value
+    if isinstance(r, Tmp):
+        return tmps[r.name]
+    return st.values[r.name]
+
+
+def execute(p: Prim, st: State, tmps: dict[str, int], rom: dict[str, tuple[int, ...]],
+            k: int) -> None:
+    """One primitive."""
+    def rd(r: Ref) -> int:
+        return read(st, r, tmps)
+
+    match p:
+        case Align(dst=d, src=s, shift=sh):
+            tmps[d.name] = _fits(rd(s) << sh, d.word)
+        case Add(dst=d, a=a, b=b):
+            tmps[d.name] = rd(a) + rd(b)
+        case Sub(dst=d, a=a, b=b):
+            tmps[d.name] = rd(a) - rd(b)
+        case Neg(dst=d, a=a):
+            tmps[d.name] = -rd(a)
+        case Mul(dst=d, a=a, b=b):
+            tmps[d.name] = _fits(rd(a) * rd(b), d.word)  # exact; a narrowed operand: mod 2^E
+        case Compare(dst=d, op=op, a=a, b=b):
+            v = int(_CMP[op](rd(a), rd(b)))
+            _store(st, tmps, d, v)
+        case Gate(dst=d, op=op, a=a, b=b):
+            x = rd(a)
+            if b is None:  # not
+                _store(st, tmps, d, 1 - x)
+            else:
+                y = rd(b)
+                _store(st, tmps, d, int(bool(x and y) if op == "and" else bool(x or y)))
+        case Select(dst=d, cond=c, a=a, b=b):
+            tmps[d.name] = rd(a) if rd(c) else rd(b)
+        case ShiftDown(dst=d, a=a, n=n):
+            tmps[d.name] = rd(a) >> n
+        case RomRead(dst=d, rom=name, index=i):
+            tmps[d.name] = rom[name][rd(i)]
+        case RoundTo(dst=d, a=a, bias=bias, rounding=r):
+            t = rd(a)
+            if bias is not None:
+                t = t + bias.const + ((t >> bias.odd_bit) & 1 if bias.odd_bit is not None
+                                      else 0)
+            if isinstance(r, ShiftRight):
+                t = t >> r.n
+            elif isinstance(r, ShiftLeft):
+                t = t << r.n
+            tmps[d.name] = t
+        case FitTo(dst=d, a=a, check=check, fit=fit):
+            t = rd(a)
+            if check is not None and (t < check.lo or t > check.hi):
+                st.counts[check.flag] = st.counts.get(check.flag, 0) + 1
+                st.first.setdefault(check.flag, k)
+                if isinstance(fit, Saturate):
+                    t = fit.hi if t > fit.hi else fit.lo
+                elif isinstance(fit, Wrap):
+                    t = ((t - fit.lo) % fit.modulus) + fit.lo
+            st.values[d.name] = t
+        case Report(cond=c):
+            st.sat = st.sat or bool(rd(c))
+        case _:
+            assert_never(p)
+
+
+def _store(st: State, tmps: dict[str, int], d: Tmp | Val, v: int) -> None:
+    if isinstance(d, Tmp):
+        tmps[d.name] = v
+    else:
+        st.values[d.name] = v
+
+
+def run(nl: Netlist, codes: Sequence[Sequence[int]]) -> tuple[list[tuple[int, ...]], State]:
+    """The controller on input codes (one row per step: every input's code): the output
+    codes per step and the final state (sticky flags: first step and count per bit)."""
+    st = State()
+    for c in nl.consts:
+        st.values[c.name] = c.raw
+    for r in nl.registers:
+        st.values[r.name] = r.reset
+    progs = {p.name: p for p in programs(nl)}
+    rom = {r.name: r.words for r in roms(nl)}
+    out: list[tuple[int, ...]] = []
+    for k, row in enumerate(codes):
+        for i, v in zip(nl.inputs, row, strict=True):
+            st.values[i.name] = int(v)
+        st.sat = False
+        for s in nl.order:
+            if isinstance(s, Prime):
+                if k == 0:
+                    st.values[s.register] = st.values[s.src]
+                continue
+            tmps: dict[str, int] = {}
+            for p in progs[s.name].prims:
+                execute(p, st, tmps, rom, k)
+        out.append(tuple(st.values[o] for o in nl.outputs))
+        new = {r.name: st.values[r.src] for r in nl.registers}
+        st.values.update(new)
+    return out, st
