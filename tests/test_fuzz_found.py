@@ -222,7 +222,9 @@ def test_a_generated_target_that_does_not_build_is_a_failure_of_the_tool(
     run("vectors", "--config", str(cfg), "--scenario", "fz", "--out", str(tmp_path / "v"))
     run("generate", "all", "--config", str(cfg), "--out", str(tmp_path / "g"))
     c = tmp_path / "g" / "c" / "fxpb_controller.c"
-    c.write_text(c.read_text().replace("int64_t t, l;", "int64_t t, l, unused;", 1))
+    text = c.read_text()
+    assert "    (void)sat;\n" in text
+    c.write_text(text.replace("    (void)sat;\n", "    (void)sat;\n    int64_t unused;\n", 1))
     r = CliRunner().invoke(cli, ["verify", "all", "--config", str(cfg), "--vectors",
                                  str(tmp_path / "v"), "--code", str(tmp_path / "g"), "--json"])
     assert r.exit_code == 1, r.stderr

@@ -5,6 +5,7 @@ reference, and shown failing on a planted lowering defect."""
 from __future__ import annotations
 
 import dataclasses
+import os
 from typing import Any
 
 import pytest
@@ -46,7 +47,8 @@ def test_the_programs_of_the_built_in_controllers_equal_the_reference(
     same_as_reference(pipe, [(int(a), int(b)) for a, b in stress_codes(1200, seed=4)])
 
 
-@settings(max_examples=40, deadline=None, derandomize=True, database=None,
+@settings(max_examples=int(os.environ.get("FXPB_FUZZ_EXAMPLES", "0")) or 40, deadline=None,
+          derandomize=True, database=None,
           suppress_health_check=list(HealthCheck))
 @given(gt=random_graphs(), data=st.data())
 def test_the_programs_of_random_graphs_equal_the_reference(

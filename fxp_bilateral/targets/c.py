@@ -12,9 +12,32 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import assert_never
 
-from ..model.graph import Op
-from ..netlist.netlist import INT64_BITS, Cell, Kind, Logic, Netlist, Prime
+from ..netlist.ir import (
+    Add,
+    Align,
+    CellProgram,
+    Compare,
+    FitTo,
+    Gate,
+    Lit,
+    Mul,
+    Neg,
+    Prim,
+    Ref,
+    Report,
+    RomRead,
+    RoundTo,
+    Select,
+    ShiftDown,
+    Sub,
+    Tmp,
+    Val,
+    programs,
+    roms,
+)
+from ..netlist.netlist import INT64_BITS, Kind, Netlist, Prime
 from ..netlist.steps import AddBias, Saturate, ShiftLeft, ShiftRight, Wrap
 from ..templating import render
 from .base import (
@@ -52,14 +75,6 @@ def pow2(s: int, wide: bool) -> str:
     return f"((fxpb_i128)1 << {s})" if wide else f"INT64_C({1 << s})"
 
 
-def _aligned(ct: str, x: str, s: int, wide: bool) -> str:
-    """Operand ``x`` in the cell's C type, shifted left by ``s`` (a product by 2^s)."""
-    return f"({ct}){x}" if s == 0 else f"({ct}){x} * {pow2(s, wide)}"
-
-
-_C_COMPARE = {Op.LT: "<", Op.LE: "<=", Op.GT: ">", Op.GE: ">=", Op.EQ: "==", Op.NE: "!="}
-
-
 @dataclass(frozen=True)
 class CNode:
     """Finished C for one quantized node (the template only places these lines)."""
@@ -69,11 +84,13 @@ class CNode:
 
 
 class CEmitter:
-    """Names, literals and statements of the C code of a netlist."""
+    """Names, literals and statements of the C code of a netlist: every cell's program
+    (:mod:`fxp_bilateral.netlist.ir`) spelled primitive by primitive."""
 
     def __init__(self, nl: Netlist) -> None:
         self.nl = nl
         self.wide = not nl.fits_int64
+        self._inline: dict[str, str] = {}  #: the cell's Boolean temporaries, as expressions
 
     def ref(self, name: str) -> str:
         k = self.nl.kind(name)
@@ -82,91 +99,96 @@ class CEmitter:
         if k is Kind.REGISTER:
             return f"s->{name}"
         if k is Kind.INPUT:
-            return f"(int64_t){name}"
+            return name
         return f"n_{name}"
 
-    def logic(self, c: Logic) -> CNode:
-        """A Boolean cell: a comparison of the aligned operands, or &&, ||, ! (0 or 1)."""
-        wide = c.work_bits > WIDE_BITS
-        ct = "fxpb_i128" if wide else "int64_t"
-        a, b = self.ref(c.operands[0].src), self.ref(c.operands[-1].src)
-        lines = []
-        if c.op in _C_COMPARE:
-            # the aligned operands in locals first: compared in place, an operand of a narrow
-            # type against a constant beyond its range fails -Werror=type-limits ("always
-            # true"), though the comparison is exact
-            v, lim = ("T", "L") if wide else ("t", "l")
-            x, y = (_aligned(ct, self.ref(o.src), o.shift, wide) for o in c.operands)
-            lines += [f"{v} = {x};", f"{lim} = {y};"]
-            e = f"{v} {_C_COMPARE[c.op]} {lim}"
-        elif c.op is Op.NOT:
-            e = f"!{a}"
-        else:
-            e = f"{a} {'&&' if c.op is Op.AND else '||'} {b}"
-        comment = c.describe() + (f"; {c.doc}" if c.doc else "")
-        return CNode(comment, [*lines, f"n_{c.name} = (int64_t)({e});"])
-
-    def node(self, c: Cell) -> CNode:
-        """The cell's operation, then its quantization steps (netlist/steps.py), in C."""
-        wide = c.work_bits > WIDE_BITS
-        ct = "fxpb_i128" if wide else "int64_t"
-        w = "128" if wide else "64"
-        args = [self.ref(o.src) for o in c.operands]
-        al = [_aligned(ct, x, o.shift, wide) for x, o in zip(args, c.operands, strict=True)]
-        lines: list[str] = []
-        v = "T" if wide else "t"
-        lim = "L" if wide else "l"
-        if c.op is Op.MUL:
-            lines.append(f"{v} = ({ct}){args[0]} * {args[1]};")
-        elif c.op is Op.NEG:
-            lines.append(f"{v} = -({ct}){args[0]};")
-        elif c.op in (Op.ADD, Op.SUB):
-            sym = "+" if c.op is Op.ADD else "-"
-            lines.append(f"{v} = {al[0]} {sym} {al[1]};")
-        elif c.op is Op.CLAMP:
-            lines += [f"{v} = {al[0]};", f"{lim} = {al[1]};",
-                      f"if ({v} > {lim}) {{ {v} = {lim}; *sat = 1; }}",
-                      f"else if ({v} < -{lim}) {{ {v} = -{lim}; *sat = 1; }}"]
-        elif c.op is Op.ABS:
-            lines += [f"{v} = ({ct}){args[0]};", f"if ({v} < 0) {v} = -{v};"]
-        elif c.op in (Op.MIN, Op.MAX):
-            cmp = "<" if c.op is Op.MIN else ">"
-            lines += [f"{v} = {al[0]};", f"{lim} = {al[1]};",
-                      f"if ({lim} {cmp} {v}) {v} = {lim};"]
-        elif c.op is Op.SELECT:
-            lines.append(f"{v} = {args[0]} ? {al[1]} : {al[2]};")
-        else:  # a table read: the grid point below the clamped index (netlist/exact.py)
-            ix = c.index
-            assert ix is not None
-            lines += [f"{v} = {al[0]};",
-                      f"if ({v} < 0) {v} = 0; else if ({v} > {int_literal(ix.lim)}) "
-                      f"{v} = {int_literal(ix.lim)};",
-                      f"{lim} = {v} >> {ix.frac};",
-                      f"if ({lim} > {ix.n - 2}) {lim} = {ix.n - 2};"]
-            if c.op is Op.TFRAC:
-                lines.append(f"{v} = {v} - {lim} * {pow2(ix.frac, wide)};")
-            else:
-                rom = "FXPB_TAB" if c.op is Op.TVAL else "FXPB_DTAB"
-                lines.append(f"{v} = ({ct}){rom}_{ix.table}[{lim}];")
-        for st in c.q.steps:
-            if isinstance(st, AddBias):
-                terms = [v] + ([int_literal(st.const)] if st.const else [])
-                if st.odd_bit is not None:  # half-even: the lowest kept bit
-                    terms.append(f"(fxpb_floor{w}({v}, {st.odd_bit}) & 1)")
-                lines.append(f"{v} = {' + '.join(terms)};")
-            elif isinstance(st, ShiftRight):
-                lines.append(f"{v} = fxpb_floor{w}({v}, {st.n});")
-            elif isinstance(st, ShiftLeft):
-                lines.append(f"{v} = {v} * {pow2(st.n, wide)};")
-            elif isinstance(st, Saturate):
-                lines.append(f"{v} = fxpb_sat{w}({v}, {int_literal(st.lo)}, "
-                             f"{int_literal(st.hi)}, s->flags, {c.flag});")
-            elif isinstance(st, Wrap):
-                lines.append(f"{v} = fxpb_wrap{w}({v}, {int_literal(st.lo)}, "
-                             f"{pow2(st.width, wide)}, s->flags, {c.flag});")
-        lines.append(f"n_{c.name} = ({self.store_type(c.name)}){v};")
+    def cell(self, prog: CellProgram) -> CNode:
+        """One cell: a local per temporary (``<tag>_<cell>_``: a trailing underscore, which
+        no node name has), in the cell's C type (``fxpb_i128`` where the netlist's widest
+        integer of the cell passes 62 bits)."""
+        c = prog.cell
+        ct = "fxpb_i128" if c.work_bits > WIDE_BITS else "int64_t"
+        self._inline = {}
+        lines = [line for p in prog.prims for line in self.prim(p, ct)]
         comment = c.describe() + (f"; {c.doc}" if c.doc else "")
         return CNode(comment, lines)
+
+    def spell(self, r: Ref, ct: str) -> str:
+        """A value as the cell's C type reads it (a Boolean temporary: its expression, so
+        that gcc sees a clamp's comparisons where it branches on them)."""
+        if isinstance(r, Lit):
+            return int_literal(r.value)
+        if isinstance(r, Tmp):
+            return self._inline.get(r.name, f"{r.name}_")
+        return f"({ct}){self.ref(r.name)}"
+
+    def boolean(self, d: Tmp | Val, e: str) -> list[str]:
+        """A Boolean: a temporary is inlined where it is read, the node's value assigned."""
+        if isinstance(d, Tmp):
+            self._inline[d.name] = f"({e})"
+            return []
+        return [f"n_{d.name} = (int64_t)({e});"]
+
+    def dst(self, d: Tmp | Val, ct: str) -> str:
+        """The left-hand side: a new local for a temporary, the node's local for the cell."""
+        return f"const {ct} {d.name}_" if isinstance(d, Tmp) else f"n_{d.name}"
+
+    def prim(self, p: Prim, ct: str) -> list[str]:
+        """One primitive's statements."""
+        wide = ct == "fxpb_i128"
+        w = "128" if wide else "64"
+
+        def v(r: Ref) -> str:
+            return self.spell(r, ct)
+        match p:
+            case Align(dst=d, src=src, shift=sh):
+                x = self.spell(src, ct)
+                return [f"{self.dst(d, ct)} = {x if sh == 0 else f'{x} * {pow2(sh, wide)}'};"]
+            case Add(dst=d, a=a, b=b):
+                return [f"{self.dst(d, ct)} = {v(a)} + {v(b)};"]
+            case Sub(dst=d, a=a, b=b):
+                return [f"{self.dst(d, ct)} = {v(a)} - {v(b)};"]
+            case Neg(dst=d, a=a):
+                return [f"{self.dst(d, ct)} = -{v(a)};"]
+            case Mul(dst=d, a=a, b=b):
+                return [f"{self.dst(d, ct)} = {v(a)} * {v(b)};"]
+            case Compare(dst=d, op=op, a=a, b=b):
+                return self.boolean(d, f"{v(a)} {op} {v(b)}")
+            case Gate(dst=d, op=op, a=a, b=b):
+                e = f"!{v(a)}" if b is None else f"{v(a)} {'&&' if op == 'and' else '||'} {v(b)}"
+                return self.boolean(d, e)
+            case Select(dst=d, cond=c, a=a, b=b):
+                return [f"{self.dst(d, ct)} = {v(c)} ? {v(a)} : {v(b)};"]
+            case ShiftDown(dst=d, a=a, n=n):  # a ≥ 0: the shift is defined
+                return [f"{self.dst(d, ct)} = {v(a)} >> {n};"]
+            case RomRead(dst=d, rom=rom, index=i):
+                return [f"{self.dst(d, ct)} = ({ct})FXPB_{rom.upper()}[{v(i)}];"]
+            case RoundTo(dst=d, a=a, bias=bias, rounding=r):
+                t = v(a)
+                if bias is not None:
+                    terms = [t] + ([int_literal(bias.const)] if bias.const else [])
+                    if bias.odd_bit is not None:  # half-even: the lowest kept bit
+                        terms.append(f"(fxpb_floor{w}({t}, {bias.odd_bit}) & 1)")
+                    t = " + ".join(terms)
+                if isinstance(r, ShiftRight):
+                    t = f"fxpb_floor{w}({t}, {r.n})"
+                elif isinstance(r, ShiftLeft):
+                    t = f"{t} * {pow2(r.n, wide)}"
+                return [f"{self.dst(d, ct)} = {t};"]
+            case FitTo(dst=d, a=a, fit=fit, flag=flag):
+                t = v(a)
+                if isinstance(fit, Saturate):
+                    t = (f"fxpb_sat{w}({t}, {int_literal(fit.lo)}, {int_literal(fit.hi)}, "
+                         f"s->flags, {flag})")
+                elif isinstance(fit, Wrap):
+                    t = (f"fxpb_wrap{w}({t}, {int_literal(fit.lo)}, {pow2(fit.width, wide)}, "
+                         f"s->flags, {flag})")
+                return [f"n_{d.name} = ({self.store_type(d.name)}){t};"]
+            case Report(cond=c):
+                e = v(c)
+                return [f"if {e if e.startswith('(') else f'({e})'} *sat = 1;"]
+            case _:
+                assert_never(p)
 
     def helpers_used(self) -> dict[str, bool]:
         """Which helpers the cells call, per integer width (an unused static function fails
@@ -185,19 +207,14 @@ class CEmitter:
         return "int64_t" if self.nl.word(name).fits_int64 else "fxpb_i128"
 
     def tables(self) -> list[tuple[str, str, int, list[str], str]]:
-        """(array name, C type, length, literals, comment) of every ROM a table read reads:
-        a table's entries (TVAL) and its steps (TDELTA)."""
-        reads = {(c.op, c.index.table) for c in self.nl.cells if c.index is not None}
+        """(array name, C type, length, literals, comment) of every ROM a table read reads
+        (:func:`fxp_bilateral.netlist.ir.roms`)."""
         out = []
-        for t in self.nl.tables:
-            for op, rom, vals, what in ((Op.TVAL, "FXPB_TAB", t.raws, "entries"),
-                                        (Op.TDELTA, "FXPB_DTAB", t.deltas, "steps")):
-                if (op, t.name) not in reads:
-                    continue
-                ct = ("int64_t" if all(-(2**63) <= v < 2**63 for v in vals) else
-                      "fxpb_i128")
-                out.append((f"{rom}_{t.name}", ct, len(vals),
-                            [int_literal(v) for v in vals], f"{t.name} {what}, {t.word}"))
+        for r in roms(self.nl):
+            ct = "int64_t" if all(-(2**63) <= v < 2**63 for v in r.words) else "fxpb_i128"
+            out.append((f"FXPB_{r.name.upper()}", ct, len(r.words),
+                        [int_literal(v) for v in r.words],
+                        f"{r.table} {r.what}, {self.nl.table(r.table).word}, at {r.word}"))
         return out
 
 
@@ -267,12 +284,13 @@ class CTarget(Target):
 
     def _body(self, e: CEmitter) -> list[tuple[str, list[str]]]:
         body: list[tuple[str, list[str]]] = []
+        progs = {p.name: p for p in programs(self.netlist)}
         for st in self.netlist.order:
             if isinstance(st, Prime):
                 body.append((f"{st.register}: x[k-1] = x[k] on the first step (no start-up "
                              "kick)", [f"if (!s->primed) s->{st.register} = n_{st.src};"]))
             else:
-                cn = e.node(st) if isinstance(st, Cell) else e.logic(st)
+                cn = e.cell(progs[st.name])
                 body.append((cn.comment, cn.lines))
         return body
 

@@ -32,11 +32,35 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import assert_never
 
 from ..errors import UserError
 from ..fixedpoint.fxtype import Overflow, Round
 from ..model.graph import Op
-from ..netlist.netlist import Cell, Kind, Logic, Netlist, Prime, Word, signed_bits
+from ..netlist.ir import (
+    Add,
+    Align,
+    CellProgram,
+    Compare,
+    FitTo,
+    Gate,
+    Lit,
+    Mul,
+    Neg,
+    Prim,
+    Ref,
+    Report,
+    RomRead,
+    RoundTo,
+    Select,
+    ShiftDown,
+    Sub,
+    Tmp,
+    Val,
+    programs,
+    roms,
+)
+from ..netlist.netlist import BOOL, Kind, Logic, Netlist, Prime, Word, signed_bits
 from ..templating import render
 from .base import (
     GeneratedFile,
@@ -83,6 +107,13 @@ def notation(w: int, i: int) -> str:
 def ap_type(w: Word, rnd: Round = Round.TRUNCATE, ovf: Overflow = Overflow.WRAP) -> str:
     """The Xilinx type of a word with its modes, e.g. ``ap_fixed<16,4,AP_RND_CONV,AP_SAT>``."""
     return f"ap_{'' if w.signed else 'u'}fixed<{w.width},{w.iwl},{rnd.ap},{ovf.ap}>"
+
+
+def temp_type(w: Word, rnd: Round = Round.TRUNCATE) -> str:
+    """The type of a cell program's temporary (a signed word that holds every value it
+    takes: its overflow mode never acts); a rounded value's with its rounding mode."""
+    mode = "" if rnd is Round.TRUNCATE else f",{rnd.ap}"  # (AP_TRN, AP_WRAP: the defaults)
+    return f"ap_fixed<{w.width},{w.iwl}{mode}>"
 
 
 @dataclass(frozen=True)
@@ -139,9 +170,6 @@ class HlsEmitter:
         seen: set[str] = set(HLS_TAKEN)
         check_io_names(nl, "HLS", seen | {f"n_{c.name}" for c in nl.computing})
         names = [self.tname(n) for n in names_all]
-        names += [f"{c.name}_ex_t" for c in nl.computing]
-        names += [f"{c.name}_rd_t" for c in nl.cells]
-        names += [f"{c.name}_ix_t" for c in nl.cells if c.index is not None]
         names += [n.name for n in nl.inputs] + list(nl.outputs)  # the top function's ports
         for x in names:
             if x in seen:
@@ -173,38 +201,15 @@ class HlsEmitter:
             out.append((self.tname(r.src), self.tname(r.name), f"register of {r.src}: {r.doc}"))
         return out
 
-    def step_typedefs(self) -> list[tuple[str, str, str]]:
-        """(C++ type, name, comment) of the exact and rounded type of every cell."""
-        out = []
-        for c in self.nl.computing:
-            if c.exact is None:  # AND, OR, NOT
-                continue
-            ex = c.exact
-            out.append((fixed(ex.width, ex.iwl), f"{c.name}_ex_t",
-                        f"{c.name} exact: {notation(ex.width, ex.iwl)}, {ex.frac} fraction bits"))
-            if isinstance(c, Logic):
-                continue
-            rd = c.rounded
-            out.append((fixed(rd.width, rd.iwl, c.rnd.ap), f"{c.name}_rd_t",
-                        f"{c.name} rounded {c.rnd.value}: {notation(rd.width, rd.iwl)}"))
-            if c.index is not None:
-                W, F = ex.width, c.index.frac
-                out.append((fixed(W, W - F), f"{c.name}_ix_t",
-                            f"{c.name} index: {notation(W, W - F)}, {F} fraction bits"))
-        return out
-
     def roms(self) -> list[tuple[str, str, int, list[str], str]]:
         """(C++ word type, array name, length, literals, comment) of every ROM a table read
-        reads: a table's raw entries (TVAL) and its raw steps (TDELTA)."""
-        reads = {(c.op, c.index.table) for c in self.nl.cells if c.index is not None}
+        reads (:func:`fxp_bilateral.netlist.ir.roms`)."""
         out = []
-        for t in self.nl.tables:
-            for op, suffix, vals, what in ((Op.TVAL, "raw", t.raws, "entries"),
-                                           (Op.TDELTA, "draw", t.deltas, "steps")):
-                if (op, t.name) in reads:
-                    w = signed_bits(*vals)
-                    out.append((f"ap_int<{w}>", f"{t.name}_{suffix}", len(vals),
-                                [int_literal(v) for v in vals], f"{t.name} {what}, {t.word}"))
+        for r in roms(self.nl):
+            w = signed_bits(*r.words)
+            out.append((f"ap_int<{w}>", f"{r.name}_", len(r.words),
+                        [int_literal(v) for v in r.words],
+                        f"{r.table} {r.what}, {self.nl.table(r.table).word}, at {r.word}"))
         return out
 
     def consts(self) -> list[tuple[str, str, str]]:
@@ -221,85 +226,76 @@ class HlsEmitter:
         return [f"{k.word} = {k.raw}·2^{-k.word.frac} ~ {k.value:.9g}: {k.doc}"
                 for k in self.nl.consts]
 
-    # --- statements ---------------------------------------------------------------------------
-    def logic(self, c: Logic) -> HlsNode:
-        """A Boolean cell: ap_uint<1>, from the aligned comparison or &, |, not."""
-        name, t = c.name, self.tname(c.name)
-        if c.op in _CMP:
-            ex = f"{name}_ex_t"
-            a, b = (self.signed_ref(o.src) for o in c.operands)
-            e = f"({ex}({a}) {_CMP[c.op]} {ex}({b}))"
-        elif c.op is Op.NOT:
-            e = f"({self.ref(c.operands[0].src)} == 0)"
-        else:
-            a, b = (self.ref(o.src) for o in c.operands)
-            e = f"{a} {'&' if c.op is Op.AND else '|'} {b}"
-        return HlsNode([c.describe()] + ([f"  {c.doc}"] if c.doc else []),
-                       [f"const {t} n_{name} = {e};"])
+    # --- statements: the cell programs (netlist/ir.py), primitive by primitive -----------------
+    def spell(self, r: Ref) -> str:
+        """A value as a primitive reads it: a netlist value (unsigned ones through a signed
+        type one bit wider), a temporary (``<tag>_<cell>_``), a literal from its raw word."""
+        if isinstance(r, Lit):
+            return f"fxpb_from_raw<{temp_type(r.word)}>(ap_int<{r.word.width}>" \
+                   f"({int_literal(r.value)}))"
+        if isinstance(r, Tmp):
+            return f"{r.name}_"
+        if self.nl.kind(r.name) is Kind.LOGIC:
+            return self.ref(r.name)
+        return self.signed_ref(r.name)
 
-    def node(self, c: Cell) -> HlsNode:
-        name = c.name
-        ex, rd = f"{name}_ex_t", f"{name}_rd_t"
-        refs = [self.ref(o.src) if self.nl.kind(o.src) is Kind.LOGIC else
-                self.signed_ref(o.src) for o in c.operands]
-        a = refs[0]
-        b = refs[1] if len(refs) > 1 else ""
-        sa = c.operands[0].shift
-        sb = c.operands[1].shift if len(c.operands) > 1 else 0
-        e = f"e_{name}"
-        aligned = f"operands aligned by <<{sa}, <<{sb}"
-        if c.op is Op.MUL:
-            lines = [f"const {ex} {e} = {a} * {b};"]
-            how = "full product"
-        elif c.op is Op.NEG:
-            lines = [f"const {ex} {e} = -{a};"]
-            how = "negation"
-        elif c.op in (Op.ADD, Op.SUB):
-            lines = [f"const {ex} {e} = {ex}({a}) {_OPS[c.op]} {ex}({b});"]
-            how = aligned
-        elif c.op is Op.CLAMP:  # as min(max(a, -lim), lim)
-            lim = f"l_{name}"
-            lines = [f"{ex} {e} = {a};", f"const {ex} {lim} = {b};",
-                     f"if ({e} < -{lim})", f"    {e} = -{lim};",
-                     f"if ({e} > {lim})", f"    {e} = {lim};"]
-            how = aligned
-        elif c.op is Op.ABS:
-            lines = [f"{ex} {e} = {a};", f"if ({e} < 0)", f"    {e} = -{e};"]
-            how = "magnitude"
-        elif c.op in (Op.MIN, Op.MAX):
-            lim = f"l_{name}"
-            cmp = "<" if c.op is Op.MIN else ">"
-            lines = [f"{ex} {e} = {ex}({a});", f"const {ex} {lim} = {ex}({b});",
-                     f"if ({lim} {cmp} {e})", f"    {e} = {lim};"]
-            how = aligned
-        elif c.op is Op.SELECT:
-            lines = [f"const {ex} {e} = ({a} == 1) ? {ex}({b}) : {ex}({refs[2]});"]
-            how = f"operands aligned by <<{c.operands[1].shift}, <<{c.operands[2].shift}"
-        else:  # a table read: the grid point below the clamped index
-            ix = c.index
-            assert ix is not None
-            it, tc, i = f"{name}_ix_t", f"t_{name}", f"i_{name}"
-            lines = [f"{it} {tc} = {it}({a});",
-                     f"if ({tc} < 0)", f"    {tc} = 0;",
-                     f"else if ({tc} > {ix.n - 1})", f"    {tc} = {ix.n - 1};",
-                     f"int {i} = {tc}.to_int();",
-                     f"if ({i} > {ix.n - 2})", f"    {i} = {ix.n - 2};"]
-            if c.op is Op.TFRAC:
-                lines.append(f"const {ex} {e} = {tc} - {it}({i});")
-            else:
-                rom = f"{ix.table}_{'raw' if c.op is Op.TVAL else 'draw'}"
-                lines.append(f"const {ex} {e} = fxpb_from_raw<{ex}>(ap_int<{c.exact.width}>"
-                             f"({rom}[{i}]));")
-            how = f"table {ix.table}, {ix.n} entries, index with {ix.frac} fraction bits"
-        lines += [f"const {rd} q_{name} = {e};",
-                  f"const {self.tname(name)} n_{name} = q_{name};"]
-        if c.check is not None:
-            lines.append(f"ovf[{c.flag}] = q_{name} != {rd}(n_{name});")
-        w_ex, w_rd = c.exact, c.rounded
+    def let(self, d: Tmp | Val, e: str, ctype: str | None = None) -> list[str]:
+        """``const <type> <dst> = e;``: a temporary in its word's type (or ``ctype``), the
+        cell's value in its node type."""
+        if isinstance(d, Tmp):
+            t = ctype or ("bool" if d.word == BOOL else temp_type(d.word))
+            return [f"const {t} {d.name}_ = {e};"]
+        return [f"const {self.tname(d.name)} n_{d.name} = {e};"]
+
+    def prim(self, p: Prim) -> list[str]:
+        """One primitive's statements."""
+        v = self.spell
+        match p:
+            case Align(dst=d, src=src):  # a value-preserving conversion (dst holds it)
+                return self.let(d, f"{temp_type(d.word)}({v(src)})")
+            case Add(dst=d, a=a, b=b):
+                return self.let(d, f"{v(a)} + {v(b)}")
+            case Sub(dst=d, a=a, b=b):
+                return self.let(d, f"{v(a)} - {v(b)}")
+            case Neg(dst=d, a=a):
+                return self.let(d, f"-{v(a)}")
+            case Mul(dst=d, a=a, b=b):
+                return self.let(d, f"{v(a)} * {v(b)}")
+            case Compare(dst=d, op=op, a=a, b=b):
+                return self.let(d, f"({v(a)} {op} {v(b)})")
+            case Gate(dst=d, op=op, a=a, b=b):
+                return self.let(d, f"!{v(a)}" if b is None else
+                                f"({v(a)} {'&&' if op == 'and' else '||'} {v(b)})")
+            case Select(dst=d, cond=c, a=a, b=b):
+                t = temp_type(d.word)
+                return self.let(d, f"{v(c)} ? {t}({v(a)}) : {t}({v(b)})")
+            case ShiftDown(dst=d, a=a):  # dst has n fraction bits fewer: AP_TRN floors
+                return self.let(d, f"{temp_type(d.word)}({v(a)})")
+            case RomRead(dst=d, rom=rom, index=i):
+                return self.let(d, f"fxpb_from_raw<{temp_type(d.word)}>(ap_int<{d.word.width}>"
+                                   f"({rom}_[{v(i)}.to_int()]))")
+            case RoundTo(dst=d, a=a, rnd=rnd):  # the conversion rounds by the type's mode
+                return self.let(d, v(a), temp_type(d.word, rnd))
+            case FitTo(dst=d, a=a, check=check, flag=flag):  # the node type's overflow mode
+                out = self.let(d, v(a))
+                if check is not None:
+                    assert isinstance(a, Tmp)
+                    out.append(f"ovf[{flag}] = {v(a)} != {temp_type(a.word)}(n_{d.name});")
+                return out
+            case Report(cond=c):
+                return [f"(void){v(c)}; // the HLS top has no actuator-saturation output"]
+            case _:
+                assert_never(p)
+
+    def cell(self, prog: CellProgram) -> HlsNode:
+        c = prog.cell
+        lines = [x for p in prog.prims for x in self.prim(p)]
+        if isinstance(c, Logic):
+            return HlsNode([c.describe()] + ([f"  {c.doc}"] if c.doc else []), lines)
         comments = [
             f"{c.describe()}; {ap_type(c.out, c.rnd, c.ovf)}",
-            f"  exact {notation(w_ex.width, w_ex.iwl)} ({how}), {c.rounding_words()} to "
-            f"{notation(w_rd.width, w_rd.iwl)}, fit to {c.out}",
+            f"  exact {notation(c.exact.width, c.exact.iwl)}, {c.rounding_words()} to "
+            f"{notation(c.rounded.width, c.rounded.iwl)}, fit to {c.out}",
         ]
         if c.doc:
             comments.append(f"  {c.doc}")
@@ -307,6 +303,7 @@ class HlsEmitter:
 
     def body(self) -> list[HlsNode]:
         out = []
+        progs = {p.name: p for p in programs(self.nl)}
         for st in self.nl.order:
             if isinstance(st, Prime):
                 out.append(HlsNode(
@@ -314,7 +311,7 @@ class HlsEmitter:
                     [f"if (!primed{self.ax})",
                      f"    reg_{st.register}{self.ax} = {self.ref(st.src)};"]))
             else:
-                out.append(self.node(st) if isinstance(st, Cell) else self.logic(st))
+                out.append(self.cell(progs[st.name]))
         return out
 
     def updates(self) -> list[str]:
@@ -369,7 +366,6 @@ class HlsTarget(Target):
                                  + [f"&got[{k}]" for k in range(len(nl.outputs))]
                                  + ["&got_flags", "k == 0"], ";", indent=8),
             "typedefs": e.typedefs(),
-            "step_typedefs": e.step_typedefs(),
             "consts": e.consts(),
             "roms": e.roms(),
             "const_comments": e.const_comments(),
