@@ -81,8 +81,7 @@ Dst = Tmp | Val
 @dataclass(frozen=True)
 class Align:
     """dst = src · 2^shift: the source's raw integer (sign-extended when its word is signed,
-    zero-extended when unsigned) shifted left, as dst's signed word (which holds it; a source
-    word wider than dst — a constant narrower than its word — gives dst its low bits)."""
+    zero-extended when unsigned) shifted left, as dst's signed word (which holds it)."""
 
     dst: Tmp
     src: Ref
@@ -111,7 +110,9 @@ class Neg:
 
 @dataclass(frozen=True)
 class Mul:
-    """dst = a · b, exact (dst's word holds every product)."""
+    """dst = a · b, exact: dst's word holds every product (it may be narrower than an
+    operand's word: a constant narrower than its word; a language may compute modulo
+    2^width)."""
 
     dst: Tmp
     a: Ref
@@ -285,17 +286,10 @@ def _operation(nl: Netlist, c: Cell) -> list[Prim]:
         return Align(t, srcs[k], c.operands[k].shift), t
 
     op = c.op
-    if op is Op.MUL:
-        out: list[Prim] = []
-        ts = []
-        for k, tag in ((0, "ma"), (1, "mb")):
-            w = srcs[k].word.signed_width
-            # a word wider than the exact product (a constant narrower than its word): its
-            # low E bits; the product modulo 2^E is the exact one, which fits E bits
-            t = Tmp(tag, n, _signed(min(w, E.width), srcs[k].word.frac))
-            out.append(Align(t, srcs[k], 0))
-            ts.append(t)
-        return [*out, Mul(e, ts[0], ts[1])]
+    if op is Op.MUL:  # each operand in its own signed word
+        ma, mb = (Tmp(tag, n, s.word.as_signed()) for tag, s in zip(("ma", "mb"), srcs,
+                                                                      strict=True))
+        return [Align(ma, srcs[0], 0), Align(mb, srcs[1], 0), Mul(e, ma, mb)]
     if op in (Op.ADD, Op.SUB, Op.MIN, Op.MAX, Op.CLAMP):
         (pa, a), (pb, b) = aligned(0, "oa"), aligned(1, "ob")
         if op is Op.ADD:
@@ -305,11 +299,11 @@ def _operation(nl: Netlist, c: Cell) -> list[Prim]:
         if op is Op.CLAMP:
             nb = Tmp("nl", n, E)
             gt, lt = Tmp("gt", n, BOOL), Tmp("lt", n, BOOL)
-            low = Tmp("lo", n, E)
-            sat = Tmp("sat", n, BOOL)
+            low = Tmp("lw", n, E)
+            lim = Tmp("lim", n, BOOL)
             return [pa, pb, Neg(nb, b), Compare(gt, ">", a, b), Compare(lt, "<", a, nb),
-                    Select(low, lt, nb, a), Select(e, gt, b, low), Gate(sat, "or", gt, lt),
-                    Report(sat)]
+                    Select(low, lt, nb, a), Select(e, gt, b, low), Gate(lim, "or", gt, lt),
+                    Report(lim)]
         less = Tmp("lt", n, BOOL)
         first, second = (a, b) if op is Op.MIN else (b, a)
         return [pa, pb, Compare(less, "<", a, b), Select(e, less, first, second)]

@@ -41,6 +41,8 @@ from ..errors import UserError
 from ..model.graph import Op
 from ..netlist.csd import ShiftAdd
 from ..netlist.dsp import shift_adds
+from ..netlist.ir import CellProgram, programs, roms
+from ..netlist.ir import Rom as IrRom
 from ..netlist.netlist import Cell, Kind, Logic, Netlist, Register, Word
 from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
@@ -222,6 +224,8 @@ class HdlPlan:
         self.cells = tuple(self._plan(c, c.name in registered) for c in nl.computing)
         self.by_name = {cp.name: cp for cp in self.cells}
         self.primed = _primed_reads(nl, self.sched, self.cells)
+        self._programs = {p.name: p for p in programs(nl)}
+        self._roms = {r.name: r for r in roms(nl)}
         self.units = self._units()
         if self.shared:
             for cp in self.cells:  # the scheduler's lifetimes and the reads planned here agree
@@ -397,6 +401,13 @@ class HdlPlan:
             reads.append(Read(ident, o.word, o.shift, how))
         return CellPlan(c, slot.stage, slot.product_stage, tuple(reads), registered,
                         f"e_{c.name}", f"p_{c.name}", f"q_{c.name}", f"n_{c.name}")
+
+    def program(self, name: str) -> CellProgram:
+        """The cell program of cell ``name`` (netlist/ir.py)."""
+        return self._programs[name]
+
+    def rom(self, name: str) -> IrRom:
+        return self._roms[name]
 
     def primed_read(self, ident: str) -> PrimedRead | None:
         return next((p for p in self.primed if p.ident == ident), None)

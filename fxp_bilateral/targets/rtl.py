@@ -60,6 +60,14 @@ class Product:
 
 
 @dataclass(frozen=True)
+class Literal:
+    """A signed ``width``-bit constant."""
+
+    value: int
+    width: int
+
+
+@dataclass(frozen=True)
 class Negate:
     a: str
 
@@ -71,14 +79,6 @@ class AddSub:
     op: str  #: "+" or "-"
     a: str
     b: str
-
-
-@dataclass(frozen=True)
-class Clamp:
-    """``min(max(a, −lim), lim)`` of two signed signals of one width."""
-
-    a: str
-    lim: str
 
 
 @dataclass(frozen=True)
@@ -191,23 +191,6 @@ class Gate:
 
 
 @dataclass(frozen=True)
-class Magnitude:
-    """Signed ``width`` bits: |a| (the width holds −min)."""
-
-    a: str
-    width: int
-
-
-@dataclass(frozen=True)
-class Extreme:
-    """Signed: the smaller (``op`` "<") or the larger (">") of ``a`` and ``b``."""
-
-    op: str
-    a: str
-    b: str
-
-
-@dataclass(frozen=True)
 class Pick:
     """Signed: ``a`` when the one-bit vector ``cond`` is 1, else ``b``."""
 
@@ -217,24 +200,15 @@ class Pick:
 
 
 @dataclass(frozen=True)
-class Clip:
-    """Signed ``width`` bits: ``a`` clamped to 0 … ``hi``."""
+class PickIf:
+    """Signed: ``a`` when signed ``x`` ``op`` signed ``y`` (one width), else ``b``: a select
+    on a comparison nothing else reads."""
 
+    op: str
+    x: str
+    y: str
     a: str
-    width: int
-    hi: int
-
-
-@dataclass(frozen=True)
-class GridPoint:
-    """Raw ``to`` bits: min(⌊tc / 2^frac⌋, top) of the non-negative signed ``tc``
-    (``width`` bits)."""
-
-    tc: str
-    width: int
-    frac: int
-    top: int
-    to: int
+    b: str
 
 
 @dataclass(frozen=True)
@@ -243,17 +217,6 @@ class RomRead:
 
     rom: str
     index: str
-
-
-@dataclass(frozen=True)
-class FracOf:
-    """Signed ``width`` bits: tc − gi · 2^frac (gi: a raw ``gi_width``-bit vector)."""
-
-    tc: str
-    gi: str
-    gi_width: int
-    frac: int
-    width: int
 
 
 @dataclass(frozen=True)
@@ -303,10 +266,9 @@ class BitAt:
     index: str
 
 
-Expr = (Extend | AsSigned | Product | Negate | AddSub | Clamp | Biased | Rounded | Compare
-        | Or | Low | SatSelect | Choose | PhaseMux | Slice | CompareSigs | Gate | Magnitude
-        | Extreme | Pick | Clip | GridPoint | RomRead | FracOf | MemRead | BitAt | IsAxis
-        | AxisPick | Cat)
+Expr = (Extend | AsSigned | Product | Literal | Negate | AddSub | Biased | Rounded | Compare
+        | Or | Low | SatSelect | Choose | PhaseMux | Slice | CompareSigs | Gate | Pick | PickIf
+        | RomRead | MemRead | BitAt | IsAxis | AxisPick | Cat)
 
 
 # --- statements -------------------------------------------------------------------------------

@@ -5,11 +5,14 @@ process. Every width and literal comes from the netlist and the plan."""
 from __future__ import annotations
 
 import dataclasses
+from typing import assert_never
 
 from ..model.graph import Op
+from ..netlist import ir
 from ..netlist.csd import ShiftAdd
-from ..netlist.netlist import Cell, Logic
-from ..netlist.steps import AddBias, Saturate
+from ..netlist.ir import Lit, Ref, Tmp, Val, rom_of
+from ..netlist.netlist import BOOL, Cell, Logic
+from ..netlist.steps import Saturate
 from .hdl import CellPlan, HdlPlan, Read
 from .rtl import (
     AddSub,
@@ -21,9 +24,7 @@ from .rtl import (
     Blank,
     Cat,
     Choose,
-    Clamp,
     Clear,
-    Clip,
     Clocked,
     Comment,
     Compare,
@@ -31,15 +32,12 @@ from .rtl import (
     Const,
     Expr,
     Extend,
-    Extreme,
-    FracOf,
     Gate,
-    GridPoint,
     IsAxis,
+    Literal,
     Load,
     LoadBit,
     Low,
-    Magnitude,
     Mem,
     MemRead,
     Module,
@@ -47,6 +45,7 @@ from .rtl import (
     Or,
     PhaseMux,
     Pick,
+    PickIf,
     Process,
     Product,
     Reg,
@@ -71,63 +70,24 @@ def _aligned(r: Read, E: int) -> Extend:
     return Extend(r.ident, r.word.width, r.word.signed, E, r.shift)
 
 
-_VERILOG_CMP = {Op.LT: "<", Op.LE: "<=", Op.GT: ">", Op.GE: ">=", Op.EQ: "==", Op.NE: "!="}
-
-
-def logic_statements(cp: CellPlan) -> list[Stmt]:
-    """A Boolean cell: its aligned operands compared, or a gate of one-bit vectors."""
-    c = cp.cell
-    assert isinstance(c, Logic)
-    n = c.name
-    out: list[Stmt] = [Comment(cp.comment())]
-    if c.doc:
-        out.append(Comment(f"  {c.doc}"))
-    out.append(Unused(True, "a Boolean that only a flag or nothing reads"))
-    if c.exact is not None:
-        E = c.exact.width
-        for tag, r in zip(("oa", "ob"), cp.reads, strict=True):
-            out.append(Assign(Sig(f"{tag}_{n}", E, True), _aligned(r, E)))
-        e: Expr = CompareSigs(_VERILOG_CMP[c.op], f"oa_{n}", f"ob_{n}")
-    elif c.op is Op.NOT:
-        e = Gate("not", cp.reads[0].ident)
-    else:
-        e = Gate(c.op.value, cp.reads[0].ident, cp.reads[1].ident)
-    out.append(Assign(Sig(cp.q, 1), e, f"{n}: Boolean"))
-    out.append(Unused(False))
-    return out
-
-
-def table_statements(cp: CellPlan, c: Cell) -> list[Stmt]:
-    """A table read (netlist/exact.py): the aligned index clamped, its grid point, then the
-    ROM entry (TVAL, TDELTA) or the fraction (TFRAC), all at the exact width."""
-    ix = c.index
-    assert ix is not None
-    n, E = c.name, c.exact.width
-    gw = max(1, (ix.n - 2).bit_length())
-    out: list[Stmt] = [Assign(Sig(f"oa_{n}", E, True), _aligned(cp.reads[0], E)),
-                       Assign(Sig(f"tc_{n}", E, True), Clip(f"oa_{n}", E, ix.lim),
-                              "index clamped to the table"),
-                       Assign(Sig(f"gi_{n}", gw), GridPoint(f"tc_{n}", E, ix.frac, ix.n - 2, gw),
-                              "grid point below")]
-    e: Expr
-    if c.op is Op.TFRAC:
-        e = FracOf(f"tc_{n}", f"gi_{n}", gw, ix.frac, E)
-    else:
-        e = RomRead(f"rom_{n}", f"gi_{n}")
-    out.append(Assign(Sig(cp.e, E, True), e, f"{n} exact"))
-    return out
-
-
 def table_rom(plan: HdlPlan, c: Cell) -> Rom | None:
-    """The ROM of a TVAL (entries) or TDELTA (steps) cell, at its exact width."""
-    ix = c.index
-    if ix is None or c.op is Op.TFRAC:
+    """The ROM a TVAL (entries) or TDELTA (steps) cell reads (its cell program's)."""
+    r = rom_of(plan.nl, c)
+    if r is None:
         return None
-    t = plan.nl.table(ix.table)
-    words = t.raws[:-1] if c.op is Op.TVAL else t.deltas
-    what = "entries" if c.op is Op.TVAL else "steps"
-    return Rom(f"rom_{c.name}", c.exact.width, max(1, (ix.n - 2).bit_length()), words,
-               f"{t.name} {what} for {c.name} (LUT ROM, {len(words)} x {c.exact.width} bits)")
+    iw = rom_index_width(len(r.words))
+    # every index of its width addresses a word (the last repeated): a simulator evaluating
+    # the index before its clamp has settled (a VHDL delta cycle) reads in range
+    words = r.words + (r.words[-1],) * ((1 << iw) - len(r.words))
+    pad = ", the last repeated to a power of two" if len(words) > len(r.words) else ""
+    return Rom(r.name, r.word.width, iw, words,
+               f"{r.table} {r.what} for {c.name} (LUT ROM, {len(r.words)} x {r.word.width} "
+               f"bits{pad})")
+
+
+def rom_index_width(n_words: int) -> int:
+    """Bits of a ROM's unsigned index (at least 1)."""
+    return max(1, (n_words - 1).bit_length())
 
 
 def shift_add_statements(cp: CellPlan, sa: ShiftAdd) -> list[Stmt]:
@@ -172,74 +132,188 @@ def shift_add_statements(cp: CellPlan, sa: ShiftAdd) -> list[Stmt]:
 
 
 def cell_statements(plan: HdlPlan, cp: CellPlan) -> list[Stmt]:
-    """One cell: its operands, its operation and its quantization steps."""
+    """One cell: its program's primitives (netlist/ir.py) as statements, in its stage."""
     c = cp.cell
-    if isinstance(c, Logic):
-        return logic_statements(cp)
-    n, E = c.name, c.exact.width
     out: list[Stmt] = [Comment(cp.comment())]
     if c.doc:
         out.append(Comment(f"  {c.doc}"))
-    out.append(Unused(True, "rounding and fitting drop bits"))
-    sa = plan.shift_adds.get(n)
-    if sa is not None:
-        out += shift_add_statements(cp, sa)
-    elif c.op is Op.MUL and plan.shared:
-        out.append(Comment(f"the product: unit u{plan.sched.unit_of(n)}, registered in {cp.p}"))
-    elif c.op is Op.MUL:
-        for tag, r in zip(("ma", "mb"), cp.reads, strict=True):
-            if r.word.signed_width <= E:
-                out.append(Assign(Sig(f"{tag}_{n}", r.word.signed_width, True),
-                                  AsSigned(r.ident, r.word.width, r.word.signed)))
-            else:  # a word wider than the exact product (a constant narrower than its word):
-                # its low E bits; the product modulo 2^E is the exact one, which fits E bits
-                out.append(Assign(Sig(f"{tag}_{n}", E, True),
-                                  Extend(r.ident, r.word.width, r.word.signed, E)))
-        out.append(Assign(Sig(cp.e, E, True), Product(f"ma_{n}", f"mb_{n}", E), f"{n} exact"))
-    elif c.index is not None:
-        out += table_statements(cp, c)
-    elif c.op is Op.SELECT:
-        for tag, r in zip(("oa", "ob"), cp.reads[1:], strict=True):
-            out.append(Assign(Sig(f"{tag}_{n}", E, True), _aligned(r, E)))
-        out.append(Assign(Sig(cp.e, E, True), Pick(cp.reads[0].ident, f"oa_{n}", f"ob_{n}"),
-                          f"{n} exact"))
-    else:
-        tags = ("oa", "ob")[:len(cp.reads)]
-        for tag, r in zip(tags, cp.reads, strict=True):
-            out.append(Assign(Sig(f"{tag}_{n}", E, True), _aligned(r, E)))
-        e: Expr
-        if c.op is Op.NEG:
-            e = Negate(f"oa_{n}")
-        elif c.op is Op.ABS:
-            e = Magnitude(f"oa_{n}", E)
-        elif c.op in (Op.ADD, Op.SUB):
-            e = AddSub("+" if c.op is Op.ADD else "-", f"oa_{n}", f"ob_{n}")
-        elif c.op in (Op.MIN, Op.MAX):
-            e = Extreme("<" if c.op is Op.MIN else ">", f"oa_{n}", f"ob_{n}")
-        else:
-            e = Clamp(f"oa_{n}", f"ob_{n}")
-        out.append(Assign(Sig(cp.e, E, True), e, f"{n} exact"))
-    src, sw = cp.exact_src, E
-    for st in c.q.steps:
-        if isinstance(st, AddBias):
-            out.append(Assign(Sig(f"bs_{n}", st.width, True),
-                              Biased(src, sw, st.width, st.const, st.odd_bit),
-                              "biased for rounding"))
-            src, sw = f"bs_{n}", st.width
-    R, W = c.rounding.width, c.out.width
-    out.append(Assign(Sig(f"r_{n}", R, True), Rounded(src, sw, c.q.shift, R), "rounded"))
-    if c.check is not None:
-        out.append(Assign(Sig(f"hi_{n}", None), Compare(">", f"r_{n}", R, c.check.hi)))
-        out.append(Assign(Sig(f"lo_{n}", None), Compare("<", f"r_{n}", R, c.check.lo)))
-        out.append(Assign(Sig(f"ov_{n}", None), Or(f"hi_{n}", f"lo_{n}")))
-    q = Sig(cp.q, W)
-    if isinstance(c.fit, Saturate):
-        out.append(Assign(q, SatSelect(f"hi_{n}", f"lo_{n}", c.fit.hi, c.fit.lo, f"r_{n}", W),
-                          f"{n} {c.out}"))
-    else:
-        out.append(Assign(q, Low(f"r_{n}", W), f"{n} {c.out}" + (", wrap" if c.fit else "")))
+    out.append(Unused(True, "a Boolean that only a flag or nothing reads" if isinstance(c, Logic)
+                      else "rounding and fitting drop bits"))
+    spell = _CellSpeller(plan, cp)
+    for p in plan.program(c.name).prims:
+        out += spell.prim(p)
     out.append(Unused(False))
     return out
+
+
+class _CellSpeller:
+    """A cell's primitives as statements: operands as this stage reads them, temporaries as
+    wires ``<tag>_<cell>`` (the exact result of a product: its product register)."""
+
+    def __init__(self, plan: HdlPlan, cp: CellPlan) -> None:
+        self.plan, self.cp = plan, cp
+        self.reads = {o.src: r for o, r in zip(cp.cell.operands, cp.reads, strict=True)}
+        self.n = cp.name
+        self.k = 0
+        prims = plan.program(cp.name).prims
+        #: the temporaries the cell's value depends on (a Report's: no saturation port here)
+        self.needed: set[str] = set()
+        used: list[ir.Prim] = []
+        for p in reversed(prims):
+            d = getattr(p, "dst", None)
+            if isinstance(d, Val) or (isinstance(d, Tmp) and d.name in self.needed):
+                used.append(p)
+                self.needed |= {r.name for r in ir.reads(p) if isinstance(r, Tmp)}
+        #: comparisons only selects read: spelled inside the select (no one-bit wire)
+        self.by_select = {p.cond.name for p in used if isinstance(p, ir.Select)
+                          and isinstance(p.cond, Tmp)}
+        self.by_select -= {r.name for p in used if not isinstance(p, ir.Select)
+                           for r in ir.reads(p) if isinstance(r, Tmp)}
+        self.deferred: dict[str, tuple[str, str, str]] = {}
+        #: negations only comparisons and selects read: spelled where they are read
+        self.inline_neg = {p.dst.name for p in used if isinstance(p, ir.Neg)
+                           and p.dst.tag != "e"} - {
+            r.name for p in used if not isinstance(p, ir.Compare | ir.Select)
+            for r in ir.reads(p) if isinstance(r, Tmp)}
+        self.alias: dict[str, str] = {}
+
+    def name(self, r: Ref) -> str:
+        if isinstance(r, Tmp):
+            if r.name in self.alias:
+                return self.alias[r.name]
+            if r.tag == "e" and self.cp.cell.op is Op.MUL:
+                return self.cp.exact_src  # the product register (or a unit's)
+            return r.name if r.tag != "e" else self.cp.e
+        assert isinstance(r, Val), r
+        return self.reads[r.name].ident
+
+    def operand(self, r: Ref, out: list[Stmt]) -> str:
+        """A signal for r: a literal becomes a constant wire of its word."""
+        if isinstance(r, Lit):
+            self.k += 1
+            w = f"k{self.k}_{self.n}"
+            out.append(Assign(Sig(w, r.word.width, True), Literal(r.value, r.word.width)))
+            return w
+        return self.name(r)
+
+    def sig(self, d: Tmp | Val) -> Sig:
+        if isinstance(d, Val):  # a Boolean cell's value
+            return Sig(self.cp.q, 1)
+        if d.word == BOOL:
+            return Sig(d.name, 1)
+        return Sig(self.name(d), d.word.width, True)
+
+    def prim(self, p: ir.Prim) -> list[Stmt]:
+        out: list[Stmt] = []
+        cp, n = self.cp, self.n
+        dst = getattr(p, "dst", None)
+        if isinstance(p, ir.Report) or (isinstance(dst, Tmp) and dst.name not in self.needed):
+            return out  # what only a clamp's Report reads: the HDL has no saturation port
+
+        def v(r: Ref) -> str:
+            return self.operand(r, out)
+        match p:
+            case ir.Align(dst=d, src=src, shift=sh):
+                if cp.cell.op is Op.MUL:
+                    return self._mul_operand(d, src)
+                if isinstance(src, Val):
+                    rd = self.reads[src.name]
+                    e: Expr = Extend(rd.ident, rd.word.width, rd.word.signed, d.word.width, sh)
+                else:
+                    e = Extend(v(src), src.word.width, True, d.word.width, sh)
+                out.append(Assign(self.sig(d), e))
+            case ir.Add(dst=d, a=a, b=b) | ir.Sub(dst=d, a=a, b=b):
+                x, y = v(a), v(b)
+                out.append(Assign(self.sig(d), AddSub("+" if isinstance(p, ir.Add) else "-", x, y),
+                                  f"{n} exact" if d.tag == "e" else ""))
+            case ir.Neg(dst=d, a=a):
+                if d.name in self.inline_neg:
+                    self.alias[d.name] = f"-{v(a)}"
+                else:
+                    out.append(Assign(self.sig(d), Negate(v(a)),
+                                      f"{n} exact" if d.tag == "e" else ""))
+            case ir.Mul(dst=d, a=a, b=b):
+                sa = self.plan.shift_adds.get(n)
+                if sa is not None:
+                    out += shift_add_statements(cp, sa)
+                elif self.plan.shared:
+                    out.append(Comment(f"the product: unit u{self.plan.sched.unit_of(n)}, "
+                                       f"registered in {cp.p}"))
+                else:
+                    out.append(Assign(Sig(cp.e, d.word.width, True),
+                                      Product(self.name(a), self.name(b), d.word.width),
+                                      f"{n} exact"))
+            case ir.Compare(dst=d, op=op, a=a, b=b):
+                x, y = v(a), v(b)
+                if isinstance(d, Tmp) and d.name in self.by_select:
+                    self.deferred[d.name] = (op, x, y)
+                else:
+                    out.append(Assign(self.sig(d), CompareSigs(op, x, y),
+                                      f"{n}: Boolean" if isinstance(d, Val) else ""))
+            case ir.Gate(dst=d, op=op, a=a, b=b):
+                x = v(a)
+                out.append(Assign(self.sig(d), Gate(op, x, None if b is None else v(b)),
+                                  f"{n}: Boolean" if isinstance(d, Val) else ""))
+            case ir.Select(dst=d, cond=c, a=a, b=b):
+                x, y = v(a), v(b)
+                if isinstance(c, Tmp) and c.name in self.deferred:
+                    op, cx, cy = self.deferred[c.name]
+                    e = PickIf(op, cx, cy, x, y)
+                else:
+                    e = Pick(v(c), x, y)
+                out.append(Assign(self.sig(d), e, f"{n} exact" if d.tag == "e" else ""))
+            case ir.ShiftDown(dst=d, a=a, n=k):
+                assert isinstance(a, Tmp)
+                out.append(Assign(self.sig(d), Rounded(v(a), a.word.width, k, d.word.width)))
+            case ir.RomRead(dst=d, rom=rom, index=i):
+                assert isinstance(i, Tmp)
+                iw = rom_index_width(len(self.plan.rom(rom).words))
+                out.append(Assign(Sig(f"gx_{n}", iw), Low(v(i), iw), "grid point"))
+                out.append(Assign(self.sig(d), RomRead(rom, f"gx_{n}"), f"{n} exact"))
+            case ir.RoundTo(dst=d, a=a, bias=bias):
+                assert isinstance(a, Tmp)
+                x, sw = self.name(a), a.word.width
+                if bias is not None:
+                    out.append(Assign(Sig(f"bs_{n}", bias.width, True),
+                                      Biased(x, sw, bias.width, bias.const, bias.odd_bit),
+                                      "biased for rounding"))
+                    x, sw = f"bs_{n}", bias.width
+                out.append(Assign(Sig(f"r_{n}", d.word.width, True),
+                                  Rounded(x, sw, p.shift, d.word.width), "rounded"))
+            case ir.FitTo(dst=d, a=a, check=check, fit=fit):
+                assert isinstance(a, Tmp)
+                R, W = a.word.width, d.word.width
+                if check is not None:
+                    out.append(Assign(Sig(f"hi_{n}", None), Compare(">", f"r_{n}", R, check.hi)))
+                    out.append(Assign(Sig(f"lo_{n}", None), Compare("<", f"r_{n}", R, check.lo)))
+                    out.append(Assign(Sig(f"ov_{n}", None), Or(f"hi_{n}", f"lo_{n}")))
+                if isinstance(fit, Saturate):
+                    out.append(Assign(Sig(cp.q, W), SatSelect(f"hi_{n}", f"lo_{n}", fit.hi,
+                                                             fit.lo, f"r_{n}", W),
+                                      f"{n} {cp.cell.out}"))
+                else:
+                    out.append(Assign(Sig(cp.q, W), Low(f"r_{n}", W),
+                                      f"{n} {cp.cell.out}" + (", wrap" if fit else "")))
+            case ir.Report():  # the HDL top has no actuator-saturation output (skipped above)
+                pass
+            case _:
+                assert_never(p)
+        return out
+
+    def _mul_operand(self, d: Tmp, src: Ref) -> list[Stmt]:
+        """A product's operand wire (none where a shared unit or a shift-add computes it)."""
+        if self.n in self.plan.shift_adds or self.plan.shared:
+            return []
+        assert isinstance(src, Val)
+        rd, E = self.reads[src.name], self.cp.cell.exact
+        assert E is not None
+        if rd.word.signed_width <= E.width:
+            return [Assign(Sig(d.name, rd.word.signed_width, True),
+                           AsSigned(rd.ident, rd.word.width, rd.word.signed))]
+        # a word wider than the exact product (a constant narrower than its word): its low E
+        # bits; the product modulo 2^E is the exact one, which fits E bits
+        return [Assign(Sig(d.name, E.width, True),
+                       Extend(rd.ident, rd.word.width, rd.word.signed, E.width))]
 
 
 def _units(plan: HdlPlan) -> list[Stmt]:

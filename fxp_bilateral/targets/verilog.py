@@ -21,6 +21,7 @@ part-select), so no result depends on Verilog's expression-width rules.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import assert_never
 
 from ..templating import render
 from . import rtl, rtl_build
@@ -103,87 +104,78 @@ class VerilogDialect(rtl.Dialect):
     comment = "//"
 
     def expr(self, e: rtl.Expr) -> str:
-        if isinstance(e, rtl.Extend):
-            return ext(e.src, e.width, e.word_signed, e.to, e.shift)
-        if isinstance(e, rtl.AsSigned):
-            return e.src if e.word_signed else f"{{1'b0, {e.src}}}"
-        if isinstance(e, rtl.Product):
-            return f"{e.a} * {e.b}"
-        if isinstance(e, rtl.Negate):
-            return f"-{e.a}"
-        if isinstance(e, rtl.AddSub):
-            return f"{e.a} {e.op} {e.b}"
-        if isinstance(e, rtl.Clamp):
-            return f"({e.a} > {e.lim}) ? {e.lim} : (({e.a} < -{e.lim}) ? -{e.lim} : {e.a})"
-        if isinstance(e, rtl.Biased):
-            terms = [ext(e.src, e.width, True, e.to), slit(e.const, e.to)]
-            if e.odd_bit is not None:
-                terms.append(f"{{{e.to - 1}'d0, {e.src}[{e.odd_bit}]}}")
-            return " + ".join(terms)
-        if isinstance(e, rtl.Rounded):
-            if e.n > 0:
-                return asr(e.src, e.width, e.n, e.to)
-            if e.n < 0:
-                return lsl(e.src, e.width, -e.n, e.to)
-            return resize(e.src, e.width, e.to)
-        if isinstance(e, rtl.Compare):
-            return f"{e.a} {e.op} {slit(e.value, e.width)}"
-        if isinstance(e, rtl.Or):
-            return f"{e.a} | {e.b}"
-        if isinstance(e, rtl.Low):
-            return f"{e.src}[{e.to - 1}:0]"
-        if isinstance(e, rtl.SatSelect):
-            return (f"{e.hi} ? {ulit(e.hi_value, e.to)} : ({e.lo} ? {ulit(e.lo_value, e.to)} : "
-                    f"{e.src}[{e.to - 1}:0])")
-        if isinstance(e, rtl.Choose):
-            return f"{e.cond} ? {e.a} : {e.b}"
-        if isinstance(e, rtl.PhaseMux):
-            out = self.expr(e.arms[-1][1])
-            for st, arm in reversed(e.arms[:-1]):
-                out = f"ph[{st}] ? {self.expr(arm)} : ({out})"
-            return out
-        if isinstance(e, rtl.CompareSigs):
-            return f"{e.a} {e.op} {e.b}"
-        if isinstance(e, rtl.Gate):
-            return f"~{e.a}" if e.b is None else f"{e.a} {'&' if e.op == 'and' else '|'} {e.b}"
-        if isinstance(e, rtl.Magnitude):
-            return f"{e.a}[{e.width - 1}] ? -{e.a} : {e.a}"
-        if isinstance(e, rtl.Extreme):
-            return f"({e.a} {e.op} {e.b}) ? {e.a} : {e.b}"
-        if isinstance(e, rtl.Pick):
-            return f"{e.cond}[0] ? {e.a} : {e.b}"
-        if isinstance(e, rtl.Clip):
-            hi = slit(e.hi, e.width)
-            return (f"{e.a}[{e.width - 1}] ? {e.width}'sd0 : (({e.a} > {hi}) ? {hi} : "
-                    f"{e.a})")
-        if isinstance(e, rtl.GridPoint):
-            up = f"{e.tc}[{e.width - 1}:{e.frac}]"
-            return (f"({up} > {e.width - e.frac}'d{e.top}) ? {e.to}'d{e.top} : "
-                    f"{e.tc}[{e.frac + e.to - 1}:{e.frac}]")
-        if isinstance(e, rtl.RomRead):
-            return f"{e.rom}({e.index})"
-        if isinstance(e, rtl.FracOf):
-            return f"{e.tc} - {ext(e.gi, e.gi_width, False, e.width, e.frac)}"
-        if isinstance(e, rtl.MemRead):
-            word = f"{e.mem}[{e.index}]"
-            return word if e.valid is None else f"{e.valid} ? {word} : {e.width}'d0"
-        if isinstance(e, rtl.BitAt):
-            return f"{e.src}[{e.index}]"
-        if isinstance(e, rtl.Cat):
-            return f"{{{e.hi}, {e.lo}}}"
-        if isinstance(e, rtl.IsAxis):
-            return f"{e.index} == {e.width}'d{e.value}"
-        if isinstance(e, rtl.AxisPick):
-            out = e.arms[-1]
-            for a in reversed(range(len(e.arms) - 1)):
-                out = f"({e.index} == {e.width}'d{a}) ? {e.arms[a]} : {out}"
-            return out
-        assert isinstance(e, rtl.Slice)
-        if e.to == e.width:
-            return e.src
-        if e.to < e.width:
-            return f"{e.src}[{e.to - 1}:0]"
-        return f"{{{{{e.to - e.width}{{{e.src}[{e.width - 1}]}}}}, {e.src}}}"
+        match e:
+            case rtl.Extend():
+                return ext(e.src, e.width, e.word_signed, e.to, e.shift)
+            case rtl.AsSigned():
+                return e.src if e.word_signed else f"{{1'b0, {e.src}}}"
+            case rtl.Product():
+                return f"{e.a} * {e.b}"
+            case rtl.Literal():
+                return slit(e.value, e.width)
+            case rtl.Negate():
+                return f"-{e.a}"
+            case rtl.AddSub():
+                return f"{e.a} {e.op} {e.b}"
+            case rtl.Biased():
+                terms = [ext(e.src, e.width, True, e.to), slit(e.const, e.to)]
+                if e.odd_bit is not None:
+                    terms.append(f"{{{e.to - 1}'d0, {e.src}[{e.odd_bit}]}}")
+                return " + ".join(terms)
+            case rtl.Rounded():
+                if e.n > 0:
+                    return asr(e.src, e.width, e.n, e.to)
+                if e.n < 0:
+                    return lsl(e.src, e.width, -e.n, e.to)
+                return resize(e.src, e.width, e.to)
+            case rtl.Compare():
+                return f"{e.a} {e.op} {slit(e.value, e.width)}"
+            case rtl.Or():
+                return f"{e.a} | {e.b}"
+            case rtl.Low():
+                return f"{e.src}[{e.to - 1}:0]"
+            case rtl.SatSelect():
+                return (f"{e.hi} ? {ulit(e.hi_value, e.to)} : ({e.lo} ? {ulit(e.lo_value, e.to)} : "
+                        f"{e.src}[{e.to - 1}:0])")
+            case rtl.Choose():
+                return f"{e.cond} ? {e.a} : {e.b}"
+            case rtl.PhaseMux():
+                out = self.expr(e.arms[-1][1])
+                for st, arm in reversed(e.arms[:-1]):
+                    out = f"ph[{st}] ? {self.expr(arm)} : ({out})"
+                return out
+            case rtl.CompareSigs():
+                return f"{e.a} {e.op} {e.b}"
+            case rtl.Gate():
+                return f"~{e.a}" if e.b is None else f"{e.a} {'&' if e.op == 'and' else '|'} {e.b}"
+            case rtl.Pick():
+                return f"{e.cond}[0] ? {e.a} : {e.b}"
+            case rtl.PickIf():
+                return f"({e.x} {e.op} {e.y}) ? {e.a} : {e.b}"
+            case rtl.RomRead():
+                return f"{e.rom}({e.index})"
+            case rtl.MemRead():
+                word = f"{e.mem}[{e.index}]"
+                return word if e.valid is None else f"{e.valid} ? {word} : {e.width}'d0"
+            case rtl.BitAt():
+                return f"{e.src}[{e.index}]"
+            case rtl.Cat():
+                return f"{{{e.hi}, {e.lo}}}"
+            case rtl.IsAxis():
+                return f"{e.index} == {e.width}'d{e.value}"
+            case rtl.AxisPick():
+                out = e.arms[-1]
+                for a in reversed(range(len(e.arms) - 1)):
+                    out = f"({e.index} == {e.width}'d{a}) ? {e.arms[a]} : {out}"
+                return out
+            case rtl.Slice():
+                if e.to == e.width:
+                    return e.src
+                if e.to < e.width:
+                    return f"{e.src}[{e.to - 1}:0]"
+                return f"{{{{{e.to - e.width}{{{e.src}[{e.width - 1}]}}}}, {e.src}}}"
+            case _:
+                assert_never(e)
 
     def assign(self, a: rtl.Assign) -> tuple[str | None, str]:
         return None, f"{decl(a.sig)} = {self.expr(a.expr)};"  # the cell's comment says it

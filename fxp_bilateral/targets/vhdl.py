@@ -18,6 +18,7 @@ where the value provably fits (the netlist's widths). Wrapping and reinterpretin
 from __future__ import annotations
 
 from pathlib import Path
+from typing import assert_never
 
 from ..templating import render
 from ..toolchain import find_tool
@@ -66,87 +67,77 @@ class VhdlDialect(rtl.Dialect):
     comment = "--"
 
     def expr(self, e: rtl.Expr) -> str:
-        if isinstance(e, rtl.Extend):
-            v = f"resize({as_signed(e.src, e.word_signed)}, {e.to})"
-            return f"shift_left({v}, {e.shift})" if e.shift else v
-        if isinstance(e, rtl.AsSigned):
-            return as_signed(e.src, e.word_signed)
-        if isinstance(e, rtl.Product):
-            return f"resize({e.a} * {e.b}, {e.to})"
-        if isinstance(e, rtl.Negate):
-            return f"-{e.a}"
-        if isinstance(e, rtl.AddSub):
-            return f"{e.a} {e.op} {e.b}"
-        if isinstance(e, rtl.Clamp):
-            return (f"{e.lim} when {e.a} > {e.lim} else -{e.lim} when {e.a} < -{e.lim} else "
-                    f"{e.a}")
-        if isinstance(e, rtl.Biased):
-            terms = [f"resize({e.src}, {e.to})", slit(e.const, e.to)]
-            if e.odd_bit is not None:
-                terms.append(f"signed'('0' & {e.src}({e.odd_bit}))")
-            return " + ".join(terms)
-        if isinstance(e, rtl.Rounded):
-            if e.n > 0:
-                return f"resize(shift_right({e.src}, {e.n}), {e.to})"
-            if e.n < 0:
-                return f"shift_left(resize({e.src}, {e.to}), {-e.n})"
-            return f"resize({e.src}, {e.to})"
-        if isinstance(e, rtl.Compare):
-            return f"'1' when {e.a} {e.op} {slit(e.value, e.width)} else '0'"
-        if isinstance(e, rtl.Or):
-            return f"{e.a} or {e.b}"
-        if isinstance(e, rtl.Low):
-            return f"std_logic_vector({e.src}({e.to - 1} downto 0))"
-        if isinstance(e, rtl.SatSelect):
-            return (f"{blit(e.hi_value, e.to)} when {e.hi} = '1' else {blit(e.lo_value, e.to)} "
-                    f"when {e.lo} = '1' else std_logic_vector({e.src}({e.to - 1} downto 0))")
-        if isinstance(e, rtl.Choose):
-            return f"{e.a} when {e.cond} = '1' else {e.b}"
-        if isinstance(e, rtl.PhaseMux):
-            arms = [f"{self.expr(a)} when ph({st}) = '1'" for st, a in e.arms[:-1]]
-            return " else ".join([*arms, self.expr(e.arms[-1][1])])
-        if isinstance(e, rtl.CompareSigs):
-            op = {"==": "=", "!=": "/="}.get(e.op, e.op)
-            return f'"1" when {e.a} {op} {e.b} else "0"'
-        if isinstance(e, rtl.Gate):
-            return f"not {e.a}" if e.b is None else f"{e.a} {e.op} {e.b}"
-        if isinstance(e, rtl.Magnitude):
-            return f"abs({e.a})"
-        if isinstance(e, rtl.Extreme):
-            return f"{e.a} when {e.a} {e.op} {e.b} else {e.b}"
-        if isinstance(e, rtl.Pick):
-            return f"{e.a} when {e.cond}(0) = '1' else {e.b}"
-        if isinstance(e, rtl.Clip):
-            hi = slit(e.hi, e.width)
-            return (f"to_signed(0, {e.width}) when {e.a} < 0 else {hi} when {e.a} > {hi} else "
-                    f"{e.a}")
-        if isinstance(e, rtl.GridPoint):
-            return (f"std_logic_vector(to_unsigned({e.top}, {e.to})) when shift_right({e.tc}, "
-                    f"{e.frac}) > {e.top} else std_logic_vector({e.tc}({e.frac + e.to - 1} "
-                    f"downto {e.frac}))")
-        if isinstance(e, rtl.RomRead):
-            return f"{e.rom.upper()}(to_integer(unsigned({e.index})))"
-        if isinstance(e, rtl.FracOf):
-            return (f"{e.tc} - shift_left(signed(resize(unsigned({e.gi}), {e.width})), "
-                    f"{e.frac})")
-        if isinstance(e, rtl.MemRead):
-            word = f"{e.mem}(to_integer(unsigned({e.index})))"
-            return word if e.valid is None else f"{word} when {e.valid} = '1' else " \
-                "(others => '0')"
-        if isinstance(e, rtl.BitAt):
-            return f"{e.src}(to_integer(unsigned({e.index})))"
-        if isinstance(e, rtl.Cat):
-            return f"{e.hi} & {e.lo}"
-        if isinstance(e, rtl.IsAxis):
-            return f"'1' when {e.index} = {blit(e.value, e.width)} else '0'"
-        if isinstance(e, rtl.AxisPick):
-            arms = [f"{arm} when {e.index} = {blit(a, e.width)}"
-                    for a, arm in enumerate(e.arms[:-1])]
-            return " else ".join([*arms, e.arms[-1]])
-        assert isinstance(e, rtl.Slice)
-        if e.to <= e.width:
-            return f"{e.src}({e.to - 1} downto 0)"
-        return f"resize({e.src}, {e.to})"  # a signed word sign-extended
+        match e:
+            case rtl.Extend():
+                v = f"resize({as_signed(e.src, e.word_signed)}, {e.to})"
+                return f"shift_left({v}, {e.shift})" if e.shift else v
+            case rtl.AsSigned():
+                return as_signed(e.src, e.word_signed)
+            case rtl.Product():
+                return f"resize({e.a} * {e.b}, {e.to})"
+            case rtl.Literal():
+                return slit(e.value, e.width)
+            case rtl.Negate():
+                return f"-{e.a}"
+            case rtl.AddSub():
+                return f"{e.a} {e.op} {e.b}"
+            case rtl.Biased():
+                terms = [f"resize({e.src}, {e.to})", slit(e.const, e.to)]
+                if e.odd_bit is not None:
+                    terms.append(f"signed'('0' & {e.src}({e.odd_bit}))")
+                return " + ".join(terms)
+            case rtl.Rounded():
+                if e.n > 0:
+                    return f"resize(shift_right({e.src}, {e.n}), {e.to})"
+                if e.n < 0:
+                    return f"shift_left(resize({e.src}, {e.to}), {-e.n})"
+                return f"resize({e.src}, {e.to})"
+            case rtl.Compare():
+                return f"'1' when {e.a} {e.op} {slit(e.value, e.width)} else '0'"
+            case rtl.Or():
+                return f"{e.a} or {e.b}"
+            case rtl.Low():
+                return f"std_logic_vector({e.src}({e.to - 1} downto 0))"
+            case rtl.SatSelect():
+                return (f"{blit(e.hi_value, e.to)} when {e.hi} = '1' else {blit(e.lo_value, e.to)} "
+                        f"when {e.lo} = '1' else std_logic_vector({e.src}({e.to - 1} downto 0))")
+            case rtl.Choose():
+                return f"{e.a} when {e.cond} = '1' else {e.b}"
+            case rtl.PhaseMux():
+                arms = [f"{self.expr(a)} when ph({st}) = '1'" for st, a in e.arms[:-1]]
+                return " else ".join([*arms, self.expr(e.arms[-1][1])])
+            case rtl.CompareSigs():
+                op = {"==": "=", "!=": "/="}.get(e.op, e.op)
+                return f'"1" when {e.a} {op} {e.b} else "0"'
+            case rtl.Gate():
+                return f"not {e.a}" if e.b is None else f"{e.a} {e.op} {e.b}"
+            case rtl.Pick():
+                return f"{e.a} when {e.cond}(0) = '1' else {e.b}"
+            case rtl.PickIf():
+                op = {"==": "=", "!=": "/="}.get(e.op, e.op)
+                return f"{e.a} when {e.x} {op} {e.y} else {e.b}"
+            case rtl.RomRead():
+                return f"{e.rom.upper()}(to_integer(unsigned({e.index})))"
+            case rtl.MemRead():
+                word = f"{e.mem}(to_integer(unsigned({e.index})))"
+                return word if e.valid is None else f"{word} when {e.valid} = '1' else " \
+                    "(others => '0')"
+            case rtl.BitAt():
+                return f"{e.src}(to_integer(unsigned({e.index})))"
+            case rtl.Cat():
+                return f"{e.hi} & {e.lo}"
+            case rtl.IsAxis():
+                return f"'1' when {e.index} = {blit(e.value, e.width)} else '0'"
+            case rtl.AxisPick():
+                arms = [f"{arm} when {e.index} = {blit(a, e.width)}"
+                        for a, arm in enumerate(e.arms[:-1])]
+                return " else ".join([*arms, e.arms[-1]])
+            case rtl.Slice():
+                if e.to <= e.width:
+                    return f"{e.src}({e.to - 1} downto 0)"
+                return f"resize({e.src}, {e.to})"  # a signed word sign-extended
+            case _:
+                assert_never(e)
 
     def assign(self, a: rtl.Assign) -> tuple[str | None, str]:
         note = f"  -- {a.comment}" if a.comment else ""
@@ -162,10 +153,9 @@ class VhdlDialect(rtl.Dialect):
                 f"{c.comment}")
 
     def rom(self, r: rtl.Rom) -> list[str]:
-        """An array type and a constant of it: a combinational ROM."""
-        # a one-word ROM (a table of two entries) is given its word twice: GHDL 2.0's
-        # --synth fails an assertion on a one-element array constant (its index is 0 anyway)
-        words = r.words if len(r.words) > 1 else r.words * 2
+        """An array type and a constant of it: a combinational ROM (2^index_width words, at
+        least 2: GHDL 2.0's --synth fails an assertion on a one-element array constant)."""
+        words = r.words
         t, n = f"{r.name}_t", len(words)
         out = [f"-- {r.comment}", f"type {t} is array (0 to {n - 1}) of {sgn(r.width)};",
                f"constant {r.name.upper()} : {t} := ("]

@@ -409,8 +409,8 @@ static void fxpb_compute(fxpb_state_t *s, int32_t code_m, int32_t code_s, int32_
     const int64_t oa_fc_m_ = (int64_t)n_f_m;
     const int64_t ob_fc_m_ = (int64_t)FXPB_K_f_max * INT64_C(64);
     const int64_t nl_fc_m_ = -ob_fc_m_;
-    const int64_t lo_fc_m_ = (oa_fc_m_ < nl_fc_m_) ? nl_fc_m_ : oa_fc_m_;
-    const int64_t e_fc_m_ = (oa_fc_m_ > ob_fc_m_) ? ob_fc_m_ : lo_fc_m_;
+    const int64_t lw_fc_m_ = (oa_fc_m_ < nl_fc_m_) ? nl_fc_m_ : oa_fc_m_;
+    const int64_t e_fc_m_ = (oa_fc_m_ > ob_fc_m_) ? ob_fc_m_ : lw_fc_m_;
     if ((oa_fc_m_ > ob_fc_m_) || (oa_fc_m_ < nl_fc_m_)) *sat = 1;
     const int64_t r_fc_m_ = e_fc_m_;
     n_fc_m = (int64_t)r_fc_m_;
@@ -430,8 +430,8 @@ static void fxpb_compute(fxpb_state_t *s, int32_t code_m, int32_t code_s, int32_
     const int64_t oa_fc_s_ = (int64_t)n_f_s;
     const int64_t ob_fc_s_ = (int64_t)FXPB_K_f_max * INT64_C(64);
     const int64_t nl_fc_s_ = -ob_fc_s_;
-    const int64_t lo_fc_s_ = (oa_fc_s_ < nl_fc_s_) ? nl_fc_s_ : oa_fc_s_;
-    const int64_t e_fc_s_ = (oa_fc_s_ > ob_fc_s_) ? ob_fc_s_ : lo_fc_s_;
+    const int64_t lw_fc_s_ = (oa_fc_s_ < nl_fc_s_) ? nl_fc_s_ : oa_fc_s_;
+    const int64_t e_fc_s_ = (oa_fc_s_ > ob_fc_s_) ? ob_fc_s_ : lw_fc_s_;
     if ((oa_fc_s_ > ob_fc_s_) || (oa_fc_s_ < nl_fc_s_)) *sat = 1;
     const int64_t r_fc_s_ = e_fc_s_;
     n_fc_s = (int64_t)r_fc_s_;

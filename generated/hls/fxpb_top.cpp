@@ -614,8 +614,8 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     const ap_fixed<25,4> nl_fc_m_ = -ob_fc_m_;
     const bool gt_fc_m_ = (oa_fc_m_ > ob_fc_m_);
     const bool lt_fc_m_ = (oa_fc_m_ < nl_fc_m_);
-    const ap_fixed<25,4> lo_fc_m_ = lt_fc_m_ ? ap_fixed<25,4>(nl_fc_m_) : ap_fixed<25,4>(oa_fc_m_);
-    const ap_fixed<25,4> e_fc_m_ = gt_fc_m_ ? ap_fixed<25,4>(ob_fc_m_) : ap_fixed<25,4>(lo_fc_m_);
+    const ap_fixed<25,4> lw_fc_m_ = lt_fc_m_ ? ap_fixed<25,4>(nl_fc_m_) : ap_fixed<25,4>(oa_fc_m_);
+    const ap_fixed<25,4> e_fc_m_ = gt_fc_m_ ? ap_fixed<25,4>(ob_fc_m_) : ap_fixed<25,4>(lw_fc_m_);
     const bool lim_fc_m_ = (gt_fc_m_ || lt_fc_m_);
     (void)lim_fc_m_; // the HLS top has no actuator-saturation output
     const ap_fixed<25,4,AP_RND_CONV> r_fc_m_ = e_fc_m_;
@@ -648,8 +648,8 @@ void fxpb_top(fxpb_adc_t code_m, fxpb_adc_t code_s, fxpb_dac_t *dac_m, fxpb_dac_
     const ap_fixed<25,4> nl_fc_s_ = -ob_fc_s_;
     const bool gt_fc_s_ = (oa_fc_s_ > ob_fc_s_);
     const bool lt_fc_s_ = (oa_fc_s_ < nl_fc_s_);
-    const ap_fixed<25,4> lo_fc_s_ = lt_fc_s_ ? ap_fixed<25,4>(nl_fc_s_) : ap_fixed<25,4>(oa_fc_s_);
-    const ap_fixed<25,4> e_fc_s_ = gt_fc_s_ ? ap_fixed<25,4>(ob_fc_s_) : ap_fixed<25,4>(lo_fc_s_);
+    const ap_fixed<25,4> lw_fc_s_ = lt_fc_s_ ? ap_fixed<25,4>(nl_fc_s_) : ap_fixed<25,4>(oa_fc_s_);
+    const ap_fixed<25,4> e_fc_s_ = gt_fc_s_ ? ap_fixed<25,4>(ob_fc_s_) : ap_fixed<25,4>(lw_fc_s_);
     const bool lim_fc_s_ = (gt_fc_s_ || lt_fc_s_);
     (void)lim_fc_s_; // the HLS top has no actuator-saturation output
     const ap_fixed<25,4,AP_RND_CONV> r_fc_s_ = e_fc_s_;

@@ -858,7 +858,8 @@ module fxpb_top (
     /* verilator lint_off UNUSEDSIGNAL */  // rounding and fitting drop bits
     wire signed [24:0] oa_fc_m = q_f_m;
     wire signed [24:0] ob_fc_m = {{1{K_f_max[17]}}, K_f_max, {6{1'b0}}};
-    wire signed [24:0] e_fc_m = (oa_fc_m > ob_fc_m) ? ob_fc_m : ((oa_fc_m < -ob_fc_m) ? -ob_fc_m : oa_fc_m);
+    wire signed [24:0] lw_fc_m = (oa_fc_m < -ob_fc_m) ? -ob_fc_m : oa_fc_m;
+    wire signed [24:0] e_fc_m = (oa_fc_m > ob_fc_m) ? ob_fc_m : lw_fc_m;
     wire signed [24:0] r_fc_m = e_fc_m;
     wire [24:0] q_fc_m = r_fc_m[24:0];
     /* verilator lint_on UNUSEDSIGNAL */
@@ -893,7 +894,8 @@ module fxpb_top (
     /* verilator lint_off UNUSEDSIGNAL */  // rounding and fitting drop bits
     wire signed [24:0] oa_fc_s = q_f_s;
     wire signed [24:0] ob_fc_s = {{1{K_f_max[17]}}, K_f_max, {6{1'b0}}};
-    wire signed [24:0] e_fc_s = (oa_fc_s > ob_fc_s) ? ob_fc_s : ((oa_fc_s < -ob_fc_s) ? -ob_fc_s : oa_fc_s);
+    wire signed [24:0] lw_fc_s = (oa_fc_s < -ob_fc_s) ? -ob_fc_s : oa_fc_s;
+    wire signed [24:0] e_fc_s = (oa_fc_s > ob_fc_s) ? ob_fc_s : lw_fc_s;
     wire signed [24:0] r_fc_s = e_fc_s;
     wire [24:0] q_fc_s = r_fc_s[24:0];
     /* verilator lint_on UNUSEDSIGNAL */

@@ -576,6 +576,7 @@ architecture rtl of fxpb_top is
     signal q_f_s : std_logic_vector(24 downto 0);  -- f_s <+-25,4>
     signal oa_fc_m : signed(24 downto 0);
     signal ob_fc_m : signed(24 downto 0);
+    signal lw_fc_m : signed(24 downto 0);
     signal e_fc_m : signed(24 downto 0);  -- fc_m exact
     signal r_fc_m : signed(24 downto 0);  -- rounded
     signal q_fc_m : std_logic_vector(24 downto 0);  -- fc_m <+-25,4>
@@ -596,6 +597,7 @@ architecture rtl of fxpb_top is
     signal q_fq_m : std_logic_vector(24 downto 0);  -- fq_m <+-25,4>
     signal oa_fc_s : signed(24 downto 0);
     signal ob_fc_s : signed(24 downto 0);
+    signal lw_fc_s : signed(24 downto 0);
     signal e_fc_s : signed(24 downto 0);  -- fc_s exact
     signal r_fc_s : signed(24 downto 0);  -- rounded
     signal q_fc_s : std_logic_vector(24 downto 0);  -- fc_s <+-25,4>
@@ -1145,7 +1147,8 @@ begin
     --   saturate to +-f_max (step 9)
     oa_fc_m <= resize(signed(q_f_m), 25);
     ob_fc_m <= shift_left(resize(signed(K_f_max), 25), 6);
-    e_fc_m <= ob_fc_m when oa_fc_m > ob_fc_m else -ob_fc_m when oa_fc_m < -ob_fc_m else oa_fc_m;
+    lw_fc_m <= -ob_fc_m when oa_fc_m < -ob_fc_m else oa_fc_m;
+    e_fc_m <= ob_fc_m when oa_fc_m > ob_fc_m else lw_fc_m;
     r_fc_m <= resize(e_fc_m, 25);
     q_fc_m <= std_logic_vector(r_fc_m(24 downto 0));
 
@@ -1174,7 +1177,8 @@ begin
     --   saturate to +-f_max (step 9)
     oa_fc_s <= resize(signed(q_f_s), 25);
     ob_fc_s <= shift_left(resize(signed(K_f_max), 25), 6);
-    e_fc_s <= ob_fc_s when oa_fc_s > ob_fc_s else -ob_fc_s when oa_fc_s < -ob_fc_s else oa_fc_s;
+    lw_fc_s <= -ob_fc_s when oa_fc_s < -ob_fc_s else oa_fc_s;
+    e_fc_s <= ob_fc_s when oa_fc_s > ob_fc_s else lw_fc_s;
     r_fc_s <= resize(e_fc_s, 25);
     q_fc_s <= std_logic_vector(r_fc_s(24 downto 0));
 
