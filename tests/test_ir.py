@@ -109,3 +109,99 @@ def test_a_planted_lowering_defect_fails(monkeypatch: pytest.MonkeyPatch) -> Non
             same_as_reference(pipe, codes)
     finally:
         ir._lowered.clear()
+
+
+def every_op_pipeline(dsp: int = 0) -> Pipeline:
+    """A controller with every cell op: sums, products, negation, clamp, abs, min, max,
+    select, the six comparisons, and/or/not, and a look-up table."""
+    from fxp_bilateral.config import Config
+    from fxp_bilateral.model.builder import GraphBuilder
+
+    b = GraphBuilder()
+    b.input("u0", 16)
+    b.input("u1", 16)
+    b.const("k", 0.75)
+    b.const("lim", 900.0)
+    b.op("s", Op.ADD, "u0", "u1")
+    b.op("d", Op.SUB, "u0", "u1")
+    b.op("p", Op.MUL, "k", "s")
+    b.op("n", Op.NEG, "d")
+    b.op("c", Op.CLAMP, "p", "lim")
+    b.op("a", Op.ABS, "d")
+    b.op("lo", Op.MIN, "a", "c")
+    b.op("hi", Op.MAX, "n", "lo")
+    cmps = [b.op(f"c{op.value}", op, "s", "d") for op in (Op.LT, Op.LE, Op.GT, Op.GE, Op.EQ,
+                                                         Op.NE)]
+    b.op("both", Op.AND, cmps[0], cmps[1])
+    b.op("any", Op.OR, cmps[2], cmps[3])
+    b.op("neither", Op.NOT, "any")
+    b.op("pick", Op.SELECT, "both", "hi", "lo")
+    b.lut("t", "d", [0.5, -1.0, 2.0, 0.25], -2000.0, 2000.0)
+    b.op("m", Op.SELECT, "neither", "t", "pick")
+    b.output("y0", Op.ADD, "m", "u1", bits=16)
+    b.output("y1", Op.SUB, "pick", "u0", bits=16)  # eq, ne: read by nothing (still lowered)
+    p = Params()
+    p = dataclasses.replace(p, hardware=dataclasses.replace(p.hardware, dsp=dsp))
+    return Pipeline(Config(params=p, types={}, source="every-op"), graph=b.build(["y0", "y1"]))
+
+
+def spellings(pipe: Pipeline) -> dict[str, list[object]]:
+    """Every back-end's spelling of every cell program of the pipeline's netlist."""
+    from fxp_bilateral.targets.c import CEmitter
+    from fxp_bilateral.targets.hdl import HdlPlan
+    from fxp_bilateral.targets.hls import HlsEmitter
+    from fxp_bilateral.targets.rtl_build import cell_statements
+
+    nl = pipe.netlist
+    progs = ir.programs(nl)
+    c, h = CEmitter(nl), HlsEmitter(nl)
+    plan = HdlPlan(nl, pipe.target_options, pipe.target_options.max_levels)
+    return {"python": [ir_python.run(nl, [(1, 2), (-300, 7)])],
+            "c": [c.cell(p) for p in progs], "hls": [h.cell(p) for p in progs],
+            "hdl": [cell_statements(plan, cp) for cp in plan.cells]}
+
+
+@pytest.mark.parametrize("dsp", [0, 1])
+def test_every_primitive_has_a_spelling_in_every_back_end(dsp: int) -> None:
+    """The controller with every op holds every primitive; C, HLS C++, the HDL (parallel and
+    on a shared multiplier) and the Python spelling render all of them, and the Python one
+    equals the reference on it."""
+    pipe = every_op_pipeline(dsp)
+    kinds = {type(p) for prog in ir.programs(pipe.netlist) for p in prog.prims}
+    assert kinds == set(ir.PRIMS)
+    assert all(spellings(pipe).values())
+    same_as_reference(pipe, [(int(a), int(b)) for a, b in stress_codes(600, seed=9)])
+
+
+def test_a_primitive_without_a_spelling_fails_every_back_end(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A primitive no back-end knows (planted in a program) stops every spelling."""
+    @dataclasses.dataclass(frozen=True)
+    class Unknown:
+        dst: ir.Tmp
+
+    pipe = every_op_pipeline()
+    true = ir.program
+
+    def planted(nl: Any, c: Any) -> ir.CellProgram:
+        p = true(nl, c)
+        return ir.CellProgram(p.cell, (Unknown(ir.Tmp("x", c.name, c.out)), *p.prims))  # type: ignore[arg-type]
+
+    monkeypatch.setattr(ir, "program", planted)
+    ir._lowered.clear()
+    try:
+        from fxp_bilateral.targets.c import CEmitter
+        from fxp_bilateral.targets.hdl import HdlPlan
+        from fxp_bilateral.targets.hls import HlsEmitter
+        from fxp_bilateral.targets.rtl_build import cell_statements
+
+        nl = pipe.netlist
+        prog = ir.programs(nl)[0]
+        plan = HdlPlan(nl, pipe.target_options, pipe.target_options.max_levels)
+        for spell in (lambda: CEmitter(nl).cell(prog), lambda: HlsEmitter(nl).cell(prog),
+                      lambda: cell_statements(plan, plan.cells[0]),
+                      lambda: ir_python.run(nl, [(1, 2)])):
+            with pytest.raises(AssertionError):
+                spell()
+    finally:
+        ir._lowered.clear()

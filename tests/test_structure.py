@@ -167,6 +167,33 @@ def test_verilog_and_vhdl_spell_one_statement_model() -> None:
         assert not re.search(r"\bOp\.|\.cells\b|\.sched\b|\.quantizer\b|\bCell\b", text), mod
 
 
+# --- the targets render cell programs, not cell ops ---------------------------------------------
+#: naming a cell op (or importing the op enum) where only the cell programs may be read
+CELL_OP = re.compile(r"\bOp\.|\bimport\b.*\bOp\b|\bCode\.(ADD|SUB|MUL|NEG|CLAMP|ABS|MIN|MAX"
+                     r"|SELECT|LT|LE|GT|GE|EQ|NE|AND|OR|NOT|TVAL|TDELTA|TFRAC)\b")
+
+
+def cell_op_lines(files: list[Path]) -> list[str]:
+    return [f"{f.name}:{k}: {line.strip()}" for f in files
+            for k, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1)
+            if CELL_OP.search(line.split("#", 1)[0])]
+
+
+def test_no_target_names_a_cell_op() -> None:
+    """Every target renders the netlist's cell programs (netlist/ir.py); none branches on
+    what a cell is (an op added in the netlist needs no target edited)."""
+    files = sorted((PKG / "targets").glob("*.py"))
+    assert len(files) > 10
+    assert cell_op_lines(files) == []
+
+
+def test_the_cell_op_check_finds_a_planted_op(tmp_path: Path) -> None:
+    f = tmp_path / "emitter.py"
+    f.write_text("from ..model.graph import Op\n\ndef spell(c):\n"
+                 "    return '*' if c.op is Op.MUL else '+'\n")
+    assert len(cell_op_lines([f])) == 2
+
+
 # --- the internal specification is not cited -----------------------------------------------------
 def spec_citations(files: list[Path]) -> list[str]:
     pat = re.compile(r"SPEC\s*§|\bSPEC \d|STYLE\.md|DEVELOPERS\.md")

@@ -24,7 +24,18 @@ word), a temporary of the cell (:class:`Tmp`, a signed word wide enough for ever
 takes, from the netlist's range analysis) or a literal (:class:`Lit`). The last primitive of
 a program writes the cell's own value. No back-end decides a width, a shift or a bound: it
 spells the primitives (a dialect per language with exhaustive dispatch; ``tests/test_ir.py``
-checks every primitive × every back-end).
+checks every primitive × every back-end). A language may fuse what it spells (C inlines the
+Booleans, the HDL spells a comparison only selects read inside the select) and leave out
+what it has no port for (the HDL, HLS: a clamp's Report).
+
+Temporaries are named ``<tag>_<cell>``; the tags are oa, ob (aligned operands), ma, mb (a
+product's), e (the exact result), r (rounded), and the composites' nl, gt, lt, lw, lim, na,
+ti, ln, tl, gl, tc, g0, gi, gs. The HDL's own wires of a cell (bs, hi, lo, ov, gx, q, p, k<j>)
+use other tags.
+
+The C, HLS C++, Verilog and VHDL targets render these programs. The engines (the table
+interpreter and the compiled kernels) and the float reference still spell the cells
+themselves, from the netlist's per-cell table (engines/program.py).
 """
 
 from __future__ import annotations
@@ -226,6 +237,7 @@ class Rom:
     words: tuple[int, ...]
     word: Word
     what: str  #: "entries" or "steps"
+    cell: str  #: the cell that reads it
 
 
 @dataclass(frozen=True)
@@ -238,6 +250,11 @@ class CellProgram:
     @property
     def name(self) -> str:
         return self.cell.name
+
+    @property
+    def multiplies(self) -> bool:
+        """Whether the program holds a product (a multiplier or a shift-add in hardware)."""
+        return any(isinstance(p, Mul) for p in self.prims)
 
 
 # --- lowering ---------------------------------------------------------------------------------
@@ -354,8 +371,8 @@ def rom_of(nl: Netlist, c: Cell) -> Rom | None:
         return None
     t = nl.table(ix.table)
     if c.op is Op.TVAL:
-        return Rom(f"rom_{c.name}", t.name, t.raws[:-1], c.exact, "entries")
-    return Rom(f"rom_{c.name}", t.name, t.deltas, c.exact, "steps")
+        return Rom(f"rom_{c.name}", t.name, t.raws[:-1], c.exact, "entries", c.name)
+    return Rom(f"rom_{c.name}", t.name, t.deltas, c.exact, "steps", c.name)
 
 
 _lowered: dict[int, tuple[weakref.ref[Netlist], tuple[CellProgram, ...]]] = {}
@@ -370,6 +387,16 @@ def programs(nl: Netlist) -> tuple[CellProgram, ...]:
     progs = tuple(program(nl, c) for c in nl.computing)
     _lowered[key] = (weakref.ref(nl, lambda _r: _lowered.pop(key, None)), progs)
     return progs
+
+
+def products(nl: Netlist) -> tuple[Cell, ...]:
+    """The cells whose program holds a product, in evaluation order."""
+    out = []
+    for p in programs(nl):
+        if p.multiplies:
+            assert isinstance(p.cell, Cell)
+            out.append(p.cell)
+    return tuple(out)
 
 
 def roms(nl: Netlist) -> tuple[Rom, ...]:

@@ -30,17 +30,11 @@ from .ir import (
     programs,
     roms,
 )
-from .netlist import Netlist, Prime, Word
+from .netlist import Netlist, Prime
 from .steps import Saturate, ShiftLeft, ShiftRight, Wrap
 
 _CMP = {"<": int.__lt__, "<=": int.__le__, ">": int.__gt__, ">=": int.__ge__,
         "==": int.__eq__, "!=": int.__ne__}
-
-
-def _fits(v: int, w: Word) -> int:
-    """v read in w: its low w.width bits in w's signedness (a wider source's low bits)."""
-    low = v & ((1 << w.width) - 1)
-    return low - (1 << w.width) if w.signed and low >> (w.width - 1) else low
 
 
 @dataclass
@@ -64,37 +58,44 @@ def read(st: State, r: Ref, tmps: dict[str, int]) -> int:
 
 def execute(p: Prim, st: State, tmps: dict[str, int], rom: dict[str, tuple[int, ...]],
             k: int) -> None:
-    """One primitive."""
+    """One primitive; every temporary is checked to lie in its word (the netlist's range
+    analysis, which every other spelling relies on)."""
     def rd(r: Ref) -> int:
         return read(st, r, tmps)
 
+    def put(d: Tmp | Val, v: int) -> None:
+        if isinstance(d, Val):
+            st.values[d.name] = v
+            return
+        assert d.word.raw_min <= v <= d.word.raw_max, (d, v)
+        tmps[d.name] = v
+
     match p:
         case Align(dst=d, src=s, shift=sh):
-            tmps[d.name] = _fits(rd(s) << sh, d.word)
+            put(d, rd(s) << sh)
         case Add(dst=d, a=a, b=b):
-            tmps[d.name] = rd(a) + rd(b)
+            put(d, rd(a) + rd(b))
         case Sub(dst=d, a=a, b=b):
-            tmps[d.name] = rd(a) - rd(b)
+            put(d, rd(a) - rd(b))
         case Neg(dst=d, a=a):
-            tmps[d.name] = -rd(a)
+            put(d, -rd(a))
         case Mul(dst=d, a=a, b=b):
-            tmps[d.name] = _fits(rd(a) * rd(b), d.word)  # exact; a narrowed operand: mod 2^E
+            put(d, rd(a) * rd(b))
         case Compare(dst=d, op=op, a=a, b=b):
-            v = int(_CMP[op](rd(a), rd(b)))
-            _store(st, tmps, d, v)
+            put(d, int(_CMP[op](rd(a), rd(b))))
         case Gate(dst=d, op=op, a=a, b=b):
             x = rd(a)
             if b is None:  # not
-                _store(st, tmps, d, 1 - x)
+                put(d, 1 - x)
             else:
                 y = rd(b)
-                _store(st, tmps, d, int(bool(x and y) if op == "and" else bool(x or y)))
+                put(d, int(bool(x and y) if op == "and" else bool(x or y)))
         case Select(dst=d, cond=c, a=a, b=b):
-            tmps[d.name] = rd(a) if rd(c) else rd(b)
+            put(d, rd(a) if rd(c) else rd(b))
         case ShiftDown(dst=d, a=a, n=n):
-            tmps[d.name] = rd(a) >> n
+            put(d, rd(a) >> n)
         case RomRead(dst=d, rom=name, index=i):
-            tmps[d.name] = rom[name][rd(i)]
+            put(d, rom[name][rd(i)])
         case RoundTo(dst=d, a=a, bias=bias, rounding=r):
             t = rd(a)
             if bias is not None:
@@ -104,7 +105,7 @@ def execute(p: Prim, st: State, tmps: dict[str, int], rom: dict[str, tuple[int, 
                 t = t >> r.n
             elif isinstance(r, ShiftLeft):
                 t = t << r.n
-            tmps[d.name] = t
+            put(d, t)
         case FitTo(dst=d, a=a, check=check, fit=fit):
             t = rd(a)
             if check is not None and (t < check.lo or t > check.hi):
@@ -114,18 +115,11 @@ def execute(p: Prim, st: State, tmps: dict[str, int], rom: dict[str, tuple[int, 
                     t = fit.hi if t > fit.hi else fit.lo
                 elif isinstance(fit, Wrap):
                     t = ((t - fit.lo) % fit.modulus) + fit.lo
-            st.values[d.name] = t
+            put(d, t)
         case Report(cond=c):
             st.sat = st.sat or bool(rd(c))
         case _:
             assert_never(p)
-
-
-def _store(st: State, tmps: dict[str, int], d: Tmp | Val, v: int) -> None:
-    if isinstance(d, Tmp):
-        tmps[d.name] = v
-    else:
-        st.values[d.name] = v
 
 
 def run(nl: Netlist, codes: Sequence[Sequence[int]]) -> tuple[list[tuple[int, ...]], State]:

@@ -38,10 +38,9 @@ from typing import ClassVar
 
 from ..config import MAX_AXES
 from ..errors import UserError
-from ..model.graph import Op
 from ..netlist.csd import ShiftAdd
 from ..netlist.dsp import shift_adds
-from ..netlist.ir import CellProgram, programs, roms
+from ..netlist.ir import CellProgram, products, programs, roms
 from ..netlist.ir import Rom as IrRom
 from ..netlist.netlist import Cell, Kind, Logic, Netlist, Register, Word
 from ..netlist.schedule import schedule
@@ -126,9 +125,10 @@ class CellPlan:
     reads: tuple[Read, ...]
     registered: bool  #: whether n_<name> exists (read in a later stage or at the period end)
     e: str  #: exact result (wire)
-    p: str  #: registered product (MUL)
+    p: str  #: registered product (a cell that multiplies)
     q: str  #: fitted result (wire)
     n: str  #: its register
+    multiplies: bool = False  #: its program holds a product (netlist/ir.py)
 
     @property
     def name(self) -> str:
@@ -137,7 +137,7 @@ class CellPlan:
     @property
     def exact_src(self) -> str:
         """The vector the rounding step reads: the product register for a product."""
-        return self.p if self.cell.op is Op.MUL else self.e
+        return self.p if self.multiplies else self.e
 
     def comment(self) -> str:
         c = self.cell
@@ -221,6 +221,7 @@ class HdlPlan:
         self.S = self.sched.stages
         _check_names(nl)
         registered = _registered(nl, self.sched)
+        self._multiplies = {c.name for c in products(nl)}
         self.cells = tuple(self._plan(c, c.name in registered) for c in nl.computing)
         self.by_name = {cp.name: cp for cp in self.cells}
         self.primed = _primed_reads(nl, self.sched, self.cells)
@@ -400,7 +401,8 @@ class HdlPlan:
             ident, how = _value(self.nl, self.sched, o.src, read_stage)
             reads.append(Read(ident, o.word, o.shift, how))
         return CellPlan(c, slot.stage, slot.product_stage, tuple(reads), registered,
-                        f"e_{c.name}", f"p_{c.name}", f"q_{c.name}", f"n_{c.name}")
+                        f"e_{c.name}", f"p_{c.name}", f"q_{c.name}", f"n_{c.name}",
+                        c.name in self._multiplies)
 
     def program(self, name: str) -> CellProgram:
         """The cell program of cell ``name`` (netlist/ir.py)."""

@@ -36,7 +36,6 @@ from typing import assert_never
 
 from ..errors import UserError
 from ..fixedpoint.fxtype import Overflow, Round
-from ..model.graph import Op
 from ..netlist.ir import (
     Add,
     Align,
@@ -73,8 +72,6 @@ from .base import (
     wrap_call,
 )
 
-_OPS = {Op.ADD: "+", Op.SUB: "-", Op.MUL: "*"}
-_CMP = {Op.LT: "<", Op.LE: "<=", Op.GT: ">", Op.GE: ">=", Op.EQ: "==", Op.NE: "!="}
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 #: identifiers the generated HLS C++ declares beside the nodes' (no I/O may take one)
 HLS_TAKEN = frozenset({"fxpb_adc_t", "fxpb_dac_t", "fxpb_flags_t", "fxpb_top", "fxpb_from_raw",

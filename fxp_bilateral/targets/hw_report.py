@@ -41,8 +41,8 @@ from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from ..errors import ToolFailure, UserError
-from ..model.graph import Op
 from ..netlist.dsp import dsp48e_total
+from ..netlist.ir import products, roms
 from ..netlist.netlist import Netlist
 from .base import TargetOptions
 from .hdl import HdlPlan
@@ -275,11 +275,10 @@ def rom_rows(nl: Netlist) -> list[dict[str, Any]]:
     registered read, one more stage)."""
     rows = []
     for t in nl.tables:
-        reads = [c for c in nl.cells if c.op in (Op.TVAL, Op.TDELTA)
-                 and c.index is not None and c.index.table == t.name]
+        reads = [r for r in roms(nl) if r.table == t.name]
         rows.append({"table": t.name, "entries": t.n, "width": t.word.width,
-                     "reads": [c.name for c in reads], "words_per_read": t.n - 1,
-                     "rom_bits": {c.name: c.exact.width for c in reads}, "kind": "LUT ROM"})
+                     "reads": [r.cell for r in reads], "words_per_read": t.n - 1,
+                     "rom_bits": {r.cell: r.word.width for r in reads}, "kind": "LUT ROM"})
     return rows
 
 
@@ -457,8 +456,7 @@ def hw_report(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
         prod_ff = sum(u.p_width for u in plan.units)
         est_dsp = plan.sched.dsp48e or 0
     else:  # a shift-add's product register stays in the fabric
-        prod_ff = sum(c.exact.width for c in nl.cells
-                      if c.op is Op.MUL and c.name not in plan.shift_adds)
+        prod_ff = sum(c.exact.width for c in products(nl) if c.name not in plan.shift_adds)
         est_dsp = dsp48e_total(nl, opts.const_mult)
     nodes = list(fig["nodes"])
     cell_nodes = [x for x in nodes if x in plan.sched.slots]

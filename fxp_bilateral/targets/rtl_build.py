@@ -7,7 +7,6 @@ from __future__ import annotations
 import dataclasses
 from typing import assert_never
 
-from ..model.graph import Op
 from ..netlist import ir
 from ..netlist.csd import ShiftAdd
 from ..netlist.ir import Lit, Ref, Tmp, Val, rom_of
@@ -181,7 +180,7 @@ class _CellSpeller:
         if isinstance(r, Tmp):
             if r.name in self.alias:
                 return self.alias[r.name]
-            if r.tag == "e" and self.cp.cell.op is Op.MUL:
+            if r.tag == "e" and self.cp.multiplies:
                 return self.cp.exact_src  # the product register (or a unit's)
             return r.name if r.tag != "e" else self.cp.e
         assert isinstance(r, Val), r
@@ -206,6 +205,7 @@ class _CellSpeller:
     def prim(self, p: ir.Prim) -> list[Stmt]:
         out: list[Stmt] = []
         cp, n = self.cp, self.n
+        assert isinstance(p, ir.PRIMS), f"no HDL spelling of {p!r}"
         dst = getattr(p, "dst", None)
         if isinstance(p, ir.Report) or (isinstance(dst, Tmp) and dst.name not in self.needed):
             return out  # what only a clamp's Report reads: the HDL has no saturation port
@@ -214,7 +214,7 @@ class _CellSpeller:
             return self.operand(r, out)
         match p:
             case ir.Align(dst=d, src=src, shift=sh):
-                if cp.cell.op is Op.MUL:
+                if cp.multiplies:
                     return self._mul_operand(d, src)
                 if isinstance(src, Val):
                     rd = self.reads[src.name]
@@ -401,7 +401,7 @@ def product_registers(plan: HdlPlan, shared: bool) -> list[Reg]:
                 f"product of {cp.name} (" + ("shift-add" if cp.name in plan.shift_adds else
                                              "DSP48E M/P register") +
                 f"), stage {cp.product_stage}", True)
-            for cp in plan.cells if isinstance(cp.cell, Cell) and cp.cell.op is Op.MUL
+            for cp in plan.cells if isinstance(cp.cell, Cell) and cp.multiplies
             and (not shared or cp.name in plan.shift_adds)]
 
 
