@@ -8,7 +8,8 @@ the quantization written without branches (shift right, then left; range check a
 saturate and wrap both computed, one selected), so that LLVM may vectorise the loop over
 designs. It first checks its DAC codes and overflow counts against the engine's, integer by
 integer, then prints the two rates. A measurement, not an engine: the graphs it covers are
-the default's operations (MUL, ADD, SUB, NEG, CLAMP, primed registers).
+the default's primitives (products, sums, negations, comparisons and selects of its clamps,
+primed registers); a clamp's saturation report is not counted.
 
 Usage::
 
@@ -30,55 +31,63 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench import batch_codes, batch_designs  # noqa: E402
 from fxp_bilateral.controllers import build_graph  # noqa: E402
 from fxp_bilateral.engines import sim  # noqa: E402
-from fxp_bilateral.engines.vm import Code, Col, Ins  # noqa: E402
+from fxp_bilateral.engines.vm import PCode, PCol, PIns  # noqa: E402
 from fxp_bilateral.load import load_config  # noqa: E402
 from fxp_bilateral.pipeline import Pipeline  # noqa: E402
 
 I64_MIN, I64_MAX = -(1 << 63), (1 << 63) - 1
 #: the design-minor step columns: shifts, bias, odd-bit mask, right and left shift, range,
 #: the wrap flag and mask
-SA, SB, BIAS, ODD, R, L, LO, HI, WRAP, MASK = range(10)
+SA, SB, SC, BIAS, ODD, R, L, LO, HI, WRAP, MASK = range(11)
 
 
 def inner_tables(T: np.ndarray) -> np.ndarray:
-    """(B, rows, N_COLS) engine tables as (rows, 10, B) branch-free columns."""
+    """(B, rows, N_PCOLS) program tables as (rows, 11, B) branch-free columns."""
     B, rows, _ = T.shape
-    out = np.zeros((rows, 10, B), dtype=np.int64)
-    sh = T[:, :, Col.SH]
-    out[:, SA] = T[:, :, Col.SA].T
-    out[:, SB] = T[:, :, Col.SB].T
-    out[:, BIAS] = np.where(sh > 0, T[:, :, Col.BIAS], 0).T
-    out[:, ODD] = np.where(sh > 0, T[:, :, Col.ODD], 0).T
+    out = np.zeros((rows, 11, B), dtype=np.int64)
+    sh = T[:, :, PCol.SH]
+    out[:, SA] = T[:, :, PCol.SA].T
+    out[:, SB] = T[:, :, PCol.SB].T
+    out[:, SC] = T[:, :, PCol.SC].T
+    out[:, BIAS] = np.where(sh > 0, T[:, :, PCol.BIAS], 0).T
+    out[:, ODD] = np.where(sh > 0, T[:, :, PCol.ODD], 0).T
     out[:, R] = np.maximum(sh, 0).T
     out[:, L] = np.maximum(-sh, 0).T
-    check = T[:, :, Col.CHECK] != 0
-    out[:, LO] = np.where(check, T[:, :, Col.LO], I64_MIN).T
-    out[:, HI] = np.where(check, T[:, :, Col.HI], I64_MAX).T
-    out[:, WRAP] = np.where(check, T[:, :, Col.WRAP], 0).T
-    out[:, MASK] = np.where(check, T[:, :, Col.HI] - T[:, :, Col.LO], -1).T
+    check = T[:, :, PCol.CHECK] != 0
+    out[:, LO] = np.where(check, T[:, :, PCol.LO], I64_MIN).T
+    out[:, HI] = np.where(check, T[:, :, PCol.HI], I64_MAX).T
+    out[:, WRAP] = np.where(check, T[:, :, PCol.WRAP], 0).T
+    out[:, MASK] = np.where(check, T[:, :, PCol.HI] - T[:, :, PCol.LO], -1).T
     return out
 
 
-def source(prog: sim.Program) -> str:
-    """The generated open loop over a batch, the designs innermost."""
+_CMP = {PCode.LT: "<", PCode.GT: ">", PCode.LE: "<=", PCode.GE: ">="}
+
+
+def source(prog: sim.Program, ins: np.ndarray) -> str:
+    """The generated open loop over a batch of the fixed-point program ``ins``, the designs
+    innermost."""
     body: list[str] = []
-    for r in prog.instructions:
-        op, d, a, b, j, fl = (int(r[i]) for i in (Ins.OP, Ins.DST, Ins.A, Ins.B, Ins.ROW,
-                                                  Ins.FLAG))
-        if op == Code.PRIME:
+    for r in ins:
+        op, d, a, b, c, j, fl, q = (int(r[i]) for i in (PIns.OP, PIns.DST, PIns.A, PIns.B,
+                                                        PIns.C, PIns.ROW, PIns.FLAG, PIns.Q))
+        if op == PCode.PRIME:
             body += ["if k == 0:", "    for q in range(nb):", f"        V[{d}, q] = V[{a}, q]"]
             continue
+        if op == PCode.REPORT:  # actuator saturation: not counted in this measurement
+            continue
         x, y = f"(V[{a}, q] << TT[{j}, {SA}, q])", f"(V[{b}, q] << TT[{j}, {SB}, q])"
-        expr = {Code.MUL: f"V[{a}, q] * V[{b}, q]", Code.ADD: f"{x} + {y}",
-                Code.SUB: f"{x} - {y}", Code.NEG: f"-V[{a}, q]"}
-        body.append("for q in range(nb):")
-        if op == Code.CLAMP:
-            body += [f"    t = {x}", f"    m = {y}", "    t = m if t > m else t",
-                     "    t = -m if t < -m else t"]
-        elif op in expr:
-            body.append(f"    t = {expr[Code(op)]}")
-        else:
-            raise ValueError(f"opcode {Code(op).name}: not in this measurement")
+        z = f"(V[{c}, q] << TT[{j}, {SC}, q])"
+        expr = {PCode.MUL: f"{x} * {y}", PCode.ADD: f"{x} + {y}", PCode.SUB: f"{x} - {y}",
+                PCode.NEG: f"-{x}", PCode.SELECT: f"{y} if V[{a}, q] != 0 else {z}",
+                PCode.OR: f"1 if (V[{a}, q] != 0) | ({y} != 0) else 0",
+                **{k: f"1 if {x} {v} {y} else 0" for k, v in _CMP.items()}}
+        if op not in expr:
+            raise ValueError(f"opcode {PCode(op).name}: not in this measurement")
+        body += ["for q in range(nb):", f"    t = {expr[op]}"]
+        if not q:
+            body.append(f"    V[{d}, q] = t")
+            continue
         body += [f"    t = t + TT[{j}, {BIAS}, q] + ((t >> TT[{j}, {R}, q]) & TT[{j}, {ODD}, q])",
                  f"    t = (t >> TT[{j}, {R}, q]) << TT[{j}, {L}, q]",
                  f"    lo = TT[{j}, {LO}, q]", f"    hi = TT[{j}, {HI}, q]",
@@ -118,7 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     prog = sim._program(graph)
     ctl = sim._ctl(models, prog, True)
     ns: dict[str, object] = {}
-    exec(source(prog), ns)  # noqa: S102
+    low = sim._lowered(models)
+    assert low is not None
+    exec(source(prog, low.instructions), ns)  # noqa: S102
     run = numba.njit(error_model="numpy", nogil=True)(ns["run"])
     B, N = args.designs, args.steps
     CODES = np.stack(cl).astype(np.int64)

@@ -279,6 +279,7 @@ def bench_batch(designs: list[Design], codes: np.ndarray, sizes: Sequence[int],
     for B in sizes:
         models = designs[:B]
         one = [c[:1] for c in batch_codes(codes, B, 1)]
+        open_loop_batch(models, one)  # each design's program lowered once (not per call)
         t_setup, _ = best_of(lambda m=models, o=one: open_loop_batch(m, o), repeat)
         # pilot run: N from the measured kernel rate, so each point takes ~``seconds``
         n0 = max(1000, int(single_rate * 0.05 * min(B, ncpu)) // B)

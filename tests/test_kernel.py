@@ -115,11 +115,12 @@ def test_a_planted_off_by_one_rounding_fails_the_vectors(
 
 def test_the_kernels_are_straight_line_and_cached(tmp_path: Path,
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    from fxp_bilateral.engines.models import FixedController
     from fxp_bilateral.engines.sim import _program
 
     d = Pipeline().design
     prog = _program(d.graph)
-    src = kmod.step_sources(prog)
+    src = kmod.step_sources(prog, FixedController.of(d).lowered.instructions)
     assert "for i in range" not in src and "PROG[" not in src  # no dispatch loop
     assert "# v_m (add)" in src and "T[b, " in src  # the graph kind reads the steps
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
@@ -330,27 +331,28 @@ def test_auto_compiles_only_where_it_pays_or_is_cached(tmp_path: Path,
     d = sim.as_model(pipe.design)
     prog = sim._program(d.graph)
     ctl = sim._ctl([d], prog, True)
-    assert kmod.kernel(prog, ctl, steps=1000) is vm
+    low = d.lowered  # type: ignore[union-attr]
+    assert kmod.kernel(prog, ctl, low=low, steps=1000) is vm
     pays = int(kmod.COMPILE_S["design"] / kmod.SAVING_S["design"]) + 1
-    assert kmod.kernel(prog, ctl, steps=pays) is not vm  # imported, compiled on first call
+    assert kmod.kernel(prog, ctl, low=low, steps=pays) is not vm  # imported, compiled on first call
     cfg = load_config(None)
     other = sim.as_model(Pipeline(dataclasses.replace(
         cfg, types={"default": {"wl": 28, "const_wl": 18}}, source="wl28")).design)
     two = sim._ctl([d, other], prog, True)
-    assert kmod.kernel(prog, two, steps=pays) is vm  # the graph kernel pays later
+    assert kmod.kernel(prog, two, low=low, steps=pays) is vm  # the graph kernel pays later
     with kmod.expect_graph(10**10):  # a search: its many batches pay the graph kernel
-        g = kmod.kernel(prog, two, steps=1000)
+        g = kmod.kernel(prog, two, low=low, steps=1000)
         assert g is not vm
     monkeypatch.setattr(kmod, "_loaded", {})  # imported, never called: nothing compiled
-    assert kmod.kernel(prog, two, steps=1000) is vm
+    assert kmod.kernel(prog, two, low=low, steps=1000) is vm
     assert kmod.kernel(prog, None, steps=10**12) is vm  # the float reference
     monkeypatch.setattr(kmod, "_loaded", {})
-    assert kmod.kernel(prog, ctl, steps=1000) is vm  # written, never compiled: not cached
+    assert kmod.kernel(prog, ctl, low=low, steps=1000) is vm  # written, never compiled: not cached
     monkeypatch.setenv("FXPB_KERNEL", "design")
     open_loop(pipe.design, [stress_codes(600)])  # compiles it into the cache
     monkeypatch.setenv("FXPB_KERNEL", "auto")
     monkeypatch.setattr(kmod, "_loaded", {})
-    assert kmod.kernel(prog, ctl, steps=1000) is not vm  # cached: the design kernel
+    assert kmod.kernel(prog, ctl, low=low, steps=1000) is not vm  # cached: the design kernel
 
 
 def test_the_design_kernel_memo_keys_on_values_not_addresses() -> None:
@@ -363,10 +365,11 @@ def test_the_design_kernel_memo_keys_on_values_not_addresses() -> None:
     prog = sim._program(m.graph)
     T64 = np.stack([m.type_table()]).astype(object)
     slot = int(prog.const_slots[0])
+    low = m.lowered  # type: ignore[union-attr]
     for i in range(20):
-        V = np.zeros((1, len(prog.graph)), dtype=object)
+        V = np.zeros((1, low.n_slots), dtype=object)
         V[:] = 0
         V[0, slot] = 10**9 + i  # a design differing in one constant
         ctl = vm.Ctl(V, T64.copy(), None)
-        assert f"({10**9 + i})" in kmod._sources(prog, ctl, "design"), i
+        assert f"({10**9 + i})" in kmod._sources(prog, ctl, "design", low), i
         del ctl, V

@@ -47,12 +47,11 @@ from typing import Any
 
 import numpy as np
 
-from ..model.graph import TABLE_READS
 from ..netlist.netlist import INT64_BITS, Netlist
 from . import vm
 from . import wide as W
-from .program import Program
-from .vm import Code, Col, Ins
+from .program import Lowered, Program
+from .vm import Code, Col, Ins, PCode, PCol, PIns
 
 __all__ = ["KERNELS", "cached", "expect_graph", "kernel", "kernel_kind", "step_sources",
            "use_kernel", "wide_kernel", "wide_pays", "wide_rows"]
@@ -95,21 +94,27 @@ def kernel_kind() -> str:
     return k
 
 
+_PCMP = {PCode.LT: "<", PCode.LE: "<=", PCode.GT: ">", PCode.GE: ">=", PCode.EQ: "==",
+         PCode.NE: "!="}
+_PARITH = {PCode.ADD: "+", PCode.SUB: "-", PCode.MUL: "*"}
+
+
 class _Fixed:
-    """Emits the bit-accurate step of one cell (graph kind: steps read from T; design kind:
-    steps and constants as literals)."""
+    """Emits the bit-accurate step of one instruction of the fixed-point program (graph kind:
+    shifts and steps read from T; design kind: shifts, steps, constants and literals as
+    literals)."""
 
     def __init__(self, T: np.ndarray | None, consts: dict[int, int]) -> None:
-        self.T = T  # one design's (n_rows, N_COLS) table, or None: read T[b, j, col]
-        self.consts = consts  # constant slot -> raw (design kind)
+        self.T = T  # one design's (n_rows, N_PCOLS) table, or None: read T[b, j, col]
+        self.consts = consts  # constant and literal slot -> raw (design kind)
 
-    def col(self, j: int, c: Col) -> str:
+    def col(self, j: int, c: PCol) -> str:
         return f"T[b, {j}, {int(c)}]" if self.T is None else str(int(self.T[j, c]))
 
     def slot(self, s: int) -> str:
         return W.lit(self.consts[s]) if s in self.consts else f"v{s}"
 
-    def shifted(self, s: int, j: int, c: Col) -> str:
+    def shifted(self, s: int, j: int, c: PCol) -> str:
         if self.T is not None and int(self.T[j, c]) == 0:
             return self.slot(s)
         if self.T is not None and s in self.consts:  # a constant aligned in Python
@@ -117,173 +122,163 @@ class _Fixed:
         return f"({self.slot(s)} << {self.col(j, c)})"
 
     def cell(self, r: np.ndarray) -> list[str]:
-        op, d, a, b, c, j = (int(r[i]) for i in (Ins.OP, Ins.DST, Ins.A, Ins.B, Ins.C, Ins.ROW))
-        A, B = self.slot(a), self.slot(b)
-        if op == Code.PRIME:
+        op, d, a, b, c, j = (int(r[i]) for i in (PIns.OP, PIns.DST, PIns.A, PIns.B, PIns.C,
+                                                 PIns.ROW))
+        A = self.slot(a)
+        if op == PCode.PRIME:
             return ["if k == 0:", f"    v{d} = {A}"]
-        if op in _CMP:
-            return [f"v{d} = 1 if {self.shifted(a, j, Col.SA)} {_CMP[Code(op)]} "
-                    f"{self.shifted(b, j, Col.SB)} else 0"]
-        if op == Code.AND:
-            return [f"v{d} = 1 if ({A} != 0 and {B} != 0) else 0"]
-        if op == Code.OR:
-            return [f"v{d} = 1 if ({A} != 0 or {B} != 0) else 0"]
-        if op == Code.NOT:
+        if op == PCode.REPORT:
+            return [f"if {A} != 0:", "    sat = 1"]
+        if op == PCode.NOT:
             return [f"v{d} = 1 - {A}"]
+        sa, sb = self.shifted(a, j, PCol.SA), self.shifted(b, j, PCol.SB)
+        if op in _PCMP:
+            return [f"v{d} = 1 if {sa} {_PCMP[PCode(op)]} {sb} else 0"]
+        if op == PCode.AND:
+            return [f"v{d} = 1 if ({A} != 0 and {sb} != 0) else 0"]
+        if op == PCode.OR:
+            return [f"v{d} = 1 if ({A} != 0 or {sb} != 0) else 0"]
         out = self.operation(r, op, a, b, c, j)
-        return out + self.quantize(r, j) + [f"v{d} = t"]
+        return out + (self.quantize(r, j) if int(r[PIns.Q]) else []) + [f"v{d} = t"]
 
     def operation(self, r: np.ndarray, op: int, a: int, b: int, c: int, j: int) -> list[str]:
-        A, B = self.slot(a), self.slot(b)
-        sa, sb = self.shifted(a, j, Col.SA), self.shifted(b, j, Col.SB)
-        if op == Code.MUL:
-            return [f"t = {A} * {B}"]
-        if op == Code.ADD:
-            return [f"t = {sa} + {sb}"]
-        if op == Code.SUB:
-            return [f"t = {sa} - {sb}"]
-        if op == Code.NEG:
-            return [f"t = -{A}"]
-        if op == Code.ABS:
-            return [f"t = {A}", "if t < 0:", "    t = -t"]
-        if op in (Code.MIN, Code.MAX):
-            pick = "x if x < y else y" if op == Code.MIN else "y if x < y else x"
-            return [f"x = {sa}", f"y = {sb}", f"t = {pick}"]
-        if op == Code.CLAMP:
-            return [f"t = {sa}", f"lim = {sb}", "if t > lim:", "    t = lim", "    sat = 1",
-                    "elif t < -lim:", "    t = -lim", "    sat = 1"]
-        if op == Code.SELECT:
-            return [f"if {A} != 0:", f"    t = {sb}", "else:",
-                    f"    t = {self.shifted(c, j, Col.SC)}"]
-        # TVAL, TDELTA, TFRAC: the grid point and fraction of the aligned index (exact.py)
-        n, tab = int(r[Ins.N]), int(r[Ins.TAB])
-        tf, tl = self.col(j, Col.TF), self.col(j, Col.TL)
-        out = [f"t = {sa}", "if t < 0:", "    t = t - t", f"elif t > {tl}:",
-               f"    t = (t - t) + {tl}", f"g = t >> {tf}", f"if g > {n - 2}:",
-               f"    g = (g - g) + {n - 2}"]
-        if op == Code.TVAL:
-            return out + [f"t = ROM[b, {tab} + g]"]
-        if op == Code.TDELTA:
-            return out + [f"t = ROM[b, {tab + n} + g]"]
-        return out + [f"t = t - (g << {tf})"]
+        sa, sb = self.shifted(a, j, PCol.SA), self.shifted(b, j, PCol.SB)
+        if op in _PARITH:
+            return [f"t = {sa} {_PARITH[PCode(op)]} {sb}"]
+        if op == PCode.NEG:
+            return [f"t = -{sa}"]
+        if op == PCode.SELECT:
+            return [f"if {self.slot(a)} != 0:", f"    t = {sb}", "else:",
+                    f"    t = {self.shifted(c, j, PCol.SC)}"]
+        if op == PCode.SHR:
+            return [f"t = {sa} >> {self.col(j, PCol.K)}"]
+        if op == PCode.ROM:
+            return [f"t = ROM[b, {int(r[PIns.TAB])} + {sa}]"]
+        raise AssertionError(f"opcode {PCode(op).name}: no kernel spelling")
 
     def quantize(self, r: np.ndarray, j: int) -> list[str]:
         """AddBias, ShiftRight / ShiftLeft, CheckRange and Saturate / Wrap (netlist/steps.py)."""
-        fl = int(r[Ins.FLAG])
+        fl = int(r[PIns.FLAG])
         flag = [f"OC[b, {fl}] += 1", f"if OF[b, {fl}] < 0:", f"    OF[b, {fl}] = k"]
         if self.T is None:
-            return ([f"sh = T[b, {j}, {int(Col.SH)}]", "if sh > 0:",
-                     f"    if T[b, {j}, {int(Col.ODD)}] != 0:",
-                     f"        t = t + T[b, {j}, {int(Col.BIAS)}] + ((t >> sh) & 1)",
-                     "    else:", f"        t = t + T[b, {j}, {int(Col.BIAS)}]",
+            return ([f"sh = T[b, {j}, {int(PCol.SH)}]", "if sh > 0:",
+                     f"    if T[b, {j}, {int(PCol.ODD)}] != 0:",
+                     f"        t = t + T[b, {j}, {int(PCol.BIAS)}] + ((t >> sh) & 1)",
+                     "    else:", f"        t = t + T[b, {j}, {int(PCol.BIAS)}]",
                      "    t = t >> sh", "elif sh < 0:", "    t = t << (-sh)",
-                     f"if T[b, {j}, {int(Col.CHECK)}] != 0:",
-                     f"    lo = T[b, {j}, {int(Col.LO)}]", f"    hi = T[b, {j}, {int(Col.HI)}]",
+                     f"if T[b, {j}, {int(PCol.CHECK)}] != 0:",
+                     f"    lo = T[b, {j}, {int(PCol.LO)}]", f"    hi = T[b, {j}, {int(PCol.HI)}]",
                      "    if t > hi or t < lo:"]
                     + ["        " + x for x in flag]
-                    + [f"        if T[b, {j}, {int(Col.WRAP)}] == 0:",
+                    + [f"        if T[b, {j}, {int(PCol.WRAP)}] == 0:",
                        "            t = hi if t > hi else lo", "        else:",
                        "            t = ((t - lo) & (hi - lo)) + lo"])
         T = self.T
-        sh, out = int(T[j, Col.SH]), []
+        sh, out = int(T[j, PCol.SH]), []
         if sh > 0:
-            odd = f" + ((t >> {sh}) & 1)" if int(T[j, Col.ODD]) else ""
-            bias = int(T[j, Col.BIAS])
+            odd = f" + ((t >> {sh}) & 1)" if int(T[j, PCol.ODD]) else ""
+            bias = int(T[j, PCol.BIAS])
             if bias or odd:
                 out.append(f"t = t + {bias}{odd}")
             out.append(f"t = t >> {sh}")
         elif sh < 0:
             out.append(f"t = t << {-sh}")
-        if int(T[j, Col.CHECK]):
-            lo, hi = int(T[j, Col.LO]), int(T[j, Col.HI])
-            fit = ([f"    t = ((t - ({lo})) & {hi - lo}) + ({lo})"] if int(T[j, Col.WRAP])
+        if int(T[j, PCol.CHECK]):
+            lo, hi = int(T[j, PCol.LO]), int(T[j, PCol.HI])
+            fit = ([f"    t = ((t - ({lo})) & {hi - lo}) + ({lo})"] if int(T[j, PCol.WRAP])
                    else [f"    t = {hi} if t > {hi} else {lo}"])
             out += [f"if t > {hi} or t < {lo}:"] + ["    " + x for x in flag] + fit
         return out
 
 
 class _Wide(_Fixed):
-    """The design kind with double-word cells (:mod:`.wide`): the rows in ``wide`` (exact
-    intermediates above 62 bits) compute in two int64 words, the others as :class:`_Fixed`."""
+    """The design kind with double-word cells (:mod:`.wide`): the instructions in ``wide``
+    (of cells whose exact intermediates pass 62 bits) compute in two 64-bit words, the others
+    as :class:`_Fixed`."""
 
-    def __init__(self, T: np.ndarray, consts: dict[int, int], wide: frozenset[int]) -> None:
+    def __init__(self, T: np.ndarray, consts: dict[int, int], wide: frozenset[int],
+                 n_nodes: int) -> None:
         super().__init__(T, consts)
         self.wide = wide
+        self.n_nodes = n_nodes
+        #: temporaries of double-word instructions, held as two locals h<slot>, l<slot>
+        self.pairs: set[int] = set()
 
-    def load(self, hw: str, lw: str, s: int, j: int, c: Col) -> list[str]:
+    def load(self, hw: str, lw: str, s: int, j: int, c: PCol) -> list[str]:
         """Operand slot ``s`` aligned by its shift (a constant aligned in Python: a literal
-        shifted in the source would be folded by numba into an integer beyond int64)."""
+        shifted in the source would be folded by numba into an integer beyond int64; a
+        double-word temporary from its two locals)."""
         assert self.T is not None
+        if s in self.pairs:
+            sh = int(self.T[j, c])
+            return [f"{hw} = h{s}", f"{lw} = l{s}"] + (W.shl(hw, lw, sh) if sh else [])
         if s in self.consts:
             return W.const(hw, lw, self.consts[s] << int(self.T[j, c]))
         return W.load(hw, lw, self.slot(s), int(self.T[j, c]))
 
     def cell(self, r: np.ndarray) -> list[str]:
-        op, d, a, b, c, j = (int(r[i]) for i in (Ins.OP, Ins.DST, Ins.A, Ins.B, Ins.C, Ins.ROW))
-        if j not in self.wide or op in (Code.PRIME, Code.AND, Code.OR, Code.NOT):
+        op, d, a, b, c, j = (int(r[i]) for i in (PIns.OP, PIns.DST, PIns.A, PIns.B, PIns.C,
+                                                 PIns.ROW))
+        if j not in self.wide or op in (PCode.PRIME, PCode.REPORT, PCode.AND, PCode.OR,
+                                        PCode.NOT):
             return super().cell(r)
-        if op in _CMP:
-            return (self.load("xh", "xl", a, j, Col.SA) + self.load("yh", "yl", b, j, Col.SB)
-                    + [f"v{d} = 1 if {W.compare(_CMP[Code(op)], 'xh', 'xl', 'yh', 'yl')} "
+        if op in _PCMP:
+            return (self.load("xh", "xl", a, j, PCol.SA) + self.load("yh", "yl", b, j, PCol.SB)
+                    + [f"v{d} = 1 if {W.compare(_PCMP[PCode(op)], 'xh', 'xl', 'yh', 'yl')} "
                        "else 0"])
-        return (self.operation_wide(op, a, b, c, j) + self.quantize_wide(r, j)
-                + [f"v{d} = _I(tl)"])
+        out = self.operation_wide(r, op, a, b, c, j)
+        if int(r[PIns.Q]):
+            return out + self.quantize_wide(r, j) + [f"v{d} = _I(tl)"]
+        assert d >= self.n_nodes  # a temporary: kept in double words, never stored
+        self.pairs.add(d)
+        return out + [f"h{d} = th", f"l{d} = tl"]
 
-    def operation_wide(self, op: int, a: int, b: int, c: int, j: int) -> list[str]:
-        """The cell's operation on (th, tl)."""
-        A, B = self.slot(a), self.slot(b)
-        if op == Code.MUL:
-            return W.mul("th", "tl", A, B)
-        if op in (Code.ADD, Code.SUB):
-            f = W.add if op == Code.ADD else W.sub
-            return (self.load("xh", "xl", a, j, Col.SA) + self.load("yh", "yl", b, j, Col.SB)
+    def operation_wide(self, r: np.ndarray, op: int, a: int, b: int, c: int, j: int
+                       ) -> list[str]:
+        """The instruction's operation on (th, tl)."""
+        if op == PCode.MUL:  # of int64 operands, unshifted (a product's own words)
+            assert self.T is not None and int(self.T[j, PCol.SA]) == 0 == int(self.T[j, PCol.SB])
+            assert a not in self.pairs and b not in self.pairs
+            return W.mul("th", "tl", self.slot(a), self.slot(b))
+        if op in (PCode.ADD, PCode.SUB):
+            f = W.add if op == PCode.ADD else W.sub
+            return (self.load("xh", "xl", a, j, PCol.SA) + self.load("yh", "yl", b, j, PCol.SB)
                     + f("th", "tl", "xh", "xl", "yh", "yl"))
-        if op == Code.NEG:
-            return self.load("xh", "xl", a, j, Col.SA) + W.neg("th", "tl", "xh", "xl")
-        if op == Code.ABS:
-            return (self.load("th", "tl", a, j, Col.SA) + ["if _I(th) < 0:"]
-                    + ["    " + x for x in W.neg("th", "tl", "th", "tl")])
-        if op in (Code.MIN, Code.MAX):
-            x, y = ("xh", "xl"), ("yh", "yl")
-            first, second = (x, y) if op == Code.MIN else (y, x)
-            return (self.load("xh", "xl", a, j, Col.SA) + self.load("yh", "yl", b, j, Col.SB)
-                    + [f"if {W.less('xh', 'xl', 'yh', 'yl')}:",
-                       f"    th = {first[0]}", f"    tl = {first[1]}", "else:",
-                       f"    th = {second[0]}", f"    tl = {second[1]}"])
-        if op == Code.CLAMP:
-            return (self.load("th", "tl", a, j, Col.SA) + self.load("yh", "yl", b, j, Col.SB)
-                    + W.neg("zh", "zl", "yh", "yl")
-                    + [f"if {W.less('yh', 'yl', 'th', 'tl')}:", "    th = yh", "    tl = yl",
-                       "    sat = 1", f"elif {W.less('th', 'tl', 'zh', 'zl')}:", "    th = zh",
-                       "    tl = zl", "    sat = 1"])
-        if op == Code.SELECT:
-            return ([f"if {A} != 0:"] + ["    " + x for x in self.load("th", "tl", b, j, Col.SB)]
-                    + ["else:"] + ["    " + x for x in self.load("th", "tl", c, j, Col.SC)])
-        raise ValueError(f"no double-word spelling of opcode {Code(op).name}")
+        if op == PCode.NEG:
+            return self.load("xh", "xl", a, j, PCol.SA) + W.neg("th", "tl", "xh", "xl")
+        if op == PCode.SELECT:
+            return ([f"if {self.slot(a)} != 0:"]
+                    + ["    " + x for x in self.load("th", "tl", b, j, PCol.SB)]
+                    + ["else:"] + ["    " + x for x in self.load("th", "tl", c, j, PCol.SC)])
+        if op == PCode.SHR:
+            assert self.T is not None
+            k = int(self.T[j, PCol.K])
+            return self.load("th", "tl", a, j, PCol.SA) + (W.shr("th", "tl", k) if k else [])
+        raise ValueError(f"no double-word spelling of opcode {PCode(op).name}")
 
     def quantize_wide(self, r: np.ndarray, j: int) -> list[str]:
         """AddBias, ShiftRight / ShiftLeft, CheckRange, Saturate / Wrap on (th, tl); the
         result (in the node's word, at most 64 bits) in tl."""
         assert self.T is not None
-        T, fl = self.T, int(r[Ins.FLAG])
-        sh, out = int(T[j, Col.SH]), []
+        T, fl = self.T, int(r[PIns.FLAG])
+        sh, out = int(T[j, PCol.SH]), []
         if sh > 0:
-            if int(T[j, Col.ODD]):
+            if int(T[j, PCol.ODD]):
                 out += [f"ob_ = {W.bit('th', 'tl', sh)}"]
-            bias = int(T[j, Col.BIAS])
+            bias = int(T[j, PCol.BIAS])
             if bias:
                 out += W.const("bh_", "bl_", bias) + W.add("th", "tl", "th", "tl", "bh_", "bl_")
-            if int(T[j, Col.ODD]):
+            if int(T[j, PCol.ODD]):
                 out += W.add("th", "tl", "th", "tl", W.ulit(0), "ob_")
             out += W.shr("th", "tl", sh)
         elif sh < 0:
             out += W.shl("th", "tl", -sh)
-        if int(T[j, Col.CHECK]):
-            lo, hi = int(T[j, Col.LO]), int(T[j, Col.HI])
+        if int(T[j, PCol.CHECK]):
+            lo, hi = int(T[j, PCol.LO]), int(T[j, PCol.HI])
             (hh, hl), (lh, ll) = W.split(hi), W.split(lo)
             over = W.less(W.ulit(hh), W.ulit(hl), "th", "tl")
             under = W.less("th", "tl", W.ulit(lh), W.ulit(ll))
-            if int(T[j, Col.WRAP]):
+            if int(T[j, PCol.WRAP]):
                 n = (hi - lo + 1).bit_length() - 1
                 fit = [] if n == 64 else [f"    tl = ((tl - {W.ulit(lo)}) & {W.mask(n)}) + "
                                           f"{W.ulit(lo)}"]
@@ -331,23 +326,29 @@ def _float_cell(r: np.ndarray, FT: np.ndarray) -> list[str]:
     return out + [f"v{d} = t"]
 
 
-#: operand slots each opcode reads (A, B, C)
+#: operand slots each float opcode reads (A, B, C)
 _ARITY = {Code.NEG: 1, Code.ABS: 1, Code.NOT: 1, Code.PRIME: 1, Code.SELECT: 3}
+#: and each fixed-point one
+_PARITY = {PCode.NEG: 1, PCode.NOT: 1, PCode.PRIME: 1, PCode.SHR: 1, PCode.ROM: 1,
+           PCode.REPORT: 1, PCode.SELECT: 3}
 
 
-def _slots(prog: Program) -> tuple[list[int], list[int]]:
+def _slots(rows: np.ndarray, arity: Any, prime: int, report: int | None = None,
+           cols: Any = Ins) -> tuple[list[int], list[int]]:
     """The slots a step reads before writing them (inputs, registers, constants: loaded into
     locals first) and the slots it writes (stored back at its end), in order."""
     read: list[int] = []
     written: set[int] = set()
     order: list[int] = []
-    for r in prog.instructions:
-        op = Code(int(r[Ins.OP]))
-        for s in [int(r[i]) for i in (Ins.A, Ins.B, Ins.C)][:_ARITY.get(op, 2)]:
+    for r in rows:
+        op = int(r[cols.OP])
+        for s in [int(r[i]) for i in (cols.A, cols.B, cols.C)][:arity.get(op, 2)]:
             if s not in written and s not in read:
                 read.append(s)
-        d = int(r[Ins.DST])
-        if op == Code.PRIME and d not in read:
+        if op == report:
+            continue
+        d = int(r[cols.DST])
+        if op == prime and d not in read:
             read.append(d)  # a primed register keeps its value after the first step
         if d not in written:
             written.add(d)
@@ -355,27 +356,36 @@ def _slots(prog: Program) -> tuple[list[int], list[int]]:
     return read, order
 
 
-def step_sources(prog: Program, T: np.ndarray | None = None,
+def step_sources(prog: Program, fixed: np.ndarray, T: np.ndarray | None = None,
                  consts: dict[int, int] | None = None, wide: frozenset[int] = frozenset()
                  ) -> str:
-    """The two generated step functions (fixed, float) of a program: the graph kind when
-    ``T`` is None, else the design kind of that table and those constants (slot -> raw),
-    the rows in ``wide`` in double words (:class:`_Wide`)."""
+    """The two generated step functions of a program: the fixed-point one of the
+    instructions ``fixed`` (engines/program.py: the cell programs' primitives), the float
+    one of the graph. The graph kind when ``T`` is None, else the design kind of that table
+    and those constants and literals (slot -> raw), the instructions in ``wide`` in double
+    words (:class:`_Wide`)."""
     from .program import float_table
 
-    fx = _Wide(T, consts or {}, wide) if wide and T is not None else _Fixed(T, consts or {})
+    n_nodes = len(prog.graph)
+    fx = (_Wide(T, consts or {}, wide, n_nodes) if wide and T is not None
+          else _Fixed(T, consts or {}))
     FT = float_table(prog.graph)
     body_fixed: list[str] = []
     body_float: list[str] = []
     names = [n.name for n in prog.graph]
+
+    def label(s: int) -> str:
+        return names[s] if s < len(names) else f"t{s}"
+    for r in fixed:
+        op = PCode(int(r[PIns.OP]))
+        body_fixed += [f"# {label(int(r[PIns.DST]))} ({op.name.lower()})"] + fx.cell(r)
     for r in prog.instructions:
-        op, node = Code(int(r[Ins.OP])), names[int(r[Ins.DST])]
-        body_fixed += [f"# {node} ({op.name.lower()})"] + fx.cell(r)
-        body_float += [f"# {node} ({op.name.lower()})"] + _float_cell(r, FT)
-    read, written = _slots(prog)
-    load_fixed = [f"v{x} = V[{x}]" for x in read if x not in fx.consts]
-    load_float = [f"v{x} = V[{x}]" for x in read]
-    store = [f"V[{x}] = v{x}" for x in written]
+        op_f = Code(int(r[Ins.OP]))
+        body_float += [f"# {names[int(r[Ins.DST])]} ({op_f.name.lower()})"] + _float_cell(r, FT)
+    read_x, written_x = _slots(fixed, _PARITY, PCode.PRIME, PCode.REPORT, PIns)
+    read_f, written_f = _slots(prog.instructions, _ARITY, Code.PRIME)
+    load_fixed = [f"v{x} = V[{x}]" for x in read_x if x not in fx.consts]
+    load_float = [f"v{x} = V[{x}]" for x in read_f]
     head = ["@_jit", "def _step_fixed(prog, ctl, b, V, k, acc):",
             '    """One controller step, bit-accurate (generated, kernel.py): the values in',
             '    locals, loaded first and stored back at the end."""',
@@ -385,8 +395,10 @@ def step_sources(prog: Program, T: np.ndarray | None = None,
            '    """One controller step in float64 (generated, kernel.py)."""',
            "    ROM = ctl.ROM", "    sat = 0"]
     tail = ["    return sat", "", ""]
-    return "\n".join(head + ["    " + x for x in load_fixed + body_fixed + store] + mid
-                     + ["    " + x for x in load_float + body_float + store] + tail)
+    store_x = [f"V[{x}] = v{x}" for x in written_x if x < n_nodes]  # not the temporaries
+    return "\n".join(head + ["    " + x for x in load_fixed + body_fixed + store_x] + mid
+                     + ["    " + x for x in load_float + body_float
+                        + [f"V[{x}] = v{x}" for x in written_f]] + tail)
 
 
 _LOOPS, _LOOPS_END = "# The loops below come in twins", "_pure_module = None"
@@ -517,27 +529,31 @@ def pure_source(src: str) -> ModuleType:
     return _pure_loaded[key]
 
 
-def wide_rows(nl: Netlist) -> frozenset[int] | None:
-    """The per-cell rows of a design whose exact intermediates exceed 62 bits (the cells a
-    double-word kernel computes in two words); None when no compiled kernel can run it: a
-    node word wider than int64, or a wide table read (its index has no double-word
-    spelling)."""
+def wide_rows(nl: Netlist, low: Lowered) -> frozenset[int] | None:
+    """The instructions (rows of ``low``, the design's program) of the cells whose exact
+    intermediates exceed 62 bits: the double-word kernel computes them in two words; None
+    when no compiled kernel can run the design: a node word wider than int64, or a wide
+    ROM read (a table's index has no double-word spelling)."""
     if not nl.words_fit_int64:
         return None
-    rows = frozenset(j for j, c in enumerate(nl.computing) if c.work_bits > INT64_BITS)
-    if any(nl.computing[j].op in TABLE_READS for j in rows):
+    cells = nl.computing
+    rows = frozenset(i for i, c in enumerate(low.cells)
+                     if c >= 0 and cells[c].work_bits > INT64_BITS)
+    if any(int(low.instructions[i, PIns.OP]) == PCode.ROM for i in rows):
         return None
     return rows
 
 
 def _wide_source(prog: Program, nl: Netlist) -> str:
-    rows = wide_rows(nl)
+    from .program import const_row, lower_programs
+
+    low = lower_programs(nl, prog.graph)
+    rows = wide_rows(nl, low)
     if rows is None:
         raise ValueError("this design has no compiled kernel (wide_rows is None)")
-    from .program import const_row, fixed_table
-
     consts = {int(s): int(v) for s, v in zip(prog.const_slots, const_row(nl), strict=True)}
-    return module_source(step_sources(prog, fixed_table(nl), consts, rows),
+    consts |= dict(zip(low.lit_slots, low.lit_values, strict=True))
+    return module_source(step_sources(prog, low.instructions, low.table, consts, rows),
                          registers_source(prog))
 
 
@@ -629,21 +645,28 @@ def cached(src: str) -> bool:
 
 #: the graph kernel's module source per program (id → (program, source)): ``auto`` asks for
 #: it on every batch of several designs (an optimisation round: thousands of batches)
-_graph_src: dict[int, tuple[Program, str]] = {}
+_graph_src: dict[tuple[int, bool], tuple[Program, str]] = {}
 #: the design kernel's module source per (program, table, constants) — keyed by the values
 #: (int64 bytes, or the Python integers' repr): generating it costs ~2 ms, 14 ns per step of
 #: a 140 k-step run
 _design_src: dict[tuple[int, bytes, bytes], tuple[Program, str]] = {}
 
 
-def _sources(prog: Program, ctl: Any | None, kind: str) -> str:
-    """The kernel module's source of a batch (graph kind for several designs)."""
+_NO_FIXED = np.zeros((0, len(PIns)), dtype=np.int64)
+
+
+def _sources(prog: Program, ctl: Any | None, kind: str, low: Lowered | None) -> str:
+    """The kernel module's source of a batch (graph kind for several designs; ``low``: the
+    batch's fixed-point program, None for the float reference)."""
+    fixed = _NO_FIXED if low is None else low.instructions
     if kind == "graph" or ctl is None or not one_design(ctl):
-        hit = _graph_src.get(id(prog))
+        gkey = (id(prog), low is None)
+        hit = _graph_src.get(gkey)
         if hit is None or hit[0] is not prog:
-            hit = (prog, module_source(step_sources(prog), registers_source(prog)))
-            _graph_src[id(prog)] = hit
+            hit = (prog, module_source(step_sources(prog, fixed), registers_source(prog)))
+            _graph_src[gkey] = hit
         return hit[1]
+    assert low is not None
     T, V0 = np.asarray(ctl.T[0]), np.asarray(ctl.V0[0])
     if T.dtype == object or V0.dtype == object:  # Python integers: their values, not the
         key = (id(prog), repr(T.tolist()).encode(), repr(V0.tolist()).encode())  # addresses
@@ -651,8 +674,9 @@ def _sources(prog: Program, ctl: Any | None, kind: str) -> str:
         key = (id(prog), T.tobytes(), V0.tobytes())
     hit = _design_src.get(key)
     if hit is None or hit[0] is not prog:
-        consts = {int(s): int(ctl.V0[0, s]) for s in prog.const_slots}
-        hit = (prog, module_source(step_sources(prog, T, consts), registers_source(prog)))
+        consts = {int(s): int(ctl.V0[0, s]) for s in (*prog.const_slots, *low.lit_slots)}
+        hit = (prog, module_source(step_sources(prog, fixed, T, consts),
+                                   registers_source(prog)))
         if len(_design_src) > 256:  # an optimisation's designs: keep the memo bounded
             _design_src.clear()
         _design_src[key] = hit
@@ -660,7 +684,7 @@ def _sources(prog: Program, ctl: Any | None, kind: str) -> str:
 
 
 def kernel(prog: Program, ctl: Any | None = None, kind: str | None = None,
-           pure: bool = False, steps: int = 0) -> ModuleType:
+           pure: bool = False, steps: int = 0, low: Lowered | None = None) -> ModuleType:
     """The engine module for a batch of one graph: :mod:`.vm` itself (``table``; ``pure``:
     :func:`.vm.pure`), the graph kernel, or (``design``, with ``ctl`` holding one fixed-point
     design in every row) that design's kernel; a batch of several designs gets the graph
@@ -681,10 +705,10 @@ def kernel(prog: Program, ctl: Any | None = None, kind: str | None = None,
             one = ctl is not None and one_design(ctl)
             for k in (("design", "graph") if one else ("graph",)) if ctl is not None else ():
                 total = max(steps, _expected[0]) if k == "graph" else steps
-                if total * SAVING_S[k] > COMPILE_S[k] or cached(_sources(prog, ctl, k)):
+                if total * SAVING_S[k] > COMPILE_S[k] or cached(_sources(prog, ctl, k, low)):
                     kind = k
                     break
     if kind == "table":
         return vm.pure() if pure else vm
-    src = _sources(prog, ctl, kind)
+    src = _sources(prog, ctl, kind, low)
     return pure_source(src) if pure else load_source(src)

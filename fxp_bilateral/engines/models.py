@@ -12,7 +12,7 @@ from ..fixedpoint.design import Design
 from ..model.graph import Graph
 from ..netlist.lowering import lower
 from ..netlist.netlist import Netlist
-from .program import const_row, fixed_table, float_rom_row, float_table, rom_row
+from .program import Lowered, const_row, float_rom_row, float_table, lower_programs
 
 
 class Dialect(StrEnum):
@@ -69,14 +69,21 @@ class FixedController:
     def exact_int64(self) -> bool:
         return self.netlist.fits_int64
 
+    @property
+    def lowered(self) -> Lowered:
+        """The netlist's cell programs as the engines' instructions (engines/program.py,
+        lowered once per netlist)."""
+        return lower_programs(self.netlist, self.graph)
+
     def const_row(self) -> np.ndarray:
         return const_row(self.netlist)
 
     def type_table(self) -> np.ndarray:
-        return fixed_table(self.netlist)
+        return self.lowered.table
 
     def rom_row(self) -> np.ndarray:
-        return rom_row(self.netlist)
+        rom = self.lowered.rom or (0,)
+        return np.array(rom, dtype=np.int64 if self.netlist.fits_int64 else object)
 
 
 #: what the kernels run: per model its graph, dialect, whether every intermediate fits the

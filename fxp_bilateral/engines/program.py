@@ -1,16 +1,20 @@
 """The controller lowered to the tables of the compiled engines (:mod:`.vm`).
 
-* the **instruction table**, from the graph: one instruction per operation node, in graph
-  order (columns :class:`~.vm.Ins`): the opcode, node indices into the value vector ``V``
-  (one slot per graph node) of the result and the operands, the node's row in the per-cell
-  table (its index among the operation nodes), its overflow flag (its index among the
-  quantized nodes; −1 for a Boolean) and, for a table read, where the table's entries start
-  in the ROM vector and how many there are.
-  Registers are slots of ``V`` that take their source's value at the end of each step;
-  constants are slots written once;
-* the **per-cell table** (columns :class:`~.vm.Col`): for a fixed-point design, the netlist's
-  primitive steps of every cell as integers (:func:`fixed_table`); for the float reference,
-  only the output codes' rounding (:func:`float_table`).
+* the **fixed-point program** (:func:`lower_programs`), from a design's netlist: its cell
+  programs (:mod:`fxp_bilateral.netlist.ir`) as one instruction per primitive (columns
+  :class:`~.vm.PIns`, opcodes :class:`~.vm.PCode`): an Align is no instruction (it sets the
+  shift its reader aligns that operand by), the instruction that writes a cell's exact
+  result also rounds and fits it (RoundTo, FitTo), a clamp's Report is one. The operands are
+  slots of the value vector ``V``: one per graph node, then the programs' temporaries and
+  literals (a literal is a slot of ``V0`` per design). Its per-instruction table (columns
+  :class:`~.vm.PCol`) holds the design's shifts and quantization steps. Every design of a
+  graph lowers to the same instructions (the lowering depends on the ops only), so one
+  table interpreter or graph kernel serves every design;
+* the **float program**, from the graph (the float reference computes the graph, not a
+  netlist): one instruction per operation node in graph order (columns :class:`~.vm.Ins`,
+  opcodes :class:`~.vm.Code`), with the float table (:func:`float_table`: only the output
+  codes' rounding);
+* the register updates and the I/O slots, shared by both.
 
 One compiled kernel serves every graph, every parameter set and every fixed-point design (no
 per-design compilation).
@@ -18,58 +22,175 @@ per-design compilation).
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from functools import cached_property
+from typing import assert_never
 
 import numpy as np
 
 from ..model.graph import SOURCES, TABLE_READS, Graph, Node, Op
-from ..netlist.netlist import Cell, Logic, Netlist
+from ..netlist import ir
+from ..netlist.netlist import Netlist, Prime
 from ..netlist.steps import Wrap
-from .vm import N_COLS, N_INS, Code, Col
+from .vm import N_COLS, N_INS, N_PCOLS, N_PINS, Code, Col, PCode, PCol, PIns
 
 #: opcodes of the operations
 OPCODE: dict[Op, Code] = {op: Code[op.name] for op in Op if op not in SOURCES}
 
 
-def cell_row(c: Cell | Logic) -> list[int]:
-    """The per-cell table row of a netlist cell: its operands' alignment, its primitive
-    steps (or, for a table read, its index word) as integers."""
-    row = [0] * N_COLS
-    for col, o in zip((Col.SA, Col.SB, Col.SC), c.operands, strict=False):
-        row[col] = o.shift
-    if isinstance(c, Logic):
-        return row
-    if c.index is not None:
-        row[Col.TF], row[Col.TL] = c.index.frac, c.index.lim
-    if c.bias is not None:
-        row[Col.BIAS] = c.bias.const
-        row[Col.ODD] = 0 if c.bias.odd_bit is None else 1
-    row[Col.SH] = c.q.shift
-    if c.check is not None:
-        row[Col.CHECK] = 1
-        row[Col.LO], row[Col.HI] = c.check.lo, c.check.hi
-        row[Col.WRAP] = 1 if isinstance(c.fit, Wrap) else 0
-    return row
+_OPCODE = {ir.Add: PCode.ADD, ir.Sub: PCode.SUB, ir.Mul: PCode.MUL, ir.Neg: PCode.NEG,
+           ir.Select: PCode.SELECT, ir.ShiftDown: PCode.SHR, ir.RomRead: PCode.ROM}
+_COMPARE = {"<": PCode.LT, "<=": PCode.LE, ">": PCode.GT, ">=": PCode.GE, "==": PCode.EQ,
+            "!=": PCode.NE}
+_GATE = {"and": PCode.AND, "or": PCode.OR, "not": PCode.NOT}
 
 
-def fixed_table(nl: Netlist) -> np.ndarray:
-    """(n_operations, N_COLS) per-cell table of the bit-accurate engine, one row per cell
-    (quantizing or Boolean) in evaluation order."""
-    rows = [cell_row(c) for c in nl.computing]
-    return np.array(rows, dtype=np.int64 if nl.fits_int64 else object).reshape(-1, N_COLS)
+@dataclass(frozen=True)
+class Lowered:
+    """A netlist's cell programs as the fixed-point engines read them: the instruction table
+    (one row per primitive but Align, which aligns an operand, and RoundTo/FitTo, which the
+    instruction writing the exact result does), its per-instruction table (the design's
+    shifts and quantization steps), the literals' slots and values, the ROM vector, the
+    number of value slots (the graph's nodes, then the temporaries and literals) and each
+    instruction's cell (its index in ``nl.computing``, −1 for a Prime)."""
+
+    instructions: np.ndarray
+    table: np.ndarray
+    lit_slots: tuple[int, ...]
+    lit_values: tuple[int, ...]
+    rom: tuple[int, ...]
+    n_slots: int
+    cells: tuple[int, ...]
+
+
+_lowered: dict[int, tuple[weakref.ref[Netlist], Lowered]] = {}
+
+
+def lower_programs(nl: Netlist, graph: Graph) -> Lowered:
+    """The cell programs of ``nl`` (netlist/ir.py) as instructions over the value slots of
+    ``graph``, its graph (module doc); lowered once per netlist object."""
+    key = id(nl)
+    hit = _lowered.get(key)
+    if hit is not None and hit[0]() is nl:
+        return hit[1]
+    low = _lower_programs(nl, graph)
+    _lowered[key] = (weakref.ref(nl, lambda _r: _lowered.pop(key, None)), low)
+    return low
+
+
+def _lower_programs(nl: Netlist, graph: Graph) -> Lowered:
+    slot = {n.name: graph.index(n.name) for n in graph}
+    nxt = len(graph)
+    alias: dict[str, tuple[int, int]] = {}  # an Align's temporary: (source slot, shift)
+    lits: list[tuple[int, int]] = []
+    rom: list[int] = []
+    rows: list[list[int]] = []
+    T: list[list[int]] = []
+    cells: list[int] = []
+    index = {c.name: k for k, c in enumerate(nl.computing)}
+    progs = {p.name: p for p in ir.programs(nl)}
+    flags = {c.name: c.flag for c in nl.cells}
+
+    def new_slot() -> int:
+        nonlocal nxt
+        nxt += 1
+        return nxt - 1
+
+    def ref(r: ir.Ref) -> tuple[int, int]:
+        if isinstance(r, ir.Lit):
+            s_ = new_slot()
+            lits.append((s_, r.value))
+            return s_, 0
+        if isinstance(r, ir.Tmp):
+            if r.name in alias:
+                return alias[r.name]
+            if r.name not in slot:
+                slot[r.name] = new_slot()
+            return slot[r.name], 0
+        return slot[r.name], 0
+
+    def dst(d: ir.Tmp | ir.Val) -> int:
+        if d.name not in slot:
+            slot[d.name] = new_slot()
+        return slot[d.name]
+
+    for st in nl.order:
+        if isinstance(st, Prime):
+            rows.append([PCode.PRIME, slot[st.register], slot[st.src], 0, 0, 0, -1, 0, 0])
+            T.append([0] * N_PCOLS)
+            cells.append(-1)
+            continue
+        writes: dict[str, int] = {}  # a temporary -> the instruction that writes it
+        for p in progs[st.name].prims:
+            match p:
+                case ir.Align(dst=d, src=src, shift=sh):
+                    s_, s0 = ref(src)
+                    alias[d.name] = (s_, s0 + sh)
+                    continue
+                case ir.RoundTo(a=a, bias=bias):
+                    assert isinstance(a, ir.Tmp) and a.name in writes
+                    q = writes[a.name]
+                    row, t = rows[q], T[q]
+                    row[PIns.Q] = 1
+                    if bias is not None:
+                        t[PCol.BIAS] = bias.const
+                        t[PCol.ODD] = 0 if bias.odd_bit is None else 1
+                    t[PCol.SH] = p.shift
+                    continue
+                case ir.FitTo(dst=d, check=check, fit=fit):  # after its RoundTo: row q
+                    row, t = rows[q], T[q]
+                    row[PIns.DST] = slot[d.name]
+                    row[PIns.FLAG] = flags[d.name]
+                    if check is not None:
+                        t[PCol.CHECK] = 1
+                        t[PCol.LO], t[PCol.HI] = check.lo, check.hi
+                        t[PCol.WRAP] = 1 if isinstance(fit, Wrap) else 0
+                    continue
+                case ir.Report(cond=c):
+                    rows.append([PCode.REPORT, 0, ref(c)[0], 0, 0, len(T), -1, 0, 0])
+                    T.append([0] * N_PCOLS)
+                    cells.append(index[st.name])
+                    continue
+                case ir.Compare(op=cmp):
+                    op, ops = _COMPARE[cmp], [p.a, p.b]
+                case ir.Gate(op=g):
+                    op, ops = _GATE[g], [p.a] if p.b is None else [p.a, p.b]
+                case ir.Select():
+                    op, ops = PCode.SELECT, [p.cond, p.a, p.b]
+                case ir.RomRead():
+                    op, ops = PCode.ROM, [p.index]
+                case ir.Add() | ir.Sub() | ir.Mul():
+                    op, ops = _OPCODE[type(p)], [p.a, p.b]
+                case ir.Neg() | ir.ShiftDown():
+                    op, ops = _OPCODE[type(p)], [p.a]
+                case _:
+                    assert_never(p)
+            refs = [ref(r) for r in ops] + [(0, 0)] * (3 - len(ops))
+            t = [0] * N_PCOLS
+            t[PCol.SA], t[PCol.SB], t[PCol.SC] = refs[0][1], refs[1][1], refs[2][1]
+            tab = 0
+            if isinstance(p, ir.ShiftDown):
+                t[PCol.K] = p.n
+            if isinstance(p, ir.RomRead):
+                tab = len(rom)
+                rom += list(next(r for r in ir.roms(nl) if r.name == p.rom).words)
+            d_ = dst(p.dst)
+            writes[p.dst.name] = len(rows)
+            rows.append([op, d_, refs[0][0], refs[1][0], refs[2][0], len(T), -1, tab, 0])
+            T.append(t)
+            cells.append(index[st.name])
+    ins = np.array(rows, dtype=np.int64).reshape(-1, N_PINS)
+    big = not nl.fits_int64
+    table = np.array(T, dtype=object if big else np.int64).reshape(-1, N_PCOLS)
+    return Lowered(ins, table, tuple(s_ for s_, _ in lits), tuple(v for _, v in lits),
+                   tuple(rom), nxt, tuple(cells))
 
 
 def const_row(nl: Netlist) -> np.ndarray:
     """The constants' raw integers in graph order (the engine's constant slots)."""
     vals = [k.raw for k in nl.consts]
     return np.array(vals, dtype=np.int64 if nl.fits_int64 else object)
-
-
-def rom_row(nl: Netlist) -> np.ndarray:
-    """The tables' raw entries and steps, table after table (``Ins.TAB`` offsets)."""
-    vals = [v for t in nl.tables for v in (*t.raws, *t.deltas)]
-    return np.array(vals or [0], dtype=np.int64 if nl.fits_int64 else object)
 
 
 def float_rom_row(graph: Graph) -> np.ndarray:

@@ -23,7 +23,7 @@ from ..params import Arm, Params, Scenario
 from . import vm
 from .kernel import kernel, kernel_kind, wide_kernel, wide_pays, wide_rows
 from .models import Dialect, FixedController, FloatController, Model, as_model
-from .program import Program
+from .program import Lowered, Program
 
 __all__ = ["Dialect", "FixedController", "FloatController", "Model", "Run", "RunResult",
            "axis_runs", "simulate",
@@ -166,7 +166,8 @@ def _wide(models: Sequence[Model], steps: int | None) -> Netlist | None:
     it pays: :func:`.kernel.wide_pays`; ``steps`` None: not weighed) or design; else None."""
     m0 = models[0]
     if (not isinstance(m0, FixedController) or m0.exact_int64
-            or kernel_kind() not in ("auto", "design") or wide_rows(m0.netlist) is None):
+            or kernel_kind() not in ("auto", "design")
+            or wide_rows(m0.netlist, m0.lowered) is None):
         return None
     h = m0.design.hash
     if not all(isinstance(m, FixedController) and m.design.hash == h for m in models):
@@ -182,25 +183,51 @@ def _wide_key(model: Model) -> str | None:
             if _wide([model], None) is not None else None)
 
 
-def _compiled(eng: Any, prog: Program, ctl: vm.Ctl | None, steps: int = 0) -> Any:
+def _compiled(eng: Any, prog: Program, ctl: vm.Ctl | None, steps: int = 0,
+              low: Lowered | None = None) -> Any:
     """The engine of a batch of ``steps`` controller steps in all (``FXPB_KERNEL``,
     :mod:`.kernel`): the table interpreter, the graph's kernel or (one fixed-point design,
     ``ctl``) the design's — compiled, or on the exact Python-integer path (``eng`` is the
     pure module) as plain Python."""
-    return kernel(prog, ctl, pure=eng is not vm, steps=steps)
+    return kernel(prog, ctl, pure=eng is not vm, steps=steps, low=low)
+
+
+def _lowered(models: Sequence[Model]) -> Lowered | None:
+    """A fixed-point batch's program (its first design's: every design of a graph lowers to
+    the same instructions, checked), None for the float reference."""
+    m0 = models[0]
+    if not isinstance(m0, FixedController):
+        return None
+    low = m0.lowered
+    for m in models[1:]:
+        assert isinstance(m, FixedController)
+        if m.lowered.instructions is not low.instructions and not np.array_equal(
+                m.lowered.instructions, low.instructions):
+            raise ValueError("a batch's designs must lower to one program")
+    return low
+
+
+def _slots(models: Sequence[Model], prog: Program) -> int:
+    """Value slots of a batch: the graph's nodes (float) or the program's (fixed)."""
+    low = _lowered(models)
+    return len(prog.graph) if low is None else low.n_slots
 
 
 def _initial_values(models: Sequence[Model], prog: Program, exact64: bool,
                     dialect: Dialect) -> np.ndarray:
-    n = len(prog.graph)
+    """Every slot's value before the first step: the constants, a fixed-point program's
+    literals, 0 elsewhere."""
     dtype = np.float64 if dialect is Dialect.FLOAT else (np.int64 if exact64 else object)
-    V0 = np.zeros((len(models), n), dtype=dtype)
+    V0 = np.zeros((len(models), _slots(models, prog)), dtype=dtype)
     if dtype is object:
         V0[:] = 0
     for b, m in enumerate(models):
         row = m.const_row()
         for slot, v in zip(prog.const_slots, row, strict=True):
             V0[b, slot] = v if dtype is not object else int(v)
+        if isinstance(m, FixedController):
+            for slot, lit in zip(m.lowered.lit_slots, m.lowered.lit_values, strict=True):
+                V0[b, slot] = lit
     return V0
 
 
@@ -289,8 +316,15 @@ def _pairs(runs: Sequence[Run]) -> int:
     return 2
 
 
-def _prog(prog: Program) -> vm.Prog:
-    return vm.Prog(prog.instructions, prog.updates, prog.io)
+_NO_FIXED = np.zeros((0, vm.N_PINS), dtype=np.int64)
+
+
+def _prog(prog: Program, models: Sequence[Model]) -> vm.Prog:
+    """The kernels' program of a batch: the fixed-point instructions of its designs (none for
+    the float reference), the graph's register updates, I/O slots and float instructions."""
+    low = _lowered(models)
+    return vm.Prog(_NO_FIXED if low is None else low.instructions, prog.updates, prog.io,
+                   prog.instructions)
 
 
 def _ctl(models: Sequence[Model], prog: Program, exact64: bool, wide: bool = False
@@ -310,8 +344,10 @@ def _ctl(models: Sequence[Model], prog: Program, exact64: bool, wide: bool = Fal
 
 
 def _acc(B: int, prog: Program, dialect: Dialect, exact64: bool, track: bool,
-         last: bool = False) -> vm.Acc:
-    nq, nn = len(prog.graph.quantized), len(prog.graph)
+         last: bool = False, slots: int | None = None) -> vm.Acc:
+    """Accumulators; ranges and last values over ``slots`` value slots (the graph's nodes by
+    default: a fixed-point program's temporaries follow them)."""
+    nq, nn = len(prog.graph.quantized), slots or len(prog.graph)
     dtype = np.float64 if dialect is Dialect.FLOAT else (np.int64 if exact64 else object)
     return vm.Acc(np.zeros((B, len(vm.St))), np.zeros((B, nq), dtype=np.int64),
                   np.full((B, nq), -1, dtype=np.int64),
@@ -333,16 +369,17 @@ def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
     n = int(steps.max()) if record else 0
     trace = vm.Trace(np.zeros((B, n, 2), dtype=np.int32), np.zeros((B, n, 2), dtype=np.int32),
                      np.zeros((B, n, len(PHYS_FIELDS)), dtype=np.float64))
-    acc = _acc(B, prog, dialect, exact64, track_ranges)
-    ctl = _ctl([r.model for r in runs], prog, exact64, wide is not None)
+    models = [r.model for r in runs]
+    acc = _acc(B, prog, dialect, exact64, track_ranges, slots=_slots(models, prog))
+    ctl = _ctl(models, prog, exact64, wide is not None)
     eng = (wide_kernel(prog, wide) if wide is not None
            else _compiled(eng, prog, None if dialect is Dialect.FLOAT else ctl,
-                          int(steps.sum())))
+                          int(steps.sum()), _lowered(models)))
     unit = _pairs(runs)
     fn = (eng.closed_loop_float if dialect is Dialect.FLOAT else eng.closed_loop_fixed,
           eng.closed_loop_float_arm if dialect is Dialect.FLOAT else eng.closed_loop_fixed_arm
           )[unit - 1]
-    head = (_prog(prog), ctl, plant, nsub, record, track_ranges)
+    head = (_prog(prog, models), ctl, plant, nsub, record, track_ranges)
     _dispatch(fn, B, exact64, head, (trace, acc), unit)
     out = []
     for b, r in enumerate(runs):
@@ -353,7 +390,7 @@ def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
             dac=trace.dac[b, :nb].copy() if record else None,
             phys=trace.phys[b, :nb].copy() if record else None,
             overflow_counts=acc.OC[b].copy(), overflow_first=acc.OF[b].copy(),
-            ranges=acc.R[b].copy() if track_ranges else None))
+            ranges=acc.R[b, : len(prog.graph)].copy() if track_ranges else None))
     return out
 
 
@@ -427,12 +464,13 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
         ctl = _ctl([r.model for r in part], prog, exact64, wide is not None)
         fctl = _ctl([float_model] * B, prog, True)
         eng = (wide_kernel(prog, wide) if wide is not None
-               else _compiled(eng, prog, ctl, int(plant.NSTEPS.sum())))
+               else _compiled(eng, prog, ctl, int(plant.NSTEPS.sum()),
+                              _lowered([r.model for r in part])))
         acc = _acc(B, prog, Dialect.FIXED, exact64, False)
         C = np.zeros((B, len(Cmp)))
         LIM = np.tile(np.array(limits if limits is not None else (np.inf,) * 3,
                                dtype=np.float64), (B, 1))
-        head = (_prog(prog), ctl, fctl, REF, REFI, plant, LIM, nsub)
+        head = (_prog(prog, [r.model for r in part]), ctl, fctl, REF, REFI, plant, LIM, nsub)
         unit = _pairs(part)
         fn = (eng.closed_loop_fixed_vs_float, eng.closed_loop_fixed_vs_float_arm)[unit - 1]
         _dispatch(fn, B, exact64, head, (acc, C), unit)
@@ -514,13 +552,14 @@ def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
     for b, c in enumerate(codes):
         CODES[b, : len(c)] = c
     OUT = np.zeros((B, nmax, n_out), dtype=np.int32)
-    acc = _acc(B, prog, dialect, exact64, track_ranges, last=True)
+    acc = _acc(B, prog, dialect, exact64, track_ranges, last=True, slots=_slots(ms, prog))
     ctl = _ctl(ms, prog, exact64, wide is not None)
     eng = (wide_kernel(prog, wide) if wide is not None
            else _compiled(eng, prog, None if dialect is Dialect.FLOAT else ctl,
-                          int(steps.sum())))
+                          int(steps.sum()), _lowered(ms)))
     fn = eng.open_loop_float if dialect is Dialect.FLOAT else eng.open_loop_fixed
-    head = (_prog(prog), ctl, CODES, steps, track_ranges)
+    head = (_prog(prog, ms), ctl, CODES, steps, track_ranges)
     _dispatch(fn, B, exact64, head, (OUT, acc))
+    nn = len(prog.graph)
     return ([OUT[b, : steps[b]].copy() for b in range(B)], acc.OC, acc.OF,
-            acc.R if track_ranges else None, acc.LAST)
+            acc.R[:, :nn] if track_ranges else None, acc.LAST[:, :nn])

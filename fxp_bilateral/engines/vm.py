@@ -9,9 +9,12 @@ source runs two ways:
 * as plain Python on object arrays of Python integers (:func:`pure`): the exact path for
   fixed-point designs whose intermediates do not fit int64 — slow, never wrong.
 
-The bit-accurate step spells the netlist's primitive steps (``netlist/steps.py``) from the
-per-cell table ``T`` (columns :class:`Col`): align the operands, the operation, add the bias,
-shift, check the range, saturate or wrap. It knows no rounding or overflow mode.
+The bit-accurate step interprets the fixed-point program (engines/program.py): the netlist's
+cell programs (``netlist/ir.py``), one instruction per primitive, each operand aligned by its
+row of the per-instruction table ``T`` (columns :class:`PCol`), the instruction that writes a
+cell's exact result also adding the bias, shifting, checking the range, saturating or
+wrapping (``netlist/steps.py``). It knows no cell op and no rounding or overflow mode. The
+float reference's step interprets the graph's ops (:class:`Code`).
 
 Plant (docs/reference.md): RK4 with ``nsub`` sub-steps per period, forces held over the period
 (zero-order hold), hand impedance on the master, unilateral wall on the slave, ADC
@@ -43,7 +46,8 @@ else:
 
 
 class Code(IntEnum):
-    """Opcodes of the instruction table (column OP)."""
+    """Opcodes of the float program's instruction table (column OP): the graph's ops (the
+    float reference computes the graph, not a netlist)."""
 
     ADD = 0
     SUB = 1
@@ -69,10 +73,76 @@ class Code(IntEnum):
     TFRAC = 21
 
 
+class PCode(IntEnum):
+    """Opcodes of the fixed-point program (the netlist's cell primitives, netlist/ir.py;
+    engines/program.py): one instruction per primitive, operands aligned by their row's
+    shifts, the instruction that writes a cell's exact result also rounds and fits it. The
+    interpreter dispatches on ranges (the order is part of the set): 0–2 arithmetic of two
+    operands, 5–10 comparisons, 11–13 gates (tests/test_engines.py holds them)."""
+
+    ADD = 0
+    SUB = 1
+    MUL = 2
+    NEG = 3
+    SELECT = 4
+    LT = 5
+    LE = 6
+    GT = 7
+    GE = 8
+    EQ = 9
+    NE = 10
+    AND = 11
+    OR = 12
+    NOT = 13
+    SHR = 14  #: floor shift right by the row's K
+    ROM = 15  #: ROM[TAB + a]
+    REPORT = 16  #: a clamp limited its operand: sat = 1 when a != 0
+    PRIME = 17  #: a primed register on the first step: V[dst] = V[a]
+
+
+class PIns(IntEnum):
+    """Columns of the fixed-point program: opcode, destination slot, operand slots, the
+    instruction's row in T, its cell's overflow flag (−1: none), its ROM's offset, and Q (1:
+    round and fit the result by the row, into DST: the cell's exact result)."""
+
+    OP = 0
+    DST = 1
+    A = 2
+    B = 3
+    C = 4
+    ROW = 5
+    FLAG = 6
+    TAB = 7
+    Q = 8
+
+
+N_PINS = len(PIns)
+
+
+class PCol(IntEnum):
+    """Columns of the fixed-point program's per-instruction table T[b, row, :] (a design's
+    shifts, literals are slots of V0)."""
+
+    SA = 0  #: operand a's alignment shift (left)
+    SB = 1
+    SC = 2
+    K = 3  #: SHR: the shift
+    BIAS = 4  #: Q: AddBias constant (0: none)
+    ODD = 5  #: Q: 1: AddBias also adds bit SH of the exact result (half-even)
+    SH = 6  #: Q: > 0: ShiftRight by SH (floor); < 0: ShiftLeft by −SH; 0: Keep
+    CHECK = 7  #: Q: 1: CheckRange against LO..HI (sticky flag, overflow count)
+    LO = 8
+    HI = 9
+    WRAP = 10  #: with CHECK: 1 Wrap (modulo HI − LO + 1), 0 Saturate
+
+
+N_PCOLS = len(PCol)
+
+
 class Ins(IntEnum):
-    """Columns of the instruction table: opcode, destination slot, operand slots, the cell's
-    row in T, its overflow flag (−1: a Boolean), and for a table read the table's offset in
-    the ROM vector and its entry count N."""
+    """Columns of the float program's instruction table: opcode, destination slot, operand
+    slots, the node's row in the float table, its overflow flag (−1: a Boolean), and for a
+    table read the table's offset in the ROM vector and its entry count N."""
 
     OP = 0
     DST = 1
@@ -191,12 +261,13 @@ class Wk(IntEnum):
 N_WORK = len(Wk)
 
 if _PURE:  # plain int attributes: an IntEnum member's lookup costs about 1 µs in Python
-    Code, Ins, Col, Pl, St, Cmp, Wk = (type(e.__name__, (), {m.name: int(m) for m in e})
-                                       for e in (Code, Ins, Col, Pl, St, Cmp, Wk))
+    Code, Ins, Col, Pl, St, Cmp, Wk, PCode, PIns, PCol = (
+        type(e.__name__, (), {m.name: int(m) for m in e})
+        for e in (Code, Ins, Col, Pl, St, Cmp, Wk, PCode, PIns, PCol))
 
-#: the program: instructions (n, 5), register updates (n_reg, 2: slot, source slot), the I/O
-#: slots (inputs, then outputs)
-Prog = namedtuple("Prog", "ins upd io")
+#: the program: the fixed-point instructions (n, N_PINS), register updates (n_reg, 2: slot,
+#: source slot), the I/O slots (inputs, then outputs), the float instructions (n, N_INS)
+Prog = namedtuple("Prog", "ins upd io fins")
 #: a batch's controllers: initial values V0[b, slot] (constants), cell tables T[b, row, col],
 #: the tables' entries ROM[b, :] (per table: its N entries, then its N − 1 steps)
 Ctl = namedtuple("Ctl", "V0 T ROM")
@@ -211,124 +282,98 @@ Acc = namedtuple("Acc", "S OC OF R LAST")
 
 
 @_jit
-def _index(t, T, b, j, n):
-    """A table read's grid point i and fraction f of the aligned index t (netlist/exact.py)."""
-    lim = T[b, j, Col.TL]
-    if t < 0:
-        t = 0
-    elif t > lim:
-        t = lim
-    i = t >> T[b, j, Col.TF]
-    if i > n - 2:
-        i = (t - t) + (int(n) - 2)  # t's integer type (a Python int on the exact path)
-    return i, t - (i << T[b, j, Col.TF])
-
-
-@_jit
 def _step_fixed(prog, ctl, b, V, k, acc):
-    """One controller step, bit-accurate: per cell its operation and the netlist's
-    quantization steps; Booleans are 0 or 1 and do not quantize.
+    """One controller step, bit-accurate: the cell programs' primitives (netlist/ir.py) as
+    the fixed-point program's instructions, each operand aligned by its row's shift; the
+    instruction that writes a cell's exact result rounds and fits it (the netlist's steps
+    from T). Booleans are 0 or 1.
 
-    Returns 1 if a CLAMP node limited its operand (actuator saturation)."""
+    Returns 1 if a clamp limited its operand (actuator saturation)."""
     PROG = prog.ins
     T = ctl.T
     OC = acc.OC
     OF = acc.OF
     sat = 0
     for i in range(PROG.shape[0]):
-        op = PROG[i, Ins.OP]
-        d = PROG[i, Ins.DST]
-        a = V[PROG[i, Ins.A]]
-        if op == Code.PRIME:  # primed register: x[k−1] = x[k] on the first step
-            if k == 0:
-                V[d] = a
-            continue
-        c = V[PROG[i, Ins.B]]
-        j = PROG[i, Ins.ROW]
-        if op == Code.MUL:
-            t = a * c
-        elif op == Code.ADD:
-            t = (a << T[b, j, Col.SA]) + (c << T[b, j, Col.SB])
-        elif op == Code.SUB:
-            t = (a << T[b, j, Col.SA]) - (c << T[b, j, Col.SB])
-        elif op == Code.NEG:
-            t = -a
-        elif op == Code.CLAMP:
-            t = a << T[b, j, Col.SA]
-            lim = c << T[b, j, Col.SB]
-            if t > lim:
-                t = lim
-                sat = 1
-            elif t < -lim:
-                t = -lim
-                sat = 1
-        elif op == Code.ABS:
-            t = -a if a < 0 else a
-        elif op == Code.MIN or op == Code.MAX:
-            x = a << T[b, j, Col.SA]
-            y = c << T[b, j, Col.SB]
-            t = x if (x < y) == (op == Code.MIN) else y
-        elif op == Code.SELECT:
-            if a != 0:
-                t = c << T[b, j, Col.SB]
+        op = PROG[i, PIns.OP]
+        d = PROG[i, PIns.DST]
+        j = PROG[i, PIns.ROW]
+        if op <= PCode.MUL:  # the most frequent first: a sum, a difference, a product
+            x = V[PROG[i, PIns.A]] << T[b, j, PCol.SA]
+            y = V[PROG[i, PIns.B]] << T[b, j, PCol.SB]
+            if op == PCode.MUL:
+                t = x * y
+            elif op == PCode.ADD:
+                t = x + y
             else:
-                t = V[PROG[i, Ins.C]] << T[b, j, Col.SC]
-        elif op <= Code.NE:  # the comparisons: a Boolean
-            x = a << T[b, j, Col.SA]
-            y = c << T[b, j, Col.SB]
-            if op == Code.LT:
+                t = x - y
+        elif op == PCode.SELECT:
+            if V[PROG[i, PIns.A]] != 0:
+                t = V[PROG[i, PIns.B]] << T[b, j, PCol.SB]
+            else:
+                t = V[PROG[i, PIns.C]] << T[b, j, PCol.SC]
+        elif op == PCode.NEG:
+            t = -(V[PROG[i, PIns.A]] << T[b, j, PCol.SA])
+        elif op <= PCode.NE:  # a comparison: a Boolean
+            x = V[PROG[i, PIns.A]] << T[b, j, PCol.SA]
+            y = V[PROG[i, PIns.B]] << T[b, j, PCol.SB]
+            if op == PCode.LT:
                 r = x < y
-            elif op == Code.LE:
+            elif op == PCode.LE:
                 r = x <= y
-            elif op == Code.GT:
+            elif op == PCode.GT:
                 r = x > y
-            elif op == Code.GE:
+            elif op == PCode.GE:
                 r = x >= y
-            elif op == Code.EQ:
+            elif op == PCode.EQ:
                 r = x == y
             else:
                 r = x != y
             V[d] = 1 if r else 0
             continue
-        elif op == Code.AND:
-            V[d] = 1 if (a != 0 and c != 0) else 0
-            continue
-        elif op == Code.OR:
-            V[d] = 1 if (a != 0 or c != 0) else 0
-            continue
-        elif op == Code.NOT:
-            V[d] = 1 - a
-            continue
-        else:  # TVAL, TDELTA, TFRAC
-            n = PROG[i, Ins.N]
-            g, f = _index(a << T[b, j, Col.SA], T, b, j, n)
-            if op == Code.TVAL:
-                t = ctl.ROM[b, PROG[i, Ins.TAB] + g]
-            elif op == Code.TDELTA:
-                t = ctl.ROM[b, PROG[i, Ins.TAB] + n + g]
+        elif op <= PCode.NOT:  # Boolean gates
+            a = V[PROG[i, PIns.A]]
+            if op == PCode.NOT:
+                V[d] = 1 - a
+            elif op == PCode.AND:
+                V[d] = 1 if (a != 0 and V[PROG[i, PIns.B]] != 0) else 0
             else:
-                t = f
-        sh = T[b, j, Col.SH]
-        if sh > 0:  # AddBias, ShiftRight
-            if T[b, j, Col.ODD] != 0:
-                t = t + T[b, j, Col.BIAS] + ((t >> sh) & 1)
-            else:
-                t = t + T[b, j, Col.BIAS]
-            t = t >> sh
-        elif sh < 0:  # ShiftLeft
-            t = t << (-sh)
-        if T[b, j, Col.CHECK] != 0:
-            lo = T[b, j, Col.LO]
-            hi = T[b, j, Col.HI]
-            if t > hi or t < lo:
-                fl = PROG[i, Ins.FLAG]
-                OC[b, fl] += 1
-                if OF[b, fl] < 0:
-                    OF[b, fl] = k
-                if T[b, j, Col.WRAP] == 0:
-                    t = hi if t > hi else lo
+                V[d] = 1 if (a != 0 or V[PROG[i, PIns.B]] != 0) else 0
+            continue
+        elif op == PCode.SHR:
+            t = (V[PROG[i, PIns.A]] << T[b, j, PCol.SA]) >> T[b, j, PCol.K]
+        elif op == PCode.ROM:
+            t = ctl.ROM[b, PROG[i, PIns.TAB] + (V[PROG[i, PIns.A]] << T[b, j, PCol.SA])]
+        elif op == PCode.REPORT:
+            if V[PROG[i, PIns.A]] != 0:
+                sat = 1
+            continue
+        else:  # PRIME: a primed register reads its source on the first step (x[k−1] = x[k])
+            if k == 0:
+                V[d] = V[PROG[i, PIns.A]]
+            continue
+        if PROG[i, PIns.Q] != 0:
+            sh = T[b, j, PCol.SH]
+            if sh > 0:  # AddBias, ShiftRight
+                if T[b, j, PCol.ODD] != 0:
+                    t = t + T[b, j, PCol.BIAS] + ((t >> sh) & 1)
                 else:
-                    t = ((t - lo) & (hi - lo)) + lo
+                    t = t + T[b, j, PCol.BIAS]
+                t = t >> sh
+            elif sh < 0:  # ShiftLeft
+                t = t << (-sh)
+            if T[b, j, PCol.CHECK] != 0:
+                lo = T[b, j, PCol.LO]
+                hi = T[b, j, PCol.HI]
+                if t > hi or t < lo:
+                    fl = PROG[i, PIns.FLAG]
+                    OC[b, fl] += 1
+                    if OF[b, fl] < 0:
+                        OF[b, fl] = k
+                    if T[b, j, PCol.WRAP] == 0:
+                        t = hi if t > hi else lo
+                    else:
+                        t = ((t - lo) & (hi - lo)) + lo
         V[d] = t
     return sat
 
@@ -337,7 +382,7 @@ def _step_fixed(prog, ctl, b, V, k, acc):
 def _step_float(prog, ctl, b, V, k):
     """One controller step in float64; output codes round half up and saturate; Booleans
     are 0.0 or 1.0."""
-    PROG = prog.ins
+    PROG = prog.fins
     T = ctl.T
     sat = 0
     for i in range(PROG.shape[0]):

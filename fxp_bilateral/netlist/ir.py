@@ -33,9 +33,9 @@ product's), e (the exact result), r (rounded), and the composites' nl, gt, lt, l
 ti, ln, tl, gl, tc, g0, gi, gs. The HDL's own wires of a cell (bs, hi, lo, ov, gx, q, p, k<j>)
 use other tags.
 
-The C, HLS C++, Verilog and VHDL targets render these programs. The engines (the table
-interpreter and the compiled kernels) and the float reference still spell the cells
-themselves, from the netlist's per-cell table (engines/program.py).
+The C, HLS C++, Verilog and VHDL targets and the bit-accurate engines (the table
+interpreter, the graph, design and double-word kernels, through engines/program.py's
+instruction table) render these programs; the float reference computes the graph itself.
 """
 
 from __future__ import annotations
