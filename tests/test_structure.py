@@ -167,31 +167,39 @@ def test_verilog_and_vhdl_spell_one_statement_model() -> None:
         assert not re.search(r"\bOp\.|\.cells\b|\.sched\b|\.quantizer\b|\bCell\b", text), mod
 
 
-# --- the targets render cell programs, not cell ops ---------------------------------------------
-#: naming a cell op (or importing the op enum) where only the cell programs may be read
-CELL_OP = re.compile(r"\bOp\.|\bimport\b.*\bOp\b|\bCode\.(ADD|SUB|MUL|NEG|CLAMP|ABS|MIN|MAX"
-                     r"|SELECT|LT|LE|GT|GE|EQ|NE|AND|OR|NOT|TVAL|TDELTA|TFRAC)\b")
+# --- the targets and the engines render cell programs, not cell ops ------------------------------
+_CELL_OPS = ("ADD|SUB|MUL|NEG|CLAMP|ABS|MIN|MAX|SELECT|LT|LE|GT|GE|EQ|NE|AND|OR|NOT|TVAL|TDELTA"
+             "|TFRAC")
+#: naming a cell op of the graph, or an interpreter opcode of a whole composite cell
+CELL_OP = re.compile(rf"\bOp\.({_CELL_OPS})\b|\bP?Code\.(CLAMP|ABS|MIN|MAX|TVAL|TDELTA|TFRAC)\b")
+#: in targets/: the op enum itself (nothing there asks what a cell is)
+OP_IMPORT = re.compile(r"\bimport\b.*\bOp\b")
 
 
-def cell_op_lines(files: list[Path]) -> list[str]:
+def cell_op_lines(files: list[Path], imports: bool = True) -> list[str]:
     return [f"{f.name}:{k}: {line.strip()}" for f in files
             for k, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1)
-            if CELL_OP.search(line.split("#", 1)[0])]
+            if CELL_OP.search(code := line.split("#", 1)[0])
+            or (imports and OP_IMPORT.search(code))]
 
 
-def test_no_target_names_a_cell_op() -> None:
-    """Every target renders the netlist's cell programs (netlist/ir.py); none branches on
-    what a cell is (an op added in the netlist needs no target edited)."""
-    files = sorted((PKG / "targets").glob("*.py"))
-    assert len(files) > 10
-    assert cell_op_lines(files) == []
+def test_no_target_or_engine_names_a_cell_op() -> None:
+    """Every target and every engine but the node-by-node reference renders the cell
+    programs (netlist/ir.py, netlist/ir_float.py); none branches on what a cell is (an op
+    added in the netlist needs no target or engine edited)."""
+    targets = sorted((PKG / "targets").glob("*.py"))
+    engines = sorted(f for f in (PKG / "engines").glob("*.py") if f.name != "reference.py")
+    assert len(targets) > 10 and len(engines) > 6
+    assert cell_op_lines(targets) == []
+    assert cell_op_lines(engines, imports=False) == []
 
 
 def test_the_cell_op_check_finds_a_planted_op(tmp_path: Path) -> None:
     f = tmp_path / "emitter.py"
     f.write_text("from ..model.graph import Op\n\ndef spell(c):\n"
-                 "    return '*' if c.op is Op.MUL else '+'\n")
-    assert len(cell_op_lines([f])) == 2
+                 "    return '*' if c.op is Op.MUL else '+'\n\nX = Code.CLAMP\n")
+    assert len(cell_op_lines([f])) == 3
+    assert len(cell_op_lines([f], imports=False)) == 2
 
 
 # --- the internal specification is not cited -----------------------------------------------------

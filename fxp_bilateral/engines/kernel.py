@@ -51,7 +51,7 @@ from ..netlist.netlist import INT64_BITS, Netlist
 from . import vm
 from . import wide as W
 from .program import Lowered, Program
-from .vm import Code, Col, Ins, PCode, PCol, PIns
+from .vm import Code, Ins, PCode, PCol, PIns
 
 __all__ = ["KERNELS", "cached", "expect_graph", "kernel", "kernel_kind", "step_sources",
            "use_kernel", "wide_kernel", "wide_pays", "wide_rows"]
@@ -60,7 +60,6 @@ __all__ = ["KERNELS", "cached", "expect_graph", "kernel", "kernel_kind", "step_s
 KERNELS = ("auto", "table", "graph", "design")
 DEFAULT_KERNEL = "auto"
 
-_CMP = {Code.LT: "<", Code.LE: "<=", Code.GT: ">", Code.GE: ">=", Code.EQ: "==", Code.NE: "!="}
 
 
 _override = threading.local()
@@ -289,45 +288,47 @@ class _Wide(_Fixed):
         return out
 
 
-def _float_cell(r: np.ndarray, FT: np.ndarray) -> list[str]:
-    """The float reference's step of one cell (vm._step_float, specialised)."""
-    op, d, a, b, c, j = (int(r[i]) for i in (Ins.OP, Ins.DST, Ins.A, Ins.B, Ins.C, Ins.ROW))
+_FCMP = {Code.LT: "<", Code.LE: "<=", Code.GT: ">", Code.GE: ">=", Code.EQ: "==",
+         Code.NE: "!="}
+_FARITH = {Code.ADD: "+", Code.SUB: "-", Code.MUL: "*"}
+
+
+def _float_cell(r: np.ndarray) -> list[str]:
+    """The float reference's step of one instruction of the float program (vm._step_float,
+    specialised)."""
+    op, d, a, b, c = (int(r[i]) for i in (Ins.OP, Ins.DST, Ins.A, Ins.B, Ins.C))
     A, B, C = f"v{a}", f"v{b}", f"v{c}"
     if op == Code.PRIME:
         return ["if k == 0:", f"    v{d} = {A}"]
-    ops = {Code.MUL: f"t = {A} * {B}", Code.ADD: f"t = {A} + {B}", Code.SUB: f"t = {A} - {B}",
-           Code.NEG: f"t = -{A}", Code.NOT: f"t = 1.0 - {A}",
-           Code.AND: f"t = 1.0 if ({A} != 0.0 and {B} != 0.0) else 0.0",
-           Code.OR: f"t = 1.0 if ({A} != 0.0 or {B} != 0.0) else 0.0",
-           Code.SELECT: f"t = {B} if {A} != 0.0 else {C}"}
-    if op in ops:
-        out = [ops[Code(op)]]
-    elif op in _CMP:
-        out = [f"t = 1.0 if {A} {_CMP[Code(op)]} {B} else 0.0"]
-    elif op == Code.CLAMP:
-        out = [f"t = {A}", f"c = {B}", "if t > c:", "    t = c", "    sat = 1",
-               "elif t < -c:", "    t = -c", "    sat = 1"]
-    elif op == Code.ABS:
-        out = [f"t = {A}", "if t < 0.0:", "    t = -t"]
-    elif op == Code.MIN:
-        out = [f"t = {A} if {A} < {B} else {B}"]
-    elif op == Code.MAX:
-        out = [f"t = {A} if {A} > {B} else {B}"]
-    else:  # table reads, the index in grid units
-        n, tab = int(r[Ins.N]), int(r[Ins.TAB])
-        out = [f"a = {A}", f"tc = 0.0 if a < 0.0 else ({n - 1}.0 if a > {n - 1}.0 else a)",
-               "g = int(math.floor(tc))", f"if g > {n - 2}:", f"    g = {n - 2}"]
-        out.append({Code.TVAL: f"t = ROM[b, {tab} + g]",
-                    Code.TDELTA: f"t = ROM[b, {tab + n} + g]"}.get(Code(op), "t = tc - g"))
-    if int(FT[j, Col.FQ]) == 1:
-        lo, hi = int(FT[j, Col.LO]), int(FT[j, Col.HI])
-        out += ["t = math.floor(t + 0.5)", f"if t > {hi}:", f"    t = {hi}.0",
-                f"elif t < {lo}:", f"    t = {lo}.0"]
-    return out + [f"v{d} = t"]
+    if op == Code.REPORT:
+        return [f"if {A} != 0.0:", "    sat = 1"]
+    if op in _FARITH:
+        return [f"v{d} = {A} {_FARITH[Code(op)]} {B}"]
+    if op in _FCMP:
+        return [f"v{d} = 1.0 if {A} {_FCMP[Code(op)]} {B} else 0.0"]
+    if op == Code.NEG:
+        return [f"v{d} = -{A}"]
+    if op == Code.SELECT:
+        return [f"v{d} = {B} if {A} != 0.0 else {C}"]
+    if op == Code.NOT:
+        return [f"v{d} = 1.0 - {A}"]
+    if op == Code.AND:
+        return [f"v{d} = 1.0 if ({A} != 0.0 and {B} != 0.0) else 0.0"]
+    if op == Code.OR:
+        return [f"v{d} = 1.0 if ({A} != 0.0 or {B} != 0.0) else 0.0"]
+    if op == Code.FLOOR:
+        return [f"v{d} = math.floor({A})"]
+    if op == Code.ROM:
+        return [f"v{d} = ROM[b, {int(r[Ins.TAB])} + int({A})]"]
+    if op == Code.OUT:
+        return [f"t = math.floor({A} + 0.5)", f"if t > {C}:", f"    t = {C}",
+                f"elif t < {B}:", f"    t = {B}", f"v{d} = t"]
+    raise AssertionError(f"opcode {Code(op).name}: no kernel spelling")
 
 
 #: operand slots each float opcode reads (A, B, C)
-_ARITY = {Code.NEG: 1, Code.ABS: 1, Code.NOT: 1, Code.PRIME: 1, Code.SELECT: 3}
+_ARITY = {Code.NEG: 1, Code.NOT: 1, Code.PRIME: 1, Code.FLOOR: 1, Code.ROM: 1,
+          Code.REPORT: 1, Code.SELECT: 3, Code.OUT: 3}
 #: and each fixed-point one
 _PARITY = {PCode.NEG: 1, PCode.NOT: 1, PCode.PRIME: 1, PCode.SHR: 1, PCode.ROM: 1,
            PCode.REPORT: 1, PCode.SELECT: 3}
@@ -364,12 +365,9 @@ def step_sources(prog: Program, fixed: np.ndarray, T: np.ndarray | None = None,
     one of the graph. The graph kind when ``T`` is None, else the design kind of that table
     and those constants and literals (slot -> raw), the instructions in ``wide`` in double
     words (:class:`_Wide`)."""
-    from .program import float_table
-
     n_nodes = len(prog.graph)
     fx = (_Wide(T, consts or {}, wide, n_nodes) if wide and T is not None
           else _Fixed(T, consts or {}))
-    FT = float_table(prog.graph)
     body_fixed: list[str] = []
     body_float: list[str] = []
     names = [n.name for n in prog.graph]
@@ -381,9 +379,9 @@ def step_sources(prog: Program, fixed: np.ndarray, T: np.ndarray | None = None,
         body_fixed += [f"# {label(int(r[PIns.DST]))} ({op.name.lower()})"] + fx.cell(r)
     for r in prog.instructions:
         op_f = Code(int(r[Ins.OP]))
-        body_float += [f"# {names[int(r[Ins.DST])]} ({op_f.name.lower()})"] + _float_cell(r, FT)
+        body_float += [f"# {label(int(r[Ins.DST]))} ({op_f.name.lower()})"] + _float_cell(r)
     read_x, written_x = _slots(fixed, _PARITY, PCode.PRIME, PCode.REPORT, PIns)
-    read_f, written_f = _slots(prog.instructions, _ARITY, Code.PRIME)
+    read_f, written_f = _slots(prog.instructions, _ARITY, Code.PRIME, Code.REPORT)
     load_fixed = [f"v{x} = V[{x}]" for x in read_x if x not in fx.consts]
     load_float = [f"v{x} = V[{x}]" for x in read_f]
     head = ["@_jit", "def _step_fixed(prog, ctl, b, V, k, acc):",
@@ -398,7 +396,7 @@ def step_sources(prog: Program, fixed: np.ndarray, T: np.ndarray | None = None,
     store_x = [f"V[{x}] = v{x}" for x in written_x if x < n_nodes]  # not the temporaries
     return "\n".join(head + ["    " + x for x in load_fixed + body_fixed + store_x] + mid
                      + ["    " + x for x in load_float + body_float
-                        + [f"V[{x}] = v{x}" for x in written_f]] + tail)
+                        + [f"V[{x}] = v{x}" for x in written_f if x < n_nodes]] + tail)
 
 
 _LOOPS, _LOOPS_END = "# The loops below come in twins", "_pure_module = None"

@@ -12,7 +12,7 @@ from ..fixedpoint.design import Design
 from ..model.graph import Graph
 from ..netlist.lowering import lower
 from ..netlist.netlist import Netlist
-from .program import Lowered, const_row, float_rom_row, float_table, lower_programs
+from .program import Lowered, const_row, float_rom_row, lower_programs
 
 
 class Dialect(StrEnum):
@@ -40,7 +40,8 @@ class FloatController:
         return np.array([n.value for n in self.graph.consts], dtype=np.float64)
 
     def type_table(self) -> np.ndarray:
-        return float_table(self.graph)
+        """None to read: the float program has no per-instruction table."""
+        return np.zeros((1, 1), dtype=np.int64)
 
     def rom_row(self) -> np.ndarray:
         return float_rom_row(self.graph)

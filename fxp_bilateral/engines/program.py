@@ -10,10 +10,10 @@
   :class:`~.vm.PCol`) holds the design's shifts and quantization steps. Every design of a
   graph lowers to the same instructions (the lowering depends on the ops only), so one
   table interpreter or graph kernel serves every design;
-* the **float program**, from the graph (the float reference computes the graph, not a
-  netlist): one instruction per operation node in graph order (columns :class:`~.vm.Ins`,
-  opcodes :class:`~.vm.Code`), with the float table (:func:`float_table`: only the output
-  codes' rounding);
+* the **float program** (:func:`lower_float`), from the graph (the float reference computes
+  the graph, not a netlist): its float programs (:mod:`fxp_bilateral.netlist.ir_float`, the
+  same composite lowerings on float64 values) as one instruction per primitive (columns
+  :class:`~.vm.Ins`, opcodes :class:`~.vm.Code`), the output codes' DAC model one of them;
 * the register updates and the I/O slots, shared by both.
 
 One compiled kernel serves every graph, every parameter set and every fixed-point design (no
@@ -29,15 +29,13 @@ from typing import assert_never
 
 import numpy as np
 
-from ..model.graph import SOURCES, TABLE_READS, Graph, Node, Op
+from ..model.graph import Graph
 from ..netlist import ir
+from ..netlist.ir_float import FLOAT_OPS, FLit, FOp, FOut, FRef, FReport, FRom
+from ..netlist.ir_float import programs as float_programs
 from ..netlist.netlist import Netlist, Prime
 from ..netlist.steps import Wrap
-from .vm import N_COLS, N_INS, N_PCOLS, N_PINS, Code, Col, PCode, PCol, PIns
-
-#: opcodes of the operations
-OPCODE: dict[Op, Code] = {op: Code[op.name] for op in Op if op not in SOURCES}
-
+from .vm import N_INS, N_PCOLS, N_PINS, Code, PCode, PCol, PIns
 
 _OPCODE = {ir.Add: PCode.ADD, ir.Sub: PCode.SUB, ir.Mul: PCode.MUL, ir.Neg: PCode.NEG,
            ir.Select: PCode.SELECT, ir.ShiftDown: PCode.SHR, ir.RomRead: PCode.ROM}
@@ -202,52 +200,87 @@ def float_rom_row(graph: Graph) -> np.ndarray:
     return np.array(vals or [0.0], dtype=np.float64)
 
 
-def operations(graph: Graph) -> list[Node]:
-    """The operation nodes (every node but inputs, constants, tables and registers): one row
-    each in the per-cell table, in graph order."""
-    return [n for n in graph if n.op not in SOURCES]
+_FCODE = {"add": Code.ADD, "sub": Code.SUB, "mul": Code.MUL, "neg": Code.NEG,
+          "select": Code.SELECT, "lt": Code.LT, "le": Code.LE, "gt": Code.GT, "ge": Code.GE,
+          "eq": Code.EQ, "ne": Code.NE, "and": Code.AND, "or": Code.OR, "not": Code.NOT,
+          "floor": Code.FLOOR}
+assert set(_FCODE) == set(FLOAT_OPS)  # every float operation has an opcode
 
 
-def float_table(graph: Graph) -> np.ndarray:
-    """Per-cell table of the float reference: only the output codes quantize, half up and
-    saturated to the code range (``FQ`` marks them, ``LO``/``HI`` the range)."""
-    rows = []
-    for n in operations(graph):
-        row = [0] * N_COLS
-        if n.io is not None and n.io.float_quantize:
-            half = 2 ** (n.io.bits - 1)
-            row[Col.FQ], row[Col.LO], row[Col.HI] = 1, -half, half - 1
-        rows.append(row)
-    return np.array(rows, dtype=np.int64).reshape(-1, N_COLS)
+@dataclass(frozen=True)
+class FloatLowered:
+    """A graph's float programs (netlist/ir_float.py) as the float engines' instructions
+    (columns :class:`~.vm.Ins`, opcodes :class:`~.vm.Code`): slots after the graph's nodes
+    for the temporaries and the literals (their values in V0)."""
+
+    instructions: np.ndarray
+    lit_slots: tuple[int, ...]
+    lit_values: tuple[float, ...]
+    n_slots: int
+
+
+def lower_float(graph: Graph) -> FloatLowered:
+    """The float programs of ``graph``, in graph order, with its primed registers' Prime
+    instructions where the graph holds them."""
+    slot = {n.name: graph.index(n.name) for n in graph}
+    nxt = len(graph)
+    lits: list[tuple[int, float]] = []
+    offset, tab = 0, {}
+    for n in graph.tables:
+        assert n.table is not None
+        tab[n.name] = (offset, len(n.table))
+        offset += 2 * len(n.table) - 1
+    progs = dict(float_programs(graph))
+    rows: list[list[int]] = []
+
+    def ref(r: FRef) -> int:
+        nonlocal nxt
+        if isinstance(r, FLit):
+            lits.append((nxt, r.value))
+        elif r.name in slot:
+            return slot[r.name]
+        else:
+            slot[r.name] = nxt
+        nxt += 1
+        return nxt - 1
+
+    for n in graph:
+        if n.prime:  # a primed register
+            rows.append([Code.PRIME, slot[n.name], slot[n.args[0]], 0, 0, 0])
+            continue
+        for p in progs.get(n.name, ()):
+            match p:
+                case FOp(op=op, dst=d, args=args):
+                    refs = [ref(x) for x in args] + [0] * (3 - len(args))
+                    rows.append([_FCODE[op], ref(d), *refs, 0])
+                case FRom(dst=d, table=t, steps=steps, index=i):
+                    off, count = tab[t]
+                    rows.append([Code.ROM, ref(d), ref(i), 0, 0, off + (count if steps else 0)])
+                case FOut(dst=d, a=a, lo=lo, hi=hi):
+                    rows.append([Code.OUT, ref(d), ref(a), ref(FLit(float(lo))),
+                                 ref(FLit(float(hi))), 0])
+                case FReport(cond=c):
+                    rows.append([Code.REPORT, 0, ref(c), 0, 0, 0])
+                case _:
+                    assert_never(p)
+    ins = np.array(rows, dtype=np.int64).reshape(-1, N_INS)
+    return FloatLowered(ins, tuple(s_ for s_, _ in lits), tuple(v for _, v in lits), nxt)
 
 
 @dataclass(frozen=True)
 class Program:
-    """The instruction table, register updates and I/O slots of a graph."""
+    """A graph's float program, register updates and I/O slots."""
 
     graph: Graph
 
     @cached_property
+    def float(self) -> FloatLowered:
+        return lower_float(self.graph)
+
+    @property
     def instructions(self) -> np.ndarray:
-        g = self.graph
-        flag = {n.name: j for j, n in enumerate(g.quantized)}
-        row = {n.name: j for j, n in enumerate(operations(g))}
-        offset, tab = 0, {}
-        for n in g.tables:
-            assert n.table is not None
-            tab[n.name] = (offset, len(n.table))
-            offset += 2 * len(n.table) - 1
-        rows = []
-        for n in g:
-            if n.op is Op.DELAY and n.prime:
-                rows.append((Code.PRIME, g.index(n.name), g.index(n.args[0]), 0, 0, -1, -1,
-                             0, 0))
-            elif n.op not in SOURCES:
-                slots = [g.index(a) for a in n.args] + [0, 0]
-                off, count = tab.get(n.args[1], (0, 0)) if n.op in TABLE_READS else (0, 0)
-                rows.append((OPCODE[n.op], g.index(n.name), slots[0], slots[1], slots[2],
-                             row[n.name], flag.get(n.name, -1), off, count))
-        return np.array(rows, dtype=np.int64).reshape(-1, N_INS)
+        """The float program's instructions."""
+        return self.float.instructions
 
     @cached_property
     def updates(self) -> np.ndarray:

@@ -208,9 +208,10 @@ def _lowered(models: Sequence[Model]) -> Lowered | None:
 
 
 def _slots(models: Sequence[Model], prog: Program) -> int:
-    """Value slots of a batch: the graph's nodes (float) or the program's (fixed)."""
+    """Value slots of a batch: the float program's or the fixed-point program's (the graph's
+    nodes, then the temporaries and literals)."""
     low = _lowered(models)
-    return len(prog.graph) if low is None else low.n_slots
+    return prog.float.n_slots if low is None else low.n_slots
 
 
 def _initial_values(models: Sequence[Model], prog: Program, exact64: bool,
@@ -225,9 +226,9 @@ def _initial_values(models: Sequence[Model], prog: Program, exact64: bool,
         row = m.const_row()
         for slot, v in zip(prog.const_slots, row, strict=True):
             V0[b, slot] = v if dtype is not object else int(v)
-        if isinstance(m, FixedController):
-            for slot, lit in zip(m.lowered.lit_slots, m.lowered.lit_values, strict=True):
-                V0[b, slot] = lit
+        low = m.lowered if isinstance(m, FixedController) else prog.float
+        for slot, lit in zip(low.lit_slots, low.lit_values, strict=True):
+            V0[b, slot] = lit
     return V0
 
 

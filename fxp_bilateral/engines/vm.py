@@ -46,31 +46,28 @@ else:
 
 
 class Code(IntEnum):
-    """Opcodes of the float program's instruction table (column OP): the graph's ops (the
-    float reference computes the graph, not a netlist)."""
+    """Opcodes of the float program (the float reference's cell programs,
+    netlist/ir_float.py; engines/program.py), dispatched on ranges as :class:`PCode`."""
 
     ADD = 0
     SUB = 1
     MUL = 2
     NEG = 3
-    CLAMP = 4
-    PRIME = 5  #: a primed register on the first step: V[dst] = V[a]
-    ABS = 6
-    MIN = 7
-    MAX = 8
-    SELECT = 9
-    LT = 10
-    LE = 11
-    GT = 12
-    GE = 13
-    EQ = 14
-    NE = 15
-    AND = 16
-    OR = 17
-    NOT = 18
-    TVAL = 19
-    TDELTA = 20
-    TFRAC = 21
+    SELECT = 4
+    LT = 5
+    LE = 6
+    GT = 7
+    GE = 8
+    EQ = 9
+    NE = 10
+    AND = 11
+    OR = 12
+    NOT = 13
+    FLOOR = 14
+    ROM = 15  #: ROM[TAB + a]
+    REPORT = 16
+    PRIME = 17
+    OUT = 18  #: an output code: a rounded half up, saturated to B … C (the float DAC model)
 
 
 class PCode(IntEnum):
@@ -140,43 +137,18 @@ N_PCOLS = len(PCol)
 
 
 class Ins(IntEnum):
-    """Columns of the float program's instruction table: opcode, destination slot, operand
-    slots, the node's row in the float table, its overflow flag (−1: a Boolean), and for a
-    table read the table's offset in the ROM vector and its entry count N."""
+    """Columns of the float program: opcode, destination slot, operand slots, and a ROM
+    read's offset."""
 
     OP = 0
     DST = 1
     A = 2
     B = 3
     C = 4
-    ROW = 5
-    FLAG = 6
-    TAB = 7
-    N = 8
+    TAB = 5
 
 
 N_INS = len(Ins)
-
-
-class Col(IntEnum):
-    """Columns of the per-cell table T[b, row, :] (the netlist's steps, as integers)."""
-
-    SA = 0  #: operand a's alignment shift (left)
-    SB = 1  #: operand b's alignment shift
-    SC = 2  #: operand c's alignment shift (SELECT's b)
-    BIAS = 3  #: AddBias constant (0: none)
-    ODD = 4  #: 1: AddBias also adds bit SH of the exact result (half-even)
-    SH = 5  #: > 0: ShiftRight by SH (floor); < 0: ShiftLeft by −SH; 0: Keep
-    CHECK = 6  #: 1: CheckRange against LO..HI (sticky flag, overflow count)
-    LO = 7
-    HI = 8
-    WRAP = 9  #: with CHECK: 1 Wrap (modulo HI − LO + 1), 0 Saturate
-    FQ = 10  #: float engine only: 1 rounds half up and saturates to LO..HI (an output code)
-    TF = 11  #: table reads: fraction bits of the aligned index
-    TL = 12  #: table reads: the index's upper clamp (N − 1)·2^TF
-
-
-N_COLS = len(Col)
 
 
 class Pl(IntEnum):
@@ -261,9 +233,9 @@ class Wk(IntEnum):
 N_WORK = len(Wk)
 
 if _PURE:  # plain int attributes: an IntEnum member's lookup costs about 1 µs in Python
-    Code, Ins, Col, Pl, St, Cmp, Wk, PCode, PIns, PCol = (
+    Code, Ins, Pl, St, Cmp, Wk, PCode, PIns, PCol = (
         type(e.__name__, (), {m.name: int(m) for m in e})
-        for e in (Code, Ins, Col, Pl, St, Cmp, Wk, PCode, PIns, PCol))
+        for e in (Code, Ins, Pl, St, Cmp, Wk, PCode, PIns, PCol))
 
 #: the program: the fixed-point instructions (n, N_PINS), register updates (n_reg, 2: slot,
 #: source slot), the I/O slots (inputs, then outputs), the float instructions (n, N_INS)
@@ -380,46 +352,28 @@ def _step_fixed(prog, ctl, b, V, k, acc):
 
 @_jit
 def _step_float(prog, ctl, b, V, k):
-    """One controller step in float64; output codes round half up and saturate; Booleans
-    are 0.0 or 1.0."""
+    """One controller step in float64: the float programs (netlist/ir_float.py); output
+    codes round half up and saturate; Booleans are 0.0 or 1.0."""
     PROG = prog.fins
-    T = ctl.T
     sat = 0
     for i in range(PROG.shape[0]):
         op = PROG[i, Ins.OP]
         d = PROG[i, Ins.DST]
         a = V[PROG[i, Ins.A]]
-        if op == Code.PRIME:
-            if k == 0:
-                V[d] = a
-            continue
-        c = V[PROG[i, Ins.B]]
-        j = PROG[i, Ins.ROW]
-        if op == Code.MUL:
-            t = a * c
-        elif op == Code.ADD:
-            t = a + c
-        elif op == Code.SUB:
-            t = a - c
+        if op <= Code.MUL:
+            c = V[PROG[i, Ins.B]]
+            if op == Code.MUL:
+                t = a * c
+            elif op == Code.ADD:
+                t = a + c
+            else:
+                t = a - c
+        elif op == Code.SELECT:
+            t = V[PROG[i, Ins.B]] if a != 0.0 else V[PROG[i, Ins.C]]
         elif op == Code.NEG:
             t = -a
-        elif op == Code.CLAMP:
-            t = a
-            if t > c:
-                t = c
-                sat = 1
-            elif t < -c:
-                t = -c
-                sat = 1
-        elif op == Code.ABS:
-            t = -a if a < 0.0 else a
-        elif op == Code.MIN:
-            t = a if a < c else c
-        elif op == Code.MAX:
-            t = a if a > c else c
-        elif op == Code.SELECT:
-            t = c if a != 0.0 else V[PROG[i, Ins.C]]
         elif op <= Code.NE:
+            c = V[PROG[i, Ins.B]]
             if op == Code.LT:
                 r = a < c
             elif op == Code.LE:
@@ -433,30 +387,31 @@ def _step_float(prog, ctl, b, V, k):
             else:
                 r = a != c
             t = 1.0 if r else 0.0
-        elif op == Code.AND:
-            t = 1.0 if (a != 0.0 and c != 0.0) else 0.0
-        elif op == Code.OR:
-            t = 1.0 if (a != 0.0 or c != 0.0) else 0.0
-        elif op == Code.NOT:
-            t = 1.0 - a
-        else:  # TVAL, TDELTA, TFRAC: the index in grid units
-            n = PROG[i, Ins.N]
-            tc = 0.0 if a < 0.0 else (n - 1.0 if a > n - 1.0 else a)
-            g = int(math.floor(tc))
-            if g > n - 2:
-                g = n - 2
-            if op == Code.TVAL:
-                t = ctl.ROM[b, PROG[i, Ins.TAB] + g]
-            elif op == Code.TDELTA:
-                t = ctl.ROM[b, PROG[i, Ins.TAB] + n + g]
+        elif op <= Code.NOT:
+            if op == Code.NOT:
+                t = 1.0 - a
+            elif op == Code.AND:
+                t = 1.0 if (a != 0.0 and V[PROG[i, Ins.B]] != 0.0) else 0.0
             else:
-                t = tc - g
-        if T[b, j, Col.FQ] == 1:
-            t = math.floor(t + 0.5)
-            if t > T[b, j, Col.HI]:
-                t = float(T[b, j, Col.HI])
-            elif t < T[b, j, Col.LO]:
-                t = float(T[b, j, Col.LO])
+                t = 1.0 if (a != 0.0 or V[PROG[i, Ins.B]] != 0.0) else 0.0
+        elif op == Code.FLOOR:
+            t = math.floor(a)
+        elif op == Code.ROM:
+            t = ctl.ROM[b, PROG[i, Ins.TAB] + int(a)]
+        elif op == Code.OUT:
+            t = math.floor(a + 0.5)
+            if t > V[PROG[i, Ins.C]]:
+                t = V[PROG[i, Ins.C]]
+            elif t < V[PROG[i, Ins.B]]:
+                t = V[PROG[i, Ins.B]]
+        elif op == Code.REPORT:
+            if a != 0.0:
+                sat = 1
+            continue
+        else:  # PRIME
+            if k == 0:
+                V[d] = a
+            continue
         V[d] = t
     return sat
 

@@ -103,7 +103,7 @@ ARITY: dict[Op, int] = {Op.INPUT: 0, Op.CONST: 0, Op.TABLE: 0, Op.DELAY: 1, Op.A
 class IoFormat:
     """Fixed format of an I/O node: a signed integer code of ``bits`` bits.
 
-    ``round_half_up`` marks the output quantization the float reference applies too
+    ``float_quantize`` marks the output quantization the float reference applies too
     (docs/reference.md, step 9: code = round(f/LSB_f), half up, saturated to the code
     range).
     """

@@ -35,7 +35,8 @@ use other tags.
 
 The C, HLS C++, Verilog and VHDL targets and the bit-accurate engines (the table
 interpreter, the graph, design and double-word kernels, through engines/program.py's
-instruction table) render these programs; the float reference computes the graph itself.
+instruction table) render these programs; the float reference's engines render the same
+lowerings on float64 values (:mod:`.ir_float`).
 """
 
 from __future__ import annotations
