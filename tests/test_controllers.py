@@ -127,7 +127,7 @@ def test_builder_orders_operations_and_refuses_a_cycle_without_a_register() -> N
 
 @pytest.mark.parametrize("make, message", [
     (lambda b: b.op("x", "div", "a", "c"),
-     "unknown op 'div'; valid ops: add, sub, neg, mul, clamp, abs, min, max, select, lt, le, "
+     "unknown op 'div'; valid ops: add, sub, neg, mul, clamp, abs, sign, min, max, select, lt, le, "
      "gt, ge, eq, ne, and, or, not"),
     (lambda b: b.const("inf", math.inf), "constant inf = inf: not finite"),
     (lambda b: b.const("nan", float("nan")), "constant nan = nan: not finite"),

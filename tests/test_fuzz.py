@@ -254,8 +254,8 @@ def test_random_designs_every_target_agrees(d: tuple[Params, dict[str, Any]],
 # --------------------------------------------------------------------------------------------
 # Random controller graphs: the engines, the netlist and every target serve any graph
 # --------------------------------------------------------------------------------------------
-OPS = ("add", "sub", "mul", "mul", "neg", "clamp", "abs", "min", "max", "select", "select",
-       "lut")
+OPS = ("add", "sub", "mul", "mul", "neg", "clamp", "abs", "sign", "min", "max", "select",
+       "select", "lut")
 COMPARES = ("lt", "le", "gt", "ge", "eq", "ne")
 #: constants at the documented ends of the range and past 64 bits (what found the defects of
 #: tests/test_fuzz_found.py): used in products (and the big ones in comparisons)
@@ -279,7 +279,7 @@ def random_types(draw: st.DrawFn) -> str:
 def random_graphs(draw: st.DrawFn) -> tuple[Graph, dict[str, Any]]:
     """A random controller written with the public builder: 2 inputs, 2–5 constants (one at
     an end of the range: 2^±100, 1e21, 2^60 …), 3–16 operations on any earlier node or
-    register — arithmetic (squares and products of two data nodes among them), abs/min/max,
+    register — arithmetic (squares and products of two data nodes among them), abs/sign/min/max,
     selects on random Booleans (comparisons, and/or/not of them, registers of them) and
     look-up tables of random entries on random grids —, 0–3 registers (feedback from any
     operation), a primed register nothing reads and, half the time, a primed register read by
@@ -326,7 +326,7 @@ def random_graphs(draw: st.DrawFn) -> tuple[Graph, dict[str, Any]]:
         op = draw(st.sampled_from(OPS))
         a = draw(st.sampled_from(pool + consts if op == "mul" else pool))
         name = f"n{i}"
-        if op in ("neg", "abs"):
+        if op in ("neg", "abs", "sign"):
             ops.append(b.op(name, op, a))
         elif op == "clamp":
             if not positive:

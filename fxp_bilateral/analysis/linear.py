@@ -10,10 +10,11 @@ node. Nothing here knows the controller's node names: any graph of these cells w
 
 A graph with nonlinear cells is linearized at an operating point (``at``: every node's value
 there, from the float reference): a comparison or Boolean is the constant it has there, a
-select takes the branch taken, abs the sign, min and max the active operand, a clamp that
-limits is the constant limit, a table read the entry and the step of the grid point there and
-the fraction with slope 1 (0 when the index is clamped at an end) — the table's local slope —
-and a product of two variables its first-order expansion a0·b + b0·a − a0·b0.
+select takes the branch taken, abs the sign, sign the constant −1, 0 or 1 it has there
+(slope 0), min and max the active operand, a clamp that limits is the constant limit, a
+table read the entry and the step of the grid point there and the fraction with slope 1 (0
+when the index is clamped at an end) — the table's local slope — and a product of two
+variables its first-order expansion a0·b + b0·a − a0·b0.
 ``ControllerSS.linearized`` says what each nonlinear node was taken as.
 
     x_c[k+1] = A·x_c[k] + B·u[k]
@@ -80,7 +81,7 @@ def constant_values(graph: Graph, design: Design | None) -> dict[str, float]:
 
 
 #: the cells that are not linear: linearized at an operating point
-NONLINEAR = frozenset({Op.ABS, Op.MIN, Op.MAX, Op.SELECT}) | BOOLEAN | TABLE_READS
+NONLINEAR = frozenset({Op.ABS, Op.SIGN, Op.MIN, Op.MAX, Op.SELECT}) | BOOLEAN | TABLE_READS
 
 
 def is_linear(graph: Graph) -> bool:
@@ -196,6 +197,8 @@ def _linearized(graph: Graph, n: Node, form: Mapping[str, np.ndarray],
     if n.op is Op.ABS:
         sign = -1.0 if at[args[0]] < 0 else 1.0
         return sign * form[args[0]], f"sign {'-' if sign < 0 else '+'}"
+    if n.op is Op.SIGN:  # piecewise constant: slope 0 on either side of 0
+        return at[n.name] * one, f"constant {at[n.name]:+.0f}"
     if n.op in (Op.MIN, Op.MAX):
         first = at[args[0]] <= at[args[1]] if n.op is Op.MIN else at[args[0]] >= at[args[1]]
         k = 0 if first else 1

@@ -34,6 +34,8 @@ def _exact(op: Op, fa: int, fb: int, a: int, b: int) -> tuple[int, int]:
         return -a, fa
     if op is Op.ABS:
         return abs(a), fa
+    if op is Op.SIGN:
+        return (a > 0) - (a < 0), 0
     F = max(fa, fb)
     A, B = a << (F - fa), b << (F - fb)
     if op is Op.ADD:
@@ -216,6 +218,8 @@ def float_node(graph: Graph, n: Node, v: Mapping[str, float]) -> float:
         return -args[0]
     if op is Op.ABS:
         return abs(args[0])
+    if op is Op.SIGN:
+        return float((args[0] > 0.0) - (args[0] < 0.0))
     if op is Op.NOT:
         return 1.0 - args[0]
     if op is Op.SELECT:

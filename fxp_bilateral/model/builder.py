@@ -68,9 +68,9 @@ class GraphBuilder:
     def op(self, name: str, op: Op | str, *args: str, doc: str = "",
            io: IoFormat | None = None, group: str | None = None) -> str:
         """An operation node: ``add``, ``sub``, ``mul``, ``min``, ``max`` (two numbers),
-        ``neg``, ``abs`` (one), ``clamp`` (a number, a positive constant limit), ``select``
-        (a Boolean, then the two numbers it chooses between), the comparisons ``lt``, ``le``,
-        ``gt``, ``ge``, ``eq``, ``ne`` (two numbers: a Boolean), ``and``, ``or`` (two
+        ``neg``, ``abs``, ``sign`` (one), ``clamp`` (a number, a positive constant limit),
+        ``select`` (a Boolean, then the two numbers it chooses between), the comparisons ``lt``,
+        ``le``, ``gt``, ``ge``, ``eq``, ``ne`` (two numbers: a Boolean), ``and``, ``or`` (two
         Booleans), ``not`` (one)."""
         o = _op(name, op)
         if o in SOURCES:

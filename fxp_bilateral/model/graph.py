@@ -21,6 +21,7 @@ NEG       a             −a
 MUL       a, b          a · b
 CLAMP     a, lim        min(max(a, −lim), lim)   (lim is a constant > 0)
 ABS       a             |a|
+SIGN      a             −1, 0 or +1 as a < 0, a = 0, a > 0 (an exact integer)
 MIN, MAX  a, b          min(a, b), max(a, b)
 SELECT    c, a, b       a where the Boolean c is true, else b (LabVIEW Select)
 LT … NE   a, b          a < b, a ≤ b, a > b, a ≥ b, a = b, a ≠ b: a Boolean
@@ -40,10 +41,10 @@ not quantize. Every other operation is *numeric*.
 
 Width rules for the bit-accurate engine (fraction bits F, integer value raw·2^−F): ADD, SUB,
 CLAMP, MIN, MAX, SELECT and the comparisons align their numeric operands to F = max(Fa, Fb);
-MUL gives F = Fa + Fb; NEG and ABS keep F; TVAL and TDELTA have the table's F, TFRAC the
-index's. The exact result is then rounded to the node's fraction bits and fitted to its word
-length by the node's overflow mode. DELAY, INPUT, CONST and TABLE nodes do not quantize (a
-register holds its source's type; I/O nodes have a fixed type).
+MUL gives F = Fa + Fb; NEG and ABS keep F; SIGN gives F = 0; TVAL and TDELTA have the
+table's F, TFRAC the index's. The exact result is then rounded to the node's fraction bits
+and fitted to its word length by the node's overflow mode. DELAY, INPUT, CONST and TABLE
+nodes do not quantize (a register holds its source's type; I/O nodes have a fixed type).
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ class Op(StrEnum):
     MUL = "mul"
     CLAMP = "clamp"
     ABS = "abs"
+    SIGN = "sign"
     MIN = "min"
     MAX = "max"
     SELECT = "select"
@@ -94,8 +96,8 @@ TABLE_READS = frozenset({Op.TVAL, Op.TDELTA, Op.TFRAC})
 
 #: arity of each op
 ARITY: dict[Op, int] = {Op.INPUT: 0, Op.CONST: 0, Op.TABLE: 0, Op.DELAY: 1, Op.ADD: 2,
-                        Op.SUB: 2, Op.NEG: 1, Op.MUL: 2, Op.CLAMP: 2, Op.ABS: 1, Op.MIN: 2,
-                        Op.MAX: 2, Op.SELECT: 3, **{o: 2 for o in COMPARE}, Op.AND: 2,
+                        Op.SUB: 2, Op.NEG: 1, Op.MUL: 2, Op.CLAMP: 2, Op.ABS: 1, Op.SIGN: 1,
+                        Op.MIN: 2, Op.MAX: 2, Op.SELECT: 3, **{o: 2 for o in COMPARE}, Op.AND: 2,
                         Op.OR: 2, Op.NOT: 1, **{o: 2 for o in TABLE_READS}}
 
 

@@ -13,6 +13,7 @@ MIN, MAX, compares
 SELECT c, a, b       max(Fa, Fb)          c: none (a Boolean); a, b to F
 MUL                  Fa + Fb              none
 NEG, ABS             Fa                   none
+SIGN                 0                    none (−1, 0 or 1: an integer)
 TVAL, TDELTA         the table's          t: by −Ft when Ft < 0 (the index word has F ≥ 0
                                           fraction bits); the table: none
 TFRAC                max(Ft, 0)           as TVAL
@@ -49,7 +50,7 @@ def exact_frac(op: Op, fracs: Sequence[int]) -> int:
         return fracs[1]
     if op is Op.TFRAC:
         return max(fracs[0], 0)
-    if op in BOOLEAN and op not in COMPARE:
+    if op is Op.SIGN or (op in BOOLEAN and op not in COMPARE):
         return 0
     return max(fracs)
 
@@ -83,6 +84,8 @@ def exact_range(op: Op, ops: Sequence[Range], table: Sequence[int] = ()
         lo = 0 if A[0] <= 0 <= A[1] else min(abs(A[0]), abs(A[1]))
         hi = max(abs(A[0]), abs(A[1]))
         return lo, hi, (*A, -A[0], -A[1])
+    if op is Op.SIGN:  # the exact word holds −1, 0 and 1, whatever the operand's range
+        return _sign(A[0]), _sign(A[1]), (_sign(A[0]), _sign(A[1]), -1, 1)
     if op is Op.MUL:
         prods = [x * y for x in A for y in B]
         return min(prods), max(prods), (*A, *B, min(prods), max(prods))
@@ -116,6 +119,10 @@ def exact_range(op: Op, ops: Sequence[Range], table: Sequence[int] = ()
     else:  # TFRAC: 0 … 2^F, F from the caller's index word
         raise ValueError("TFRAC's range depends on the index word: use frac_range()")
     return min(vals), max(vals), (min(vals), max(vals))
+
+
+def _sign(x: int) -> int:
+    return (x > 0) - (x < 0)
 
 
 def frac_range(F: int) -> tuple[int, int, tuple[int, ...]]:

@@ -13,6 +13,7 @@ cell        program (after aligning the numbers to the exact word)
 ==========  ==================================================================================
 clamp       gt = a > L, lt = a < −L, e = gt ? L : (lt ? −L : a), report gt or lt
 abs         lt = a < 0, e = lt ? −a : a
+sign        a in its own signed word: gt = a > 0, lt = a < 0, sp = gt ? 1 : 0, e = lt ? −1 : sp
 min / max   c = a < b, e = c ? a : b (min) or c ? b : a (max)
 table read  T < 0 → 0, T > (N−1)·2^F → (N−1)·2^F (tc), g = ⌊tc / 2^F⌋, g > N−2 → N−2 (i);
             then the ROM entry i (TVAL, TDELTA) or tc − i·2^F (TFRAC)
@@ -29,7 +30,7 @@ Booleans, the HDL spells a comparison only selects read inside the select) and l
 what it has no port for (the HDL, HLS: a clamp's Report).
 
 Temporaries are named ``<tag>_<cell>``; the tags are oa, ob (aligned operands), ma, mb (a
-product's), e (the exact result), r (rounded), and the composites' nl, gt, lt, lw, lim, na,
+product's), e (the exact result), r (rounded), and the composites' nl, gt, lt, lw, lim, na, sp,
 ti, ln, tl, gl, tc, g0, gi, gs. The HDL's own wires of a cell (bs, hi, lo, ov, gx, q, p, k<j>)
 use other tags.
 
@@ -325,6 +326,12 @@ def _operation(nl: Netlist, c: Cell) -> list[Prim]:
         less = Tmp("lt", n, BOOL)
         first, second = (a, b) if op is Op.MIN else (b, a)
         return [pa, pb, Compare(less, "<", a, b), Select(e, less, first, second)]
+    if op is Op.SIGN:  # compared with 0 in the operand's own word: e holds −1, 0, 1
+        oa = Tmp("oa", n, srcs[0].word.as_signed())
+        zero = Lit(0, oa.word)
+        gt, lt, p = Tmp("gt", n, BOOL), Tmp("lt", n, BOOL), Tmp("sp", n, E)
+        return [Align(oa, srcs[0], 0), Compare(gt, ">", oa, zero), Compare(lt, "<", oa, zero),
+                Select(p, gt, Lit(1, E), Lit(0, E)), Select(e, lt, Lit(-1, E), p)]
     if op in (Op.NEG, Op.ABS):
         pa, a = aligned(0, "oa")
         if op is Op.NEG:

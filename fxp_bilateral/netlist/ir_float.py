@@ -124,6 +124,11 @@ def _operation(graph: Graph, n: Node, args: tuple[FRef, ...], e: FTmp | FVal
         na, lt = FTmp("na", name), FTmp("lt", name)
         return [FOp("neg", na, (a,)), FOp("lt", lt, (a, FLit(0.0))),
                 FOp("select", e, (lt, na, a))]
+    if op is Op.SIGN:
+        gt, lt, sp = FTmp("gt", name), FTmp("lt", name), FTmp("sp", name)
+        return [FOp("gt", gt, (a, FLit(0.0))), FOp("lt", lt, (a, FLit(0.0))),
+                FOp("select", sp, (gt, FLit(1.0), FLit(0.0))),
+                FOp("select", e, (lt, FLit(-1.0), sp))]
     if op in (Op.MIN, Op.MAX):
         b, lt = args[1], FTmp("lt", name)
         first, second = (a, b) if op is Op.MIN else (b, a)

@@ -40,9 +40,10 @@ STEP_LEVELS: dict[type, int] = {AddBias: 1, Saturate: 1}
 
 #: logic levels of the operations (products: 0, they take a stage of their own): an adder,
 #: a comparison, a select or a Boolean gate is one level; abs, min and max a comparison (or
-#: a negation) and a select; a table read clamps its index (2), takes the smaller of the grid
-#: point and N − 2 (2) and reads the ROM, TFRAC subtracts instead (1)
-OP_LEVELS: dict[Op, int] = {Op.MUL: 0, Op.ABS: 2, Op.MIN: 2, Op.MAX: 2, Op.TVAL: 5,
+#: a negation) and a select, sign a comparison with 0 and a select of constants; a table read
+#: clamps its index (2), takes the smaller of the grid point and N − 2 (2) and reads the ROM,
+#: TFRAC subtracts instead (1)
+OP_LEVELS: dict[Op, int] = {Op.MUL: 0, Op.ABS: 2, Op.SIGN: 2, Op.MIN: 2, Op.MAX: 2, Op.TVAL: 5,
                             Op.TDELTA: 5, Op.TFRAC: 5}
 
 

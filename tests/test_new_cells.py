@@ -1,0 +1,239 @@
+"""The cells added in the netlist alone — ``sign`` (−1, 0 or +1 of a number) and the
+non-uniform look-up table: their semantics at the corners by hand, the float and every
+bit-accurate engine against the independent reference, every target bit-exact (each
+testbench failing on a corrupted vector), gate level, the linearization, the hardware report,
+and a user's friction-compensated PD controller through the design flow."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from fxp_bilateral.analysis.linear import constant_values, controller_ss
+from fxp_bilateral.config import Config
+from fxp_bilateral.engines.reference import fixed_run, float_run
+from fxp_bilateral.engines.sim import FloatController, open_loop
+from fxp_bilateral.model.builder import GraphBuilder
+from fxp_bilateral.model.graph import Graph, Op
+from fxp_bilateral.netlist.ir import programs
+from fxp_bilateral.params import Params
+from fxp_bilateral.pipeline import Pipeline
+
+from .conftest import need_ap_types, need_tool
+from .helpers import check_every_testbench, open_loop_set
+from .test_fuzz import model_outputs
+
+MIN16, MAX16 = -32768, 32767
+
+
+def _inputs() -> GraphBuilder:
+    b = GraphBuilder()
+    b.input("in_a", 16)
+    b.input("in_b", 16)
+    return b
+
+
+# --- sign -------------------------------------------------------------------------------------
+def sign_graph(wide: bool = True) -> Graph:
+    """sign() of words with fraction bits, unsigned, coarse and (``wide``) a 64-bit one whose
+    exact product is 128 bits, into types that shift it left, round it away, saturate it and
+    wrap it; friction compensation F_c·sign(v)."""
+    b = _inputs()
+    b.const("half", 0.5)
+    b.const("zero", 0.0)
+    b.const("f_c", 0.09)
+    b.op("ha", Op.MUL, "half", "in_a")  # one fraction bit: ±0.5 is not 0
+    b.op("sa", Op.SIGN, "in_a")  # <±4,2>: 2 fraction bits (raw ±4)
+    b.op("sh", Op.SIGN, "ha")
+    b.op("mx", Op.MAX, "in_b", "zero")  # an unsigned word
+    b.op("su", Op.SIGN, "mx")
+    b.op("sq", Op.MUL, "ha", "ha")  # a 34-bit word, its square's exact word beyond 64 bits
+    if wide:
+        b.op("sq2", Op.MUL, "sq", "sq")
+    b.op("s2", Op.SIGN, "sq2" if wide else "sq")
+    b.op("sc", Op.SIGN, "in_b")  # <±6,8>: −2 fraction bits, ±1 rounds to 0
+    b.op("ss", Op.SIGN, "in_b")  # <+2,1>: −1 saturates to 0
+    b.op("sw", Op.SIGN, "in_b")  # <+2,1> wrap: −1 (raw −2) wraps to 1.0 (raw 2)
+    b.op("fc", Op.MUL, "f_c", "sh")  # F_c·sign(v) without a select
+    b.op("t1", Op.ADD, "sa", "su")
+    b.op("t2", Op.ADD, "ss", "sw")
+    b.op("t3", Op.SUB, "t1", "t2")
+    b.op("t4", Op.ADD, "t3", "sc")
+    b.op("t5", Op.ADD, "t4", "s2")
+    b.const("gain", 1000.0)
+    b.output("out_a", Op.MUL, "gain", "t5", bits=16)
+    b.op("t6", Op.ADD, "fc", "ha")
+    b.output("out_b", Op.ADD, "t6", "sh", bits=16)
+    return b.build(["out_a", "out_b"], title="sign() at its corners")
+
+
+def sign_types() -> dict[str, Any]:
+    return {"default": {"wl": 24, "const_wl": 18},
+            "nodes": {"ha": "<±17,16>", "sa": "<±4,2>", "mx": "<+16,16>", "sq": "<±34,32>",
+                      "sq2": "<±64,64>", "sc": "<±6,8>", "ss": "<+2,1>",
+                      "sw": {"type": "<+2,1>", "overflow": "wrap"}}}
+
+
+def sign_pipe(params: Params | None = None, wide: bool = True) -> Pipeline:
+    types = sign_types()
+    if not wide:
+        del types["nodes"]["sq2"]
+    return Pipeline(Config(params=params or Params(), types=types, source="t.toml"),
+                    graph=sign_graph(wide))
+
+
+#: zero, ±1 (ha = ±0.5), the rails, a sign change per step, a random tail
+SIGN_CODES = np.array(
+    [(0, 0), (1, 1), (-1, -1), (2, -2), (-2, 2), (MIN16, MIN16), (MAX16, MAX16), (0, 1),
+     (1, 0), (-1, 0), (0, -1)]
+    + [tuple(x) for x in np.random.default_rng(5).integers(MIN16, MAX16, size=(100, 2))]
+    + [(0, 0)] * 3, dtype=np.int64)
+
+
+def _raw(pipe: Pipeline, codes: list[tuple[int, int]], name: str) -> int:
+    _, st = fixed_run(pipe.design, codes)
+    return int(st.values[name])
+
+
+def test_sign_by_hand() -> None:
+    """−1, 0, +1 in float; in fixed point shifted into the node's fraction bits, rounded away
+    by a coarse type, saturated and wrapped by an unsigned one (each flagged)."""
+    pipe = sign_pipe()
+    codes = [(int(a), int(b)) for a, b in SIGN_CODES[:11]]
+    probe: dict[str, list[float]] = {n: [] for n in ("sa", "sh", "su", "sc", "fc")}
+    float_run(pipe.graph, codes, probe)
+    assert probe["sa"] == [0.0, 1.0, -1.0, 1.0, -1.0, -1.0, 1.0, 0.0, 1.0, -1.0, 0.0]
+    assert probe["sh"] == probe["sa"]  # ±0.5 is not 0
+    assert probe["su"] == [0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0]
+    assert probe["fc"] == [0.09 * s for s in probe["sa"]]
+    # fixed point: sa's raw at 2 fraction bits, sc rounded to 0, ss saturated, sw wrapped
+    for k, (sa, sc, ss, sw) in {1: (4, 0, 2, 2), 2: (-4, 0, 0, 2), 0: (0, 0, 0, 0)}.items():
+        got = tuple(_raw(pipe, codes[:k + 1], n) for n in ("sa", "sc", "ss", "sw"))
+        assert got == (sa, sc, ss, sw), k
+    _, st = fixed_run(pipe.design, codes[:3])
+    assert st.overflow_first == {"ss": 2, "sw": 2}  # −1 leaves <+2,1> at step 2 only
+    # the cell's program: a comparison with 0 in the operand's own word, selects of −1, 0, 1
+    prog = {p.name: p for p in programs(pipe.netlist)}["su"]
+    assert [type(p).__name__ for p in prog.prims] == [
+        "Align", "Compare", "Compare", "Select", "Select", "RoundTo", "FitTo"]
+    assert pipe.netlist.cell("su").exact.width == 2
+
+
+@pytest.mark.parametrize("wide", [False, True])
+def test_sign_engines_equal_the_reference(wide: bool) -> None:
+    """The table interpreter and the graph and design kernels (int64; double words or Python
+    integers for sq2's 128-bit product) = the reference, outputs and flags; the float engine
+    = the float reference."""
+    pipe = sign_pipe(wide=wide)
+    assert pipe.netlist.fits_int64 is not wide
+    model_outputs(pipe, SIGN_CODES, ("graph", "design"))
+    g = sign_graph(wide)
+    fo, _, _, _ = open_loop(FloatController(g), [SIGN_CODES.astype(np.int32)])
+    fr = float_run(g, [(int(a), int(b)) for a, b in SIGN_CODES])
+    assert np.array_equal(fo[0], np.array(fr))
+
+
+@pytest.mark.parametrize("dsp, wide", [(0, True), (0, False), (1, True)])
+def test_sign_every_target_is_bit_exact_and_fails_a_corrupted_vector(
+        dsp: int, wide: bool, tmp_path: Path) -> None:
+    for t in ("gcc", "g++", "verilator", "iverilog", "vvp", "ghdl", "make"):
+        need_tool(t)
+    need_ap_types()
+    p = Params()
+    p = dataclasses.replace(p, hardware=dataclasses.replace(p.hardware, dsp=dsp))
+    pipe = sign_pipe(p, wide)
+    vs = open_loop_set(pipe, "sign", SIGN_CODES)
+    names = ["c", "hls", "verilog", "vhdl"] if dsp == 0 else ["verilog", "vhdl"]
+    check_every_testbench(pipe, names, vs, tmp_path, bad_out=2, bad_flag=2)
+
+
+def test_sign_is_linearized_as_its_constant() -> None:
+    """At an operating point sign is the constant it has there (slope 0): out_b = fc + ha +
+    sh depends on in_a through ha alone (0.5 per code: D = 0.5), whatever the sign."""
+    g = sign_graph()
+    consts = constant_values(g, None)
+    for a in (-3.0, 3.0):
+        probe: dict[str, list[float]] = {n.name: [] for n in g}
+        float_run(g, [(int(a), 0)], probe)
+        at = {n: v[-1] for n, v in probe.items()}
+        ss = controller_ss(g, consts, at=at)
+        i_b = ss.outputs.index("out_b")
+        assert ss.D[i_b, ss.inputs.index("in_a")] == 0.5
+        assert ("sh", f"constant {np.sign(a):+.0f}") in ss.linearized
+
+
+# --- a user's controller through the flow -----------------------------------------------------
+F_C = 0.09  #: Coulomb friction the compensation cancels [N]
+
+
+def pd_friction(p: Params) -> Graph:
+    """The bilateral PD of docs/examples/pd_controller.py with Coulomb-friction compensation
+    F_c·sign(ė) on both sides (sign of the error's difference: no select)."""
+    b = GraphBuilder()
+    b.input("pos_m", p.sensors.adc_bits)
+    b.input("pos_s", p.sensors.adc_bits)
+    b.const("lsb_x", p.LSB_x)
+    b.const("gain_k", 150.0)
+    b.const("gain_b", 2.3 / p.controller.Ts)
+    b.const("f_c", F_C)
+    b.const("limit", p.plant.f_max)
+    b.const("per_newton", 1.0 / p.LSB_f)
+    b.op("dpos", Op.SUB, "pos_m", "pos_s")
+    b.op("err", Op.MUL, "lsb_x", "dpos")
+    b.delay("err_prev", "err", prime=True)
+    b.op("derr", Op.SUB, "err", "err_prev")
+    b.op("spring", Op.MUL, "gain_k", "err")
+    b.op("damper", Op.MUL, "gain_b", "derr")
+    b.op("coupling", Op.ADD, "spring", "damper")
+    b.op("dir", Op.SIGN, "derr", doc="sign(ė)")
+    b.op("fric", Op.MUL, "f_c", "dir", doc="F_c·sign(ė)")
+    b.op("push", Op.ADD, "coupling", "fric")
+    b.op("push_m", Op.NEG, "push")
+    b.op("lim_m", Op.CLAMP, "push_m", "limit")
+    b.op("lim_s", Op.CLAMP, "push", "limit")
+    b.output("force_m", Op.MUL, "per_newton", "lim_m", bits=p.sensors.dac_bits)
+    b.output("force_s", Op.MUL, "per_newton", "lim_s", bits=p.sensors.dac_bits)
+    return b.build(["force_m", "force_s"], title="PD with friction compensation")
+
+
+@pytest.fixture(scope="module")
+def pd_fc() -> Pipeline:
+    p = Params()
+    return Pipeline(Config(params=p, types={"default": {"wl": 24, "const_wl": 18}},
+                           source="t.toml"), graph=pd_friction(p))
+
+
+def test_pd_with_friction_compensation_designs_and_analyzes(pd_fc: Pipeline) -> None:
+    """The ranges (float and fixed closed loops) type the sign node; the analysis linearizes
+    it at each scenario's operating point as its constant."""
+    from fxp_bilateral.api import analyze
+
+    d = pd_fc.design
+    assert d.fx("dir").frac >= 0 and d.fx("dir").wl == 24
+    a = analyze(pd_fc, narrow_wl=None).to_json()
+    nodes = [sc["nodes"]["dir"] for sc in a["linearized"]["scenarios"].values()]
+    assert nodes and set(nodes) <= {"constant -1", "constant +0", "constant +1"}
+
+
+def test_pd_with_friction_compensation_at_gate_level(pd_fc: Pipeline, tmp_path: Path) -> None:
+    """Yosys (xc5v) maps it; the synthesized xc7 netlist is bit-exact on the stress set."""
+    from fxp_bilateral.stages.hardware import hw_report
+    from fxp_bilateral.targets.gatelevel import netlist_testbench
+    from fxp_bilateral.targets.verify import verify
+
+    from .helpers import write_stress_vectors
+    from .test_hardware import VERILATOR, ci_yosys
+
+    for t in VERILATOR:
+        need_tool(t)
+    y = ci_yosys()
+    rep = hw_report(pd_fc, y)
+    assert rep.lut > 0 and rep.dsp48e >= 1
+    vec = tmp_path / "vectors"
+    write_stress_vectors(pd_fc, vec)
+    res = verify(pd_fc, ["verilog"], vec, netlist=netlist_testbench("xc7", y.cmd[0]))
+    assert res and all(r.passed and r.complete for r in res), [r.message for r in res]
