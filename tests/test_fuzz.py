@@ -277,13 +277,13 @@ def random_types(draw: st.DrawFn) -> str:
 
 @st.composite
 def random_graphs(draw: st.DrawFn) -> tuple[Graph, dict[str, Any]]:
-    """A random controller written with the public builder: 2 inputs, 2–5 constants (one at
-    an end of the range: 2^±100, 1e21, 2^60 …), 3–16 operations on any earlier node or
-    register — arithmetic (squares and products of two data nodes among them), abs/sign/min/max,
-    selects on random Booleans (comparisons, and/or/not of them, registers of them) and
-    look-up tables of random entries on random grids —, 0–3 registers (feedback from any
-    operation), a primed register nothing reads and, half the time, a primed register read by
-    an operation, 2 outputs; every typed node given an explicit random type and modes
+    """A random controller written with the public builder: 2 inputs, 2–5 constants (one at an
+    end of the range: 2^±100, 1e21, 2^60 …), 3–16 operations on any earlier node or register —
+    arithmetic (squares and products of two data nodes among them), abs/sign/min/max, selects on
+    random Booleans (comparisons, and/or/not of them, registers of them) and look-up tables of
+    random entries on random grids and uneven breakpoints —, 0–3 registers (feedback from any
+    operation), a primed register nothing reads and, half the time, a primed register read by an
+    operation, 2 outputs; every typed node given an explicit random type and modes
     (:func:`random_types`). A primed register closing a loop is refused by the builder in one
     line naming it (drawn on a copy of the builder, then left out)."""
     b = GraphBuilder()
@@ -310,7 +310,9 @@ def random_graphs(draw: st.DrawFn) -> tuple[Graph, dict[str, Any]]:
             if kind == "not":
                 bools.append(b.op(f"{tag}n", Op.NOT, draw(st.sampled_from(bools))))
             elif kind == "reg":
-                bools.append(b.delay(f"{tag}r", draw(st.sampled_from(bools))))
+                # a register of a computed Boolean (a register of a register is refused)
+                src = draw(st.sampled_from([x for x in bools if not x.endswith("r")]))
+                bools.append(b.delay(f"{tag}r", src))
             else:
                 bools.append(b.op(f"{tag}l", kind, draw(st.sampled_from(bools)),
                                   draw(st.sampled_from(bools))))
@@ -339,6 +341,13 @@ def random_graphs(draw: st.DrawFn) -> tuple[Graph, dict[str, Any]]:
             n = draw(st.integers(2, 6))
             values = [draw(st.integers(-64, 64)) / 16.0 for _ in range(n)]
             lo = float(draw(st.integers(-40000, 30000)))
+            if draw(st.booleans()):  # on uneven breakpoints (a measured curve)
+                steps = [draw(st.integers(1, 20000)) / draw(st.sampled_from([1, 4, 1000]))
+                         for _ in range(n - 1)]
+                xs = [lo + sum(steps[:k]) for k in range(n)]
+                ops.append(b.lut(name, a, values, breakpoints=xs))
+                pool.append(ops[-1])
+                continue
             hi = lo + float(draw(st.sampled_from([512 * (n - 1), draw(st.integers(1, 60000))])))
             ops.append(b.lut(name, a, values, lo, hi))
         elif op == "mul" and a in consts:

@@ -67,9 +67,8 @@ def test_every_cell_op_has_a_lowering_and_every_primitive_is_read() -> None:
     """The op set the graph knows is the set the lowering lowers (a new op without a lowering
     fails here), and every primitive a program holds is one of ir.PRIMS."""
     lowered = {Op.MUL, Op.ADD, Op.SUB, Op.MIN, Op.MAX, Op.CLAMP, Op.NEG, Op.ABS, Op.SIGN,
-               Op.SELECT,
-               Op.TVAL, Op.TDELTA, Op.TFRAC, Op.LT, Op.LE, Op.GT, Op.GE, Op.EQ, Op.NE,
-               Op.AND, Op.OR, Op.NOT}
+               Op.SELECT, Op.TVAL, Op.TDELTA, Op.TFRAC, Op.SEG, Op.LT, Op.LE, Op.GT, Op.GE,
+               Op.EQ, Op.NE, Op.AND, Op.OR, Op.NOT}
     assert {op for op in Op if op not in SOURCES} == lowered
     pipe = Pipeline(load_config(None, "smc_fc"))
     kinds = {type(p) for prog in ir.programs(pipe.netlist) for p in prog.prims}

@@ -1,12 +1,14 @@
-"""The cells added in the netlist alone — ``sign`` (−1, 0 or +1 of a number) and the
-non-uniform look-up table: their semantics at the corners by hand, the float and every
-bit-accurate engine against the independent reference, every target bit-exact (each
-testbench failing on a corrupted vector), gate level, the linearization, the hardware report,
-and a user's friction-compensated PD controller through the design flow."""
+"""The cells added in the netlist alone — ``sign`` (−1, 0 or +1 of a number) and the look-up
+table on non-uniform breakpoints (the segment cell): their semantics at the corners by hand,
+the float and every bit-accurate engine against the independent reference, every target bit-
+exact (each testbench failing on a corrupted vector), gate level, the linearization, the
+hardware report, and a user's friction-compensated PD controller through the design flow."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +20,7 @@ from fxp_bilateral.config import Config
 from fxp_bilateral.engines.reference import fixed_run, float_run
 from fxp_bilateral.engines.sim import FloatController, open_loop
 from fxp_bilateral.model.builder import GraphBuilder
-from fxp_bilateral.model.graph import Graph, Op
+from fxp_bilateral.model.graph import Graph, GraphError, IoFormat, Node, Op
 from fxp_bilateral.netlist.ir import programs
 from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline
@@ -166,13 +168,165 @@ def test_sign_is_linearized_as_its_constant() -> None:
         assert ("sh", f"constant {np.sign(a):+.0f}") in ss.linearized
 
 
+# --- non-uniform tables ---------------------------------------------------------------------
+#: a Stribeck-like curve on uneven breakpoints, and a short one (3 points)
+XS = (-1000.0, -10.0, 0.0, 7.5, 30000.0)
+YS = (0.0, 1.0, 4.0, 9.0, 2.0)
+
+
+def curve_graph(wide: bool = False) -> Graph:
+    """Two tables on breakpoints (one read through a 64-bit word with 44 fraction bits when
+    ``wide``: its comparisons past 64 bits) and, for comparison, the two-point one (the
+    uniform grid)."""
+    b = _inputs()
+    b.lut("fr", "in_a", YS, breakpoints=XS)
+    x = "in_b"
+    if wide:
+        b.const("one", 1.0)
+        x = b.op("xb", Op.MUL, "one", "in_b")
+    b.lut("g", x, [1.0, -1.0, 3.0], breakpoints=[-2.0, 0.0, 5.0])
+    b.lut("two", "in_a", [1.0, 3.0], breakpoints=[-4.0, 4.0])
+    b.const("k", 1000.0)
+    b.op("sum", Op.ADD, "g", "two")
+    b.output("out_a", Op.MUL, "k", "fr", bits=16)
+    b.output("out_b", Op.MUL, "k", "sum", bits=16)
+    return b.build(["out_a", "out_b"], title="tables on breakpoints")
+
+
+def curve_pipe(params: Params | None = None, wide: bool = False) -> Pipeline:
+    nodes = {"xb": "<±64,20>", "fr_sl": "<±30,1>"} if wide else {"fr_sl": "<±30,1>"}
+    return Pipeline(Config(params=params or Params(), types={
+        "default": {"wl": 24, "const_wl": 18}, "nodes": nodes}, source="t.toml"),
+        graph=curve_graph(wide))
+
+
+#: each breakpoint, one code either side, beyond both ends, the rails, a random tail
+CURVE_CODES = np.array(
+    [(x + d, y) for x, y in zip((-1000, -10, 0, 8, 30000), (-2, 0, 5, -1, 1), strict=True)
+     for d in (-1, 0, 1)]
+    + [(-2000, -3), (-5, 6), (MIN16, MIN16), (MAX16, MAX16), (-4, -4), (4, 4), (0, 0)]
+    + [tuple(x) for x in np.random.default_rng(6).integers(MIN16, MAX16, size=(100, 2))],
+    dtype=np.int64)
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda b: b.lut("t", "in_a", [1.0, 2.0], 0.0, 1.0, breakpoints=[0.0, 1.0]),
+     "give breakpoints or x_min and x_max, not both"),
+    (lambda b: b.lut("t", "in_a", [1.0, 2.0, 3.0], breakpoints=[0.0, 1.0]),
+     "2 breakpoints for 3 values"),
+    (lambda b: b.lut("t", "in_a", [1.0, 2.0, 3.0], breakpoints=[0.0, 1.0, 1.0]),
+     "breakpoint 2 (1) is not above breakpoint 1 (1)"),
+    (lambda b: b.lut("t", "in_a", [1.0, 2.0, 3.0], breakpoints=[0.0, math.nan, 1.0]),
+     "breakpoint 1 is nan, not finite"),
+    (lambda b: b.lut("t", "in_a", [1.0, 2.0, 3.0]), "give x_min and x_max"),
+    (lambda b: b.lut("t", "in_a", [1.0, 2.0, 3.0], breakpoints=[0.0, 1e-300, 1.0]),
+     "a slope beyond 2^100"),
+])
+def test_the_builder_refuses_bad_breakpoints(make: Any, message: str) -> None:
+    with pytest.raises(GraphError, match=re.escape(message)) as e:
+        make(_inputs())
+    assert "\n" not in str(e.value)
+
+
+def test_a_segment_on_unordered_breakpoints_is_refused() -> None:
+    """A graph written without the builder: SEG's breakpoints must increase."""
+    nodes = (Node("x", Op.INPUT, io=IoFormat(16)), Node("y", Op.INPUT, io=IoFormat(16)),
+             Node("xs", Op.TABLE, table=(0.0, 2.0, 1.0)), Node("i", Op.SEG, ("x", "xs")),
+             Node("o1", Op.ADD, ("i", "y"), io=IoFormat(16)),
+             Node("o2", Op.ADD, ("i", "x"), io=IoFormat(16)))
+    with pytest.raises(GraphError, match="breakpoints xs must be 3 or more, strictly"):
+        Graph(nodes, ("o1", "o2"))
+
+
+def test_tables_on_breakpoints_by_hand() -> None:
+    """The segment is the last breakpoint at or below x; the value is exact at every
+    breakpoint, the straight line between and the end values beyond (float); the fixed
+    point's segments equal the float's (the breakpoints exact in their type) and its values
+    lie within the types' quantization; the two-point table is the uniform grid."""
+    pipe = curve_pipe()
+    codes = [(int(a), int(b)) for a, b in CURVE_CODES[:22]]
+    names = ("fr", "fr_i", "g", "g_i", "two")
+    probe: dict[str, list[float]] = {n: [] for n in names}
+    float_run(pipe.graph, codes, probe)
+    assert probe["fr_i"][:15] == [0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3, 3, 3]
+    assert [probe["fr"][k] for k in (1, 4, 7)] == [0.0, 1.0, 4.0]  # at breakpoints 0 … 2
+    assert probe["fr"][13] == pytest.approx(2.0, abs=1e-12)  # the last breakpoint …
+    assert probe["fr"][14] == probe["fr"][13] and probe["fr"][15] == 0.0  # … and beyond
+    assert probe["fr"][8] == pytest.approx(4.0 + 5.0 / 7.5)  # between 0 and 7.5: slope 2/3
+    # g at −2, 0, 5 (its breakpoints), −1 and 1: the values, then −1 + (1 − 0)·4/5
+    assert [probe["g"][k] for k in (0, 3, 6, 9, 12)] == pytest.approx([1, -1, 3, 0, -0.2])
+    assert [probe["g_i"][k] for k in (0, 3, 6, 9, 12)] == [0, 1, 1, 0, 1]
+    assert "two_i" not in {n.name for n in pipe.graph}  # two breakpoints: the uniform grid
+    assert probe["two"][19] == 1.0  # x = −4: the end
+    d = pipe.design
+    for k in range(len(codes)):
+        _, st = fixed_run(d, codes[:k + 1])
+        assert st.values["fr_i"] * d.fx("fr_i").lsb == probe["fr_i"][k], k
+        got = float(st.values["fr"] * d.fx("fr").lsb)
+        assert abs(got - probe["fr"][k]) < 2e-3, (k, got, probe["fr"][k])
+    # the program: N − 2 comparisons, a tree of N − 2 selects ⌈log2(N − 1)⌉ deep
+    prog = {p.name: p for p in programs(pipe.netlist)}["fr_i"]
+    kinds = [type(p).__name__ for p in prog.prims]
+    assert kinds == ["Align", *["Compare"] * 3, *["Select"] * 3, "RoundTo", "FitTo"]
+    from fxp_bilateral.netlist.stages import op_levels
+
+    assert op_levels(pipe.netlist.cell("fr_i")) == 3 and op_levels(pipe.netlist.cell("g_i")) == 2
+
+
+@pytest.mark.parametrize("wide", [False, True])
+def test_tables_on_breakpoints_engines_equal_the_reference(wide: bool) -> None:
+    pipe = curve_pipe(wide=wide)
+    assert pipe.netlist.fits_int64 is not wide
+    model_outputs(pipe, CURVE_CODES, ("graph", "design"))
+    g = curve_graph(wide)
+    fo, _, _, _ = open_loop(FloatController(g), [CURVE_CODES.astype(np.int32)])
+    fr = float_run(g, [(int(a), int(b)) for a, b in CURVE_CODES])
+    assert np.array_equal(fo[0], np.array(fr))
+
+
+@pytest.mark.parametrize("dsp, wide", [(0, True), (0, False), (1, False)])
+def test_tables_on_breakpoints_every_target_is_bit_exact_and_fails_a_corrupted_vector(
+        dsp: int, wide: bool, tmp_path: Path) -> None:
+    for t in ("gcc", "g++", "verilator", "iverilog", "vvp", "ghdl", "make"):
+        need_tool(t)
+    need_ap_types()
+    p = Params()
+    p = dataclasses.replace(p, hardware=dataclasses.replace(p.hardware, dsp=dsp))
+    pipe = curve_pipe(p, wide)
+    vs = open_loop_set(pipe, "curve", CURVE_CODES)
+    names = ["c", "hls", "verilog", "vhdl"] if dsp == 0 else ["verilog", "vhdl"]
+    check_every_testbench(pipe, names, vs, tmp_path, bad_out=7, bad_flag=3)
+
+
+def test_tables_on_breakpoints_linearize_and_report_their_roms() -> None:
+    """At an operating point the segment is its constant and the table its local slope; the
+    hardware report lists the three ROMs (breakpoints, values, slopes) of N − 1 words."""
+    from fxp_bilateral.targets.hw_report import rom_rows
+
+    g = curve_graph()
+    consts = constant_values(g, None)
+    for a, seg, slope in ((5, 2, 5.0 / 7.5), (-500, 0, 1.0 / 990.0), (31000, 3, 0.0)):
+        probe: dict[str, list[float]] = {n.name: [] for n in g if n.op is not Op.TABLE}
+        float_run(g, [(a, 0)], probe)
+        at = {n: v[-1] for n, v in probe.items()}
+        ss = controller_ss(g, consts, at=at)
+        assert ("fr_i", f"segment {seg}") in ss.linearized
+        gain = ss.D[ss.outputs.index("out_a"), ss.inputs.index("in_a")]
+        assert gain == pytest.approx(1000.0 * slope, rel=1e-12, abs=1e-12)
+    rows = {r["table"]: r for r in rom_rows(curve_pipe().netlist)}
+    assert {t: r["reads"] for t, r in rows.items() if t.startswith("fr_")} == {
+        "fr_xs": ["fr_x0"], "fr_tab": ["fr_v"], "fr_sl": ["fr_s"]}
+    assert rows["fr_xs"]["words_per_read"] == 4
+
+
 # --- a user's controller through the flow -----------------------------------------------------
 F_C = 0.09  #: Coulomb friction the compensation cancels [N]
 
 
-def pd_friction(p: Params) -> Graph:
-    """The bilateral PD of docs/examples/pd_controller.py with Coulomb-friction compensation
-    F_c·sign(ė) on both sides (sign of the error's difference: no select)."""
+def pd_friction(p: Params, comp: str) -> Graph:
+    """The bilateral PD of docs/examples/pd_controller.py with friction compensation on both
+    sides: Coulomb, F_c·sign(ė) (sign of the error's difference: no select), or a measured
+    Stribeck-like curve of the error's velocity on uneven breakpoints."""
     b = GraphBuilder()
     b.input("pos_m", p.sensors.adc_bits)
     b.input("pos_s", p.sensors.adc_bits)
@@ -189,8 +343,14 @@ def pd_friction(p: Params) -> Graph:
     b.op("spring", Op.MUL, "gain_k", "err")
     b.op("damper", Op.MUL, "gain_b", "derr")
     b.op("coupling", Op.ADD, "spring", "damper")
-    b.op("dir", Op.SIGN, "derr", doc="sign(ė)")
-    b.op("fric", Op.MUL, "f_c", "dir", doc="F_c·sign(ė)")
+    if comp == "sign":
+        b.op("dir", Op.SIGN, "derr", doc="sign(ė)")
+        b.op("fric", Op.MUL, "f_c", "dir", doc="F_c·sign(ė)")
+    else:
+        b.const("per_ts", 1.0 / p.controller.Ts)
+        b.op("vel", Op.MUL, "per_ts", "derr", doc="ė [m/s]")
+        b.lut("fric", "vel", [-F_C, -0.8 * F_C, -1.2 * F_C, 0.0, 1.2 * F_C, 0.8 * F_C, F_C],
+              breakpoints=[-0.5, -0.05, -0.004, 0.0, 0.004, 0.05, 0.5], doc="F(ė), measured")
     b.op("push", Op.ADD, "coupling", "fric")
     b.op("push_m", Op.NEG, "push")
     b.op("lim_m", Op.CLAMP, "push_m", "limit")
@@ -200,23 +360,26 @@ def pd_friction(p: Params) -> Graph:
     return b.build(["force_m", "force_s"], title="PD with friction compensation")
 
 
-@pytest.fixture(scope="module")
-def pd_fc() -> Pipeline:
+@pytest.fixture(scope="module", params=["sign", "curve"])
+def pd_fc(request: pytest.FixtureRequest) -> Pipeline:
     p = Params()
     return Pipeline(Config(params=p, types={"default": {"wl": 24, "const_wl": 18}},
-                           source="t.toml"), graph=pd_friction(p))
+                           source="t.toml"), graph=pd_friction(p, request.param))
 
 
 def test_pd_with_friction_compensation_designs_and_analyzes(pd_fc: Pipeline) -> None:
-    """The ranges (float and fixed closed loops) type the sign node; the analysis linearizes
-    it at each scenario's operating point as its constant."""
+    """The ranges (float and fixed closed loops) type the sign node or the segment; the
+    analysis linearizes it at each scenario's operating point as its constant."""
     from fxp_bilateral.api import analyze
 
     d = pd_fc.design
-    assert d.fx("dir").frac >= 0 and d.fx("dir").wl == 24
+    node = "dir" if "dir" in {n.name for n in pd_fc.graph} else "fric_i"
+    assert d.fx(node).frac >= 0 and d.fx(node).wl == 24
     a = analyze(pd_fc, narrow_wl=None).to_json()
-    nodes = [sc["nodes"]["dir"] for sc in a["linearized"]["scenarios"].values()]
-    assert nodes and set(nodes) <= {"constant -1", "constant +0", "constant +1"}
+    taken = {sc["nodes"][node] for sc in a["linearized"]["scenarios"].values()}
+    allowed = ({"constant -1", "constant +0", "constant +1"} if node == "dir" else
+               {f"segment {i}" for i in range(6)})
+    assert taken and taken <= allowed, taken
 
 
 def test_pd_with_friction_compensation_at_gate_level(pd_fc: Pipeline, tmp_path: Path) -> None:

@@ -11,10 +11,11 @@ node. Nothing here knows the controller's node names: any graph of these cells w
 A graph with nonlinear cells is linearized at an operating point (``at``: every node's value
 there, from the float reference): a comparison or Boolean is the constant it has there, a
 select takes the branch taken, abs the sign, sign the constant −1, 0 or 1 it has there
-(slope 0), min and max the active operand, a clamp that limits is the constant limit, a
-table read the entry and the step of the grid point there and the fraction with slope 1 (0
-when the index is clamped at an end) — the table's local slope — and a product of two
-variables its first-order expansion a0·b + b0·a − a0·b0.
+(slope 0), the segment of non-uniform breakpoints its index there, min and max the active
+operand, a clamp that limits is the constant limit, a table read the entry and the step of
+the grid point there and the fraction with slope 1 (0 when the index is clamped at an end) —
+the table's local slope — and a product of two variables its first-order expansion a0·b +
+b0·a − a0·b0.
 ``ControllerSS.linearized`` says what each nonlinear node was taken as.
 
     x_c[k+1] = A·x_c[k] + B·u[k]
@@ -206,6 +207,8 @@ def _linearized(graph: Graph, n: Node, form: Mapping[str, np.ndarray],
     if n.op is Op.SELECT:
         k = 1 if at[args[0]] else 2
         return form[args[k]], f"branch {args[k]} ({args[0]} {'true' if k == 1 else 'false'})"
+    if n.op is Op.SEG:  # piecewise constant, like sign
+        return at[n.name] * one, f"segment {at[n.name]:.0f}"
     table = graph[args[1]].table
     assert table is not None
     if n.op is Op.TFRAC:

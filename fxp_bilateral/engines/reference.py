@@ -92,6 +92,9 @@ def _steps(design: Design) -> list[_Step]:
             extra: dict[str, Any] = {"raws": tuple(design.table_raw[tab]),
                                      "tab_frac": design.fx(tab).frac}
             fracs: tuple[int, ...] = (design.fx(ix).frac,)
+        elif n.op is Op.SEG:  # the index's and the breakpoints' fraction bits
+            extra = {"raws": tuple(design.table_raw[n.args[1]])}
+            fracs = tuple(design.fx(a).frac for a in n.args)
         else:
             extra = {}
             fracs = tuple(0 if g.is_boolean(a) else design.fx(a).frac for a in n.args)
@@ -116,6 +119,13 @@ def _fixed_node(s: _Step, v: dict[str, int | float]) -> tuple[int, bool]:
         _, fx_, fy = s.fracs
         F = max(fx_, fy)
         t = int(v[x]) << (F - fx_) if int(v[cond]) else int(v[y]) << (F - fy)
+    elif n.op is Op.SEG:  # the last breakpoint (after the first) at or below t, else 0
+        ft, fx = s.fracs
+        F = max(ft, fx)
+        T = int(v[n.args[0]]) << (F - ft)
+        t = max((j for j in range(1, len(s.raws) - 1) if T >= s.raws[j] << (F - fx)),
+                default=0)
+        F = 0
     elif n.op in (Op.TVAL, Op.TDELTA, Op.TFRAC):
         i, f, F = _grid(int(v[n.args[0]]), s.fracs[0], len(s.raws))
         if n.op is Op.TFRAC:
@@ -226,10 +236,12 @@ def float_node(graph: Graph, n: Node, v: Mapping[str, float]) -> float:
         return args[1] if args[0] != 0.0 else args[2]
     if op is Op.CLAMP:
         return min(max(args[0], -args[1]), args[1])
-    assert op in (Op.TVAL, Op.TDELTA, Op.TFRAC), op
+    assert op in (Op.TVAL, Op.TDELTA, Op.TFRAC, Op.SEG), op
     table = graph[n.args[1]].table
     assert table is not None
     N = len(table)
+    if op is Op.SEG:
+        return float(max((j for j in range(1, N - 1) if args[0] >= table[j]), default=0))
     tc = min(max(args[0], 0.0), N - 1.0)
     i = min(int(math.floor(tc)), N - 2)
     if op is Op.TVAL:

@@ -8,6 +8,7 @@ import re
 from collections.abc import Sequence
 
 from .graph import ARITY, BOOLEAN, SOURCES, TABLE_READS, Graph, GraphError, IoFormat, Node, Op
+from .lut import write_lut
 
 #: a node name: a letter, then letters and digits in groups joined by single underscores (a
 #: legal identifier in C, C++, Verilog and VHDL, which forbids "__" and a trailing "_")
@@ -83,54 +84,29 @@ class GraphBuilder:
         g = self.group if group is None else group
         return self._add(Node(name, o, tuple(args), group=g, io=io, doc=doc))
 
-    def lut(self, name: str, x: str, values: Sequence[float], x_min: float, x_max: float,
-            doc: str = "") -> str:
+    def lut(self, name: str, x: str, values: Sequence[float], x_min: float | None = None,
+            x_max: float | None = None, doc: str = "",
+            breakpoints: Sequence[float] | None = None) -> str:
         """A 1-D look-up table with linear interpolation (LabVIEW's interpolating Look-Up
         Table 1D): ``values`` (N ≥ 2) on the uniform grid x_min, x_min + h, …, x_max,
-        h = (x_max − x_min)/(N − 1); between grid points the straight line, outside the range
-        the end values. Written as nodes of the graph: ``<name>_t`` = (x − x_min)/h, the
-        grid position (with ``<name>_x0`` = x_min and ``<name>_dx`` = x − x_min unless x_min
-        is 0, ``<name>_k`` = 1/h unless it is 1), the table ``<name>_tab`` (its entries
+        h = (x_max − x_min)/(N − 1), or at the N strictly increasing ``breakpoints`` (a
+        measured curve: no resampling); between grid points the straight line, outside the
+        range the end values.
+
+        Written as nodes of the graph. On the uniform grid: ``<name>_t`` = (x − x_min)/h,
+        the grid position (with ``<name>_x0`` = x_min and ``<name>_dx`` = x − x_min unless
+        x_min is 0, ``<name>_k`` = 1/h unless it is 1), the table ``<name>_tab`` (its entries
         quantized once, like constants), ``<name>_v`` = value at the grid point below,
         ``<name>_d`` = the step to the next one, ``<name>_f`` = the fraction between them,
-        ``<name>_p`` = d·f and ``name`` = v + p (each typed by the design like any node).
+        ``<name>_p`` = d·f and ``name`` = v + p. On breakpoints (N ≥ 3; two are the uniform
+        grid): the tables ``<name>_xs`` (the breakpoints), ``<name>_tab`` and ``<name>_sl``
+        (the slope of each segment), the segment ``<name>_i`` of x, ``<name>_lo``,
+        ``<name>_hi`` (the ends), ``<name>_xl`` = max(x, lo), ``<name>_xc`` = min(xl, hi),
+        ``<name>_x0`` = the breakpoint, ``<name>_v`` = the value and ``<name>_s`` = the slope
+        at segment i, ``<name>_dx`` = xc − x0, ``<name>_p`` = s·dx and ``name`` = v + p. Each
+        is typed by the design like any node (``<name>_i`` is an integer 0 … N − 2).
         Returns ``name``."""
-        try:
-            table = tuple(float(v) for v in values)
-        except (TypeError, ValueError):
-            raise GraphError(f"table {name}: values must be numbers") from None
-        if len(table) < 2:
-            raise GraphError(f"table {name}: give at least 2 values (the two ends), not "
-                             f"{len(table)}")
-        bad = [i for i, v in enumerate(table) if not math.isfinite(v)]
-        if bad:
-            raise GraphError(f"table {name}: value {bad[0]} is {table[bad[0]]}, not finite; "
-                             "give finite numbers")
-        if max((abs(v) for v in table), default=0.0) >= 2.0**100:
-            raise GraphError(f"table {name}: values beyond 2^100 in magnitude; rescale them")
-        lo, hi = _finite(name, "x_min", x_min), _finite(name, "x_max", x_max)
-        if not lo < hi:
-            raise GraphError(f"table {name}: x_min = {lo:g} must be below x_max = {hi:g} (the "
-                             "grid increases)")
-        k = (len(table) - 1) / (hi - lo)
-        here = f"of table {name}"
-        t = x
-        if lo != 0.0:
-            x0 = self.const(f"{name}_x0", lo, f"x_min {here}")
-            t = self.op(f"{name}_dx", Op.SUB, x, x0, doc=f"x − x_min {here}")
-        if k != 1.0:
-            kk = self.const(f"{name}_k", k, f"1/h, the grid step's inverse, {here}")
-            t = self.op(f"{name}_t", Op.MUL, t, kk, doc=f"grid position (x − x_min)/h {here}")
-        tab = self._add(Node(f"{name}_tab", Op.TABLE, table=table, group="const",
-                             doc=f"the {len(table)} entries {here}"))
-        v = self._add(Node(f"{name}_v", Op.TVAL, (t, tab), group=self.group,
-                           doc=f"entry at the grid point below {here}"))
-        d = self._add(Node(f"{name}_d", Op.TDELTA, (t, tab), group=self.group,
-                           doc=f"step to the next entry {here}"))
-        f = self._add(Node(f"{name}_f", Op.TFRAC, (t, tab), group=self.group,
-                           doc=f"fraction between the grid points {here}"))
-        p = self.op(f"{name}_p", Op.MUL, d, f, doc=f"interpolated part {here}")
-        return self.op(name, Op.ADD, v, p, doc=doc or f"look-up table {name}: v + d·f")
+        return write_lut(self, name, x, values, x_min, x_max, doc, breakpoints)
 
     def output(self, name: str, op: Op | str, *args: str, bits: int, doc: str = "") -> str:
         """An output code (DAC), a signed integer of ``bits`` bits: the operation's result
@@ -185,16 +161,6 @@ def _op(name: str, op: Op | str) -> Op:
         valid = ", ".join(o.value for o in Op if o not in SOURCES and o not in TABLE_READS)
         raise GraphError(f"node {name}: unknown op '{op}'; valid ops: {valid} (and lut())"
                          ) from None
-
-
-def _finite(name: str, key: str, v: float) -> float:
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise GraphError(f"table {name}: {key} = {v!r} is not a number") from None
-    if not math.isfinite(x):
-        raise GraphError(f"table {name}: {key} = {x} is not finite")
-    return x
 
 
 def _check_bits(name: str, bits: int) -> None:

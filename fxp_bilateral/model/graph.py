@@ -30,10 +30,15 @@ NOT       p             ¬p: a Boolean
 TVAL      t, tab        tab[i], i = min(floor(clamp(t, 0, N−1)), N−2), N = len(tab)
 TDELTA    t, tab        tab[i+1] − tab[i]
 TFRAC     t, tab        clamp(t, 0, N−1) − i, in [0, 1]
+SEG       t, xs         the segment of t among the breakpoints xs (N ≥ 3, strictly
+                        increasing): the largest i ≤ N − 2 with xs[i] ≤ t, 0 below xs[1]
+                        (an exact integer)
 ========  ============  ============================================================
 
 TVAL, TDELTA and TFRAC are the parts of the builder's interpolating look-up table
-(:meth:`~fxp_bilateral.model.builder.GraphBuilder.lut`): y = TVAL + TDELTA · TFRAC.
+(:meth:`~fxp_bilateral.model.builder.GraphBuilder.lut`): y = TVAL + TDELTA · TFRAC; on
+non-uniform breakpoints SEG finds the segment and TVAL reads the breakpoint, the value and
+the slope there (y = v + s · (clamp(x) − x_i)).
 
 Booleans (LabVIEW Boolean, one bit: 0 false, 1 true) are the results of the comparisons
 and of AND, OR, NOT, and registers of them; they have no fixed-point type, no range and do
@@ -81,6 +86,7 @@ class Op(StrEnum):
     TVAL = "tval"
     TDELTA = "tdelta"
     TFRAC = "tfrac"
+    SEG = "seg"
 
 
 #: nodes that hold a value rather than compute one
@@ -92,7 +98,7 @@ LOGIC = frozenset({Op.AND, Op.OR, Op.NOT})
 #: operations whose result is a Boolean
 BOOLEAN = COMPARE | LOGIC
 #: the look-up table's reads (operands: the index t and the TABLE)
-TABLE_READS = frozenset({Op.TVAL, Op.TDELTA, Op.TFRAC})
+TABLE_READS = frozenset({Op.TVAL, Op.TDELTA, Op.TFRAC, Op.SEG})
 
 #: arity of each op
 ARITY: dict[Op, int] = {Op.INPUT: 0, Op.CONST: 0, Op.TABLE: 0, Op.DELAY: 1, Op.ADD: 2,
@@ -219,6 +225,11 @@ class Graph:
                                  f"{what[want]} is needed; {fix}")
             if n.op is Op.DELAY and self[n.args[0]].op is Op.TABLE:
                 raise GraphError(f"register {n.name} delays the table {n.args[0]}")
+            if n.op is Op.SEG:
+                xs = self[n.args[1]].table or ()
+                if len(xs) < 3 or any(b <= a for a, b in zip(xs, xs[1:], strict=False)):
+                    raise GraphError(f"node {n.name}: the breakpoints {n.args[1]} must be 3 or "
+                                     "more, strictly increasing (lut(..., breakpoints=…))")
         for o in self.outputs:
             if self.is_boolean(o):
                 raise GraphError(f"output {o} is a Boolean; an output code is a number "

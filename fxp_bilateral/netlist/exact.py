@@ -17,6 +17,7 @@ SIGN                 0                    none (−1, 0 or 1: an integer)
 TVAL, TDELTA         the table's          t: by −Ft when Ft < 0 (the index word has F ≥ 0
                                           fraction bits); the table: none
 TFRAC                max(Ft, 0)           as TVAL
+SEG t, xs            0                    t and the breakpoints xs to max(Ft, Fxs)
 AND, OR, NOT         0                    none (one-bit Booleans)
 ===================  ===================  ====================================================
 
@@ -24,6 +25,11 @@ The look-up table's index (TVAL, TDELTA, TFRAC), exactly: T = t · 2^shift at F 
 fraction bits, clamped to 0 … L with L = (N − 1) · 2^F; the grid point i = min(⌊T / 2^F⌋,
 N − 2) and the fraction f = T − i · 2^F (0 ≤ f ≤ 2^F). TVAL is entry i, TDELTA entry i + 1 −
 entry i (raw integers of the table's word), TFRAC is f.
+
+The segment (SEG) of t among breakpoints xs (N ≥ 3, increasing), exactly: t and the entries
+aligned to F = max(Ft, Fxs); the segment is the largest i in 1 … N − 2 with T ≥ X_i, else 0
+(found by a tree of selects over the N − 2 comparisons, which quantized breakpoints keep
+monotone: :mod:`.ir`).
 """
 
 from __future__ import annotations
@@ -50,7 +56,7 @@ def exact_frac(op: Op, fracs: Sequence[int]) -> int:
         return fracs[1]
     if op is Op.TFRAC:
         return max(fracs[0], 0)
-    if op is Op.SIGN or (op in BOOLEAN and op not in COMPARE):
+    if op in (Op.SIGN, Op.SEG) or (op in BOOLEAN and op not in COMPARE):
         return 0
     return max(fracs)
 
@@ -61,9 +67,23 @@ def shifts(op: Op, fracs: Sequence[int], F: int) -> list[int]:
         return [F - f for f in fracs]
     if op is Op.SELECT:
         return [0, F - fracs[1], F - fracs[2]]
+    if op is Op.SEG:
+        return [seg_frac(fracs) - f for f in fracs]
     if op in TABLE_READS:
         return [max(0, -fracs[0]), 0]
     return [0] * len(fracs)
+
+
+def seg_frac(fracs: Sequence[int]) -> int:
+    """Fraction bits SEG compares at: the index's and the breakpoints' (module doc)."""
+    return max(fracs)
+
+
+def seg_range(T: Range, xs: Sequence[int]) -> tuple[int, int, tuple[int, ...]]:
+    """SEG's exact range 0 … N − 2 and what it holds: the aligned index T, the aligned
+    breakpoints it compares with (xs[1] … xs[N − 2]) and the segments."""
+    inner = xs[1:-1]
+    return 0, len(xs) - 2, (*T, min(inner), max(inner), 0, len(xs) - 2)
 
 
 def index_frac(t_frac: int) -> int:

@@ -17,6 +17,9 @@ sign        a in its own signed word: gt = a > 0, lt = a < 0, sp = gt ? 1 : 0, e
 min / max   c = a < b, e = c ? a : b (min) or c ? b : a (max)
 table read  T < 0 → 0, T > (N−1)·2^F → (N−1)·2^F (tc), g = ⌊tc / 2^F⌋, g > N−2 → N−2 (i);
             then the ROM entry i (TVAL, TDELTA) or tc − i·2^F (TFRAC)
+segment     c_j = T ≥ X_j (j = 1 … N − 2, the breakpoints as literals), then a balanced tree
+            of selects: over j … k, c_m ? (m … k) : (j … m − 1), m the middle, a leaf its
+            literal — the largest j with c_j (0 if none) in ⌈log2(N − 1)⌉ selects deep
 ==========  ==================================================================================
 
 Every value a primitive reads or writes carries its word (:class:`~.netlist.Word`): a
@@ -30,9 +33,9 @@ Booleans, the HDL spells a comparison only selects read inside the select) and l
 what it has no port for (the HDL, HLS: a clamp's Report).
 
 Temporaries are named ``<tag>_<cell>``; the tags are oa, ob (aligned operands), ma, mb (a
-product's), e (the exact result), r (rounded), and the composites' nl, gt, lt, lw, lim, na, sp,
-ti, ln, tl, gl, tc, g0, gi, gs. The HDL's own wires of a cell (bs, hi, lo, ov, gx, q, p, k<j>)
-use other tags.
+product's), e (the exact result), r (rounded), and the composites' nl, gt, lt, lw, lim, na,
+sp, ti, ln, tl, gl, tc, g0, gi, gs, ge<j>, su<j>, sl<j>. The HDL's own wires of a cell (bs,
+hi, lo, ov, gx, q, p, k<j>) use other tags.
 
 The C, HLS C++, Verilog and VHDL targets and the bit-accurate engines (the table
 interpreter, the graph, design and double-word kernels, through engines/program.py's
@@ -342,6 +345,8 @@ def _operation(nl: Netlist, c: Cell) -> list[Prim]:
         pb, b = aligned(1, "oa")
         pc, cc = aligned(2, "ob")
         return [pb, pc, Select(e, srcs[0], b, cc)]
+    if op is Op.SEG:
+        return _segment(nl, c, srcs[0], e)
     if op in (Op.TVAL, Op.TDELTA, Op.TFRAC):
         return _table(nl, c, srcs[0], e)
     raise AssertionError(f"no lowering of {op}")  # every cell op is lowered above
@@ -371,11 +376,36 @@ def _table(nl: Netlist, c: Cell, src: Val, e: Tmp) -> list[Prim]:
     return [*out, RomRead(e, rom.name, gi)]
 
 
+def _segment(nl: Netlist, c: Cell, src: Val, e: Tmp) -> list[Prim]:
+    """The segment of the index among the breakpoints (module doc)."""
+    ix = c.index
+    assert ix is not None and ix.n >= 3
+    n, E = c.name, c.exact
+    C = _signed(E.width, ix.frac)  # the comparison word: the exact width at seg_frac
+    t = Tmp("ti", n, C)
+    xs = [r << c.operands[1].shift for r in nl.table(ix.table).raws]
+    out: list[Prim] = [Align(t, src, c.operands[0].shift)]
+    ge = {j: Tmp(f"ge{j}", n, BOOL) for j in range(1, ix.n - 1)}
+    out += [Compare(ge[j], ">=", t, Lit(xs[j], C)) for j in ge]
+
+    def tree(lo: int, hi: int, dst: Tmp) -> Ref:
+        """The largest j in lo … hi with ge[j] (lo when none above it); dst for the root."""
+        if lo == hi:
+            return Lit(lo, E)
+        m = (lo + hi + 1) // 2
+        a, b = tree(m, hi, Tmp(f"su{m}", n, E)), tree(lo, m - 1, Tmp(f"sl{m}", n, E))
+        out.append(Select(dst, ge[m], a, b))
+        return dst
+
+    tree(0, ix.n - 2, e)
+    return out
+
+
 def rom_of(nl: Netlist, c: Cell) -> Rom | None:
     """The ROM of a TVAL (the entries but the last) or TDELTA (the steps) cell, at its exact
     word; None for any other cell."""
     ix = c.index
-    if ix is None or c.op is Op.TFRAC:
+    if ix is None or c.op not in (Op.TVAL, Op.TDELTA):
         return None
     t = nl.table(ix.table)
     if c.op is Op.TVAL:

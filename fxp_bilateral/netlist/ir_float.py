@@ -1,7 +1,8 @@
 """The float reference's cell programs: every operation node of a graph lowered once into
 primitives on float64 values — the composite cells lowered as :mod:`.ir` lowers them (clamp,
 abs, min/max, the table's index), without words, alignment or quantization — which the
-float engines render (engines/program.py).
+float engines render (engines/program.py); the segment of non-uniform breakpoints as the
+same tree of selects.
 
 A primitive is :class:`FOp` (an operation of :data:`FLOAT_OPS` on one to three values),
 :class:`FRom` (a table's entries or steps at an index), :class:`FOut` (an output code: the
@@ -133,6 +134,8 @@ def _operation(graph: Graph, n: Node, args: tuple[FRef, ...], e: FTmp | FVal
         b, lt = args[1], FTmp("lt", name)
         first, second = (a, b) if op is Op.MIN else (b, a)
         return [FOp("lt", lt, (a, b)), FOp("select", e, (lt, first, second))]
+    if op is Op.SEG:
+        return _segment(graph, n, a, e)
     if op in (Op.TVAL, Op.TDELTA, Op.TFRAC):
         table = graph[n.args[1]].table
         assert table is not None
@@ -148,6 +151,27 @@ def _operation(graph: Graph, n: Node, args: tuple[FRef, ...], e: FTmp | FVal
             return [*out, FOp("sub", e, (tc, gi))]
         return [*out, FRom(e, n.args[1], op is Op.TDELTA, gi)]
     raise AssertionError(f"no float lowering of {op}")  # every op is lowered above
+
+
+def _segment(graph: Graph, n: Node, a: FRef, e: FTmp | FVal) -> list[FPrim]:
+    """The segment of ``a`` among the breakpoints: the comparisons and the tree of selects
+    of :mod:`.ir`, on the exact breakpoints."""
+    xs = graph[n.args[1]].table
+    assert xs is not None and len(xs) >= 3
+    ge = {j: FTmp(f"ge{j}", n.name) for j in range(1, len(xs) - 1)}
+    out: list[FPrim] = [FOp("ge", ge[j], (a, FLit(xs[j]))) for j in ge]
+
+    def tree(lo: int, hi: int, dst: FTmp | FVal) -> FRef:
+        if lo == hi:
+            return FLit(float(lo))
+        m = (lo + hi + 1) // 2
+        up = tree(m, hi, FTmp(f"su{m}", n.name))
+        down = tree(lo, m - 1, FTmp(f"sl{m}", n.name))
+        out.append(FOp("select", dst, (ge[m], up, down)))
+        return dst
+
+    tree(0, len(xs) - 2, e)
+    return out
 
 
 _lowered: dict[int, tuple[weakref.ref[Graph], tuple[tuple[str, tuple[FPrim, ...]], ...]]] = {}

@@ -9,7 +9,16 @@ import weakref
 from ..errors import UserError
 from ..fixedpoint.design import Design
 from ..model.graph import BOOLEAN, COMPARE, SOURCES, TABLE_READS, Graph, Node, Op
-from .exact import exact_frac, exact_range, frac_range, index_bounds, index_frac, shifts
+from .exact import (
+    exact_frac,
+    exact_range,
+    frac_range,
+    index_bounds,
+    index_frac,
+    seg_frac,
+    seg_range,
+    shifts,
+)
 from .netlist import (
     BOOL,
     MAX_INTERMEDIATE_BITS,
@@ -118,7 +127,11 @@ def _lower(d: Design) -> Netlist:
             order.append(Logic(n.name, n.op, ops, logic_exact, n.group, n.doc))
             continue
         index = None
-        if n.op in TABLE_READS:
+        if n.op is Op.SEG:  # compares at seg_frac: the index word's fraction bits
+            tab = table_of[n.args[1]]
+            index = TableIndex(tab.name, tab.n, seg_frac(fracs))
+            elo, ehi, held = seg_range(aligned[0], [r << sh_ops[1] for r in tab.raws])
+        elif n.op in TABLE_READS:
             tab = table_of[n.args[1]]
             index = TableIndex(tab.name, tab.n, F if n.op is Op.TFRAC else index_frac(fracs[0]))
             if n.op is Op.TFRAC:

@@ -53,7 +53,11 @@ def quantizer_levels(c: Cell | Logic) -> int:
 
 
 def op_levels(c: Cell | Logic) -> int:
-    """Levels of the operation itself (:data:`OP_LEVELS`; 1 for the others)."""
+    """Levels of the operation itself (:data:`OP_LEVELS`; 1 for the others; the segment of
+    N breakpoints its comparisons and a tree of ⌈log2(N − 1)⌉ selects)."""
+    if c.op is Op.SEG:
+        assert isinstance(c, Cell) and c.index is not None
+        return 1 + (c.index.n - 2).bit_length()
     return OP_LEVELS.get(c.op, 1)
 
 
