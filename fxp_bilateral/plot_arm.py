@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .engines import vm
+from .engines import physics
 from .engines.sim import RunResult, plant_row
 from .params import Arm
 
@@ -29,13 +29,13 @@ def cartesian(j0: RunResult, j1: RunResult, arm: Arm, step: int = 1
     P = plant_row(j0.run.params, j0.run.scenario, arm)[None, :]
     ls = np.array([arm.l1, arm.l2])
     idx = np.arange(0, j0.steps, step)
-    x0, y0 = P[0, vm.Pl.X0], P[0, vm.Pl.Y0]
+    x0, y0 = P[0, physics.Pl.X0], P[0, physics.Pl.Y0]
     out: dict[str, np.ndarray] = {k: np.zeros((len(idx), 2)) for k in ("p_m", "p_s", "F_h", "F_e")}
     for n, i in enumerate(idx):
         for who, col, force, fcol in (("p_m", 0, "F_h", 2), ("p_s", 1, "F_e", 3)):
             q1 = arm.q1 + j0.phys[i, col] / ls[0]
             q2 = arm.q2 + j1.phys[i, col] / ls[1]
-            x, y, a, b, c, d = vm._arm_kin(P, 0, q1, q2)
+            x, y, a, b, c, d = physics._arm_kin(P, 0, q1, q2)
             out[who][n] = (x - x0, y - y0)
             tau = ls * np.array([j0.phys[i, fcol], j1.phys[i, fcol]])
             # least squares: a pose at the elbow's singularity draws, it does not raise

@@ -17,7 +17,7 @@ import pytest
 
 from fxp_bilateral.analysis.report import analyze
 from fxp_bilateral.controllers import build_graph
-from fxp_bilateral.engines import vm
+from fxp_bilateral.engines import physics
 from fxp_bilateral.engines.sim import FloatController, Run, simulate
 from fxp_bilateral.load import config_from_dict
 from fxp_bilateral.metrics import scenario_metrics
@@ -34,19 +34,18 @@ NSUB = 2
 def slave_periods(f_s: float, v0: float, periods: int) -> tuple[list[float], list[float]]:
     """The plant's slave side alone (no wall), a constant motor force f_s, from v0 at 0:
     positions and velocities after each period (the kernel's own period function)."""
-    eng = vm.pure()
-    P = np.zeros((1, vm.N_PLANT))
-    P[0, vm.Pl.M_M] = P[0, vm.Pl.M_S] = M
-    P[0, vm.Pl.F_C] = F_C
+    P = np.zeros((1, physics.N_PLANT))
+    P[0, physics.Pl.M_M] = P[0, physics.Pl.M_S] = M
+    P[0, physics.Pl.F_C] = F_C
     SEG = np.array([[[0.0, 1.0, 0.0, 0.0]]])  # the hand holds 0 (the master is irrelevant)
-    W = np.zeros(vm.N_WORK)
-    W[vm.Wk.VS] = v0
-    W[vm.Wk.FAS] = f_s
+    W = np.zeros(physics.N_WORK)
+    W[physics.Wk.VS] = v0
+    W[physics.Wk.FAS] = f_s
     xs, vs = [], []
     for k in range(periods):
-        eng._plant_period(SEG, 0, 1, k * TS, TS, NSUB, W, P)
-        xs.append(float(W[vm.Wk.XS]))
-        vs.append(float(W[vm.Wk.VS]))
+        physics._plant_period(SEG, 0, 1, k * TS, TS, NSUB, W, P)
+        xs.append(float(W[physics.Wk.XS]))
+        vs.append(float(W[physics.Wk.VS]))
     return xs, vs
 
 

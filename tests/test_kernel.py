@@ -321,7 +321,7 @@ def test_auto_compiles_only_where_it_pays_or_is_cached(tmp_path: Path,
     enough to pay the compile, or a design whose kernel is in the cache, runs the kernel;
     several designs weigh the graph kernel, inside a search against the search's steps; the
     float reference stays on the interpreter."""
-    from fxp_bilateral.engines import sim, vm
+    from fxp_bilateral.engines import sim
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
@@ -332,27 +332,30 @@ def test_auto_compiles_only_where_it_pays_or_is_cached(tmp_path: Path,
     prog = sim._program(d.graph)
     ctl = sim._ctl([d], prog, True)
     low = d.lowered  # type: ignore[union-attr]
-    assert kmod.kernel(prog, ctl, low=low, steps=1000) is vm
+    vm = kmod.kernel(prog, None, kind="table").__name__  # the table interpreter's module
+    assert kmod.kernel(prog, ctl, low=low, steps=1000).__name__ == vm
     pays = int(kmod.COMPILE_S["design"] / kmod.SAVING_S["design"]) + 1
-    assert kmod.kernel(prog, ctl, low=low, steps=pays) is not vm  # imported, compiled on first call
+    # imported, compiled on first call
+    assert kmod.kernel(prog, ctl, low=low, steps=pays).__name__ != vm
     cfg = load_config(None)
     other = sim.as_model(Pipeline(dataclasses.replace(
         cfg, types={"default": {"wl": 28, "const_wl": 18}}, source="wl28")).design)
     two = sim._ctl([d, other], prog, True)
-    assert kmod.kernel(prog, two, low=low, steps=pays) is vm  # the graph kernel pays later
+    assert kmod.kernel(prog, two, low=low, steps=pays).__name__ == vm  # the graph kernel pays later
     with kmod.expect_graph(10**10):  # a search: its many batches pay the graph kernel
         g = kmod.kernel(prog, two, low=low, steps=1000)
-        assert g is not vm
+        assert g.__name__ != vm
     monkeypatch.setattr(kmod, "_loaded", {})  # imported, never called: nothing compiled
-    assert kmod.kernel(prog, two, low=low, steps=1000) is vm
-    assert kmod.kernel(prog, None, steps=10**12) is vm  # the float reference
+    assert kmod.kernel(prog, two, low=low, steps=1000).__name__ == vm
+    assert kmod.kernel(prog, None, steps=10**12).__name__ == vm  # the float reference
     monkeypatch.setattr(kmod, "_loaded", {})
-    assert kmod.kernel(prog, ctl, low=low, steps=1000) is vm  # written, never compiled: not cached
+    # written, never compiled: not cached
+    assert kmod.kernel(prog, ctl, low=low, steps=1000).__name__ == vm
     monkeypatch.setenv("FXPB_KERNEL", "design")
     open_loop(pipe.design, [stress_codes(600)])  # compiles it into the cache
     monkeypatch.setenv("FXPB_KERNEL", "auto")
     monkeypatch.setattr(kmod, "_loaded", {})
-    assert kmod.kernel(prog, ctl, low=low, steps=1000) is not vm  # cached: the design kernel
+    assert kmod.kernel(prog, ctl, low=low, steps=1000).__name__ != vm  # cached: the design kernel
 
 
 def test_the_design_kernel_memo_keys_on_values_not_addresses() -> None:

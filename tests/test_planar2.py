@@ -13,7 +13,7 @@ import pytest
 
 from fxp_bilateral.analysis.arm import jacobian, mass_matrix
 from fxp_bilateral.config import parse_config
-from fxp_bilateral.engines import vm
+from fxp_bilateral.engines import physics
 from fxp_bilateral.engines.sim import Run, axis_runs, open_loop, plant_row, simulate
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.load import config_from_dict
@@ -43,14 +43,14 @@ def _params() -> Params:
 
 
 def _plant(params: Params, sc: Scenario, K_h: float = 0.0, B_h: float = 0.0,
-           target: tuple[float, float] = (0.0, 0.0)) -> vm.Plant:
+           target: tuple[float, float] = (0.0, 0.0)) -> physics.Plant:
     """A device's two plant rows with a fixed hand target (offset from the home point)."""
     P = np.stack([plant_row(params.axis(k), replace(sc.axis(k), K_h=K_h or 1.0), ARM)
                   for k in range(2)])
-    P[:, vm.Pl.K_H] = K_h
-    P[:, vm.Pl.B_H] = B_h
+    P[:, physics.Pl.K_H] = K_h
+    P[:, physics.Pl.B_H] = B_h
     SEG = np.array([[[0.0, 1.0, target[0], target[0]]], [[0.0, 1.0, target[1], target[1]]]])
-    return vm.Plant(P, SEG, np.array([1, 1]), np.zeros((2, 1, 2)), np.array([0, 0]))
+    return physics.Plant(P, SEG, np.array([1, 1]), np.zeros((2, 1, 2)), np.array([0, 0]))
 
 
 def _textbook_M(q2: float, mot: tuple[float, float]) -> np.ndarray:
@@ -80,12 +80,12 @@ def test_jacobian_is_the_derivative_of_the_end_effector() -> None:
     for j in range(2):
         dq = np.array(q)
         dq[j] += h
-        a = np.array(vm._arm_kin(P, 0, *dq)[:2])
+        a = np.array(physics._arm_kin(P, 0, *dq)[:2])
         dq[j] -= 2 * h
-        b = np.array(vm._arm_kin(P, 0, *dq)[:2])
+        b = np.array(physics._arm_kin(P, 0, *dq)[:2])
         num[:, j] = (a - b) / (2 * h)
     np.testing.assert_allclose(jacobian(_params(), ARM, q), num, atol=1e-8)
-    x, y = vm._arm_kin(P, 0, *q)[:2]
+    x, y = physics._arm_kin(P, 0, *q)[:2]
     assert (x, y) == pytest.approx((ARM.l1 * math.cos(q[0]) + ARM.l2 * math.cos(sum(q)),
                                     ARM.l1 * math.sin(q[0]) + ARM.l2 * math.sin(sum(q))),
                                    abs=1e-15)
@@ -102,21 +102,22 @@ def test_free_arm_keeps_its_energy_and_angular_momentum() -> None:
     coupled motion (RK4: to 1e-9 over 0.2 s)."""
     p = _params()
     plant = _plant(p, p.scenarios[0])
-    W0, W1 = np.zeros(vm.N_WORK), np.zeros(vm.N_WORK)
-    W0[vm.Wk.VM], W1[vm.Wk.VM] = 0.05, -0.12  # m/s at the link tips
+    W0, W1 = np.zeros(physics.N_WORK), np.zeros(physics.N_WORK)
+    W0[physics.Wk.VM], W1[physics.Wk.VM] = 0.05, -0.12  # m/s at the link tips
     mot = (p.plant.m_m, p.plant.m_m)
 
     def invariants() -> tuple[float, float]:
-        q, dq = _state(W0, W1, vm.Wk.XM, vm.Wk.VM)
+        q, dq = _state(W0, W1, physics.Wk.XM, physics.Wk.VM)
         M = _textbook_M(q[1], mot)
         return 0.5 * dq @ M @ dq, (M @ dq)[0]
 
     T0, L0 = invariants()
-    q_start = _state(W0, W1, vm.Wk.XM, vm.Wk.VM)[0]
+    q_start = _state(W0, W1, physics.Wk.XM, physics.Wk.VM)[0]
     for k in range(10_000):
-        vm._arm_period(plant, W0, W1, 0, k, 2)
+        physics._arm_period(plant, W0, W1, 0, k, 2)
     T1, L1 = invariants()
-    assert np.abs(_state(W0, W1, vm.Wk.XM, vm.Wk.VM)[0] - q_start).max() > 0.05  # it moved
+    moved = np.abs(_state(W0, W1, physics.Wk.XM, physics.Wk.VM)[0] - q_start).max()
+    assert moved > 0.05
     assert abs(T1 - T0) < 1e-9 * T0 and abs(L1 - L0) < 1e-9 * abs(L0)
 
 
@@ -126,10 +127,10 @@ def test_hand_pulls_the_free_master_to_its_target() -> None:
     p = _params()
     target = (0.006, -0.004)
     plant = _plant(p, p.scenarios[0], K_h=300.0, B_h=4.0, target=target)
-    W0, W1 = np.zeros(vm.N_WORK), np.zeros(vm.N_WORK)
+    W0, W1 = np.zeros(physics.N_WORK), np.zeros(physics.N_WORK)
     for k in range(100_000):  # 2 s
-        vm._arm_period(plant, W0, W1, 0, k, 2)
-    q, dq = _state(W0, W1, vm.Wk.XM, vm.Wk.VM)
+        physics._arm_period(plant, W0, W1, 0, k, 2)
+    q, dq = _state(W0, W1, physics.Wk.XM, physics.Wk.VM)
     x0 = ARM.l1 * math.cos(ARM.q1) + ARM.l2 * math.cos(ARM.q1 + ARM.q2)
     y0 = ARM.l1 * math.sin(ARM.q1) + ARM.l2 * math.sin(ARM.q1 + ARM.q2)
     x = ARM.l1 * math.cos(q[0]) + ARM.l2 * math.cos(q[0] + q[1])
@@ -145,22 +146,22 @@ def test_slave_pressed_into_a_corner_balances_its_torque() -> None:
     p = _params()
     plant = _plant(p, p.scenario("soft"))
     P = plant.P
-    P[0, vm.Pl.X_W], P[1, vm.Pl.X_W] = 0.002, 0.001
-    P[:, vm.Pl.K_E], P[:, vm.Pl.B_E], P[:, vm.Pl.HAS_WALL] = 3000.0, 2.0, 1.0
+    P[0, physics.Pl.X_W], P[1, physics.Pl.X_W] = 0.002, 0.001
+    P[:, physics.Pl.K_E], P[:, physics.Pl.B_E], P[:, physics.Pl.HAS_WALL] = 3000.0, 2.0, 1.0
     J = jacobian(p, ARM, (ARM.q1, ARM.q2))
     tau = J.T @ np.array([2.0, 1.0])  # into the corner, at the home pose
-    W0, W1 = np.zeros(vm.N_WORK), np.zeros(vm.N_WORK)
-    W0[vm.Wk.FAS], W1[vm.Wk.FAS] = tau[0] / ARM.l1, tau[1] / ARM.l2
+    W0, W1 = np.zeros(physics.N_WORK), np.zeros(physics.N_WORK)
+    W0[physics.Wk.FAS], W1[physics.Wk.FAS] = tau[0] / ARM.l1, tau[1] / ARM.l2
     for k in range(100_000):
-        vm._arm_period(plant, W0, W1, 0, k, 2)
-    fh0, fe0, fh1, fe1, touch, *_ = vm._arm_sense(plant, W0, W1, 0, 0)
+        physics._arm_period(plant, W0, W1, 0, k, 2)
+    fh0, fe0, fh1, fe1, touch, *_ = physics._arm_sense(plant, W0, W1, 0, 0)
     assert touch
-    assert abs(W0[vm.Wk.VS]) < 1e-7 and abs(W1[vm.Wk.VS]) < 1e-7
+    assert abs(W0[physics.Wk.VS]) < 1e-7 and abs(W1[physics.Wk.VS]) < 1e-7
     np.testing.assert_allclose([fe0 * ARM.l1, fe1 * ARM.l2], tau, rtol=1e-6)
-    q, _ = _state(W0, W1, vm.Wk.XS, vm.Wk.VS)
+    q, _ = _state(W0, W1, physics.Wk.XS, physics.Wk.VS)
     F = np.linalg.solve(jacobian(p, ARM, (q[0], q[1])).T, tau)
-    x0, y0 = vm._arm_kin(P, 0, ARM.q1, ARM.q2)[:2]
-    x, y = vm._arm_kin(P, 0, q[0], q[1])[:2]
+    x0, y0 = physics._arm_kin(P, 0, ARM.q1, ARM.q2)[:2]
+    x, y = physics._arm_kin(P, 0, q[0], q[1])[:2]
     assert F == pytest.approx([3000.0 * (x - x0 - 0.002), 3000.0 * (y - y0 - 0.001)], rel=1e-6)
 
 
@@ -169,10 +170,10 @@ def test_a_shoulder_torque_alone_moves_the_elbow() -> None:
     joints by M⁻¹·τ (the textbook M at the home pose; the elbow's share is −M_12/det·τ_1)."""
     p = _params()
     plant = _plant(p, p.scenarios[0])
-    W0, W1 = np.zeros(vm.N_WORK), np.zeros(vm.N_WORK)
-    W0[vm.Wk.FAM] = 0.5  # N at the shoulder's link tip: τ1 = 0.06 N·m
-    vm._arm_period(plant, W0, W1, 0, 0, 2)
-    _, dq = _state(W0, W1, vm.Wk.XM, vm.Wk.VM)
+    W0, W1 = np.zeros(physics.N_WORK), np.zeros(physics.N_WORK)
+    W0[physics.Wk.FAM] = 0.5  # N at the shoulder's link tip: τ1 = 0.06 N·m
+    physics._arm_period(plant, W0, W1, 0, 0, 2)
+    _, dq = _state(W0, W1, physics.Wk.XM, physics.Wk.VM)
     acc = np.linalg.solve(_textbook_M(ARM.q2, (p.plant.m_m, p.plant.m_m)),
                           [0.5 * ARM.l1, 0.0])
     assert acc[1] < 0 < acc[0]
@@ -243,8 +244,9 @@ def test_a_wide_design_device_runs_exactly(monkeypatch: pytest.MonkeyPatch) -> N
 
     p = _params()
     d = _wide_design("smc")
-    # table: vm.pure()'s loops; graph: a generated kernel module run as plain Python
-    # (kernel.pure_source); design: the compiled double-word kernel
+    # table: the table module's loops on vm.pure()'s steps; graph: a generated kernel
+    # module run as plain Python (kernel.pure_source); design: the compiled double-word
+    # kernel
     _same_device(monkeypatch, axis_runs(p, p.scenario("soft"), d), "table", "graph")
     _same_device(monkeypatch, axis_runs(p, p.scenario("soft"), d), "table", "design")
 

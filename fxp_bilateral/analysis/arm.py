@@ -18,19 +18,19 @@ from typing import Any
 
 import numpy as np
 
-from ..engines import vm
+from ..engines import physics
 from ..engines.sim import plant_row
 from ..params import Arm, Params, Scenario
 
 
 def _row(p: Params, arm: Arm) -> np.ndarray:
-    """A one-row plant array with the arm's geometry (vm.Pl columns)."""
+    """A one-row plant array with the arm's geometry (physics.Pl columns)."""
     return plant_row(p, p.scenarios[0], arm)[None, :]
 
 
 def jacobian(p: Params, arm: Arm, q: tuple[float, float]) -> np.ndarray:
     """J = ∂(x, y)/∂(q1, q2) at q."""
-    _, _, j11, j12, j21, j22 = vm._arm_kin(_row(p, arm), 0, q[0], q[1])
+    _, _, j11, j12, j21, j22 = physics._arm_kin(_row(p, arm), 0, q[0], q[1])
     return np.array([[j11, j12], [j21, j22]])
 
 
@@ -38,7 +38,7 @@ def mass_matrix(p: Params, arm: Arm, q2: float, motors: tuple[float, float]) -> 
     """M(q) [kg·m²], from the engine's joint accelerations: column j of M⁻¹ is the
     acceleration at rest under a unit torque on joint j."""
     P = _row(p, arm)
-    inv = np.array([vm._arm_accel(P, 0, motors[0], motors[1], q2, 0.0, 0.0, *u)
+    inv = np.array([physics._arm_accel(P, 0, motors[0], motors[1], q2, 0.0, 0.0, *u)
                     for u in ((1.0, 0.0), (0.0, 1.0))]).T
     return np.asarray(np.linalg.inv(inv))
 

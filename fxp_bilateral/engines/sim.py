@@ -20,7 +20,7 @@ from ..fixedpoint.design import Design
 from ..model.graph import Graph
 from ..netlist.netlist import Netlist
 from ..params import Arm, Params, Scenario
-from . import vm
+from . import physics, vm
 from .kernel import kernel, kernel_kind, wide_kernel, wide_pays, wide_rows
 from .models import Dialect, FixedController, FloatController, Model, as_model
 from .program import Lowered, Program
@@ -30,7 +30,7 @@ __all__ = ["Dialect", "FixedController", "FloatController", "Model", "Run", "Run
            "simulate_vs_float", "open_loop", "open_loop_batch", "STAT_FIELDS", "PHYS_FIELDS"]
 
 #: names of the per-run metric accumulators S[b, :] written by the kernels
-STAT_FIELDS = tuple(f.name.lower() for f in vm.St)
+STAT_FIELDS = tuple(f.name.lower() for f in physics.St)
 
 
 #: columns of the physical trace: positions [m], hand and wall forces [N], velocities [m/s],
@@ -124,8 +124,8 @@ def trajectory_segments(sc: Scenario) -> np.ndarray:
 
 def plant_row(p: Params, sc: Scenario, arm: Arm | None = None) -> np.ndarray:
     half = 2 ** (p.sensors.adc_bits - 1)
-    row = np.zeros(vm.N_PLANT)
-    Pl = vm.Pl
+    row = np.zeros(physics.N_PLANT)
+    Pl = physics.Pl
     row[Pl.M_M], row[Pl.M_S], row[Pl.K_H], row[Pl.B_H] = p.plant.m_m, p.plant.m_s, sc.K_h, sc.B_h
     row[Pl.X_W] = 0.0 if sc.x_w is None else sc.x_w
     row[Pl.K_E], row[Pl.B_E] = sc.K_e, sc.B_e
@@ -138,7 +138,7 @@ def plant_row(p: Params, sc: Scenario, arm: Arm | None = None) -> np.ndarray:
         row[Pl.L1], row[Pl.L2], row[Pl.M1], row[Pl.M2] = arm.l1, arm.l2, arm.m1, arm.m2
         row[Pl.Q1], row[Pl.Q2] = arm.q1, arm.q2
         # the home point once per run, not in every sub-step (the engine's own kinematics)
-        row[Pl.X0], row[Pl.Y0] = vm._arm_kin(row[None, :], 0, arm.q1, arm.q2)[:2]
+        row[Pl.X0], row[Pl.Y0] = physics._arm_kin(row[None, :], 0, arm.q1, arm.q2)[:2]
     return row
 
 
@@ -284,7 +284,7 @@ def _program(graph: Graph) -> Program:
     return _programs[key]
 
 
-def _plant(runs: Sequence[Run]) -> vm.Plant:
+def _plant(runs: Sequence[Run]) -> physics.Plant:
     """The plant-side arrays of a batch of runs (parameters, trajectories, noise, steps)."""
     B = len(runs)
     steps = np.array([r.scenario.steps(r.params.controller.Ts) for r in runs], dtype=np.int64)
@@ -299,7 +299,7 @@ def _plant(runs: Sequence[Run]) -> vm.Plant:
     NOISE = np.zeros((B, nmax if noisy else 1, 2))
     for b in noisy:
         NOISE[b, : steps[b]] = scenario_noise(runs[b].scenario, int(steps[b]))
-    return vm.Plant(P, SEG, NSEG, NOISE, steps)
+    return physics.Plant(P, SEG, NSEG, NOISE, steps)
 
 
 def _pairs(runs: Sequence[Run]) -> int:
@@ -350,7 +350,7 @@ def _acc(B: int, prog: Program, dialect: Dialect, exact64: bool, track: bool,
     default: a fixed-point program's temporaries follow them)."""
     nq, nn = len(prog.graph.quantized), slots or len(prog.graph)
     dtype = np.float64 if dialect is Dialect.FLOAT else (np.int64 if exact64 else object)
-    return vm.Acc(np.zeros((B, len(vm.St))), np.zeros((B, nq), dtype=np.int64),
+    return vm.Acc(np.zeros((B, len(physics.St))), np.zeros((B, nq), dtype=np.int64),
                   np.full((B, nq), -1, dtype=np.int64),
                   _range_init(B, nn if track else 1, dialect, exact64),
                   np.zeros((B, nn if last else 1), dtype=dtype))
@@ -368,7 +368,7 @@ def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
     wide = _wide([r.model for r in runs], int(steps.sum()))
     exact64 = exact64 or wide is not None
     n = int(steps.max()) if record else 0
-    trace = vm.Trace(np.zeros((B, n, 2), dtype=np.int32), np.zeros((B, n, 2), dtype=np.int32),
+    trace = physics.Trace(np.zeros((B, n, 2), dtype=np.int32), np.zeros((B, n, 2), dtype=np.int32),
                      np.zeros((B, n, len(PHYS_FIELDS)), dtype=np.float64))
     models = [r.model for r in runs]
     acc = _acc(B, prog, dialect, exact64, track_ranges, slots=_slots(models, prog))
