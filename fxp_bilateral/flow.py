@@ -184,7 +184,7 @@ def _hw(pipe: Pipeline, tmp: Path, log: Log
         f"LUT levels, latency {rep.latency_cycles} cycles"
         + (f"; {rep.axes} axes, one every {rep.axis_interval} cycles: "
            f"{rep.axes_latency_cycles} cycles" if rep.axes > 1 else ""))
-    from .targets.pnr import pnr_stage
+    from .stages.hardware import pnr_stage
 
     pnr = pnr_stage(pipe, tmp, log)  # ECP5 place and route where nextpnr-ecp5 is found
     return rep, pnr, None

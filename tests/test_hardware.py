@@ -34,6 +34,7 @@ from fxp_bilateral.cli.main import cli
 from fxp_bilateral.errors import ToolFailure, UserError
 from fxp_bilateral.load import load_config
 from fxp_bilateral.pipeline import Pipeline
+from fxp_bilateral.stages.hardware import pnr_stage
 from fxp_bilateral.targets.base import Testbench
 from fxp_bilateral.targets.gatelevel import (
     MULT18X18D_MODEL,
@@ -49,7 +50,6 @@ from fxp_bilateral.targets.pnr import (
     fitting_devices,
     parse_device,
     place_and_route,
-    pnr_stage,
 )
 from fxp_bilateral.targets.vectors import read_meta, render, sets_from_runs, write_vectors
 from fxp_bilateral.targets.verify import required_tools, run_set, verify, write_target

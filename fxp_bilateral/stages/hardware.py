@@ -4,21 +4,25 @@ with timing on a Lattice ECP5 (nextpnr)."""
 
 from __future__ import annotations
 
+import json
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..errors import ToolFailure, UserError
 from ..fileio import check_png, write_with
 from ..pipeline import Pipeline
 from ..targets.hw_report import HwReport, format_axes_trade_off, format_trade_off, plot_trade_off
-from ..targets.pnr import Nextpnr, PnrReport
-from ..targets.yosys import ECP5_ORDER, XILINX_ORDER, Yosys, require_yosys
+from ..targets.pnr import Nextpnr, PnrReport, find_nextpnr, summary_line
+from ..targets.pnr import place_and_route as run_pnr
+from ..targets.yosys import ECP5_ORDER, XILINX_ORDER, Yosys, find_yosys, require_yosys
 
 Log = Callable[[str], None]
 
 __all__ = ["AxesTradeOff", "HwReport", "PnrReport", "TradeOff", "axes_trade_off", "hw_report",
-           "place_and_route", "trade_off"]
+           "place_and_route", "pnr_stage", "trade_off"]
 
 
 def hw_report(pipe: Pipeline, yosys: Yosys | None = None, log: Log = lambda s: None,
@@ -96,3 +100,37 @@ def axes_trade_off(pipe: Pipeline, yosys: Yosys | None = None, log: Log = lambda
     y = yosys or require_yosys(order=XILINX_ORDER)
     return AxesTradeOff(tuple(run(pipe.netlist, pipe.target_options, y, axes or AXES_TRADE_OFF,
                                   log=log, family=family)))
+
+
+def pnr_stage(pipe: Pipeline, out: Path, log: Log) -> PnrReport | None:
+    """The main job's place and route, where nextpnr-ecp5 and a Yosys are found (and
+    ``FXPB_NO_PNR`` is not set): ``hw_pnr.json`` and ``hw_pnr.txt`` in ``out`` (no run times:
+    same config, same bytes), the figures under ``pnr`` in ``hw_report.json`` and the routed
+    path in ``hw_report.txt``, where the report's delay model stood alone."""
+    if os.environ.get("FXPB_NO_PNR"):
+        log("  place and route: skipped (FXPB_NO_PNR is set)")
+        return None
+    np = find_nextpnr()
+    y = find_yosys(order=ECP5_ORDER)
+    if np is None or y is None:
+        log("  place and route: skipped (nextpnr-ecp5 not found: pip install "
+            "'fxp-bilateral[fpga]')")
+        return None
+    try:
+        rep = run_pnr(pipe.netlist, pipe.target_options, None, 1, y, np, log)
+    except (UserError, ToolFailure) as e:  # the main job's other outputs stand
+        log(f"  place and route: not made: {e}")
+        return None
+    d = rep.to_json(timing=False)
+    (out / "hw_pnr.json").write_text(json.dumps(d, indent=2) + "\n")
+    (out / "hw_pnr.txt").write_text(rep.format(timing=False) + "\n")
+    hw = out / "hw_report.json"
+    if hw.is_file():
+        data = json.loads(hw.read_text())
+        data["pnr"] = d
+        hw.write_text(json.dumps(data, indent=2) + "\n")
+        txt = out / "hw_report.txt"
+        txt.write_text(txt.read_text() + f"routed instead of the delay model: {summary_line(d)} "
+                       f"({rep.critical_path_ns:.2f} ns; hw_pnr.txt)\n")
+    log(f"  {summary_line(d)}")
+    return rep

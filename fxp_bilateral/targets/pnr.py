@@ -22,7 +22,6 @@ both tool versions, the device, the seed and the clock).
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import tempfile
@@ -44,7 +43,6 @@ from .yosys import (
     TOP_FILE,
     Yosys,
     cached,
-    find_yosys,
     require_yosys,
     run_yosys,
 )
@@ -422,37 +420,3 @@ def summary_line(d: dict[str, Any]) -> str:
     return (f"ECP5 {d['device']} (nextpnr, routed): Fmax {d['fmax_mhz']:.2f} MHz, slack "
             f"{d['slack_ns']:+.2f} ns at {d['clock_hz'] / 1e6:g} MHz; critical path "
             + " -> ".join(d["critical_path"]))
-
-
-def pnr_stage(pipe: Any, out: Path, log: Callable[[str], None]) -> PnrReport | None:
-    """The main job's place and route, where nextpnr-ecp5 and a Yosys are found (and
-    ``FXPB_NO_PNR`` is not set): ``hw_pnr.json`` and ``hw_pnr.txt`` in ``out`` (no run times:
-    same config, same bytes), the figures under ``pnr`` in ``hw_report.json`` and the routed
-    path in ``hw_report.txt``, where the report's delay model stood alone."""
-    if os.environ.get("FXPB_NO_PNR"):
-        log("  place and route: skipped (FXPB_NO_PNR is set)")
-        return None
-    np = find_nextpnr()
-    y = find_yosys(order=ECP5_ORDER)
-    if np is None or y is None:
-        log("  place and route: skipped (nextpnr-ecp5 not found: pip install "
-            "'fxp-bilateral[fpga]')")
-        return None
-    try:
-        rep = place_and_route(pipe.netlist, pipe.target_options, None, 1, y, np, log)
-    except (UserError, ToolFailure) as e:  # the main job's other outputs stand
-        log(f"  place and route: not made: {e}")
-        return None
-    d = rep.to_json(timing=False)
-    (out / "hw_pnr.json").write_text(json.dumps(d, indent=2) + "\n")
-    (out / "hw_pnr.txt").write_text(rep.format(timing=False) + "\n")
-    hw = out / "hw_report.json"
-    if hw.is_file():
-        data = json.loads(hw.read_text())
-        data["pnr"] = d
-        hw.write_text(json.dumps(data, indent=2) + "\n")
-        txt = out / "hw_report.txt"
-        txt.write_text(txt.read_text() + f"routed instead of the delay model: {summary_line(d)} "
-                       f"({rep.critical_path_ns:.2f} ns; hw_pnr.txt)\n")
-    log(f"  {summary_line(d)}")
-    return rep
