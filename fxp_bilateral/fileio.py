@@ -272,3 +272,12 @@ def write_folder(out: Path, files: dict[str, bytes], force: bool = False) -> Non
             (tmp / name).write_bytes(data)
 
     replace_dir(out, build, force=force)
+
+
+def cache_dir(kind: str = "yosys") -> Path | None:
+    """Where results of ``kind`` are kept (``$XDG_CACHE_HOME/fxp-bilateral/<kind>``); None
+    when ``FXPB_NO_CACHE`` is set."""
+    if os.environ.get("FXPB_NO_CACHE"):
+        return None
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "fxp-bilateral" / kind

@@ -26,9 +26,9 @@ from .compare import Comparison
 from .config import config_to_toml
 from .errors import UserError
 from .fileio import make_marked_dir, replace_dir
-from .fixedpoint.report import DesignReport, design_of
 from .pipeline import Pipeline
 from .stages.codegen import Generated, Vectors, Verification, generate, vectors, verify
+from .stages.design_report import DesignReport, design_of
 from .stages.result import FlowResult
 from .stages.simulation import Simulation, simulate
 from .targets.hw_report import HwReport

@@ -17,16 +17,31 @@ from typing import Any
 
 from .config import Config, parse_config, read_config_file
 from .controllers import build_graph, controller_info
+from .errors import UserError
 from .fixedpoint.design import merge_types, parse_types_table
+from .model.graph import Graph
 from .params import Params
+from .targets.names import check_names
 
-__all__ = ["load_config", "config_from_dict", "resolve_types"]
+__all__ = ["load_config", "config_from_dict", "controller_graph", "resolve_types"]
+
+
+def controller_graph(p: Params) -> Graph:
+    """The controller's graph (:func:`~fxp_bilateral.controllers.build_graph`), refused
+    when a node is one no target can spell (every target's reserved names: a bad name is
+    refused here, by every command, not at code generation)."""
+    g = build_graph(p)
+    try:
+        check_names(g)
+    except UserError as e:
+        raise UserError(f"controller '{p.controller.name}': {e}") from None
+    return g
 
 
 def resolve_types(cfg: Config) -> Config:
     """``cfg`` with its effective ``[types]`` table (module doc), validated."""
     name = cfg.params.controller.name
-    graph = build_graph(cfg.params)  # the controller loads and its graph is valid
+    graph = controller_graph(cfg.params)  # the controller loads and its graph is valid
     rules = controller_info(name).rules
     if cfg.types:  # keys, names, type strings and modes: checked before any work starts
         types = merge_types(rules, cfg.types)

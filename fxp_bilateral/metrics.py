@@ -6,8 +6,6 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import numpy as np
-
 from .engines.sim import Dialect, RunResult
 
 
@@ -62,15 +60,3 @@ def worst_axis(axes: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         else:
             out[k] = v
     return out
-
-
-def code_diff_max(a: np.ndarray, b: np.ndarray) -> int:
-    """Max |a − b| over two integer code traces of the same length (LSB)."""
-    if a.shape != b.shape:
-        raise ValueError("traces of different lengths")
-    return int(np.max(np.abs(a.astype(np.int64) - b.astype(np.int64)))) if a.size else 0
-
-
-def code_diff_rms(a: np.ndarray, b: np.ndarray) -> float:
-    d = a.astype(np.float64) - b.astype(np.float64)
-    return float(np.sqrt(np.mean(d * d))) if d.size else 0.0

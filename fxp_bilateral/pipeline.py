@@ -14,12 +14,11 @@ from collections.abc import Sequence
 from functools import cached_property
 
 from .config import Config, config_hash
-from .controllers import build_graph
 from .engines.compare import node_ranges
 from .engines.sim import FloatController, RunResult, axis_runs, simulate
 from .errors import UserError
 from .fixedpoint.design import Design, resolve_design
-from .load import load_config
+from .load import controller_graph, load_config
 from .model.graph import Graph
 from .netlist.lowering import lower
 from .netlist.netlist import Netlist
@@ -45,9 +44,9 @@ class Pipeline:
         """The controller's dataflow graph, built from the parameters: one graph on every
         axis (``[axes] n``), refused when an axis's parameters would change its constants."""
         p = self.cfg.params
-        g = build_graph(p)
+        g = controller_graph(p)
         for k in range(p.axes.n if p.axes.n > 1 else 0):
-            gk = build_graph(p.axis(k))
+            gk = controller_graph(p.axis(k))
             if gk != g:
                 diff = next((a.name for a, b in zip(g, gk, strict=False) if a != b), "?")
                 raise UserError(

@@ -17,7 +17,6 @@ from hypothesis import strategies as st
 
 from fxp_bilateral.config import Config
 from fxp_bilateral.errors import UserError
-from fxp_bilateral.fixedpoint.report import design_of, format_design
 from fxp_bilateral.load import load_config
 from fxp_bilateral.model.builder import GraphBuilder
 from fxp_bilateral.model.graph import Graph, Op
@@ -25,6 +24,7 @@ from fxp_bilateral.netlist.csd import signed_digits
 from fxp_bilateral.netlist.dsp import dsp48e_total, products, shift_adds
 from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline
+from fxp_bilateral.stages.design_report import design_of, format_design
 from fxp_bilateral.targets.hdl import HdlPlan
 from fxp_bilateral.targets.hw_report import find_yosys, hw_report
 from fxp_bilateral.targets.registry import target

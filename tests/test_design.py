@@ -19,13 +19,13 @@ from fxp_bilateral.fixedpoint.design import (
     resolve_design,
 )
 from fxp_bilateral.fixedpoint.fxtype import FxType, Overflow, Round
-from fxp_bilateral.fixedpoint.ranges import propose
-from fxp_bilateral.fixedpoint.report import design_report
 from fxp_bilateral.load import config_from_dict, load_config
 from fxp_bilateral.netlist.dsp import dsp48e_count, dsp48e_total, products
 from fxp_bilateral.netlist.lowering import lower
 from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline, design_for
+from fxp_bilateral.stages.design_report import design_report
+from fxp_bilateral.stages.ranges import propose
 
 ROOT = Path(__file__).resolve().parents[1]
 GRAPH = build_graph(Params())

@@ -108,11 +108,48 @@ def test_the_cycle_check_finds_a_planted_cycle(tmp_path: Path) -> None:
     assert cycles(module_imports(pkg)) == [["fxp_bilateral.a", "fxp_bilateral.sub.b"]]
 
 
+def package_imports(graph: dict[str, set[str]]) -> dict[str, set[str]]:
+    """The module graph seen by package: every module stands for its top-level package under
+    fxp_bilateral (a top-level module for itself); the root ``__init__`` is left out."""
+    def pkg(m: str) -> str:
+        return ".".join(m.split(".")[:2])
+
+    out: dict[str, set[str]] = {}
+    for m, ts in graph.items():
+        if m.count(".") == 0:
+            continue
+        out.setdefault(pkg(m), set()).update(
+            pkg(t) for t in ts if t.count(".") and pkg(t) != pkg(m))
+    return out
+
+
+def test_no_package_imports_another_that_imports_it_back() -> None:
+    """Packages form layers: model, fixedpoint, netlist, engines, targets, … up to the
+    pipeline, the stages and the CLI (every import statement counted, as for modules)."""
+    assert cycles(package_imports(module_imports(PKG))) == []
+
+
+def test_the_package_check_finds_a_planted_package_cycle(tmp_path: Path) -> None:
+    pkg = tmp_path / "fxp_bilateral"
+    for sub in ("low", "high"):
+        (pkg / sub).mkdir(parents=True)
+        (pkg / sub / "__init__.py").write_text("")
+    (pkg / "__init__.py").write_text("")
+    (pkg / "high" / "a.py").write_text("from ..low import b\n")
+    (pkg / "low" / "b.py").write_text("")
+    assert cycles(package_imports(module_imports(pkg))) == []
+    (pkg / "low" / "c.py").write_text("def f():\n    from ..high import a  # upward\n")
+    assert cycles(module_imports(pkg)) == []  # no module cycle …
+    assert cycles(package_imports(module_imports(pkg))) == [
+        ["fxp_bilateral.high", "fxp_bilateral.low"]]  # … but the packages import each other
+
+
 # --- the quantization rules live in the netlist ---------------------------------------------------
 #: files that spell the netlist's steps: engines, emitters, schedulers, cost models, templates
 SPELLERS = [*(PKG / "targets" / f for f in ("c.py", "hdl.py", "rtl.py", "rtl_build.py",
                                             "verilog.py", "vhdl.py", "hls.py")),
-            *(PKG / "engines" / f for f in ("vm.py", "program.py", "sim.py", "models.py")),
+            *(PKG / "engines" / f for f in ("vm.py", "program.py", "sim.py", "models.py",
+                                            "physics.py", "kernel.py")),
             *(PKG / "netlist" / f for f in ("schedule.py", "share.py", "stages.py",
                                             "registers.py", "dsp.py")),
             PKG / "explore" / "cost.py", *sorted((ROOT / "templates").rglob("*.j2"))]

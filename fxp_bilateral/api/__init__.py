@@ -25,7 +25,6 @@ from ..config import Config
 from ..controllers import ControllerInfo, controller_info
 from ..errors import UserError
 from ..fixedpoint.quantize import QuantizeResult, quantize_value
-from ..fixedpoint.report import DesignReport, design_of
 from ..flow import run_flow
 from ..load import load_config
 from ..params import Params
@@ -41,6 +40,7 @@ from ..stages.codegen import (
     vectors,
     verify,
 )
+from ..stages.design_report import DesignReport, design_of
 from ..stages.explore import Optimization, SweepResult, optimize, sweep
 from ..stages.hardware import (
     AxesTradeOff,

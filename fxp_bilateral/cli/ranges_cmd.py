@@ -8,9 +8,9 @@ import click
 
 from ..fileio import check_writable, write_atomic
 from ..fixedpoint.design import parse_types_table
-from ..fixedpoint.ranges import proposal_toml, propose
 from ..netlist.dsp import dsp48e_total
 from ..netlist.lowering import lower
+from ..stages.ranges import proposal_toml, propose
 from .options import config_option, force_option, get_pipeline
 
 

@@ -125,8 +125,8 @@ def controller_info(ref: str) -> ControllerInfo:
 
 def build_graph(p: Params) -> Graph:
     """The graph of the controller ``p.controller.name`` for the parameters ``p``, checked
-    against the teleoperator's interface (two ADC inputs, two DAC outputs) and against every
-    target's reserved names (a node no target can spell is refused here, by every command)."""
+    against the teleoperator's interface (two ADC inputs, two DAC outputs); the loader
+    (:func:`fxp_bilateral.load.controller_graph`) checks every target's reserved names too."""
     ref = p.controller.name
     info = controller_info(ref)
     try:
@@ -144,12 +144,6 @@ def build_graph(p: Params) -> Graph:
     if not g.title:
         g = Graph(g.nodes, g.outputs, g.estimates, info.title)
     _check_interface(ref, g, p)
-    from ..targets.names import check_names
-
-    try:
-        check_names(g)
-    except UserError as e:
-        raise UserError(f"controller '{ref}': {e}") from None
     return g
 
 

@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from ..fixedpoint.design import Design
-from ..metrics import code_diff_max, code_diff_rms
 from ..model.graph import Graph, Op
 from .sim import FloatController, RunResult, open_loop
 
@@ -80,3 +79,15 @@ def overflow_by_node(r: RunResult) -> dict[str, int]:
 
 def total_overflows(results: Sequence[RunResult]) -> int:
     return int(sum(np.sum(r.overflow_counts) for r in results))
+
+
+def code_diff_max(a: np.ndarray, b: np.ndarray) -> int:
+    """Max |a − b| over two integer code traces of the same length (LSB)."""
+    if a.shape != b.shape:
+        raise ValueError("traces of different lengths")
+    return int(np.max(np.abs(a.astype(np.int64) - b.astype(np.int64)))) if a.size else 0
+
+
+def code_diff_rms(a: np.ndarray, b: np.ndarray) -> float:
+    d = a.astype(np.float64) - b.astype(np.float64)
+    return float(np.sqrt(np.mean(d * d))) if d.size else 0.0

@@ -496,7 +496,7 @@ def _process_dir() -> Path:
 
 
 def _kernel_dir() -> Path:
-    from ..targets.yosys import cache_dir
+    from ..fileio import cache_dir
 
     d = cache_dir("kernels")
     if d is None:  # FXPB_NO_CACHE
@@ -651,7 +651,7 @@ def cached(src: str) -> bool:
     key = _key(src)
     if key in _loaded:
         return True
-    from ..targets.yosys import cache_dir
+    from ..fileio import cache_dir
 
     d = cache_dir("kernels")
     if d is None:

@@ -33,7 +33,7 @@ from ..engines.kernel import expect_graph
 from ..engines.sim import open_loop
 from ..errors import UserError
 from ..fixedpoint.design import Design
-from ..fixedpoint.ranges import explicit_types
+from ..fixedpoint.types_table import explicit_types
 from ..netlist.lowering import lower
 from ..params import Scenario
 from ..pipeline import Pipeline

@@ -7,11 +7,11 @@ from pathlib import Path
 
 from ..analysis.report import Analysis
 from ..compare import Comparison
-from ..fixedpoint.report import DesignReport
 from ..targets.hw_report import HwReport
 from ..targets.pnr import PnrReport
 from ..tolerance import Verdict
 from .codegen import Generated, Vectors, Verification
+from .design_report import DesignReport
 from .simulation import Simulation
 
 

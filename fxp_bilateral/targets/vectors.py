@@ -32,11 +32,11 @@ import numpy as np
 
 from .. import __version__
 from ..config import Config, config_hash, config_to_toml
+from ..engines.compare import code_diff_max, code_diff_rms
 from ..engines.sim import FloatController, RunResult, open_loop
 from ..errors import UserError
 from ..fileio import write_folder
 from ..fixedpoint.design import Design
-from ..metrics import code_diff_max, code_diff_rms
 from .vector_check import check_sets
 from .vector_set import VectorSet
 

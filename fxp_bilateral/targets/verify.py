@@ -19,16 +19,32 @@ import tempfile
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
+from ..config import Config
 from ..errors import ToolFailure, UserError
+from ..fixedpoint.design import Design
+from ..netlist.netlist import Netlist
 from ..toolchain import require_ap_types, require_tool
-from .base import SetResult, Target, Testbench
+from .base import SetResult, Target, TargetOptions, Testbench
 from .registry import target
 from .vectors import STRESS, check_vector_files, read_meta
 
-if TYPE_CHECKING:
-    from ..pipeline import Pipeline
+
+class Pipeline(Protocol):
+    """What a target's run reads of a pipeline (:class:`fxp_bilateral.pipeline.Pipeline`):
+    the targets sit below it and do not import it."""
+
+    cfg: Config
+
+    @property
+    def design(self) -> Design: ...
+
+    @property
+    def netlist(self) -> Netlist: ...
+
+    @property
+    def target_options(self) -> TargetOptions: ...
 
 __all__ = ["SetResult", "verify", "write_target", "run_set", "required_tools"]
 

@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ToolFailure, UserError
+from ..fileio import cache_dir
 from ..toolchain import find_tool
 
 #: the name of the Verilog file every script reads (source positions name it)
@@ -141,15 +142,6 @@ def run_yosys(y: Yosys, verilog: str, script: str, outputs: Sequence[str],
                 raise ToolFailure(f"yosys: {what} wrote no {name}")
             out[name] = f.read_text(encoding="utf-8")
     return out
-
-
-def cache_dir(kind: str = "yosys") -> Path | None:
-    """Where results of ``kind`` are kept (``$XDG_CACHE_HOME/fxp-bilateral/<kind>``); None
-    when ``FXPB_NO_CACHE`` is set."""
-    if os.environ.get("FXPB_NO_CACHE"):
-        return None
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "fxp-bilateral" / kind
 
 
 def cached(kind: str, key_parts: Sequence[str], compute: Callable[[], dict[str, Any]],

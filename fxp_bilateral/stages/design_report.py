@@ -8,6 +8,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from ..fixedpoint.design import Design
 from ..model.graph import Op
 from ..netlist.csd import shift_add_of
 from ..netlist.dsp import DSP48E_BUDGET, dsp48e_total, products, shift_adds
@@ -15,7 +16,6 @@ from ..netlist.lowering import lower
 from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
 from ..textable import table
-from .design import Design
 
 if TYPE_CHECKING:
     from ..pipeline import Pipeline
