@@ -160,7 +160,7 @@ def test_flow_hook_writes_the_routed_figures(pd: Pipeline, pnr_cache: Path, tmp_
     monkeypatch.setenv("FXPB_NO_PNR", "1")
     assert pnr_stage(pd, tmp_path, lines.append) is None and "skipped" in lines[-1]
     monkeypatch.delenv("FXPB_NO_PNR")
-    monkeypatch.setattr("fxp_bilateral.targets.pnr.find_yosys", lambda order=(): y)
+    monkeypatch.setattr("fxp_bilateral.stages.hardware.find_yosys", lambda order=(): y)
     rep = pnr_stage(pd, tmp_path, lines.append)
     assert rep is not None
     d = json.loads((tmp_path / "hw_pnr.json").read_text())
