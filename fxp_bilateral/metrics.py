@@ -6,7 +6,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from .engines.sim import Dialect, RunResult
+from .engines.sim import Arithmetic, RunResult
 
 
 def scenario_metrics(r: RunResult) -> dict[str, Any]:
@@ -30,7 +30,7 @@ def scenario_metrics(r: RunResult) -> dict[str, Any]:
         "steps": n,
         "duration_s": round(n * r.run.params.controller.Ts, 9),
     }
-    if r.run.model.dialect is Dialect.FIXED:
+    if r.run.model.arithmetic is Arithmetic.FIXED:
         out["overflow_count"] = r.overflow_total
     return out
 

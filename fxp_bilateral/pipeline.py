@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from functools import cached_property
 
 from .config import Config, config_hash
-from .engines.compare import node_ranges
+from .engines.differences import node_ranges
 from .engines.sim import FloatController, RunResult, axis_runs, simulate
 from .errors import UserError
 from .fixedpoint.design import Design, resolve_design

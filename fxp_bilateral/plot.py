@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .engines.sim import Dialect, RunResult
+from .engines.sim import Arithmetic, RunResult
 
 
 def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] | None = None,
@@ -35,7 +35,7 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
         t = np.arange(r.steps) * Ts
         x_m, x_s, f_h, f_e = (r.phys[:, i] for i in range(4))
         ax_x, ax_f = axes[0, c], axes[1, c]
-        label = "float" if r.run.model.dialect is Dialect.FLOAT else "fixed"
+        label = "float" if r.run.model.arithmetic is Arithmetic.FLOAT else "fixed"
         ax_x.plot(t, 1e3 * x_m, "-", color="C0", lw=1.4, label=f"master x_m ({label})")
         ax_x.plot(t, 1e3 * x_s, "--", color="C3", lw=1.4, label=f"slave x_s ({label})")
         ax_f.plot(t, f_h, "-", color="C0", lw=1.4, label=f"operator f_h ({label})")
@@ -47,7 +47,7 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
             o = overlay[c]
             assert o.phys is not None
             to = np.arange(o.steps) * Ts
-            lo = "float" if o.run.model.dialect is Dialect.FLOAT else "fixed"
+            lo = "float" if o.run.model.arithmetic is Arithmetic.FLOAT else "fixed"
             style = {"color": "k", "lw": 0.8, "zorder": 5}
             ax_x.plot(to, 1e3 * o.phys[:, 0], ":", label=f"x_m ({lo})", **style)
             ax_x.plot(to, 1e3 * o.phys[:, 1], "-.", label=f"x_s ({lo})", **style)

@@ -21,6 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fxp_bilateral.errors import UserError
+from fxp_bilateral.fixedpoint.calculator import quantize_value
 from fxp_bilateral.fixedpoint.fxtype import (
     FxType,
     Overflow,
@@ -36,7 +37,6 @@ from fxp_bilateral.fixedpoint.fxtype import (
     to_decimal_str,
     to_fraction,
 )
-from fxp_bilateral.fixedpoint.quantize import quantize_value
 
 INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
 

@@ -268,7 +268,7 @@ def test_tables_on_breakpoints_by_hand() -> None:
     prog = {p.name: p for p in programs(pipe.netlist)}["fr_i"]
     kinds = [type(p).__name__ for p in prog.prims]
     assert kinds == ["Align", *["Compare"] * 3, *["Select"] * 3, "RoundTo", "FitTo"]
-    from fxp_bilateral.netlist.stages import op_levels
+    from fxp_bilateral.netlist.timing import op_levels
 
     assert op_levels(pipe.netlist.cell("fr_i")) == 3 and op_levels(pipe.netlist.cell("g_i")) == 2
 

@@ -150,7 +150,7 @@ SPELLERS = [*(PKG / "targets" / f for f in ("c.py", "hdl.py", "rtl.py", "rtl_bui
                                             "verilog.py", "vhdl.py", "hls.py")),
             *(PKG / "engines" / f for f in ("vm.py", "program.py", "sim.py", "models.py",
                                             "physics.py", "kernel.py")),
-            *(PKG / "netlist" / f for f in ("schedule.py", "share.py", "stages.py",
+            *(PKG / "netlist" / f for f in ("schedule.py", "share.py", "timing.py",
                                             "registers.py", "dsp.py")),
             PKG / "explore" / "cost.py", *sorted((ROOT / "templates").rglob("*.j2"))]
 #: what re-deriving a rule looks like: a mode tested or a mode code, the overflow predicate,

@@ -24,7 +24,7 @@ from ..compare import compare_controllers as compare
 from ..config import Config
 from ..controllers import ControllerInfo, controller_info
 from ..errors import UserError
-from ..fixedpoint.quantize import QuantizeResult, quantize_value
+from ..fixedpoint.calculator import QuantizeResult, quantize_value
 from ..flow import run_flow
 from ..load import load_config
 from ..params import Params

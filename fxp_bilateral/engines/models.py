@@ -15,7 +15,7 @@ from ..netlist.netlist import Netlist
 from .program import Lowered, const_row, float_rom_row, lower_programs
 
 
-class Dialect(StrEnum):
+class Arithmetic(StrEnum):
     """How a controller computes: float64 (the reference) or bit-accurate fixed point."""
 
     FLOAT = "float"
@@ -29,8 +29,8 @@ class FloatController:
     graph: Graph
 
     @property
-    def dialect(self) -> Dialect:
-        return Dialect.FLOAT
+    def arithmetic(self) -> Arithmetic:
+        return Arithmetic.FLOAT
 
     @property
     def exact_int64(self) -> bool:
@@ -63,8 +63,8 @@ class FixedController:
         return self.design.graph
 
     @property
-    def dialect(self) -> Dialect:
-        return Dialect.FIXED
+    def arithmetic(self) -> Arithmetic:
+        return Arithmetic.FIXED
 
     @property
     def exact_int64(self) -> bool:
@@ -87,7 +87,7 @@ class FixedController:
         return np.array(rom, dtype=np.int64 if self.netlist.fits_int64 else object)
 
 
-#: what the kernels run: per model its graph, dialect, whether every intermediate fits the
+#: what the kernels run: per model its graph, arithmetic, whether every intermediate fits the
 #: int64 kernels, the constants (graph order), the per-cell table and the tables' entries
 #: (program.py)
 Model = FloatController | FixedController

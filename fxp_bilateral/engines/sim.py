@@ -22,10 +22,10 @@ from ..netlist.netlist import Netlist
 from ..params import Arm, Params, Scenario
 from . import physics, vm
 from .kernel import kernel, kernel_kind, wide_kernel, wide_pays, wide_rows
-from .models import Dialect, FixedController, FloatController, Model, as_model
+from .models import Arithmetic, FixedController, FloatController, Model, as_model
 from .program import Lowered, Program
 
-__all__ = ["Dialect", "FixedController", "FloatController", "Model", "Run", "RunResult",
+__all__ = ["Arithmetic", "FixedController", "FloatController", "Model", "Run", "RunResult",
            "axis_runs", "simulate",
            "simulate_vs_float", "open_loop", "open_loop_batch", "STAT_FIELDS", "PHYS_FIELDS"]
 
@@ -215,10 +215,10 @@ def _slots(models: Sequence[Model], prog: Program) -> int:
 
 
 def _initial_values(models: Sequence[Model], prog: Program, exact64: bool,
-                    dialect: Dialect) -> np.ndarray:
+                    arithmetic: Arithmetic) -> np.ndarray:
     """Every slot's value before the first step: the constants, a fixed-point program's
     literals, 0 elsewhere."""
-    dtype = np.float64 if dialect is Dialect.FLOAT else (np.int64 if exact64 else object)
+    dtype = np.float64 if arithmetic is Arithmetic.FLOAT else (np.int64 if exact64 else object)
     V0 = np.zeros((len(models), _slots(models, prog)), dtype=dtype)
     if dtype is object:
         V0[:] = 0
@@ -240,8 +240,8 @@ def _type_tables(models: Sequence[Model], exact64: bool) -> np.ndarray:
     return T
 
 
-def _range_init(B: int, n: int, dialect: Dialect, exact64: bool) -> np.ndarray:
-    if dialect is Dialect.FLOAT:
+def _range_init(B: int, n: int, arithmetic: Arithmetic, exact64: bool) -> np.ndarray:
+    if arithmetic is Arithmetic.FLOAT:
         R = np.empty((B, n, 2))
         R[:, :, 0], R[:, :, 1] = np.inf, -np.inf
     elif exact64:
@@ -259,7 +259,7 @@ def simulate(runs: Sequence[Run], record: bool = True, nsub: int = 2,
     results: list[RunResult | None] = [None] * len(runs)
     groups: dict[tuple[Any, ...], list[int]] = {}
     for i, r in enumerate(runs):
-        key = (_signature(r.model.graph), r.model.dialect, r.model.exact_int64,
+        key = (_signature(r.model.graph), r.model.arithmetic, r.model.exact_int64,
                _wide_key(r.model), r.arm is not None)
         groups.setdefault(key, []).append(i)
     for idx in groups.values():
@@ -332,34 +332,34 @@ def _ctl(models: Sequence[Model], prog: Program, exact64: bool, wide: bool = Fal
          ) -> vm.Ctl:
     """The batch's controller arrays; ``wide``: a double-word kernel's (int64 values and
     entries, no per-cell table: every step is a literal of the kernel)."""
-    dialect = models[0].dialect
+    arithmetic = models[0].arithmetic
     ROM = np.stack([m.rom_row() for m in models])
     if wide:
         T = np.zeros((len(models), *models[0].type_table().shape), dtype=np.int64)
-        return vm.Ctl(_initial_values(models, prog, True, dialect), T, ROM.astype(np.int64))
+        return vm.Ctl(_initial_values(models, prog, True, arithmetic), T, ROM.astype(np.int64))
     if not exact64:
         ROM = ROM.astype(object)
         ROM[:] = np.vectorize(int, otypes=[object])(ROM)
-    return vm.Ctl(_initial_values(models, prog, exact64, dialect),
+    return vm.Ctl(_initial_values(models, prog, exact64, arithmetic),
                   _type_tables(models, exact64), ROM)
 
 
-def _acc(B: int, prog: Program, dialect: Dialect, exact64: bool, track: bool,
+def _acc(B: int, prog: Program, arithmetic: Arithmetic, exact64: bool, track: bool,
          last: bool = False, slots: int | None = None) -> vm.Acc:
     """Accumulators; ranges and last values over ``slots`` value slots (the graph's nodes by
     default: a fixed-point program's temporaries follow them)."""
     nq, nn = len(prog.graph.quantized), slots or len(prog.graph)
-    dtype = np.float64 if dialect is Dialect.FLOAT else (np.int64 if exact64 else object)
+    dtype = np.float64 if arithmetic is Arithmetic.FLOAT else (np.int64 if exact64 else object)
     return vm.Acc(np.zeros((B, len(physics.St))), np.zeros((B, nq), dtype=np.int64),
                   np.full((B, nq), -1, dtype=np.int64),
-                  _range_init(B, nn if track else 1, dialect, exact64),
+                  _range_init(B, nn if track else 1, arithmetic, exact64),
                   np.zeros((B, nn if last else 1), dtype=dtype))
 
 
 def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
                     ) -> list[RunResult]:
     model0 = runs[0].model
-    dialect = model0.dialect
+    arithmetic = model0.arithmetic
     prog = _program(model0.graph)
     eng, exact64 = _engine(model0)
     B = len(runs)
@@ -371,14 +371,14 @@ def _simulate_group(runs: list[Run], record: bool, nsub: int, track_ranges: bool
     trace = physics.Trace(np.zeros((B, n, 2), dtype=np.int32), np.zeros((B, n, 2), dtype=np.int32),
                      np.zeros((B, n, len(PHYS_FIELDS)), dtype=np.float64))
     models = [r.model for r in runs]
-    acc = _acc(B, prog, dialect, exact64, track_ranges, slots=_slots(models, prog))
+    acc = _acc(B, prog, arithmetic, exact64, track_ranges, slots=_slots(models, prog))
     ctl = _ctl(models, prog, exact64, wide is not None)
     eng = (wide_kernel(prog, wide) if wide is not None
-           else _compiled(eng, prog, None if dialect is Dialect.FLOAT else ctl,
+           else _compiled(eng, prog, None if arithmetic is Arithmetic.FLOAT else ctl,
                           int(steps.sum()), _lowered(models)))
     unit = _pairs(runs)
-    fn = (eng.closed_loop_float if dialect is Dialect.FLOAT else eng.closed_loop_fixed,
-          eng.closed_loop_float_arm if dialect is Dialect.FLOAT else eng.closed_loop_fixed_arm
+    fn = (eng.closed_loop_float if arithmetic is Arithmetic.FLOAT else eng.closed_loop_fixed,
+          eng.closed_loop_float_arm if arithmetic is Arithmetic.FLOAT else eng.closed_loop_fixed_arm
           )[unit - 1]
     head = (_prog(prog, models), ctl, plant, nsub, record, track_ranges)
     _dispatch(fn, B, exact64, head, (trace, acc), unit)
@@ -467,7 +467,7 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
         eng = (wide_kernel(prog, wide) if wide is not None
                else _compiled(eng, prog, ctl, int(plant.NSTEPS.sum()),
                               _lowered([r.model for r in part])))
-        acc = _acc(B, prog, Dialect.FIXED, exact64, False)
+        acc = _acc(B, prog, Arithmetic.FIXED, exact64, False)
         C = np.zeros((B, len(Cmp)))
         LIM = np.tile(np.array(limits if limits is not None else (np.inf,) * 3,
                                dtype=np.float64), (B, 1))
@@ -539,9 +539,9 @@ def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
                           np.ndarray]:
     ms = [as_model(m) for m in models]
     prog = _program(ms[0].graph)
-    dialect = ms[0].dialect
+    arithmetic = ms[0].arithmetic
     eng, exact64 = _engine(ms[0])
-    if any(m.exact_int64 != exact64 or m.dialect != dialect for m in ms):
+    if any(m.exact_int64 != exact64 or m.arithmetic != arithmetic for m in ms):
         raise ValueError("open_loop_batch needs models of one engine")
     wide = _wide(ms, sum(len(c) for c in codes))
     exact64 = exact64 or wide is not None
@@ -553,12 +553,12 @@ def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
     for b, c in enumerate(codes):
         CODES[b, : len(c)] = c
     OUT = np.zeros((B, nmax, n_out), dtype=np.int32)
-    acc = _acc(B, prog, dialect, exact64, track_ranges, last=True, slots=_slots(ms, prog))
+    acc = _acc(B, prog, arithmetic, exact64, track_ranges, last=True, slots=_slots(ms, prog))
     ctl = _ctl(ms, prog, exact64, wide is not None)
     eng = (wide_kernel(prog, wide) if wide is not None
-           else _compiled(eng, prog, None if dialect is Dialect.FLOAT else ctl,
+           else _compiled(eng, prog, None if arithmetic is Arithmetic.FLOAT else ctl,
                           int(steps.sum()), _lowered(ms)))
-    fn = eng.open_loop_float if dialect is Dialect.FLOAT else eng.open_loop_fixed
+    fn = eng.open_loop_float if arithmetic is Arithmetic.FLOAT else eng.open_loop_fixed
     head = (_prog(prog, ms), ctl, CODES, steps, track_ranges)
     _dispatch(fn, B, exact64, head, (OUT, acc))
     nn = len(prog.graph)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 
 from .netlist import Kind, Netlist, Prime
-from .stages import Schedule
+from .timing import Schedule
 
 
 def value_reads(nl: Netlist, sched: Schedule) -> dict[str, list[int]]:

@@ -36,7 +36,7 @@ from ..model.graph import Op
 from .dsp import dsp48e_count
 from .netlist import Cell, Kind, Netlist, Prime
 from .registers import allocate_registers
-from .stages import MAX_LEVELS, Schedule, Slot, Unit, op_levels, quantizer_levels
+from .timing import MAX_LEVELS, Schedule, Slot, Unit, op_levels, quantizer_levels
 
 
 @dataclass

@@ -8,7 +8,7 @@ from ..model.graph import Op
 from .dsp import dsp48e_count
 from .netlist import Netlist
 from .schedule import list_schedule, operand_widths
-from .stages import MAX_LEVELS, Schedule
+from .timing import MAX_LEVELS, Schedule
 
 
 def best_schedule(nl: Netlist, n_units: int, max_levels: int = MAX_LEVELS,

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 from ..config import Config, config_to_toml
-from ..engines.compare import node_ranges, total_overflows
+from ..engines.differences import node_ranges, total_overflows
 from ..engines.sim import axis_runs, simulate
 from ..errors import UserError
 from ..fixedpoint.design import Design, iwl_for, parse_types_table, resolve_design

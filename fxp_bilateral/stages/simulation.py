@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..engines.compare import compare_with_float
+from ..engines.differences import compare_with_float
 from ..engines.sim import RunResult
 from ..errors import UserError
 from ..fileio import check_png
@@ -53,7 +53,7 @@ class Trace:
         m = scenario_metrics(r)
         m.update(extra or {})
         ph = r.phys
-        return cls(r.name, str(r.run.model.dialect.value), np.arange(r.steps) * p.controller.Ts,
+        return cls(r.name, str(r.run.model.arithmetic.value), np.arange(r.steps) * p.controller.Ts,
                    r.codes[:, 0], r.codes[:, 1], r.dac[:, 0], r.dac[:, 1],
                    r.dac[:, 0] * p.LSB_f, r.dac[:, 1] * p.LSB_f, ph[:, 0], ph[:, 1], ph[:, 2],
                    ph[:, 3], ph[:, 4], ph[:, 5], m, r)

@@ -45,7 +45,7 @@ from ..netlist.ir import Rom as IrRom
 from ..netlist.netlist import Cell, Kind, Logic, Netlist, Register, Word
 from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
-from ..netlist.stages import MAX_LEVELS, Schedule
+from ..netlist.timing import MAX_LEVELS, Schedule
 from .base import Target, TargetOptions, Testbench, header_lines, vector_columns
 
 #: widest port LabVIEW FPGA's IP Integration Node takes (fixed-point terminals ≤ 64 bits)

@@ -32,7 +32,7 @@ import numpy as np
 
 from .. import __version__
 from ..config import Config, config_hash, config_to_toml
-from ..engines.compare import code_diff_max, code_diff_rms
+from ..engines.differences import code_diff_max, code_diff_rms
 from ..engines.sim import FloatController, RunResult, open_loop
 from ..errors import UserError
 from ..fileio import write_folder
