@@ -154,30 +154,9 @@ class Simulation:
         """The metrics table, and for the fixed engine one line per scenario with the
         figures against the float reference (those outside the tolerance marked), then the
         verdict."""
-        rows = [("scenario", "pos rms", "pos max", "F rms", "F contact", "peak f_e", "sat",
-                 "ADC sat", "steps"),
-                ("", "[um]", "[um]", "[mN]", "rms [mN]", "[N]", "", "", "")]
-        for name, m in self._rows():
-            rows.append((name, f"{m['pos_err_rms_um']:.2f}", f"{m['pos_err_max_um']:.1f}",
-                         f"{m['force_err_rms_mN']:.2f}", f"{m['force_err_contact_rms_mN']:.2f}",
-                         f"{m['peak_fe_N']:.3f}", str(m["saturated_steps"]),
-                         str(m["adc_saturated_steps"]), str(m["steps"])))
-        lines = table(rows, "lrrrrrrrr")
-        if self.verdict is not None:
-            tol = self.verdict.tolerance
-            for name, m in self._rows():
+        return simulation_table(self)
 
-                def mark(v: float, lim: float) -> str:
-                    return f"{v:g}" + (f" (> {lim:g})" if v > lim else "")
-                lines.append(
-                    f"{name}: overflows {mark(m['overflow_count'], tol.overflow)}, closed-loop "
-                    f"position vs float max {mark(m['pos_diff_max_lsb'], tol.adc)} ADC LSB, "
-                    f"open-loop force vs float max {mark(m['fm_diff_max_lsb'], tol.dac)}/"
-                    f"{mark(m['fs_diff_max_lsb'], tol.dac)} DAC LSB (f_m/f_s)")
-            lines.append(self.verdict.line())
-        return "\n".join(lines)
-
-    def _rows(self) -> list[tuple[str, dict[str, Any]]]:
+    def rows(self) -> list[tuple[str, dict[str, Any]]]:
         """(label, metrics) per scenario, or per scenario and axis."""
         if not self.axes:
             return [(n, t.metrics) for n, t in self.traces.items()]
@@ -252,3 +231,29 @@ def simulate(pipe: Pipeline, scenario: str = "all", engine: str = "float",
 def fixed_report(pipe: Pipeline, scenario: str = "all") -> Simulation:
     """The fixed-point closed loops of the scenarios against their float twins."""
     return simulate(pipe, scenario, "fixed")
+
+
+def simulation_table(sim: Simulation) -> str:
+    """:meth:`Simulation.table`."""
+    rows = [("scenario", "pos rms", "pos max", "F rms", "F contact", "peak f_e", "sat",
+             "ADC sat", "steps"),
+            ("", "[um]", "[um]", "[mN]", "rms [mN]", "[N]", "", "", "")]
+    for name, m in sim.rows():
+        rows.append((name, f"{m['pos_err_rms_um']:.2f}", f"{m['pos_err_max_um']:.1f}",
+                     f"{m['force_err_rms_mN']:.2f}", f"{m['force_err_contact_rms_mN']:.2f}",
+                     f"{m['peak_fe_N']:.3f}", str(m["saturated_steps"]),
+                     str(m["adc_saturated_steps"]), str(m["steps"])))
+    lines = table(rows, "lrrrrrrrr")
+    if sim.verdict is not None:
+        tol = sim.verdict.tolerance
+        for name, m in sim.rows():
+
+            def mark(v: float, lim: float) -> str:
+                return f"{v:g}" + (f" (> {lim:g})" if v > lim else "")
+            lines.append(
+                f"{name}: overflows {mark(m['overflow_count'], tol.overflow)}, closed-loop "
+                f"position vs float max {mark(m['pos_diff_max_lsb'], tol.adc)} ADC LSB, "
+                f"open-loop force vs float max {mark(m['fm_diff_max_lsb'], tol.dac)}/"
+                f"{mark(m['fs_diff_max_lsb'], tol.dac)} DAC LSB (f_m/f_s)")
+        lines.append(sim.verdict.line())
+    return "\n".join(lines)

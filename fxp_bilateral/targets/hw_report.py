@@ -202,69 +202,77 @@ class HwReport:
         return d
 
     def format(self) -> str:
-        b, f = self.budget, self.fam
-        rate = self.control_rate_hz
-        arch = ("fully parallel datapath" if self.units == 0 else
-                f"resource-shared datapath, {self.units} multiplier unit(s)")
-        short = f.part
-        lines = [
-            f"hardware report of design {self.design_hash} ({arch}): {self.tool}, "
-            f"synth_xilinx -family {f.name} (an estimate, not an ISE or Vivado result)",
-            f"{'resource':22s} {'used':>8s} {short:>9s} {'share':>7s}",
+        """The text report (hw_report.txt)."""
+        return format_hw_report(self)
+
+
+
+def format_hw_report(rep: HwReport) -> str:
+    """A report as text: the resources against the family's budget, DSP packing, constant
+    products, ROMs, logic depth, latency, rates and the axes of one period."""
+    b, f = rep.budget, rep.fam
+    rate = rep.control_rate_hz
+    arch = ("fully parallel datapath" if rep.units == 0 else
+            f"resource-shared datapath, {rep.units} multiplier unit(s)")
+    short = f.part
+    lines = [
+        f"hardware report of design {rep.design_hash} ({arch}): {rep.tool}, "
+        f"synth_xilinx -family {f.name} (an estimate, not an ISE or Vivado result)",
+        f"{'resource':22s} {'used':>8s} {short:>9s} {'share':>7s}",
+    ]
+    for key, label in (("dsp48e", f.dsp_cell), ("lut", "LUT (LUT1-6, incl. INV)"),
+                       ("ff", "FF")):
+        v = getattr(rep, key)
+        lines.append(f"{label:22s} {v:8d} {b[key]:9d} {100 * v / b[key]:6.1f}%")
+    lines += [
+        f"{'  LUT without INV':22s} {rep.lut_without_inv:8d}",
+        f"{'  INV':22s} {rep.inv:8d}   (a vendor tool absorbs them into the LUTs "
+        "they drive)",
+        f"{'CARRY4':22s} {rep.carry4:8d}",
+        f"{'SRL':22s} {rep.srl:8d}",
+        f"{'MUXF7/MUXF8':22s} {rep.muxf:8d}",
+        f"{f.dsp_cell}: netlist estimate {rep.netlist_dsp48e}, Yosys {rep.dsp48e}; "
+        + (f"Yosys packed a register into {rep.dsp_packed} of them; " if rep.dsp_packed
+           else "Yosys packed no register into them; ")
+        + f"the product registers are {rep.product_register_ff} FFs"
+        + ("" if rep.dsp_packed else " (counted above; a vendor flow packs them into "
+           f"the {f.dsp_cell})"),
+        f"products by a constant: const_mult = {rep.const_mult}"
+        + (f", {rep.shift_adds} shift-add(s) with {rep.shift_add_adders} adders in the "
+           "LUTs and carry chains, no DSP slice" if rep.shift_adds else ""),
+        *(f"ROM {r['table']}: {r['entries']} entries of {r['width']} bits; ROMs "
+          + ", ".join(f"{n} {r['words_per_read']} x {b} bits"
+                      for n, b in r["rom_bits"].items())
+          + ": combinational LUT ROMs (distributed; no block RAM)" for r in rep.roms),
+        f"logic depth: {rep.logic_depth} LUT levels (+{rep.path_carry4} CARRY4, "
+        f"{rep.path_dsp48e} {f.dsp_cell}) on the longest register-to-register path; "
+        f"rough delay {rep.est_path_ns:.1f} ns of a {1e9 / rep.clock_hz:.0f} ns clock "
+        "period (a model, not a timing analysis: routed figures with --pnr)",
+        f"  nodes: {' -> '.join(rep.critical_path) or '(none named)'}; the stage "
+        f"schedule's model counts {rep.path_model_levels} levels there (max_levels "
+        f"{rep.max_levels})",
+        f"latency {rep.latency_cycles} cycles ({rep.stages} stages, at most "
+        f"{rep.max_levels} logic levels chained per stage): "
+        f"{rep.latency_cycles * 1e9 / rep.clock_hz:.0f} ns at {rep.clock_hz / 1e6:g} MHz",
+        f"control rate limit {rate / 1e3:.0f} kHz (clock / latency) against "
+        f"{rep.clock_hz / rep.period_cycles / 1e3:g} kHz used ({rep.period_cycles} cycles "
+        f"per period, {rep.period_cycles / rep.latency_cycles:.0f}x headroom) and the "
+        f"board's ADC rate {rep.adc_rate_hz / 1e3:g} kS/s",
+        f"axes in one period: {rep.axes_per_datapath} per datapath (time-multiplexed, "
+        f"state per axis), {rep.copies_in_budget} datapath(s) side by side in the {short}",
+    ]
+    if rep.axes > 1:
+        lines[-1:] = [
+            f"{rep.axes} axis pairs through this one datapath: a new axis every "
+            f"II = {rep.axis_interval} cycles, L + (n-1)*II = {rep.latency_cycles} + "
+            f"{rep.axes - 1}*{rep.axis_interval} = {rep.axes_latency_cycles} cycles "
+            f"({rep.axes_latency_cycles * 1e9 / rep.clock_hz:.0f} ns) of the "
+            f"{rep.period_cycles}-cycle period",
+            f"per-axis memories: {rep.lutram} LUT RAM cell(s), {rep.bram} block RAM(s) "
+            "(state registers, output codes); the sticky flags and one run-since-reset "
+            "bit per axis in FFs",
         ]
-        for key, label in (("dsp48e", f.dsp_cell), ("lut", "LUT (LUT1-6, incl. INV)"),
-                           ("ff", "FF")):
-            v = getattr(self, key)
-            lines.append(f"{label:22s} {v:8d} {b[key]:9d} {100 * v / b[key]:6.1f}%")
-        lines += [
-            f"{'  LUT without INV':22s} {self.lut_without_inv:8d}",
-            f"{'  INV':22s} {self.inv:8d}   (a vendor tool absorbs them into the LUTs "
-            "they drive)",
-            f"{'CARRY4':22s} {self.carry4:8d}",
-            f"{'SRL':22s} {self.srl:8d}",
-            f"{'MUXF7/MUXF8':22s} {self.muxf:8d}",
-            f"{f.dsp_cell}: netlist estimate {self.netlist_dsp48e}, Yosys {self.dsp48e}; "
-            + (f"Yosys packed a register into {self.dsp_packed} of them; " if self.dsp_packed
-               else "Yosys packed no register into them; ")
-            + f"the product registers are {self.product_register_ff} FFs"
-            + ("" if self.dsp_packed else " (counted above; a vendor flow packs them into "
-               f"the {f.dsp_cell})"),
-            f"products by a constant: const_mult = {self.const_mult}"
-            + (f", {self.shift_adds} shift-add(s) with {self.shift_add_adders} adders in the "
-               "LUTs and carry chains, no DSP slice" if self.shift_adds else ""),
-            *(f"ROM {r['table']}: {r['entries']} entries of {r['width']} bits; ROMs "
-              + ", ".join(f"{n} {r['words_per_read']} x {b} bits"
-                          for n, b in r["rom_bits"].items())
-              + ": combinational LUT ROMs (distributed; no block RAM)" for r in self.roms),
-            f"logic depth: {self.logic_depth} LUT levels (+{self.path_carry4} CARRY4, "
-            f"{self.path_dsp48e} {f.dsp_cell}) on the longest register-to-register path; "
-            f"rough delay {self.est_path_ns:.1f} ns of a {1e9 / self.clock_hz:.0f} ns clock "
-            "period (a model, not a timing analysis: routed figures with --pnr)",
-            f"  nodes: {' -> '.join(self.critical_path) or '(none named)'}; the stage "
-            f"schedule's model counts {self.path_model_levels} levels there (max_levels "
-            f"{self.max_levels})",
-            f"latency {self.latency_cycles} cycles ({self.stages} stages, at most "
-            f"{self.max_levels} logic levels chained per stage): "
-            f"{self.latency_cycles * 1e9 / self.clock_hz:.0f} ns at {self.clock_hz / 1e6:g} MHz",
-            f"control rate limit {rate / 1e3:.0f} kHz (clock / latency) against "
-            f"{self.clock_hz / self.period_cycles / 1e3:g} kHz used ({self.period_cycles} cycles "
-            f"per period, {self.period_cycles / self.latency_cycles:.0f}x headroom) and the "
-            f"board's ADC rate {self.adc_rate_hz / 1e3:g} kS/s",
-            f"axes in one period: {self.axes_per_datapath} per datapath (time-multiplexed, "
-            f"state per axis), {self.copies_in_budget} datapath(s) side by side in the {short}",
-        ]
-        if self.axes > 1:
-            lines[-1:] = [
-                f"{self.axes} axis pairs through this one datapath: a new axis every "
-                f"II = {self.axis_interval} cycles, L + (n-1)*II = {self.latency_cycles} + "
-                f"{self.axes - 1}*{self.axis_interval} = {self.axes_latency_cycles} cycles "
-                f"({self.axes_latency_cycles * 1e9 / self.clock_hz:.0f} ns) of the "
-                f"{self.period_cycles}-cycle period",
-                f"per-axis memories: {self.lutram} LUT RAM cell(s), {self.bram} block RAM(s) "
-                "(state registers, output codes); the sticky flags and one run-since-reset "
-                "bit per axis in FFs",
-            ]
-        return "\n".join(lines)
+    return "\n".join(lines)
 
 
 def rom_rows(nl: Netlist) -> list[dict[str, Any]]:

@@ -270,30 +270,8 @@ class _CellSpeller:
                 iw = rom_index_width(len(self.plan.rom(rom).words))
                 out.append(Assign(Sig(f"gx_{n}", iw), Low(v(i), iw), "grid point"))
                 out.append(Assign(self.sig(d), RomRead(rom, f"gx_{n}"), f"{n} exact"))
-            case ir.RoundTo(dst=d, a=a, bias=bias):
-                assert isinstance(a, Tmp)
-                x, sw = self.name(a), a.word.width
-                if bias is not None:
-                    out.append(Assign(Sig(f"bs_{n}", bias.width, True),
-                                      Biased(x, sw, bias.width, bias.const, bias.odd_bit),
-                                      "biased for rounding"))
-                    x, sw = f"bs_{n}", bias.width
-                out.append(Assign(Sig(f"r_{n}", d.word.width, True),
-                                  Rounded(x, sw, p.shift, d.word.width), "rounded"))
-            case ir.FitTo(dst=d, a=a, check=check, fit=fit):
-                assert isinstance(a, Tmp)
-                R, W = a.word.width, d.word.width
-                if check is not None:
-                    out.append(Assign(Sig(f"hi_{n}", None), Compare(">", f"r_{n}", R, check.hi)))
-                    out.append(Assign(Sig(f"lo_{n}", None), Compare("<", f"r_{n}", R, check.lo)))
-                    out.append(Assign(Sig(f"ov_{n}", None), Or(f"hi_{n}", f"lo_{n}")))
-                if isinstance(fit, Saturate):
-                    out.append(Assign(Sig(cp.q, W), SatSelect(f"hi_{n}", f"lo_{n}", fit.hi,
-                                                             fit.lo, f"r_{n}", W),
-                                      f"{n} {cp.cell.out}"))
-                else:
-                    out.append(Assign(Sig(cp.q, W), Low(f"r_{n}", W),
-                                      f"{n} {cp.cell.out}" + (", wrap" if fit else "")))
+            case ir.RoundTo() | ir.FitTo():
+                out += _quantization(cp, p, self.name(p.a))
             case ir.Report():  # the HDL top has no actuator-saturation output (skipped above)
                 pass
             case _:
@@ -314,6 +292,40 @@ class _CellSpeller:
         # bits; the product modulo 2^E is the exact one, which fits E bits
         return [Assign(Sig(d.name, E.width, True),
                        Extend(rd.ident, rd.word.width, rd.word.signed, E.width))]
+
+
+def _quantization(cp: CellPlan, p: ir.RoundTo | ir.FitTo, src: str) -> list[Stmt]:
+    """The rounding (its bias adder, its shift) of the exact result ``src`` or the fit (the
+    range check and the saturation or the wrap), as the netlist's steps give them."""
+    out: list[Stmt] = []
+    n = cp.name
+    if isinstance(p, ir.RoundTo):
+        a, bias = p.a, p.bias
+        assert isinstance(a, Tmp)
+        x, sw = src, a.word.width
+        if bias is not None:
+            out.append(Assign(Sig(f"bs_{n}", bias.width, True),
+                              Biased(x, sw, bias.width, bias.const, bias.odd_bit),
+                              "biased for rounding"))
+            x, sw = f"bs_{n}", bias.width
+        w = p.dst.word.width
+        out.append(Assign(Sig(f"r_{n}", w, True), Rounded(x, sw, p.shift, w), "rounded"))
+        return out
+    a, check, fit = p.a, p.check, p.fit
+    assert isinstance(a, Tmp)
+    R, W = a.word.width, p.dst.word.width
+    if check is not None:
+        out.append(Assign(Sig(f"hi_{n}", None), Compare(">", f"r_{n}", R, check.hi)))
+        out.append(Assign(Sig(f"lo_{n}", None), Compare("<", f"r_{n}", R, check.lo)))
+        out.append(Assign(Sig(f"ov_{n}", None), Or(f"hi_{n}", f"lo_{n}")))
+    if isinstance(fit, Saturate):
+        out.append(Assign(Sig(cp.q, W), SatSelect(f"hi_{n}", f"lo_{n}", fit.hi,
+                                                 fit.lo, f"r_{n}", W),
+                          f"{n} {cp.cell.out}"))
+    else:
+        out.append(Assign(Sig(cp.q, W), Low(f"r_{n}", W),
+                          f"{n} {cp.cell.out}" + (", wrap" if fit else "")))
+    return out
 
 
 def _units(plan: HdlPlan) -> list[Stmt]:
