@@ -16,6 +16,7 @@ from ..params import Params, Scenario
 from ..pipeline import Pipeline
 from ..textable import table
 from .arm import Pose, joint_pose, stand_in
+from .figures import stiffness_figure, transparency_figure
 from .limit_cycle import OFFSET_LSB, TAIL_S, RestCase, rest_cases
 from .linear import ControllerSS, Sensing, constant_values, controller_ss, is_linear
 from .plant import closed_loop
@@ -140,59 +141,8 @@ class Analysis:
 
     # --- text ---------------------------------------------------------------------------
     def format(self) -> str:
-        data = self.to_json()
-        lines = [f"linear model from the graph: {self.ctrl.n} controller states, constants "
-                 f"{data['constants']}"
-                 + (f" (design {data['design_hash']})" if self.quantized else "")
-                 + f", delay {data['delay_steps']} period(s)"]
-        if self.poses is not None:
-            lines.append("planar2 joint: linearized at each scenario's pose (the float "
-                         "reference at the end of its longest hold), the joint's own mass "
-                         "M_kk/l_k^2 and the hand and walls it sees (J^T K J)_kk/l_k^2; the "
-                         "coupling is left to the observers (the simulation keeps it); no "
-                         "rest cases")
-            for x in self.poses:
-                lines.append(f"  {x.scenario} at t = {x.t_s:g} s: m_m {x.m_m:.4g} kg, m_s "
-                             f"{x.m_s:.4g} kg, coupling {x.coupling:.3f}, K_h {x.K_h:.4g}, "
-                             f"K_e {x.K_e:.4g} N/m")
-        if self.linearized is not None:
-            lines.append(f"the graph is not linear: linearized at each scenario's operating "
-                         f"point (the float reference at the end of its longest hold); the "
-                         f"stiffness map, the two-port and the rest cases at "
-                         f"{self.reference}'s")
-            for name, (t, nodes) in self.linearized.items():
-                lines.append(f"  {name} at t = {t:g} s: "
-                             + ", ".join(f"{n} {w}" for n, w in nodes))
-        lines.append("")
-        rows: list[tuple[str, ...]] = [("case", "K_e", "B_e", "radius", "slowest |z|", "Hz",
-                                        "ζ", "least damped |z|", "Hz", "ζ")]
-        for name, c in data["cases"].items():
-            rows.append((name, f"{c['K_e']:g}", f"{c['B_e']:g}", f"{c['spectral_radius']:.7f}",
-                         *_mode(c["slowest"]), *_mode(c["least_damped"])))
-        lines += table(rows, "lrrrrrrrrr")
-        lines += ["", f"stiffness map: largest stable K_e [N/m] (hand K_h = {self.hand[0]:g}, "
-                  f"B_h = {self.hand[1]:g}; 'stable to 1e9': no edge below the search's top)",
-                  format_map(self.smap), ""]
-        for s, t in data["transparency"].items():
-            walls = ", ".join(
-                f"{n} |Z_t/Z_e| " + " / ".join(f"{v['abs']:.3g}" for v in w["Zt_over_Ze"].values())
-                + " at " + " / ".join(w["Zt_over_Ze"]) + " Hz" for n, w in t["walls"].items())
-            lines.append(f"{self.sensing_label(s)}: eta min {t['eta_min']:.4g} at "
-                         f"{t['eta_min_hz']:.3g} Hz, Re h11 min {t['re_h11_min']:.3g} at "
-                         f"{t['re_h11_min_hz']:.3g} Hz, Llewellyn "
-                         f"{'holds' if t['llewellyn'] else 'fails'}; {walls}")
-        lines += ["", f"at rest ({len(self.rest)} runs, offset {OFFSET_LSB:g} ADC LSB; amplitude "
-                  f"= (max-min)/2 over the last {TAIL_S:g} s):"]
-        rows = [("design", "case", "verdict", "ADC m/s", "DAC m/s", "period", "rest err", "ovf")]
-        for r in self.rest:
-            per = "-" if r.period_steps is None else (
-                f"{r.period_steps:.0f} st" + ("" if r.period_exact else " ~"))
-            rows.append((r.design, r.case, r.verdict,
-                         f"{r.amplitude_adc_lsb[0]:g}/{r.amplitude_adc_lsb[1]:g}",
-                         f"{r.amplitude_dac_lsb[0]:g}/{r.amplitude_dac_lsb[1]:g}", per,
-                         f"{r.rest_error_adc_lsb:.2f}", str(r.overflow_count)))
-        lines += table(rows, "lllrrrrr") if self.rest else []
-        return "\n".join(lines)
+        """The text report (analysis.txt): :func:`format_analysis`."""
+        return format_analysis(self)
 
     def sensing_label(self, sensing: str) -> str:
         """How figures and text name a sensing: the graph's force estimates are observers
@@ -213,47 +163,8 @@ class Analysis:
         save_png(self.stiffness_figure(), path)
 
     def stiffness_figure(self) -> Figure:
-        """K_e_max against B_e per sensing and delay (a measured edge: a line; stable up to
-        the search's top: ▲ at the top, not joined), the scenarios' walls as stars."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
-        fig.patch.set_facecolor("white")
-        styles = {("observer", 0): ("C0", "-", "o"), ("observer", 1): ("C9", "--", "s"),
-                  ("ideal", 0): ("C3", "-", "P"), ("ideal", 1): ("C1", "--", "v")}
-        top = K_MAX
-        for (s, d), (color, ls, marker) in styles.items():
-            pts = sorted((m for m in self.smap if m.sensing == s and m.delay_steps == d),
-                         key=lambda m: m.B_e)
-            if not pts:
-                continue
-            b = [m.B_e for m in pts]
-            k = [np.nan if m.K_e_max is None else max(m.K_e_max, 1.0) for m in pts]
-            ax.plot(b, k, ls, color=color, marker=marker, ms=4,
-                    label=f"{self.sensing_label(s)}, delay {d}")
-            above = [bb for bb, m in zip(b, pts, strict=True) if m.K_e_max is None]
-            if above:  # at the top, offset per delay so the two do not hide each other
-                ax.plot(above, [top * (1.6 if d else 1.0)] * len(above), linestyle="none",
-                        marker="^", color=color, ms=7, mfc="none" if d else color)
-        ax.axhline(top, color="0.5", lw=0.8, ls=":", label="search top 1e9 N/m "
-                   "(▲: stable up to it)")
-        for w in self.walls:
-            ax.plot([w.B_e], [w.K_e], "k*", ms=10)
-            ax.annotate(f" {w.name} wall", (w.B_e, w.K_e), fontsize=8)
-        ax.set_xscale("symlog", linthresh=1.0)
-        ax.set_yscale("log")
-        ax.set_ylim(1e2, 5e9)
-        ax.set_xlabel("wall damping B_e [N·s/m]")
-        ax.set_ylabel("largest stable K_e [N/m]")
-        ax.set_title("stiffness map: stable below the line (▲ filled: delay 0, open: delay 1)",
-                     fontsize=9)
-        ax.grid(True, which="both", lw=0.4, alpha=0.6)
-        ax.legend(fontsize=7, loc="lower right")
-        fig.tight_layout()
-        return fig
+        """K_e_max against B_e per sensing and delay (:func:`.figures.stiffness_figure`)."""
+        return stiffness_figure(self.smap, self.walls, self.sensing_label)
 
     def plot_transparency(self, path: Path) -> None:
         from ..plot import save_png
@@ -261,45 +172,69 @@ class Analysis:
         save_png(self.transparency_figure(), path)
 
     def transparency_figure(self) -> Figure:
-        """|Z_t/Z_e| for the scenarios' walls, Llewellyn's η and Re{h11}, against frequency.
-        |η − 1| below ROUND_OFF is round-off of η ≡ 1 and drawn as 0."""
-        import matplotlib
+        """|Z_t/Z_e| for the scenarios' walls, Llewellyn's η and Re{h11}, against frequency
+        (:func:`.figures.transparency_figure`)."""
+        return transparency_figure(self.twoports, self.walls, self.sensing_label, FREQ_HZ,
+                                   ROUND_OFF)
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
 
-        fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.6), sharex=True, dpi=110)
-        fig.patch.set_facecolor("white")
-        f = FREQ_HZ
-        for s, tp in self.twoports.items():
-            ls = "-" if s == "observer" else "--"
-            name = self.sensing_label(s)
-            for i, w in enumerate(self.walls):
-                r = np.abs(tp.Z_t(w.K_e, w.B_e) / wall_impedance(tp.omega, w.K_e, w.B_e))
-                axes[0].semilogx(f, 20 * np.log10(r), ls, color=f"C{i}", lw=1.2,
-                                 label=f"{w.name} wall ({name})")
-            d = tp.eta - 1.0
-            flat = bool(np.all(np.abs(d) < ROUND_OFF))
-            d = np.where(np.abs(d) < ROUND_OFF, 0.0, d)
-            axes[1].semilogx(f, d, ls, color="k", lw=1.2, label=f"η − 1 ({name})" + (
-                f": 0 within round-off (|η − 1| < {ROUND_OFF:g})" if flat else ""))
-            axes[2].semilogx(f, tp.h11.real, ls, color="k", lw=1.2, label=f"Re h11 ({name})")
-        axes[0].axhline(0.0, color="0.5", lw=0.8)
-        axes[0].set_ylabel("|Z_t/Z_e| [dB]")
-        axes[0].set_ylim(-40, 40)
-        axes[0].set_title("transmitted impedance (eq. 14) against the wall's", fontsize=9)
-        axes[1].axhline(0.0, color="C3", lw=0.8, label="η = 1 (needs η ≥ 1)")
-        axes[1].set_yscale("symlog", linthresh=1e-4)
-        axes[1].set_ylabel("Llewellyn η(ω) − 1 (eq. 15)")
-        axes[2].axhline(0.0, color="C3", lw=0.8)
-        axes[2].set_yscale("symlog", linthresh=1e-3)
-        axes[2].set_ylabel("Re h11 [N·s/m]")
-        axes[2].set_xlabel("frequency [Hz]")
-        for ax in axes:
-            ax.grid(True, which="both", lw=0.4, alpha=0.6)
-            ax.legend(fontsize=7, loc="best")
-        fig.tight_layout()
-        return fig
+
+def format_analysis(a: Analysis) -> str:
+    """An analysis as text: the linearization, per scenario the spectrum, the stiffness map,
+    the walls' transparency, the limit cycles at rest and the narrow design."""
+    data = a.to_json()
+    lines = [f"linear model from the graph: {a.ctrl.n} controller states, constants "
+             f"{data['constants']}"
+             + (f" (design {data['design_hash']})" if a.quantized else "")
+             + f", delay {data['delay_steps']} period(s)"]
+    if a.poses is not None:
+        lines.append("planar2 joint: linearized at each scenario's pose (the float "
+                     "reference at the end of its longest hold), the joint's own mass "
+                     "M_kk/l_k^2 and the hand and walls it sees (J^T K J)_kk/l_k^2; the "
+                     "coupling is left to the observers (the simulation keeps it); no "
+                     "rest cases")
+        for x in a.poses:
+            lines.append(f"  {x.scenario} at t = {x.t_s:g} s: m_m {x.m_m:.4g} kg, m_s "
+                         f"{x.m_s:.4g} kg, coupling {x.coupling:.3f}, K_h {x.K_h:.4g}, "
+                         f"K_e {x.K_e:.4g} N/m")
+    if a.linearized is not None:
+        lines.append(f"the graph is not linear: linearized at each scenario's operating "
+                     f"point (the float reference at the end of its longest hold); the "
+                     f"stiffness map, the two-port and the rest cases at "
+                     f"{a.reference}'s")
+        for name, (t, nodes) in a.linearized.items():
+            lines.append(f"  {name} at t = {t:g} s: "
+                         + ", ".join(f"{n} {w}" for n, w in nodes))
+    lines.append("")
+    rows: list[tuple[str, ...]] = [("case", "K_e", "B_e", "radius", "slowest |z|", "Hz",
+                                    "ζ", "least damped |z|", "Hz", "ζ")]
+    for name, c in data["cases"].items():
+        rows.append((name, f"{c['K_e']:g}", f"{c['B_e']:g}", f"{c['spectral_radius']:.7f}",
+                     *_mode(c["slowest"]), *_mode(c["least_damped"])))
+    lines += table(rows, "lrrrrrrrrr")
+    lines += ["", f"stiffness map: largest stable K_e [N/m] (hand K_h = {a.hand[0]:g}, "
+              f"B_h = {a.hand[1]:g}; 'stable to 1e9': no edge below the search's top)",
+              format_map(a.smap), ""]
+    for s, t in data["transparency"].items():
+        walls = ", ".join(
+            f"{n} |Z_t/Z_e| " + " / ".join(f"{v['abs']:.3g}" for v in w["Zt_over_Ze"].values())
+            + " at " + " / ".join(w["Zt_over_Ze"]) + " Hz" for n, w in t["walls"].items())
+        lines.append(f"{a.sensing_label(s)}: eta min {t['eta_min']:.4g} at "
+                     f"{t['eta_min_hz']:.3g} Hz, Re h11 min {t['re_h11_min']:.3g} at "
+                     f"{t['re_h11_min_hz']:.3g} Hz, Llewellyn "
+                     f"{'holds' if t['llewellyn'] else 'fails'}; {walls}")
+    lines += ["", f"at rest ({len(a.rest)} runs, offset {OFFSET_LSB:g} ADC LSB; amplitude "
+              f"= (max-min)/2 over the last {TAIL_S:g} s):"]
+    rows = [("design", "case", "verdict", "ADC m/s", "DAC m/s", "period", "rest err", "ovf")]
+    for r in a.rest:
+        per = "-" if r.period_steps is None else (
+            f"{r.period_steps:.0f} st" + ("" if r.period_exact else " ~"))
+        rows.append((r.design, r.case, r.verdict,
+                     f"{r.amplitude_adc_lsb[0]:g}/{r.amplitude_adc_lsb[1]:g}",
+                     f"{r.amplitude_dac_lsb[0]:g}/{r.amplitude_dac_lsb[1]:g}", per,
+                     f"{r.rest_error_adc_lsb:.2f}", str(r.overflow_count)))
+    lines += table(rows, "lllrrrrr") if a.rest else []
+    return "\n".join(lines)
 
 
 def _bands(mask: np.ndarray) -> list[list[float]]:
