@@ -121,6 +121,66 @@ class HlsNode:
     lines: list[str]
 
 
+def _tname(name: str) -> str:
+    return f"{name}_t"
+
+
+def check_hls_names(nl: Netlist) -> None:
+    """Node names are C identifiers and every emitted identifier is distinct (the
+    prefixes K_, reg_, n_, e_, l_, q_, d_ differ; typedef suffixes might not)."""
+    names_all = [*(i.name for i in nl.inputs), *(k.name for k in nl.consts),
+                 *(t.name for t in nl.tables), *(r.name for r in nl.registers),
+                 *(c.name for c in nl.computing)]
+    for n in names_all:
+        if not _IDENT.fullmatch(n):
+            raise UserError(f"HLS target: node name {n!r} is not a C identifier; rename "
+                            "the node")
+    seen: set[str] = set(HLS_TAKEN)
+    check_io_names(nl, "HLS", seen | {f"n_{c.name}" for c in nl.computing})
+    names = [f"{n}_t" for n in names_all]
+    names += [n.name for n in nl.inputs] + list(nl.outputs)  # the top function's ports
+    for x in names:
+        if x in seen:
+            raise UserError(f"HLS target: identifier {x} is used twice; rename a node")
+        seen.add(x)
+
+
+def typedefs(nl: Netlist) -> list[tuple[str, str, str]]:
+    """(C++ type, name, comment) of every node type, in an order where sources come first:
+    inputs, constants, operations, then registers (aliases of their source's type)."""
+    out = []
+    for i in nl.inputs:
+        out.append((ap_type(i.word, Round.HALF_EVEN, Overflow.SATURATE), _tname(i.name),
+                    f"{i.word} half-even/saturate: {i.doc}"))
+    for k in nl.consts:
+        out.append((ap_type(k.word, Round.HALF_EVEN, Overflow.SATURATE), _tname(k.name),
+                    f"{k.word}: {k.doc}"))
+    for t in nl.tables:
+        out.append((ap_type(t.word, Round.HALF_EVEN, Overflow.SATURATE), _tname(t.name),
+                    f"{t.word}: {t.doc}"))
+    for c in nl.computing:
+        if isinstance(c, Logic):
+            out.append(("ap_uint<1>", _tname(c.name), f"Boolean: {c.doc}"))
+            continue
+        out.append((ap_type(c.out, c.rnd, c.ovf), _tname(c.name),
+                    f"{c.out} {c.rnd.value}/{c.ovf.value}: {c.doc}"))
+    for r in nl.registers:
+        out.append((_tname(r.src), _tname(r.name), f"register of {r.src}: {r.doc}"))
+    return out
+
+
+def rom_arrays(nl: Netlist) -> list[tuple[str, str, int, list[str], str]]:
+    """(C++ word type, array name, length, literals, comment) of every ROM a table read
+    reads (:func:`fxp_bilateral.netlist.ir.roms`)."""
+    out = []
+    for r in roms(nl):
+        w = signed_bits(*r.words)
+        out.append((f"ap_int<{w}>", f"{r.name}_", len(r.words),
+                    [int_literal(v) for v in r.words],
+                    f"{r.table} {r.what}, {nl.table(r.table).word}, at {r.word}"))
+    return out
+
+
 class HlsEmitter:
     """Names, types, literals and statements of the HLS C++ code of a netlist."""
 
@@ -129,12 +189,12 @@ class HlsEmitter:
         #: the state's index: several axis pairs keep every register, primed and sticky
         #: per axis, in arrays indexed by the axis loop's a
         self.ax = "[a]" if axes > 1 else ""
-        self._check_names()
+        check_hls_names(nl)
 
     # --- names ------------------------------------------------------------------------------
     @staticmethod
     def tname(name: str) -> str:
-        return f"{name}_t"
+        return _tname(name)
 
     def ref(self, name: str) -> str:
         k = self.nl.kind(name)
@@ -153,61 +213,14 @@ class HlsEmitter:
         sw = w.as_signed()
         return f"{fixed(sw.width, sw.iwl)}({self.ref(name)})"
 
-    def _check_names(self) -> None:
-        """Node names are C identifiers and every emitted identifier is distinct (the
-        prefixes K_, reg_, n_, e_, l_, q_, d_ differ; typedef suffixes might not)."""
-        nl = self.nl
-        names_all = [*(i.name for i in nl.inputs), *(k.name for k in nl.consts),
-                     *(t.name for t in nl.tables), *(r.name for r in nl.registers),
-                     *(c.name for c in nl.computing)]
-        for n in names_all:
-            if not _IDENT.fullmatch(n):
-                raise UserError(f"HLS target: node name {n!r} is not a C identifier; rename "
-                                "the node")
-        seen: set[str] = set(HLS_TAKEN)
-        check_io_names(nl, "HLS", seen | {f"n_{c.name}" for c in nl.computing})
-        names = [self.tname(n) for n in names_all]
-        names += [n.name for n in nl.inputs] + list(nl.outputs)  # the top function's ports
-        for x in names:
-            if x in seen:
-                raise UserError(f"HLS target: identifier {x} is used twice; rename a node")
-            seen.add(x)
-
     # --- types ------------------------------------------------------------------------------
     def typedefs(self) -> list[tuple[str, str, str]]:
-        """(C++ type, name, comment) of every node type, in an order where sources come first:
-        inputs, constants, operations, then registers (aliases of their source's type)."""
-        nl = self.nl
-        out = []
-        for i in nl.inputs:
-            out.append((ap_type(i.word, Round.HALF_EVEN, Overflow.SATURATE), self.tname(i.name),
-                        f"{i.word} half-even/saturate: {i.doc}"))
-        for k in nl.consts:
-            out.append((ap_type(k.word, Round.HALF_EVEN, Overflow.SATURATE), self.tname(k.name),
-                        f"{k.word}: {k.doc}"))
-        for t in nl.tables:
-            out.append((ap_type(t.word, Round.HALF_EVEN, Overflow.SATURATE), self.tname(t.name),
-                        f"{t.word}: {t.doc}"))
-        for c in nl.computing:
-            if isinstance(c, Logic):
-                out.append(("ap_uint<1>", self.tname(c.name), f"Boolean: {c.doc}"))
-                continue
-            out.append((ap_type(c.out, c.rnd, c.ovf), self.tname(c.name),
-                        f"{c.out} {c.rnd.value}/{c.ovf.value}: {c.doc}"))
-        for r in nl.registers:
-            out.append((self.tname(r.src), self.tname(r.name), f"register of {r.src}: {r.doc}"))
-        return out
+        """(C++ type, name, comment) of every node type (:func:`typedefs`)."""
+        return typedefs(self.nl)
 
     def roms(self) -> list[tuple[str, str, int, list[str], str]]:
-        """(C++ word type, array name, length, literals, comment) of every ROM a table read
-        reads (:func:`fxp_bilateral.netlist.ir.roms`)."""
-        out = []
-        for r in roms(self.nl):
-            w = signed_bits(*r.words)
-            out.append((f"ap_int<{w}>", f"{r.name}_", len(r.words),
-                        [int_literal(v) for v in r.words],
-                        f"{r.table} {r.what}, {self.nl.table(r.table).word}, at {r.word}"))
-        return out
+        """Every ROM a table read reads (:func:`rom_arrays`)."""
+        return rom_arrays(self.nl)
 
     def consts(self) -> list[tuple[str, str, str]]:
         """(type, name, initializer) of every constant, built from its raw word."""
