@@ -197,9 +197,12 @@ def test_a_primitive_without_a_spelling_fails_every_back_end(
 
         nl = pipe.netlist
         prog = ir.programs(nl)[0]
-        plan = HdlPlan(nl, pipe.target_options, pipe.target_options.max_levels)
-        for spell in (lambda: CEmitter(nl).cell(prog), lambda: HlsEmitter(nl).cell(prog),
-                      lambda: cell_statements(plan, plan.cells[0]),
+
+        def hdl() -> None:  # the plan reads every program (its names), then a cell's
+            plan = HdlPlan(nl, pipe.target_options, pipe.target_options.max_levels)
+            cell_statements(plan, plan.cells[0])
+
+        for spell in (lambda: CEmitter(nl).cell(prog), lambda: HlsEmitter(nl).cell(prog), hdl,
                       lambda: ir_python.run(nl, [(1, 2)])):
             with pytest.raises(AssertionError):
                 spell()

@@ -400,3 +400,25 @@ def test_pd_with_friction_compensation_at_gate_level(pd_fc: Pipeline, tmp_path: 
     write_stress_vectors(pd_fc, vec)
     res = verify(pd_fc, ["verilog"], vec, netlist=netlist_testbench("xc7", y.cmd[0]))
     assert res and all(r.passed and r.complete for r in res), [r.message for r in res]
+
+
+def test_a_port_named_like_a_cells_temporary_is_refused(tmp_path: Path) -> None:
+    """The HDL declares the cell programs' temporaries as wires ``<tag>_<cell>`` (a clamp's
+    lower select: ``lw_<cell>``): an input port of that name is refused in one line, naming
+    both, instead of two declarations of one signal."""
+    from fxp_bilateral.errors import UserError
+    from fxp_bilateral.targets.verify import write_target
+
+    b = GraphBuilder()
+    b.input("lw_y", 16)
+    b.input("in_b", 16)
+    b.const("lim", 100.0)
+    b.op("y", Op.CLAMP, "lw_y", "lim")
+    b.output("out_a", Op.ADD, "y", "in_b", bits=16)
+    b.output("out_b", Op.SUB, "y", "in_b", bits=16)
+    pipe = Pipeline(Config(params=Params(), types={"default": {"wl": 24, "const_wl": 18}},
+                           source="t.toml"), graph=b.build(["out_a", "out_b"]))
+    for name in ("verilog", "vhdl"):
+        with pytest.raises(UserError, match="'lw_y' and 'lw_y' collide") as e:
+            write_target(pipe, name, tmp_path / name)
+        assert "\n" not in str(e.value) and not any((tmp_path / name).iterdir())
