@@ -6,7 +6,6 @@ hardware report, and a user's friction-compensated PD controller through the des
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import re
 from pathlib import Path
@@ -25,9 +24,9 @@ from fxp_bilateral.netlist.ir import programs
 from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline
 
-from .conftest import need_ap_types, need_tool
+from .conftest import need_tool
 from .helpers import check_every_testbench, open_loop_set
-from .test_fuzz import model_outputs
+from .test_fuzz import model_outputs, need_every_tool, with_dsp
 
 MIN16, MAX16 = -32768, 32767
 
@@ -37,6 +36,28 @@ def _inputs() -> GraphBuilder:
     b.input("in_a", 16)
     b.input("in_b", 16)
     return b
+
+
+def same_as_the_references(pipe: Pipeline, wide: bool, codes: np.ndarray) -> None:
+    """The table interpreter and the graph and design kernels (int64, or past 64 bits: double
+    words or Python integers) = the reference, outputs and flags; the float engine = the float
+    reference."""
+    assert pipe.netlist.fits_int64 is not wide
+    model_outputs(pipe, codes, ("graph", "design"))
+    fo, _, _, _ = open_loop(FloatController(pipe.graph), [codes.astype(np.int32)])
+    fr = float_run(pipe.graph, [(int(a), int(b)) for a, b in codes])
+    assert np.array_equal(fo[0], np.array(fr))
+
+
+def every_target(pipe: Pipeline, codes: np.ndarray, dsp: int, tmp: Path, bad_out: int,
+                 bad_flag: int) -> None:
+    """Every target's every testbench on the design's open-loop vectors (C and HLS with the
+    parallel datapath only), each failing on a corrupted code and flag."""
+    need_every_tool()
+    need_tool("make")
+    names = ["c", "hls", "verilog", "vhdl"] if dsp == 0 else ["verilog", "vhdl"]
+    check_every_testbench(pipe, names, open_loop_set(pipe, "cells", codes), tmp,
+                          bad_out=bad_out, bad_flag=bad_flag)
 
 
 # --- sign -------------------------------------------------------------------------------------
@@ -130,27 +151,14 @@ def test_sign_engines_equal_the_reference(wide: bool) -> None:
     """The table interpreter and the graph and design kernels (int64; double words or Python
     integers for sq2's 128-bit product) = the reference, outputs and flags; the float engine
     = the float reference."""
-    pipe = sign_pipe(wide=wide)
-    assert pipe.netlist.fits_int64 is not wide
-    model_outputs(pipe, SIGN_CODES, ("graph", "design"))
-    g = sign_graph(wide)
-    fo, _, _, _ = open_loop(FloatController(g), [SIGN_CODES.astype(np.int32)])
-    fr = float_run(g, [(int(a), int(b)) for a, b in SIGN_CODES])
-    assert np.array_equal(fo[0], np.array(fr))
+    same_as_the_references(sign_pipe(wide=wide), wide, SIGN_CODES)
 
 
 @pytest.mark.parametrize("dsp, wide", [(0, True), (0, False), (1, True)])
 def test_sign_every_target_is_bit_exact_and_fails_a_corrupted_vector(
         dsp: int, wide: bool, tmp_path: Path) -> None:
-    for t in ("gcc", "g++", "verilator", "iverilog", "vvp", "ghdl", "make"):
-        need_tool(t)
-    need_ap_types()
-    p = Params()
-    p = dataclasses.replace(p, hardware=dataclasses.replace(p.hardware, dsp=dsp))
-    pipe = sign_pipe(p, wide)
-    vs = open_loop_set(pipe, "sign", SIGN_CODES)
-    names = ["c", "hls", "verilog", "vhdl"] if dsp == 0 else ["verilog", "vhdl"]
-    check_every_testbench(pipe, names, vs, tmp_path, bad_out=2, bad_flag=2)
+    every_target(sign_pipe(with_dsp(Params(), dsp), wide), SIGN_CODES, dsp, tmp_path,
+                 bad_out=2, bad_flag=2)
 
 
 def test_sign_is_linearized_as_its_constant() -> None:
@@ -275,27 +283,14 @@ def test_tables_on_breakpoints_by_hand() -> None:
 
 @pytest.mark.parametrize("wide", [False, True])
 def test_tables_on_breakpoints_engines_equal_the_reference(wide: bool) -> None:
-    pipe = curve_pipe(wide=wide)
-    assert pipe.netlist.fits_int64 is not wide
-    model_outputs(pipe, CURVE_CODES, ("graph", "design"))
-    g = curve_graph(wide)
-    fo, _, _, _ = open_loop(FloatController(g), [CURVE_CODES.astype(np.int32)])
-    fr = float_run(g, [(int(a), int(b)) for a, b in CURVE_CODES])
-    assert np.array_equal(fo[0], np.array(fr))
+    same_as_the_references(curve_pipe(wide=wide), wide, CURVE_CODES)
 
 
 @pytest.mark.parametrize("dsp, wide", [(0, True), (0, False), (1, False)])
 def test_tables_on_breakpoints_every_target_is_bit_exact_and_fails_a_corrupted_vector(
         dsp: int, wide: bool, tmp_path: Path) -> None:
-    for t in ("gcc", "g++", "verilator", "iverilog", "vvp", "ghdl", "make"):
-        need_tool(t)
-    need_ap_types()
-    p = Params()
-    p = dataclasses.replace(p, hardware=dataclasses.replace(p.hardware, dsp=dsp))
-    pipe = curve_pipe(p, wide)
-    vs = open_loop_set(pipe, "curve", CURVE_CODES)
-    names = ["c", "hls", "verilog", "vhdl"] if dsp == 0 else ["verilog", "vhdl"]
-    check_every_testbench(pipe, names, vs, tmp_path, bad_out=7, bad_flag=3)
+    every_target(curve_pipe(with_dsp(Params(), dsp), wide), CURVE_CODES, dsp, tmp_path,
+                 bad_out=7, bad_flag=3)
 
 
 def test_tables_on_breakpoints_linearize_and_report_their_roms() -> None:

@@ -80,8 +80,6 @@ def test_the_oracle_covers_every_side() -> None:
     """Among the codes: ties broken each way, saturation at both rails, wraps at both ends."""
     for rnd in Round:
         vs = oracle(rnd)
-        assert vs.overflow_counts.tolist() == oracle(Round.TRUNCATE).overflow_counts.tolist() \
-            or rnd is not Round.TRUNCATE
         q_sat, q_wrap = vs.dac[:, 0], vs.dac[:, 1]
         assert q_sat.min() == -32 and q_sat.max() == 31
         assert q_wrap.min() == -32 and q_wrap.max() == 31 and vs.overflow_counts[1] > 0
