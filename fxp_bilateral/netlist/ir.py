@@ -461,3 +461,8 @@ def reads(p: Prim) -> tuple[Ref, ...]:
             return (c,)
         case _:
             assert_never(p)
+
+
+def writes(p: Prim) -> Dst | None:
+    """The value a primitive writes (None: a Report writes nothing)."""
+    return None if isinstance(p, Report) else p.dst

@@ -43,6 +43,7 @@ from ..netlist.dsp import shift_adds
 from ..netlist.ir import CellProgram, Tmp, products, programs, roms
 from ..netlist.ir import Rom as IrRom
 from ..netlist.ir import reads as ir_reads
+from ..netlist.ir import writes as ir_writes
 from ..netlist.netlist import Cell, Kind, Logic, Netlist, Register, Word
 from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
@@ -206,15 +207,10 @@ class FlagPort:
     width: int
 
 
-
 #: the HDL's own wires of a cell, ``<prefix>_<cell>``
 HDL_WIRES = ("oa", "ob", "oc", "ma", "mb", "e", "p", "bs", "r", "hi", "lo", "ov", "q", "n", "tc",
              "gi", "gx", "rom")
 
-
-def q_dst(p: object) -> object:
-    """A primitive's destination (None for a Report)."""
-    return getattr(p, "dst", None)
 
 class HdlPlan:
     """The datapath of a netlist, fully parallel or resource-shared (``opts.dsp`` units):
@@ -390,7 +386,7 @@ class HdlPlan:
             names += [f"{pre}_{u.name}" for pre in ("ua", "ub", "um", "up")]
         own = {c.name: {f"{pre}_{c.name}" for pre in HDL_WIRES} for c in nl.computing}
         for prog in programs(nl):  # and the cell programs' temporaries (netlist/ir.py's tags)
-            temps = {r.name for q in prog.prims for r in (*ir_reads(q), q_dst(q))
+            temps = {r.name for q in prog.prims for r in (*ir_reads(q), ir_writes(q))
                      if isinstance(r, Tmp)}
             names += sorted(own[prog.name] | temps)
         seen: dict[str, str] = {}

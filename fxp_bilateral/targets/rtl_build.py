@@ -159,7 +159,7 @@ class _CellSpeller:
         self.needed: set[str] = set()
         used: list[ir.Prim] = []
         for p in reversed(prims):
-            d = getattr(p, "dst", None)
+            d = ir.writes(p)
             if isinstance(d, Val) or (isinstance(d, Tmp) and d.name in self.needed):
                 used.append(p)
                 self.needed |= {r.name for r in ir.reads(p) if isinstance(r, Tmp)}
@@ -206,7 +206,7 @@ class _CellSpeller:
         out: list[Stmt] = []
         cp, n = self.cp, self.n
         assert isinstance(p, ir.PRIMS), f"no HDL spelling of {p!r}"
-        dst = getattr(p, "dst", None)
+        dst = ir.writes(p)
         if isinstance(p, ir.Report) or (isinstance(dst, Tmp) and dst.name not in self.needed):
             return out  # what only a clamp's Report reads: the HDL has no saturation port
 
