@@ -1,7 +1,7 @@
 """Controllers side by side: the same scenarios, each controller's default design, one table
 and one Fig. 7-style figure (``fxp-bilateral compare``, and the main job).
 
-Every controller runs through its own :class:`~fxp_bilateral.pipeline.Pipeline` (same config,
+Every controller runs through its own :class:`~fxp_bilateral.run.Run` (same config,
 ``[controller] name`` replaced), so each gets its own default design (its design rules, IWLs
 from its own float ranges); the figures compared are those of the fixed-point closed loop —
 the controller that will run.
@@ -9,7 +9,6 @@ the controller that will run.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,12 +16,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .config import Config
 from .engines.sim import RunResult
 from .errors import UserError
 from .metrics import scenario_metrics, worst_axis
 from .netlist.dsp import dsp48e_total
-from .pipeline import Pipeline
+from .run import Run
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -92,7 +90,7 @@ def _rounded(m: dict[str, Any]) -> dict[str, Any]:
     return {k: (round(v, 6) if isinstance(v, float) else v) for k, v in m.items()}
 
 
-def controller_runs(pipe: Pipeline, scenarios: Sequence[str] | None = None) -> ControllerRuns:
+def controller_runs(pipe: Run, scenarios: Sequence[str] | None = None) -> ControllerRuns:
     d = pipe.design
     g = pipe.graph
     data = [d.fx(n.name).wl for n in g if n.quantizes and n.io is None]
@@ -106,22 +104,6 @@ def controller_runs(pipe: Pipeline, scenarios: Sequence[str] | None = None) -> C
         (min(data), max(data)) if data else (0, 0),
         (min(consts), max(consts)) if consts else (0, 0), total,
         sum(1 for n in g if n.quantizes), tuple(pipe.fixed_runs(scs)))
-
-
-def pipeline_for(cfg: Config, name: str) -> Pipeline:
-    """The pipeline of ``cfg`` with controller ``name``. The config's [types] apply to the
-    controller it names; another controller gets its own default: its committed design on
-    the built-in configuration, else its design rules (IWLs from its own ranges)."""
-    from .controllers import controller_info
-    from .load import load_config
-
-    if name == cfg.params.controller.name:
-        return Pipeline(cfg)
-    if cfg == load_config(None, controller=cfg.params.controller.name):  # built-in params
-        return Pipeline(load_config(None, controller=name))
-    p = cfg.params
-    params = dataclasses.replace(p, controller=dataclasses.replace(p.controller, name=name))
-    return Pipeline(dataclasses.replace(cfg, params=params, types=controller_info(name).rules))
 
 
 @dataclass(frozen=True)
@@ -211,22 +193,13 @@ class Comparison:
         return fig
 
 
-def compare(cfg: Config, names: Sequence[str], scenario: str = "all") -> Comparison:
-    """Run each controller of ``names`` on the scenarios (``all`` or one name)."""
-    if len(names) < 1:
-        raise UserError("--controllers: give at least one controller, e.g. smc,4ch")
-    if len(set(names)) != len(names):
-        raise UserError(f"--controllers: {','.join(names)} names a controller twice")
-    return compare_pipelines([pipeline_for(cfg, n) for n in names], scenario)
-
-
-def compare_pipelines(pipes: Sequence[Pipeline], scenario: str = "all") -> Comparison:
+def compare_pipelines(pipes: Sequence[Run], scenario: str = "all") -> Comparison:
     """The comparison of these pipelines (their runs are reused where already made)."""
     scs = [s.name for s in pipes[0].select(scenario)]
     return Comparison(tuple(controller_runs(p, scs) for p in pipes))
 
 
-def compare_controllers(pipe: Pipeline, controllers: Sequence[str] = ("smc", "4ch"),
+def compare_controllers(pipe: Run, controllers: Sequence[str] = ("smc", "4ch"),
                         scenario: str = "all") -> Comparison:
     """The controllers side by side on the pipeline's configuration, each with its own
     default design, fixed point, closed loop (the pipeline's own runs are reused)."""
@@ -236,5 +209,5 @@ def compare_controllers(pipe: Pipeline, controllers: Sequence[str] = ("smc", "4c
     if len(set(names)) != len(names):
         raise UserError(f"--controllers: {','.join(names)} names a controller twice")
     own = pipe.cfg.params.controller.name
-    return compare_pipelines([pipe if n == own else pipeline_for(pipe.cfg, n) for n in names],
+    return compare_pipelines([pipe if n == own else pipe.for_controller(n) for n in names],
                              scenario)

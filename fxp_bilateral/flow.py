@@ -119,22 +119,24 @@ def _analysis(pipe: Pipeline, tmp: Path, log: Log) -> tuple[Analysis | None, str
 def _compare(pipe: Pipeline, tmp: Path, log: Log) -> Comparison:
     """This flow's controller beside the other built-in ones (same config, each its own
     design)."""
-    from .compare import compare_controllers as compare
-    from .compare import pipeline_for
+    from .compare import compare_pipelines
     from .controllers import BUILTIN
+    from .pipeline import pipeline_for
 
     own = pipe.cfg.params.controller.name
-    names = [own]
+    pipes = [pipe]
     for n in BUILTIN:
         if n == own:
             continue
+        other = pipeline_for(pipe.cfg, n)
         try:  # a controller this configuration cannot build (e.g. per-axis constants)
-            _ = pipeline_for(pipe.cfg, n).graph
+            _ = other.graph
         except UserError as e:
             log(f"  {n} left out: {e}")
             continue
-        names.append(n)
-    cmp = compare(pipe, names)
+        pipes.append(other)
+    names = [p.cfg.params.controller.name for p in pipes]
+    cmp = compare_pipelines(pipes)
     _json(tmp, "compare.json", cmp.to_json())
     (tmp / "compare.txt").write_text(cmp.table() + "\n")
     cmp.plot(tmp / "compare.png")

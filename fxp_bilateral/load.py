@@ -1,5 +1,7 @@
-"""Loading a configuration: parse it (:mod:`fxp_bilateral.config`), then resolve its
-``[types]`` table against its controller.
+"""Loading a configuration, one pass down: read the file, parse it into ``Params``
+(:mod:`fxp_bilateral.config`), build the controller's graph, resolve the ``[types]`` table
+against that graph (:func:`load_run`; :class:`~fxp_bilateral.pipeline.Pipeline` takes the
+graph it built). Each step is one function, called once per configuration.
 
 The controller is loaded and its graph built (a malformed controller is refused here, before
 any work); a config without ``[types]`` gets the controller's design rules (IWLs from the
@@ -18,12 +20,14 @@ from typing import Any
 from .config import Config, parse_config, read_config_file
 from .controllers import build_graph, controller_info
 from .errors import UserError
-from .fixedpoint.design import merge_types, parse_types_table
+from .fixedpoint.design import parse_types_table
+from .fixedpoint.tables import merge_types
 from .model.graph import Graph
 from .params import Params
 from .targets.names import check_names
 
-__all__ = ["load_config", "config_from_dict", "controller_graph", "resolve_types"]
+__all__ = ["load_config", "load_run", "builtin_config", "config_from_dict", "controller_graph",
+           "resolve_types"]
 
 
 def controller_graph(p: Params) -> Graph:
@@ -38,10 +42,10 @@ def controller_graph(p: Params) -> Graph:
     return g
 
 
-def resolve_types(cfg: Config) -> Config:
-    """``cfg`` with its effective ``[types]`` table (module doc), validated."""
+def resolve_types(cfg: Config, graph: Graph) -> Config:
+    """``cfg`` with its effective ``[types]`` table (module doc), validated against
+    ``graph``, its controller's graph."""
     name = cfg.params.controller.name
-    graph = controller_graph(cfg.params)  # the controller loads and its graph is valid
     rules = controller_info(name).rules
     if cfg.types:  # keys, names, type strings and modes: checked before any work starts
         types = merge_types(rules, cfg.types)
@@ -52,26 +56,49 @@ def resolve_types(cfg: Config) -> Config:
     return dataclasses.replace(cfg, types=types)
 
 
+def builtin_config(controller: str | None = None) -> Config:
+    """The built-in default configuration of ``controller`` (default: the paper's): the
+    paper's parameters and the controller's committed design, else its design rules. Not
+    checked against the graph (:func:`load_run` does that)."""
+    default = Params().controller.name
+    if controller is None or controller == default:
+        return Config(types=controller_info(default).default_types)
+    cfg = parse_config({}, "--controller", controller)
+    return dataclasses.replace(cfg, types=controller_info(controller).rules)
+
+
+def load_run(path: str | Path | None, controller: str | None = None
+             ) -> tuple[Config, Graph | None]:
+    """The configuration at ``path`` (None: the built-in default) with ``controller``
+    (``--controller``) over the file's choice, and its controller's graph on axis 0, each
+    step once (module doc). The graph is None only for the built-in default, whose committed
+    design needs no check."""
+    if path is None:
+        if controller is None or controller == Params().controller.name:
+            return builtin_config(controller), None
+        cfg = parse_config({}, "--controller", controller)
+    else:
+        data = read_config_file(path)
+        table = data.get("controller")
+        if isinstance(table, dict) and isinstance(table.get("name"), str):
+            table["name"] = _beside(table["name"], Path(path).parent)
+        cfg = parse_config(data, str(path), controller)
+    graph = controller_graph(cfg.params)  # the controller loads and its graph is valid
+    return resolve_types(cfg, graph), graph
+
+
 def config_from_dict(data: dict[str, Any], src: str = "<dict>",
                      controller: str | None = None) -> Config:
     """A parsed TOML document validated, merged onto the defaults and resolved against its
     controller; ``controller`` (``--controller``) overrides its ``[controller] name``."""
-    return resolve_types(parse_config(data, src, controller))
+    cfg = parse_config(data, src, controller)
+    return resolve_types(cfg, controller_graph(cfg.params))
 
 
 def load_config(path: str | Path | None, controller: str | None = None) -> Config:
     """The built-in default, or the default overridden by the TOML file at ``path``;
     ``controller`` selects the controller (``--controller``) over the file's choice."""
-    if path is None:
-        default = Params().controller.name
-        if controller is None or controller == default:
-            return Config(types=controller_info(default).default_types)
-        return config_from_dict({}, "--controller", controller=controller)
-    data = read_config_file(path)
-    table = data.get("controller")
-    if isinstance(table, dict) and isinstance(table.get("name"), str):
-        table["name"] = _beside(table["name"], Path(path).parent)
-    return config_from_dict(data, str(path), controller=controller)
+    return load_run(path, controller)[0]
 
 
 def _beside(ref: str, folder: Path) -> str:

@@ -10,29 +10,36 @@ through it: nothing else builds the graph from the parameters.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from functools import cached_property
+from pathlib import Path
 
 from .config import Config, config_hash
+from .controllers import controller_info
 from .engines.differences import node_ranges
 from .engines.sim import FloatController, RunResult, axis_runs, simulate
 from .errors import UserError
 from .fixedpoint.design import Design, resolve_design
-from .load import controller_graph, load_config
+from .load import builtin_config, controller_graph, load_run
 from .model.graph import Graph
 from .netlist.lowering import lower
 from .netlist.netlist import Netlist
-from .params import Scenario
+from .params import Params, Scenario
 from .targets.base import TargetOptions
 
 
 class Pipeline:
     """The graph, design, netlist and closed-loop runs of one config (each computed once)."""
 
-    def __init__(self, cfg: Config | None = None, graph: Graph | None = None) -> None:
+    def __init__(self, cfg: Config | None = None, graph: Graph | None = None, *,
+                 built: Graph | None = None) -> None:
         """``graph``: a graph built in code, in place of the config's controller (its I/O as
-        the teleoperator's: two input codes, two output codes)."""
-        self.cfg = cfg if cfg is not None else load_config(None)
+        the teleoperator's: two input codes, two output codes); ``built``: the config's
+        controller graph on axis 0 as the loader built it (:func:`open_pipeline`), not built
+        again."""
+        self.cfg = cfg if cfg is not None else builtin_config()
+        self._built = built
         self._float: dict[tuple[str, int], RunResult] = {}
         self._fixed: dict[tuple[str, int], RunResult] = {}
         if graph is not None:
@@ -44,7 +51,7 @@ class Pipeline:
         """The controller's dataflow graph, built from the parameters: one graph on every
         axis (``[axes] n``), refused when an axis's parameters would change its constants."""
         p = self.cfg.params
-        g = controller_graph(p)
+        g = self._built if self._built is not None else controller_graph(p)
         for k in range(p.axes.n if p.axes.n > 1 else 0):
             gk = controller_graph(p.axis(k))
             if gk != g:
@@ -85,6 +92,18 @@ class Pipeline:
                              period_s=self.cfg.params.controller.Ts, max_levels=hw.max_levels,
                              dsp=hw.dsp, const_mult=hw.const_mult,
                              axes=self.cfg.params.axes.n)
+
+    # --- related runs -------------------------------------------------------------------------
+    def with_params(self, params: Params) -> Pipeline:
+        """The same graph and design on other plant and scenario parameters (one axis of a
+        device, a joint at its pose): the one datapath of every axis."""
+        other = Pipeline(dataclasses.replace(self.cfg, params=params), self.graph)
+        other.__dict__["design"] = self.design  # the cached property, set
+        return other
+
+    def for_controller(self, name: str) -> Pipeline:
+        """The same configuration under the controller ``name`` (:func:`pipeline_for`)."""
+        return pipeline_for(self.cfg, name)
 
     # --- scenarios and runs -------------------------------------------------------------------
     @property
@@ -131,6 +150,27 @@ class Pipeline:
     def fixed_ranges(self) -> dict[str, tuple[float, float]]:
         """Real-valued min/max of every node over the fixed-point closed loops."""
         return node_ranges(self.graph, self.fixed_runs(), self.design)
+
+
+def open_pipeline(path: str | Path | None, controller: str | None = None) -> Pipeline:
+    """The pipeline of the configuration at ``path`` (None: the built-in default) with
+    ``controller`` over the file's choice: read, parsed, its graph built and its types
+    resolved once (:func:`~fxp_bilateral.load.load_run`), the graph handed on."""
+    cfg, graph = load_run(path, controller)
+    return Pipeline(cfg, built=graph)
+
+
+def pipeline_for(cfg: Config, name: str) -> Pipeline:
+    """The pipeline of ``cfg`` with controller ``name``. The config's [types] apply to the
+    controller it names; another controller gets its own default: its committed design on
+    the built-in configuration, else its design rules (IWLs from its own ranges)."""
+    if name == cfg.params.controller.name:
+        return Pipeline(cfg)
+    if cfg == builtin_config(cfg.params.controller.name):  # the built-in parameters
+        return Pipeline(builtin_config(name))
+    p = cfg.params
+    params = dataclasses.replace(p, controller=dataclasses.replace(p.controller, name=name))
+    return Pipeline(dataclasses.replace(cfg, params=params, types=controller_info(name).rules))
 
 
 def design_for(cfg: Config) -> Design:

@@ -12,13 +12,9 @@ from fxp_bilateral.api import fixed_report
 from fxp_bilateral.config import Config
 from fxp_bilateral.controllers import build_graph
 from fxp_bilateral.errors import UserError
-from fxp_bilateral.fixedpoint.design import (
-    DEFAULT_TYPES_FILE,
-    default_rules_table,
-    iwl_for,
-    resolve_design,
-)
+from fxp_bilateral.fixedpoint.design import iwl_for, resolve_design
 from fxp_bilateral.fixedpoint.fxtype import FxType, Overflow, Round
+from fxp_bilateral.fixedpoint.tables import DEFAULT_TYPES_FILE, default_rules_table
 from fxp_bilateral.load import config_from_dict, load_config
 from fxp_bilateral.netlist.dsp import dsp48e_count, dsp48e_total, products
 from fxp_bilateral.netlist.lowering import lower

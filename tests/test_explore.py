@@ -18,7 +18,8 @@ from fxp_bilateral.cli.main import cli
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.explore.evaluate import evaluate
 from fxp_bilateral.explore.sweep import data_nodes, design_with, parse_wl_range
-from fxp_bilateral.fixedpoint.design import Design, merge_types
+from fxp_bilateral.fixedpoint.design import Design
+from fxp_bilateral.fixedpoint.tables import merge_types
 from fxp_bilateral.load import load_config
 from fxp_bilateral.pipeline import Pipeline
 from fxp_bilateral.tolerance import Tolerance

@@ -45,7 +45,8 @@ from fxp_bilateral.engines.kernel import use_kernel
 from fxp_bilateral.engines.reference import fixed_run
 from fxp_bilateral.engines.sim import open_loop
 from fxp_bilateral.errors import ToolFailure, UserError
-from fxp_bilateral.fixedpoint.design import default_rules_table, iwl_for
+from fxp_bilateral.fixedpoint.design import iwl_for
+from fxp_bilateral.fixedpoint.tables import default_rules_table
 from fxp_bilateral.load import load_config
 from fxp_bilateral.model.builder import GraphBuilder
 from fxp_bilateral.model.graph import Graph, GraphError, Op

@@ -329,9 +329,10 @@ def test_the_stiffness_map_does_not_draw_the_search_ceiling_as_a_limit() -> None
 def test_compare_figure_uses_titles_line_styles_and_micrometres() -> None:
     import matplotlib.pyplot as plt
 
-    from fxp_bilateral.compare import compare
+    from fxp_bilateral.compare import compare_controllers
+    from fxp_bilateral.pipeline import Pipeline
 
-    cmp = compare(load_config(None), ["smc", str(PD)], "free")
+    cmp = compare_controllers(Pipeline(load_config(None)), ["smc", str(PD)], "free")
     fig = cmp.figure()
     texts = legend_texts(fig)
     assert not any(str(PD) in t or "pd_controller.py" in t for t in texts), texts

@@ -73,7 +73,7 @@ def test_hls_testbench_reads_32_bit_codes(tmp_path: Path) -> None:
     ap = need_ap_types()
     base = load_config(None)
     params = dataclasses.replace(base.params, sensors=Sensors(adc_bits=32, dac_bits=16))
-    from fxp_bilateral.fixedpoint.design import default_rules_table
+    from fxp_bilateral.fixedpoint.tables import default_rules_table
 
     pipe = Pipeline(dataclasses.replace(base, params=params, types=default_rules_table()))
     write_stress_vectors(pipe, tmp_path / "v")

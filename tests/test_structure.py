@@ -144,6 +144,60 @@ def test_the_package_check_finds_a_planted_package_cycle(tmp_path: Path) -> None
         ["fxp_bilateral.high", "fxp_bilateral.low"]]  # … but the packages import each other
 
 
+#: the packages and top-level modules of fxp_bilateral in layers, lowest first: a package
+#: imports only from its own layer (without a cycle) or below. The analysis, the exploration
+#: and the comparison read a run through :class:`fxp_bilateral.run.Run` and sit below the
+#: targets, the loader and the pipeline; the controllers declare their design rules with
+#: fixedpoint's tables and sit below the netlist's users.
+LAYERS: list[set[str]] = [
+    {"errors", "params", "textable", "templating", "toolchain", "fileio", "paramdoc"},
+    {"model", "config", "tolerance"},
+    {"fixedpoint"},
+    {"netlist", "controllers"},
+    {"engines", "metrics", "traces", "plot", "plot_arm", "run"},
+    {"analysis", "explore", "compare"},
+    {"targets"},
+    {"load"},
+    {"pipeline"},
+    {"stages", "flow", "regenerate", "report_html"},
+    {"api"},
+    {"cli"},
+]
+
+
+def upward_imports(graph: dict[str, set[str]], layers: list[set[str]]) -> list[str]:
+    """Package imports that climb a layer, and packages no layer places."""
+    level = {f"fxp_bilateral.{n}": k for k, names in enumerate(layers) for n in names}
+    out = [f"{m} has no layer" for m in sorted(graph) if m not in level]
+    out += [f"{m} -> {t}" for m in sorted(graph) for t in sorted(graph[m])
+            if m in level and t in level and level[t] > level[m]]
+    return out
+
+
+def test_imports_go_down_the_layers() -> None:
+    assert upward_imports(package_imports(module_imports(PKG)), LAYERS) == []
+
+
+def test_the_layer_check_finds_an_upward_import(tmp_path: Path) -> None:
+    pkg = tmp_path / "fxp_bilateral"
+    for sub in ("analysis", "pipeline_pkg"):
+        (pkg / sub).mkdir(parents=True)
+        (pkg / sub / "__init__.py").write_text("")
+    (pkg / "__init__.py").write_text("")
+    (pkg / "pipeline_pkg" / "p.py").write_text("from ..analysis import a\n")
+    (pkg / "analysis" / "a.py").write_text("")
+    layers = [{"analysis"}, {"pipeline_pkg"}]
+    assert upward_imports(package_imports(module_imports(pkg)), layers) == []
+    (pkg / "analysis" / "b.py").write_text("from typing import TYPE_CHECKING\n"
+                                           "if TYPE_CHECKING:\n"
+                                           "    from ..pipeline_pkg.p import Pipeline\n")
+    assert upward_imports(package_imports(module_imports(pkg)), layers) == [
+        "fxp_bilateral.analysis -> fxp_bilateral.pipeline_pkg"]
+    (pkg / "new.py").write_text("")
+    assert "fxp_bilateral.new has no layer" in upward_imports(
+        package_imports(module_imports(pkg)), layers)
+
+
 # --- the quantization rules live in the netlist ---------------------------------------------------
 #: files that spell the netlist's steps: engines, emitters, schedulers, cost models, templates
 SPELLERS = [*(PKG / "targets" / f for f in ("c.py", "hdl.py", "rtl.py", "rtl_build.py",

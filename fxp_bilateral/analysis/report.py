@@ -13,7 +13,7 @@ from ..engines.sim import Model, values_at_end
 from ..errors import UserError
 from ..fixedpoint.design import Design
 from ..params import Params, Scenario
-from ..pipeline import Pipeline
+from ..run import Run
 from ..textable import table
 from .arm import Pose, joint_pose, stand_in
 from .figures import stiffness_figure, transparency_figure
@@ -61,7 +61,7 @@ class Case:
 class Analysis:
     """Everything ``fxp-bilateral analyze`` reports."""
 
-    pipe: Pipeline
+    pipe: Run
     quantized: bool
     ctrl: ControllerSS
     cases: list[Case]
@@ -260,7 +260,7 @@ def _mode(m: dict[str, Any]) -> tuple[str, str, str]:
     return f"{m['abs']:.6f}", f"{m['freq_hz']:.3g}", f"{m['damping']:.3g}"
 
 
-def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_WL,
+def analyze(pipe: Run, exact: bool = False, narrow_wl: int | None = NARROW_WL,
             limit_cycles: bool = True, arm: ArmJoint | None = None) -> Analysis:
     """The whole analysis of the pipeline's design (``exact``: constants at their exact
     values in the linear model; ``narrow_wl``: also the limit cycles of the design with every
@@ -337,7 +337,7 @@ def operating_step(sc: Scenario, Ts: float) -> int:
     return max(0, min(sc.steps(Ts), int(round(end / Ts))) - 1)
 
 
-def operating_point(pipe: Pipeline, sc: Scenario) -> tuple[float, dict[str, float]]:
+def operating_point(pipe: Run, sc: Scenario) -> tuple[float, dict[str, float]]:
     """(time, every node's value) of the float reference at the scenario's operating step."""
     k = operating_step(sc, pipe.cfg.params.controller.Ts)
     (run,) = pipe.float_runs([sc])
@@ -346,19 +346,13 @@ def operating_point(pipe: Pipeline, sc: Scenario) -> tuple[float, dict[str, floa
                                                                   run.codes[: k + 1])
 
 
-def axis_pipeline(pipe: Pipeline, k: int) -> Pipeline:
+def axis_pipeline(pipe: Run, k: int) -> Run:
     """The single-axis pipeline of axis ``k`` of a device of several axes: the axis's plant
     and scenario values, the device's one controller graph and design."""
-    import dataclasses
-
-    from ..pipeline import Pipeline as P
-
-    one = P(dataclasses.replace(pipe.cfg, params=pipe.cfg.params.axis(k)), pipe.graph)
-    one.__dict__["design"] = pipe.design  # the one datapath of every axis
-    return one
+    return pipe.with_params(pipe.cfg.params.axis(k))
 
 
-def analyze_axes(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = NARROW_WL,
+def analyze_axes(pipe: Run, exact: bool = False, narrow_wl: int | None = NARROW_WL,
                  limit_cycles: bool = True) -> list[Analysis]:
     """The analysis of every axis pair (independent axes: each its own plant, hand, walls
     and scenarios under the one design), axis 0 first; one axis: ``[analyze(pipe)]``."""
@@ -380,13 +374,11 @@ class ArmJoint:
     points: dict[str, tuple[float, dict[str, float]]]
 
 
-def _arm_joints(pipe: Pipeline) -> list[tuple[Pipeline, ArmJoint]]:
+def _arm_joints(pipe: Run) -> list[tuple[Run, ArmJoint]]:
     """Each joint's single-axis pipeline (the device's graph and design; scenarios as the
     joint sees them at their poses; the plant at the hand scenario's pose) and its
     :class:`ArmJoint`. Poses and operating points come from the device's float closed loop."""
     import dataclasses
-
-    from ..pipeline import Pipeline as P
 
     p = pipe.cfg.params
     Ts = p.controller.Ts
@@ -413,7 +405,5 @@ def _arm_joints(pipe: Pipeline) -> list[tuple[Pipeline, ArmJoint]]:
         walls = [s for s in scs if s.x_w is not None]
         ref = (walls or scs)[0].name
         params = dataclasses.replace(plants[ref], scenarios=tuple(scs))
-        one_pipe = P(dataclasses.replace(pipe.cfg, params=params), pipe.graph)
-        one_pipe.__dict__["design"] = pipe.design  # the one datapath of every axis
-        out.append((one_pipe, ArmJoint(tuple(poses), plants, points)))
+        out.append((pipe.with_params(params), ArmJoint(tuple(poses), plants, points)))
     return out

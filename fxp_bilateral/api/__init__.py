@@ -26,9 +26,8 @@ from ..controllers import ControllerInfo, controller_info
 from ..errors import UserError
 from ..fixedpoint.calculator import QuantizeResult, quantize_value
 from ..flow import run_flow
-from ..load import load_config
 from ..params import Params
-from ..pipeline import Pipeline
+from ..pipeline import Pipeline, open_pipeline, pipeline_for
 from ..stages.codegen import (
     DEFAULT_GENERATED,
     DEFAULT_VECTORS,
@@ -79,14 +78,9 @@ def load(config: str | os.PathLike[str] | Config | None = None, controller: str 
     over its ``[hardware] dsp``. The graph, design and closed loops are computed once, on
     first use, and shared by every function that takes the pipeline."""
     if isinstance(config, Config):
-        cfg = config
-        if controller is not None and controller != cfg.params.controller.name:
-            from ..compare import pipeline_for
-
-            cfg = pipeline_for(cfg, controller).cfg
+        pipe = pipeline_for(config, controller) if controller is not None else Pipeline(config)
     else:
-        cfg = load_config(None if config is None else Path(config), controller=controller)
-    pipe = Pipeline(cfg)
+        pipe = open_pipeline(None if config is None else Path(config), controller=controller)
     return pipe if dsp is None else with_dsp(pipe, dsp)
 
 

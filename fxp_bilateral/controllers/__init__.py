@@ -31,7 +31,7 @@ from types import ModuleType
 from typing import Any
 
 from ..errors import UserError
-from ..fixedpoint.design import default_rules_table, merge_types
+from ..fixedpoint.tables import default_rules_table, merge_types
 from ..model.builder import GraphBuilder
 from ..model.graph import Graph, GraphError, IoFormat, Node, Op
 from ..params import Params

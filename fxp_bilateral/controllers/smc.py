@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..fixedpoint.design import default_rules_table, default_types_table
+from ..fixedpoint.tables import default_rules_table, default_types_table
 from ..model.builder import GraphBuilder
 from ..model.graph import Graph, Op
 from ..params import Params

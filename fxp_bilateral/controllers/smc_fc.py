@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..fixedpoint.design import default_rules_table, merge_types
+from ..fixedpoint.tables import default_rules_table, merge_types
 from ..model.builder import GraphBuilder
 from ..model.graph import Graph, Op
 from ..params import Params

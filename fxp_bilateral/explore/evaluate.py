@@ -25,7 +25,7 @@ from ..params import Params, Scenario
 from ..tolerance import Tolerance
 
 if TYPE_CHECKING:
-    from ..pipeline import Pipeline
+    from ..run import Run
 
 Progress = Callable[[int], None]  #: called with the number of runs just finished
 CONNECT_TIMEOUT_S = 10  #: how long --scheduler waits for the Dask scheduler
@@ -157,7 +157,7 @@ def _run_chunk(args: tuple[Params, list[Design], list[Scenario], FloatController
             for r in simulate_vs_float(runs, float_model, reference, limits)]
 
 
-def evaluate(pipe: Pipeline, designs: Sequence[Design], scenarios: Sequence[Scenario],
+def evaluate(pipe: Run, designs: Sequence[Design], scenarios: Sequence[Scenario],
              jobs: int = 1, scheduler: str | None = None, progress: Progress | None = None,
              chunk: int | None = None, stop_beyond: Tolerance | None = None
              ) -> list[DesignFigures]:

@@ -31,13 +31,13 @@ from typing import Any
 from ..config import config_to_toml
 from ..engines.kernel import expect_graph
 from ..engines.sim import open_loop
+from ..engines.stimulus import stress_codes
 from ..errors import UserError
 from ..fixedpoint.design import Design
 from ..fixedpoint.types_table import explicit_types
 from ..netlist.lowering import lower
 from ..params import Scenario
-from ..pipeline import Pipeline
-from ..targets.vectors import stress_codes
+from ..run import Run
 from ..tolerance import Tolerance
 from .cost import cost_of
 from .evaluate import DesignFigures, Progress, evaluate
@@ -121,7 +121,7 @@ class OptResult:
 
 
 class _Search:
-    def __init__(self, pipe: Pipeline, nodes: Sequence[str], scenarios: Sequence[Scenario],
+    def __init__(self, pipe: Run, nodes: Sequence[str], scenarios: Sequence[Scenario],
                  tol: Tolerance, cost_kind: str, jobs: int, scheduler: str | None,
                  progress: Progress | None) -> None:
         self.pipe, self.nodes, self.scenarios = pipe, list(nodes), list(scenarios)
@@ -152,7 +152,7 @@ def _order(c: Candidate, names: list[str]) -> tuple[Any, ...]:
     return (c.cost, c.figures.error_key(), [c.wl[n] for n in names])
 
 
-def optimize(pipe: Pipeline, tolerance: Tolerance, cost_kind: str = "bits",
+def optimize(pipe: Run, tolerance: Tolerance, cost_kind: str = "bits",
              nodes: Sequence[str] | None = None, scenarios: Sequence[Scenario] | None = None,
              jobs: int = 1, scheduler: str | None = None, progress: Progress | None = None,
              log: Log = lambda s: None, uniform_range: tuple[int, int] = (8, 40)
@@ -170,7 +170,7 @@ def optimize(pipe: Pipeline, tolerance: Tolerance, cost_kind: str = "bits",
                          uniform_range, t0)
 
 
-def _optimize(pipe: Pipeline, tolerance: Tolerance, cost_kind: str, names: list[str],
+def _optimize(pipe: Run, tolerance: Tolerance, cost_kind: str, names: list[str],
               scs: list[Scenario], jobs: int, scheduler: str | None,
               progress: Progress | None, log: Log, uniform_range: tuple[int, int], t0: float
               ) -> OptResult:
@@ -224,7 +224,7 @@ def _optimize(pipe: Pipeline, tolerance: Tolerance, cost_kind: str, names: list[
                      s.evaluations, time.perf_counter() - t0, stress)
 
 
-def config_text(pipe: Pipeline, res: OptResult) -> str:
+def config_text(pipe: Run, res: OptResult) -> str:
     """The optimised design as a config: the input config's tables and every node's explicit
     type (so it does not depend on re-derived ranges). Deterministic: no runtime, no paths."""
     s = res.summary()

@@ -18,11 +18,12 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
-from ..fixedpoint.design import Design, merge_types, resolve_design
+from ..fixedpoint.design import Design, resolve_design
+from ..fixedpoint.tables import merge_types
 from ..netlist.dsp import dsp48e_total
 from ..netlist.lowering import lower
 from ..params import Scenario
-from ..pipeline import Pipeline
+from ..run import Run
 from ..tolerance import Tolerance
 from .evaluate import DesignFigures, Progress, evaluate
 
@@ -43,7 +44,7 @@ def parse_wl_range(spec: str) -> list[int]:
     return list(range(a, b + 1, step))
 
 
-def data_nodes(pipe: Pipeline, groups: Sequence[str] = (), nodes: Sequence[str] = ()
+def data_nodes(pipe: Run, groups: Sequence[str] = (), nodes: Sequence[str] = ()
                ) -> list[str]:
     """The nodes a sweep varies: every data node, or those of the groups and names given."""
     g = pipe.graph
@@ -61,7 +62,7 @@ def data_nodes(pipe: Pipeline, groups: Sequence[str] = (), nodes: Sequence[str] 
     return [n for n in data if g[n].group in groups or n in nodes]
 
 
-def design_with(pipe: Pipeline, wl_of: dict[str, int], label: str) -> Design | str:
+def design_with(pipe: Run, wl_of: dict[str, int], label: str) -> Design | str:
     """The config's design with the given nodes at the given WLs (IWL from the ranges), or
     the one-line reason it is refused."""
     table = merge_types(pipe.cfg.types, {"nodes": {n: {"wl": w} for n, w in wl_of.items()}})
@@ -212,7 +213,7 @@ class SweepResult:
         save_png(fig, path)
 
 
-def sweep(pipe: Pipeline, wls: Sequence[int], nodes: Sequence[str],
+def sweep(pipe: Run, wls: Sequence[int], nodes: Sequence[str],
           scenarios: Sequence[Scenario], tolerance: Tolerance, jobs: int = 1,
           scheduler: str | None = None, progress: Progress | None = None,
           stop_early: bool = False) -> SweepResult:
