@@ -474,6 +474,7 @@ def test_every_stage_write_is_in_the_axis_schedule(controller: str) -> None:
     shared, products by a constant on multipliers and as shift-adds where they save one."""
     from fxp_bilateral.targets import rtl, rtl_build
     from fxp_bilateral.targets.hdl import HdlPlan
+    from fxp_bilateral.targets.hdl_axes import occupancy
 
     for dsp in (0, 1, 2):
         for cm in ("dsp", "auto"):
@@ -481,7 +482,7 @@ def test_every_stage_write_is_in_the_axis_schedule(controller: str) -> None:
                 {"axes": {"n": 3}, "hardware": {"dsp": dsp, "const_mult": cm}}, "axes.toml",
                 controller=controller))
             plan = HdlPlan(pipe.netlist, pipe.target_options)
-            occ = plan.occupancy()
+            occ = occupancy(plan)
             writes: dict[str, set[int]] = {}
             for x in rtl_build.build(plan).process.run:
                 if isinstance(x, rtl.When) and x.strobe is not None:

@@ -317,3 +317,30 @@ def test_the_citation_check_finds_a_planted_citation(tmp_path: Path, text: str) 
     f = tmp_path / "x.py"
     f.write_text(f'"""{text}"""\n')
     assert spec_citations([f]) == [f"{f}:1"]
+
+
+# --- small classes -------------------------------------------------------------------------------
+MAX_CLASS_LINES = 150
+
+
+def long_classes(files: list[Path]) -> list[str]:
+    """Classes longer than MAX_CLASS_LINES lines (decorators to the last line)."""
+    out = []
+    for f in files:
+        for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ClassDef):
+                first = min([node.lineno, *(d.lineno for d in node.decorator_list)])
+                n = (node.end_lineno or node.lineno) - first + 1
+                if n > MAX_CLASS_LINES:
+                    out.append(f"{f.name}: {node.name} {n} lines")
+    return out
+
+
+def test_no_class_is_over_150_lines() -> None:
+    assert long_classes(sorted(PKG.rglob("*.py"))) == []
+
+
+def test_the_class_check_finds_a_long_class(tmp_path: Path) -> None:
+    f = tmp_path / "big.py"
+    f.write_text("class Big:\n" + "    x = 1\n" * MAX_CLASS_LINES)
+    assert long_classes([f]) == [f"big.py: Big {MAX_CLASS_LINES + 1} lines"]

@@ -19,7 +19,7 @@ def check_names(g: Graph) -> None:
     ports."""
     from .base import C_RESERVED
     from .c import C_TAKEN
-    from .hdl import CONTROL_PORTS, RESERVED
+    from .hdl_parts import CONTROL_PORTS, RESERVED
     from .hls import HLS_TAKEN
 
     io = [*(n.name for n in g.inputs), *g.outputs]

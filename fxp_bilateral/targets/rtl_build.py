@@ -12,7 +12,10 @@ from ..netlist.csd import ShiftAdd
 from ..netlist.ir import Lit, Ref, Tmp, Val, rom_of
 from ..netlist.netlist import BOOL, Cell, Logic
 from ..netlist.steps import Saturate
-from .hdl import CellPlan, HdlPlan, Read
+from .hdl import HdlPlan
+from .hdl_axes import dead_values, state_load_stage
+from .hdl_parts import CellPlan, Read
+from .hdl_ports import primed_first_read_by
 from .rtl import (
     AddSub,
     Assign,
@@ -369,7 +372,7 @@ def _shared_reads(plan: HdlPlan) -> list[Stmt]:
 
 def _body(plan: HdlPlan) -> list[Stmt]:
     out: list[Stmt] = _shared_reads(plan)
-    first = plan.primed_first_read_by()
+    first = primed_first_read_by(plan)
     for cp in plan.cells:
         for pr in first.get(cp.name, []):
             # several axes: whether the axis in this stage has run since reset
@@ -452,7 +455,7 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
     to index them."""
     nl, S, aw = plan.nl, plan.S, plan.aw
     depth = 1 << aw
-    dead = plan.dead_values()
+    dead = dead_values(plan)
     regs = [Reg(Sig(f"ax_{k}", aw), f"axis in stage {k}") for k in range(1, S + 1)]
     mems: list[Mem] = []
     wires: list[Stmt] = [Blank(), Comment("per-axis memories: reads (an axis that has not "
@@ -469,7 +472,7 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
                             MemRead(f"im_{i.name}", "ia_now", i.word.width)))
         entry.append(Load(f"r_{i.name}", f"mi_{i.name}"))
     for r in nl.registers:
-        k0 = plan.state_load_stage(r)
+        k0 = state_load_stage(plan, r)
         if k0 is None:
             continue
         w = r.word.width

@@ -27,6 +27,7 @@ from ..templating import render
 from . import rtl, rtl_build
 from .base import GeneratedFile, Testbench, header_lines, run_tool
 from .hdl import EventDrivenTestbench, HdlTarget, ascii_text
+from .hdl_ports import flag_ports, ports
 from .rtl import Sig
 
 
@@ -256,18 +257,18 @@ class VerilogTarget(HdlTarget):
     def context(self) -> dict[str, object]:
         plan, nl = self.plan, self.netlist
         r = VerilogDialect().render(rtl_build.build(plan))
-        ports = plan.ports()
+        port_list = ports(plan)
         decl = []
-        for i, p in enumerate(ports):
+        for i, p in enumerate(port_list):
             rng = "" if p.width is None else f" {vec(p.width)}"
             d = f"{'output' if p.out else 'input '} wire{rng} {p.name}"
-            d += "," if i < len(ports) - 1 else ""
+            d += "," if i < len(port_list) - 1 else ""
             if p.name in nl.unread:  # an input the controller does not read
                 off, on = "/* verilator lint_off UNUSEDSIGNAL */", "/* verilator lint_on " \
                     "UNUSEDSIGNAL */"
                 d = f"{off} {d} {on}"
             decl.append((d, p.doc))
-        fp = plan.flag_ports
+        fp = flag_ports(plan.nl)
         src = "sticky" if plan.axes == 1 else "y_flags"
         flag_assigns = [f"assign {f.name} = {src}[{f.lo + f.width - 1}:{f.lo}];" for f in fp]
         return {

@@ -25,6 +25,7 @@ from ..toolchain import find_tool
 from . import rtl, rtl_build
 from .base import GeneratedFile, Testbench, header_lines, run_tool
 from .hdl import EventDrivenTestbench, HdlTarget, ascii_text, bits
+from .hdl_ports import flag_ports, ports
 from .rtl import Sig
 
 #: registers start at 0 (an FPGA's configuration value; also no 'U' in simulation)
@@ -213,18 +214,18 @@ class VhdlTarget(HdlTarget):
     def context(self) -> dict[str, object]:
         plan = self.plan
         r = VhdlDialect().render(rtl_build.build(plan))
-        ports = plan.ports()
+        port_list = ports(plan)
         decl = []
-        for i, p in enumerate(ports):
+        for i, p in enumerate(port_list):
             typ = "std_logic" if p.width is None else slv(p.width)
             d = f"{p.name:8s} : {'out' if p.out else 'in '} {typ}"
-            decl.append((d + (";" if i < len(ports) - 1 else ""), p.doc))
-        fp = plan.flag_ports
+            decl.append((d + (";" if i < len(port_list) - 1 else ""), p.doc))
+        fp = flag_ports(plan.nl)
         return {
             **self.common_context(),
             "ports": decl,
             "port_table": [(p, "std_logic" if p.width is None else slv(p.width))
-                           for p in ports],
+                           for p in port_list],
             "consts": r.consts,
             "roms": r.roms,
             "flag_assigns": [f"{f.name} <= {'sticky' if plan.axes == 1 else 'y_flags'}"
