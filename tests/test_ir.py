@@ -16,6 +16,8 @@ from fxp_bilateral.engines.reference import fixed_run
 from fxp_bilateral.load import load_config
 from fxp_bilateral.model.graph import SOURCES, Graph, Op
 from fxp_bilateral.netlist import ir, ir_python
+from fxp_bilateral.netlist.netlist import Cell
+from fxp_bilateral.netlist.timing import cell_levels, prim_levels
 from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline
 
@@ -158,7 +160,8 @@ def spellings(pipe: Pipeline) -> dict[str, list[object]]:
     plan = HdlPlan(nl, pipe.target_options, pipe.target_options.max_levels)
     return {"python": [ir_python.run(nl, [(1, 2), (-300, 7)])],
             "c": [c.cell(p) for p in progs], "hls": [h.cell(p) for p in progs],
-            "hdl": [cell_statements(plan, cp) for cp in plan.cells]}
+            "hdl": [cell_statements(plan, cp) for cp in plan.cells],
+            "timing": [cell_levels(p) for p in progs]}
 
 
 @pytest.mark.parametrize("dsp", [0, 1])
@@ -171,6 +174,23 @@ def test_every_primitive_has_a_spelling_in_every_back_end(dsp: int) -> None:
     assert kinds == set(ir.PRIMS)
     assert all(spellings(pipe).values())
     same_as_reference(pipe, [(int(a), int(b)) for a, b in stress_codes(600, seed=9)])
+
+
+def test_the_timing_model_reads_the_levels_off_the_programs() -> None:
+    """A cell's levels are the longest path through its program (netlist/timing.py's module
+    doc, counted by hand there): one per adder, comparison, select, gate or ROM read, none
+    for wiring and constants, plus the quantizer's bias and saturation."""
+    pipe = every_op_pipeline()
+    op_levels = {"s": 1, "d": 1, "p": 0, "n": 1, "c": 3, "a": 2, "lo": 2, "hi": 2, "both": 1,
+                 "any": 1, "neither": 1, "pick": 1, "clt": 1, "cge": 1, "t_v": 7, "t_f": 7}
+    progs = {p.name: p for p in ir.programs(pipe.netlist)}
+    for name, want in op_levels.items():
+        prims = progs[name].prims
+        quantizer = sum(prim_levels(q) for q in prims if isinstance(q, (ir.RoundTo, ir.FitTo)))
+        assert cell_levels(progs[name]) == want + quantizer, name
+    pick = progs["pick"]  # its rounding adds a bias and its fit saturates: one level each
+    assert isinstance(pick.cell, Cell) and pick.cell.bias is not None
+    assert [prim_levels(q) for q in pick.prims[-2:]] == [1, 1]
 
 
 def test_a_primitive_without_a_spelling_fails_every_back_end(
@@ -203,7 +223,8 @@ def test_a_primitive_without_a_spelling_fails_every_back_end(
             cell_statements(plan, plan.cells[0])
 
         for spell in (lambda: CEmitter(nl).cell(prog), lambda: HlsEmitter(nl).cell(prog), hdl,
-                      lambda: ir_python.run(nl, [(1, 2)])):
+                      lambda: ir_python.run(nl, [(1, 2)]), lambda: cell_levels(prog),
+                      lambda: prim_levels(prog.prims[0])):
             with pytest.raises(AssertionError):
                 spell()
     finally:

@@ -276,9 +276,12 @@ def test_tables_on_breakpoints_by_hand() -> None:
     prog = {p.name: p for p in programs(pipe.netlist)}["fr_i"]
     kinds = [type(p).__name__ for p in prog.prims]
     assert kinds == ["Align", *["Compare"] * 3, *["Select"] * 3, "RoundTo", "FitTo"]
-    from fxp_bilateral.netlist.timing import op_levels
+    from fxp_bilateral.netlist.timing import cell_levels, prim_levels
 
-    assert op_levels(pipe.netlist.cell("fr_i")) == 3 and op_levels(pipe.netlist.cell("g_i")) == 2
+    progs = {p.name: p for p in programs(pipe.netlist)}
+    for name, depth in (("fr_i", 1 + 2), ("g_i", 1 + 1)):  # the comparisons, then the tree
+        quantizer = sum(prim_levels(q) for q in progs[name].prims[-2:])
+        assert cell_levels(progs[name]) == depth + quantizer, name
 
 
 @pytest.mark.parametrize("wide", [False, True])

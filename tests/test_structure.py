@@ -259,8 +259,8 @@ def test_verilog_and_vhdl_spell_one_statement_model() -> None:
 
 
 # --- the targets and the engines render cell programs, not cell ops ------------------------------
-_CELL_OPS = ("ADD|SUB|MUL|NEG|CLAMP|ABS|MIN|MAX|SELECT|LT|LE|GT|GE|EQ|NE|AND|OR|NOT|TVAL|TDELTA"
-             "|TFRAC")
+_CELL_OPS = ("ADD|SUB|MUL|NEG|CLAMP|ABS|SIGN|MIN|MAX|SELECT|LT|LE|GT|GE|EQ|NE|AND|OR|NOT|TVAL"
+             "|TDELTA|TFRAC|SEG")
 #: naming a cell op of the graph, or an interpreter opcode of a whole composite cell
 CELL_OP = re.compile(rf"\bOp\.({_CELL_OPS})\b|\bP?Code\.(CLAMP|ABS|MIN|MAX|TVAL|TDELTA|TFRAC)\b")
 #: in targets/: the op enum itself (nothing there asks what a cell is)
@@ -274,15 +274,22 @@ def cell_op_lines(files: list[Path], imports: bool = True) -> list[str]:
             or (imports and OP_IMPORT.search(code))]
 
 
-def test_no_target_or_engine_names_a_cell_op() -> None:
-    """Every target and every engine but the node-by-node reference renders the cell
-    programs (netlist/ir.py, netlist/ir_float.py); none branches on what a cell is (an op
-    added in the netlist needs no target or engine edited)."""
+#: the netlist's cost, timing and sharing models: they read the cell programs too
+MODELS = [*(PKG / "netlist" / f for f in ("schedule.py", "share.py", "dsp.py", "timing.py",
+                                          "csd.py", "registers.py")),
+          PKG / "explore" / "cost.py"]
+
+
+def test_no_target_engine_or_model_names_a_cell_op() -> None:
+    """Every target, every engine but the node-by-node reference and the cost, timing and
+    sharing models render the cell programs (netlist/ir.py, netlist/ir_float.py); none
+    branches on what a cell is (an op added in the netlist needs none of them edited)."""
     targets = sorted((PKG / "targets").glob("*.py"))
     engines = sorted(f for f in (PKG / "engines").glob("*.py") if f.name != "reference.py")
-    assert len(targets) > 10 and len(engines) > 6
+    assert len(targets) > 10 and len(engines) > 6 and all(f.is_file() for f in MODELS)
     assert cell_op_lines(targets) == []
     assert cell_op_lines(engines, imports=False) == []
+    assert cell_op_lines(MODELS) == []
 
 
 def test_the_cell_op_check_finds_a_planted_op(tmp_path: Path) -> None:

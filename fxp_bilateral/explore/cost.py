@@ -18,8 +18,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from ..errors import UserError
-from ..model.graph import Op
 from ..netlist.dsp import dsp48e_total, shift_adds
+from ..netlist.ir import products
 from ..netlist.netlist import Netlist
 from ..netlist.steps import Saturate
 
@@ -34,8 +34,9 @@ def lut_estimate(nl: Netlist, const_mult: str = "dsp") -> int:
     """One LUT per bit of each adder, comparison and select (module doc)."""
     total = 0
     sas = shift_adds(nl, const_mult)
+    multiplies = {c.name for c in products(nl)}
     for c in nl.cells:
-        if c.op is not Op.MUL:
+        if c.name not in multiplies:
             total += c.exact.width
         elif c.name in sas:
             total += sas[c.name].adders * c.exact.width

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..model.graph import Op
 from ..params import CONST_MULT
 
 __all__ = ["AUTO_MAX_LEVELS", "CONST_MULT", "Digit", "ShiftAdd", "shift_add_of",
@@ -83,10 +82,8 @@ class ShiftAdd:
 
 
 def shift_add_of(nl: Netlist, c: Cell) -> ShiftAdd | None:
-    """The shift-add of a product by one non-zero constant (None: another cell, a product of
-    two variables, or by 0)."""
-    if c.op is not Op.MUL:
-        return None
+    """The shift-add of a product (a cell whose program multiplies, :func:`.ir.products`) by
+    one non-zero constant (None: a product of two variables, or by 0)."""
     a, b = c.operands
     if (a.kind is Kind.CONST) == (b.kind is Kind.CONST):
         return None

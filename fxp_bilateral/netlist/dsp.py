@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..model.graph import Op
 from .csd import AUTO_MAX_LEVELS, CONST_MULT, ShiftAdd, shift_add_of
+from .ir import products as ir_products
 from .netlist import Cell, Kind, Netlist, Operand, Register, signed_bits
 from .steps import Saturate, ShiftLeft
 
@@ -115,7 +115,7 @@ def shift_adds(nl: Netlist, const_mult: str = "dsp") -> dict[str, ShiftAdd]:
     out: dict[str, ShiftAdd] = {}
     if const_mult == "dsp":
         return out
-    for c in nl.cells:
+    for c in ir_products(nl):
         sa = shift_add_of(nl, c)
         if sa is None or (const_mult == "auto" and (
                 product_dsp48e(nl, c) == 0 or sa.levels > AUTO_MAX_LEVELS)):
@@ -129,9 +129,7 @@ def products(nl: Netlist, const_mult: str = "dsp") -> list[Product]:
     out = []
     consts = {k.name: k.raw for k in nl.consts}
     sas = shift_adds(nl, const_mult)
-    for c in nl.cells:
-        if c.op is not Op.MUL:
-            continue
+    for c in ir_products(nl):
         a, b = c.operands
         wa, wb = _widths(nl, c, consts)
         isc = Kind.CONST in (a.kind, b.kind)

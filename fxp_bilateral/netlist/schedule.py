@@ -32,11 +32,11 @@ import functools
 from dataclasses import dataclass, field
 
 from ..errors import UserError
-from ..model.graph import Op
 from .dsp import dsp48e_count
+from .ir import products, programs
 from .netlist import Cell, Kind, Netlist, Prime
 from .registers import allocate_registers
-from .timing import MAX_LEVELS, Schedule, Slot, Unit, op_levels, quantizer_levels
+from .timing import MAX_LEVELS, Schedule, Slot, Unit, cell_levels
 
 
 @dataclass
@@ -59,8 +59,9 @@ def _heights(nl: Netlist) -> dict[str, int]:
             if src in consumers:
                 consumers[src].append(c.name)
     h: dict[str, int] = {}
+    multiplies = {c.name for c in products(nl)}
     for c in reversed(nl.computing):
-        w = 2 if c.op is Op.MUL else 0
+        w = 2 if c.name in multiplies else 0
         h[c.name] = w + max((h[x] for x in consumers[c.name]), default=0)
     return h
 
@@ -97,6 +98,7 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
     order = list(nl.order)
     done: set[int] = set()
     heights = _heights(nl)
+    progs = {p.name: p for p in programs(nl)}
     slots: dict[str, Slot] = {}
     units = [_UnitBuild(i) for i in range(n_units or 0)]
     swapped: set[str] = set()
@@ -114,12 +116,12 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
                         done.add(i)
                         changed = True
                     continue
-                if st.op is Op.MUL or any(o.src not in ready for o in st.operands):
+                if progs[st.name].multiplies or any(o.src not in ready for o in st.operands):
                     continue
                 times = [ready[o.src] for o in st.operands
                          if o.kind not in (Kind.CONST, Kind.TABLE)]
                 s, lv = max(times or [(1, 0)])
-                cost = op_levels(st) + quantizer_levels(st)
+                cost = cell_levels(progs[st.name])
                 slot = Slot(s, lv + cost) if lv + cost <= max_levels else Slot(s + 1, cost)
                 slots[st.name] = slot
                 ready[st.name] = (slot.stage, slot.level)
@@ -128,7 +130,7 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
         # the products that can issue in stage t, longest path first
         cand = []
         for i, st in enumerate(order):
-            if i in done or not isinstance(st, Cell) or st.op is not Op.MUL:
+            if i in done or not isinstance(st, Cell) or not progs[st.name].multiplies:
                 continue
             if any(o.src not in ready for o in st.operands):
                 continue
@@ -153,9 +155,9 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
                 if sw:
                     swapped.add(c.name)
             assert isinstance(c, Cell)
-            slots[c.name] = Slot(t + 1, quantizer_levels(c), t,
-                                 None if unit is None else unit.index)
-            ready[c.name] = (t + 1, quantizer_levels(c))
+            level = cell_levels(progs[c.name])  # the product's quantizer
+            slots[c.name] = Slot(t + 1, level, t, None if unit is None else unit.index)
+            ready[c.name] = (t + 1, level)
             done.add(i)
         t += 1
         if t > 100_000:

@@ -4,8 +4,8 @@ control period (:func:`shared_schedule` refuses with the smallest unit count tha
 from __future__ import annotations
 
 from ..errors import UserError
-from ..model.graph import Op
 from .dsp import dsp48e_count
+from .ir import products
 from .netlist import Netlist
 from .schedule import list_schedule, operand_widths
 from .timing import MAX_LEVELS, Schedule
@@ -20,8 +20,8 @@ def best_schedule(nl: Netlist, n_units: int, max_levels: int = MAX_LEVELS,
     bits: the units exist to save DSP48E, and the period has room. (A unit the schedule
     never needs is left out; shift-adds take none.)"""
     tries = [list_schedule(nl, n_units, max_levels, shift_adds=shift_adds)]
-    if any(c.op is Op.MUL and c.name not in shift_adds
-           and dsp48e_count(*operand_widths(c)[:2]) > 1 for c in nl.cells):
+    if any(c.name not in shift_adds and dsp48e_count(*operand_widths(c)[:2]) > 1
+           for c in products(nl)):
         tries += [list_schedule(nl, n_units, max_levels, k, shift_adds)
                   for k in range(1, n_units)]
     fits = [s for s in tries if period_cycles is None or s.latency <= period_cycles] or tries
@@ -35,7 +35,7 @@ def shared_schedule(nl: Netlist, n_units: int, max_levels: int = MAX_LEVELS,
     smallest unit count whose latency fits the period when ``n_units`` does not."""
     s = best_schedule(nl, n_units, max_levels, period_cycles, shift_adds)
     if period_cycles is not None and s.latency > period_cycles:
-        n_products = sum(1 for c in nl.cells if c.op is Op.MUL)
+        n_products = len(products(nl))
         for n in range(n_units + 1, max(n_products, n_units) + 1):
             if best_schedule(nl, n, max_levels, period_cycles,
                              shift_adds).latency <= period_cycles:

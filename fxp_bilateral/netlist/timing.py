@@ -12,21 +12,49 @@ Timing of one control period (cycles counted in enabled clock cycles):
   updated and ``done`` goes high for cycle S + 1: the latency is L = S + 1 cycles, and the
   next ``start`` may come in the cycle ``done`` is high (one period every L cycles at most).
 
-Logic depth is counted in *levels*, a carry chain plus the LUT around it, per operation:
-an addition, subtraction, negation, clamp, comparison, select or Boolean gate is one level,
-abs, min and max two, a table read five (:data:`OP_LEVELS`); rounding that adds a bias
-(half-up, half-even) one more; a saturation check (compare and select) one more; truncation,
-wrapping and exact shifts are wiring (0). A stage chains cells up to ``max_levels`` levels; the
-hardware report measures the real depth of the synthesized netlist in LUTs and carry cells.
+Logic depth is counted in *levels*, a carry chain plus the LUT around it, read off the cell's
+program (:mod:`.ir`) primitive by primitive (:func:`prim_levels`): an addition, subtraction,
+negation, comparison, select, Boolean gate or ROM read is one level; alignment, the table's
+grid-point shift and the product itself are wiring (0: a product takes a stage of its own); a
+rounding that adds a bias (half-up, half-even) one more, a saturation (compare and select) one
+more, truncation, wrapping and exact shifts none. A primitive of constants only is folded
+(0). A cell's levels are the longest path through its program (:func:`cell_levels`): an add,
+comparison or select 1, abs, min and max 2, a clamp 3 (a comparison, then two
+selects), sign 3, a table read 7 (the index's two clamps, the grid point's limit, the ROM
+read), a segment of N breakpoints 1 + ⌈log2(N − 1)⌉, plus its quantizer's. A stage chains
+cells up to ``max_levels`` levels; the hardware report measures the real depth of the
+synthesized netlist in LUTs and carry cells.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import assert_never
 
-from ..model.graph import Op
 from .dsp import dsp48e_count
-from .netlist import Cell, Logic
+from .ir import (
+    Add,
+    Align,
+    CellProgram,
+    Compare,
+    FitTo,
+    Gate,
+    Lit,
+    Mul,
+    Neg,
+    Prim,
+    Ref,
+    Report,
+    RomRead,
+    RoundTo,
+    Select,
+    ShiftDown,
+    Sub,
+    Val,
+    reads,
+    writes,
+)
+from .netlist import Kind
 from .steps import AddBias, Saturate
 
 #: default levels chained in one stage (an add, its rounding and its saturation = 3 levels)
@@ -38,27 +66,44 @@ MAX_LEVELS = 6
 STEP_LEVELS: dict[type, int] = {AddBias: 1, Saturate: 1}
 
 
-#: logic levels of the operations (products: 0, they take a stage of their own): an adder,
-#: a comparison, a select or a Boolean gate is one level; abs, min and max a comparison (or
-#: a negation) and a select, sign a comparison with 0 and a select of constants; a table read
-#: clamps its index (2), takes the smaller of the grid point and N − 2 (2) and reads the ROM,
-#: TFRAC subtracts instead (1)
-OP_LEVELS: dict[Op, int] = {Op.MUL: 0, Op.ABS: 2, Op.SIGN: 2, Op.MIN: 2, Op.MAX: 2, Op.TVAL: 5,
-                            Op.TDELTA: 5, Op.TFRAC: 5}
+def _steps(*steps: object) -> int:
+    return sum(STEP_LEVELS.get(type(st), 0) for st in steps if st is not None)
 
 
-def quantizer_levels(c: Cell | Logic) -> int:
-    """Levels of a cell's quantization steps (a Boolean: none)."""
-    return 0 if isinstance(c, Logic) else sum(STEP_LEVELS.get(type(st), 0) for st in c.q.steps)
+def prim_levels(p: Prim) -> int:
+    """The levels of one primitive (module doc): the timing model's spelling of each."""
+    match p:
+        case Align() | ShiftDown() | Mul() | Report():
+            return 0
+        case Add() | Sub() | Neg() | Compare() | Gate() | Select() | RomRead():
+            return 1
+        case RoundTo(bias=bias, rounding=rounding):
+            return _steps(bias, rounding)
+        case FitTo(check=check, fit=fit):
+            return _steps(check, fit)
+        case _:
+            assert_never(p)
 
 
-def op_levels(c: Cell | Logic) -> int:
-    """Levels of the operation itself (:data:`OP_LEVELS`; 1 for the others; the segment of
-    N breakpoints its comparisons and a tree of ⌈log2(N − 1)⌉ selects)."""
-    if c.op is Op.SEG:
-        assert isinstance(c, Cell) and c.index is not None
-        return 1 + (c.index.n - 2).bit_length()
-    return OP_LEVELS.get(c.op, 1)
+def cell_levels(prog: CellProgram) -> int:
+    """The longest path through a cell's program, its quantizer included (module doc): its
+    operands arrive at level 0, a value of constants only is folded."""
+    at: dict[str, int | None] = {}
+
+    def arrival(r: Ref) -> int | None:
+        if isinstance(r, Lit) or (isinstance(r, Val) and r.kind in (Kind.CONST, Kind.TABLE)):
+            return None  # a constant
+        return 0 if isinstance(r, Val) else at[r.name]
+
+    last = 0
+    for p in prog.prims:
+        ins = [x for x in map(arrival, reads(p)) if x is not None]
+        level = max(ins) + prim_levels(p) if ins else None
+        dst = writes(p)
+        if dst is not None:
+            at[dst.name] = level
+        last = max(last, level or 0)
+    return last
 
 
 @dataclass(frozen=True)
