@@ -300,6 +300,39 @@ def test_the_cell_op_check_finds_a_planted_op(tmp_path: Path) -> None:
     assert len(cell_op_lines([f], imports=False)) == 2
 
 
+# --- generated Python: the statements' writer owns the indentation --------------------------------
+#: the modules that spell the kernels' Python source (engines/pysource.py indents it)
+SOURCE_SPELLERS = [PKG / "engines" / "kernel.py", PKG / "engines" / "wide.py"]
+
+
+def indented_literals(files: list[Path]) -> list[str]:
+    """String literals (f-strings' text too) that start with spaces or hold a newline
+    followed by spaces: source indented by hand. Docstrings are prose, not generated code."""
+    out = []
+    for f in files:
+        tree = ast.parse(f.read_text(encoding="utf-8"))
+        docs = {id(n.body[0].value) for n in ast.walk(tree)
+                if isinstance(n, (ast.Module, ast.FunctionDef, ast.ClassDef)) and n.body
+                and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                    and id(node) not in docs and re.search(r"(^|\n) {2,}\S", node.value):
+                out.append(f"{f.name}:{node.lineno}: {node.value[:40]!r}")
+    return out
+
+
+def test_no_kernel_spelling_indents_by_hand() -> None:
+    assert all(f.is_file() for f in SOURCE_SPELLERS)
+    assert indented_literals(SOURCE_SPELLERS) == []
+
+
+def test_the_indentation_check_finds_a_hand_indented_line(tmp_path: Path) -> None:
+    f = tmp_path / "spell.py"
+    f.write_text('"""Doc\n    indented prose is fine."""\n\ndef s(x):\n'
+                 '    return ["if k == 0:", f"    v = {x}"]\n')
+    assert len(indented_literals([f])) == 1
+
+
 # --- the internal specification is not cited -----------------------------------------------------
 def spec_citations(files: list[Path]) -> list[str]:
     pat = re.compile(r"SPEC\s*§|\bSPEC \d|STYLE\.md|DEVELOPERS\.md")

@@ -55,6 +55,7 @@ from ..templating import render, templates_dir
 from . import physics, vm
 from . import wide as W
 from .program import Lowered, Program
+from .pysource import Stmt, block, lines
 from .vm import Code, Ins, PCode, PCol, PIns
 
 __all__ = ["KERNELS", "cached", "expect_graph", "kernel", "kernel_kind", "step_sources",
@@ -124,14 +125,14 @@ class _Fixed:
             return W.lit(self.consts[s] << int(self.T[j, c]))
         return f"({self.slot(s)} << {self.col(j, c)})"
 
-    def cell(self, r: np.ndarray) -> list[str]:
+    def cell(self, r: np.ndarray) -> list[Stmt]:
         op, d, a, b, c, j = (int(r[i]) for i in (PIns.OP, PIns.DST, PIns.A, PIns.B, PIns.C,
                                                  PIns.ROW))
         A = self.slot(a)
         if op == PCode.PRIME:
-            return ["if k == 0:", f"    v{d} = {A}"]
+            return [block("if k == 0:", f"v{d} = {A}")]
         if op == PCode.REPORT:
-            return [f"if {A} != 0:", "    sat = 1"]
+            return [block(f"if {A} != 0:", "sat = 1")]
         if op == PCode.NOT:
             return [f"v{d} = 1 - {A}"]
         sa, sb = self.shifted(a, j, PCol.SA), self.shifted(b, j, PCol.SB)
@@ -144,40 +145,43 @@ class _Fixed:
         out = self.operation(r, op, a, b, c, j)
         return out + (self.quantize(r, j) if int(r[PIns.Q]) else []) + [f"v{d} = t"]
 
-    def operation(self, r: np.ndarray, op: int, a: int, b: int, c: int, j: int) -> list[str]:
+    def operation(self, r: np.ndarray, op: int, a: int, b: int, c: int, j: int) -> list[Stmt]:
         sa, sb = self.shifted(a, j, PCol.SA), self.shifted(b, j, PCol.SB)
         if op in _PARITH:
             return [f"t = {sa} {_PARITH[PCode(op)]} {sb}"]
         if op == PCode.NEG:
             return [f"t = -{sa}"]
         if op == PCode.SELECT:
-            return [f"if {self.slot(a)} != 0:", f"    t = {sb}", "else:",
-                    f"    t = {self.shifted(c, j, PCol.SC)}"]
+            return [block(f"if {self.slot(a)} != 0:", f"t = {sb}"),
+                    block("else:", f"t = {self.shifted(c, j, PCol.SC)}")]
         if op == PCode.SHR:
             return [f"t = {sa} >> {self.col(j, PCol.K)}"]
         if op == PCode.ROM:
             return [f"t = ROM[b, {int(r[PIns.TAB])} + {sa}]"]
         raise AssertionError(f"opcode {PCode(op).name}: no kernel spelling")
 
-    def quantize(self, r: np.ndarray, j: int) -> list[str]:
+    def quantize(self, r: np.ndarray, j: int) -> list[Stmt]:
         """AddBias, ShiftRight / ShiftLeft, CheckRange and Saturate / Wrap (netlist/steps.py)."""
         fl = int(r[PIns.FLAG])
-        flag = [f"OC[b, {fl}] += 1", f"if OF[b, {fl}] < 0:", f"    OF[b, {fl}] = k"]
+        flag: list[Stmt] = [f"OC[b, {fl}] += 1",
+                            block(f"if OF[b, {fl}] < 0:", f"OF[b, {fl}] = k")]
         if self.T is None:
-            return ([f"sh = T[b, {j}, {int(PCol.SH)}]", "if sh > 0:",
-                     f"    if T[b, {j}, {int(PCol.ODD)}] != 0:",
-                     f"        t = t + T[b, {j}, {int(PCol.BIAS)}] + ((t >> sh) & 1)",
-                     "    else:", f"        t = t + T[b, {j}, {int(PCol.BIAS)}]",
-                     "    t = t >> sh", "elif sh < 0:", "    t = t << (-sh)",
-                     f"if T[b, {j}, {int(PCol.CHECK)}] != 0:",
-                     f"    lo = T[b, {j}, {int(PCol.LO)}]", f"    hi = T[b, {j}, {int(PCol.HI)}]",
-                     "    if t > hi or t < lo:"]
-                    + ["        " + x for x in flag]
-                    + [f"        if T[b, {j}, {int(PCol.WRAP)}] == 0:",
-                       "            t = hi if t > hi else lo", "        else:",
-                       "            t = ((t - lo) & (hi - lo)) + lo"])
+            tb = f"T[b, {j}, {int(PCol.BIAS)}]"
+            return [f"sh = T[b, {j}, {int(PCol.SH)}]",
+                    block("if sh > 0:",
+                          block(f"if T[b, {j}, {int(PCol.ODD)}] != 0:",
+                                f"t = t + {tb} + ((t >> sh) & 1)"),
+                          block("else:", f"t = t + {tb}"),
+                          "t = t >> sh"),
+                    block("elif sh < 0:", "t = t << (-sh)"),
+                    block(f"if T[b, {j}, {int(PCol.CHECK)}] != 0:",
+                          f"lo = T[b, {j}, {int(PCol.LO)}]", f"hi = T[b, {j}, {int(PCol.HI)}]",
+                          block("if t > hi or t < lo:", flag,
+                                block(f"if T[b, {j}, {int(PCol.WRAP)}] == 0:",
+                                      "t = hi if t > hi else lo"),
+                                block("else:", "t = ((t - lo) & (hi - lo)) + lo")))]
         T = self.T
-        sh, out = int(T[j, PCol.SH]), []
+        sh, out = int(T[j, PCol.SH]), list[Stmt]()
         if sh > 0:
             odd = f" + ((t >> {sh}) & 1)" if int(T[j, PCol.ODD]) else ""
             bias = int(T[j, PCol.BIAS])
@@ -188,9 +192,9 @@ class _Fixed:
             out.append(f"t = t << {-sh}")
         if int(T[j, PCol.CHECK]):
             lo, hi = int(T[j, PCol.LO]), int(T[j, PCol.HI])
-            fit = ([f"    t = ((t - ({lo})) & {hi - lo}) + ({lo})"] if int(T[j, PCol.WRAP])
-                   else [f"    t = {hi} if t > {hi} else {lo}"])
-            out += [f"if t > {hi} or t < {lo}:"] + ["    " + x for x in flag] + fit
+            fit = (f"t = ((t - ({lo})) & {hi - lo}) + ({lo})" if int(T[j, PCol.WRAP])
+                   else f"t = {hi} if t > {hi} else {lo}")
+            out.append(block(f"if t > {hi} or t < {lo}:", flag, fit))
         return out
 
 
@@ -207,7 +211,7 @@ class _Wide(_Fixed):
         #: temporaries of double-word instructions, held as two locals h<slot>, l<slot>
         self.pairs: set[int] = set()
 
-    def load(self, hw: str, lw: str, s: int, j: int, c: PCol) -> list[str]:
+    def load(self, hw: str, lw: str, s: int, j: int, c: PCol) -> list[Stmt]:
         """Operand slot ``s`` aligned by its shift (a constant aligned in Python: a literal
         shifted in the source would be folded by numba into an integer beyond int64; a
         double-word temporary from its two locals)."""
@@ -219,7 +223,7 @@ class _Wide(_Fixed):
             return W.const(hw, lw, self.consts[s] << int(self.T[j, c]))
         return W.load(hw, lw, self.slot(s), int(self.T[j, c]))
 
-    def cell(self, r: np.ndarray) -> list[str]:
+    def cell(self, r: np.ndarray) -> list[Stmt]:
         op, d, a, b, c, j = (int(r[i]) for i in (PIns.OP, PIns.DST, PIns.A, PIns.B, PIns.C,
                                                  PIns.ROW))
         if j not in self.wide or op in (PCode.PRIME, PCode.REPORT, PCode.AND, PCode.OR,
@@ -237,7 +241,7 @@ class _Wide(_Fixed):
         return out + [f"h{d} = th", f"l{d} = tl"]
 
     def operation_wide(self, r: np.ndarray, op: int, a: int, b: int, c: int, j: int
-                       ) -> list[str]:
+                       ) -> list[Stmt]:
         """The instruction's operation on (th, tl)."""
         if op == PCode.MUL:  # of int64 operands, unshifted (a product's own words)
             assert self.T is not None and int(self.T[j, PCol.SA]) == 0 == int(self.T[j, PCol.SB])
@@ -250,21 +254,20 @@ class _Wide(_Fixed):
         if op == PCode.NEG:
             return self.load("xh", "xl", a, j, PCol.SA) + W.neg("th", "tl", "xh", "xl")
         if op == PCode.SELECT:
-            return ([f"if {self.slot(a)} != 0:"]
-                    + ["    " + x for x in self.load("th", "tl", b, j, PCol.SB)]
-                    + ["else:"] + ["    " + x for x in self.load("th", "tl", c, j, PCol.SC)])
+            return [block(f"if {self.slot(a)} != 0:", self.load("th", "tl", b, j, PCol.SB)),
+                    block("else:", self.load("th", "tl", c, j, PCol.SC))]
         if op == PCode.SHR:
             assert self.T is not None
             k = int(self.T[j, PCol.K])
             return self.load("th", "tl", a, j, PCol.SA) + (W.shr("th", "tl", k) if k else [])
         raise ValueError(f"no double-word spelling of opcode {PCode(op).name}")
 
-    def quantize_wide(self, r: np.ndarray, j: int) -> list[str]:
+    def quantize_wide(self, r: np.ndarray, j: int) -> list[Stmt]:
         """AddBias, ShiftRight / ShiftLeft, CheckRange, Saturate / Wrap on (th, tl); the
         result (in the node's word, at most 64 bits) in tl."""
         assert self.T is not None
         T, fl = self.T, int(r[PIns.FLAG])
-        sh, out = int(T[j, PCol.SH]), []
+        sh, out = int(T[j, PCol.SH]), list[Stmt]()
         if sh > 0:
             if int(T[j, PCol.ODD]):
                 out += [f"ob_ = {W.bit('th', 'tl', sh)}"]
@@ -283,12 +286,12 @@ class _Wide(_Fixed):
             under = W.less("th", "tl", W.ulit(lh), W.ulit(ll))
             if int(T[j, PCol.WRAP]):
                 n = (hi - lo + 1).bit_length() - 1
-                fit = [] if n == 64 else [f"    tl = ((tl - {W.ulit(lo)}) & {W.mask(n)}) + "
+                fit = [] if n == 64 else [f"tl = ((tl - {W.ulit(lo)}) & {W.mask(n)}) + "
                                           f"{W.ulit(lo)}"]
             else:
-                fit = [f"    tl = {W.ulit(hi)} if {over} else {W.ulit(lo)}"]
-            out += ([f"if {over} or {under}:", f"    OC[b, {fl}] += 1",
-                     f"    if OF[b, {fl}] < 0:", f"        OF[b, {fl}] = k"] + fit)
+                fit = [f"tl = {W.ulit(hi)} if {over} else {W.ulit(lo)}"]
+            out.append(block(f"if {over} or {under}:", f"OC[b, {fl}] += 1",
+                             block(f"if OF[b, {fl}] < 0:", f"OF[b, {fl}] = k"), fit))
         return out
 
 
@@ -297,15 +300,15 @@ _FCMP = {Code.LT: "<", Code.LE: "<=", Code.GT: ">", Code.GE: ">=", Code.EQ: "=="
 _FARITH = {Code.ADD: "+", Code.SUB: "-", Code.MUL: "*"}
 
 
-def _float_cell(r: np.ndarray) -> list[str]:
+def _float_cell(r: np.ndarray) -> list[Stmt]:
     """The float reference's step of one instruction of the float program (vm._step_float,
     specialised)."""
     op, d, a, b, c = (int(r[i]) for i in (Ins.OP, Ins.DST, Ins.A, Ins.B, Ins.C))
     A, B, C = f"v{a}", f"v{b}", f"v{c}"
     if op == Code.PRIME:
-        return ["if k == 0:", f"    v{d} = {A}"]
+        return [block("if k == 0:", f"v{d} = {A}")]
     if op == Code.REPORT:
-        return [f"if {A} != 0.0:", "    sat = 1"]
+        return [block(f"if {A} != 0.0:", "sat = 1")]
     if op in _FARITH:
         return [f"v{d} = {A} {_FARITH[Code(op)]} {B}"]
     if op in _FCMP:
@@ -325,8 +328,8 @@ def _float_cell(r: np.ndarray) -> list[str]:
     if op == Code.ROM:
         return [f"v{d} = ROM[b, {int(r[Ins.TAB])} + int({A})]"]
     if op == Code.OUT:
-        return [f"t = math.floor({A} + 0.5)", f"if t > {C}:", f"    t = {C}",
-                f"elif t < {B}:", f"    t = {B}", f"v{d} = t"]
+        return [f"t = math.floor({A} + 0.5)", block(f"if t > {C}:", f"t = {C}"),
+                block(f"elif t < {B}:", f"t = {B}"), f"v{d} = t"]
     raise AssertionError(f"opcode {Code(op).name}: no kernel spelling")
 
 
@@ -372,8 +375,8 @@ def step_sources(prog: Program, fixed: np.ndarray, T: np.ndarray | None = None,
     n_nodes = len(prog.graph)
     fx = (_Wide(T, consts or {}, wide, n_nodes) if wide and T is not None
           else _Fixed(T, consts or {}))
-    body_fixed: list[str] = []
-    body_float: list[str] = []
+    body_fixed: list[Stmt] = []
+    body_float: list[Stmt] = []
     names = [n.name for n in prog.graph]
 
     def label(s: int) -> str:
@@ -388,19 +391,19 @@ def step_sources(prog: Program, fixed: np.ndarray, T: np.ndarray | None = None,
     read_f, written_f = _slots(prog.instructions, _ARITY, Code.PRIME, Code.REPORT)
     load_fixed = [f"v{x} = V[{x}]" for x in read_x if x not in fx.consts]
     load_float = [f"v{x} = V[{x}]" for x in read_f]
-    head = ["@_jit", "def _step_fixed(prog, ctl, b, V, k, acc):",
-            '    """One controller step, bit-accurate (generated, kernel.py): the values in',
-            '    locals, loaded first and stored back at the end."""',
-            "    T = ctl.T", "    ROM = ctl.ROM", "    OC = acc.OC", "    OF = acc.OF",
-            "    sat = 0"]
-    mid = ["    return sat", "", "", "@_jit", "def _step_float(prog, ctl, b, V, k):",
-           '    """One controller step in float64 (generated, kernel.py)."""',
-           "    ROM = ctl.ROM", "    sat = 0"]
-    tail = ["    return sat", "", ""]
     store_x = [f"V[{x}] = v{x}" for x in written_x if x < n_nodes]  # not the temporaries
-    return "\n".join(head + ["    " + x for x in load_fixed + body_fixed + store_x] + mid
-                     + ["    " + x for x in load_float + body_float
-                        + [f"V[{x}] = v{x}" for x in written_f if x < n_nodes]] + tail)
+    store_f = [f"V[{x}] = v{x}" for x in written_f if x < n_nodes]
+    step_fixed = block(
+        "def _step_fixed(prog, ctl, b, V, k, acc):",
+        '"""One controller step, bit-accurate (generated, kernel.py): the values in',
+        'locals, loaded first and stored back at the end."""',
+        "T = ctl.T", "ROM = ctl.ROM", "OC = acc.OC", "OF = acc.OF", "sat = 0",
+        load_fixed, body_fixed, store_x, "return sat")
+    step_float = block(
+        "def _step_float(prog, ctl, b, V, k):",
+        '"""One controller step in float64 (generated, kernel.py)."""', "ROM = ctl.ROM",
+        "sat = 0", load_float, body_float, store_f, "return sat")
+    return "\n".join(lines(["@_jit", step_fixed, "", "", "@_jit", step_float, "", ""]))
 
 
 #: what a kernel module's loops call, imported from :mod:`.physics` (the plant) and :mod:`.vm`
@@ -411,34 +414,8 @@ _VM_STEPS = ("_step_fixed", "_step_float", "_registers")
 #: the loops' template (rendered into every engine module) and the sources whose helpers numba
 #: links into a module's cached machine code (their hash is in every module's key)
 LOOPS_TEMPLATE = "engines/loops.py.j2"
-_HEADER = '''"""An engine module (generated by fxp_bilateral/engines/kernel.py): {what}, then the
-closed and open loops of templates/engines/loops.py.j2; the plant and the other helpers are
-imported from fxp_bilateral.engines.physics and .vm (sha256 of vm.py, physics.py and the
-loops template: {sha}), compiled and cached with them."""
-# mypy: ignore-errors
-
-import math
-
-import numpy as np
-
-try:
-    _PURE  # noqa: B018  (True: run as plain Python on the pure module's helpers)
-except NameError:
-    _PURE = False
-
-if not _PURE:
-    from numba import njit
-
-    from fxp_bilateral.engines.physics import {physics}
-    from fxp_bilateral.engines.vm import {vm}
-
-    _jit = njit(cache=True, nogil=True, error_model="numpy")
-
-#: the double-word cells' word types (engines/wide.py: unsigned arithmetic wraps, signed may not)
-_U, _I = np.uint64, np.int64
-
-
-'''
+#: the head of every engine module: what it holds, its imports and the numba decorator
+HEADER_TEMPLATE = "engines/header.py.j2"
 _loaded: dict[str, ModuleType] = {}
 _lock = threading.RLock()
 
@@ -456,17 +433,18 @@ def _parts() -> tuple[str, str]:
 
 def _header(what: str, vm_names: tuple[str, ...]) -> str:
     sha, _ = _parts()
-    return _HEADER.format(what=what, sha=sha, physics="(" + ", ".join(_PHYSICS) + ")",
-                          vm="(" + ", ".join(vm_names) + ")")
+    return render(HEADER_TEMPLATE, what=what, sha=sha, physics="(" + ", ".join(_PHYSICS) + ")",
+                  vm="(" + ", ".join(vm_names) + ")")
 
 
 def registers_source(prog: Program) -> str:
     """The end of a step as straight-line code: every register takes its source's value, in
     the order of :func:`.vm._registers`."""
-    body = [f"    V[{int(d)}] = V[{int(s)}]" for d, s in prog.updates] or ["    pass"]
-    return "\n".join(["@_jit", "def _registers(UPD, V):",
-                      '    """End of step (generated, kernel.py): registers take their sources."""']
-                     + body + ["", "", ""])
+    body = [f"V[{int(d)}] = V[{int(s)}]" for d, s in prog.updates] or ["pass"]
+    return "\n".join(lines([
+        "@_jit", block("def _registers(UPD, V):",
+                       '"""End of step (generated, kernel.py): registers take their sources."""',
+                       body), "", "", ""]))
 
 
 def module_source(steps: str, registers: str) -> str:

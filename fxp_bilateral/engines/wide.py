@@ -21,6 +21,8 @@ Each function returns source lines; names are the kernel's locals; ``_U`` and ``
 
 from __future__ import annotations
 
+from .pysource import Stmt, block
+
 M64 = (1 << 64) - 1
 
 
@@ -49,7 +51,7 @@ def lit(v: int) -> str:
     return "(-9223372036854775807 - 1)" if v == -(1 << 63) else f"({v})"
 
 
-def load(hw: str, lw: str, x: str, s: int) -> list[str]:
+def load(hw: str, lw: str, x: str, s: int) -> list[Stmt]:
     """(hw, lw) = x·2^s for an int64 expression x (an operand aligned by 0 ≤ s < 128; the
     result fits 128 bits)."""
     if s == 0:
@@ -59,7 +61,7 @@ def load(hw: str, lw: str, x: str, s: int) -> list[str]:
     return [f"{hw} = _U({x}) << {ulit(s - 64)}", f"{lw} = {ulit(0)}"]
 
 
-def const(hw: str, lw: str, v: int) -> list[str]:
+def const(hw: str, lw: str, v: int) -> list[Stmt]:
     """(hw, lw) = v, folded in Python (a constant operand aligned, a rounding bias)."""
     ch, cl = split(v)
     return [f"{hw} = {ulit(ch)}", f"{lw} = {ulit(cl)}"]
@@ -69,25 +71,25 @@ def carry(cond: str) -> str:
     return f"({ulit(1)} if {cond} else {ulit(0)})"
 
 
-def add(hw: str, lw: str, ah: str, al: str, bh: str, bl: str) -> list[str]:
+def add(hw: str, lw: str, ah: str, al: str, bh: str, bl: str) -> list[Stmt]:
     """(hw, lw) = a + b (the carry out of the low words: the sum wrapped below an operand)."""
     return [f"wl_ = {al} + {bl}", f"{hw} = {ah} + {bh} + {carry(f'wl_ < {al}')}",
             f"{lw} = wl_"]
 
 
-def sub(hw: str, lw: str, ah: str, al: str, bh: str, bl: str) -> list[str]:
+def sub(hw: str, lw: str, ah: str, al: str, bh: str, bl: str) -> list[Stmt]:
     """(hw, lw) = a − b."""
     return [f"wl_ = {al} - {bl}", f"{hw} = {ah} - {bh} - {carry(f'{al} < {bl}')}",
             f"{lw} = wl_"]
 
 
-def neg(hw: str, lw: str, ah: str, al: str) -> list[str]:
+def neg(hw: str, lw: str, ah: str, al: str) -> list[Stmt]:
     """(hw, lw) = −a."""
     z = ulit(0)
     return [f"{hw} = {z} - {ah} - {carry(f'{al} != {z}')}", f"{lw} = {z} - {al}"]
 
 
-def mul(hw: str, lw: str, x: str, y: str) -> list[str]:
+def mul(hw: str, lw: str, x: str, y: str) -> list[Stmt]:
     """(hw, lw) = x·y for int64 expressions x, y (a square too): the unsigned high word from
     32-bit limbs, corrected for the operands' signs (hw = umulhi − (x < 0 ? y : 0) − (y < 0 ?
     x : 0), modulo 2^64)."""
@@ -98,8 +100,8 @@ def mul(hw: str, lw: str, x: str, y: str) -> list[str]:
             "p00_ = x0_ * y0_", "p01_ = x0_ * y1_", "p10_ = x1_ * y0_", "p11_ = x1_ * y1_",
             f"mid_ = (p00_ >> {s32}) + (p01_ & {m}) + (p10_ & {m})",
             f"{hw} = p11_ + (p01_ >> {s32}) + (p10_ >> {s32}) + (mid_ >> {s32})",
-            f"if ({x}) < 0:", f"    {hw} = {hw} - my_", f"if ({y}) < 0:",
-            f"    {hw} = {hw} - mx_", f"{lw} = mx_ * my_"]
+            block(f"if ({x}) < 0:", f"{hw} = {hw} - my_"),
+            block(f"if ({y}) < 0:", f"{hw} = {hw} - mx_"), f"{lw} = mx_ * my_"]
 
 
 def less(ah: str, al: str, bh: str, bl: str) -> str:
@@ -122,7 +124,7 @@ def compare(op: str, ah: str, al: str, bh: str, bl: str) -> str:
     return f"({ah} != {bh} or {al} != {bl})"
 
 
-def shr(hw: str, lw: str, s: int) -> list[str]:
+def shr(hw: str, lw: str, s: int) -> list[Stmt]:
     """(hw, lw) = floor((hw, lw) / 2^s), 1 ≤ s < 128 (arithmetic)."""
     if s < 64:
         return [f"{lw} = ({lw} >> {ulit(s)}) | ({hw} << {ulit(64 - s)})",
@@ -132,7 +134,7 @@ def shr(hw: str, lw: str, s: int) -> list[str]:
     return [f"{lw} = _U(_I({hw}) >> {s - 64})", f"{hw} = _U(_I({hw}) >> 63)"]
 
 
-def shl(hw: str, lw: str, s: int) -> list[str]:
+def shl(hw: str, lw: str, s: int) -> list[Stmt]:
     """(hw, lw) = (hw, lw)·2^s, 1 ≤ s < 128 (modulo 2^128)."""
     if s < 64:
         return [f"{hw} = ({hw} << {ulit(s)}) | ({lw} >> {ulit(64 - s)})",
