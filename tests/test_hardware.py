@@ -246,20 +246,25 @@ def test_gate_level_netlist_is_bit_exact_on_every_vector_set(
     assert all(r.passed and r.complete for r in res), [r.message for r in res]
 
 
+#: the nets of a cell the synthesized netlist keeps by name: its fitted result (q_…) and its
+#: program's temporaries (a clamp's low select lw_…, a table index's tc_…, gi_…)
+CELL_NETS = r"(?:q|lw|tc|gi|sp|na)_"
+
+
 def _corrupt_one_lut(netlist: str, family: str) -> tuple[str, str]:
-    """The netlist with the INIT of the first LUT that drives a node's fitted result (q_…)
+    """The netlist with the INIT of the first LUT that drives a net of a cell (CELL_NETS)
     complemented: the datapath's gates, not the testbench, decide."""
     pin = "O" if family == "xc7" else "Z"
     pat = re.compile(r"(LUT[1-6]) #\(\s*\.INIT\((\d+)'h([0-9a-fA-F]+)\)\s*\) (\S+) \((.*?)\);",
                      re.S)
     for m in pat.finditer(netlist):
-        out = re.search(rf"\.{pin}\((\\q_[^)]*)\)", m.group(5))
+        out = re.search(rf"\.{pin}\((\\{CELL_NETS}[^)]*)\)", m.group(5))
         if out:
             w = int(m.group(2))
             bad = int(m.group(3), 16) ^ ((1 << w) - 1)
             text = netlist[:m.start(3)] + format(bad, f"0{(w + 3) // 4}x") + netlist[m.end(3):]
             return text, out.group(1)
-    raise AssertionError("no LUT drives a q_ signal")
+    raise AssertionError("no LUT drives a net of a cell")
 
 
 @pytest.mark.parametrize("family", ["xc7", pytest.param("ecp5", marks=pytest.mark.skipif(

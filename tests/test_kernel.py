@@ -19,6 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fxp_bilateral.engines import kernel as kmod
+from fxp_bilateral.engines.pysource import Stmt, lines
 from fxp_bilateral.engines.sim import Run, open_loop, simulate
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.load import load_config
@@ -104,8 +105,9 @@ def test_a_planted_off_by_one_rounding_fails_the_vectors(
     codes, dac, _ = vector_set("stress")
     true_quantize = kmod._Fixed.quantize
 
-    def planted(self: kmod._Fixed, r: np.ndarray, j: int) -> list[str]:
-        return [ln.replace("t = t + ", "t = t + 1 + ", 1) for ln in true_quantize(self, r, j)]
+    def planted(self: kmod._Fixed, r: np.ndarray, j: int) -> list[Stmt]:
+        return [ln.replace("t = t + ", "t = t + 1 + ", 1)
+                for ln in lines(true_quantize(self, r, j))]
 
     monkeypatch.setattr(kmod._Fixed, "quantize", planted)
     monkeypatch.setattr(kmod, "_design_src", {})  # not the true source memoised earlier
@@ -179,9 +181,9 @@ def _dw_checker() -> object:
     body = ["ah = _U(AH)", "al = _U(AL)", "bh = _U(BH)", "bl = _U(BL)"]
     outs: list[tuple[str, str]] = []
 
-    def emit(lines: list[str], hi: str, lo: str) -> None:
+    def emit(stmts: list[Stmt], hi: str, lo: str) -> None:
         n = len(outs)
-        body.extend(lines + [f"r{n}h = _I({hi})", f"r{n}l = _I({lo})"])
+        body.extend(lines(stmts) + [f"r{n}h = _I({hi})", f"r{n}l = _I({lo})"])
         outs.append((f"r{n}h", f"r{n}l"))
 
     emit(W.add("h", "l", "ah", "al", "bh", "bl"), "h", "l")
@@ -197,7 +199,7 @@ def _dw_checker() -> object:
         emit(W.load("h", "l", "X", s) if s < 64 else W.load("h", "l", "(X >> 63)", s), "h", "l")
     for op in ("<", "<=", ">", ">=", "==", "!="):
         emit([], W.ulit(0), f"(1 if {W.compare(op, 'ah', 'al', 'bh', 'bl')} else 0)")
-    src = ["def dw(AH, AL, BH, BL, X, Y):"] + ["    " + x for x in body]
+    src = ["def dw(AH, AL, BH, BL, X, Y):", *lines(body, 1)]
     src += [f"    return np.array([{', '.join(a + ', ' + b for a, b in outs)}], dtype=np.int64)"]
     ns: dict[str, object] = {"np": np, "_U": np.uint64, "_I": np.int64}
     exec("\n".join(src), ns)  # noqa: S102
