@@ -6,7 +6,8 @@ A cell's program computes its exact result from its operands (:class:`Align`, :c
 :class:`Select`, :class:`ShiftDown`, :class:`RomRead`), then quantizes it
 (:class:`RoundTo`, :class:`FitTo`); a clamp also reports that it limited its operand
 (:class:`Report`, the actuator-saturation count). The composite cells are lowerings into
-these, written here once:
+these, written once in :mod:`.compose` (which the float reference's programs,
+:mod:`.ir_float`, build from too):
 
 ==========  ==================================================================================
 cell        program (after aligning the numbers to the exact word)
@@ -51,6 +52,7 @@ from typing import assert_never
 
 from ..fixedpoint.fxtype import Overflow, Round
 from ..model.graph import COMPARE, Op
+from . import compose
 from .netlist import BOOL, Cell, Kind, Logic, Netlist, Word, signed_bits
 from .steps import AddBias, CheckRange, Fit, Rounding, ShiftLeft, ShiftRight
 
@@ -297,6 +299,47 @@ def _logic(nl: Netlist, c: Logic) -> list[Prim]:
     return [Gate(me, c.op.value, srcs[0], srcs[1])]
 
 
+class _Emit:
+    """The composites' primitives (:mod:`.compose`) on integers in words: a new temporary
+    ``<tag>_<cell>`` takes the word of the value it is made from (a Boolean: BOOL), a
+    literal the word of the value it meets."""
+
+    def __init__(self, cell: str, out: list[Prim]) -> None:
+        self.cell, self.out = cell, out
+
+    def _dst(self, dst: str | Ref, word: Word) -> Tmp:
+        t = Tmp(dst, self.cell, word) if isinstance(dst, str) else dst
+        assert isinstance(t, Tmp)
+        return t
+
+    def neg(self, dst: str | Ref, a: Ref) -> Ref:
+        t = self._dst(dst, a.word)
+        self.out.append(Neg(t, a))
+        return t
+
+    def cmp(self, dst: str | Ref, op: str, a: Ref, b: Ref) -> Ref:
+        t = self._dst(dst, BOOL)
+        self.out.append(Compare(t, op, a, b))
+        return t
+
+    def select(self, dst: str | Ref, cond: Ref, a: Ref, b: Ref) -> Ref:
+        t = self._dst(dst, a.word)
+        self.out.append(Select(t, cond, a, b))
+        return t
+
+    def gate(self, dst: str | Ref, op: str, a: Ref, b: Ref) -> Ref:
+        t = self._dst(dst, BOOL)
+        self.out.append(Gate(t, op, a, b))
+        return t
+
+    def lit(self, value: float, like: Ref) -> Ref:
+        assert value == int(value)
+        return Lit(int(value), like.word)
+
+    def report(self, cond: Ref) -> None:
+        self.out.append(Report(cond))
+
+
 def _operation(nl: Netlist, c: Cell) -> list[Prim]:
     """The exact result's primitives; the last writes ``e_<cell>`` (the exact word)."""
     n, E = c.name, c.exact
@@ -307,40 +350,37 @@ def _operation(nl: Netlist, c: Cell) -> list[Prim]:
         t = Tmp(tag, n, E)
         return Align(t, srcs[k], c.operands[k].shift), t
 
-    op = c.op
+    op, out = c.op, list[Prim]()
+    x = _Emit(n, out)
     if op is Op.MUL:  # each operand in its own signed word
         ma, mb = (Tmp(tag, n, s.word.as_signed()) for tag, s in zip(("ma", "mb"), srcs,
                                                                       strict=True))
         return [Align(ma, srcs[0], 0), Align(mb, srcs[1], 0), Mul(e, ma, mb)]
     if op in (Op.ADD, Op.SUB, Op.MIN, Op.MAX, Op.CLAMP):
         (pa, a), (pb, b) = aligned(0, "oa"), aligned(1, "ob")
+        out += [pa, pb]
         if op is Op.ADD:
-            return [pa, pb, Add(e, a, b)]
-        if op is Op.SUB:
-            return [pa, pb, Sub(e, a, b)]
-        if op is Op.CLAMP:
-            nb = Tmp("nl", n, E)
-            gt, lt = Tmp("gt", n, BOOL), Tmp("lt", n, BOOL)
-            low = Tmp("lw", n, E)
-            lim = Tmp("lim", n, BOOL)
-            return [pa, pb, Neg(nb, b), Compare(gt, ">", a, b), Compare(lt, "<", a, nb),
-                    Select(low, lt, nb, a), Select(e, gt, b, low), Gate(lim, "or", gt, lt),
-                    Report(lim)]
-        less = Tmp("lt", n, BOOL)
-        first, second = (a, b) if op is Op.MIN else (b, a)
-        return [pa, pb, Compare(less, "<", a, b), Select(e, less, first, second)]
+            out.append(Add(e, a, b))
+        elif op is Op.SUB:
+            out.append(Sub(e, a, b))
+        elif op is Op.CLAMP:
+            compose.clamp(x, a, b, e)
+        else:
+            compose.min_max(x, a, b, e, op is Op.MIN)
+        return out
     if op is Op.SIGN:  # compared with 0 in the operand's own word: e holds −1, 0, 1
         oa = Tmp("oa", n, srcs[0].word.as_signed())
-        zero = Lit(0, oa.word)
-        gt, lt, p = Tmp("gt", n, BOOL), Tmp("lt", n, BOOL), Tmp("sp", n, E)
-        return [Align(oa, srcs[0], 0), Compare(gt, ">", oa, zero), Compare(lt, "<", oa, zero),
-                Select(p, gt, Lit(1, E), Lit(0, E)), Select(e, lt, Lit(-1, E), p)]
+        out.append(Align(oa, srcs[0], 0))
+        compose.sign(x, oa, e)
+        return out
     if op in (Op.NEG, Op.ABS):
         pa, a = aligned(0, "oa")
+        out.append(pa)
         if op is Op.NEG:
-            return [pa, Neg(e, a)]
-        na, lt = Tmp("na", n, E), Tmp("lt", n, BOOL)
-        return [pa, Neg(na, a), Compare(lt, "<", a, Lit(0, E)), Select(e, lt, na, a)]
+            out.append(Neg(e, a))
+        else:
+            compose.absolute(x, a, e)
+        return out
     if op is Op.SELECT:
         pb, b = aligned(1, "oa")
         pc, cc = aligned(2, "ob")
@@ -359,15 +399,15 @@ def _table(nl: Netlist, c: Cell, src: Val, e: Tmp) -> list[Prim]:
     n, E = c.name, c.exact
     I = _signed(E.width, ix.frac)  # noqa: E741  (the index word: the exact width)
     G = _signed(signed_bits(ix.n - 1), 0)  # the grid point before its clamp to N − 2
-    t, lt0, t1, gtl, tc = (Tmp("ti", n, I), Tmp("ln", n, BOOL), Tmp("tl", n, I),
-                           Tmp("gl", n, BOOL), Tmp("tc", n, I))
-    g0, gtop, gi = Tmp("g0", n, G), Tmp("gt", n, BOOL), Tmp("gi", n, G)
-    out: list[Prim] = [
-        Align(t, src, c.operands[0].shift),
-        Compare(lt0, "<", t, Lit(0, I)), Select(t1, lt0, Lit(0, I), t),
-        Compare(gtl, ">", t1, Lit(ix.lim, I)), Select(tc, gtl, Lit(ix.lim, I), t1),
-        ShiftDown(g0, tc, ix.frac),
-        Compare(gtop, ">", g0, Lit(ix.n - 2, G)), Select(gi, gtop, Lit(ix.n - 2, G), g0)]
+    t = Tmp("ti", n, I)
+    out: list[Prim] = [Align(t, src, c.operands[0].shift)]
+
+    def grid(tc: Ref) -> Ref:  # ⌊tc / 2^F⌋
+        g0 = Tmp("g0", n, G)
+        out.append(ShiftDown(g0, tc, ix.frac))
+        return g0
+
+    tc, gi = compose.table_index(_Emit(n, out), t, ix.lim, ix.n - 2, grid)
     if c.op is Op.TFRAC:
         gs = Tmp("gs", n, I)
         return [*out, Align(gs, gi, ix.frac), Sub(e, tc, gs)]
@@ -385,19 +425,7 @@ def _segment(nl: Netlist, c: Cell, src: Val, e: Tmp) -> list[Prim]:
     t = Tmp("ti", n, C)
     xs = [r << c.operands[1].shift for r in nl.table(ix.table).raws]
     out: list[Prim] = [Align(t, src, c.operands[0].shift)]
-    ge = {j: Tmp(f"ge{j}", n, BOOL) for j in range(1, ix.n - 1)}
-    out += [Compare(ge[j], ">=", t, Lit(xs[j], C)) for j in ge]
-
-    def tree(lo: int, hi: int, dst: Tmp) -> Ref:
-        """The largest j in lo … hi with ge[j] (lo when none above it); dst for the root."""
-        if lo == hi:
-            return Lit(lo, E)
-        m = (lo + hi + 1) // 2
-        a, b = tree(m, hi, Tmp(f"su{m}", n, E)), tree(lo, m - 1, Tmp(f"sl{m}", n, E))
-        out.append(Select(dst, ge[m], a, b))
-        return dst
-
-    tree(0, ix.n - 2, e)
+    compose.segment(_Emit(n, out), t, xs, e)
     return out
 
 

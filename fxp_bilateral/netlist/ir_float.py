@@ -1,8 +1,8 @@
 """The float reference's cell programs: every operation node of a graph lowered once into
-primitives on float64 values — the composite cells lowered as :mod:`.ir` lowers them (clamp,
-abs, min/max, the table's index), without words, alignment or quantization — which the
-float engines render (engines/program.py); the segment of non-uniform breakpoints as the
-same tree of selects.
+primitives on float64 values — the composite cells (clamp, abs, sign, min/max, the table's
+index, the segment of non-uniform breakpoints) built by the same lowerings as :mod:`.ir`'s
+(:mod:`.compose`), without words, alignment or quantization — which the float engines
+render (engines/program.py).
 
 A primitive is :class:`FOp` (an operation of :data:`FLOAT_OPS` on one to three values),
 :class:`FRom` (a table's entries or steps at an index), :class:`FOut` (an output code: the
@@ -17,6 +17,7 @@ import weakref
 from dataclasses import dataclass
 
 from ..model.graph import SOURCES, Graph, Node, Op
+from . import compose
 
 
 @dataclass(frozen=True)
@@ -109,68 +110,75 @@ def program(graph: Graph, n: Node) -> tuple[FPrim, ...]:
     return tuple(prims)
 
 
+#: the comparison operators' float op names
+_CMP_NAME = {"<": "lt", "<=": "le", ">": "gt", ">=": "ge", "==": "eq", "!=": "ne"}
+
+
+class _Emit:
+    """The composites' primitives (:mod:`.compose`) on float64 values: comparisons and gates
+    give 1.0 / 0.0, literals are floats."""
+
+    def __init__(self, node: str, out: list[FPrim]) -> None:
+        self.node, self.out = node, out
+
+    def apply(self, op: str, dst: str | FRef, *args: FRef) -> FRef:
+        """dst = op(args) (:data:`FLOAT_OPS`), a new temporary when ``dst`` is a tag."""
+        t = FTmp(dst, self.node) if isinstance(dst, str) else dst
+        assert isinstance(t, (FTmp, FVal))
+        self.out.append(FOp(op, t, args))
+        return t
+
+    def neg(self, dst: str | FRef, a: FRef) -> FRef:
+        return self.apply("neg", dst, a)
+
+    def cmp(self, dst: str | FRef, op: str, a: FRef, b: FRef) -> FRef:
+        return self.apply(_CMP_NAME[op], dst, a, b)
+
+    def select(self, dst: str | FRef, cond: FRef, a: FRef, b: FRef) -> FRef:
+        return self.apply("select", dst, cond, a, b)
+
+    def gate(self, dst: str | FRef, op: str, a: FRef, b: FRef) -> FRef:
+        return self.apply(op, dst, a, b)
+
+    def lit(self, value: float, like: FRef) -> FRef:
+        return FLit(float(value))
+
+    def report(self, cond: FRef) -> None:
+        self.out.append(FReport(cond))
+
+
 def _operation(graph: Graph, n: Node, args: tuple[FRef, ...], e: FTmp | FVal
                ) -> list[FPrim]:
     op, name = n.op, n.name
     if op in _PLAIN:
         return [FOp(_PLAIN[op], e, args)]
-    a = args[0]
+    out: list[FPrim] = []
+    x, a = _Emit(name, out), args[0]
     if op is Op.CLAMP:
-        b = args[1]
-        nl, gt, lt, lw, lim = (FTmp(t, name) for t in ("nl", "gt", "lt", "lw", "lim"))
-        return [FOp("neg", nl, (b,)), FOp("gt", gt, (a, b)), FOp("lt", lt, (a, nl)),
-                FOp("select", lw, (lt, nl, a)), FOp("select", e, (gt, b, lw)),
-                FOp("or", lim, (gt, lt)), FReport(lim)]
-    if op is Op.ABS:
-        na, lt = FTmp("na", name), FTmp("lt", name)
-        return [FOp("neg", na, (a,)), FOp("lt", lt, (a, FLit(0.0))),
-                FOp("select", e, (lt, na, a))]
-    if op is Op.SIGN:
-        gt, lt, sp = FTmp("gt", name), FTmp("lt", name), FTmp("sp", name)
-        return [FOp("gt", gt, (a, FLit(0.0))), FOp("lt", lt, (a, FLit(0.0))),
-                FOp("select", sp, (gt, FLit(1.0), FLit(0.0))),
-                FOp("select", e, (lt, FLit(-1.0), sp))]
-    if op in (Op.MIN, Op.MAX):
-        b, lt = args[1], FTmp("lt", name)
-        first, second = (a, b) if op is Op.MIN else (b, a)
-        return [FOp("lt", lt, (a, b)), FOp("select", e, (lt, first, second))]
-    if op is Op.SEG:
-        return _segment(graph, n, a, e)
-    if op in (Op.TVAL, Op.TDELTA, Op.TFRAC):
+        compose.clamp(x, a, args[1], e)
+    elif op is Op.ABS:
+        compose.absolute(x, a, e)
+    elif op is Op.SIGN:
+        compose.sign(x, a, e)
+    elif op in (Op.MIN, Op.MAX):
+        compose.min_max(x, a, args[1], e, op is Op.MIN)
+    elif op is Op.SEG:  # on the exact breakpoints
+        xs = graph[n.args[1]].table
+        assert xs is not None and len(xs) >= 3
+        compose.segment(x, a, xs, e)
+    elif op in (Op.TVAL, Op.TDELTA, Op.TFRAC):
         table = graph[n.args[1]].table
         assert table is not None
         N = len(table)
-        ln, tl, gl, tc, g0, gt, gi = (FTmp(t, name) for t in ("ln", "tl", "gl", "tc", "g0",
-                                                             "gt", "gi"))
-        out: list[FPrim] = [
-            FOp("lt", ln, (a, FLit(0.0))), FOp("select", tl, (ln, FLit(0.0), a)),
-            FOp("gt", gl, (tl, FLit(N - 1.0))), FOp("select", tc, (gl, FLit(N - 1.0), tl)),
-            FOp("floor", g0, (tc,)), FOp("gt", gt, (g0, FLit(N - 2.0))),
-            FOp("select", gi, (gt, FLit(N - 2.0), g0))]
-        if op is Op.TFRAC:
-            return [*out, FOp("sub", e, (tc, gi))]
-        return [*out, FRom(e, n.args[1], op is Op.TDELTA, gi)]
-    raise AssertionError(f"no float lowering of {op}")  # every op is lowered above
 
+        def grid(tc: FRef) -> FRef:
+            return x.apply("floor", "g0", tc)
 
-def _segment(graph: Graph, n: Node, a: FRef, e: FTmp | FVal) -> list[FPrim]:
-    """The segment of ``a`` among the breakpoints: the comparisons and the tree of selects
-    of :mod:`.ir`, on the exact breakpoints."""
-    xs = graph[n.args[1]].table
-    assert xs is not None and len(xs) >= 3
-    ge = {j: FTmp(f"ge{j}", n.name) for j in range(1, len(xs) - 1)}
-    out: list[FPrim] = [FOp("ge", ge[j], (a, FLit(xs[j]))) for j in ge]
-
-    def tree(lo: int, hi: int, dst: FTmp | FVal) -> FRef:
-        if lo == hi:
-            return FLit(float(lo))
-        m = (lo + hi + 1) // 2
-        up = tree(m, hi, FTmp(f"su{m}", n.name))
-        down = tree(lo, m - 1, FTmp(f"sl{m}", n.name))
-        out.append(FOp("select", dst, (ge[m], up, down)))
-        return dst
-
-    tree(0, len(xs) - 2, e)
+        tc, gi = compose.table_index(x, a, N - 1.0, N - 2.0, grid)
+        out.append(FOp("sub", e, (tc, gi)) if op is Op.TFRAC
+                   else FRom(e, n.args[1], op is Op.TDELTA, gi))
+    else:
+        raise AssertionError(f"no float lowering of {op}")  # every op is lowered above
     return out
 
 
