@@ -49,10 +49,11 @@ def corrupt(vs: VectorSet, k: int, flag: bool) -> str:
     """The vector text with one expected output code (or the flag word) changed at step k."""
     lines = vs.text().splitlines(keepends=True)
     f = lines[k].split()
-    if flag:
-        f[4] = format(int(f[4], 16) ^ 1, "x")
-    else:
-        f[2] = str(int(f[2]) + 1)
+    if flag:  # the last field
+        f[-1] = format(int(f[-1], 16) ^ 1, "x")
+    else:  # the first output code, after the input codes
+        n_in = vs.codes.shape[1]
+        f[n_in] = str(int(f[n_in]) + 1)
     lines[k] = " ".join(f) + "\n"
     return "".join(lines)
 

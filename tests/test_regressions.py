@@ -208,3 +208,16 @@ def test_unread_nodes_and_wide_exact_products_on_every_target(dsp: int,
     assert {"in_b", "k2", "r0", "n1"} <= pipe.netlist.unread and not pipe.netlist.has_primed
     vs = model_outputs(pipe, stress_codes(1000).astype("int64"))
     check_targets(pipe, vs, ["c", "hls", "verilog", "vhdl"], tmp_path)
+
+
+def test_a_vector_line_holds_every_input_and_output_code() -> None:
+    """Was: a vector line wrote two input and two output codes whatever the graph had (a
+    graph built in code with 3 outputs lost its third; the wide-word batch of
+    test_primitives found it)."""
+    import numpy as np
+
+    from fxp_bilateral.targets.vector_set import VectorSet
+
+    vs = VectorSet("x", "stress", np.array([[1, -2, 3]]), np.array([[4, -5, 6, 7]]),
+                   np.array([0, -1]), np.array([1, 0]))
+    assert vs.text() == "1 -2 3 4 -5 6 7 1\n"

@@ -39,9 +39,10 @@ class VectorSet:
         return words
 
     def lines(self) -> list[str]:
-        """One line per period of this axis."""
+        """One line per period of this axis: every input code, every output code (the graph's
+        order), the flag word."""
         fl = self.flags()
-        return [f"{c[0]} {c[1]} {d[0]} {d[1]} {f:x}\n"
+        return [" ".join(map(str, c + d)) + f" {f:x}\n"
                 for c, d, f in zip(self.codes.tolist(), self.dac.tolist(), fl, strict=True)]
 
     def text(self) -> str:
