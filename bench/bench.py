@@ -1,4 +1,4 @@
-"""Benchmarks of the fxp_bilateral engines (SPEC §10), measured side by side in one run.
+"""Benchmarks of the fxp_bilateral engines (the README's Speed section), side by side in one run.
 
 1. ``fxpmath_ratio``: the default design's controller step written the natural fxpmath way
    (``Fxp(a op b, like=T_node)`` per operation node) against the compiled open-loop engine on
@@ -67,7 +67,7 @@ R = TypeVar("R")
 #: seed of every random choice the benchmark makes (batch designs, trace offsets)
 SEED = 20240607
 
-#: targets (SPEC §10 / the brief): name → (value key, comparison, bound)
+#: targets (the README's Speed section): name → (value key, comparison, bound)
 TARGETS: dict[str, tuple[str, str, float]] = {
     "fxpmath_ratio >= 2000": ("fxpmath_ratio", ">=", 2000.0),
     "batch_steps_per_s[1000] >= 5e6": ("batch_steps_per_s.1000", ">=", 5e6),

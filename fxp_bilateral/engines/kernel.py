@@ -431,6 +431,7 @@ def _parts() -> tuple[str, str]:
     return h.hexdigest()[:16], render(LOOPS_TEMPLATE)
 
 
+@cache
 def _header(what: str, vm_names: tuple[str, ...]) -> str:
     sha, _ = _parts()
     return render(HEADER_TEMPLATE, what=what, sha=sha, physics="(" + ", ".join(_PHYSICS) + ")",
@@ -620,7 +621,18 @@ def expect_graph(steps: int) -> Iterator[None]:
 
 
 def _key(src: str) -> str:
-    return hashlib.sha256(src.encode()).hexdigest()[:24]
+    """The module's name key: the sha256 of its source, memoised per source (a str caches
+    its own hash, so a batch asking again for the same module costs a dict lookup, not a
+    hash of its ~100 kB)."""
+    key = _keys.get(src)
+    if key is None:
+        if len(_keys) > 512:  # an optimisation's designs: keep the memo bounded
+            _keys.clear()
+        key = _keys[src] = hashlib.sha256(src.encode()).hexdigest()[:24]
+    return key
+
+
+_keys: dict[str, str] = {}
 
 
 def cached(src: str) -> bool:
