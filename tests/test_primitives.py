@@ -171,8 +171,8 @@ def test_wide_words_equal_the_quantizer(case: dict[str, Any]) -> None:
 
 
 # --- wide words in every language ---------------------------------------------------------------
-#: the wide cells of one batch (each observed through two 32-bit outputs: 2 x CASES_WIDE codes)
-CASES_WIDE = 12
+#: the wide cells of the batch (each observed through two 32-bit outputs: 2 x CASES_WIDE codes)
+CASES_WIDE = 24
 
 
 def wide_batch_graph(cases: list[dict[str, Any]]) -> Graph:
@@ -269,7 +269,7 @@ def wide_batch(seed: int) -> tuple[list[dict[str, Any]], np.ndarray]:
     return cases, np.stack([xs, ys], axis=1).astype(np.int64)
 
 
-@settings(max_examples=2, deadline=None, derandomize=True, database=None,
+@settings(max_examples=1, deadline=None, derandomize=True, database=None,
           suppress_health_check=list(HealthCheck), phases=(Phase.generate,))
 @given(seed=st.integers(0, 2**32 - 1))
 def test_wide_words_equal_the_quantizer_in_every_language(
