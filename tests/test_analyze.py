@@ -484,3 +484,23 @@ def test_reference_doc_defines_every_key(report: dict[str, object]) -> None:
                      and f"`{k}." not in doc and f".{k}," not in doc and f" {k}," not in doc)
     assert not missing, missing
     assert "SPEC" not in doc
+
+
+def test_a_nonlinear_node_the_linearization_does_not_know_is_refused() -> None:
+    """No fall-through: an op without a linearization (here a sum, which the linear path
+    takes before) is an error, not taken as a table read."""
+    import numpy as np
+
+    from fxp_bilateral.analysis.linear import _linearized
+    from fxp_bilateral.model.builder import GraphBuilder
+    from fxp_bilateral.model.graph import Op
+
+    b = GraphBuilder()
+    b.input("u", 16)
+    b.input("w", 16)
+    b.output("y", Op.ADD, "u", "w", bits=16)
+    b.output("z", Op.SUB, "u", "w", bits=16)
+    g = b.build(["y", "z"])
+    one = np.ones(1)
+    with pytest.raises(AssertionError, match="no linearization of"):
+        _linearized(g, g["y"], {"u": one, "w": one}, {"u": 0.0, "w": 0.0, "y": 0.0}, one)

@@ -209,6 +209,8 @@ def _linearized(graph: Graph, n: Node, form: Mapping[str, np.ndarray],
         return form[args[k]], f"branch {args[k]} ({args[0]} {'true' if k == 1 else 'false'})"
     if n.op is Op.SEG:  # piecewise constant, like sign
         return at[n.name] * one, f"segment {at[n.name]:.0f}"
+    if n.op not in TABLE_READS:  # every nonlinear op is taken above or here: no fall-through
+        raise AssertionError(f"node {n.name}: no linearization of {n.op}")
     table = graph[args[1]].table
     assert table is not None
     if n.op is Op.TFRAC:
