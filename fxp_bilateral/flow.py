@@ -17,11 +17,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from .analysis.report import Analysis
+from .analysis.report import Analysis, worst_cases
 from .compare import Comparison
 from .config import config_to_toml
 from .errors import UserError
@@ -94,14 +94,16 @@ def _design(pipe: Pipeline, tmp: Path, log: Log) -> DesignReport:
     return rep
 
 
-def _analysis(pipe: Pipeline, tmp: Path, log: Log) -> tuple[Analysis | None, str | None]:
+def _analysis(pipe: Pipeline, tmp: Path, log: Log
+              ) -> tuple[tuple[Analysis, ...], str | None]:
+    """Every axis's analysis (axis 0 first; one axis: one), or none and the reason."""
     from .analysis.report import analyze, analyze_axes
 
     try:
         every = analyze_axes(pipe) if pipe.cfg.params.axes.n > 1 else [analyze(pipe)]
     except UserError as e:  # e.g. a controller graph that is not linear
         log(f"  skipped: {e}")
-        return None, f"stability and transparency analysis skipped: {e}"
+        return (), f"stability and transparency analysis skipped: {e}"
     a = every[0]
     data = a.to_json()
     # several axes: every axis in analysis.json, the figures of axis 0
@@ -109,11 +111,20 @@ def _analysis(pipe: Pipeline, tmp: Path, log: Log) -> tuple[Analysis | None, str
           {"axes": [x.to_json() for x in every]})
     a.plot_stiffness(tmp / "stiffness_map.png")
     a.plot_transparency(tmp / "transparency.png")
-    radius = ", ".join(f"{n} {max(x.to_json()['cases'][n]['spectral_radius'] for x in every):.6f}"
-                       for n in data["cases"])
-    log(f"  spectral radius {radius}; eta min {data['transparency']['observer']['eta_min']:.4g}"
+    log(f"  spectral radius {_radii(every)}; eta min "
+        f"{data['transparency']['observer']['eta_min']:.4g}"
         "; wrote analysis.json, stiffness_map.png, transparency.png")
-    return a, None
+    return tuple(every), None
+
+
+def _radii(every: Sequence[Analysis]) -> str:
+    """Per scenario the largest spectral radius over the axes (naming the axis when there
+    are several), and whether any is unstable."""
+    out = []
+    for name, (radius, axis, stable) in worst_cases(every).items():
+        at = f" (axis {axis})" if len(every) > 1 else ""
+        out.append(f"{name} {radius:.6f}{at}{'' if stable else ' UNSTABLE'}")
+    return ", ".join(out)
 
 
 def _compare(pipe: Pipeline, tmp: Path, log: Log) -> Comparison:
@@ -231,18 +242,21 @@ def summary(checks: Verification | None, hw: HwReport | None,
     return "\n".join(lines)
 
 
-def closing_lines(analysis: Analysis | None, comparison: Comparison | None) -> list[str]:
-    """The analysis and the comparison in one line each."""
+def closing_lines(analyses: Sequence[Analysis], comparison: Comparison | None) -> list[str]:
+    """The analysis (the worst axis of each figure) and the comparison in one line each."""
     lines = []
-    if analysis is not None:
-        a = analysis.to_json()
-        radius = ", ".join(f"{n} {c['spectral_radius']:.6f}" for n, c in a["cases"].items())
-        undamped = [m for m in analysis.smap if m.B_e == 0 and m.sensing == "observer"
-                    and m.delay_steps == a["delay_steps"]]
-        k = undamped[0].K_e_max if undamped else None
-        lines.append(f"stability (analysis.json): spectral radius {radius}; undamped wall "
-                     f"stable up to K_e = {'1e9 (searched)' if k is None else f'{k:.3g}'} "
-                     "N/m")
+    if analyses:
+        ks = []
+        for an in analyses:
+            undamped = [m for m in an.smap if m.B_e == 0 and m.sensing == "observer"
+                        and m.delay_steps == an.pipe.cfg.params.controller.delay_steps]
+            ks.append(undamped[0].K_e_max if undamped else None)
+        known = [(k, i) for i, k in enumerate(ks) if k is not None]
+        k, axis = min(known) if known else (None, 0)
+        at = f" (axis {axis})" if len(analyses) > 1 and k is not None else ""
+        lines.append(f"stability (analysis.json): spectral radius {_radii(analyses)}; undamped "
+                     f"wall stable up to K_e = {'1e9 (searched)' if k is None else f'{k:.3g}'}"
+                     f" N/m{at}")
     if comparison is not None:
         per = "; ".join(
             f"{name} " + ", ".join(f"{sc} {m['pos_err_rms_um']:.3g}"
@@ -266,7 +280,7 @@ def _build(pipe: Pipeline, tmp: Path, out: Path, tol: Tolerance, do_verify: bool
     log("design report ...")
     rep = _design(pipe, tmp, log)
     log("stability and transparency (sampled-data analysis) ...")
-    analysis, note = _analysis(pipe, tmp, log)
+    analyses, note = _analysis(pipe, tmp, log)
     notes += [note] if note else []
     log("controllers side by side ...")
     cmp = _compare(pipe, tmp, log)
@@ -286,10 +300,10 @@ def _build(pipe: Pipeline, tmp: Path, out: Path, tol: Tolerance, do_verify: bool
     assert fixed.verdict is not None
     _json(tmp, "verdict.json", fixed.verdict.to_json())
     table = "\n".join([fixed.verdict.line(), summary(checks, hw, pnr),
-                       *closing_lines(analysis, cmp)])
+                       *closing_lines(analyses, cmp)])
     (tmp / "summary.txt").write_text(table + "\n")
-    res = FlowResult(out, config_text, flt, fixed, rep, analysis, cmp, vec, gen, hw, checks,
-                     tuple(notes), table, pnr)
+    res = FlowResult(out, config_text, flt, fixed, rep, analyses[0] if analyses else None, cmp,
+                     vec, gen, hw, checks, tuple(notes), table, pnr, analyses)
     from .report_html import write_report
 
     write_report(res, tmp)

@@ -132,15 +132,28 @@ def _analysis_section(res: FlowResult, folder: Path) -> Section:
         note = next((n for n in res.notes if "analysis" in n), "not made")
         return Section("stability", "Stability and transparency", (note,))
     data = a.to_json()
-    cases = tuple((name, f"{c['K_e']:g}", f"{c['B_e']:g}", f"{c['spectral_radius']:.7f}",
-                   f"{c['slowest']['freq_hz']:.3g} Hz, ζ {c['slowest']['damping']:.3g}",
-                   f"{c['least_damped']['freq_hz']:.3g} Hz, ζ "
-                   f"{c['least_damped']['damping']:.3g}", "yes" if c["stable"] else "NO")
-                  for name, c in data["cases"].items())
-    text = tuple(f"{a.sensing_label(s)}: η min {t['eta_min']:.4g} at {t['eta_min_hz']:.3g} Hz, "
-                 f"Re h11 min {t['re_h11_min']:.3g} N·s/m at {t['re_h11_min_hz']:.3g} Hz, "
-                 f"Llewellyn's criterion {'holds' if t['llewellyn'] else 'fails'}"
-                 for s, t in data["transparency"].items())
+    every = res.analyses or (a,)
+    several = len(every) > 1
+    cases = tuple(((str(k),) if several else ()) + (
+        name, f"{c['K_e']:g}", f"{c['B_e']:g}", f"{c['spectral_radius']:.7f}",
+        f"{c['slowest']['freq_hz']:.3g} Hz, ζ {c['slowest']['damping']:.3g}",
+        f"{c['least_damped']['freq_hz']:.3g} Hz, ζ {c['least_damped']['damping']:.3g}",
+        "yes" if c["stable"] else "NO")
+        for k, an in enumerate(every) for name, c in an.to_json()["cases"].items())
+    unstable = [(k, name) for k, an in enumerate(every)
+                for name, c in an.to_json()["cases"].items() if not c["stable"]]
+    verdict = (("unstable: " + ", ".join(f"{n} on axis {k}" if several else n
+                                         for k, n in unstable)
+                + " (the sampled linear loop, wall in permanent contact)",) if unstable else
+               (f"stable on every scenario{' and every axis' if several else ''}",))
+    text = verdict + tuple(
+        f"{a.sensing_label(s)}: η min {t['eta_min']:.4g} at {t['eta_min_hz']:.3g} Hz, "
+        f"Re h11 min {t['re_h11_min']:.3g} N·s/m at {t['re_h11_min_hz']:.3g} Hz, "
+        f"Llewellyn's criterion {'holds' if t['llewellyn'] else 'fails'}"
+        for s, t in data["transparency"].items())
+    if several:
+        text += ("The transparency figures and the figures are axis 0's; analysis.json holds "
+                 "every axis.",)
     return Section(
         "stability", "Stability and transparency", text,
         _figures(folder, ("stiffness_map.png", "stiffness map",
@@ -149,8 +162,10 @@ def _analysis_section(res: FlowResult, folder: Path) -> Section:
                  ("transparency.png", "transparency",
                   "|Z_t/Z_e| (eq. 14), Llewellyn's η (eq. 15) and Re h11 against frequency")),
         (("closed-loop eigenvalues per scenario (the wall in permanent contact)",
-          Table(("case", "K_e [N/m]", "B_e [N·s/m]", "spectral radius", "slowest mode",
-                 "least damped mode", "stable"), cases, frozenset({1, 2, 3}))),))
+          Table((("axis",) if several else ()) + (
+              "case", "K_e [N/m]", "B_e [N·s/m]", "spectral radius", "slowest mode",
+              "least damped mode", "stable"), cases,
+              frozenset({k + several for k in (1, 2, 3)}))),))
 
 
 def _hw_section(res: FlowResult) -> Section:

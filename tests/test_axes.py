@@ -520,3 +520,34 @@ def test_hw_report_of_a_device_gives_ii_latency_and_ram() -> None:
     assert f"II = {rep.axis_interval} cycles" in rep.format()
     one = hw_report(_pipe({"controller": {"name": PD}, "hardware": {"dsp": 1}}), y).to_json()
     assert not set(HwReport.AXES_KEYS) & set(one)
+
+
+def test_the_summary_and_the_report_name_the_worst_axis() -> None:
+    """Was: summary.txt and report.html quoted axis 0's spectral radii (and 'yes') while
+    another axis was unstable. Axis 2 of three presses an undamped 1e6 N/m wall (the
+    stiffness map's undamped limit is ~3.5e5 N/m), axes 0 and 1 a damped 2e4 N/m one."""
+    import types
+
+    from fxp_bilateral.analysis.report import analyze_axes
+    from fxp_bilateral.flow import closing_lines
+    from fxp_bilateral.report_html import _analysis_section
+
+    hard = {"trajectory": [[0.05, "hold"], [0.3, 0.0092], [0.2, "hold"], [0.2, 0.0]],
+            "x_w": 0.005, "K_e": [2e4, 2e4, 1e6], "B_e": [10.0, 10.0, 0.0]}
+    pipe = Pipeline(config_from_dict({"axes": {"n": 3}, "scenarios": {"hard": hard}},
+                                     "axes.toml"))
+    every = analyze_axes(pipe, limit_cycles=False)
+    radius = [{c.scenario.name: c.spectrum.radius for c in a.cases} for a in every]
+    assert radius[0]["hard"] < 1 < radius[2]["hard"]  # the case itself
+    line = closing_lines(every, None)[0]
+    assert f"hard {radius[2]['hard']:.6f} (axis 2) UNSTABLE" in line, line
+    assert f"{radius[0]['hard']:.6f}" not in line
+    res = types.SimpleNamespace(analysis=every[0], analyses=tuple(every), notes=())
+    sec = _analysis_section(res, Path("."))  # type: ignore[arg-type]
+    assert sec.text[0].startswith("unstable: hard on axis 2"), sec.text
+    (_, table), = sec.tables
+    assert table.head[0] == "axis" and len(table.rows) == 3 * len(every[0].cases)
+    rows = {(r[0], r[1]): r[-1] for r in table.rows}
+    assert rows[("2", "hard")] == "NO" and rows[("0", "hard")] == "yes"
+    one = types.SimpleNamespace(analysis=every[0], analyses=(every[0],), notes=())
+    assert _analysis_section(one, Path(".")).text[0] == "stable on every scenario"  # type: ignore[arg-type]

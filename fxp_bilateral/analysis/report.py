@@ -3,6 +3,7 @@ passivity (paper eqs. 12–15, 22), and limit cycles at rest; JSON, text and fig
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -350,6 +351,18 @@ def axis_pipeline(pipe: Run, k: int) -> Run:
     """The single-axis pipeline of axis ``k`` of a device of several axes: the axis's plant
     and scenario values, the device's one controller graph and design."""
     return pipe.with_params(pipe.cfg.params.axis(k))
+
+
+def worst_cases(analyses: Sequence[Analysis]) -> dict[str, tuple[float, int, bool]]:
+    """Per scenario (axis 0's order): the largest spectral radius over the axes, the axis it
+    is on (the first of equals) and whether the loop is stable there on every axis."""
+    out: dict[str, tuple[float, int, bool]] = {}
+    for k, an in enumerate(analyses):
+        for c in an.cases:
+            name, r = c.scenario.name, c.spectrum.radius
+            if name not in out or r > out[name][0]:
+                out[name] = (r, k, c.spectrum.stable)
+    return {n: (r, k, r < 1.0) for n, (r, k, _) in out.items()}
 
 
 def analyze_axes(pipe: Run, exact: bool = False, narrow_wl: int | None = NARROW_WL,

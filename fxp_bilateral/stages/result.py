@@ -34,6 +34,8 @@ class FlowResult:
     summary: str  #: summary.txt: the verdict line, the targets table, the closing lines
     pnr: PnrReport | None = None  #: hw_pnr.json, hw_pnr.txt (None: nextpnr-ecp5 not found,
     #: FXPB_NO_PNR set, or place and route failed)
+    #: every axis's analysis, axis 0 (``analysis``) first; empty when the analysis was skipped
+    analyses: tuple[Analysis, ...] = ()
 
     @property
     def verdict(self) -> Verdict:
