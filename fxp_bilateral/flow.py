@@ -227,11 +227,14 @@ def summary(checks: Verification | None, hw: HwReport | None,
         lines.append(f"Virtex-5 LX30 (Yosys estimate): DSP48E {hw.dsp48e}/"
                      f"{hw.budget['dsp48e']}, LUT {hw.lut}, FF {hw.ff}, logic depth "
                      f"{hw.logic_depth} LUT levels, latency {hw.latency_cycles} cycles "
-                     f"({hw.control_rate_hz / 1e3:.0f} kHz max)")
+                     + ("per axis" if hw.axes > 1 else
+                        f"({hw.control_rate_hz / 1e3:.0f} kHz max)"))
         if hw.axes > 1:
             lines.append(f"{hw.axes} axes every {hw.axis_interval} cycles through the one "
                          f"datapath: all out after L + (n-1)*II = {hw.axes_latency_cycles} "
-                         f"cycles of the {hw.period_cycles}-cycle period; per-axis memories "
+                         f"cycles of the {hw.period_cycles}-cycle period "
+                         f"({hw.control_rate_hz / 1e3:.0f} kHz max, at most "
+                         f"{hw.axes_per_datapath} axes per period); per-axis memories "
                          f"{hw.lutram} LUT RAM cells, {hw.bram} block RAM")
         if pnr is not None:
             from .targets.pnr import summary_line

@@ -181,8 +181,14 @@ def _hw_section(res: FlowResult) -> Section:
     text: tuple[str, ...] = (
         f"{hw.tool}, synth_xilinx -family xc5v: an estimate, not an ISE result",
         f"logic depth {hw.logic_depth} LUT levels (+{hw.path_carry4} CARRY4), latency "
-        f"{hw.latency_cycles} cycles at {hw.clock_hz / 1e6:g} MHz, control-rate limit "
-        f"{hw.control_rate_hz / 1e3:.0f} kHz; {hw.axes_per_datapath} axes per period, "
+        f"{hw.latency_cycles} cycles{' per axis' if hw.axes > 1 else ''} at "
+        f"{hw.clock_hz / 1e6:g} MHz"
+        + (f"; {hw.axes} axes, one every II = {hw.axis_interval} cycles, all out after "
+           f"L + (n-1)*II = {hw.axes_latency_cycles} cycles; per-axis memories: {hw.lutram} "
+           f"LUT RAM cell(s), {hw.bram} block RAM(s)" if hw.axes > 1 else "")
+        + ("; " if hw.axes > 1 else ", ")
+        + f"control-rate limit {hw.control_rate_hz / 1e3:.0f} kHz; "
+        f"{hw.axes_per_datapath} axes per period{' at most' if hw.axes > 1 else ''}, "
         f"{hw.copies_in_lx30} datapath(s) in the LX30")
     if res.pnr is not None:
         p = res.pnr

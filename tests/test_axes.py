@@ -505,7 +505,7 @@ def test_hw_report_of_a_device_gives_ii_latency_and_ram() -> None:
     keys — II, L + (n−1)·II, the per-axis memories in LUT RAM and no block RAM — in JSON and
     text, and a one-axis report has none of them."""
     from fxp_bilateral.stages.hardware import hw_report
-    from fxp_bilateral.targets.hw_report import HwReport
+    from fxp_bilateral.targets.hw_report import HwReport, format_trade_off
     from fxp_bilateral.targets.yosys import find_yosys
 
     need_tool("yosys")
@@ -518,8 +518,22 @@ def test_hw_report_of_a_device_gives_ii_latency_and_ram() -> None:
     assert data["axes_latency_cycles"] == data["latency_cycles"] + data["axis_interval"]
     assert data["lutram"] > 0 and data["bram"] == 0
     assert f"II = {rep.axis_interval} cycles" in rep.format()
-    one = hw_report(_pipe({"controller": {"name": PD}, "hardware": {"dsp": 1}}), y).to_json()
+    # was: the rate limit, the axes per period and the trade-off table of one axis
+    L, ii, P = data["latency_cycles"], data["axis_interval"], data["period_cycles"]
+    assert data["control_rate_hz"] == data["clock_hz"] / data["axes_latency_cycles"]
+    most = (P - L) // ii + 1
+    assert data["axes_per_datapath"] == most
+    assert f"at most {most} through this datapath" in rep.format()
+    table = format_trade_off([rep]).splitlines()
+    assert table[0].split()[6:8] == ["II", "all"]
+    row = table[1].split()
+    assert row[-7:-4] == [str(L), str(ii), str(data["axes_latency_cycles"])], row
+    one_rep = hw_report(_pipe({"controller": {"name": PD}, "hardware": {"dsp": 1}}), y)
+    one = one_rep.to_json()
     assert not set(HwReport.AXES_KEYS) & set(one)
+    assert one["control_rate_hz"] == one["clock_hz"] / one["latency_cycles"]
+    assert one["axes_per_datapath"] == one["period_cycles"] // one["latency_cycles"]
+    assert "II" not in format_trade_off([one_rep]).splitlines()[0].split()
 
 
 def test_the_summary_and_the_report_name_the_worst_axis() -> None:

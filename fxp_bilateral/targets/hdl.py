@@ -43,7 +43,7 @@ from ..netlist.schedule import schedule
 from ..netlist.share import shared_schedule
 from ..netlist.timing import MAX_LEVELS, Schedule
 from .base import Target, TargetOptions, Testbench, header_lines, vector_columns
-from .hdl_axes import axis_interval
+from .hdl_axes import axes_fit, axis_interval
 from .hdl_parts import (
     CONTROL_PORTS,
     RESERVED,
@@ -290,7 +290,7 @@ def _check_axes_fit(plan: HdlPlan, max_levels: int) -> None:
     if plan.axes_latency <= opts.period_cycles:
         return
     P, L, ii = opts.period_cycles, plan.latency, plan.ii
-    most = min(MAX_AXES, (P - L) // ii + 1) if P >= L else 0
+    most = min(MAX_AXES, axes_fit(P, L, ii))
     arch = f"{opts.dsp}-unit" if plan.shared else "parallel"
     hint = ""
     if plan.shared:

@@ -108,3 +108,9 @@ def axis_interval(plan: PlanView) -> int:
         if ok and all(len({st % ii for st in sts}) == len(sts) for sts in issues):
             return ii
     return plan.latency
+
+
+def axes_fit(period: int, latency: int, ii: int) -> int:
+    """The axes a datapath of latency L serves in one period of P cycles, one entering every
+    II cycles: (P − L) // II + 1 (0 when L > P; [axes] n takes at most MAX_AXES of them)."""
+    return (period - latency) // ii + 1 if period >= latency else 0

@@ -46,6 +46,7 @@ from ..netlist.ir import products, roms
 from ..netlist.netlist import Netlist
 from .base import TargetOptions
 from .hdl import HdlPlan
+from .hdl_axes import axes_fit
 from .nodemap import NodeMap, ordered_unique
 from .verilog import VerilogTarget
 from .yosys import (
@@ -131,7 +132,8 @@ class HwReport:
     stages: int
     max_levels: int
     clock_hz: int
-    control_rate_hz: float  #: clock / latency: the fastest control rate the datapath allows
+    #: clock / (start to done of every axis): the fastest control rate the datapath allows
+    control_rate_hz: float
     period_cycles: int  #: cycles per control period (Ts · clock)
     netlist_dsp48e: int  #: the netlist's own estimate (netlist.dsp; shared: its units)
     product_register_ff: int  #: FFs a vendor flow packs into the DSP48E M/P registers
@@ -165,10 +167,17 @@ class HwReport:
         return self.lut - self.inv
 
     @property
+    def cycles_per_start(self) -> int:
+        """Start to done of every axis: L, or L + (n − 1)·II for several axes."""
+        return self.axes_latency_cycles if self.axes > 1 else self.latency_cycles
+
+    @property
     def axes_per_datapath(self) -> int:
-        """Control periods one datapath computes back to back within one period: the axes it
-        serves time-multiplexed (each axis with its own state registers)."""
-        return self.period_cycles // self.latency_cycles
+        """The axes one datapath serves within one period, time-multiplexed (each with its
+        own state): one after another (period // L), or on several axes one every II
+        cycles, (period − L) // II + 1 (as the refusal of too many axes counts them)."""
+        return axes_fit(self.period_cycles, self.latency_cycles,
+                        self.axis_interval if self.axes > 1 else self.latency_cycles)
 
     @property
     def copies_in_budget(self) -> int:
@@ -254,15 +263,18 @@ def format_hw_report(rep: HwReport) -> str:
         f"latency {rep.latency_cycles} cycles ({rep.stages} stages, at most "
         f"{rep.max_levels} logic levels chained per stage): "
         f"{rep.latency_cycles * 1e9 / rep.clock_hz:.0f} ns at {rep.clock_hz / 1e6:g} MHz",
-        f"control rate limit {rate / 1e3:.0f} kHz (clock / latency) against "
+        f"control rate limit {rate / 1e3:.0f} kHz (clock / "
+        f"{'latency' if rep.axes == 1 else 'all axes'}) against "
         f"{rep.clock_hz / rep.period_cycles / 1e3:g} kHz used ({rep.period_cycles} cycles "
-        f"per period, {rep.period_cycles / rep.latency_cycles:.0f}x headroom) and the "
+        f"per period, {rep.period_cycles / rep.cycles_per_start:.0f}x headroom) and the "
         f"board's ADC rate {rep.adc_rate_hz / 1e3:g} kS/s",
         f"axes in one period: {rep.axes_per_datapath} per datapath (time-multiplexed, "
         f"state per axis), {rep.copies_in_budget} datapath(s) side by side in the {short}",
     ]
     if rep.axes > 1:
         lines[-1:] = [
+            f"axes in one period: at most {rep.axes_per_datapath} through this datapath "
+            f"(one every II), {rep.copies_in_budget} datapath(s) side by side in the {short}",
             f"{rep.axes} axis pairs through this one datapath: a new axis every "
             f"II = {rep.axis_interval} cycles, L + (n-1)*II = {rep.latency_cycles} + "
             f"{rep.axes - 1}*{rep.axis_interval} = {rep.axes_latency_cycles} cycles "
@@ -481,7 +493,8 @@ def hw_report(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
         logic_depth=path.luts, path_carry4=path.carry4, path_dsp48e=path.dsp48e,
         est_path_ns=round(est, 2), latency_cycles=lat, stages=plan.S,
         max_levels=plan.sched.max_levels, clock_hz=opts.clock_hz,
-        control_rate_hz=opts.clock_hz / lat, period_cycles=opts.period_cycles,
+        control_rate_hz=opts.clock_hz / (plan.axes_latency if plan.axes > 1 else lat),
+        period_cycles=opts.period_cycles,
         netlist_dsp48e=est_dsp, product_register_ff=prod_ff,
         units=len(plan.units) if plan.shared else 0, units_requested=opts.dsp,
         budget=dict(FAMILIES[family].budget), family=family, inv=n.get("INV", 0),
@@ -557,19 +570,28 @@ def _row_name(r: HwReport) -> str:
 
 
 def format_trade_off(reps: list[HwReport]) -> str:
+    """The datapaths side by side; several axes: L per axis, II and all axes' cycles too."""
     r0 = reps[0]
     short = r0.fam.part
+    n = r0.axes
+    axes_head = f" {'II':>4s} {'all axes':>8s}" if n > 1 else ""
     lines = [f"{'datapath':>14s} {r0.fam.dsp_cell:>7s} {'LUT':>6s} {'INV':>5s} {'FF':>6s} "
-             f"{'latency':>8s} {'rate limit':>11s} {'axes/period':>12s} {'copies':>7s}"]
+             f"{'latency':>8s}{axes_head} {'rate limit':>11s} {'axes/period':>12s} "
+             f"{'copies':>7s}"]
     for r in reps:
+        axes = f" {r.axis_interval:4d} {r.axes_latency_cycles:8d}" if n > 1 else ""
         lines.append(f"{_row_name(r):>14s} {r.dsp48e:7d} {r.lut:6d} {r.inv:5d} {r.ff:6d} "
-                     f"{r.latency_cycles:8d} {r.control_rate_hz / 1e3:8.0f} kHz "
+                     f"{r.latency_cycles:8d}{axes} {r.control_rate_hz / 1e3:8.0f} kHz "
                      f"{r.axes_per_datapath:12d} {r.copies_in_budget:7d}")
+    what = ("latency: one axis's L; II: cycles between two axes; all axes: L + (n-1)*II "
+            f"for the {n} axes; rate limit: clock / all axes; axes/period: the axes one "
+            "datapath serves in one period, one every II" if n > 1 else
+            "axes/period: control periods one datapath computes in one period")
     lines.append(f"(Yosys estimates, {r0.tool.split(' (')[0]}, -family {r0.family}; LUT "
-                 f"includes INV; latency in cycles of {r0.clock_hz / 1e6:g} MHz; period "
+                 f"includes INV; cycles of {r0.clock_hz / 1e6:g} MHz; period "
                  f"{r0.period_cycles} cycles, the board's ADC allows "
-                 f"{r0.clock_hz // r0.adc_rate_hz} cycles; axes/period: control periods one "
-                 f"datapath computes in one period; copies: datapaths that fit the {short})")
+                 f"{r0.clock_hz // r0.adc_rate_hz} cycles; {what}; copies: datapaths that "
+                 f"fit the {short})")
     return "\n".join(lines)
 
 
@@ -627,11 +649,12 @@ def plot_trade_off(reps: list[HwReport], path: Path) -> None:
     a2.legend(fontsize=7.5, loc="center right")
     a2.set_title("LUT and FF", fontsize=9)
 
-    lat = [r.latency_cycles for r in reps]
+    lat = [r.cycles_per_start for r in reps]
     a3.bar(x, lat, color="C3", width=0.6)
     labels(a3, [float(v) for v in x], lat)
     a3.set_ylim(0, max(lat) * 1.25)
-    a3.set_title(f"latency [cycles of {r0.clock_hz / 1e6:g} MHz]\n(period: "
+    what = "latency" if r0.axes == 1 else f"all {r0.axes} axes, L + (n-1)·II"
+    a3.set_title(f"{what} [cycles of {r0.clock_hz / 1e6:g} MHz]\n(period: "
                  f"{r0.period_cycles}; ADC-limited: {r0.clock_hz // r0.adc_rate_hz})",
                  fontsize=9)
     for ax in (a1, a2, a3):
