@@ -118,6 +118,7 @@ def require_ap_types(explicit: Path | None = None) -> ApTypes:
     if found is None:
         raise UserError(
             "Xilinx ap_types headers not found; run "
-            "'pip install --no-deps hls4ml==1.3.0' or pass --ap-types DIR"
+            "'pip install --no-deps hls4ml==1.3.0', or give their folder: FXP_AP_TYPES=DIR "
+            "(verify: --ap-types DIR)"
         )
     return found

@@ -254,6 +254,21 @@ def test_optimize_small_case_meets_the_tolerance_and_is_verified(
     assert "MISMATCH" not in text
 
 
+def test_the_optimised_config_carries_the_tolerance_it_was_found_against(
+        small: Path, tmp_path: Path) -> None:
+    """Was: --tolerance adc=…,dac=… went into the written config's header only; its
+    [tolerance] kept the input's, so the printed 'flow --config … --verify' judged the design
+    by another bound (and failed it)."""
+    out = tmp_path / "o.toml"
+    code, _, err = run("optimize", "--config", str(small), "--node", "x_m", "--tolerance",
+                       "adc=3,dac=40", "--out", str(out))
+    assert code == 0, err
+    assert "force <= 40 DAC LSB" in out.read_text()
+    tol = load_config(out).params.tolerance
+    assert (tol.adc, tol.dac, tol.overflow) == (3.0, 40.0, 0)
+    assert load_config(small).params.tolerance.dac == 8.0  # not the input's
+
+
 def test_optimize_refuses_an_impossible_tolerance(small: Path, tmp_path: Path) -> None:
     out = tmp_path / "o.toml"
     code, _, err = run("optimize", "--config", str(small), "--node", "x_m", "--tolerance",

@@ -221,3 +221,17 @@ def test_a_vector_line_holds_every_input_and_output_code() -> None:
     vs = VectorSet("x", "stress", np.array([[1, -2, 3]]), np.array([[4, -5, 6, 7]]),
                    np.array([0, -1]), np.array([1, 0]))
     assert vs.text() == "1 -2 3 4 -5 6 7 1\n"
+
+
+def test_missing_ap_types_names_a_fix_every_command_has(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Was: 'flow --verify' without the ap_fixed headers said 'pass --ap-types DIR', an
+    option only 'verify' has; FXP_AP_TYPES works for every command."""
+    from fxp_bilateral import toolchain
+    from fxp_bilateral.errors import UserError
+
+    monkeypatch.setattr(toolchain, "locate_ap_types", lambda explicit=None: None)
+    with pytest.raises(UserError) as e:
+        toolchain.require_ap_types()
+    msg = str(e.value)
+    assert "FXP_AP_TYPES=DIR" in msg and "(verify: --ap-types DIR)" in msg
+    assert "\n" not in msg

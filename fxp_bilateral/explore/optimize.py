@@ -239,4 +239,7 @@ def config_text(pipe: Run, res: OptResult) -> str:
         f"Worst differences: position {b['pos_diff_max_lsb']} ADC LSB, force "
         f"{b['force_diff_max_lsb']} DAC LSB.")
     table = explicit_types(res.best.design, dict(pipe.cfg.types))
-    return config_to_toml(dataclasses.replace(pipe.cfg, types=table), header=header)
+    # the tolerance the design was found against: the printed next step judges by it
+    params = dataclasses.replace(pipe.cfg.params, tolerance=res.tolerance)
+    return config_to_toml(dataclasses.replace(pipe.cfg, params=params, types=table),
+                          header=header)
