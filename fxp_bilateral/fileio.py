@@ -77,6 +77,14 @@ class _Writing:
                             "path, its permissions and the free space") from None
 
 
+def _missing_parent(path: Path, parent: Path) -> str:
+    """Why ``path`` cannot be made in ``parent``: a file in the way, or no such folder."""
+    blocking = next((p for p in (parent, *parent.parents) if p.exists()), None)
+    if blocking is not None and not blocking.is_dir():
+        return f"{path}: {blocking} is a file, not a folder; choose another path"
+    return f"{path}: folder {parent} does not exist; create it first"
+
+
 def check_writable(path: Path, force: bool, what: str = "output") -> None:
     """Refuse (UserError) to overwrite an existing file without --force; parent must exist."""
     path = Path(path)
@@ -86,7 +94,7 @@ def check_writable(path: Path, force: bool, what: str = "output") -> None:
         raise UserError(f"{path}: is a directory; give a file name")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
-        raise UserError(f"{path}: folder {parent} does not exist; create it first")
+        raise UserError(_missing_parent(path, parent))
 
 
 def write_atomic(path: Path, data: bytes | str, force: bool = False) -> None:
@@ -137,7 +145,7 @@ def check_out_dir(out: Path, force: bool) -> None:
                 "pass --force to replace it or choose another --out")
     parent = out.resolve().parent
     if not parent.is_dir():
-        raise UserError(f"{out}: parent folder {parent} does not exist; create it first")
+        raise UserError(_missing_parent(out, parent))
 
 
 def make_parent(out: Path) -> None:

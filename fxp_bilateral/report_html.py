@@ -76,12 +76,19 @@ def _g(x: float, fmt: str = ".4g") -> str:
 
 
 def _metrics_table(res: FlowResult) -> Table:
+    """Per scenario (several axes: per scenario and axis, an axis column first) the float and
+    fixed figures and the tolerance checks."""
     rows = []
     tol = res.verdict.tolerance
-    for name in res.fixed_sim.traces:
-        m, f = res.fixed_sim.metrics(name), res.float_sim.metrics(name)
+    fix, flt = res.fixed_sim, res.float_sim
+    several = bool(fix.axes)
+    cases = [(name, k, fix.axes[name][k].metrics, flt.axes[name][k].metrics)
+             for name in fix.traces for k in range(len(fix.axes[name]))] if several else [
+        (name, 0, fix.metrics(name), flt.metrics(name)) for name in fix.traces]
+    for name, k, m, f in cases:
         force = max(m["fm_diff_max_lsb"], m["fs_diff_max_lsb"])
-        rows.append((name, f"{f['pos_err_rms_um']:.2f}", f"{m['pos_err_rms_um']:.2f}",
+        rows.append(((name, str(k)) if several else (name,)) + (
+                     f"{f['pos_err_rms_um']:.2f}", f"{m['pos_err_rms_um']:.2f}",
                      f"{f['force_err_contact_rms_mN']:.2f}",
                      f"{m['force_err_contact_rms_mN']:.2f}", f"{m['peak_fe_N']:.3f}",
                      f"{m['pos_diff_max_lsb']}" + (" ✗" if m["pos_diff_max_lsb"] > tol.adc
@@ -89,12 +96,13 @@ def _metrics_table(res: FlowResult) -> Table:
                      f"{force}" + (" ✗" if force > tol.dac else ""),
                      str(m["overflow_count"]), str(m["saturated_steps"]),
                      str(m["adc_saturated_steps"])))
-    return Table(("scenario", "e_x RMS float [µm]", "e_x RMS fixed [µm]",
+    return Table((("scenario", "axis") if several else ("scenario",)) + (
+                  "e_x RMS float [µm]", "e_x RMS fixed [µm]",
                   "e_f contact RMS float [mN]", "e_f contact RMS fixed [mN]", "peak f_e [N]",
                   f"position vs float [ADC LSB] (≤ {tol.adc:g})",
                   f"force vs float [DAC LSB] (≤ {tol.dac:g})", "overflows",
                   "force-saturated steps", "ADC-saturated steps"),
-                 tuple(rows), frozenset(range(1, 11)))
+                 tuple(rows), frozenset(range(1 + several, 11 + several)))
 
 
 def _design_tables(res: FlowResult) -> tuple[tuple[str, Table], ...]:
@@ -239,10 +247,13 @@ def _files_section(res: FlowResult, folder: Path) -> Section:
 def sections(res: FlowResult, folder: Path) -> list[Section]:
     v = res.verdict
     fix = res.fixed_sim
+    # the verdict line heads the page once (the banner); the summary without it
+    rest = res.summary.split("\n", 1)
+    summary = rest[1] if rest[0] == v.line() and len(rest) > 1 else res.summary
     verdict = Section(
-        "verdict", "Verdict", (v.line(), *v.failures, *res.notes), (),
+        "verdict", "Verdict", (*v.failures, *res.notes), (),
         (("the fixed-point design against the float reference, every scenario",
-          _metrics_table(res)),), res.summary)
+          _metrics_table(res)),), summary)
     fig7 = Section("fig7", "Fig. 7: the three experiments", (
         "float reference (master solid, slave dashed) and the bit-accurate controller (float "
         "dotted; bottom row: fixed minus float position in ADC LSB)",), _figures(

@@ -565,3 +565,22 @@ def test_the_summary_and_the_report_name_the_worst_axis() -> None:
     assert rows[("2", "hard")] == "NO" and rows[("0", "hard")] == "yes"
     one = types.SimpleNamespace(analysis=every[0], analyses=(every[0],), notes=())
     assert _analysis_section(one, Path(".")).text[0] == "stable on every scenario"  # type: ignore[arg-type]
+
+
+def test_the_reports_verdict_table_has_a_row_per_axis() -> None:
+    """Was: the multi-axis verdict table of report.html gave each scenario's worst axis with
+    no axis column; it lists every axis of every scenario, the axis named."""
+    import types
+
+    from fxp_bilateral.report_html import _metrics_table
+
+    pipe = _pipe(_per_axis_doc())
+    n = pipe.cfg.params.axes.n
+    fix, flt = simulate(pipe, "all", "fixed"), simulate(pipe, "all", "float")
+    assert fix.verdict is not None
+    res = types.SimpleNamespace(fixed_sim=fix, float_sim=flt, verdict=fix.verdict)
+    t = _metrics_table(res)  # type: ignore[arg-type]
+    assert t.head[:2] == ("scenario", "axis") and len(t.rows) == n * len(fix.traces)
+    for row in t.rows:
+        m = fix.axes[row[0]][int(row[1])].metrics
+        assert row[3] == f"{m['pos_err_rms_um']:.2f}"

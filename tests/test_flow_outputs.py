@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import markupsafe
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -219,6 +220,8 @@ def test_report_html_renders_its_sections_and_images_in_headless_chromium(
     page = (res.out / "report.html").read_text(encoding="utf-8")
     assert not re.search(r"""(src|href)=["']?(https?:|//)""", page)  # nothing from a network
     assert page.count('src="data:image/png;base64,') == 5
+    # was: the verdict line three times at the top (banner, verdict text, summary)
+    assert page.count(str(markupsafe.escape(res.verdict.line()))) == 1
     # a copy with a probe that writes what the browser laid out into the DOM
     probe = res.out / "probe.html"
     probe.write_text(page.replace("default-src 'none';", "default-src 'none'; script-src "

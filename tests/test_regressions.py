@@ -235,3 +235,73 @@ def test_missing_ap_types_names_a_fix_every_command_has(monkeypatch: pytest.Monk
     msg = str(e.value)
     assert "FXP_AP_TYPES=DIR" in msg and "(verify: --ap-types DIR)" in msg
     assert "\n" not in msg
+
+
+def test_an_output_under_a_file_says_the_file_is_in_the_way(tmp_path: Path) -> None:
+    """Was: '--out dof3.toml/sub' said folder dof3.toml 'does not exist' (it is a file)."""
+    from fxp_bilateral.errors import UserError
+    from fxp_bilateral.fileio import check_writable
+
+    f = tmp_path / "dof3.toml"
+    f.write_text("")
+    with pytest.raises(UserError, match="dof3.toml is a file, not a folder"):
+        check_writable(f / "sub" / "o.toml", force=False)
+    with pytest.raises(UserError, match="does not exist; create it first"):
+        check_writable(tmp_path / "nope" / "o.toml", force=False)
+
+
+def test_an_unknown_operand_or_op_names_the_near_one() -> None:
+    """Was: 'unknown operand eror' offered nothing; Op.SGN was a bare AttributeError."""
+    from fxp_bilateral.model.builder import GraphBuilder
+    from fxp_bilateral.model.graph import GraphError, Op
+
+    b = GraphBuilder()
+    b.input("error", 16)
+    b.input("w", 16)
+    b.output("y", Op.ADD, "eror", "w", bits=16)
+    b.output("z", Op.SUB, "error", "w", bits=16)
+    with pytest.raises(GraphError, match="unknown operand eror; did you mean error"):
+        b.build(["y", "z"])
+    with pytest.raises(AttributeError, match="Op has no member 'SGN'; the ops are: .*SIGN"):
+        _ = Op.SGN  # type: ignore[attr-defined]
+
+
+def test_the_closing_hint_is_a_command_the_user_can_run(monkeypatch: pytest.MonkeyPatch
+                                                        ) -> None:
+    """Was: the printed 'fxp-bilateral verify …' assumed an activated venv after
+    '.venv/bin/fxp-bilateral flow'."""
+    import shutil
+    import sys
+
+    from fxp_bilateral.cli.options import program
+
+    monkeypatch.setattr(sys, "argv", [".venv/bin/fxp-bilateral", "flow"])
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    assert program() == ".venv/bin/fxp-bilateral"
+    monkeypatch.setattr(shutil, "which", lambda name: str(Path(".venv/bin/fxp-bilateral")))
+    assert program() == "fxp-bilateral"
+    monkeypatch.setattr(sys, "argv", ["/usr/bin/something-else"])
+    assert program() == "fxp-bilateral"
+
+
+def test_operating_times_in_json_carry_no_float_noise() -> None:
+    """Was: analysis.json gave t_s: 0.7500000000000001 ((k + 1)·Ts in binary)."""
+    from fxp_bilateral.analysis.arm import Pose
+
+    t = (37499 + 1) * 2e-5
+    assert t != 0.75  # the noise itself
+    pose = Pose("hard", t, (0.0, 0.0), (0.0, 0.0), 1.0, 1.0, 0.0, 300.0, 4.0, 0.0, 0.0)
+    assert json.dumps(pose.to_json()["t_s"]) == "0.75"
+
+
+def test_the_stiffness_map_of_a_graph_without_force_estimates_says_as_built() -> None:
+    """Was: analyze's stiffness-map header said 'observer, delay 0' for a controller with no
+    force estimates (the PD example), which the figures call 'as built'."""
+    from fxp_bilateral import api
+    from fxp_bilateral.analysis.report import format_analysis
+
+    pd = str(Path(__file__).resolve().parents[1] / "docs" / "examples" / "pd_controller.py")
+    a = api.analyze(api.load(controller=pd))
+    assert "ideal" not in a.twoports  # the case itself
+    text = format_analysis(a)
+    assert "as built, delay 0" in text and "observer, delay" not in text

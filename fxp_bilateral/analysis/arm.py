@@ -60,7 +60,7 @@ class Pose:
     B_e: float
 
     def to_json(self) -> dict[str, Any]:
-        return {"scenario": self.scenario, "t_s": self.t_s,
+        return {"scenario": self.scenario, "t_s": round(self.t_s, 12),  # (k + 1)·Ts
                 "q_m_rad": [round(x, 9) for x in self.q_m],
                 "q_s_rad": [round(x, 9) for x in self.q_s],
                 "m_m_kg": round(self.m_m, 9), "m_s_kg": round(self.m_s, 9),

@@ -135,7 +135,7 @@ class Analysis:
             "narrow_design": self.narrow,
             **({} if self.linearized is None else {"linearized": {
                 "reference_scenario": self.reference,
-                "scenarios": {name: {"t_s": t, "nodes": dict(nodes)}
+                "scenarios": {name: {"t_s": round(t, 12), "nodes": dict(nodes)}
                               for name, (t, nodes) in self.linearized.items()}}}),
             **({} if self.poses is None else {"arm_poses": [x.to_json() for x in self.poses]}),
         }
@@ -215,7 +215,8 @@ def format_analysis(a: Analysis) -> str:
     lines += table(rows, "lrrrrrrrrr")
     lines += ["", f"stiffness map: largest stable K_e [N/m] (hand K_h = {a.hand[0]:g}, "
               f"B_h = {a.hand[1]:g}; 'stable to 1e9': no edge below the search's top)",
-              format_map(a.smap), ""]
+              format_map(a.smap, {} if "ideal" in a.twoports else {"observer": "as built"}),
+              ""]
     for s, t in data["transparency"].items():
         walls = ", ".join(
             f"{n} |Z_t/Z_e| " + " / ".join(f"{v['abs']:.3g}" for v in w["Zt_over_Ze"].values())

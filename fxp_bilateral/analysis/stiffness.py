@@ -12,7 +12,7 @@ stable over the whole range; 0: unstable even without a wall.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -80,12 +80,14 @@ def _edge(p: Params, ctrl: ControllerSS, K_h: float, B_h: float, B_e: float, del
     return float(np.exp(lo))
 
 
-def format_map(points: Sequence[MapPoint]) -> str:
-    """A table: one row per B_e, one column per (sensing, delay)."""
+def format_map(points: Sequence[MapPoint], names: Mapping[str, str] | None = None) -> str:
+    """A table: one row per B_e, one column per (sensing, delay); ``names``: a column's name
+    for a sensing other than its own (a graph without force estimates runs "as built")."""
     keys = sorted({(m.sensing, m.delay_steps) for m in points},
                   key=lambda k: (k[0] is not Sensing.OBSERVER, k[1]))
-    head = f"{'B_e [N·s/m]':>12s}" + "".join(f"  {s + ', delay ' + str(d):>20s}"
-                                             for s, d in keys)
+    name = dict(names or {})
+    head = f"{'B_e [N·s/m]':>12s}" + "".join(
+        f"  {name.get(str(s), str(s)) + ', delay ' + str(d):>20s}" for s, d in keys)
     rows = [head]
     for b in sorted({m.B_e for m in points}):
         cells = []

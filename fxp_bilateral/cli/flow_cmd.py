@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from .. import api
-from .options import config_option, echo_err, get_pipeline, tolerance_option
+from .options import config_option, echo_err, get_pipeline, program, tolerance_option
 
 
 @click.command(short_help="The main job: reference, fixed point, vectors, C/HLS/Verilog/VHDL, "
@@ -44,5 +44,5 @@ def flow(config_path: Path | None, out: Path, force: bool, do_verify: bool,
         raise SystemExit(3)
     if not do_verify:
         cfg_arg = f" --config {config_path}" if config_path else ""
-        click.echo(f"verify the generated code: fxp-bilateral verify all{cfg_arg} --vectors "
+        click.echo(f"verify the generated code: {program()} verify all{cfg_arg} --vectors "
                    f"{out}/vectors --code {out}/generated")

@@ -17,6 +17,7 @@ from .options import (
     echo_err,
     force_option,
     get_pipeline,
+    program,
     scale_options,
     selection_options,
     tolerance_option,
@@ -60,5 +61,5 @@ def optimize_cmd(tolerance: str | None, cost_kind: str, groups: tuple[str, ...],
         click.echo(json.dumps({**res.to_json(), "out": str(out)}, indent=2))
         return
     click.echo(res.text())
-    click.echo(f"wrote {out}; generate and verify it: fxp-bilateral flow --config {out} "
+    click.echo(f"wrote {out}; generate and verify it: {program()} flow --config {out} "
                "--out optimized --verify")

@@ -126,3 +126,18 @@ class ProgressBar:
 
     def close(self) -> None:
         self.bar.close()
+
+
+def program() -> str:
+    """The command as the user can type it again: ``fxp-bilateral`` when that is on PATH
+    (an activated venv, a global install), else the path it was run by
+    (``.venv/bin/fxp-bilateral``)."""
+    import shutil
+    import sys
+
+    given = sys.argv[0] if sys.argv and sys.argv[0] else "fxp-bilateral"
+    found = shutil.which("fxp-bilateral")
+    if Path(given).name != "fxp-bilateral" or (
+            found is not None and Path(found).resolve() == Path(given).resolve()):
+        return "fxp-bilateral"
+    return given

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from collections.abc import Sequence
@@ -136,7 +137,9 @@ class GraphBuilder:
         for n in self._nodes:
             for a in n.args:
                 if a not in by_name:
-                    raise GraphError(f"node {n.name}: unknown operand {a}")
+                    near = difflib.get_close_matches(a, list(by_name), n=1)
+                    hint = f"; did you mean {near[0]}?" if near else ""
+                    raise GraphError(f"node {n.name}: unknown operand {a}{hint}")
             if n.op is Op.CLAMP and (by_name[n.args[1]].op is not Op.CONST
                                      or not (by_name[n.args[1]].value or 0.0) > 0.0):
                 raise GraphError(f"node {n.name}: the limit of a clamp must be a positive "

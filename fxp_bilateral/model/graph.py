@@ -56,10 +56,22 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from enum import StrEnum
+from enum import EnumMeta, StrEnum
+from typing import Any
 
 
-class Op(StrEnum):
+class _OpType(EnumMeta):
+    """An unknown op (``Op.SGN``) names the valid ones, as the string form does."""
+
+    def __getattr__(cls, name: str) -> Any:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        members = cls.__dict__.get("_member_map_", {})
+        raise AttributeError(f"Op has no member {name!r}; the ops are: "
+                             + ", ".join(members))
+
+
+class Op(StrEnum, metaclass=_OpType):
     INPUT = "input"
     CONST = "const"
     TABLE = "table"
