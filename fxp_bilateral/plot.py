@@ -1,5 +1,7 @@
 """Fig. 7-style figure: positions and forces, master solid, slave dashed, one column per
-scenario (paper §4). Optionally overlays a second engine's run (fixed vs float)."""
+scenario (paper §4); several axis pairs a grid, a column per scenario and a block of rows
+per axis, at most 2400 px wide. Optionally overlays a second engine's run (fixed vs
+float)."""
 
 from __future__ import annotations
 
@@ -10,6 +12,9 @@ from typing import Any
 import numpy as np
 
 from .engines.sim import Arithmetic, RunResult
+
+#: the widest figure [in] (2400 px at 110 dpi): more scenarios make narrower columns
+MAX_WIDTH_IN = 2400 / 110
 
 
 def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] | None = None,
@@ -23,18 +28,27 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cols = len(results)
-    rows = 2 if overlay is None else 3
-    fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols + 2.2, 2.8 * rows), squeeze=False,
-                             sharex="col", dpi=110)
+    per = 2 if overlay is None else 3  # panel rows of one run
+    # several axis pairs: a grid, a column per scenario and a block of rows per axis
+    names = list(dict.fromkeys(r.name for r in results))
+    n_axes = 1 + max(r.axis for r in results)
+    several = n_axes > 1
+    place = [(per * r.axis, names.index(r.name)) if several else (0, c)
+             for c, r in enumerate(results)]
+    cols = len(names) if several else len(results)
+    rows = per * n_axes if several else per
+    col_w = min(4.0, (MAX_WIDTH_IN - 2.2) / cols)  # at most MAX_WIDTH_IN wide
+    row_h = 2.8 if not several else 2.3
+    fig, axes = plt.subplots(rows, cols, figsize=(col_w * cols + 2.2, row_h * rows),
+                             squeeze=False, sharex="col", dpi=110)
     fig.patch.set_facecolor("white")
-    several = any(r.axis for r in results)  # several axis pairs: a column per scenario and axis
     for c, r in enumerate(results):
         assert r.phys is not None, "plot needs recorded traces"
         Ts = r.run.params.controller.Ts
         t = np.arange(r.steps) * Ts
         x_m, x_s, f_h, f_e = (r.phys[:, i] for i in range(4))
-        ax_x, ax_f = axes[0, c], axes[1, c]
+        top, col = place[c]
+        ax_x, ax_f = axes[top, col], axes[top + 1, col]
         label = "float" if r.run.model.arithmetic is Arithmetic.FLOAT else "fixed"
         ax_x.plot(t, 1e3 * x_m, "-", color="C0", lw=1.4, label=f"master x_m ({label})")
         ax_x.plot(t, 1e3 * x_s, "--", color="C3", lw=1.4, label=f"slave x_s ({label})")
@@ -53,7 +67,7 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
             ax_x.plot(to, 1e3 * o.phys[:, 1], "-.", label=f"x_s ({lo})", **style)
             ax_f.plot(to, o.phys[:, 2], ":", label=f"f_h ({lo})", **style)
             ax_f.plot(to, o.phys[:, 3], "-.", label=f"f_e ({lo})", **style)
-            ax_d = axes[2, c]
+            ax_d = axes[top + 2, col]
             n = min(r.steps, o.steps)
             lsb = r.run.params.LSB_x
             dx = (r.phys[:n, :2] - o.phys[:n, :2]) / lsb
@@ -65,10 +79,10 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
         ax_x.set_title(f"({letter}) {sc.name}" + (f", axis {r.axis}" if several else ""))
         ax_x.set_ylabel("position [mm]")
         ax_f.set_ylabel("force [N]")
-        axes[-1, c].set_xlabel("time [s]")
+        axes[-1, col].set_xlabel("time [s]")
         for ax in (ax_x, ax_f):
             ax.grid(True, lw=0.4, alpha=0.6)
-    row_legends(axes)
+    row_legends(axes[:per])  # the first axis's rows: every later block repeats its labels
     if title:
         fig.suptitle(title, fontsize=10)
     save_png(fig, path)

@@ -584,3 +584,17 @@ def test_the_reports_verdict_table_has_a_row_per_axis() -> None:
     for row in t.rows:
         m = fix.axes[row[0]][int(row[1])].metrics
         assert row[3] == f"{m['pos_err_rms_um']:.2f}"
+
+
+def test_the_figure_of_several_axes_is_a_grid_at_most_2400_px_wide(tmp_path: Path) -> None:
+    """Was: one row of 3·n panel columns (six axes: 8162 x 616 px). Now a column per
+    scenario and a block of rows (position, force, fixed − float) per axis."""
+    import struct
+
+    pipe = _pipe(_per_axis_doc())
+    n = pipe.cfg.params.axes.n
+    fix = simulate(pipe, "all", "fixed")
+    png = tmp_path / "f.png"
+    fix.plot(png)
+    w, h = struct.unpack(">II", png.read_bytes()[16:24])
+    assert w <= 2400 and h >= n * 3 * 200, (w, h)  # three panel rows per axis, stacked
