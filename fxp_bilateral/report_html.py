@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import jinja2
 
+from .analysis.report import friction_note
 from .templating import templates_dir
 
 if TYPE_CHECKING:
@@ -150,10 +151,13 @@ def _analysis_section(res: FlowResult, folder: Path) -> Section:
         for k, an in enumerate(every) for name, c in an.to_json()["cases"].items())
     unstable = [(k, name) for k, an in enumerate(every)
                 for name, c in an.to_json()["cases"].items() if not c["stable"]]
-    verdict = (("unstable: " + ", ".join(f"{n} on axis {k}" if several else n
-                                         for k, n in unstable)
-                + " (the sampled linear loop, wall in permanent contact)",) if unstable else
-               (f"stable on every scenario{' and every axis' if several else ''}",))
+    if unstable:
+        where = ", ".join(f"{n} on axis {k}" if several else n for k, n in unstable)
+        verdict: tuple[str, ...] = (
+            f"unstable: {where} (the sampled linear loop, wall in permanent contact)",)
+    else:
+        verdict = (f"stable on every scenario{' and every axis' if several else ''}",)
+    verdict += tuple(n for n in {friction_note(an): None for an in every} if n)
     text = verdict + tuple(
         f"{a.sensing_label(s)}: η min {t['eta_min']:.4g} at {t['eta_min_hz']:.3g} Hz, "
         f"Re h11 min {t['re_h11_min']:.3g} N·s/m at {t['re_h11_min_hz']:.3g} Hz, "

@@ -305,3 +305,25 @@ def test_the_stiffness_map_of_a_graph_without_force_estimates_says_as_built() ->
     assert "ideal" not in a.twoports  # the case itself
     text = format_analysis(a)
     assert "as built, delay 0" in text and "observer, delay" not in text
+
+
+def test_the_analysis_says_it_leaves_the_plants_friction_out() -> None:
+    """Was: the analysis linearized without the plant's Coulomb friction and said nothing
+    (a loop it called unstable settled in the simulation)."""
+    import types
+
+    from fxp_bilateral import api
+    from fxp_bilateral.analysis.report import format_analysis
+    from fxp_bilateral.load import config_from_dict
+    from fxp_bilateral.report_html import _analysis_section
+
+    a = api.analyze(Pipeline(config_from_dict({"plant": {"f_coulomb": 0.05}})), narrow_wl=None)
+    data = a.to_json()
+    assert data["plant_coulomb_friction_N"] == 0.05 and data["coulomb_friction_modelled"] is False
+    assert "Coulomb friction (f_coulomb = 0.05 N per motor) is not in the linear model" in \
+        format_analysis(a)
+    sec = _analysis_section(types.SimpleNamespace(analysis=a, analyses=(a,), notes=()),  # type: ignore[arg-type]
+                            Path("."))
+    assert any("is not in the linear model" in t for t in sec.text)
+    plain = api.analyze(Pipeline(), narrow_wl=None)
+    assert "Coulomb" not in format_analysis(plain)

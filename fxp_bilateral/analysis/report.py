@@ -124,6 +124,7 @@ class Analysis:
             "constants": "quantized" if self.quantized else "exact",
             "design_hash": self.pipe.design.hash if self.quantized else None,
             "delay_steps": p.controller.delay_steps, "control_period_s": p.controller.Ts,
+            "plant_coulomb_friction_N": p.plant.f_coulomb, "coulomb_friction_modelled": False,
             "model": {"order": self.ctrl.n, "states": list(self.ctrl.states),
                       "inputs": list(self.ctrl.inputs), "outputs": list(self.ctrl.outputs)},
             "cases": {c.scenario.name: c.to_json() for c in self.cases},
@@ -180,6 +181,17 @@ class Analysis:
 
 
 
+def friction_note(a: Analysis) -> str:
+    """What the linear model leaves out: the plant's Coulomb friction (empty without it)."""
+    f = a.pipe.cfg.params.plant.f_coulomb
+    if not f > 0:
+        return ""
+    return (f"the plant's Coulomb friction (f_coulomb = {f:g} N per motor) is not in the "
+            "linear model: the figures are the frictionless loop's (friction dissipates "
+            "where the loop moves, so a loop called unstable here may settle in the "
+            "simulation)")
+
+
 def format_analysis(a: Analysis) -> str:
     """An analysis as text: the linearization, per scenario the spectrum, the stiffness map,
     the walls' transparency, the limit cycles at rest and the narrow design."""
@@ -188,6 +200,9 @@ def format_analysis(a: Analysis) -> str:
              f"{data['constants']}"
              + (f" (design {data['design_hash']})" if a.quantized else "")
              + f", delay {data['delay_steps']} period(s)"]
+    note = friction_note(a)
+    if note:
+        lines.append(note)
     if a.poses is not None:
         lines.append("planar2 joint: linearized at each scenario's pose (the float "
                      "reference at the end of its longest hold), the joint's own mass "
