@@ -598,3 +598,29 @@ def test_the_figure_of_several_axes_is_a_grid_at_most_2400_px_wide(tmp_path: Pat
     fix.plot(png)
     w, h = struct.unpack(">II", png.read_bytes()[16:24])
     assert w <= 2400 and h >= n * 3 * 200, (w, h)  # three panel rows per axis, stacked
+
+
+def test_the_axes_trade_off_draws_its_figure(tmp_path: Path) -> None:
+    """hw-report --axes-trade-off --plot (was refused: --plot drew --trade-off only): the
+    figure of every axis's cycles and the cells per n, a refused combination named."""
+    import struct
+
+    from click.testing import CliRunner
+
+    from fxp_bilateral.cli.main import cli
+    from fxp_bilateral.stages.hardware import AxesTradeOff, hw_report
+    from fxp_bilateral.targets.yosys import find_yosys
+
+    need_tool("yosys")
+    y = find_yosys("yosys")
+    assert y is not None
+    rep = hw_report(_pipe({"axes": {"n": 2}, "controller": {"name": PD}}), y)
+    L, ii = rep.latency_cycles, rep.axis_interval
+    reps = [dataclasses.replace(rep, axes=n, axis_interval=ii if n > 1 else 0,
+                                axes_latency_cycles=L + (n - 1) * ii) for n in (1, 2, 3, 6)]
+    png = tmp_path / "axes.png"
+    AxesTradeOff((*reps, "12 axes, parallel: refused")).plot(png)
+    w, h = struct.unpack(">II", png.read_bytes()[16:24])
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and w > 800 and h > 300
+    r = CliRunner().invoke(cli, ["hw-report", "--plot", str(tmp_path / "x.png")])
+    assert r.exit_code == 2 and "--trade-off or --axes-trade-off" in r.output

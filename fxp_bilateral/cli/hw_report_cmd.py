@@ -47,7 +47,9 @@ from .options import config_option, dsp_option, echo_err, force_option, get_pipe
                    "LUT RAM, block RAM.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="With --trade-off: write DSP48, LUT/FF and latency per "
-                                 "datapath, the part's budget drawn (PNG).")
+                                 "datapath, the part's budget drawn; with --axes-trade-off: "
+                                 "every axis's cycles L + (n-1)*II against the period and "
+                                 "the LUT, FF and LUT RAM cells per n (PNG).")
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write the report as JSON to this file.")
@@ -68,8 +70,8 @@ def hw_report_cmd(config_path: Path | None, dsp: int | None, family: str | None,
     routed maximum frequency, the slack at [hardware] clock_hz, the utilisation (LUT4, CCU2C,
     MULT18X18D, FF, EBR) and the critical path named by the controller's nodes, seeded and
     reproducible, with the run time."""
-    if plot_path is not None and not trade:
-        raise click.UsageError("--plot draws the trade-off; add --trade-off")
+    if plot_path is not None and not (trade or axes_trade):
+        raise click.UsageError("--plot draws a trade-off; add --trade-off or --axes-trade-off")
     check_png(plot_path)
     if pnr and (family is not None or trade or axes_trade):
         raise click.UsageError("--pnr places and routes on a Lattice ECP5; --family, "
@@ -99,6 +101,8 @@ def hw_report_cmd(config_path: Path | None, dsp: int | None, family: str | None,
     elif axes_trade:
         at = api.axes_trade_off(pipe, y, log=log, family=fam)
         data, text = at.to_json(), at.table()
+        if plot_path is not None:
+            at.plot(plot_path, force=force)
     elif trade:
         t = api.trade_off(pipe, y, log=log, family=fam)
         data, text = t.to_json(), t.table()

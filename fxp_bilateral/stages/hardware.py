@@ -89,6 +89,14 @@ class AxesTradeOff:
     def table(self) -> str:
         return format_axes_trade_off(list(self.reports))
 
+    def plot(self, path: Path, force: bool = False) -> None:
+        """The figure (targets/hw_axes_plot.py): every axis's cycles and the cells per n."""
+        from ..targets.hw_axes_plot import plot_axes_trade_off
+
+        check_png(path)
+        write_with(Path(path), lambda p: plot_axes_trade_off(list(self.reports), p),
+                   force=force)
+
 
 def axes_trade_off(pipe: Pipeline, yosys: Yosys | None = None, log: Log = lambda s: None,
                    family: str = "xc5v", axes: tuple[int, ...] | None = None) -> AxesTradeOff:
