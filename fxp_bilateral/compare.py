@@ -109,9 +109,14 @@ def controller_runs(pipe: Run, scenarios: Sequence[str] | None = None) -> Contro
 @dataclass(frozen=True)
 class Comparison:
     controllers: tuple[ControllerRuns, ...]
+    #: (controller, why) of each controller this configuration could not run
+    left_out: tuple[tuple[str, str], ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        return {"controllers": {c.name: c.to_json() for c in self.controllers}}
+        out: dict[str, Any] = {"controllers": {c.name: c.to_json() for c in self.controllers}}
+        if self.left_out:
+            out["left_out"] = dict(self.left_out)
+        return out
 
     def table(self) -> str:
         """Per scenario, one row per controller; then the designs."""
@@ -131,6 +136,7 @@ class Comparison:
             lines.append(f"{c.name:{w}s} {c.design_hash:16s} {c.dsp48e:6d} {c.nodes:5d} "
                          f"{c.data_wl[0]:3d}-{c.data_wl[1]:<3d} {c.const_wl[0]:4d}-"
                          f"{c.const_wl[1]:<3d} {c.total_bits:5d}  {c.title}")
+        lines += [f"left out: {name}: {why}" for name, why in self.left_out]
         return "\n".join(lines)
 
     def plot(self, path: Path) -> None:

@@ -135,7 +135,7 @@ def _compare(pipe: Pipeline, tmp: Path, log: Log) -> Comparison:
     from .pipeline import pipeline_for
 
     own = pipe.cfg.params.controller.name
-    pipes = [pipe]
+    pipes, left_out = [pipe], []
     for n in BUILTIN:
         if n == own:
             continue
@@ -144,10 +144,11 @@ def _compare(pipe: Pipeline, tmp: Path, log: Log) -> Comparison:
             _ = other.graph
         except UserError as e:
             log(f"  {n} left out: {e}")
+            left_out.append((n, str(e)))
             continue
         pipes.append(other)
     names = [p.cfg.params.controller.name for p in pipes]
-    cmp = compare_pipelines(pipes)
+    cmp = dataclasses.replace(compare_pipelines(pipes), left_out=tuple(left_out))
     _json(tmp, "compare.json", cmp.to_json())
     (tmp / "compare.txt").write_text(cmp.table() + "\n")
     cmp.plot(tmp / "compare.png")

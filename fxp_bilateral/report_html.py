@@ -276,7 +276,7 @@ def sections(res: FlowResult, folder: Path) -> list[Section]:
     cmp = res.comparison
     compare = Section("compare", "Controllers side by side",
                       ("each controller with its own default design, fixed point, closed "
-                       "loop",),
+                       "loop", *(f"left out: {n}: {why}" for n, why in cmp.left_out)),
                       _figures(folder, ("compare.png", "controllers side by side",
                                         "one line style per controller")), (), cmp.table())
     return [verdict, fig7, design, _analysis_section(res, folder), compare, _hw_section(res),

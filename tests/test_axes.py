@@ -624,3 +624,18 @@ def test_the_axes_trade_off_draws_its_figure(tmp_path: Path) -> None:
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and w > 800 and h > 300
     r = CliRunner().invoke(cli, ["hw-report", "--plot", str(tmp_path / "x.png")])
     assert r.exit_code == 2 and "--trade-off or --axes-trade-off" in r.output
+
+
+def test_a_controller_the_config_cannot_run_is_named_in_the_comparison(tmp_path: Path
+                                                                        ) -> None:
+    """Was: the main job's comparison left a built-in controller out with a progress line
+    only; compare.txt, compare.json and the report name it and why."""
+    from fxp_bilateral.flow import _compare
+
+    pipe = _pipe(_per_axis_doc())  # f_coulomb per axis: smc_fc's F_c would differ per axis
+    cmp = _compare(pipe, tmp_path, lambda s: None)
+    assert [c.name for c in cmp.controllers] == ["smc", "4ch"]
+    (name, why), = cmp.left_out
+    assert name == "smc_fc" and "constant F_c" in why
+    assert f"left out: smc_fc: {why}" in (tmp_path / "compare.txt").read_text()
+    assert json.loads((tmp_path / "compare.json").read_text())["left_out"] == {"smc_fc": why}
