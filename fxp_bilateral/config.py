@@ -387,6 +387,7 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
              "adc": "ADC LSB, closed-loop position vs float",
              "dac": "DAC LSB, open-loop force vs float",
              "overflow": "overflows allowed, all scenarios",
+             "figures": "share: closed-loop figures within it of the float reference's",
              "name": "smc, 4ch, smc_fc or path/to/module.py:build",
              "Kp_m": "N/m", "Kp_s": "N/m", "Kv_m": "N*s/m", "Kv_s": "N*s/m",
              "F_c": "N", "v_dead": "m/s", "v_ramp": "m/s", "f_on": "N", "f_off": "N",
@@ -400,6 +401,8 @@ def config_to_toml(cfg: Config, header: str = "") -> str:
         per = dict(lists)
         for f in fields(obj):
             v = getattr(obj, f.name)
+            if name == "tolerance" and f.name == "figures" and v == 0:
+                continue  # off: written only when used (a config's bytes and hash stay)
             if f.name in per:
                 v = ["none" if x is None else x for x in per[f.name]]
             if v is None:

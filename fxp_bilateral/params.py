@@ -155,6 +155,10 @@ class Tolerance:
     adc: float = 2.0  #: closed-loop position difference, max |Δ ADC code| [ADC LSB]
     dac: float = 8.0  #: open-loop force difference, max |Δ DAC code| [DAC LSB]
     overflow: int = 0  #: overflows allowed, all scenarios together [(node, step) count]
+    #: > 0: judge a switching controller by its closed-loop figures instead of the largest
+    #: differences: per scenario the position error RMS and the force error RMS in contact
+    #: within this share of the float reference's, plus one ADC / DAC LSB (0: off)
+    figures: float = 0.0
 
 
 @dataclass(frozen=True)

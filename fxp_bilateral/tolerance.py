@@ -5,6 +5,14 @@ every scenario, the closed-loop position difference (max |Δ ADC code|, ADC LSB)
 force difference (max |Δ DAC code| of the float controller fed the same ADC codes, DAC LSB) and
 the overflows allowed (all scenarios together). Defaults 2 / 8 / 0; the ``[tolerance]`` table
 of a config or ``--tolerance adc=2,dac=8,overflow=0`` change them.
+
+A switching controller (a dead zone, a contact flag, a friction sign) flips a branch a period
+apart in fixed and float point, and from there its codes differ by hundreds of LSB while it
+tracks as well: the largest difference judges it unfairly. ``figures=0.1`` (``[tolerance]
+figures = 0.1``) judges it by what it does instead: per scenario (and axis) the fixed-point
+position error RMS and force error RMS in contact at most (1 + 0.1) times the float
+reference's plus one ADC LSB (position) or one DAC LSB (force), and the overflows as before;
+the largest differences are then reported, not judged.
 """
 
 from __future__ import annotations
@@ -29,9 +37,9 @@ def parse_tolerance(spec: str, base: Tolerance) -> Tolerance:
             continue
         key, sep, val = part.partition("=")
         key = key.strip()
-        if not sep or key not in ("adc", "dac", "overflow"):
-            raise UserError(f"--tolerance: '{part.strip()}' is not adc=N, dac=N or overflow=N "
-                            "(e.g. --tolerance adc=2,dac=8,overflow=0)")
+        if not sep or key not in ("adc", "dac", "overflow", "figures"):
+            raise UserError(f"--tolerance: '{part.strip()}' is not adc=N, dac=N, overflow=N or "
+                            "figures=SHARE (e.g. --tolerance adc=2,dac=8,overflow=0)")
         try:
             x = float(val)
         except ValueError:
@@ -62,7 +70,9 @@ class Verdict:
 
     def line(self) -> str:
         t = self.tolerance
-        spec = f"adc={t.adc:g}, dac={t.dac:g}, overflow={t.overflow}"
+        spec = (f"figures within {100 * t.figures:g} % of the float reference's + 1 LSB, "
+                f"overflow={t.overflow}" if t.figures > 0 else
+                f"adc={t.adc:g}, dac={t.dac:g}, overflow={t.overflow}")
         if self.ok:
             return (f"design meets the tolerance ({spec}): position {self.worst['adc']:g} ADC "
                     f"LSB, force {self.worst['dac']:g} DAC LSB, {self.worst['overflow']:g} "
@@ -74,11 +84,23 @@ class Verdict:
                 "worst": self.worst, "failures": list(self.failures)}
 
 
-def judge(tol: Tolerance, scenarios: Mapping[str, Mapping[str, Any]]) -> Verdict:
+#: the closed-loop figures a ``figures`` tolerance judges, and their LSB floor's index
+FIGURES = (("pos_err_rms_um", "position error RMS", "um", 0),
+           ("force_err_contact_rms_mN", "force error RMS in contact", "mN", 1))
+
+
+def judge(tol: Tolerance, scenarios: Mapping[str, Mapping[str, Any]],
+          reference: Mapping[str, Mapping[str, Any]] | None = None,
+          lsb: tuple[float, float] = (0.0, 0.0)) -> Verdict:
     """The verdict on per-scenario fixed-point metrics (``metrics_fixed.json``'s scenarios:
     ``pos_diff_max_lsb``, ``fm_diff_max_lsb``, ``fs_diff_max_lsb``, ``overflow_count``,
-    ``adc_saturated_steps``). A scenario whose positions leave the ADC range fails: its
-    controller saw clipped codes, so its figures judge nothing."""
+    ``adc_saturated_steps``; with ``figures``, ``pos_err_rms_um`` and
+    ``force_err_contact_rms_mN`` against ``reference``, the float runs' metrics of the same
+    keys, and ``lsb``: one ADC LSB [um] and one DAC LSB [mN]). A scenario whose positions
+    leave the ADC range fails: its controller saw clipped codes, so its figures judge
+    nothing."""
+    if tol.figures > 0 and reference is None:
+        raise ValueError("a figures tolerance needs the float reference's metrics")
     fails = []
     worst_adc = worst_dac = 0.0
     total = clipped = 0
@@ -92,6 +114,15 @@ def judge(tol: Tolerance, scenarios: Mapping[str, Mapping[str, Any]]) -> Verdict
         if sat:
             fails.append(f"{name}: ADC saturated in {sat} steps (a position outside the ADC "
                          "range)")
+        if tol.figures > 0:
+            assert reference is not None
+            for key, what, unit, k in FIGURES:
+                got, ref = float(m[key]), float(reference[name][key])
+                bound = (1 + tol.figures) * ref + lsb[k]
+                if got > bound:
+                    fails.append(f"{name}: {what} {got:.4g} {unit} > {bound:.4g} (float "
+                                 f"{ref:.4g} {unit} + {100 * tol.figures:g} % + 1 LSB)")
+            continue
         if pos > tol.adc:
             fails.append(f"{name}: position {pos:g} ADC LSB > {tol.adc:g}")
         if force > tol.dac:

@@ -159,3 +159,57 @@ def test_analyze_linearizes_smc_fc_at_each_operating_point() -> None:
         lin["free"]["nodes"]["in_contact"] == "false"
     assert "not linear" in a.format() and all(
         c["spectral_radius"] < 1.0 for c in data["cases"].values())
+
+
+# --- a tolerance a switching controller can meet ------------------------------------------------
+def _fc(wl: int | None = None) -> Pipeline:
+    doc: dict[str, object] = {"controller": {"name": "smc_fc"}, "plant": {"f_coulomb": 0.1}}
+    if wl is not None:
+        doc["types"] = {"default": {"wl": wl}}
+    return Pipeline(config_from_dict(doc, "fc.toml"))
+
+
+def test_a_switching_controller_meets_the_figures_tolerance_a_broken_one_fails_both() -> None:
+    """smc_fc (friction compensation by the velocity's sign and a contact schedule) at
+    18 bits: its contact flag and friction sign flip a period apart in fixed and float, so
+    the largest differences fail by ~100 DAC LSB, while it tracks as the float reference
+    does (figures within 10 %). At 12 bits it really breaks: both fail."""
+    from fxp_bilateral.explore.evaluate import evaluate
+    from fxp_bilateral.stages.simulation import simulate as run_sim
+    from fxp_bilateral.tolerance import parse_tolerance
+
+    ok, broken = _fc(18), _fc(12)
+    figures = parse_tolerance("figures=0.1", ok.cfg.params.tolerance)
+    assert figures.figures == 0.1 and figures.adc == 2.0
+    strict = run_sim(ok, "all", "fixed")
+    assert strict.verdict is not None and not strict.verdict.ok
+    assert strict.verdict.worst["dac"] > 50  # the switching
+    loose = run_sim(ok, "all", "fixed", "figures=0.1")
+    assert loose.verdict is not None and loose.verdict.ok, loose.verdict.line()
+    assert "figures within 10 % of the float reference's" in loose.verdict.line()
+    for tol in (None, "figures=0.1"):
+        v = run_sim(broken, "all", "fixed", tol).verdict
+        assert v is not None and not v.ok
+    bad = run_sim(broken, "all", "fixed", "figures=0.1").verdict
+    assert bad is not None and any("position error RMS" in f for f in bad.failures)
+    # the exploration judges alike (sweep, optimize: DesignFigures.meets)
+    scs = list(ok.cfg.params.scenarios)
+    f_ok, f_broken = evaluate(ok, [ok.design, broken.design], scs)
+    assert f_ok.meets(figures) and not f_ok.meets(ok.cfg.params.tolerance)
+    assert not f_broken.meets(figures)
+
+
+def test_the_figures_tolerance_is_written_only_when_used() -> None:
+    """[tolerance] figures round-trips through a config; off (0) it is not written, so
+    every existing config keeps its bytes and its hash."""
+    from fxp_bilateral.config import config_to_toml, parse_config
+
+    text = config_to_toml(_fc().cfg)
+    assert "figures" not in text
+    doc = {"controller": {"name": "smc_fc"}, "tolerance": {"figures": 0.05}}
+    cfg = config_from_dict(doc, "fc.toml")
+    assert cfg.params.tolerance.figures == 0.05
+    import tomllib
+
+    again = parse_config(tomllib.loads(config_to_toml(cfg)), "again.toml")
+    assert again.params.tolerance == cfg.params.tolerance

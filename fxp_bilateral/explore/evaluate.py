@@ -11,9 +11,10 @@ depend on how the batch was split: every run is computed alone, start to end, by
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -21,8 +22,9 @@ import numpy as np
 from ..engines.sim import FloatController, axis_runs, simulate_vs_float
 from ..errors import UserError
 from ..fixedpoint.design import Design
+from ..metrics import scenario_metrics
 from ..params import Params, Scenario
-from ..tolerance import Tolerance
+from ..tolerance import Tolerance, judge
 
 if TYPE_CHECKING:
     from ..run import Run
@@ -85,6 +87,9 @@ class DesignFigures:
     """A design on every scenario: its worst figures and whether it meets a tolerance."""
 
     runs: tuple[RunFigures, ...]  #: every (scenario, axis), scenario by scenario
+    #: the float reference's metrics per (scenario, axis), for a ``figures`` tolerance
+    reference: dict[tuple[str, int], dict[str, float]] = field(default_factory=dict)
+    lsb: tuple[float, float] = (0.0, 0.0)  #: one ADC LSB [um] and one DAC LSB [mN]
 
     @property
     def by_scenario(self) -> tuple[RunFigures, ...]:
@@ -125,8 +130,16 @@ class DesignFigures:
         return any(r.stopped for r in self.runs)
 
     def meets(self, tol: Tolerance) -> bool:
-        return (not self.stopped and self.pos_diff_max_lsb <= tol.adc
-                and self.force_diff_max_lsb <= tol.dac and self.overflow_count <= tol.overflow)
+        """Whether every run meets ``tol`` (tolerance.judge's rule, a run stopped early
+        fails)."""
+        if self.stopped:
+            return False
+        if tol.figures <= 0:  # the largest differences: the common case, without dicts
+            return (self.pos_diff_max_lsb <= tol.adc and self.force_diff_max_lsb <= tol.dac
+                    and self.overflow_count <= tol.overflow)
+        runs = {f"{r.scenario} axis {r.axis}": r.__dict__ for r in self.runs}
+        ref = {f"{s} axis {k}": m for (s, k), m in self.reference.items()}
+        return judge(tol, runs, ref, self.lsb).ok
 
     def error_key(self) -> tuple[int, int, int]:
         return (self.overflow_count, self.pos_diff_max_lsb, self.force_diff_max_lsb)
@@ -169,14 +182,20 @@ def evaluate(pipe: Run, designs: Sequence[Design], scenarios: Sequence[Scenario]
     designs = list(designs)
     if not designs:
         return []
-    reference = {r.key: r.codes for r in pipe.float_runs(scenarios) if r.codes is not None}
+    floats = pipe.float_runs(scenarios)
+    reference = {r.key: r.codes for r in floats if r.codes is not None}
+    ref_metrics = {r.key: {k: float(v) for k, v in scenario_metrics(r).items()
+                           if k in ("pos_err_rms_um", "force_err_contact_rms_mN")}
+                   for r in floats}
+    lsb = (1e6 * pipe.cfg.params.LSB_x, 1e3 * pipe.cfg.params.LSB_f)
     params, float_model = pipe.cfg.params, pipe.float_model
     ns = len(scenarios)
     workers = max(1, jobs)
     per = chunk or max(1, -(-len(designs) // (4 * workers)))  # ~4 chunks per worker
     parts = [designs[i:i + per] for i in range(0, len(designs), per)]
     limits: Limits = None if stop_beyond is None else (
-        float(stop_beyond.adc), float(stop_beyond.dac), float(stop_beyond.overflow))
+        (math.inf, math.inf, float(stop_beyond.overflow)) if stop_beyond.figures > 0 else
+        (float(stop_beyond.adc), float(stop_beyond.dac), float(stop_beyond.overflow)))
     args = [(params, p, list(scenarios), float_model, reference, limits) for p in parts]
     results: list[list[RunFigures]]
     if scheduler is not None:
@@ -191,7 +210,8 @@ def evaluate(pipe: Run, designs: Sequence[Design], scenarios: Sequence[Scenario]
                 progress(len(a[1]) * ns)
     flat = [f for part in results for f in part]
     nr = ns * params.axes.n  # runs per design
-    return [DesignFigures(tuple(flat[i * nr:(i + 1) * nr])) for i in range(len(designs))]
+    return [DesignFigures(tuple(flat[i * nr:(i + 1) * nr]), ref_metrics, lsb)
+            for i in range(len(designs))]
 
 
 def _collect(futs: Sequence[Any], args: list[Any], progress: Progress | None, ns: int

@@ -81,7 +81,7 @@ class OptResult:
         u, b = figs(self.uniform), figs(self.best)
         return {"cost_kind": self.cost_kind,
                 "tolerance": {"adc": self.tolerance.adc, "dac": self.tolerance.dac,
-                              "overflow": 0},
+                              "overflow": 0, "figures": self.tolerance.figures},
                 "uniform_wl": self.uniform_wl, "uniform": u, "optimised": b,
                 "saved": u["cost"] - b["cost"],
                 "saved_percent": round(100 * (u["cost"] - b["cost"]) / u["cost"], 2)
@@ -97,8 +97,8 @@ class OptResult:
         unit = {"bits": "bits", "dsp48e": "DSP48E", "lut": "LUT (netlist estimate)"}
         kind = unit[self.cost_kind]
         lines = [
-            f"optimised {len(self.nodes)} nodes for {kind}: tolerance adc={self.tolerance.adc:g}"
-            f", dac={self.tolerance.dac:g}, zero overflows, on "
+            f"optimised {len(self.nodes)} nodes for {kind}: tolerance {_spec(self.tolerance)}"
+            ", zero overflows, on "
             f"{len(self.best.figures.by_scenario)} "
             "scenarios" if self.best.figures else "",
             f"{'':24s} {'cost':>8s} {'bits':>6s} {'position':>9s} {'force':>6s} {'ovf':>4s}",
@@ -125,7 +125,7 @@ class _Search:
                  tol: Tolerance, cost_kind: str, jobs: int, scheduler: str | None,
                  progress: Progress | None) -> None:
         self.pipe, self.nodes, self.scenarios = pipe, list(nodes), list(scenarios)
-        self.tol = Tolerance(tol.adc, tol.dac, 0)  # zero overflows
+        self.tol = dataclasses.replace(tol, overflow=0)  # zero overflows
         self.cost_kind, self.jobs, self.scheduler, self.progress = (cost_kind, jobs,
                                                                     scheduler, progress)
         self.evaluations = 0
@@ -224,16 +224,26 @@ def _optimize(pipe: Run, tolerance: Tolerance, cost_kind: str, names: list[str],
                      s.evaluations, time.perf_counter() - t0, stress)
 
 
+def _spec(t: Tolerance) -> str:
+    return (f"figures within {100 * t.figures:g} % of the float reference's" if t.figures > 0
+            else f"adc={t.adc:g}, dac={t.dac:g}")
+
+
 def config_text(pipe: Run, res: OptResult) -> str:
     """The optimised design as a config: the input config's tables and every node's explicit
     type (so it does not depend on re-derived ranges). Deterministic: no runtime, no paths."""
     s = res.summary()
     u, b = s["uniform"], s["optimised"]
     t = res.tolerance
+    judged = (f"Tolerance against the float reference on every scenario: position error RMS "
+              f"and force error RMS\nin contact within {100 * t.figures:g} % of the float "
+              "reference's + 1 LSB, zero overflows.\n" if t.figures > 0 else
+              f"Tolerance against the float reference on every scenario: position <= "
+              f"{t.adc:g} ADC LSB (closed loop),\nforce <= {t.dac:g} DAC LSB (open loop), zero "
+              "overflows.\n")
     header = (
         f"Per-node word lengths from fxp-bilateral optimize --cost {res.cost_kind}.\n"
-        f"Tolerance against the float reference on every scenario: position <= {t.adc:g} ADC "
-        f"LSB (closed loop),\nforce <= {t.dac:g} DAC LSB (open loop), zero overflows.\n"
+        + judged +
         f"Cost ({res.cost_kind}): {b['cost']}, against {u['cost']} for the best uniform word "
         f"length ({res.uniform_wl} bits):\nsaved {s['saved']} ({s['saved_percent']:g} %). "
         f"Worst differences: position {b['pos_diff_max_lsb']} ADC LSB, force "

@@ -91,8 +91,12 @@ class Simulation:
         several = any(len(v) > 1 for v in by.values())
         verdict = None
         if tol is not None:
-            verdict = judge(tol, {(n if len(ts) == 1 else f"{n} axis {t.run.axis}"): t.metrics
-                                  for n, ts in by.items() for t in ts})
+            def keyed(g: dict[str, list[Trace]]) -> dict[str, dict[str, Any]]:
+                return {(n if len(ts) == 1 else f"{n} axis {t.run.axis}"): t.metrics
+                        for n, ts in g.items() for t in ts}
+            p = traces[0].run.run.params
+            verdict = judge(tol, keyed(by), None if ref is None else keyed(ref),
+                            (1e6 * p.LSB_x, 1e3 * p.LSB_f))
         return cls(engine, {n: ts[0] for n, ts in by.items()},
                    None if ref is None else {n: ts[0] for n, ts in ref.items()}, verdict,
                    design_hash, {n: tuple(ts) for n, ts in by.items()} if several else {},
