@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from .analysis.report import Analysis, worst_cases
+from .analysis.report import Analysis, AxesAnalysis, worst_cases
 from .compare import Comparison
 from .config import config_to_toml
 from .errors import UserError
@@ -108,7 +108,7 @@ def _analysis(pipe: Pipeline, tmp: Path, log: Log
     data = a.to_json()
     # several axes: every axis in analysis.json, the figures of axis 0
     _json(tmp, "analysis.json", data if len(every) == 1 else
-          {"axes": [x.to_json() for x in every]})
+          AxesAnalysis(tuple(every)).to_json())
     a.plot_stiffness(tmp / "stiffness_map.png")
     a.plot_transparency(tmp / "transparency.png")
     log(f"  spectral radius {_radii(every)}; eta min "

@@ -3,7 +3,7 @@ passivity (paper eqs. 12–15, 22), and limit cycles at rest; JSON, text and fig
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -367,6 +367,36 @@ def axis_pipeline(pipe: Run, k: int) -> Run:
     """The single-axis pipeline of axis ``k`` of a device of several axes: the axis's plant
     and scenario values, the device's one controller graph and design."""
     return pipe.with_params(pipe.cfg.params.axis(k))
+
+
+@dataclass(frozen=True)
+class AxesAnalysis:
+    """The analysis of every axis pair of a device (axis 0 first): a sequence of
+    :class:`Analysis`, the worst axis of each stability figure, and analysis.json's
+    ``{"axes": [...]}``."""
+
+    axes: tuple[Analysis, ...]
+
+    def __len__(self) -> int:
+        return len(self.axes)
+
+    def __getitem__(self, k: int) -> Analysis:
+        return self.axes[k]
+
+    def __iter__(self) -> Iterator[Analysis]:
+        return iter(self.axes)
+
+    def worst(self) -> dict[str, dict[str, Any]]:
+        """Per scenario the largest spectral radius over the axes, its axis, and whether
+        the loop is stable there on every axis (as summary.txt and report.html give it)."""
+        return {n: {"spectral_radius": r, "axis": k, "stable": ok}
+                for n, (r, k, ok) in worst_cases(self.axes).items()}
+
+    def to_json(self) -> dict[str, Any]:
+        return {"axes": [a.to_json() for a in self.axes], "worst": self.worst()}
+
+    def format(self) -> str:
+        return "\n\n".join(f"axis {k}:\n{a.format()}" for k, a in enumerate(self.axes))
 
 
 def worst_cases(analyses: Sequence[Analysis]) -> dict[str, tuple[float, int, bool]]:

@@ -18,7 +18,7 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
-from ..analysis.report import Analysis
+from ..analysis.report import Analysis, AxesAnalysis
 from ..compare import Comparison
 from ..compare import compare_controllers as compare
 from ..config import Config
@@ -56,7 +56,8 @@ from ..stages.simulation import Simulation, Trace, fixed_report, simulate
 from ..tolerance import Tolerance, Verdict
 
 __all__ = [
-    "AxesTradeOff", "axes_trade_off", "analyze_axes", "Analysis", "Comparison", "Config",
+    "AxesTradeOff", "axes_trade_off", "analyze_axes", "Analysis", "AxesAnalysis", "Comparison",
+    "Config",
     "ControllerInfo", "DEFAULT_GENERATED",
     "DEFAULT_VECTORS", "DesignReport", "FlowResult", "Generated", "HwReport", "Optimization",
     "Params", "Pipeline", "PnrReport", "QuantizeResult", "Simulation", "SweepResult",
@@ -119,14 +120,15 @@ def analyze(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = 22) -> 
 
 
 def analyze_axes(pipe: Pipeline, exact: bool = False, narrow_wl: int | None = 22
-                 ) -> list[Analysis]:
+                 ) -> AxesAnalysis:
     """:func:`analyze` of every axis pair of the device (``[axes] n``; independent axes:
-    each axis its own plant, hand, walls and scenarios under the one design), axis 0 first."""
+    each axis its own plant, hand, walls and scenarios under the one design), axis 0 first:
+    a sequence of :class:`Analysis` with ``worst()`` and ``to_json()``."""
     from ..analysis.report import analyze_axes as run
 
     if narrow_wl is not None and not 2 <= narrow_wl <= 64:
         raise UserError(f"--narrow-wl {narrow_wl}: give a word length in 2..64")
-    return run(pipe, exact=exact, narrow_wl=narrow_wl)
+    return AxesAnalysis(tuple(run(pipe, exact=exact, narrow_wl=narrow_wl)))
 
 
 def quantize(value: str | float, type: str, round: str = "half-even",

@@ -50,8 +50,8 @@ def analyze(config_path: Path | None, exact: bool, narrow_wl: int, as_json: bool
     if pipe.cfg.params.axes.n > 1:  # per axis; the figures: axis 0's
         every = api.analyze_axes(pipe, exact=exact, narrow_wl=narrow_wl)
         a = every[0]
-        data: dict[str, object] = {"axes": [x.to_json() for x in every]}
-        text = "\n\n".join(f"axis {k}:\n{x.format()}" for k, x in enumerate(every))
+        data: dict[str, object] = every.to_json()
+        text = every.format()
     else:
         a = api.analyze(pipe, exact=exact, narrow_wl=narrow_wl)
         data, text = a.to_json(), a.format()
