@@ -5,7 +5,8 @@
 :class:`Pipeline` builds each of these once, on first use, and the closed loops that several
 stages read (the float reference and the fixed-point runs of the scenarios, with their node
 ranges) run once, as one batch per engine. Every command, the main job and the tests go
-through it: nothing else builds the graph from the parameters.
+through it; :func:`open_pipeline` takes the graph the loader built while checking the
+configuration (:func:`~fxp_bilateral.load.load_run`), so a run builds it once.
 """
 
 from __future__ import annotations
