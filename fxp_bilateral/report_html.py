@@ -81,6 +81,7 @@ def _metrics_table(res: FlowResult) -> Table:
     fixed figures and the tolerance checks."""
     rows = []
     tol = res.verdict.tolerance
+    judged = tol.figures <= 0  # a figures tolerance judges the RMS errors, not these
     fix, flt = res.fixed_sim, res.float_sim
     several = bool(fix.axes)
     cases = [(name, k, fix.axes[name][k].metrics, flt.axes[name][k].metrics)
@@ -92,16 +93,17 @@ def _metrics_table(res: FlowResult) -> Table:
                      f"{f['pos_err_rms_um']:.2f}", f"{m['pos_err_rms_um']:.2f}",
                      f"{f['force_err_contact_rms_mN']:.2f}",
                      f"{m['force_err_contact_rms_mN']:.2f}", f"{m['peak_fe_N']:.3f}",
-                     f"{m['pos_diff_max_lsb']}" + (" ✗" if m["pos_diff_max_lsb"] > tol.adc
-                                                   else ""),
-                     f"{force}" + (" ✗" if force > tol.dac else ""),
+                     f"{m['pos_diff_max_lsb']}" + (" ✗" if judged and m["pos_diff_max_lsb"]
+                                                   > tol.adc else ""),
+                     f"{force}" + (" ✗" if judged and force > tol.dac else ""),
                      str(m["overflow_count"]), str(m["saturated_steps"]),
                      str(m["adc_saturated_steps"])))
     return Table((("scenario", "axis") if several else ("scenario",)) + (
                   "e_x RMS float [µm]", "e_x RMS fixed [µm]",
                   "e_f contact RMS float [mN]", "e_f contact RMS fixed [mN]", "peak f_e [N]",
-                  f"position vs float [ADC LSB] (≤ {tol.adc:g})",
-                  f"force vs float [DAC LSB] (≤ {tol.dac:g})", "overflows",
+                  f"position vs float [ADC LSB] ({f'≤ {tol.adc:g}' if judged else 'not judged'})",
+                  f"force vs float [DAC LSB] ({f'≤ {tol.dac:g}' if judged else 'not judged'})",
+                  "overflows",
                   "force-saturated steps", "ADC-saturated steps"),
                  tuple(rows), frozenset(range(1 + several, 11 + several)))
 

@@ -53,6 +53,8 @@ def parse_tolerance(spec: str, base: Tolerance) -> Tolerance:
             out[key] = int(x)
         else:
             out[key] = x
+    if ("adc" in out or "dac" in out) and "figures" not in out:
+        out["figures"] = 0.0  # adc=/dac= ask for the largest differences to be judged
     return dataclasses.replace(base, **out)
 
 

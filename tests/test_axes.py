@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from fxp_bilateral.config import config_hash, config_to_toml, parse_config
+from fxp_bilateral.config import MAX_AXES, config_hash, config_to_toml, parse_config
 from fxp_bilateral.controllers import controller_info
 from fxp_bilateral.errors import UserError
 from fxp_bilateral.explore.evaluate import evaluate
@@ -521,7 +521,7 @@ def test_hw_report_of_a_device_gives_ii_latency_and_ram() -> None:
     # was: the rate limit, the axes per period and the trade-off table of one axis
     L, ii, P = data["latency_cycles"], data["axis_interval"], data["period_cycles"]
     assert data["control_rate_hz"] == data["clock_hz"] / data["axes_latency_cycles"]
-    most = (P - L) // ii + 1
+    most = min(MAX_AXES, (P - L) // ii + 1)  # a config asks for at most MAX_AXES
     assert data["axes_per_datapath"] == most
     assert f"at most {most} through this datapath" in rep.format()
     table = format_trade_off([rep]).splitlines()

@@ -213,3 +213,22 @@ def test_the_figures_tolerance_is_written_only_when_used() -> None:
 
     again = parse_config(tomllib.loads(config_to_toml(cfg)), "again.toml")
     assert again.params.tolerance == cfg.params.tolerance
+
+
+def test_figures_reports_the_differences_without_judging_them() -> None:
+    """Review finds: under figures the simulate rows marked '(> 2)' against adc/dac (not
+    judged there), and --tolerance adc=…,dac=… over a config with figures was silently
+    ignored; an explicit adc/dac now asks for the largest differences again."""
+    from fxp_bilateral.params import Tolerance
+    from fxp_bilateral.stages.simulation import simulate as run_sim
+    from fxp_bilateral.stages.simulation import simulation_table
+    from fxp_bilateral.tolerance import parse_tolerance
+
+    loose = run_sim(_fc(18), "all", "fixed", "figures=0.1")
+    assert loose.verdict is not None and loose.verdict.ok
+    assert "(> " not in simulation_table(loose)
+    strict = run_sim(_fc(18), "all", "fixed")
+    assert "(> 2)" in simulation_table(strict)
+    base = Tolerance(figures=0.1)
+    assert parse_tolerance("adc=3,dac=40", base).figures == 0.0
+    assert parse_tolerance("overflow=1", base).figures == 0.1

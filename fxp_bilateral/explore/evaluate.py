@@ -51,6 +51,7 @@ class RunFigures:
     force_err_contact_rms_mN: float
     steps_run: int
     axis: int = 0  #: the axis pair (``[axes] n`` > 1); a merged figure: its worst axis
+    adc_saturated_steps: int = 0  #: steps with a position outside the ADC range
 
     @classmethod
     def worst(cls, rs: Sequence[RunFigures]) -> RunFigures:
@@ -70,7 +71,7 @@ class RunFigures:
             max(r.fs_diff_max_lsb for r in rs), max(r.fm_diff_rms_lsb for r in rs),
             max(r.fs_diff_rms_lsb for r in rs), sum(r.overflow_count for r in rs), by_node,
             max(r.pos_err_rms_um for r in rs), max(r.force_err_contact_rms_mN for r in rs),
-            min(r.steps_run for r in rs), w.axis)
+            min(r.steps_run for r in rs), w.axis, sum(r.adc_saturated_steps for r in rs))
 
     @property
     def stopped(self) -> bool:
@@ -136,7 +137,8 @@ class DesignFigures:
             return False
         if tol.figures <= 0:  # the largest differences: the common case, without dicts
             return (self.pos_diff_max_lsb <= tol.adc and self.force_diff_max_lsb <= tol.dac
-                    and self.overflow_count <= tol.overflow)
+                    and self.overflow_count <= tol.overflow
+                    and not any(r.adc_saturated_steps for r in self.runs))
         runs = {f"{r.scenario} axis {r.axis}": r.__dict__ for r in self.runs}
         ref = {f"{s} axis {k}": m for (s, k), m in self.reference.items()}
         return judge(tol, runs, ref, self.lsb).ok
@@ -154,7 +156,7 @@ def _figures(res: Any, names: Sequence[str]) -> RunFigures:
         res.fs_diff_max_lsb, res.fm_diff_rms_lsb, res.fs_diff_rms_lsb, res.overflow_total,
         by_node, round(1e6 * float(np.sqrt(s["sum_e2"] / n)), 6),
         round(1e3 * float(np.sqrt(s["sum_efc2"] / nc)) if nc else 0.0, 6), res.steps_run,
-        res.axis)
+        res.axis, int(s["adc_sat_steps"]))
 
 
 Limits = tuple[float, float, float] | None

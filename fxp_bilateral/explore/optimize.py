@@ -220,7 +220,8 @@ def _optimize(pipe: Run, tolerance: Tolerance, cost_kind: str, names: list[str],
         _, oc, _, _ = open_loop(c.design, [codes])
         stress[label] = [n.name for n, k in zip(c.design.graph.quantized, oc[0], strict=True)
                          if k]
-    return OptResult(cost_kind, tolerance, tuple(names), uniform_wl, start, best, rounds,
+    # the tolerance searched with (zero overflows): the written config and its header agree
+    return OptResult(cost_kind, s.tol, tuple(names), uniform_wl, start, best, rounds,
                      s.evaluations, time.perf_counter() - t0, stress)
 
 

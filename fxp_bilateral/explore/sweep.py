@@ -124,7 +124,8 @@ class SweepResult:
     def to_json(self) -> dict[str, Any]:
         t = self.tolerance
         return {"nodes": list(self.nodes), "scenarios": list(self.scenarios),
-                "tolerance": {"adc": t.adc, "dac": t.dac, "overflow": t.overflow},
+                "tolerance": {"adc": t.adc, "dac": t.dac, "overflow": t.overflow,
+                              "figures": t.figures},
                 "smallest_wl": self.smallest_wl, "points": [p.to_json() for p in self.points]}
 
     def table(self) -> str:
@@ -144,7 +145,9 @@ class SweepResult:
                          f"{'meets' if p.meets else '-'}")
         t = self.tolerance
         sw = self.smallest_wl
-        lines.append(f"tolerance adc={t.adc:g}, dac={t.dac:g}, overflow={t.overflow}: "
+        spec = (f"figures within {100 * t.figures:g} % of the float reference's"
+                if t.figures > 0 else f"adc={t.adc:g}, dac={t.dac:g}")
+        lines.append(f"tolerance {spec}, overflow={t.overflow}: "
                      + (f"smallest WL meeting it: {sw}" if sw is not None else
                         "no swept WL meets it (from there on)"))
         return "\n".join(lines)
@@ -200,7 +203,8 @@ class SweepResult:
                 if bad:
                     ax.plot(*zip(*bad, strict=True), "x", color="k", ms=7, mew=1.5,
                             label="overflows" if j == 0 else None)
-            ax.axhline(max(lim, 0.5), color="C3", ls="--", lw=1, label=f"tolerance {lim:g}")
+            if self.tolerance.figures <= 0:  # a figures tolerance does not judge these
+                ax.axhline(max(lim, 0.5), color="C3", ls="--", lw=1, label=f"tolerance {lim:g}")
             ax.set_yscale("log")
             ax.xaxis.set_major_locator(MaxNLocator(integer=True))
             ax.set_xlabel("word length WL [bits]")

@@ -252,10 +252,10 @@ def simulation_table(sim: Simulation) -> str:
         tol = sim.verdict.tolerance
         for name, m in sim.rows():
 
-            def mark(v: float, lim: float) -> str:
-                return f"{v:g}" + (f" (> {lim:g})" if v > lim else "")
+            def mark(v: float, lim: float, judged: bool = tol.figures <= 0) -> str:
+                return f"{v:g}" + (f" (> {lim:g})" if judged and v > lim else "")
             lines.append(
-                f"{name}: overflows {mark(m['overflow_count'], tol.overflow)}, closed-loop "
+                f"{name}: overflows {mark(m['overflow_count'], tol.overflow, True)}, closed-loop "
                 f"position vs float max {mark(m['pos_diff_max_lsb'], tol.adc)} ADC LSB, "
                 f"open-loop force vs float max {mark(m['fm_diff_max_lsb'], tol.dac)}/"
                 f"{mark(m['fs_diff_max_lsb'], tol.dac)} DAC LSB (f_m/f_s)")

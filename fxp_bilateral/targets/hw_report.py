@@ -40,6 +40,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from ..config import MAX_AXES
 from ..errors import ToolFailure, UserError
 from ..netlist.dsp import dsp48e_total
 from ..netlist.ir import products, roms
@@ -175,9 +176,12 @@ class HwReport:
     def axes_per_datapath(self) -> int:
         """The axes one datapath serves within one period, time-multiplexed (each with its
         own state): one after another (period // L), or on several axes one every II
-        cycles, (period − L) // II + 1 (as the refusal of too many axes counts them)."""
-        return axes_fit(self.period_cycles, self.latency_cycles,
-                        self.axis_interval if self.axes > 1 else self.latency_cycles)
+        cycles, (period − L) // II + 1, at most the MAX_AXES a config can ask for (as the
+        refusal of too many axes counts them)."""
+        if self.axes == 1:
+            return self.period_cycles // self.latency_cycles
+        return min(MAX_AXES, axes_fit(self.period_cycles, self.latency_cycles,
+                                      self.axis_interval))
 
     @property
     def copies_in_budget(self) -> int:
@@ -261,7 +265,8 @@ def format_hw_report(rep: HwReport) -> str:
         f"schedule's model counts {rep.path_model_levels} levels there (max_levels "
         f"{rep.max_levels})",
         f"latency {rep.latency_cycles} cycles ({rep.stages} stages, at most "
-        f"{rep.max_levels} logic levels chained per stage): "
+        f"{rep.max_levels} logic levels chained per stage; a cell of more levels, such as a "
+        "table read's 7, takes a stage alone): "
         f"{rep.latency_cycles * 1e9 / rep.clock_hz:.0f} ns at {rep.clock_hz / 1e6:g} MHz",
         f"control rate limit {rate / 1e3:.0f} kHz (clock / "
         f"{'latency' if rep.axes == 1 else 'all axes'}) against "
