@@ -142,17 +142,18 @@ def _analysis_section(res: FlowResult, folder: Path) -> Section:
     if a is None:
         note = next((n for n in res.notes if "analysis" in n), "not made")
         return Section("stability", "Stability and transparency", (note,))
-    data = a.to_json()
     every = res.analyses or (a,)
+    per_axis = [an.to_json() for an in every]  # each axis serialized once
+    data = per_axis[0] if every[0] is a else a.to_json()
     several = len(every) > 1
     cases = tuple(((str(k),) if several else ()) + (
         name, f"{c['K_e']:g}", f"{c['B_e']:g}", f"{c['spectral_radius']:.7f}",
         f"{c['slowest']['freq_hz']:.3g} Hz, ζ {c['slowest']['damping']:.3g}",
         f"{c['least_damped']['freq_hz']:.3g} Hz, ζ {c['least_damped']['damping']:.3g}",
         "yes" if c["stable"] else "NO")
-        for k, an in enumerate(every) for name, c in an.to_json()["cases"].items())
-    unstable = [(k, name) for k, an in enumerate(every)
-                for name, c in an.to_json()["cases"].items() if not c["stable"]]
+        for k, js in enumerate(per_axis) for name, c in js["cases"].items())
+    unstable = [(k, name) for k, js in enumerate(per_axis)
+                for name, c in js["cases"].items() if not c["stable"]]
     if unstable:
         where = ", ".join(f"{n} on axis {k}" if several else n for k, n in unstable)
         verdict: tuple[str, ...] = (

@@ -38,7 +38,7 @@ def plot_axes_trade_off(reps: Sequence[HwReport | str], path: Path) -> None:
         style = {"color": f"C{k}", "marker": "o", "ms": 4, "lw": 1.2}
         a1.plot(n, [r.cycles_per_start for r in rs], label=name, **style)
         for r in rs:  # each line's II above its points
-            a1.annotate(f"II {r.axis_interval if r.axes > 1 else r.latency_cycles}",
+            a1.annotate(f"II {r.interval}",
                         (r.axes, r.cycles_per_start), textcoords="offset points",
                         xytext=(0, 5 + 10 * k), ha="center", fontsize=7, color=f"C{k}")
         a2.plot(n, [r.lut for r in rs], ls="-", label=f"LUT, {name}", **style)

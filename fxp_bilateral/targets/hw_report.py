@@ -168,6 +168,11 @@ class HwReport:
         return self.lut - self.inv
 
     @property
+    def interval(self) -> int:
+        """II, the cycles between two axes entering; one axis: its latency L."""
+        return self.axis_interval if self.axes > 1 else self.latency_cycles
+
+    @property
     def cycles_per_start(self) -> int:
         """Start to done of every axis: L, or L + (n − 1)·II for several axes."""
         return self.axes_latency_cycles if self.axes > 1 else self.latency_cycles
@@ -178,10 +183,8 @@ class HwReport:
         own state): one after another (period // L), or on several axes one every II
         cycles, (period − L) // II + 1, at most the MAX_AXES a config can ask for (as the
         refusal of too many axes counts them)."""
-        if self.axes == 1:
-            return self.period_cycles // self.latency_cycles
-        return min(MAX_AXES, axes_fit(self.period_cycles, self.latency_cycles,
-                                      self.axis_interval))
+        fit = axes_fit(self.period_cycles, self.latency_cycles, self.interval)
+        return fit if self.axes == 1 else min(MAX_AXES, fit)
 
     @property
     def copies_in_budget(self) -> int:
@@ -498,7 +501,7 @@ def hw_report(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
         logic_depth=path.luts, path_carry4=path.carry4, path_dsp48e=path.dsp48e,
         est_path_ns=round(est, 2), latency_cycles=lat, stages=plan.S,
         max_levels=plan.sched.max_levels, clock_hz=opts.clock_hz,
-        control_rate_hz=opts.clock_hz / (plan.axes_latency if plan.axes > 1 else lat),
+        control_rate_hz=opts.clock_hz / plan.axes_latency,  # L for one axis
         period_cycles=opts.period_cycles,
         netlist_dsp48e=est_dsp, product_register_ff=prod_ff,
         units=len(plan.units) if plan.shared else 0, units_requested=opts.dsp,
@@ -560,7 +563,7 @@ def format_axes_trade_off(reps: list[HwReport | str]) -> str:
             lines.append(f"  refused: {r}")
             continue
         name = "parallel" if r.units == 0 else f"{r.units} unit" + ("s" if r.units > 1 else "")
-        ii = r.axis_interval if r.axes > 1 else r.latency_cycles
+        ii = r.interval
         lines.append(f"{name:>14s} {r.axes:4d} {ii:4d} {r.axes_latency_cycles:8d} "
                      f"{r.dsp48e:7d} {r.lut:6d} {r.ff:6d} {r.lutram:6d} {r.bram:4d}")
     lines.append(f"(Yosys estimates, {r0.tool.split(' (')[0]}, -family {r0.family}; latency "
