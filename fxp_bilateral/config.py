@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import re
 import tomllib
 from collections.abc import Sequence
@@ -370,8 +371,25 @@ def _toml_key(k: str) -> str:
     return k if re.match(r"^[A-Za-z0-9_-]+$", k) else _toml_value(k)
 
 
-def config_to_toml(cfg: Config, header: str = "") -> str:
-    """The full configuration as TOML text (deterministic; comments give units)."""
+def module_relative_to(cfg: Config, folder: Path) -> Config:
+    """The configuration with its controller module (a ``path/to/module.py[:func]``, taken
+    from the working directory as loaded) named relative to ``folder``: a config file written
+    there reads it again from its own folder. A built-in controller is left as it is."""
+    ref = cfg.params.controller.name
+    path, sep, func = ref.partition(":") if not ref.endswith(".py") else (ref, "", "")
+    if not path.endswith(".py"):
+        return cfg
+    rel = os.path.relpath(Path(path).resolve(), Path(folder).resolve())
+    p = cfg.params
+    return replace(cfg, params=replace(p, controller=replace(p.controller,
+                                                              name=rel + sep + func)))
+
+
+def config_to_toml(cfg: Config, header: str = "", folder: Path | None = None) -> str:
+    """The full configuration as TOML text (deterministic; comments give units); ``folder``:
+    where the file goes (a controller module is then named relative to it)."""
+    if folder is not None:
+        cfg = module_relative_to(cfg, folder)
     p = cfg.params
     lines: list[str] = []
     if header:

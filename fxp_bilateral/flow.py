@@ -46,18 +46,12 @@ def _json(folder: Path, name: str, data: Any) -> None:
 def _config_toml(pipe: Pipeline, out: Path) -> str:
     """The configuration as run; a controller module named relative to the output folder
     (where this file lies), so that ``--config out/config.toml`` finds it again."""
-    cfg = pipe.cfg
-    ref = cfg.params.controller.name
-    path, sep, func = ref.partition(":") if not ref.endswith(".py") else (ref, "", "")
-    note = ""
-    if path.endswith(".py"):
-        rel = os.path.relpath(Path(path).resolve(), Path(out).resolve())
-        p = cfg.params
-        cfg = dataclasses.replace(cfg, params=dataclasses.replace(p, controller=(
-            dataclasses.replace(p.controller, name=rel + sep + func))))
-        note = "\n[controller] name: the module, relative to this file's folder"
-    return config_to_toml(cfg, header=(
-        "the configuration this flow ran with (defaults merged with --config)" + note))
+    ref = pipe.cfg.params.controller.name
+    note = ("\n[controller] name: the module, relative to this file's folder"
+            if ".py" in ref else "")
+    return config_to_toml(pipe.cfg, header=(
+        "the configuration this flow ran with (defaults merged with --config)" + note),
+        folder=out)
 
 
 def _float(pipe: Pipeline, tmp: Path, log: Log) -> Simulation:
@@ -82,6 +76,8 @@ def _fixed(pipe: Pipeline, tol: Tolerance, tmp: Path, log: Log) -> Simulation:
         log(f"  {name}: overflows {m['overflow_count']}, position vs float max "
             f"{m['pos_diff_max_lsb']} ADC LSB, force vs float (open loop) max "
             f"{max(m['fm_diff_max_lsb'], m['fs_diff_max_lsb'])} DAC LSB")
+    if sim.divergence is not None:
+        log(f"  {sim.divergence.lines()[0]}")
     return sim
 
 
@@ -303,7 +299,9 @@ def _build(pipe: Pipeline, tmp: Path, out: Path, tol: Tolerance, do_verify: bool
         _json(tmp, "verify.json", checks.to_json(paths=False))
     assert fixed.verdict is not None
     _json(tmp, "verdict.json", fixed.verdict.to_json())
-    table = "\n".join([fixed.verdict.line(), summary(checks, hw, pnr),
+    split = ([fixed.divergence.lines()[0]] if not fixed.verdict.ok and fixed.divergence
+             else [])
+    table = "\n".join([fixed.verdict.line(), *split, summary(checks, hw, pnr),
                        *closing_lines(analyses, cmp)])
     (tmp / "summary.txt").write_text(table + "\n")
     res = FlowResult(out, config_text, flt, fixed, rep, analyses[0] if analyses else None, cmp,

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import jinja2
 
 from .analysis.report import friction_note
+from .engines.divergence import TEXT_ROWS
 from .templating import templates_dir
 
 if TYPE_CHECKING:
@@ -251,16 +252,33 @@ def _files_section(res: FlowResult, folder: Path) -> Section:
                    (), (("", Table(("what", "file"), tuple(rows), links=frozenset({1}))),))
 
 
+def _divergence_table(res: FlowResult) -> tuple[tuple[str, Table], ...]:
+    """The worst nodes of fixed against float on the same ADC codes (none: the exact
+    engine, not compared)."""
+    div = res.fixed_sim.divergence
+    if div is None or not div.nodes:
+        return ()
+    rows = tuple((r.node, f"{r.diff_max_lsb:.4g}", f"{r.share:.2e}",
+                  r.scenario + (f" axis {r.axis}" if div.several_axes else ""), str(r.step))
+                 for r in div.nodes[:TEXT_ROWS])
+    return ((f"where fixed and float part: the {len(rows)} nodes of {len(div.nodes)} with "
+             "the largest difference in their own LSB, the fixed-point controller against "
+             "the float one fed the same ADC codes (all nodes: metrics_fixed.json)",
+             Table(("node", "max diff [its LSB]", "of the float range", "scenario", "step"),
+                   rows, frozenset({1, 2, 4}))),)
+
+
 def sections(res: FlowResult, folder: Path) -> list[Section]:
     v = res.verdict
     fix = res.fixed_sim
     # the verdict line heads the page once (the banner); the summary without it
     rest = res.summary.split("\n", 1)
     summary = rest[1] if rest[0] == v.line() and len(rest) > 1 else res.summary
+    div = fix.divergence
     verdict = Section(
-        "verdict", "Verdict", (*v.failures, *res.notes), (),
+        "verdict", "Verdict", (*v.failures, *res.notes, *(div.lines()[:1] if div else ())), (),
         (("the fixed-point design against the float reference, every scenario",
-          _metrics_table(res)),), summary)
+          _metrics_table(res)), *_divergence_table(res)), summary)
     fig7 = Section("fig7", "Fig. 7: the three experiments", (
         "float reference (master solid, slave dashed) and the bit-accurate controller (float "
         "dotted; bottom row: fixed minus float position in ADC LSB)",), _figures(

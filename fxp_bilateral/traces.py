@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -41,8 +41,13 @@ def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
             zf.writestr(info, buf.getvalue())
 
 
-def write_traces(path: Path, results: Sequence[RunResult], force: bool = False) -> None:
+def write_traces(path: Path, results: Sequence[RunResult], force: bool = False,
+                 nodes: Mapping[tuple[str, int], Mapping[str, np.ndarray]] | None = None
+                 ) -> None:
+    """The runs' time series (docs/reference.md); ``nodes``: per run key, named internal
+    node columns (real values, one per step) after the plant's."""
     fmt = trace_format(path)
+    extra = [c for c in (nodes or {}).get(results[0].key, {})] if results else []
     several = any(r.axis for r in results)  # several axis pairs: scenario/axisK
 
     def label(r: RunResult) -> str:
@@ -60,18 +65,22 @@ def write_traces(path: Path, results: Sequence[RunResult], force: bool = False) 
                 arrays[f"{label(r)}/f_applied_N"] = r.dac * lsb_f
                 for i, f in enumerate(PHYS_FIELDS):
                     arrays[f"{label(r)}/{PHYS_COLUMNS[f]}"] = r.phys[:, i]
+                for c in extra:
+                    arrays[f"{label(r)}/node_{c}"] = nodes[r.key][c]  # type: ignore[index]
             write_npz(tmp, arrays)
             return
         with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(",".join(TRACE_COLUMNS) + "\n")
+            fh.write(",".join(TRACE_COLUMNS + tuple(f"node_{c}" for c in extra)) + "\n")
             for r in results:
                 assert r.codes is not None and r.dac is not None and r.phys is not None
                 Ts, lsb_f = r.run.params.controller.Ts, r.run.params.LSB_f
                 n = r.steps
                 k = np.arange(n)
-                num = np.column_stack([k, k * Ts, r.codes, r.dac, r.dac * lsb_f, r.phys])
+                cols = [nodes[r.key][c] for c in extra]  # type: ignore[index]
+                num = np.column_stack([k, k * Ts, r.codes, r.dac, r.dac * lsb_f, r.phys,
+                                       *cols])
                 fmts = ["%d", "%.6f", "%d", "%d", "%d", "%d", "%.9g", "%.9g"] + \
-                    ["%.9g"] * len(PHYS_FIELDS)
+                    ["%.9g"] * len(PHYS_FIELDS) + ["%.17g"] * len(extra)
                 buf = io.StringIO()
                 np.savetxt(buf, num, fmt=",".join(fmts))
                 prefix = label(r) + ","

@@ -327,3 +327,33 @@ def test_the_analysis_says_it_leaves_the_plants_friction_out() -> None:
     assert any("is not in the linear model" in t for t in sec.text)
     plain = api.analyze(Pipeline(), narrow_wl=None)
     assert "Coulomb" not in format_analysis(plain)
+
+
+def test_a_written_config_names_the_users_module_from_its_own_folder(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """optimize --out, ranges --out and config init wrote a config with the controller
+    module relative to the working directory, while a config's module is read from the
+    config's folder: the printed next step (flow --config that file) then failed with
+    "file … not found". Each written config now loads again, from anywhere."""
+    from fxp_bilateral.config import config_to_toml
+    from fxp_bilateral.pipeline import open_pipeline
+    from fxp_bilateral.stages.explore import Optimization
+
+    repo = Path(__file__).resolve().parents[1]
+    monkeypatch.chdir(repo)
+    out = tmp_path / "deep" / "sub"
+    out.mkdir(parents=True)
+    pipe = open_pipeline("docs/examples/dof3.toml")  # its module beside it, relative
+    before = config_to_toml(pipe.cfg)
+    assert 'name = "docs/examples/dof3_switching.py:build"' in before  # as loaded: cwd
+    Optimization(None, pipe.cfg, "h").write_config(out / "opt.toml")  # type: ignore[arg-type]
+    r = CliRunner().invoke(cli, ["config", "init", str(out / "init.toml"), "--controller",
+                                 "docs/examples/pd_controller.py"])
+    assert r.exit_code == 0, r.output
+    monkeypatch.chdir(tmp_path)  # somewhere else entirely
+    for f, graph_of in (("opt.toml", pipe.graph), ("init.toml", None)):
+        again = open_pipeline(out / f)
+        assert again.cfg.params.controller.name.endswith(".py:build") or \
+            again.cfg.params.controller.name.endswith(".py")
+        if graph_of is not None:
+            assert again.graph == graph_of

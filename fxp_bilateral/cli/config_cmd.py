@@ -31,7 +31,8 @@ def init(file: Path, force: bool) -> None:
         "Every key may be changed; delete the keys you keep at their defaults.\n"
         "[types] holds the default design rules: IWLs are derived from the float ranges of\n"
         "the scenarios (for these parameters: the built-in default design). Explicit\n"
-        "per-node types go to [types.nodes]; 'fxp-bilateral ranges --out F' writes them all."))
+        "per-node types go to [types.nodes]; 'fxp-bilateral ranges --out F' writes them all."),
+        folder=file.parent)
     write_atomic(file, text, force=force)
     click.echo(f"wrote {file}")
 

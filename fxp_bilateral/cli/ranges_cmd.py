@@ -32,7 +32,7 @@ def ranges(config_path: Path | None, margin_bits: int | None, out: Path | None,
     margin = margin_bits if margin_bits is not None else parse_types_table(
         cfg.types, pipe.graph, cfg.source).margin_bits
     p = propose(pipe, margin)
-    text = proposal_toml(cfg, p, margin)
+    text = proposal_toml(cfg, p, margin, None if out is None else out.parent)
     for line in text.splitlines():
         if line.startswith("#   "):
             click.echo(line[4:])

@@ -8,8 +8,9 @@ from pathlib import Path
 import click
 
 from .. import api
+from ..errors import UserError
 from ..fileio import check_png, check_writable
-from ..stages.simulation import ENGINES
+from ..stages.simulation import ENGINES, check_nodes
 from ..traces import trace_format
 from .options import (
     config_option,
@@ -32,16 +33,22 @@ from .options import (
               help="Write a Fig. 7-style PNG (fixed engine: float overlaid).")
 @click.option("--trace", "trace_path", type=click.Path(dir_okay=False, path_type=Path),
               help="Write the time series (.csv or .npz).")
+@click.option("--node", "nodes", multiple=True, metavar="NAME",
+              help="With --trace: also record this internal node at every step (fixed "
+                   "engine: and the float controller's on the same ADC codes); repeatable.")
 @force_option
 def simulate(scenario: str, config_path: Path | None, engine: str, tolerance: str | None,
              as_json: bool, plot_path: Path | None, trace_path: Path | None,
-             force: bool) -> None:
+             nodes: tuple[str, ...], force: bool) -> None:
     """Simulate the teleoperator in closed loop and print the metrics (docs/reference.md).
 
     The fixed engine is compared with the float reference and judged against the tolerance:
     exit status 3 when the design fails it (figures outside marked), 0 when it meets it. A
     scenario whose positions leave the ADC range is warned about (and fails the verdict)."""
     pipe = get_pipeline(config_path)
+    if nodes and trace_path is None:
+        raise UserError("--node records into the trace file: give --trace F.csv (or .npz)")
+    check_nodes(pipe.graph, nodes)
     if trace_path is not None:
         trace_format(trace_path)
         check_writable(trace_path, force)
@@ -54,7 +61,7 @@ def simulate(scenario: str, config_path: Path | None, engine: str, tolerance: st
     if plot_path is not None:
         sim.plot(plot_path, force=force)
     if trace_path is not None:
-        sim.write_traces(trace_path, force=force)
+        sim.write_traces(trace_path, force=force, nodes=nodes)
     if as_json:
         click.echo(json.dumps(sim.to_json(), indent=2))
     else:

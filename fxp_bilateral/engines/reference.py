@@ -146,9 +146,12 @@ def _fixed_node(s: _Step, v: dict[str, int | float]) -> tuple[int, bool]:
     return requantize(t, F, s.fx, s.rnd, s.ovf)
 
 
-def fixed_run(design: Design, codes: Sequence[tuple[int, int]]) -> tuple[
+def fixed_run(design: Design, codes: Sequence[tuple[int, int]],
+              probe: dict[str, list[int]] | None = None) -> tuple[
         list[tuple[int, int]], ReferenceState]:
-    """Evaluate the bit-accurate controller on ADC codes; DAC codes per step and state."""
+    """Evaluate the bit-accurate controller on ADC codes; DAC codes per step and state.
+
+    ``probe`` maps node names to lists that receive the node's raw value at every step."""
     g = design.graph
     st = ReferenceState()
     for n in g.consts:
@@ -177,6 +180,9 @@ def fixed_run(design: Design, codes: Sequence[tuple[int, int]]) -> tuple[
             elif k == 0:  # a primed register: its source's value on the first step
                 v[name] = v[dict(primed)[name]]
         out.append((int(v[g.outputs[0]]), int(v[g.outputs[1]])))
+        if probe is not None:
+            for name, lst in probe.items():
+                lst.append(int(v[name]))
         for d in g.delays:
             v[d.name] = v[d.args[0]]
         st.k = k + 1

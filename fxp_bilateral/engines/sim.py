@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..fixedpoint.design import Design
-from ..model.graph import Graph
+from ..model.graph import Graph, Op
 from ..netlist.netlist import Netlist
 from ..params import Arm, Params, Scenario
 from . import physics, vm
@@ -533,10 +533,25 @@ def values_at_end(model: Model | Design, codes: np.ndarray) -> dict[str, float]:
     return {n.name: float(v) for n, v in zip(as_model(model).graph, last[0], strict=True)}
 
 
-def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
-               track_ranges: bool
-               ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray | None,
-                          np.ndarray]:
+@dataclass(frozen=True)
+class _OpenBatch:
+    """An open-loop batch ready to run: the program, the engine module, the codes padded to
+    one array (CODES[b, k, input]) and the controller arrays."""
+
+    models: list[Model]
+    prog: Program
+    eng: Any
+    exact64: bool
+    CODES: np.ndarray
+    steps: np.ndarray
+    ctl: vm.Ctl
+
+    @property
+    def head(self) -> tuple[Any, ...]:
+        return (_prog(self.prog, self.models), self.ctl, self.CODES, self.steps)
+
+
+def _open_batch(models: Sequence[Model | Design], codes: Sequence[np.ndarray]) -> _OpenBatch:
     ms = [as_model(m) for m in models]
     prog = _program(ms[0].graph)
     arithmetic = ms[0].arithmetic
@@ -548,19 +563,88 @@ def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
     B = len(codes)
     steps = np.array([len(c) for c in codes], dtype=np.int64)
     nmax = int(steps.max()) if B else 0
-    n_in, n_out = len(prog.graph.inputs), len(prog.graph.outputs)
-    CODES = np.zeros((B, nmax, n_in), dtype=np.int32)
+    CODES = np.zeros((B, nmax, len(prog.graph.inputs)), dtype=np.int32)
     for b, c in enumerate(codes):
         CODES[b, : len(c)] = c
-    OUT = np.zeros((B, nmax, n_out), dtype=np.int32)
-    acc = _acc(B, prog, arithmetic, exact64, track_ranges, last=True, slots=_slots(ms, prog))
     ctl = _ctl(ms, prog, exact64, wide is not None)
     eng = (wide_kernel(prog, wide) if wide is not None
            else _compiled(eng, prog, None if arithmetic is Arithmetic.FLOAT else ctl,
                           int(steps.sum()), _lowered(ms)))
-    fn = eng.open_loop_float if arithmetic is Arithmetic.FLOAT else eng.open_loop_fixed
-    head = (_prog(prog, ms), ctl, CODES, steps, track_ranges)
-    _dispatch(fn, B, exact64, head, (OUT, acc))
+    return _OpenBatch(ms, prog, eng, exact64, CODES, steps, ctl)
+
+
+def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
+               track_ranges: bool
+               ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray | None,
+                          np.ndarray]:
+    ob = _open_batch(models, codes)
+    prog, B, steps = ob.prog, len(codes), ob.steps
+    arithmetic = ob.models[0].arithmetic
+    OUT = np.zeros((B, ob.CODES.shape[1], len(prog.graph.outputs)), dtype=np.int32)
+    acc = _acc(B, prog, arithmetic, ob.exact64, track_ranges, last=True,
+               slots=_slots(ob.models, prog))
+    fn = ob.eng.open_loop_float if arithmetic is Arithmetic.FLOAT else ob.eng.open_loop_fixed
+    _dispatch(fn, B, ob.exact64, (*ob.head, track_ranges), (OUT, acc))
     nn = len(prog.graph)
     return ([OUT[b, : steps[b]].copy() for b in range(B)], acc.OC, acc.OF,
             acc.R[:, :nn] if track_ranges else None, acc.LAST[:, :nn])
+
+
+def fast_engine(model: Model | Design) -> bool:
+    """Whether a model runs on a compiled engine (int64, or a double-word design kernel),
+    not on the exact Python-integer one (about 14 k steps/s)."""
+    m = as_model(model)
+    return m.exact_int64 or _wide([m], None) is not None
+
+
+def record_nodes(model: Model | Design, codes: Sequence[np.ndarray], nodes: Sequence[str]
+                 ) -> list[np.ndarray]:
+    """The controller fed ``codes`` (open loop: one (N, n_inputs) array per run), recording
+    the named nodes at every step: one (N, len(nodes)) array per run, the raw integers of a
+    fixed-point design (int64, or Python integers on the exact engine), real values of the
+    float reference (a register: the value it holds during the step)."""
+    ob = _open_batch([model] * len(codes), codes)
+    g = ob.prog.graph
+    idx = {n.name: i for i, n in enumerate(g)}
+    NODES = np.array([idx[n] for n in nodes], dtype=np.int64)
+    float_ = ob.models[0].arithmetic is Arithmetic.FLOAT
+    dtype = np.float64 if float_ else (np.int64 if ob.exact64 else object)
+    B = len(codes)
+    REC = np.zeros((B, ob.CODES.shape[1], len(nodes)), dtype=dtype)
+    acc = _acc(B, ob.prog, ob.models[0].arithmetic, ob.exact64, False)
+    fn = ob.eng.open_loop_record_float if float_ else ob.eng.open_loop_record_fixed
+    _dispatch(fn, B, ob.exact64, (*ob.head, NODES), (REC, acc))
+    return [REC[b, : ob.steps[b]].copy() for b in range(B)]
+
+
+@dataclass(frozen=True)
+class NodeDiffs:
+    """Fixed against float, node by node over open-loop runs (:func:`diff_nodes`); arrays
+    (B, n_nodes) in the graph's node order."""
+
+    diff_max_lsb: np.ndarray  #: a number's largest |fixed − float| in its LSB (0: not compared)
+    diff_at: np.ndarray  #: the step of it (−1: never differs)
+    first_split: np.ndarray  #: a Boolean's first step of differing (−1: never)
+    split_steps: np.ndarray  #: a Boolean's number of steps differing
+
+
+def diff_nodes(design: Design, float_model: FloatController,
+               codes: Sequence[np.ndarray]) -> NodeDiffs:
+    """The fixed-point design and the float reference controller fed the same ``codes``
+    (open loop, each from its own reset), compared at every step and node."""
+    ob = _open_batch([design] * len(codes), codes)
+    g = ob.prog.graph
+    LSB = np.zeros(len(g))
+    for j, n in enumerate(g):
+        if g.is_boolean(n.name):
+            LSB[j] = -1.0
+        elif n.op not in (Op.TABLE, Op.INPUT):
+            LSB[j] = float(design.fx(n.name).lsb)
+    B = len(codes)
+    fctl = _ctl([float_model] * B, ob.prog, True)
+    acc = _acc(B, ob.prog, Arithmetic.FIXED, ob.exact64, False)
+    D, AT = np.zeros((B, len(g))), np.full((B, len(g)), -1, dtype=np.int64)
+    FIRST, NDIFF = np.full((B, len(g)), -1, dtype=np.int64), np.zeros((B, len(g)), np.int64)
+    head = (_prog(ob.prog, ob.models), ob.ctl, fctl, ob.CODES, ob.steps, LSB)
+    _dispatch(ob.eng.open_loop_diff, B, ob.exact64, head, (D, AT, FIRST, NDIFF, acc))
+    return NodeDiffs(D, AT, FIRST, NDIFF)

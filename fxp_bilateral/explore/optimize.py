@@ -28,7 +28,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..config import config_to_toml
+from ..config import Config
 from ..engines.kernel import expect_graph
 from ..engines.sim import open_loop
 from ..engines.stimulus import stress_codes
@@ -230,9 +230,10 @@ def _spec(t: Tolerance) -> str:
             else f"adc={t.adc:g}, dac={t.dac:g}")
 
 
-def config_text(pipe: Run, res: OptResult) -> str:
-    """The optimised design as a config: the input config's tables and every node's explicit
-    type (so it does not depend on re-derived ranges). Deterministic: no runtime, no paths."""
+def config_of(pipe: Run, res: OptResult) -> tuple[Config, str]:
+    """The optimised design as a config and its header: the input config's tables and every
+    node's explicit type (so it does not depend on re-derived ranges). Deterministic: no
+    runtime, no paths."""
     s = res.summary()
     u, b = s["uniform"], s["optimised"]
     t = res.tolerance
@@ -252,5 +253,4 @@ def config_text(pipe: Run, res: OptResult) -> str:
     table = explicit_types(res.best.design, dict(pipe.cfg.types))
     # the tolerance the design was found against: the printed next step judges by it
     params = dataclasses.replace(pipe.cfg.params, tolerance=res.tolerance)
-    return config_to_toml(dataclasses.replace(pipe.cfg, params=params, types=table),
-                          header=header)
+    return dataclasses.replace(pipe.cfg, params=params, types=table), header

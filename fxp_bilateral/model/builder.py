@@ -9,7 +9,7 @@ import re
 from collections.abc import Sequence
 
 from .graph import ARITY, BOOLEAN, SOURCES, TABLE_READS, Graph, GraphError, IoFormat, Node, Op
-from .lut import write_lut
+from .lut import LutSpec, write_lut
 
 #: a node name: a letter, then letters and digits in groups joined by single underscores (a
 #: legal identifier in C, C++, Verilog and VHDL, which forbids "__" and a trailing "_")
@@ -29,6 +29,8 @@ class GraphBuilder:
         self._nodes: list[Node] = []
         self._names: set[str] = set()
         self.group = ""
+        #: the look-up tables written so far, by name (``lut(…, table=name)`` reads one)
+        self.luts: dict[str, LutSpec] = {}
 
     def _add(self, node: Node) -> str:
         if not NAME_RE.fullmatch(node.name):
@@ -85,9 +87,9 @@ class GraphBuilder:
         g = self.group if group is None else group
         return self._add(Node(name, o, tuple(args), group=g, io=io, doc=doc))
 
-    def lut(self, name: str, x: str, values: Sequence[float], x_min: float | None = None,
-            x_max: float | None = None, doc: str = "",
-            breakpoints: Sequence[float] | None = None) -> str:
+    def lut(self, name: str, x: str, values: Sequence[float] | None = None,
+            x_min: float | None = None, x_max: float | None = None, doc: str = "",
+            breakpoints: Sequence[float] | None = None, table: str | None = None) -> str:
         """A 1-D look-up table with linear interpolation (LabVIEW's interpolating Look-Up
         Table 1D): ``values`` (N ≥ 2) on the uniform grid x_min, x_min + h, …, x_max,
         h = (x_max − x_min)/(N − 1), or at the N strictly increasing ``breakpoints`` (a
@@ -106,8 +108,12 @@ class GraphBuilder:
         ``<name>_x0`` = the breakpoint, ``<name>_v`` = the value and ``<name>_s`` = the slope
         at segment i, ``<name>_dx`` = xc − x0, ``<name>_p`` = s·dx and ``name`` = v + p. Each
         is typed by the design like any node (``<name>_i`` is an integer 0 … N − 2).
-        Returns ``name``."""
-        return write_lut(self, name, x, values, x_min, x_max, doc, breakpoints)
+
+        ``table=`` the name of an earlier ``lut``: another reader of that table (two
+        motors reading one friction curve): its tables and constants are shared (one ROM
+        per table in every target, one type), only the index and the reads are this one's
+        nodes (named as above). Returns ``name``."""
+        return write_lut(self, name, x, values, x_min, x_max, doc, breakpoints, table)
 
     def output(self, name: str, op: Op | str, *args: str, bits: int, doc: str = "") -> str:
         """An output code (DAC), a signed integer of ``bits`` bits: the operation's result

@@ -6,15 +6,32 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Protocol
 
 from .graph import GraphError, Node, Op
+
+
+@dataclass(frozen=True)
+class LutSpec:
+    """What a second reader of a table needs: the table nodes and constants the first
+    :meth:`~.builder.GraphBuilder.lut` wrote (uniform: ``x0``/``k`` or "" and ``tab``;
+    breakpoints: ``xs``, ``tab``, ``sl``, ``lo``, ``hi``)."""
+
+    tab: str
+    x0: str = ""
+    k: str = ""
+    xs: str = ""
+    sl: str = ""
+    lo: str = ""
+    hi: str = ""
 
 
 class GraphBuilder(Protocol):
     """What the tables need of :class:`~.builder.GraphBuilder` (no import cycle)."""
 
     group: str
+    luts: dict[str, LutSpec]
 
     def _add(self, node: Node) -> str: ...
 
@@ -23,17 +40,29 @@ class GraphBuilder(Protocol):
     def op(self, name: str, op: Op | str, *args: str, doc: str = "") -> str: ...
 
 
-def write_lut(b: GraphBuilder, name: str, x: str, values: Sequence[float],
+def write_lut(b: GraphBuilder, name: str, x: str, values: Sequence[float] | None,
               x_min: float | None, x_max: float | None, doc: str,
-              breakpoints: Sequence[float] | None) -> str:
+              breakpoints: Sequence[float] | None, table: str | None = None) -> str:
     """The nodes of :meth:`~.builder.GraphBuilder.lut` (its doc); returns ``name``."""
-    table = _table_values(name, "values", values)
+    if table is not None:
+        if values is not None or x_min is not None or x_max is not None or breakpoints:
+            raise GraphError(f"table {name}: table={table!r} reads that table's values and "
+                             "grid; give no values, x_min, x_max or breakpoints")
+        spec = b.luts.get(table)
+        if spec is None:
+            known = ", ".join(sorted(b.luts)) or "none yet"
+            raise GraphError(f"table {name}: table={table!r} is not a look-up table written "
+                             f"before it (lut() names so far: {known})")
+        return _reads(b, name, x, spec, doc, f"of table {name} (reading {table}'s)")
+    if values is None:
+        raise GraphError(f"table {name}: give its values (or table= an earlier lut's name)")
+    table_ = _table_values(name, "values", values)
     if breakpoints is not None:
         if x_min is not None or x_max is not None:
             raise GraphError(f"table {name}: give breakpoints or x_min and x_max, not both")
         xs = _table_values(name, "breakpoints", breakpoints)
-        if len(xs) != len(table):
-            raise GraphError(f"table {name}: {len(xs)} breakpoints for {len(table)} "
+        if len(xs) != len(table_):
+            raise GraphError(f"table {name}: {len(xs)} breakpoints for {len(table_)} "
                              "values; give one breakpoint per value")
         bad = [i for i in range(1, len(xs)) if not xs[i - 1] < xs[i]]
         if bad:
@@ -41,7 +70,7 @@ def write_lut(b: GraphBuilder, name: str, x: str, values: Sequence[float],
                              f"above breakpoint {bad[0] - 1} ({xs[bad[0] - 1]:g}); give "
                              "strictly increasing breakpoints")
         if len(xs) > 2:
-            return _segments(b, name, x, table, xs, doc)
+            return _segments(b, name, x, table_, xs, doc)
         x_min, x_max = xs
     if x_min is None or x_max is None:
         raise GraphError(f"table {name}: give x_min and x_max (a uniform grid) or "
@@ -50,16 +79,26 @@ def write_lut(b: GraphBuilder, name: str, x: str, values: Sequence[float],
     if not lo < hi:
         raise GraphError(f"table {name}: x_min = {lo:g} must be below x_max = {hi:g} (the "
                          "grid increases)")
-    k = (len(table) - 1) / (hi - lo)
+    k = (len(table_) - 1) / (hi - lo)
     here = f"of table {name}"
+    x0 = b.const(f"{name}_x0", lo, f"x_min {here}") if lo != 0.0 else ""
+    kk = b.const(f"{name}_k", k, f"1/h, the grid step's inverse, {here}") if k != 1.0 else ""
+    tab = _table(b, f"{name}_tab", table_, f"the {len(table_)} entries {here}")
+    spec = LutSpec(tab, x0=x0, k=kk)
+    b.luts[name] = spec
+    return _reads(b, name, x, spec, doc, here)
+
+
+def _reads(b: GraphBuilder, name: str, x: str, spec: LutSpec, doc: str, here: str) -> str:
+    """One reader of a table: its index from ``x``, its reads and the interpolation."""
+    if spec.xs:
+        return _segment_reads(b, name, x, spec, doc, here)
     t = x
-    if lo != 0.0:
-        x0 = b.const(f"{name}_x0", lo, f"x_min {here}")
-        t = b.op(f"{name}_dx", Op.SUB, x, x0, doc=f"x − x_min {here}")
-    if k != 1.0:
-        kk = b.const(f"{name}_k", k, f"1/h, the grid step's inverse, {here}")
-        t = b.op(f"{name}_t", Op.MUL, t, kk, doc=f"grid position (x − x_min)/h {here}")
-    tab = _table(b, f"{name}_tab", table, f"the {len(table)} entries {here}")
+    if spec.x0:
+        t = b.op(f"{name}_dx", Op.SUB, x, spec.x0, doc=f"x − x_min {here}")
+    if spec.k:
+        t = b.op(f"{name}_t", Op.MUL, t, spec.k, doc=f"grid position (x − x_min)/h {here}")
+    tab = spec.tab
     v = _read(b, f"{name}_v", Op.TVAL, t, tab, f"entry at the grid point below {here}")
     d = _read(b, f"{name}_d", Op.TDELTA, t, tab, f"step to the next entry {here}")
     f = _read(b, f"{name}_f", Op.TFRAC, t, tab, f"fraction between the grid points {here}")
@@ -82,13 +121,21 @@ def _segments(b: GraphBuilder, name: str, x: str, table: tuple[float, ...],
                 f"the slope of each segment {here} (the last repeated)")
     lo = b.const(f"{name}_lo", xs[0], f"the first breakpoint {here}")
     hi = b.const(f"{name}_hi", xs[-1], f"the last breakpoint {here}")
-    i = _read(b, f"{name}_i", Op.SEG, x, tx,
+    spec = LutSpec(tv, xs=tx, sl=ts, lo=lo, hi=hi)
+    b.luts[name] = spec
+    return _segment_reads(b, name, x, spec, doc, here)
+
+
+def _segment_reads(b: GraphBuilder, name: str, x: str, spec: LutSpec, doc: str, here: str
+                   ) -> str:
+    i = _read(b, f"{name}_i", Op.SEG, x, spec.xs,
               f"the segment of x {here}: the last breakpoint at or below x")
-    xl = b.op(f"{name}_xl", Op.MAX, x, lo, doc=f"x held at the first breakpoint {here}")
-    xc = b.op(f"{name}_xc", Op.MIN, xl, hi, doc=f"… and the last {here}")
-    x0 = _read(b, f"{name}_x0", Op.TVAL, i, tx, f"the breakpoint starting segment i {here}")
-    v = _read(b, f"{name}_v", Op.TVAL, i, tv, f"the value at the breakpoint {here}")
-    s = _read(b, f"{name}_s", Op.TVAL, i, ts, f"the slope of segment i {here}")
+    xl = b.op(f"{name}_xl", Op.MAX, x, spec.lo, doc=f"x held at the first breakpoint {here}")
+    xc = b.op(f"{name}_xc", Op.MIN, xl, spec.hi, doc=f"… and the last {here}")
+    x0 = _read(b, f"{name}_x0", Op.TVAL, i, spec.xs,
+               f"the breakpoint starting segment i {here}")
+    v = _read(b, f"{name}_v", Op.TVAL, i, spec.tab, f"the value at the breakpoint {here}")
+    s = _read(b, f"{name}_s", Op.TVAL, i, spec.sl, f"the slope of segment i {here}")
     dx = b.op(f"{name}_dx", Op.SUB, xc, x0, doc=f"x past the breakpoint {here}")
     p = b.op(f"{name}_p", Op.MUL, s, dx, doc=f"interpolated part {here}")
     return b.op(name, Op.ADD, v, p, doc=doc or f"look-up table {name}: v + s·dx")

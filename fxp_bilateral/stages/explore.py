@@ -7,8 +7,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..config import Config, config_to_toml
 from ..explore.evaluate import Progress
-from ..explore.optimize import OptResult, config_text
+from ..explore.optimize import OptResult, config_of
 from ..explore.sweep import SweepResult, data_nodes, parse_wl_range
 from ..fileio import write_atomic
 from ..pipeline import Pipeline
@@ -40,7 +41,13 @@ class Optimization:
     """The per-node word lengths found, and the design as a config (TOML text)."""
 
     result: OptResult
-    config_text: str
+    config: Config  #: the optimised design as a configuration
+    header: str  #: the written config's comment
+
+    @property
+    def config_text(self) -> str:
+        """The config as TOML (a controller module named as loaded)."""
+        return config_to_toml(self.config, self.header)
 
     @property
     def word_lengths(self) -> dict[str, int]:
@@ -54,7 +61,8 @@ class Optimization:
 
     def write_config(self, path: Path, force: bool = False) -> None:
         """The optimised design as a config for flow, generate and verify."""
-        write_atomic(Path(path), self.config_text, force=force)
+        text = config_to_toml(self.config, self.header, folder=Path(path).parent)
+        write_atomic(Path(path), text, force=force)
 
 
 def optimize(pipe: Pipeline, tolerance: Tolerance | str | None = None, cost: str = "bits",
@@ -73,4 +81,4 @@ def optimize(pipe: Pipeline, tolerance: Tolerance | str | None = None, cost: str
     names = data_nodes(pipe, groups, nodes)
     scs = pipe.select(scenario)
     res = run(pipe, tol, cost, names, scs, jobs, scheduler, progress, log)
-    return Optimization(res, config_text(pipe, res))
+    return Optimization(res, *config_of(pipe, res))

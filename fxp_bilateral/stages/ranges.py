@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..config import Config, config_to_toml
@@ -87,14 +88,16 @@ def propose(pipe: Pipeline, margin_bits: int | None = None, max_iter: int = 8) -
     return Proposal(design, fr, xr, max_iter, widened, ovf)
 
 
-def proposal_toml(cfg: Config, p: Proposal, margin_bits: int) -> str:
+def proposal_toml(cfg: Config, p: Proposal, margin_bits: int, folder: Path | None = None
+                  ) -> str:
+    """The proposal as a config (``folder``: where it is written, :func:`config_to_toml`)."""
     header = (
         "Proposed fixed-point design (fxp-bilateral ranges).\n"
         f"IWL per node: float ranges of all scenarios + {margin_bits} margin bit(s), widened\n"
         "where a fixed-point closed loop needed more (cancellation nodes);\n"
         f"checked: {p.overflows} overflows in the fixed-point closed loop of every scenario.")
     table = p.types_table(dict(cfg.types))
-    text = config_to_toml(replace(cfg, types=table), header=header)
+    text = config_to_toml(replace(cfg, types=table), header=header, folder=folder)
     return text + "\n" + ranges_comment(p)
 
 

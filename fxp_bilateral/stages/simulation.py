@@ -3,7 +3,7 @@ metrics; the fixed-point engine judged against the float reference and the toler
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -11,10 +11,13 @@ from typing import Any
 import numpy as np
 
 from ..engines.differences import compare_with_float
-from ..engines.sim import RunResult
+from ..engines.divergence import Divergence, divergence
+from ..engines.models import FixedController, FloatController, as_model
+from ..engines.sim import RunResult, fast_engine, record_nodes
 from ..errors import UserError
 from ..fileio import check_png
 from ..metrics import scenario_metrics, worst_axis
+from ..model.graph import Graph, Op
 from ..pipeline import Pipeline
 from ..textable import table
 from ..tolerance import Tolerance, Verdict, judge, parse_tolerance
@@ -76,10 +79,13 @@ class Simulation:
     #: ``[axes] n`` > 1: every axis's trace by scenario name (empty: one axis)
     axes: dict[str, tuple[Trace, ...]] = field(default_factory=dict)
     axes_reference: dict[str, tuple[Trace, ...]] = field(default_factory=dict)
+    #: fixed engine: where fixed and float part, node by node (None on the exact engine)
+    divergence: Divergence | None = None
 
     @classmethod
     def of(cls, engine: str, traces: list[Trace], reference: list[Trace] | None = None,
-           tol: Tolerance | None = None, design_hash: str | None = None) -> Simulation:
+           tol: Tolerance | None = None, design_hash: str | None = None,
+           div: Divergence | None = None) -> Simulation:
         """The simulation of traces listed scenario by scenario, axis by axis."""
         def group(ts: list[Trace]) -> dict[str, list[Trace]]:
             out: dict[str, list[Trace]] = {}
@@ -100,7 +106,7 @@ class Simulation:
         return cls(engine, {n: ts[0] for n, ts in by.items()},
                    None if ref is None else {n: ts[0] for n, ts in ref.items()}, verdict,
                    design_hash, {n: tuple(ts) for n, ts in by.items()} if several else {},
-                   {n: tuple(ts) for n, ts in ref.items()} if several and ref else {})
+                   {n: tuple(ts) for n, ts in ref.items()} if several and ref else {}, div)
 
     @property
     def results(self) -> list[RunResult]:
@@ -138,6 +144,8 @@ class Simulation:
             out["design_hash"] = self.design_hash
         if self.verdict is not None:
             out["verdict"] = self.verdict.to_json()
+        if self.divergence is not None:
+            out["divergence"] = self.divergence.to_json()
         return out
 
     def warnings(self) -> list[str]:
@@ -193,11 +201,57 @@ class Simulation:
                                                     title or f"{self.engine} engine"),
                    force=force)
 
-    def write_traces(self, path: Path, force: bool = False) -> None:
-        """The time series as CSV or NPZ (by the extension; docs/reference.md)."""
+    def node_values(self, names: Sequence[str]) -> dict[tuple[str, int], dict[str, np.ndarray]]:
+        """Named internal nodes of every run (scenario, axis) at every step, real values
+        (:func:`~fxp_bilateral.engines.sim.record_nodes` on the run's ADC codes): ``NAME``
+        the engine's; for the fixed engine also ``NAME_float``, the float reference
+        controller fed the same codes (open loop, from its reset)."""
+        runs = self.results
+        if not names:
+            return {r.key: {} for r in runs}
+        model = as_model(runs[0].run.model)
+        check_nodes(model.graph, names)
+        codes = [r.codes for r in runs]
+        raw = record_nodes(model, codes, names)  # type: ignore[arg-type]
+        out: dict[tuple[str, int], dict[str, np.ndarray]] = {}
+        if isinstance(model, FixedController):
+            flt = record_nodes(FloatController(model.graph), codes, names)  # type: ignore[arg-type]
+            d = model.design
+            for r, a, f in zip(runs, raw, flt, strict=True):
+                cols: dict[str, np.ndarray] = {}
+                for j, n in enumerate(names):
+                    scale = 1.0 if d.graph.is_boolean(n) else float(d.fx(n).lsb)
+                    cols[n] = np.array([float(int(v)) for v in a[:, j]]) * scale
+                    cols[n + "_float"] = f[:, j].astype(np.float64)
+                out[r.key] = cols
+        else:
+            for r, a in zip(runs, raw, strict=True):
+                out[r.key] = {n: a[:, j].astype(np.float64) for j, n in enumerate(names)}
+        return out
+
+    def write_traces(self, path: Path, force: bool = False, nodes: Sequence[str] = ()) -> None:
+        """The time series as CSV or NPZ (by the extension; docs/reference.md), with the
+        named internal nodes' columns (:meth:`node_values`)."""
         from ..traces import write_traces
 
-        write_traces(Path(path), self.results, force=force)
+        write_traces(Path(path), self.results, force=force, nodes=self.node_values(nodes))
+
+
+def check_nodes(graph: Graph, names: Sequence[str]) -> None:
+    """Every name a node of the graph (UserError naming the first that is not, with the
+    nearest name)."""
+    import difflib
+
+    known = [n.name for n in graph]
+    for n in names:
+        if n not in known:
+            near = difflib.get_close_matches(n, known, n=1)
+            hint = f"did you mean {near[0]}? " if near else ""
+            raise UserError(f"--node {n}: the controller has no node '{n}'; {hint}"
+                            "`fxp-bilateral design` lists them")
+        if graph[n].op is Op.TABLE:
+            raise UserError(f"--node {n}: '{n}' is a table (its entries, not a value per "
+                            "step); name a node that reads it")
 
 
 def tolerance_of(pipe: Pipeline, tolerance: Tolerance | str | None) -> Tolerance:
@@ -228,8 +282,9 @@ def simulate(pipe: Pipeline, scenario: str = "all", engine: str = "float",
     fixed = pipe.fixed_runs(scs)
     ref = pipe.float_runs(scs)
     extra = compare_with_float(pipe.float_model, fixed, ref)
+    div = divergence(d, pipe.float_model, fixed) if fast_engine(d) else None
     return Simulation.of("fixed", [Trace.of(r, extra[r.key]) for r in fixed],
-                         [Trace.of(r) for r in ref], tol, d.hash)
+                         [Trace.of(r) for r in ref], tol, d.hash, div)
 
 
 def fixed_report(pipe: Pipeline, scenario: str = "all") -> Simulation:
@@ -260,4 +315,6 @@ def simulation_table(sim: Simulation) -> str:
                 f"open-loop force vs float max {mark(m['fm_diff_max_lsb'], tol.dac)}/"
                 f"{mark(m['fs_diff_max_lsb'], tol.dac)} DAC LSB (f_m/f_s)")
         lines.append(sim.verdict.line())
+    if sim.divergence is not None:
+        lines += sim.divergence.lines()
     return "\n".join(lines)
