@@ -118,6 +118,11 @@ def _section(src: str, name: str, data: dict[str, Any], cls: type, base: Any) ->
             out[k] = v
         elif name == "tolerance" and k == "overflow":
             out[k] = _integer(src, key, v, 0, 2**62)
+        elif name == "tolerance" and k == "beyond":
+            out[k] = _number(src, key, v, allow_zero=True)
+            if out[k] >= 1:
+                raise UserError(f"{src}: {key} = {v!r} is a share of the steps: give a "
+                                "number in 0 ... 1 (e.g. 0.01 for 1 %), below 1")
         elif name == "tolerance" or (name == "plant" and k == "f_coulomb"):
             out[k] = _number(src, key, v, allow_zero=True)
         else:
@@ -406,6 +411,7 @@ def config_to_toml(cfg: Config, header: str = "", folder: Path | None = None) ->
              "dac": "DAC LSB, open-loop force vs float",
              "overflow": "overflows allowed, all scenarios",
              "figures": "share: closed-loop figures within it of the float reference's",
+             "beyond": "share of steps allowed beyond adc/dac",
              "name": "smc, 4ch, smc_fc or path/to/module.py:build",
              "Kp_m": "N/m", "Kp_s": "N/m", "Kv_m": "N*s/m", "Kv_s": "N*s/m",
              "F_c": "N", "v_dead": "m/s", "v_ramp": "m/s", "f_on": "N", "f_off": "N",
@@ -419,7 +425,7 @@ def config_to_toml(cfg: Config, header: str = "", folder: Path | None = None) ->
         per = dict(lists)
         for f in fields(obj):
             v = getattr(obj, f.name)
-            if name == "tolerance" and f.name == "figures" and v == 0:
+            if name == "tolerance" and f.name in ("figures", "beyond") and v == 0:
                 continue  # off: written only when used (a config's bytes and hash stay)
             if f.name in per:
                 v = ["none" if x is None else x for x in per[f.name]]

@@ -57,12 +57,13 @@ def _config_toml(pipe: Pipeline, out: Path) -> str:
 def _float(pipe: Pipeline, tmp: Path, log: Log) -> Simulation:
     sim = simulate(pipe, engine="float")
     _json(tmp, "metrics_float.json", sim.to_json())
-    sim.plot(tmp / "fig7.png", title="float reference (master solid, slave dashed)")
+    pages = sim.plot(tmp / "fig7.png", title="float reference (master solid, slave dashed)")
     arm = ""
     if pipe.cfg.params.axes.plant == "planar2":
         sim.plot_arm(tmp / "arm.png", title="planar2 arm, float reference")
         arm = ", arm.png"
-    log(f"  {len(sim.traces)} scenarios; wrote metrics_float.json, fig7.png{arm}")
+    log(f"  {len(sim.traces)} scenarios; wrote metrics_float.json, "
+        f"{', '.join(p.name for p in pages)}{arm}")
     return sim
 
 

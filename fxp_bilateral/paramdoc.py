@@ -69,7 +69,7 @@ SYMBOL: dict[tuple[type, str], str] = {
     (Hardware, "clock_hz"): "—", (Hardware, "max_levels"): "—", (Hardware, "dsp"): "—",
     (Hardware, "const_mult"): "—",
     (Tolerance, "adc"): "—", (Tolerance, "dac"): "—", (Tolerance, "overflow"): "—",
-    (Tolerance, "figures"): "—",
+    (Tolerance, "figures"): "—", (Tolerance, "beyond"): "—",
     (Scenario, "trajectory"): "x_hd(t) (Fig. 7)",
     (Scenario, "K_h"): "K_h (eq. 10)", (Scenario, "B_h"): "B_h (eq. 10)",
     (Scenario, "x_w"): "x_w (eq. 11)", (Scenario, "K_e"): "K_e (eq. 11)",

@@ -159,6 +159,10 @@ class Tolerance:
     #: differences: per scenario the position error RMS and the force error RMS in contact
     #: within this share of the float reference's, plus one ADC / DAC LSB (0: off)
     figures: float = 0.0
+    #: > 0: judge by the share of steps beyond the bounds instead of the largest
+    #: differences: per scenario at most this share of the steps with a position difference
+    #: above ``adc`` or a force difference above ``dac`` (0: off)
+    beyond: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """Fig. 7-style figure: positions and forces, master solid, slave dashed, one column per
 scenario (paper §4); several axis pairs a grid, a column per scenario and a block of rows
-per axis, at most 2400 px wide. Optionally overlays a second engine's run (fixed vs
-float)."""
+per axis, at most 2400 px wide, and beyond three axes one page (PNG) per group of three
+(:func:`fig7_pages`). Optionally overlays a second engine's run (fixed vs float)."""
 
 from __future__ import annotations
 
@@ -15,6 +15,30 @@ from .engines.sim import Arithmetic, RunResult
 
 #: the widest figure [in] (2400 px at 110 dpi): more scenarios make narrower columns
 MAX_WIDTH_IN = 2400 / 110
+#: axes on one page of a multi-axis figure (more: one PNG per group, :func:`fig7_pages`)
+AXES_PER_PAGE = 3
+
+
+def fig7_pages(path: Path, results: Sequence[RunResult],
+               overlay: Sequence[RunResult] | None = None
+               ) -> list[tuple[Path, list[RunResult], list[RunResult] | None, str]]:
+    """The pages of a Fig. 7 of these runs: (file, runs, overlay runs, page label) per page.
+    Up to :data:`AXES_PER_PAGE` axes: one page, ``path``; beyond, axes 0–2 go to ``path``
+    and each further group of three to ``STEM_axesA-B.png`` beside it."""
+    n_axes = 1 + max((r.axis for r in results), default=0)
+    if n_axes <= AXES_PER_PAGE:
+        return [(Path(path), list(results), None if overlay is None else list(overlay), "")]
+    path = Path(path)
+    out = []
+    for a in range(0, n_axes, AXES_PER_PAGE):
+        b = min(a, n_axes) + AXES_PER_PAGE - 1
+        b = min(b, n_axes - 1)
+        keep = [i for i, r in enumerate(results) if a <= r.axis <= b]
+        f = path if a == 0 else path.with_name(f"{path.stem}_axes{a}-{b}{path.suffix}")
+        out.append((f, [results[i] for i in keep],
+                    None if overlay is None else [overlay[i] for i in keep],
+                    f"axes {a}-{b} of {n_axes}"))
+    return out
 
 
 def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] | None = None,
@@ -31,9 +55,10 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
     per = 2 if overlay is None else 3  # panel rows of one run
     # several axis pairs: a grid, a column per scenario and a block of rows per axis
     names = list(dict.fromkeys(r.name for r in results))
-    n_axes = 1 + max(r.axis for r in results)
-    several = n_axes > 1
-    place = [(per * r.axis, names.index(r.name)) if several else (0, c)
+    shown = sorted({r.axis for r in results})  # a page of a multi-axis figure: some axes
+    n_axes = len(shown)
+    several = max(shown) > 0
+    place = [(per * shown.index(r.axis), names.index(r.name)) if several else (0, c)
              for c, r in enumerate(results)]
     cols = len(names) if several else len(results)
     rows = per * n_axes if several else per
@@ -85,7 +110,7 @@ def fig7(results: Sequence[RunResult], path: Path, overlay: Sequence[RunResult] 
     row_legends(axes[:per])  # the first axis's rows: every later block repeats its labels
     if title:
         fig.suptitle(title, fontsize=10)
-    save_png(fig, path)
+    save_png(fig, path, top_in=0.35 if title else 0.0)
 
 
 def row_legends(axes: Any) -> None:
@@ -100,12 +125,15 @@ def row_legends(axes: Any) -> None:
                              loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
 
 
-def save_png(fig: Any, path: Path) -> None:
+def save_png(fig: Any, path: Path, top_in: float = 0.0) -> None:
     """Write a figure as PNG via a temporary sibling (no date stamp: same figure, same
-    bytes) and close it."""
+    bytes) and close it; ``top_in``: inches kept free at the top (a suptitle's)."""
     import matplotlib.pyplot as plt
 
-    fig.tight_layout()
+    if top_in > 0:
+        fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - top_in / fig.get_figheight()))
+    else:
+        fig.tight_layout()
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     fig.savefig(tmp, format="png", metadata={"Software": None})

@@ -18,6 +18,7 @@ import jinja2
 from .analysis.report import friction_note
 from .engines.divergence import TEXT_ROWS
 from .templating import templates_dir
+from .tolerance import largest_judged
 
 if TYPE_CHECKING:
     from .stages.result import FlowResult
@@ -73,6 +74,18 @@ def _figures(folder: Path, *specs: tuple[str, str, str]) -> tuple[Figure, ...]:
     return tuple(f for f in (_figure(folder, *s) for s in specs) if f is not None)
 
 
+def _pages(folder: Path, stem: str, title: str) -> tuple[tuple[str, str, str], ...]:
+    """The further pages of a multi-axis figure (``STEM_axesA-B.png``), axis order."""
+    import re
+
+    found = []
+    for f in folder.glob(f"{stem}_axes*.png"):
+        m = re.fullmatch(rf"{re.escape(stem)}_axes(\d+)-(\d+)\.png", f.name)
+        if m:
+            found.append((int(m[1]), f.name, f"{title}, axes {m[1]}-{m[2]}"))
+    return tuple((name, t, "the same, the next axes") for _, name, t in sorted(found))
+
+
 def _g(x: float, fmt: str = ".4g") -> str:
     return format(x, fmt)
 
@@ -82,7 +95,7 @@ def _metrics_table(res: FlowResult) -> Table:
     fixed figures and the tolerance checks."""
     rows = []
     tol = res.verdict.tolerance
-    judged = tol.figures <= 0  # a figures tolerance judges the RMS errors, not these
+    judged = largest_judged(tol)  # figures/beyond tolerances do not judge these maxima
     fix, flt = res.fixed_sim, res.float_sim
     several = bool(fix.axes)
     cases = [(name, k, fix.axes[name][k].metrics, flt.axes[name][k].metrics)
@@ -283,8 +296,10 @@ def sections(res: FlowResult, folder: Path) -> list[Section]:
         "float reference (master solid, slave dashed) and the bit-accurate controller (float "
         "dotted; bottom row: fixed minus float position in ADC LSB)",), _figures(
         folder, ("fig7.png", "float reference", "positions and forces, float controller"),
+        *_pages(folder, "fig7", "float reference"),
         ("fig7_fixed.png", f"fixed-point design {fix.design_hash}",
          "the same with the bit-accurate controller, the float reference in black"),
+        *_pages(folder, "fig7_fixed", f"fixed-point design {fix.design_hash}"),
         ("arm.png", "the planar2 arm",
          "end-effector paths in the plane (master solid, slave dashed, walls grey) and the "
          "hand's and the walls' Cartesian forces, float reference")))

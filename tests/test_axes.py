@@ -639,3 +639,37 @@ def test_a_controller_the_config_cannot_run_is_named_in_the_comparison(tmp_path:
     assert name == "smc_fc" and "constant F_c" in why
     assert f"left out: smc_fc: {why}" in (tmp_path / "compare.txt").read_text()
     assert json.loads((tmp_path / "compare.json").read_text())["left_out"] == {"smc_fc": why}
+
+
+def test_beyond_three_axes_the_figure_is_one_page_per_three(tmp_path: Path) -> None:
+    """Six axes in one PNG were 3036 px tall, the title on the panels: now axes 0-2 go to
+    the named file and 3-5 to STEM_axes3-5.png, each page titled with its axes, every run on
+    exactly one page; an existing page is not overwritten without --force; the main job's
+    page embeds every page."""
+    import struct
+
+    from click.testing import CliRunner
+
+    from fxp_bilateral.cli.main import cli
+    from fxp_bilateral.plot import fig7_pages
+    from fxp_bilateral.report_html import _pages
+
+    six = str(Path(__file__).resolve().parents[1] / "docs" / "examples" / "six_axes.toml")
+    png = tmp_path / "f.png"
+    r = CliRunner().invoke(cli, ["simulate", "--config", six, "--plot", str(png)])
+    assert r.exit_code == 0, r.output
+    second = tmp_path / "f_axes3-5.png"
+    assert f"wrote {png}" in r.output and f"wrote {second}" in r.output
+    for f in (png, second):
+        w, h = struct.unpack(">II", f.read_bytes()[16:24])
+        assert w <= 2400 and 3 * 2 * 200 <= h <= 1800, (f, w, h)
+    pipe = _pipe(_per_axis_doc())
+    runs = pipe.float_runs()
+    n = pipe.cfg.params.axes.n
+    pages = fig7_pages(tmp_path / "g.png", runs)
+    assert len(pages) == -(-n // 3)
+    assert sorted((r.name, r.axis) for _, rs, _, _ in pages for r in rs) == \
+        sorted((r.name, r.axis) for r in runs)
+    again = CliRunner().invoke(cli, ["simulate", "--config", six, "--plot", str(png)])
+    assert again.exit_code == 2 and "--force" in again.output
+    assert [t for _, t, _ in _pages(tmp_path, "f", "x")] == ["x, axes 3-5"]

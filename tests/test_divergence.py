@@ -178,3 +178,27 @@ def test_both_motors_read_one_friction_table() -> None:
     readers = {n.name for n in g if n.op in (Op.TVAL, Op.SEG) and "fr_m_tab" in n.args
                or n.op is Op.SEG}
     assert {"fr_m_v", "fr_s_v", "fr_m_i", "fr_s_i"} <= readers
+
+
+def test_the_users_3dof_switching_controller_meets_a_switching_tolerance() -> None:
+    """docs/examples/dof3.toml (three axes, 0.08–0.12 N of friction, the switching PD with a
+    shared friction table): the largest-difference tolerance fails it at every word length
+    (its friction makes the closed loops drift apart), figures + beyond (≤ 1 % of steps
+    beyond 20 ADC / 8 DAC LSB) meets it at 24 bits, and 16 and 12 bits fail it."""
+    from fxp_bilateral.explore.evaluate import evaluate
+    from fxp_bilateral.explore.sweep import design_with
+    from fxp_bilateral.load import load_config
+    from fxp_bilateral.tolerance import parse_tolerance
+
+    pipe = Pipeline(load_config(ROOT / "docs" / "examples" / "dof3.toml"))
+    assert pipe.cfg.params.axes.n == 3
+    names = [n.name for n in pipe.graph.quantized if n.io is None]
+    designs = [design_with(pipe, {n: w for n in names}, f"wl{w}") for w in (24, 16, 12)]
+    strict = pipe.cfg.params.tolerance
+    switching = parse_tolerance("figures=0.1,beyond=0.01,adc=20,dac=8", strict)
+    figs = evaluate(pipe, designs, pipe.scenarios, counted=switching)  # type: ignore[arg-type]
+    assert [f.meets(switching) for f in figs] == [True, False, False]
+    assert not any(f.meets(strict) for f in figs)
+    uncounted = evaluate(pipe, designs[:1], pipe.scenarios)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="counted at"):  # not silently "no step beyond"
+        uncounted[0].meets(switching)

@@ -232,3 +232,61 @@ def test_figures_reports_the_differences_without_judging_them() -> None:
     base = Tolerance(figures=0.1)
     assert parse_tolerance("adc=3,dac=40", base).figures == 0.0
     assert parse_tolerance("overflow=1", base).figures == 0.1
+
+
+def test_the_beyond_tolerance_counts_steps_alike_in_simulate_and_the_exploration() -> None:
+    """beyond=SHARE: per run the steps with a position difference above adc (closed loop)
+    and a force difference above dac (open loop) counted; the exploration kernel's counts
+    equal those of the recorded traces (numpy), and the verdict fails exactly the runs whose
+    share exceeds it."""
+    from fxp_bilateral.engines.sim import open_loop
+    from fxp_bilateral.explore.evaluate import evaluate
+    from fxp_bilateral.stages.simulation import simulate as run_sim
+    from fxp_bilateral.tolerance import parse_tolerance
+
+    pipe = _fc(18)
+    tol = parse_tolerance("beyond=0.05", pipe.cfg.params.tolerance)
+    assert (tol.beyond, tol.adc, tol.dac, tol.figures) == (0.05, 2.0, 8.0, 0.0)
+    sim = run_sim(pipe, "all", "fixed", tol)
+    fixed, ref = sim.results, sim.reference_results
+    assert ref is not None
+    dac_float, *_ = open_loop(pipe.float_model, [r.codes for r in fixed])
+    counts = {}
+    for fx, fl, df in zip(fixed, ref, dac_float, strict=True):
+        pos = np.abs(fx.codes.astype(int) - fl.codes).max(axis=1) > tol.adc
+        force = np.abs(fx.dac.astype(int) - df).max(axis=1) > tol.dac
+        counts[fx.name] = (int(pos.sum()), int(force.sum()), fx.steps)
+        m = sim.metrics(fx.name)
+        assert (m["pos_beyond_steps"], m["force_beyond_steps"]) == counts[fx.name][:2]
+    figs = evaluate(pipe, [pipe.design], pipe.scenarios, counted=tol)[0]
+    assert {r.scenario: (r.pos_beyond_steps, r.force_beyond_steps, r.steps)
+            for r in figs.runs} == counts
+    over = {n for n, (p, f, s) in counts.items() if max(p, f) > 0.05 * s}
+    assert over  # this design fails it on some scenario, and exactly there
+    assert sim.verdict is not None and not sim.verdict.ok
+    assert {f.split(":")[0] for f in sim.verdict.failures} == over
+    assert figs.meets(tol) == sim.verdict.ok
+    loose = parse_tolerance("beyond=0.5", pipe.cfg.params.tolerance)
+    assert figs.meets(loose) == all(max(p, f) <= 0.5 * s for p, f, s in counts.values())
+
+
+def test_beyond_is_a_share_and_written_only_when_used() -> None:
+    import tomllib
+
+    from fxp_bilateral.config import config_to_toml, parse_config
+    from fxp_bilateral.errors import UserError
+    from fxp_bilateral.params import Tolerance
+    from fxp_bilateral.tolerance import parse_tolerance
+
+    assert "beyond" not in config_to_toml(_fc().cfg)
+    cfg = config_from_dict({"tolerance": {"beyond": 0.02}}, "b.toml")
+    again = parse_config(tomllib.loads(config_to_toml(cfg)), "again.toml")
+    assert again.params.tolerance.beyond == 0.02
+    for bad in ({"tolerance": {"beyond": 1.0}}, {"tolerance": {"beyond": -0.1}}):
+        with pytest.raises(UserError, match="beyond"):
+            config_from_dict(bad, "b.toml")
+    with pytest.raises(UserError, match="beyond = 2 is a share"):
+        parse_tolerance("beyond=2", Tolerance())
+    base = Tolerance(beyond=0.01)
+    assert parse_tolerance("adc=3", base).beyond == 0.0  # adc alone: the largest again
+    assert parse_tolerance("adc=3,beyond=0.02", base) == Tolerance(adc=3, beyond=0.02)

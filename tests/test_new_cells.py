@@ -20,9 +20,10 @@ from fxp_bilateral.engines.reference import fixed_run, float_run
 from fxp_bilateral.engines.sim import FloatController, open_loop
 from fxp_bilateral.model.builder import GraphBuilder
 from fxp_bilateral.model.graph import Graph, GraphError, IoFormat, Node, Op
-from fxp_bilateral.netlist.ir import programs
+from fxp_bilateral.netlist.ir import programs, roms
 from fxp_bilateral.params import Params
 from fxp_bilateral.pipeline import Pipeline
+from fxp_bilateral.targets.writer import render_target
 
 from .conftest import need_tool
 from .helpers import check_every_testbench, open_loop_set
@@ -294,6 +295,58 @@ def test_tables_on_breakpoints_every_target_is_bit_exact_and_fails_a_corrupted_v
         dsp: int, wide: bool, tmp_path: Path) -> None:
     every_target(curve_pipe(with_dsp(Params(), dsp), wide), CURVE_CODES, dsp, tmp_path,
                  bad_out=7, bad_flag=3)
+
+
+# --- shared tables: two readers, one ROM ----------------------------------------------------
+def shared_graph() -> Graph:
+    """One curve on breakpoints read by both inputs (two motors, one friction curve) and one
+    uniform table read by both: ``lut(…, table=)``."""
+    b = _inputs()
+    b.lut("fr", "in_a", YS, breakpoints=XS)
+    b.lut("fs", "in_b", table="fr")
+    b.lut("u", "in_a", [0.0, 2.0, -1.0, 5.0], -3000.0, 3000.0)
+    b.lut("w", "in_b", table="u")
+    b.const("k", 1000.0)
+    b.op("d", Op.SUB, "fr", "fs")
+    b.op("e", Op.ADD, "u", "w")
+    b.output("out_a", Op.MUL, "k", "d", bits=16)
+    b.output("out_b", Op.MUL, "k", "e", bits=16)
+    return b.build(["out_a", "out_b"], title="shared tables")
+
+
+def shared_pipe(params: Params | None = None) -> Pipeline:
+    return Pipeline(Config(params=params or Params(), types={
+        "default": {"wl": 24, "const_wl": 18}, "nodes": {"fr_sl": "<±30,1>"}},
+        source="t.toml"), graph=shared_graph())
+
+
+def test_two_readers_of_a_table_share_its_nodes_and_its_roms() -> None:
+    """One TABLE node per table (the second reader adds only its index and reads), and in
+    the netlist one ROM per table and kind of words, read by both cells; the engines equal
+    the reference; a wrong table= is one line."""
+    pipe = shared_pipe()
+    g = pipe.graph
+    assert [n.name for n in g if n.op is Op.TABLE] == ["fr_xs", "fr_tab", "fr_sl", "u_tab"]
+    assert g["fs_v"].args == ("fs_i", "fr_tab") and g["w_d"].args == ("w_t", "u_tab")
+    rs = roms(pipe.netlist)
+    assert [(r.name, r.readers) for r in rs] == [
+        ("rom_fr_x0", ("fr_x0", "fs_x0")), ("rom_fr_v", ("fr_v", "fs_v")),
+        ("rom_fr_s", ("fr_s", "fs_s")), ("rom_u_v", ("u_v", "w_v")), ("rom_u_d", ("u_d", "w_d"))]
+    c = render_target(pipe.netlist, pipe.target_options, "c")["fxpb_controller.c"].decode()
+    assert c.count("static const int64_t FXPB_ROM_FR_V[") == 1
+    assert c.count("FXPB_ROM_FR_V[gi_") == 2
+    same_as_the_references(pipe, False, CURVE_CODES)
+    b = _inputs()
+    b.lut("fr", "in_a", YS, breakpoints=XS)
+    with pytest.raises(GraphError, match="table='frx' is not a look-up table written before"):
+        b.lut("fs", "in_b", table="frx")
+    with pytest.raises(GraphError, match="give no values"):
+        b.lut("fs", "in_b", YS, table="fr")
+
+
+def test_shared_tables_every_target_is_bit_exact_and_fails_a_corrupted_vector(
+        tmp_path: Path) -> None:
+    every_target(shared_pipe(), CURVE_CODES, 0, tmp_path, bad_out=5, bad_flag=2)
 
 
 def test_tables_on_breakpoints_linearize_and_report_their_roms() -> None:

@@ -58,15 +58,14 @@ def simulate(scenario: str, config_path: Path | None, engine: str, tolerance: st
     sim = api.simulate(pipe, scenario, engine, tolerance, log=echo_err)
     for w in sim.warnings():
         echo_err(f"warning: {w}")
-    if plot_path is not None:
-        sim.plot(plot_path, force=force)
+    written = sim.plot(plot_path, force=force) if plot_path is not None else []
     if trace_path is not None:
         sim.write_traces(trace_path, force=force, nodes=nodes)
     if as_json:
         click.echo(json.dumps(sim.to_json(), indent=2))
     else:
         click.echo(sim.table())
-        for f in (plot_path, trace_path):
+        for f in (*written, trace_path):
             if f is not None:
                 click.echo(f"wrote {f}")
     if sim.verdict is not None and not sim.verdict.ok:

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -50,9 +51,12 @@ def node_ranges(graph: Graph, results: Sequence[RunResult], design: Design | Non
 
 
 def compare_with_float(float_model: FloatController, fixed: Sequence[RunResult],
-                       ref: Sequence[RunResult]) -> dict[tuple[str, int], dict[str, Any]]:
+                       ref: Sequence[RunResult],
+                       bounds: tuple[float, float] = (math.inf, math.inf)
+                       ) -> dict[tuple[str, int], dict[str, Any]]:
     """Per run (scenario name, axis): closed-loop position and open-loop force differences
-    against the float run of the same key."""
+    against the float run of the same key, and the steps beyond ``bounds`` (position ADC
+    LSB, force DAC LSB: a step counts when either motor's difference exceeds it)."""
     codes = [r.codes for r in fixed]
     assert all(c is not None for c in codes)
     dac_float, _, _, _ = open_loop(float_model, codes)  # type: ignore[arg-type]
@@ -68,6 +72,8 @@ def compare_with_float(float_model: FloatController, fixed: Sequence[RunResult],
             "fm_diff_rms_lsb": round(code_diff_rms(fx.dac[:, 0], df[:, 0]), 6),
             "fs_diff_rms_lsb": round(code_diff_rms(fx.dac[:, 1], df[:, 1]), 6),
             "overflow_by_node": overflow_by_node(fx),
+            "pos_beyond_steps": steps_beyond(fx.codes, fl.codes, bounds[0]),
+            "force_beyond_steps": steps_beyond(fx.dac, df, bounds[1]),
         }
     return out
 
@@ -86,6 +92,13 @@ def code_diff_max(a: np.ndarray, b: np.ndarray) -> int:
     if a.shape != b.shape:
         raise ValueError("traces of different lengths")
     return int(np.max(np.abs(a.astype(np.int64) - b.astype(np.int64)))) if a.size else 0
+
+
+def steps_beyond(a: np.ndarray, b: np.ndarray, bound: float) -> int:
+    """Steps (rows) of two (N, 2) code traces in which either column differs by more than
+    ``bound``."""
+    d = np.abs(a.astype(np.int64) - b.astype(np.int64))
+    return int(np.count_nonzero(d.max(axis=1) > bound)) if d.size else 0
 
 
 def code_diff_rms(a: np.ndarray, b: np.ndarray) -> float:

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..fixedpoint.design import Design
-from ..model.graph import COMPARE, Graph, Op
+from ..model.graph import COMPARE, Graph
 from .sim import FloatController, RunResult, diff_nodes, record_nodes
 
 #: node rows the text gives (every node is in the JSON)
@@ -176,7 +176,7 @@ def _split(design: Design, float_model: FloatController, g: Graph, r: RunResult,
         return None
     k, _, j = min(hit)
     node = g.nodes[j]
-    args = list(node.args) if node.op is not Op.SELECT else list(node.args[:1])
+    args = list(node.args)
     assert r.codes is not None
     head = [r.codes[: k + 1]]
     want = [node.name, *args]

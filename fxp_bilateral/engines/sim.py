@@ -413,6 +413,8 @@ class CompareResult:
     fm_diff_rms_lsb: float
     fs_diff_rms_lsb: float
     steps_run: int
+    pos_beyond_steps: int = 0  #: steps with a position difference above the bound
+    force_beyond_steps: int = 0  #: steps with a force difference above the bound
 
     @property
     def name(self) -> str:
@@ -434,13 +436,14 @@ class CompareResult:
 
 def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
                       reference: dict[tuple[str, int], np.ndarray],
-                      limits: tuple[float, float, float] | None = None, nsub: int = 2
+                      limits: tuple[float, ...] | None = None, nsub: int = 2
                       ) -> list[CompareResult]:
     """Fixed-point closed loops with the float controller in lock-step (module doc of
     :class:`CompareResult`); ``reference``: the float closed loop's ADC codes per
     :attr:`Run.key` (scenario name, axis). ``limits`` = (position LSB, force LSB,
     overflows): a run stops once it exceeds one (its verdict is then known; none by
-    default). Runs of one engine share a kernel call, split over threads."""
+    default), then optionally (position LSB, force LSB) bounds: the steps beyond them are
+    counted. Runs of one engine share a kernel call, split over threads."""
     out: list[CompareResult | None] = [None] * len(runs)
     groups: dict[tuple[bool, str | None, bool], list[int]] = {}
     for i, r in enumerate(runs):
@@ -469,8 +472,8 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
                               _lowered([r.model for r in part])))
         acc = _acc(B, prog, Arithmetic.FIXED, exact64, False)
         C = np.zeros((B, len(Cmp)))
-        LIM = np.tile(np.array(limits if limits is not None else (np.inf,) * 3,
-                               dtype=np.float64), (B, 1))
+        lim = tuple(limits or ()) + (np.inf,) * (5 - len(limits or ()))
+        LIM = np.tile(np.array(lim, dtype=np.float64), (B, 1))
         head = (_prog(prog, [r.model for r in part]), ctl, fctl, REF, REFI, plant, LIM, nsub)
         unit = _pairs(part)
         fn = (eng.closed_loop_fixed_vs_float, eng.closed_loop_fixed_vs_float_arm)[unit - 1]
@@ -485,7 +488,8 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
                 int(C[b, Cmp.FM_DIFF_MAX]), int(C[b, Cmp.FS_DIFF_MAX]),
                 round(float(np.sqrt(C[b, Cmp.FM_DIFF_SUM2] / n)), 6),
                 round(float(np.sqrt(C[b, Cmp.FS_DIFF_SUM2] / n)), 6),
-                int(C[b, Cmp.STEPS_RUN]))
+                int(C[b, Cmp.STEPS_RUN]), int(C[b, Cmp.POS_BEYOND]),
+                int(C[b, Cmp.FORCE_BEYOND]))
     return [r for r in out if r is not None]
 
 

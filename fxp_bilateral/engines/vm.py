@@ -158,6 +158,8 @@ class Cmp(IntEnum):
     FM_DIFF_SUM2 = 4
     FS_DIFF_SUM2 = 5
     STEPS_RUN = 6
+    POS_BEYOND = 7  #: steps with a position difference above LIM[b, 3]
+    FORCE_BEYOND = 8  #: steps with a force difference (master or slave) above LIM[b, 4]
 
 
 if _PURE:  # plain int attributes: an IntEnum member's lookup costs about 1 µs in Python

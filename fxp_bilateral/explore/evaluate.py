@@ -24,7 +24,7 @@ from ..errors import UserError
 from ..fixedpoint.design import Design
 from ..metrics import scenario_metrics
 from ..params import Params, Scenario
-from ..tolerance import Tolerance, judge
+from ..tolerance import Tolerance, judge, largest_judged
 
 if TYPE_CHECKING:
     from ..run import Run
@@ -52,6 +52,9 @@ class RunFigures:
     steps_run: int
     axis: int = 0  #: the axis pair (``[axes] n`` > 1); a merged figure: its worst axis
     adc_saturated_steps: int = 0  #: steps with a position outside the ADC range
+    pos_beyond_steps: int = 0  #: steps with a position difference above the tolerance's adc
+    force_beyond_steps: int = 0  #: steps with a force difference above its dac
+    force_err_rms_mN: float = 0.0  #: RMS of f_h − f_e over the run
 
     @classmethod
     def worst(cls, rs: Sequence[RunFigures]) -> RunFigures:
@@ -71,7 +74,9 @@ class RunFigures:
             max(r.fs_diff_max_lsb for r in rs), max(r.fm_diff_rms_lsb for r in rs),
             max(r.fs_diff_rms_lsb for r in rs), sum(r.overflow_count for r in rs), by_node,
             max(r.pos_err_rms_um for r in rs), max(r.force_err_contact_rms_mN for r in rs),
-            min(r.steps_run for r in rs), w.axis, sum(r.adc_saturated_steps for r in rs))
+            min(r.steps_run for r in rs), w.axis, sum(r.adc_saturated_steps for r in rs),
+            max(r.pos_beyond_steps for r in rs), max(r.force_beyond_steps for r in rs),
+            max(r.force_err_rms_mN for r in rs))
 
     @property
     def stopped(self) -> bool:
@@ -91,6 +96,8 @@ class DesignFigures:
     #: the float reference's metrics per (scenario, axis), for a ``figures`` tolerance
     reference: dict[tuple[str, int], dict[str, float]] = field(default_factory=dict)
     lsb: tuple[float, float] = (0.0, 0.0)  #: one ADC LSB [um] and one DAC LSB [mN]
+    #: the (position, force) bounds the steps beyond were counted at (inf: not counted)
+    beyond_bounds: tuple[float, float] = (math.inf, math.inf)
 
     @property
     def by_scenario(self) -> tuple[RunFigures, ...]:
@@ -135,7 +142,11 @@ class DesignFigures:
         fails)."""
         if self.stopped:
             return False
-        if tol.figures <= 0:  # the largest differences: the common case, without dicts
+        if tol.beyond > 0 and self.beyond_bounds != (tol.adc, tol.dac):
+            raise ValueError(f"the steps beyond were counted at {self.beyond_bounds}, not at "
+                             f"the tolerance's ({tol.adc:g}, {tol.dac:g}): evaluate with "
+                             "counted= this tolerance")
+        if largest_judged(tol):  # the largest differences: the common case, without dicts
             return (self.pos_diff_max_lsb <= tol.adc and self.force_diff_max_lsb <= tol.dac
                     and self.overflow_count <= tol.overflow
                     and not any(r.adc_saturated_steps for r in self.runs))
@@ -156,10 +167,13 @@ def _figures(res: Any, names: Sequence[str]) -> RunFigures:
         res.fs_diff_max_lsb, res.fm_diff_rms_lsb, res.fs_diff_rms_lsb, res.overflow_total,
         by_node, round(1e6 * float(np.sqrt(s["sum_e2"] / n)), 6),
         round(1e3 * float(np.sqrt(s["sum_efc2"] / nc)) if nc else 0.0, 6), res.steps_run,
-        res.axis, int(s["adc_sat_steps"]))
+        res.axis, int(s["adc_sat_steps"]), res.pos_beyond_steps, res.force_beyond_steps,
+        round(1e3 * float(np.sqrt(s["sum_ef2"] / n)), 6))
 
 
-Limits = tuple[float, float, float] | None
+#: (position, force, overflow) limits a run stops beyond, then the (position, force) bounds
+#: whose exceeding steps are counted (a ``beyond`` tolerance)
+Limits = tuple[float, float, float, float, float]
 
 
 def _run_chunk(args: tuple[Params, list[Design], list[Scenario], FloatController,
@@ -174,20 +188,22 @@ def _run_chunk(args: tuple[Params, list[Design], list[Scenario], FloatController
 
 def evaluate(pipe: Run, designs: Sequence[Design], scenarios: Sequence[Scenario],
              jobs: int = 1, scheduler: str | None = None, progress: Progress | None = None,
-             chunk: int | None = None, stop_beyond: Tolerance | None = None
-             ) -> list[DesignFigures]:
+             chunk: int | None = None, stop_beyond: Tolerance | None = None,
+             counted: Tolerance | None = None) -> list[DesignFigures]:
     """Each design on every scenario and axis, against the pipeline's float reference (its float
     controller, and the ADC codes of its float closed loops). Split over ``jobs`` local
     processes or a Dask ``scheduler`` address. ``stop_beyond``: stop a run as soon as it
     exceeds this tolerance (its design fails it; the figures then cover the steps run, see
-    :attr:`RunFigures.stopped`)."""
+    :attr:`RunFigures.stopped`). The steps beyond the ``adc``/``dac`` bounds of ``counted``
+    (default: ``stop_beyond``) are counted (a ``beyond`` tolerance's figures)."""
     designs = list(designs)
     if not designs:
         return []
     floats = pipe.float_runs(scenarios)
     reference = {r.key: r.codes for r in floats if r.codes is not None}
     ref_metrics = {r.key: {k: float(v) for k, v in scenario_metrics(r).items()
-                           if k in ("pos_err_rms_um", "force_err_contact_rms_mN")}
+                           if k in ("pos_err_rms_um", "force_err_rms_mN",
+                                    "force_err_contact_rms_mN")}
                    for r in floats}
     lsb = (1e6 * pipe.cfg.params.LSB_x, 1e3 * pipe.cfg.params.LSB_f)
     params, float_model = pipe.cfg.params, pipe.float_model
@@ -195,9 +211,13 @@ def evaluate(pipe: Run, designs: Sequence[Design], scenarios: Sequence[Scenario]
     workers = max(1, jobs)
     per = chunk or max(1, -(-len(designs) // (4 * workers)))  # ~4 chunks per worker
     parts = [designs[i:i + per] for i in range(0, len(designs), per)]
-    limits: Limits = None if stop_beyond is None else (
-        (math.inf, math.inf, float(stop_beyond.overflow)) if stop_beyond.figures > 0 else
-        (float(stop_beyond.adc), float(stop_beyond.dac), float(stop_beyond.overflow)))
+    stop = ((math.inf,) * 3 if stop_beyond is None else
+            (float(stop_beyond.adc), float(stop_beyond.dac), float(stop_beyond.overflow))
+            if largest_judged(stop_beyond) else
+            (math.inf, math.inf, float(stop_beyond.overflow)))
+    count = counted or stop_beyond
+    limits: Limits = (*stop, *((float(count.adc), float(count.dac)) if count is not None
+                               else (math.inf, math.inf)))
     args = [(params, p, list(scenarios), float_model, reference, limits) for p in parts]
     results: list[list[RunFigures]]
     if scheduler is not None:
@@ -212,7 +232,7 @@ def evaluate(pipe: Run, designs: Sequence[Design], scenarios: Sequence[Scenario]
                 progress(len(a[1]) * ns)
     flat = [f for part in results for f in part]
     nr = ns * params.axes.n  # runs per design
-    return [DesignFigures(tuple(flat[i * nr:(i + 1) * nr]), ref_metrics, lsb)
+    return [DesignFigures(tuple(flat[i * nr:(i + 1) * nr]), ref_metrics, lsb, limits[3:])
             for i in range(len(designs))]
 
 

@@ -38,7 +38,7 @@ from ..fixedpoint.types_table import explicit_types
 from ..netlist.lowering import lower
 from ..params import Scenario
 from ..run import Run
-from ..tolerance import Tolerance
+from ..tolerance import Tolerance, tolerance_spec
 from .cost import cost_of
 from .evaluate import DesignFigures, Progress, evaluate
 from .sweep import data_nodes, design_with, sweep
@@ -81,7 +81,8 @@ class OptResult:
         u, b = figs(self.uniform), figs(self.best)
         return {"cost_kind": self.cost_kind,
                 "tolerance": {"adc": self.tolerance.adc, "dac": self.tolerance.dac,
-                              "overflow": 0, "figures": self.tolerance.figures},
+                              "overflow": 0, "figures": self.tolerance.figures,
+                              "beyond": self.tolerance.beyond},
                 "uniform_wl": self.uniform_wl, "uniform": u, "optimised": b,
                 "saved": u["cost"] - b["cost"],
                 "saved_percent": round(100 * (u["cost"] - b["cost"]) / u["cost"], 2)
@@ -226,8 +227,7 @@ def _optimize(pipe: Run, tolerance: Tolerance, cost_kind: str, names: list[str],
 
 
 def _spec(t: Tolerance) -> str:
-    return (f"figures within {100 * t.figures:g} % of the float reference's" if t.figures > 0
-            else f"adc={t.adc:g}, dac={t.dac:g}")
+    return tolerance_spec(t).rsplit(", overflow=", 1)[0]
 
 
 def config_of(pipe: Run, res: OptResult) -> tuple[Config, str]:
@@ -237,12 +237,18 @@ def config_of(pipe: Run, res: OptResult) -> tuple[Config, str]:
     s = res.summary()
     u, b = s["uniform"], s["optimised"]
     t = res.tolerance
-    judged = (f"Tolerance against the float reference on every scenario: position error RMS "
-              f"and force error RMS\nin contact within {100 * t.figures:g} % of the float "
-              "reference's + 1 LSB, zero overflows.\n" if t.figures > 0 else
-              f"Tolerance against the float reference on every scenario: position <= "
-              f"{t.adc:g} ADC LSB (closed loop),\nforce <= {t.dac:g} DAC LSB (open loop), zero "
-              "overflows.\n")
+    parts = []
+    if t.figures > 0:
+        parts.append(f"position error RMS and force error RMS\nin contact within "
+                     f"{100 * t.figures:g} % of the float reference's + 1 LSB")
+    if t.beyond > 0:
+        parts.append(f"at most {100 * t.beyond:g} % of the steps with\nposition > {t.adc:g} "
+                     f"ADC LSB (closed loop) or force > {t.dac:g} DAC LSB (open loop)")
+    if not parts:
+        parts.append(f"position <= {t.adc:g} ADC LSB (closed loop),\nforce <= {t.dac:g} DAC "
+                     "LSB (open loop)")
+    judged = ("Tolerance against the float reference on every scenario: "
+              + "; ".join(parts) + ", zero overflows.\n")
     header = (
         f"Per-node word lengths from fxp-bilateral optimize --cost {res.cost_kind}.\n"
         + judged +

@@ -24,7 +24,7 @@ from ..netlist.dsp import dsp48e_total
 from ..netlist.lowering import lower
 from ..params import Scenario
 from ..run import Run
-from ..tolerance import Tolerance
+from ..tolerance import Tolerance, largest_judged, tolerance_spec
 from .evaluate import DesignFigures, Progress, evaluate
 
 
@@ -125,7 +125,7 @@ class SweepResult:
         t = self.tolerance
         return {"nodes": list(self.nodes), "scenarios": list(self.scenarios),
                 "tolerance": {"adc": t.adc, "dac": t.dac, "overflow": t.overflow,
-                              "figures": t.figures},
+                              "figures": t.figures, "beyond": t.beyond},
                 "smallest_wl": self.smallest_wl, "points": [p.to_json() for p in self.points]}
 
     def table(self) -> str:
@@ -145,9 +145,7 @@ class SweepResult:
                          f"{'meets' if p.meets else '-'}")
         t = self.tolerance
         sw = self.smallest_wl
-        spec = (f"figures within {100 * t.figures:g} % of the float reference's"
-                if t.figures > 0 else f"adc={t.adc:g}, dac={t.dac:g}")
-        lines.append(f"tolerance {spec}, overflow={t.overflow}: "
+        lines.append(f"tolerance {tolerance_spec(t)}: "
                      + (f"smallest WL meeting it: {sw}" if sw is not None else
                         "no swept WL meets it (from there on)"))
         return "\n".join(lines)
@@ -158,11 +156,12 @@ class SweepResult:
         w.writerow(["wl", "scenario", "pos_diff_max_lsb", "pos_diff_rms_lsb",
                     "fm_diff_max_lsb", "fs_diff_max_lsb", "fm_diff_rms_lsb",
                     "fs_diff_rms_lsb", "overflow_count", "pos_err_rms_um",
-                    "force_err_contact_rms_mN", "dsp48e", "meets_tolerance", "refused"])
+                    "force_err_contact_rms_mN", "dsp48e", "meets_tolerance", "refused",
+                    "force_err_rms_mN", "pos_beyond_steps", "force_beyond_steps"])
         for p in self.points:
             if p.figures is None:
                 w.writerow([p.wl, "", "", "", "", "", "", "", "", "", "", "", False,
-                            p.refused])
+                            p.refused, "", "", ""])
                 continue
             n_axes = len(p.figures.runs) // max(1, len(self.scenarios))
             for r in p.figures.runs:
@@ -170,7 +169,8 @@ class SweepResult:
                             r.pos_diff_max_lsb, r.pos_diff_rms_lsb,
                             r.fm_diff_max_lsb, r.fs_diff_max_lsb, r.fm_diff_rms_lsb,
                             r.fs_diff_rms_lsb, r.overflow_count, r.pos_err_rms_um,
-                            r.force_err_contact_rms_mN, p.dsp48e, p.meets, ""])
+                            r.force_err_contact_rms_mN, p.dsp48e, p.meets, "",
+                            r.force_err_rms_mN, r.pos_beyond_steps, r.force_beyond_steps])
         return buf.getvalue()
 
     def plot(self, path: Path) -> None:
@@ -203,7 +203,7 @@ class SweepResult:
                 if bad:
                     ax.plot(*zip(*bad, strict=True), "x", color="k", ms=7, mew=1.5,
                             label="overflows" if j == 0 else None)
-            if self.tolerance.figures <= 0:  # a figures tolerance does not judge these
+            if largest_judged(self.tolerance):  # figures/beyond do not judge the maxima
                 ax.axhline(max(lim, 0.5), color="C3", ls="--", lw=1, label=f"tolerance {lim:g}")
             ax.set_yscale("log")
             ax.xaxis.set_major_locator(MaxNLocator(integer=True))
@@ -226,7 +226,7 @@ def sweep(pipe: Run, wls: Sequence[int], nodes: Sequence[str],
     made = [design_with(pipe, {n: w for n in nodes}, f"wl{w}") for w in wls]
     designs = [d for d in made if isinstance(d, Design)]
     figs = iter(evaluate(pipe, designs, scenarios, jobs, scheduler, progress,
-                         stop_beyond=tolerance if stop_early else None))
+                         stop_beyond=tolerance if stop_early else None, counted=tolerance))
     points = []
     for w, d in zip(wls, made, strict=True):
         if isinstance(d, str):

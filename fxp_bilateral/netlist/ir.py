@@ -46,6 +46,7 @@ lowerings on float64 values (:mod:`.ir_float`).
 
 from __future__ import annotations
 
+import dataclasses
 import weakref
 from dataclasses import dataclass
 from typing import assert_never
@@ -236,15 +237,17 @@ PRIMS: tuple[type, ...] = (Align, Add, Sub, Neg, Mul, Compare, Gate, Select, Shi
 
 @dataclass(frozen=True)
 class Rom:
-    """A ROM a table read reads: a table's entries (without the last) or its steps, raw
-    integers in a signed word."""
+    """A ROM table reads read: a table's entries (without the last) or its steps, raw
+    integers in a signed word. Reads of one table's same words at the same word share one
+    ROM (two motors reading one friction curve), named after its first reader."""
 
     name: str
     table: str
     words: tuple[int, ...]
     word: Word
     what: str  #: "entries" or "steps"
-    cell: str  #: the cell that reads it
+    cell: str  #: the first cell that reads it
+    readers: tuple[str, ...] = ()  #: every cell that reads it, in evaluation order
 
 
 @dataclass(frozen=True)
@@ -430,8 +433,13 @@ def _segment(nl: Netlist, c: Cell, src: Val, e: Tmp) -> list[Prim]:
 
 
 def rom_of(nl: Netlist, c: Cell) -> Rom | None:
-    """The ROM of a TVAL (the entries but the last) or TDELTA (the steps) cell, at its exact
-    word; None for any other cell."""
+    """The ROM a TVAL (the entries but the last) or TDELTA (the steps) cell reads, at its
+    exact word (shared with the other readers of the same words: :class:`Rom`); None for
+    any other cell."""
+    return _shared_roms(nl)[0].get(c.name)
+
+
+def _own_rom(nl: Netlist, c: Cell) -> Rom | None:
     ix = c.index
     if ix is None or c.op not in (Op.TVAL, Op.TDELTA):
         return None
@@ -439,6 +447,35 @@ def rom_of(nl: Netlist, c: Cell) -> Rom | None:
     if c.op is Op.TVAL:
         return Rom(f"rom_{c.name}", t.name, t.raws[:-1], c.exact, "entries", c.name)
     return Rom(f"rom_{c.name}", t.name, t.deltas, c.exact, "steps", c.name)
+
+
+_roms: dict[int, tuple[weakref.ref[Netlist], tuple[dict[str, Rom], tuple[Rom, ...]]]] = {}
+
+
+def _shared_roms(nl: Netlist) -> tuple[dict[str, Rom], tuple[Rom, ...]]:
+    """Per reading cell its ROM, and every ROM once (first reader's order): the reads of one
+    table's same words at one word share the ROM of the first (computed once per
+    netlist object)."""
+    key = id(nl)
+    hit = _roms.get(key)
+    if hit is not None and hit[0]() is nl:
+        return hit[1]
+    first: dict[tuple[object, ...], Rom] = {}
+    readers: dict[str, list[str]] = {}
+    of: dict[str, str] = {}
+    for c in nl.cells:
+        r = _own_rom(nl, c)
+        if r is None:
+            continue
+        k = (r.table, r.what, r.word, r.words)
+        shared = first.setdefault(k, r)
+        readers.setdefault(shared.name, []).append(c.name)
+        of[c.name] = shared.name
+    every = {r.name: dataclasses.replace(r, readers=tuple(readers[r.name]))
+             for r in first.values()}
+    out = ({cell: every[name] for cell, name in of.items()}, tuple(every.values()))
+    _roms[key] = (weakref.ref(nl, lambda _r: _roms.pop(key, None)), out)
+    return out
 
 
 _lowered: dict[int, tuple[weakref.ref[Netlist], tuple[CellProgram, ...]]] = {}
@@ -466,8 +503,9 @@ def products(nl: Netlist) -> tuple[Cell, ...]:
 
 
 def roms(nl: Netlist) -> tuple[Rom, ...]:
-    """Every ROM the netlist's table reads read, in evaluation order."""
-    return tuple(r for c in nl.cells for r in [rom_of(nl, c)] if r is not None)
+    """Every ROM the netlist's table reads read, once (shared by its readers), in the order
+    of their first readers."""
+    return _shared_roms(nl)[1]
 
 
 def reads(p: Prim) -> tuple[Ref, ...]:

@@ -20,7 +20,7 @@ from ..metrics import scenario_metrics, worst_axis
 from ..model.graph import Graph, Op
 from ..pipeline import Pipeline
 from ..textable import table
-from ..tolerance import Tolerance, Verdict, judge, parse_tolerance
+from ..tolerance import Tolerance, Verdict, judge, largest_judged, parse_tolerance
 
 Log = Callable[[str], None]
 ENGINES = ("float", "fixed")
@@ -175,17 +175,14 @@ class Simulation:
         return [(f"{n} axis {t.run.axis}", t.metrics) for n, ts in self.axes.items()
                 for t in ts]
 
-    def plot(self, path: Path, force: bool = False, title: str | None = None) -> None:
-        """Fig. 7 of these runs (PNG; the fixed engine with the float reference overlaid)."""
-        from ..fileio import write_with
-        from ..plot import fig7
-
-        check_png(path)
+    def plot(self, path: Path, force: bool = False, title: str | None = None) -> list[Path]:
+        """Fig. 7 of these runs (PNG; the fixed engine with the float reference overlaid);
+        beyond three axes one page per three (``STEM_axesA-B.png`` beside ``path``, the
+        first three in ``path``). Returns the files written."""
         ref = self.reference_results
         if title is None:
             title = f"{self.engine} engine" + (" (black: float reference)" if ref else "")
-        write_with(Path(path), lambda p: fig7(self.results, p, overlay=ref, title=title),
-                   force=force)
+        return plot_pages(self.results, ref, Path(path), title, force)
 
     def plot_arm(self, path: Path, force: bool = False, title: str | None = None) -> None:
         """The planar2 arm's figure of these runs (PNG, :mod:`fxp_bilateral.plot_arm`):
@@ -203,31 +200,9 @@ class Simulation:
 
     def node_values(self, names: Sequence[str]) -> dict[tuple[str, int], dict[str, np.ndarray]]:
         """Named internal nodes of every run (scenario, axis) at every step, real values
-        (:func:`~fxp_bilateral.engines.sim.record_nodes` on the run's ADC codes): ``NAME``
-        the engine's; for the fixed engine also ``NAME_float``, the float reference
-        controller fed the same codes (open loop, from its reset)."""
-        runs = self.results
-        if not names:
-            return {r.key: {} for r in runs}
-        model = as_model(runs[0].run.model)
-        check_nodes(model.graph, names)
-        codes = [r.codes for r in runs]
-        raw = record_nodes(model, codes, names)  # type: ignore[arg-type]
-        out: dict[tuple[str, int], dict[str, np.ndarray]] = {}
-        if isinstance(model, FixedController):
-            flt = record_nodes(FloatController(model.graph), codes, names)  # type: ignore[arg-type]
-            d = model.design
-            for r, a, f in zip(runs, raw, flt, strict=True):
-                cols: dict[str, np.ndarray] = {}
-                for j, n in enumerate(names):
-                    scale = 1.0 if d.graph.is_boolean(n) else float(d.fx(n).lsb)
-                    cols[n] = np.array([float(int(v)) for v in a[:, j]]) * scale
-                    cols[n + "_float"] = f[:, j].astype(np.float64)
-                out[r.key] = cols
-        else:
-            for r, a in zip(runs, raw, strict=True):
-                out[r.key] = {n: a[:, j].astype(np.float64) for j, n in enumerate(names)}
-        return out
+        (:func:`node_values`): ``NAME`` the engine's; for the fixed engine also
+        ``NAME_float``, the float reference controller fed the same codes."""
+        return node_values(self.results, names)
 
     def write_traces(self, path: Path, force: bool = False, nodes: Sequence[str] = ()) -> None:
         """The time series as CSV or NPZ (by the extension; docs/reference.md), with the
@@ -235,6 +210,55 @@ class Simulation:
         from ..traces import write_traces
 
         write_traces(Path(path), self.results, force=force, nodes=self.node_values(nodes))
+
+
+def node_values(runs: Sequence[RunResult], names: Sequence[str]
+                ) -> dict[tuple[str, int], dict[str, np.ndarray]]:
+    """Named internal nodes of recorded runs (one model) at every step, real values
+    (:func:`~fxp_bilateral.engines.sim.record_nodes` on each run's ADC codes): ``NAME`` the
+    runs' controller's; a fixed-point design's also ``NAME_float``, the float reference
+    controller fed the same codes (open loop, from its reset)."""
+    if not names:
+        return {r.key: {} for r in runs}
+    model = as_model(runs[0].run.model)
+    check_nodes(model.graph, names)
+    codes = [r.codes for r in runs]
+    raw = record_nodes(model, codes, names)  # type: ignore[arg-type]
+    out: dict[tuple[str, int], dict[str, np.ndarray]] = {}
+    if isinstance(model, FixedController):
+        flt = record_nodes(FloatController(model.graph), codes, names)  # type: ignore[arg-type]
+        d = model.design
+        for r, a, f in zip(runs, raw, flt, strict=True):
+            cols: dict[str, np.ndarray] = {}
+            for j, n in enumerate(names):
+                scale = 1.0 if d.graph.is_boolean(n) else float(d.fx(n).lsb)
+                cols[n] = np.array([float(int(v)) for v in a[:, j]]) * scale
+                cols[n + "_float"] = f[:, j].astype(np.float64)
+            out[r.key] = cols
+    else:
+        for r, a in zip(runs, raw, strict=True):
+            out[r.key] = {n: a[:, j].astype(np.float64) for j, n in enumerate(names)}
+    return out
+
+
+def plot_pages(runs: list[RunResult], ref: list[RunResult] | None, path: Path, title: str,
+               force: bool) -> list[Path]:
+    """:meth:`Simulation.plot`: every page checked writable, then each written atomically."""
+    from ..fileio import check_writable, write_with
+    from ..plot import fig7, fig7_pages
+
+    check_png(path)
+    pages = fig7_pages(path, runs, ref)
+    for f, *_ in pages:
+        check_writable(f, force)  # every page, before any is written
+    for f, rs, over, label in pages:
+        full = f"{title}, {label}" if label else title
+
+        def draw(p: Path, r: list[RunResult] = rs, o: list[RunResult] | None = over,
+                 t: str = full) -> None:
+            fig7(r, p, overlay=o, title=t)
+        write_with(f, draw, force=force)
+    return [f for f, *_ in pages]
 
 
 def check_nodes(graph: Graph, names: Sequence[str]) -> None:
@@ -281,7 +305,7 @@ def simulate(pipe: Pipeline, scenario: str = "all", engine: str = "float",
             "running the exact Python-integer engine (about 14 k steps/s)")
     fixed = pipe.fixed_runs(scs)
     ref = pipe.float_runs(scs)
-    extra = compare_with_float(pipe.float_model, fixed, ref)
+    extra = compare_with_float(pipe.float_model, fixed, ref, (tol.adc, tol.dac))
     div = divergence(d, pipe.float_model, fixed) if fast_engine(d) else None
     return Simulation.of("fixed", [Trace.of(r, extra[r.key]) for r in fixed],
                          [Trace.of(r) for r in ref], tol, d.hash, div)
@@ -290,6 +314,12 @@ def simulate(pipe: Pipeline, scenario: str = "all", engine: str = "float",
 def fixed_report(pipe: Pipeline, scenario: str = "all") -> Simulation:
     """The fixed-point closed loops of the scenarios against their float twins."""
     return simulate(pipe, scenario, "fixed")
+
+
+def _share(m: dict[str, Any], key: str, tol: Tolerance) -> str:
+    """A count of steps as a share of the run, marked when beyond the tolerance's."""
+    s = int(m[key]) / max(1, int(m["steps"]))
+    return f"{100 * s:.3g} %" + (f" (> {100 * tol.beyond:g} %)" if s > tol.beyond else "")
 
 
 def simulation_table(sim: Simulation) -> str:
@@ -307,13 +337,16 @@ def simulation_table(sim: Simulation) -> str:
         tol = sim.verdict.tolerance
         for name, m in sim.rows():
 
-            def mark(v: float, lim: float, judged: bool = tol.figures <= 0) -> str:
+            def mark(v: float, lim: float, judged: bool = largest_judged(tol)) -> str:
                 return f"{v:g}" + (f" (> {lim:g})" if judged and v > lim else "")
+            beyond = (f"; steps beyond {tol.adc:g} ADC / {tol.dac:g} DAC LSB: position "
+                      f"{_share(m, 'pos_beyond_steps', tol)}, force "
+                      f"{_share(m, 'force_beyond_steps', tol)}" if tol.beyond > 0 else "")
             lines.append(
                 f"{name}: overflows {mark(m['overflow_count'], tol.overflow, True)}, closed-loop "
                 f"position vs float max {mark(m['pos_diff_max_lsb'], tol.adc)} ADC LSB, "
                 f"open-loop force vs float max {mark(m['fm_diff_max_lsb'], tol.dac)}/"
-                f"{mark(m['fs_diff_max_lsb'], tol.dac)} DAC LSB (f_m/f_s)")
+                f"{mark(m['fs_diff_max_lsb'], tol.dac)} DAC LSB (f_m/f_s){beyond}")
         lines.append(sim.verdict.line())
     if sim.divergence is not None:
         lines += sim.divergence.lines()

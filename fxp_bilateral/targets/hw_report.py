@@ -257,8 +257,9 @@ def format_hw_report(rep: HwReport) -> str:
         + (f", {rep.shift_adds} shift-add(s) with {rep.shift_add_adders} adders in the "
            "LUTs and carry chains, no DSP slice" if rep.shift_adds else ""),
         *(f"ROM {r['table']}: {r['entries']} entries of {r['width']} bits; ROMs "
-          + ", ".join(f"{n} {r['words_per_read']} x {b} bits"
-                      for n, b in r["rom_bits"].items())
+          + ", ".join(f"{cs[0]} {r['words_per_read']} x {r['rom_bits'][cs[0]]} bits"
+                      + (f" (shared with {', '.join(cs[1:])})" if len(cs) > 1 else "")
+                      for cs in r["roms"].values())
           + ": combinational LUT ROMs (distributed; no block RAM)" for r in rep.roms),
         f"logic depth: {rep.logic_depth} LUT levels (+{rep.path_carry4} CARRY4, "
         f"{rep.path_dsp48e} {f.dsp_cell}) on the longest register-to-register path; "
@@ -305,8 +306,9 @@ def rom_rows(nl: Netlist) -> list[dict[str, Any]]:
     for t in nl.tables:
         reads = [r for r in roms(nl) if r.table == t.name]
         rows.append({"table": t.name, "entries": t.n, "width": t.word.width,
-                     "reads": [r.cell for r in reads], "words_per_read": t.n - 1,
-                     "rom_bits": {r.cell: r.word.width for r in reads}, "kind": "LUT ROM"})
+                     "reads": [c for r in reads for c in r.readers], "words_per_read": t.n - 1,
+                     "rom_bits": {c: r.word.width for r in reads for c in r.readers},
+                     "roms": {r.name: list(r.readers) for r in reads}, "kind": "LUT ROM"})
     return rows
 
 

@@ -83,8 +83,8 @@ def table_rom(plan: HdlPlan, c: Cell) -> Rom | None:
     words = r.words + (r.words[-1],) * ((1 << iw) - len(r.words))
     pad = ", the last repeated to a power of two" if len(words) > len(r.words) else ""
     return Rom(r.name, r.word.width, iw, words,
-               f"{r.table} {r.what} for {c.name} (LUT ROM, {len(r.words)} x {r.word.width} "
-               f"bits{pad})")
+               f"{r.table} {r.what} for {', '.join(r.readers)} (LUT ROM, {len(r.words)} x "
+               f"{r.word.width} bits{pad})")
 
 
 def rom_index_width(n_words: int) -> int:
@@ -581,8 +581,8 @@ def build(plan: HdlPlan) -> Module:
     consts = tuple(Const(f"K_{k.name}", k.word.width, k.raw, f"{k.word} = {k.raw}·2^"
                          f"{-k.word.frac} ~ {k.value:.9g}: {k.doc}")
                    for k in nl.consts if k.name in read)  # a shift-add spells its constant
-    roms = tuple(r for cp in plan.cells if isinstance(cp.cell, Cell)
-                 for r in [table_rom(plan, cp.cell)] if r is not None)
+    roms = tuple({r.name: r for cp in plan.cells if isinstance(cp.cell, Cell)
+                  for r in [table_rom(plan, cp.cell)] if r is not None}.values())  # shared once
     if plan.axes == 1:
         return Module(consts, tuple(_registers(plan)), tuple(_body(plan)), _process(plan),
                       roms)
