@@ -673,3 +673,58 @@ def test_beyond_three_axes_the_figure_is_one_page_per_three(tmp_path: Path) -> N
     again = CliRunner().invoke(cli, ["simulate", "--config", six, "--plot", str(png)])
     assert again.exit_code == 2 and "--force" in again.output
     assert [t for _, t, _ in _pages(tmp_path, "f", "x")] == ["x, axes 3-5"]
+
+
+def test_the_n_axis_integration_note_states_the_sequence_window_rate_and_holding() -> None:
+    """INTEGRATION.md for n = 3 was the single-axis text (write, start, "up to 1538 kHz");
+    the 3-axis testbench headers said "26 cycles". Now every figure is the plan's: L + (n−1)·II,
+    the rate clock/(L + (n−1)·II), no write window (the inputs double-buffered), what holds,
+    what is combinational, zeros beyond the last axis."""
+    from fxp_bilateral.targets import hdl
+    from fxp_bilateral.targets.writer import render_target
+
+    pipe = Pipeline(config_from_dict({"axes": {"n": 3}}, "axes.toml"))
+    plan = hdl.HdlPlan(pipe.netlist, pipe.target_options)
+    clock = pipe.target_options.clock_hz
+    files = render_target(pipe.netlist, pipe.target_options, "vhdl")
+    note = files["INTEGRATION.md"].decode()
+    assert f"Latency**: {plan.axes_latency} enabled cycles" in note
+    assert f"{plan.latency} + 2*{plan.ii}" in note
+    assert f"up to {clock / plan.axes_latency / 1e3:.0f} kHz for 3" in note
+    assert f"{clock / plan.latency / 1e3:.0f} kHz" not in note  # the single-axis rate
+    for words in ("No write window", "double-buffered", "combinational from `out_axis`",
+                  "above 2 shows zeros", "as they were at that `done`"):
+        assert words in note, words
+    tbs = {**files, **render_target(pipe.netlist, pipe.target_options, "verilog")}
+    for name in ("fxpb_tb.vhd", "fxpb_tb.v", "fxpb_tb_verilator.cpp"):
+        head = tbs[name].decode().split("\n", 20)
+        text = "\n".join(head[:20])
+        assert f"exactly {plan.axes_latency} enabled" in text, name
+        assert f"exactly {plan.latency} enabled" not in text, name
+
+
+@pytest.mark.parametrize("planted", ["{ib_w, ia_now}", "{ib_r, ia_now}"])
+def test_a_core_whose_axes_read_the_bank_being_written_fails_its_testbench(
+        planted: str, tmp_path: Path) -> None:
+    """The inputs are double-buffered so that the host cannot corrupt the axes in flight;
+    the testbench writes random codes to random axes while they are, so a core reading the
+    bank being written (planted in the generated Verilog) fails it, the real one passes."""
+    from fxp_bilateral.targets.verify import required_tools, run_set, write_target
+
+    need_tool("iverilog")
+    pipe = Pipeline(config_from_dict({"axes": {"n": 3}}, "axes.toml"))
+    vs = _axes_set(pipe, 600)
+    good = tmp_path / "good.txt"
+    good.write_text(vs.text())
+    src = tmp_path / "src"
+    write_target(pipe, "verilog", src)
+    top = src / "fxpb_top.v"
+    text = top.read_text()
+    assert "wire [2:0] ir_addr = {ib_r, ia_now};" in text
+    top.write_text(text.replace("ir_addr = {ib_r, ia_now}", f"ir_addr = {planted}"))
+    tb = next(t for t in hdl_target("verilog").testbenches() if t.name == "icarus")
+    work = tmp_path / "work"
+    work.mkdir()
+    r = run_set(tb.build(src, work, required_tools(["verilog"])), tb, "verilog", "axes", good,
+                vs.steps, None)
+    assert r.passed == (planted == "{ib_r, ia_now}"), r.message

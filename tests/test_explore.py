@@ -130,7 +130,7 @@ def test_dask_scheduler_that_does_not_answer_is_one_line() -> None:
 
 def test_early_stop_keeps_every_verdict(pipe: Pipeline) -> None:
     designs = uniform(pipe, (14, 18, 21, 22, 24, 30))
-    full = figures(pipe, designs)
+    full = figures(pipe, designs, counted=TOL)  # steps beyond counted at TOL, as fast's
     fast = figures(pipe, designs, stop_beyond=TOL)
     assert [f.meets(TOL) for f in full] == [f.meets(TOL) for f in fast]
     assert any(f.meets(TOL) for f in full) and not all(f.meets(TOL) for f in full)

@@ -243,9 +243,11 @@ def test_the_hardware_report_lists_each_tables_roms() -> None:
     rows = {r["table"]: r for r in rom_rows(nl)}
     assert {k: {x: v for x, v in r.items() if x != "rom_bits"} for k, r in rows.items()} == {
         "tp_tab": {"table": "tp_tab", "entries": 5, "width": 18, "reads": ["tp_v", "tp_d"],
-                   "words_per_read": 4, "kind": "LUT ROM"},
+                   "words_per_read": 4, "kind": "LUT ROM",
+                   "roms": {"rom_tp_v": ["tp_v"], "rom_tp_d": ["tp_d"]}},
         "tn_tab": {"table": "tn_tab", "entries": 4, "width": 18, "reads": ["tn_v", "tn_d"],
-                   "words_per_read": 3, "kind": "LUT ROM"}}
+                   "words_per_read": 3, "kind": "LUT ROM",
+                   "roms": {"rom_tn_v": ["tn_v"], "rom_tn_d": ["tn_d"]}}}
     # the ROM words are the reading cells' exact words, as the HDL declares them
     assert rows["tp_tab"]["rom_bits"] == {"tp_v": nl.cell("tp_v").exact.width,
                                           "tp_d": nl.cell("tp_d").exact.width}

@@ -108,7 +108,7 @@ def test_flow_judges_a_failing_design_exit_3_outputs_marked(tmp_path: Path) -> N
     assert "design FAILS the tolerance" in r.stdout and "FAILING design" in r.stdout
     v = json.loads((out / "verdict.json").read_text())
     assert v["ok"] is False and v["failures"] and v["tolerance"] == {
-        "adc": 2.0, "dac": 8.0, "overflow": 0, "figures": 0.0}
+        "adc": 2.0, "dac": 8.0, "overflow": 0, "figures": 0.0, "beyond": 0.0}
     assert "FAILS" in (out / "summary.txt").read_text()
     assert (out / "generated" / "c" / "fxpb_controller.c").is_file()  # written for inspection
     # a tolerance wide enough: the same design passes

@@ -183,9 +183,9 @@ class CompareSigs:
 
 @dataclass(frozen=True)
 class Gate:
-    """Raw one bit: ``a`` and/or ``b``, or not ``a`` (``b`` None) of one-bit vectors."""
+    """Raw one bit: ``a`` and/or/xor ``b``, or not ``a`` (``b`` None) of one-bit vectors."""
 
-    op: str  #: "and", "or", "not"
+    op: str  #: "and", "or", "xor", "not"
     a: str
     b: str | None = None
 
@@ -233,20 +233,24 @@ class MemRead:
 
 @dataclass(frozen=True)
 class IsAxis:
-    """One bit: the unsigned ``width``-bit raw vector ``index`` equals ``value``."""
+    """One bit: the unsigned ``width``-bit raw vector ``index`` equals ``value`` (``below``:
+    is less than it)."""
 
     index: str
     width: int
     value: int
+    below: bool = False
 
 
 @dataclass(frozen=True)
 class AxisPick:
-    """``arms[index]`` of raw vectors of one width (the last arm for any larger index)."""
+    """``arms[index]`` of raw vectors of one width (the last arm for any larger index;
+    ``zero`` > 0: that many zero bits for any index beyond the arms instead)."""
 
     index: str
     width: int
     arms: tuple[str, ...]
+    zero: int = 0
 
 
 @dataclass(frozen=True)

@@ -463,13 +463,21 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
     valid: set[int] = set()
     entry: list[Clocked] = []
     by_stage: dict[int, list[Clocked]] = {}
+    # the input codes: two banks, the host writing one (in_we, in_axis) while the axes of a
+    # period read the other; start swaps them (a write in its cycle already goes to the next
+    # bank), so a write at any time reaches the next period only
+    wires += [Assign(Sig("ib_w", None), Gate("xor", "ib", "accept"),
+                     "the input bank the host writes"),
+              Assign(Sig("ib_r", None), Gate("not", "ib_w"), "the input bank the axes read"),
+              Assign(Sig("iw_addr", aw + 1), Cat("ib_w", "in_axis", aw)),
+              Assign(Sig("ir_addr", aw + 1), Cat("ib_r", "ia_now", aw))]
     for i in nl.inputs:
         if i.name in nl.unread:
             continue
-        mems.append(Mem(f"im_{i.name}", i.word.width, depth, f"{i.name} of every axis, "
-                        "written through in_we/in_axis"))
+        mems.append(Mem(f"im_{i.name}", i.word.width, 2 * depth, f"{i.name} of every axis, "
+                        "two banks: written through in_we/in_axis, read by the next period"))
         wires.append(Assign(Sig(f"mi_{i.name}", i.word.width),
-                            MemRead(f"im_{i.name}", "ia_now", i.word.width)))
+                            MemRead(f"im_{i.name}", "ir_addr", i.word.width)))
         entry.append(Load(f"r_{i.name}", f"mi_{i.name}"))
     for r in nl.registers:
         k0 = state_load_stage(plan, r)
@@ -486,21 +494,37 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
         by_stage.setdefault(ws, []).append(Store(f"sm_{r.name}", axis_at(ws), f"q_{r.src}"))
     # the output codes: two banks, written in the last stage into the bank not shown, shown
     # from done on (held from done to the next done, as with one axis)
+    n = plan.axes
     wires += [Assign(Sig("ow_addr", aw + 1), Cat("ob_w", axis_at(S), aw)),
               Assign(Sig("or_addr", aw + 1), Cat("ob", "out_axis", aw)),
               Assign(Sig("ob_w", None), Gate("not", "ob"))]
+    shown = "shown"
+    if n < depth:  # an out_axis beyond the last axis shows zeros, not an unwritten word
+        wires += [Assign(Sig("oa_in", None), IsAxis("out_axis", aw, n, below=True),
+                         f"out_axis names an axis (below {n})"),
+                  Assign(Sig("oa_ok", None), Gate("and", "shown", "oa_in"))]
+        shown = "oa_ok"
     for o in nl.outputs:
         w = nl.cell(o).out.width
         mems.append(Mem(f"om_{o}", w, 2 * depth, f"output {o} of every axis, two banks"))
         by_stage.setdefault(S, []).append(Store(f"om_{o}", "ow_addr", plan.end_value(o)))
-        wires.append(Assign(Sig(f"y_{o}", w), MemRead(f"om_{o}", "or_addr", w, "shown"),
+        wires.append(Assign(Sig(f"y_{o}", w), MemRead(f"om_{o}", "or_addr", w, shown),
                             f"output {o} of axis out_axis"))
-    nf, n = nl.n_flags, plan.axes
-    # the sticky flags: a register per axis (set bit by bit in many stages: flip-flops)
+    nf = nl.n_flags
+    # the sticky flags: a register per axis (set bit by bit in many stages: flip-flops), and
+    # a copy per axis taken after done, shown from then on, so that the flags too hold from
+    # one done to the next (in the done cycle itself the live ones: the last stage's flags
+    # are set in the cycle before)
     regs += [Reg(Sig(f"sticky_{a}", nf), f"sticky overflow flags of axis {a}")
              for a in range(n)]
-    wires.append(Assign(Sig("y_flags", nf), AxisPick("out_axis", aw, tuple(
-        f"sticky_{a}" for a in range(n))), "sticky flags of axis out_axis"))
+    regs += [Reg(Sig(f"held_{a}", nf), f"axis {a}'s flags at the last done") for a in range(n)]
+    zero = nf if n < depth else 0  # beyond the last axis: zeros
+    wires += [Assign(Sig("fl_live", nf), AxisPick("out_axis", aw, tuple(
+                  f"sticky_{a}" for a in range(n)), zero), "axis out_axis's flags, live"),
+              Assign(Sig("fl_held", nf), AxisPick("out_axis", aw, tuple(
+                  f"held_{a}" for a in range(n)), zero), "… and at the last done"),
+              Assign(Sig("y_flags", nf), Choose("done_r", "fl_live", "fl_held"),
+                     "flags of axis out_axis: live in the done cycle, then held")]
     at: set[tuple[int, int]] = set()
     valid |= {int(pr.ident.rsplit("_", 1)[1]) for pr in plan.primed}
     head: list[Stmt] = []
@@ -509,12 +533,13 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
         head += [Assign(Sig(f"pv_{k}", None), BitAt("pm", axis_at(k))) for k in sorted(valid)]
         regs.append(Reg(Sig("pm", depth), "bit a: axis a has run since reset"))
     regs += [Reg(Sig("ob", None), "the output bank shown (flips at done)"),
+             Reg(Sig("ib", None), "the input bank the host writes (flips at start)"),
              Reg(Sig("shown", None), "a done since reset: the outputs are valid")]
     # the datapath's stage strobes: state and outputs to the memories, flags per axis
     new_run: list[Clocked] = []
     for x in run:
         if isinstance(x, When) and x.cond == "accept":
-            new_run.append(When("in_we", tuple(Store(f"im_{i.name}", "in_axis", i.name)
+            new_run.append(When("in_we", tuple(Store(f"im_{i.name}", "iw_addr", i.name)
                                                for i in nl.inputs if i.name not in nl.unread),
                                 comment="the host writes an axis's input codes"))
             new_run.append(When("tok", tuple(entry), comment="an axis enters"))
@@ -527,6 +552,9 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
         if isinstance(x, LoadBit):  # done once the last axis leaves; then its outputs show
             new_run.append(Load("done_r", "done_n"))
             new_run.append(When("done_n", (Load("ob", "ob_w"), SetOne("shown"))))
+            new_run.append(When("done_r", tuple(Load(f"held_{a}", f"sticky_{a}")
+                                                for a in range(n)),
+                                comment="the flags of the period just done, held"))
             continue
         if isinstance(x, When) and x.strobe is not None:
             k = x.strobe
@@ -567,7 +595,8 @@ def _axes_parts(plan: HdlPlan, body: list[Stmt], run: list[Clocked]
     new_run += [When("cnt", (Load("gap", "gap_dec"),)),
                 When("adv", (Load("ia", "ia_inc"), Load("gap", "II_GAP"))),
                 When("adv_last", (Clear("issuing", None),)),
-                When("accept", (SetOne("issuing"), Load("ia", "ONE"), Load("gap", "II_GAP")))]
+                When("accept", (SetOne("issuing"), Load("ia", "ONE"), Load("gap", "II_GAP"),
+                                Load("ib", "ib_w")))]
     head += [Assign(Sig(f"at_{k}_{a}", None), IsAxis(f"ax_{k}", aw, a))
              for k, a in sorted(at)]
     return regs, mems, head + body + wires, new_run
@@ -600,8 +629,9 @@ def build(plan: HdlPlan) -> Module:
                           and (x.dst in outs or x.dst in ("primed", "sticky"))))
     reset += (Clear("issuing", None), Clear("ia", plan.aw), Clear("gap", gap_width(plan)),
               *([Clear("pm", 1 << plan.aw)] if any(r.sig.name == "pm" for r in regs) else []),
-              Clear("ob", None), Clear("shown", None),
-              *(Clear(f"sticky_{a}", nl.n_flags) for a in range(plan.axes)))
+              Clear("ob", None), Clear("ib", None), Clear("shown", None),
+              *(Clear(f"sticky_{a}", nl.n_flags) for a in range(plan.axes)),
+              *(Clear(f"held_{a}", nl.n_flags) for a in range(plan.axes)))
     if plan.shared:  # a shared register's value read by nothing now (the period end's)
         body = [st for st in body if not (isinstance(st, Assign) and st.sig.name.startswith(
             "n_") and isinstance(st.expr, Slice) and st.sig.name not in read)]

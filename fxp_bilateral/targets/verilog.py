@@ -148,7 +148,8 @@ class VerilogDialect(rtl.Dialect):
             case rtl.CompareSigs():
                 return f"{e.a} {e.op} {e.b}"
             case rtl.Gate():
-                return f"~{e.a}" if e.b is None else f"{e.a} {'&' if e.op == 'and' else '|'} {e.b}"
+                sym = {"and": "&", "or": "|", "xor": "^"}
+                return f"~{e.a}" if e.b is None else f"{e.a} {sym[e.op]} {e.b}"
             case rtl.Pick():
                 return f"{e.cond}[0] ? {e.a} : {e.b}"
             case rtl.PickIf():
@@ -163,10 +164,11 @@ class VerilogDialect(rtl.Dialect):
             case rtl.Cat():
                 return f"{{{e.hi}, {e.lo}}}"
             case rtl.IsAxis():
-                return f"{e.index} == {e.width}'d{e.value}"
+                return f"{e.index} {'<' if e.below else '=='} {e.width}'d{e.value}"
             case rtl.AxisPick():
-                out = e.arms[-1]
-                for a in reversed(range(len(e.arms) - 1)):
+                out, last = (f"{{{e.zero}{{1'b0}}}}", len(e.arms)) if e.zero else (
+                    e.arms[-1], len(e.arms) - 1)
+                for a in reversed(range(last)):
                     out = f"({e.index} == {e.width}'d{a}) ? {e.arms[a]} : {out}"
                 return out
             case rtl.Slice():

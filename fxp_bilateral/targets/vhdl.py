@@ -128,11 +128,14 @@ class VhdlDialect(rtl.Dialect):
             case rtl.Cat():
                 return f"{e.hi} & {e.lo}"
             case rtl.IsAxis():
+                if e.below:
+                    return f"'1' when unsigned({e.index}) < {e.value} else '0'"
                 return f"'1' when {e.index} = {blit(e.value, e.width)} else '0'"
             case rtl.AxisPick():
+                last = e.arms if e.zero else e.arms[:-1]
                 arms = [f"{arm} when {e.index} = {blit(a, e.width)}"
-                        for a, arm in enumerate(e.arms[:-1])]
-                return " else ".join([*arms, e.arms[-1]])
+                        for a, arm in enumerate(last)]
+                return " else ".join([*arms, "(others => '0')" if e.zero else e.arms[-1]])
             case rtl.Slice():
                 if e.to <= e.width:
                     return f"{e.src}({e.to - 1} downto 0)"
@@ -236,8 +239,12 @@ class VhdlTarget(HdlTarget):
             "clocked": r.clocked,
             "flag_concat": " & ".join(f.name for f in reversed(fp)),
             "rate_khz": f"{self.options.clock_hz / plan.latency / 1e3:.0f}",
+            # several axes: start to done of all of them bounds the control rate
+            "axes_rate_khz": f"{self.options.clock_hz / plan.axes_latency / 1e3:.0f}",
             "period_cycles": self.options.period_cycles,
             "latency_ns": f"{plan.latency * 1e9 / self.options.clock_hz:g}",
+            "axes_latency_ns": f"{plan.axes_latency * 1e9 / self.options.clock_hz:g}",
+            "axes_slack": self.options.period_cycles - plan.axes_latency - plan.axes - 1,
         }
 
     def files(self) -> list[GeneratedFile]:
