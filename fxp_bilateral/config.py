@@ -22,6 +22,7 @@ from typing import Any
 from .errors import UserError
 from .params import (
     AXIS_PLANTS,
+    BEYOND_RULE,
     CONST_MULT,
     DEFAULT_SCENARIOS,
     PLANT_AXIS_KEYS,
@@ -121,8 +122,7 @@ def _section(src: str, name: str, data: dict[str, Any], cls: type, base: Any) ->
         elif name == "tolerance" and k == "beyond":
             out[k] = _number(src, key, v, allow_zero=True)
             if out[k] >= 1:
-                raise UserError(f"{src}: {key} = {v!r} is a share of the steps: give a "
-                                "number in 0 ... 1 (e.g. 0.01 for 1 %), below 1")
+                raise UserError(f"{src}: {key} = {v!r} is {BEYOND_RULE}")
         elif name == "tolerance" or (name == "plant" and k == "f_coulomb"):
             out[k] = _number(src, key, v, allow_zero=True)
         else:
@@ -376,14 +376,22 @@ def _toml_key(k: str) -> str:
     return k if re.match(r"^[A-Za-z0-9_-]+$", k) else _toml_value(k)
 
 
+def module_path(ref: str) -> tuple[str, str, str] | None:
+    """A controller name's module file, ``:`` and function (``path/to/module.py[:func]``),
+    or None for a built-in controller."""
+    path, sep, func = ref.partition(":") if not ref.endswith(".py") else (ref, "", "")
+    return (path, sep, func) if path.endswith(".py") else None
+
+
 def module_relative_to(cfg: Config, folder: Path) -> Config:
     """The configuration with its controller module (a ``path/to/module.py[:func]``, taken
     from the working directory as loaded) named relative to ``folder``: a config file written
     there reads it again from its own folder. A built-in controller is left as it is."""
     ref = cfg.params.controller.name
-    path, sep, func = ref.partition(":") if not ref.endswith(".py") else (ref, "", "")
-    if not path.endswith(".py"):
+    mod = module_path(ref)
+    if mod is None:
         return cfg
+    path, sep, func = mod
     rel = os.path.relpath(Path(path).resolve(), Path(folder).resolve())
     p = cfg.params
     return replace(cfg, params=replace(p, controller=replace(p.controller,

@@ -23,7 +23,7 @@ from typing import Any
 
 from .analysis.report import Analysis, AxesAnalysis, worst_cases
 from .compare import Comparison
-from .config import config_to_toml
+from .config import config_to_toml, module_path
 from .errors import UserError
 from .fileio import make_marked_dir, replace_dir
 from .pipeline import Pipeline
@@ -46,9 +46,8 @@ def _json(folder: Path, name: str, data: Any) -> None:
 def _config_toml(pipe: Pipeline, out: Path) -> str:
     """The configuration as run; a controller module named relative to the output folder
     (where this file lies), so that ``--config out/config.toml`` finds it again."""
-    ref = pipe.cfg.params.controller.name
     note = ("\n[controller] name: the module, relative to this file's folder"
-            if ".py" in ref else "")
+            if module_path(pipe.cfg.params.controller.name) else "")
     return config_to_toml(pipe.cfg, header=(
         "the configuration this flow ran with (defaults merged with --config)" + note),
         folder=out)
@@ -301,7 +300,7 @@ def _build(pipe: Pipeline, tmp: Path, out: Path, tol: Tolerance, do_verify: bool
     assert fixed.verdict is not None
     _json(tmp, "verdict.json", fixed.verdict.to_json())
     split = ([fixed.divergence.lines()[0]] if not fixed.verdict.ok and fixed.divergence
-             else [])
+             and fixed.divergence.first is not None else [])
     table = "\n".join([fixed.verdict.line(), *split, summary(checks, hw, pnr),
                        *closing_lines(analyses, cmp)])
     (tmp / "summary.txt").write_text(table + "\n")

@@ -148,6 +148,10 @@ class Hardware:
     const_mult: str = "dsp"
 
 
+#: what ``[tolerance] beyond`` and ``--tolerance beyond=`` must be (one rule, two readers)
+BEYOND_RULE = "a share of the steps: give a number below 1 (e.g. 0.01 for 1 %)"
+
+
 @dataclass(frozen=True)
 class Tolerance:
     """What a fixed-point design must meet against the float reference, on every scenario."""
@@ -161,7 +165,7 @@ class Tolerance:
     figures: float = 0.0
     #: > 0: judge by the share of steps beyond the bounds instead of the largest
     #: differences: per scenario at most this share of the steps with a position difference
-    #: above ``adc`` or a force difference above ``dac`` (0: off)
+    #: above ``adc``, and at most this share with a force difference above ``dac`` (0: off)
     beyond: float = 0.0
 
 

@@ -289,7 +289,9 @@ def sections(res: FlowResult, folder: Path) -> list[Section]:
     summary = rest[1] if rest[0] == v.line() and len(rest) > 1 else res.summary
     div = fix.divergence
     verdict = Section(
-        "verdict", "Verdict", (*v.failures, *res.notes, *(div.lines()[:1] if div else ())), (),
+        "verdict", "Verdict", (*v.failures, *res.notes,
+                               *(div.lines()[:1] if div and div.lines()[0] not in summary
+                                 else ())), (),
         (("the fixed-point design against the float reference, every scenario",
           _metrics_table(res)), *_divergence_table(res)), summary)
     fig7 = Section("fig7", "Fig. 7: the three experiments", (

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .errors import UserError
-from .params import Tolerance
+from .params import BEYOND_RULE, Tolerance
 
 __all__ = ["Tolerance", "Verdict", "parse_tolerance", "judge", "largest_judged",
            "tolerance_spec"]
@@ -61,8 +61,7 @@ def parse_tolerance(spec: str, base: Tolerance) -> Tolerance:
         if not math.isfinite(x) or x < 0:
             raise UserError(f"--tolerance: {key} = {val.strip()} must be a finite number >= 0")
         if key == "beyond" and x >= 1:
-            raise UserError(f"--tolerance: beyond = {val.strip()} is a share of the steps: "
-                            "give a number below 1 (e.g. beyond=0.01 for 1 %)")
+            raise UserError(f"--tolerance: beyond = {val.strip()} is {BEYOND_RULE}")
         if key == "overflow":
             if x != int(x):
                 raise UserError(f"--tolerance: overflow = {val.strip()} must be a whole "

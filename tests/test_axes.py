@@ -703,28 +703,46 @@ def test_the_n_axis_integration_note_states_the_sequence_window_rate_and_holding
         assert f"exactly {plan.latency} enabled" not in text, name
 
 
-@pytest.mark.parametrize("planted", ["{ib_w, ia_now}", "{ib_r, ia_now}"])
-def test_a_core_whose_axes_read_the_bank_being_written_fails_its_testbench(
-        planted: str, tmp_path: Path) -> None:
-    """The inputs are double-buffered so that the host cannot corrupt the axes in flight;
-    the testbench writes random codes to random axes while they are, so a core reading the
-    bank being written (planted in the generated Verilog) fails it, the real one passes."""
+#: (target, its top, testbench, the line, the plant): reading the bank being written, the
+#: flags without the held copy (every signal still read: Verilator's lint), the real core
+PLANTS = [(t, top, tb, line, plant) for t, top, tbs, plants in (
+    ("verilog", "fxpb_top.v", ("icarus", "verilator"), (
+        ("wire [2:0] ir_addr = {ib_r, ia_now};", "wire [2:0] ir_addr = {~ib_r, ia_now};"),
+        ("y_flags = done_r ? fl_live : fl_held;", "y_flags = fl_live | (fl_held & ~fl_held);"),
+        ("wire [2:0] ir_addr = {ib_r, ia_now};", None))),
+    ("vhdl", "fxpb_top.vhd", ("ghdl",), (
+        ("ir_addr <= ib_r & ia_now;", "ir_addr <= (not ib_r) & ia_now;"),
+        ("y_flags <= fl_live when done_r = '1' else fl_held;", "y_flags <= fl_live;"),
+        ("ir_addr <= ib_r & ia_now;", None))))
+    for tb in tbs for line, plant in plants]
+
+
+@pytest.mark.parametrize("tgt, top_file, tb_name, line, planted", PLANTS)
+def test_a_core_that_lets_the_host_corrupt_it_or_drops_the_held_flags_fails_its_testbench(
+        tgt: str, top_file: str, tb_name: str, line: str, planted: str | None,
+        tmp_path: Path) -> None:
+    """The inputs are double-buffered so that the host cannot corrupt the axes in flight,
+    and the flags held from done to done: every HDL testbench writes random codes to random
+    axes while they are in flight and checks the last period's codes and flags while the
+    next one runs, so a core reading the bank being written, or one showing the live flags
+    (planted in the generated HDL), fails it; the real one (None) passes."""
     from fxp_bilateral.targets.verify import required_tools, run_set, write_target
 
-    need_tool("iverilog")
+    tb = next(t for t in hdl_target(tgt).testbenches() if t.name == tb_name)
+    for tool in tb.tools:
+        need_tool(tool)
     pipe = Pipeline(config_from_dict({"axes": {"n": 3}}, "axes.toml"))
     vs = _axes_set(pipe, 600)
     good = tmp_path / "good.txt"
     good.write_text(vs.text())
     src = tmp_path / "src"
-    write_target(pipe, "verilog", src)
-    top = src / "fxpb_top.v"
+    write_target(pipe, tgt, src)
+    top = src / top_file
     text = top.read_text()
-    assert "wire [2:0] ir_addr = {ib_r, ia_now};" in text
-    top.write_text(text.replace("ir_addr = {ib_r, ia_now}", f"ir_addr = {planted}"))
-    tb = next(t for t in hdl_target("verilog").testbenches() if t.name == "icarus")
+    assert text.count(line) == 1
+    top.write_text(text.replace(line, planted or line))
     work = tmp_path / "work"
     work.mkdir()
-    r = run_set(tb.build(src, work, required_tools(["verilog"])), tb, "verilog", "axes", good,
-                vs.steps, None)
-    assert r.passed == (planted == "{ib_r, ia_now}"), r.message
+    r = run_set(tb.build(src, work, required_tools([tgt])), tb, tgt, "axes", good, vs.steps,
+                None)
+    assert r.passed == (planted is None), r.message

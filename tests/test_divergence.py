@@ -27,8 +27,9 @@ DOF3 = f"{ROOT / 'docs' / 'examples' / 'dof3_switching.py'}:build"
 
 
 def _switching(wl: int = 16) -> Pipeline:
-    """The 3-DoF example's switching controller on one axis at ``wl`` bits: its dead zone
-    decides the other way in fixed and float within the first 5,000 steps of hard."""
+    """The 3-DoF example's switching controller on one axis at ``wl`` bits: its friction
+    table's segment (at step 5684 of hard) and then its dead zone (6004) decide the other way
+    in fixed and float."""
     return Pipeline(config_from_dict({"controller": {"name": DOF3},
                                       "types": {"default": {"wl": wl}}}, "sw.toml"))
 
@@ -49,50 +50,66 @@ def _reference(pipe: Pipeline, graph: Graph, codes: np.ndarray, names: list[str]
     return pf, pl
 
 
-def test_the_first_split_is_the_first_boolean_the_references_disagree_on(sw: Pipeline
-                                                                          ) -> None:
+def _decisions(pipe: Pipeline, pf: dict[str, list[int]], pl: dict[str, list[float]],
+               name: str, k: int) -> tuple[object, object]:
+    """A decision node's value at step k on both reference evaluators (a Boolean as True or
+    False, a segment as its index)."""
+    g, d = pipe.graph, pipe.design
+    if g.is_boolean(name):
+        return bool(pf[name][k]), pl[name][k] != 0.0
+    return int(pf[name][k] * d.fx(name).lsb), int(pl[name][k])
+
+
+@pytest.mark.parametrize("scenario", ["hard", "free"])
+def test_the_first_split_is_the_first_decision_the_references_disagree_on(
+        sw: Pipeline, scenario: str) -> None:
     """The split's node, step, values and operands are those of the plain node-by-node
-    evaluators fed the same ADC codes; every Boolean agrees on every earlier step."""
+    evaluators fed the same ADC codes; every decision (Boolean, table segment) agrees on
+    every earlier step. Here the friction table's segment splits first."""
     g = sw.graph
-    sim = simulate(sw, "all", "fixed")
+    sim = simulate(sw, scenario, "fixed")
     assert sim.divergence is not None
     s = sim.divergence.first
-    assert s is not None and s.node == "dead" and s.op == "lt"
-    run = next(r for r in sim.results if r.name == s.scenario)
+    assert s is not None and s.node == "fr_m_i" and s.op == "seg"
+    run = sim.results[0]
     assert run.codes is not None
     k = s.step
-    bools = [n.name for n in g if g.is_boolean(n.name)]
-    pf, pl = _reference(sw, g, run.codes[: k + 1], bools + ["abs_e", "e_dead"])
-    for b in bools:
-        assert all(bool(pf[b][i]) == (pl[b][i] != 0.0) for i in range(k)), b
-    assert bool(pf["dead"][k]) != (pl["dead"][k] != 0.0)
-    assert (s.fixed, s.float) == (bool(pf["dead"][k]), pl["dead"][k] != 0.0)
+    decisions = [n.name for n in g if g.is_decision(n.name)]
+    assert {"dead", "press", "contact", "fr_m_i", "fr_s_i"} <= set(decisions)
+    pf, pl = _reference(sw, g, run.codes[: k + 1], decisions + ["vf_m"])
+    for b in decisions:
+        assert all(_decisions(sw, pf, pl, b, i)[0] == _decisions(sw, pf, pl, b, i)[1]
+                   for i in range(k)), b
+    assert (s.fixed, s.float) == _decisions(sw, pf, pl, s.node, k) and s.fixed != s.float
     d = sw.design
+    assert [o.name for o in s.operands] == ["vf_m"]  # the breakpoints' table left out
     for o in s.operands:
         assert o.fixed == float(pf[o.name][k] * d.fx(o.name).lsb)
         assert o.float == pl[o.name][k]
-    assert (s.fixed, s.float) == (o_lt(s.operands, "fixed"), o_lt(s.operands, "float"))
     assert s.t == k * sw.cfg.params.controller.Ts
     line = sim.table()
-    assert f"first part at {s.scenario} step {k} " in line and "dead = abs_e < e_dead" in line
-
-
-def o_lt(ops: tuple, side: str) -> bool:
-    a, b = ops
-    return bool(getattr(a, side) < getattr(b, side))
+    assert f"first part at {s.scenario} step {k} " in line
+    assert f"fr_m_i = seg(vf_m) is {s.fixed} in fixed" in line
 
 
 def test_the_node_differences_equal_the_references_node_by_node(sw: Pipeline) -> None:
     """diff_nodes' largest difference per node in its LSB, and its step, equal the plain
-    evaluators' on the first 6,000 steps of hard (the approach and the impact)."""
+    evaluators' on the first 6,100 steps of hard (the approach, the impact and the split)."""
     g, d = sw.graph, sw.design
     codes = next(r for r in sw.fixed_runs() if r.name == "hard").codes
     assert codes is not None
-    codes = codes[:6000]
+    codes = codes[:6100]
     nd = diff_nodes(d, sw.float_model, [codes])
-    nums = [n.name for n in g if not g.is_boolean(n.name) and n.op not in (Op.TABLE, Op.INPUT)]
-    pf, pl = _reference(sw, g, codes, nums)
+    nums = [n.name for n in g if not g.is_decision(n.name) and n.op not in (Op.TABLE, Op.INPUT)]
+    decisions = [n.name for n in g if g.is_decision(n.name)]
+    pf, pl = _reference(sw, g, codes, nums + decisions)
     idx = {n.name: j for j, n in enumerate(g)}
+    for n in decisions:  # the first step and the number of steps the two differ
+        differ = [a != b for a, b in (_decisions(sw, pf, pl, n, i) for i in range(len(codes)))]
+        j = idx[n]
+        assert nd.split_steps[0, j] == sum(differ), n
+        assert nd.first_split[0, j] == (differ.index(True) if any(differ) else -1), n
+    assert nd.split_steps[0, idx["fr_m_i"]] > 0 and nd.split_steps[0, idx["dead"]] > 0
     compared = 0
     for n in nums:
         q = float(d.fx(n).lsb)
@@ -105,29 +122,34 @@ def test_the_node_differences_equal_the_references_node_by_node(sw: Pipeline) ->
     assert compared > 20
 
 
-def test_a_moved_threshold_moves_the_split_to_it(sw: Pipeline) -> None:
+def test_a_moved_threshold_moves_the_split_to_it() -> None:
     """Checked on a corrupted float side: the float controller with the dead zone doubled
-    splits from the fixed one at the first step with 20 µm ≤ |e| < 40 µm, at node dead."""
+    parts from the fixed one at node dead at the first step the two dead zones disagree on
+    (the plain evaluator's fixed side, numpy's float side), far earlier and more often than
+    the true float controller; the reported first split is the earliest decision of all."""
+    sw = _switching(24)
     g = sw.graph
     moved = Graph([dataclasses.replace(n, value=2 * n.value) if n.name == "e_dead" else n
                    for n in g], g.outputs, title=g.title, estimates=g.estimates)
     runs = sw.fixed_runs()
-    div = divergence(sw.design, FloatController(moved), runs)
-    s = div.first
-    assert s is not None and s.node == "dead"
-    run = next(r for r in runs if r.name == s.scenario)
-    assert run.codes is not None
-    codes = run.codes[: s.step + 50]
+    codes = [r.codes for r in runs]
+    j = [n.name for n in g].index("dead")
+    bad = diff_nodes(sw.design, FloatController(moved), codes)  # type: ignore[arg-type]
+    true = diff_nodes(sw.design, sw.float_model, codes)  # type: ignore[arg-type]
+    b = int(np.argmax(bad.split_steps[:, j]))
+    k = int(bad.first_split[b, j])
+    assert k >= 0 and bad.split_steps[b, j] > 10 * max(1, true.split_steps[b, j])
+    run = codes[b][: k + 50]
     lsb = sw.cfg.params.LSB_x  # the float side as the graph computes it, in numpy
-    dead_float = np.abs(lsb * codes[:, 0].astype(float) - lsb * codes[:, 1]) < 4e-5
+    dead_float = np.abs(lsb * run[:, 0].astype(float) - lsb * run[:, 1]) < 4e-5
     pf: dict[str, list[int]] = {"dead": []}
-    fixed_run(sw.design, [tuple(map(int, c)) for c in codes], probe=pf)  # type: ignore[misc]
+    fixed_run(sw.design, [tuple(map(int, c)) for c in run], probe=pf)  # type: ignore[misc]
     differ = np.array(pf["dead"], dtype=bool) != dead_float
-    assert s.step == int(np.argmax(differ)) and differ.any() and s.fixed != s.float
-    # the true float controller differs at the quantized edge only: far fewer steps
-    true = [t for t in divergence(sw.design, sw.float_model, runs).splits
-            if t.scenario == s.scenario]
-    assert not true or 10 * true[0].steps < s.steps
+    assert k == int(np.argmax(differ)) and differ.any()
+    div = divergence(sw.design, FloatController(moved), runs)
+    firsts = bad.first_split[b][bad.first_split[b] >= 0]
+    split = next(s for s in div.splits if s.scenario == runs[b].name)
+    assert split.step == int(firsts.min())
 
 
 def test_the_trace_records_internal_nodes_fixed_and_float(sw: Pipeline, tmp_path: Path

@@ -11,7 +11,7 @@ by both motors, a dead zone and a contact flag with hysteresis, the forces limit
 F̂ is a 17-point table of F_c·tanh(v/v_0) on breakpoints dense around v = 0 (a measured curve
 has uneven breakpoints): one table, two readers (``lut(…, table="fr_m")``), one ROM.
 
-    fxp-bilateral optimize --config docs/examples/dof3.toml --tolerance figures=0.1 --out d.toml
+    fxp-bilateral optimize --config docs/examples/dof3.toml --tolerance figures=0.1,beyond=0.01,adc=20,dac=8 --out d.toml
     fxp-bilateral simulate --config docs/examples/dof3.toml --engine fixed
 """
 

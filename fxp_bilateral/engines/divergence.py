@@ -4,9 +4,10 @@ Both controllers are fed the same ADC codes — the fixed-point closed loop's �
 own reset (open loop, as the force comparison): at every step every node of the one is
 compared with the same node of the other (:func:`~fxp_bilateral.engines.sim.diff_nodes`).
 
-* a **split** is the first step at which a Boolean node (a comparison, AND/OR/NOT, or a
-  register of one) differs: a dead zone, a contact flag or a switching condition decided the
-  other way; it is named with the comparison's operands on both sides;
+* a **split** is the first step at which a decision differs: a Boolean node (a comparison,
+  AND/OR/NOT, or a register of one: a dead zone, a contact flag or a switching condition
+  decided the other way) or the segment a table on breakpoints chose; it is named with the
+  node's operands on both sides;
 * the **node table** gives every number node's largest difference in its own LSB over the
   run (and as a share of the largest magnitude the float node reaches), worst first.
 """
@@ -46,8 +47,8 @@ class Split:
     op: str  #: the node's operation (lt, ge, and, …)
     step: int  #: the control period k (0 = the first)
     t: float  #: k·Ts [s]
-    fixed: bool  #: the node's value in the fixed-point controller
-    float: bool  #: … and in the float reference
+    fixed: bool | int  #: the node's value in the fixed-point controller (a segment: its index)
+    float: bool | int  #: … and in the float reference
     operands: tuple[Operand, ...]
     steps: int  #: how many steps of the run the node differs in
 
@@ -57,9 +58,9 @@ class Split:
         expr = (f" {_SYMBOL[self.op]} ".join(names) if self.op in _SYMBOL
                 else f"{self.op}({', '.join(names)})")
 
-        def side(v: bool, attr: str) -> str:
+        def side(v: bool | int, attr: str) -> str:
             vals = ", ".join(f"{o.name} = {getattr(o, attr):.9g}" for o in self.operands)
-            return f"{str(v).lower()} in {attr} ({vals})"
+            return f"{str(v).lower() if isinstance(v, bool) else v} in {attr} ({vals})"
         return (f"fixed and float first part at {where} step {self.step} "
                 f"(t = {self.t * 1e3:.3f} ms): {self.node} = {expr} is "
                 f"{side(self.fixed, 'fixed')}, {side(self.float, 'float')}; they differ in "
@@ -101,6 +102,7 @@ class Divergence:
     splits: tuple[Split, ...]  #: per run with a split, in run order
     nodes: tuple[NodeRow, ...]  #: every number node, worst first
     several_axes: bool = False
+    decisions: int = 0  #: the controller's decision nodes (Booleans, table segments)
 
     @property
     def first(self) -> Split | None:
@@ -108,12 +110,16 @@ class Divergence:
         return min(self.splits, key=lambda s: s.step) if self.splits else None
 
     def lines(self, rows: int = TEXT_ROWS) -> list[str]:
-        """The first split (or that no Boolean differs) and the worst ``rows`` nodes."""
+        """The first split (or that no decision differs, or that there is none) and the
+        worst ``rows`` nodes."""
         from ..textable import table
 
         f = self.first
         out = [f.line(self.several_axes) if f is not None else
-               "fixed and float never part: every Boolean node agrees at every step"]
+               "fixed and float never part: every decision (Boolean node, table segment) "
+               "agrees at every step" if self.decisions else
+               "fixed and float: the controller makes no decision (no Boolean node, no table "
+               "on breakpoints) to part on"]
         body = [("node", "max diff", "of range", "at"), ("", "[its LSB]", "", "")]
         for r in self.nodes[:rows]:
             where = r.scenario + (f" axis {r.axis}" if self.several_axes else "")
@@ -154,7 +160,8 @@ def divergence(design: Design, float_model: FloatController, runs: Sequence[RunR
         rows.append(NodeRow(names[j], lsb, dm, dm * lsb / peak[j] if peak[j] > 0 else 0.0,
                             runs[b].name, runs[b].axis, int(d.diff_at[b, j])))
     rows.sort(key=lambda r: (-r.diff_max_lsb, r.node))
-    return Divergence(tuple(splits), tuple(rows), len({r.axis for r in runs}) > 1)
+    return Divergence(tuple(splits), tuple(rows), len({r.axis for r in runs}) > 1,
+                      sum(g.is_decision(n.name) for n in g))
 
 
 def _float_peaks(float_model: FloatController, codes: list[np.ndarray], g: Graph
@@ -172,11 +179,13 @@ def _split(design: Design, float_model: FloatController, g: Graph, r: RunResult,
     """The run's earliest differing Boolean (ties: a comparison, then graph order), with its
     operands at that step replayed on both sides."""
     hit = [(int(first[j]), n.op not in COMPARE, j) for j, n in enumerate(g) if first[j] >= 0]
+    # ties at one step: a comparison first, then the graph's order (operands before users)
     if not hit:
         return None
     k, _, j = min(hit)
     node = g.nodes[j]
-    args = list(node.args)
+    tables = {t.name for t in g.tables}
+    args = [a for a in node.args if a not in tables]  # a segment's breakpoints: its table
     assert r.codes is not None
     head = [r.codes[: k + 1]]
     want = [node.name, *args]
@@ -186,5 +195,10 @@ def _split(design: Design, float_model: FloatController, g: Graph, r: RunResult,
     def real(name: str, raw: Any) -> float:
         return float(int(raw)) if g.is_boolean(name) else float(int(raw) * design.fx(name).lsb)
     ops = tuple(Operand(a, real(a, fx[i + 1]), float(fl[i + 1])) for i, a in enumerate(args))
+    if g.is_boolean(node.name):
+        vx: bool | int = bool(int(fx[0]))
+        vf: bool | int = bool(fl[0] != 0.0)
+    else:  # a segment index
+        vx, vf = int(real(node.name, fx[0])), int(fl[0])
     return Split(r.name, r.axis, node.name, node.op.value, k, k * r.run.params.controller.Ts,
-                 bool(int(fx[0])), bool(fl[0] != 0.0), ops, int(counts[j]))
+                 vx, vf, ops, int(counts[j]))

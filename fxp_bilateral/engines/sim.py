@@ -628,8 +628,8 @@ class NodeDiffs:
 
     diff_max_lsb: np.ndarray  #: a number's largest |fixed − float| in its LSB (0: not compared)
     diff_at: np.ndarray  #: the step of it (−1: never differs)
-    first_split: np.ndarray  #: a Boolean's first step of differing (−1: never)
-    split_steps: np.ndarray  #: a Boolean's number of steps differing
+    first_split: np.ndarray  #: a decision's (Boolean, segment) first step differing (−1: never)
+    split_steps: np.ndarray  #: a decision's number of steps differing
 
 
 def diff_nodes(design: Design, float_model: FloatController,
@@ -640,8 +640,8 @@ def diff_nodes(design: Design, float_model: FloatController,
     g = ob.prog.graph
     LSB = np.zeros(len(g))
     for j, n in enumerate(g):
-        if g.is_boolean(n.name):
-            LSB[j] = -1.0
+        if g.is_decision(n.name):  # compared as a decision: the same value or not
+            LSB[j] = -1.0 if g.is_boolean(n.name) else -float(design.fx(n.name).lsb)
         elif n.op not in (Op.TABLE, Op.INPUT):
             LSB[j] = float(design.fx(n.name).lsb)
     B = len(codes)

@@ -243,7 +243,8 @@ def config_of(pipe: Run, res: OptResult) -> tuple[Config, str]:
                      f"{100 * t.figures:g} % of the float reference's + 1 LSB")
     if t.beyond > 0:
         parts.append(f"at most {100 * t.beyond:g} % of the steps with\nposition > {t.adc:g} "
-                     f"ADC LSB (closed loop) or force > {t.dac:g} DAC LSB (open loop)")
+                     f"ADC LSB (closed loop), and as many with force > {t.dac:g} DAC LSB "
+                     "(open loop)")
     if not parts:
         parts.append(f"position <= {t.adc:g} ADC LSB (closed loop),\nforce <= {t.dac:g} DAC "
                      "LSB (open loop)")

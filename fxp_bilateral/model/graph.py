@@ -301,6 +301,10 @@ class Graph:
     def tables(self) -> tuple[Node, ...]:
         return self.of(Op.TABLE)
 
+    def is_decision(self, name: str) -> bool:
+        """A discrete decision: a Boolean, or the segment a table on breakpoints chose."""
+        return self.is_boolean(name) or self[name].op is Op.SEG
+
     def is_boolean(self, name: str) -> bool:
         """Whether a node's value is a Boolean (a comparison, AND/OR/NOT, or a register of
         one)."""

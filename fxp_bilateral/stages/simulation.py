@@ -272,7 +272,8 @@ def check_nodes(graph: Graph, names: Sequence[str]) -> None:
             near = difflib.get_close_matches(n, known, n=1)
             hint = f"did you mean {near[0]}? " if near else ""
             raise UserError(f"--node {n}: the controller has no node '{n}'; {hint}"
-                            "`fxp-bilateral design` lists them")
+                            "`fxp-bilateral design` lists the computed ones (registers, "
+                            "named in the controller's module, too)")
         if graph[n].op is Op.TABLE:
             raise UserError(f"--node {n}: '{n}' is a table (its entries, not a value per "
                             "step); name a node that reads it")
