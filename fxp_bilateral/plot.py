@@ -31,8 +31,7 @@ def fig7_pages(path: Path, results: Sequence[RunResult],
     path = Path(path)
     out = []
     for a in range(0, n_axes, AXES_PER_PAGE):
-        b = min(a, n_axes) + AXES_PER_PAGE - 1
-        b = min(b, n_axes - 1)
+        b = min(a + AXES_PER_PAGE, n_axes) - 1
         keep = [i for i, r in enumerate(results) if a <= r.axis <= b]
         f = path if a == 0 else path.with_name(f"{path.stem}_axes{a}-{b}{path.suffix}")
         out.append((f, [results[i] for i in keep],

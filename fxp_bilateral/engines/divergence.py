@@ -22,7 +22,7 @@ import numpy as np
 
 from ..fixedpoint.design import Design
 from ..model.graph import COMPARE, Graph
-from .sim import FloatController, RunResult, diff_nodes, record_nodes
+from .sim import FloatController, RunResult, diff_nodes, real_values, record_nodes
 
 #: node rows the text gives (every node is in the JSON)
 TEXT_ROWS = 10
@@ -146,10 +146,8 @@ def divergence(design: Design, float_model: FloatController, runs: Sequence[RunR
     codes = [r.codes for r in runs]
     assert all(c is not None for c in codes)
     d = diff_nodes(design, float_model, codes)  # type: ignore[arg-type]
-    names = [n.name for n in g]
     splits = [s for b, r in enumerate(runs)
               if (s := _split(design, float_model, g, r, d.first_split[b], d.split_steps[b]))]
-    peak = _float_peaks(float_model, codes, g)  # type: ignore[arg-type]
     rows = []
     for j, n in enumerate(g):
         if d.diff_at[:, j].max() < 0:
@@ -157,21 +155,12 @@ def divergence(design: Design, float_model: FloatController, runs: Sequence[RunR
         b = int(np.argmax(d.diff_max_lsb[:, j]))
         lsb = float(design.fx(n.name).lsb)
         dm = float(d.diff_max_lsb[b, j])
-        rows.append(NodeRow(names[j], lsb, dm, dm * lsb / peak[j] if peak[j] > 0 else 0.0,
+        peak = float(d.float_peak[:, j].max())
+        rows.append(NodeRow(n.name, lsb, dm, dm * lsb / peak if peak > 0 else 0.0,
                             runs[b].name, runs[b].axis, int(d.diff_at[b, j])))
     rows.sort(key=lambda r: (-r.diff_max_lsb, r.node))
     return Divergence(tuple(splits), tuple(rows), len({r.axis for r in runs}) > 1,
                       sum(g.is_decision(n.name) for n in g))
-
-
-def _float_peaks(float_model: FloatController, codes: list[np.ndarray], g: Graph
-                 ) -> np.ndarray:
-    """The largest |value| of every node over the float runs (ranges tracked)."""
-    from .sim import open_loop
-
-    *_, R = open_loop(float_model, codes, track_ranges=True)
-    assert R is not None
-    return np.nan_to_num(np.abs(R).max(axis=(0, 2)), posinf=0.0)
 
 
 def _split(design: Design, float_model: FloatController, g: Graph, r: RunResult,
@@ -189,16 +178,13 @@ def _split(design: Design, float_model: FloatController, g: Graph, r: RunResult,
     assert r.codes is not None
     head = [r.codes[: k + 1]]
     want = [node.name, *args]
-    fx = record_nodes(design, head, want)[0][-1]
+    fx = real_values(design, want, record_nodes(design, head, want)[0][-1:])[0]
     fl = record_nodes(float_model, head, want)[0][-1]
-
-    def real(name: str, raw: Any) -> float:
-        return float(int(raw)) if g.is_boolean(name) else float(int(raw) * design.fx(name).lsb)
-    ops = tuple(Operand(a, real(a, fx[i + 1]), float(fl[i + 1])) for i, a in enumerate(args))
+    ops = tuple(Operand(a, float(fx[i + 1]), float(fl[i + 1])) for i, a in enumerate(args))
     if g.is_boolean(node.name):
-        vx: bool | int = bool(int(fx[0]))
+        vx: bool | int = bool(fx[0])
         vf: bool | int = bool(fl[0] != 0.0)
     else:  # a segment index
-        vx, vf = int(real(node.name, fx[0])), int(fl[0])
+        vx, vf = int(fx[0]), int(fl[0])
     return Split(r.name, r.axis, node.name, node.op.value, k, k * r.run.params.controller.Ts,
                  vx, vf, ops, int(counts[j]))

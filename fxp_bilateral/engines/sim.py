@@ -621,6 +621,21 @@ def record_nodes(model: Model | Design, codes: Sequence[np.ndarray], nodes: Sequ
     return [REC[b, : ob.steps[b]].copy() for b in range(B)]
 
 
+def real_values(model: Model | Design, names: Sequence[str], rec: np.ndarray) -> np.ndarray:
+    """Values :func:`record_nodes` recorded (one run: steps × names) as real numbers: a
+    fixed-point design's raw integers times each node's LSB (a Boolean: 0 or 1), the float
+    reference's as they are."""
+    m = as_model(model)
+    if not isinstance(m, FixedController):
+        return np.asarray(rec, dtype=np.float64)
+    d, g = m.design, m.graph
+    out = np.empty(rec.shape, dtype=np.float64)
+    for j, n in enumerate(names):
+        scale = 1.0 if g.is_boolean(n) else float(d.fx(n).lsb)
+        out[:, j] = np.array([float(int(v)) for v in rec[:, j]]) * scale
+    return out
+
+
 @dataclass(frozen=True)
 class NodeDiffs:
     """Fixed against float, node by node over open-loop runs (:func:`diff_nodes`); arrays
@@ -628,6 +643,7 @@ class NodeDiffs:
 
     diff_max_lsb: np.ndarray  #: a number's largest |fixed − float| in its LSB (0: not compared)
     diff_at: np.ndarray  #: the step of it (−1: never differs)
+    float_peak: np.ndarray  #: a number's largest |value| on the float side
     first_split: np.ndarray  #: a decision's (Boolean, segment) first step differing (−1: never)
     split_steps: np.ndarray  #: a decision's number of steps differing
 
@@ -648,7 +664,8 @@ def diff_nodes(design: Design, float_model: FloatController,
     fctl = _ctl([float_model] * B, ob.prog, True)
     acc = _acc(B, ob.prog, Arithmetic.FIXED, ob.exact64, False)
     D, AT = np.zeros((B, len(g))), np.full((B, len(g)), -1, dtype=np.int64)
+    PEAK = np.zeros((B, len(g)))
     FIRST, NDIFF = np.full((B, len(g)), -1, dtype=np.int64), np.zeros((B, len(g)), np.int64)
     head = (_prog(ob.prog, ob.models), ob.ctl, fctl, ob.CODES, ob.steps, LSB)
-    _dispatch(ob.eng.open_loop_diff, B, ob.exact64, head, (D, AT, FIRST, NDIFF, acc))
-    return NodeDiffs(D, AT, FIRST, NDIFF)
+    _dispatch(ob.eng.open_loop_diff, B, ob.exact64, head, (D, AT, PEAK, FIRST, NDIFF, acc))
+    return NodeDiffs(D, AT, PEAK, FIRST, NDIFF)

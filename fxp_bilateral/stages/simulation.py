@@ -13,7 +13,7 @@ import numpy as np
 from ..engines.differences import compare_with_float
 from ..engines.divergence import Divergence, divergence
 from ..engines.models import FixedController, FloatController, as_model
-from ..engines.sim import RunResult, fast_engine, record_nodes
+from ..engines.sim import RunResult, fast_engine, real_values, record_nodes
 from ..errors import UserError
 from ..fileio import check_png
 from ..metrics import scenario_metrics, worst_axis
@@ -225,19 +225,16 @@ def node_values(runs: Sequence[RunResult], names: Sequence[str]
     codes = [r.codes for r in runs]
     raw = record_nodes(model, codes, names)  # type: ignore[arg-type]
     out: dict[tuple[str, int], dict[str, np.ndarray]] = {}
-    if isinstance(model, FixedController):
-        flt = record_nodes(FloatController(model.graph), codes, names)  # type: ignore[arg-type]
-        d = model.design
-        for r, a, f in zip(runs, raw, flt, strict=True):
-            cols: dict[str, np.ndarray] = {}
-            for j, n in enumerate(names):
-                scale = 1.0 if d.graph.is_boolean(n) else float(d.fx(n).lsb)
-                cols[n] = np.array([float(int(v)) for v in a[:, j]]) * scale
-                cols[n + "_float"] = f[:, j].astype(np.float64)
-            out[r.key] = cols
-    else:
-        for r, a in zip(runs, raw, strict=True):
-            out[r.key] = {n: a[:, j].astype(np.float64) for j, n in enumerate(names)}
+    flt = (record_nodes(FloatController(model.graph), codes, names)  # type: ignore[arg-type]
+           if isinstance(model, FixedController) else None)
+    for b, r in enumerate(runs):
+        vals = real_values(model, names, raw[b])
+        cols: dict[str, np.ndarray] = {}
+        for j, n in enumerate(names):  # each node, then its float twin beside it
+            cols[n] = vals[:, j]
+            if flt is not None:
+                cols[n + "_float"] = flt[b][:, j].astype(np.float64)
+        out[r.key] = cols
     return out
 
 

@@ -9,7 +9,9 @@ from typing import assert_never
 
 from ..netlist import ir
 from ..netlist.csd import ShiftAdd
-from ..netlist.ir import Lit, Ref, Tmp, Val, rom_of
+from ..netlist.ir import Lit, Ref, Tmp, Val
+from ..netlist.ir import Rom as IrRom
+from ..netlist.ir import roms as ir_roms
 from ..netlist.netlist import BOOL, Cell, Logic
 from ..netlist.steps import Saturate
 from .hdl import HdlPlan
@@ -72,11 +74,9 @@ def _aligned(r: Read, E: int) -> Extend:
     return Extend(r.ident, r.word.width, r.word.signed, E, r.shift)
 
 
-def table_rom(plan: HdlPlan, c: Cell) -> Rom | None:
-    """The ROM a TVAL (entries) or TDELTA (steps) cell reads (its cell program's)."""
-    r = rom_of(plan.nl, c)
-    if r is None:
-        return None
+def table_rom(r: IrRom) -> Rom:
+    """A ROM the table reads read (:func:`fxp_bilateral.netlist.ir.roms`), as the HDL
+    declares it."""
     iw = rom_index_width(len(r.words))
     # every index of its width addresses a word (the last repeated): a simulator evaluating
     # the index before its clamp has settled (a VHDL delta cycle) reads in range
@@ -610,8 +610,7 @@ def build(plan: HdlPlan) -> Module:
     consts = tuple(Const(f"K_{k.name}", k.word.width, k.raw, f"{k.word} = {k.raw}·2^"
                          f"{-k.word.frac} ~ {k.value:.9g}: {k.doc}")
                    for k in nl.consts if k.name in read)  # a shift-add spells its constant
-    roms = tuple({r.name: r for cp in plan.cells if isinstance(cp.cell, Cell)
-                  for r in [table_rom(plan, cp.cell)] if r is not None}.values())  # shared once
+    roms = tuple(table_rom(r) for r in ir_roms(nl))  # each once, shared by its readers
     if plan.axes == 1:
         return Module(consts, tuple(_registers(plan)), tuple(_body(plan)), _process(plan),
                       roms)
