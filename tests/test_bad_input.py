@@ -243,6 +243,14 @@ CASES: list[tuple[str, dict[str, str], list[str], str]] = [
      ["design", "--config", "{d}/sub/c.toml"], "sub/none.py not found"),
     ("simulate-tolerance", {}, ["simulate", "--engine", "fixed", "--tolerance", "dac=x"],
      "--tolerance: dac"),
+    ("simulate-beyond", {}, ["simulate", "--engine", "fixed", "--tolerance", "beyond=2"],
+     "--tolerance: beyond = 2 is a share of the steps"),
+    ("tolerance-beyond-table", {"c.toml": "[tolerance]\nbeyond = 1.5\n"},
+     ["simulate", "--config", "{d}/c.toml"], "[tolerance].beyond"),
+    ("simulate-node-unknown", {}, ["simulate", "--trace", "{d}/t.csv", "--node", "u_x"],
+     "--node u_x: the controller has no node 'u_x'"),
+    ("simulate-node-no-trace", {}, ["simulate", "--node", "u_c"],
+     "--node records into the trace file"),
 ]
 
 
