@@ -24,6 +24,7 @@ from .params import (
     AXIS_PLANTS,
     BEYOND_RULE,
     CONST_MULT,
+    CONTROLLER_AXIS_KEYS,
     DEFAULT_SCENARIOS,
     PLANT_AXIS_KEYS,
     Arm,
@@ -300,7 +301,15 @@ def parse_config(data: dict[str, Any], src: str = "<dict>",
             k == "f_coulomb" and any(vs) for k, vs in axes.plant_lists)):
         raise UserError(f"{src}: [plant].f_coulomb: the planar2 arm has no joint friction "
                         "model; set f_coulomb = 0 or use [axes] plant = \"independent\"")
-    ctrl = _section(src, "controller", data.get("controller", {}), Controller, p.controller)
+    ctrl_data = data.get("controller", {})
+    if isinstance(ctrl_data, dict):
+        ctrl_data, ctrl_lists = _lists(src, "controller", ctrl_data, CONTROLLER_AXIS_KEYS,
+                                       axes.n)
+        if ctrl_lists:  # the controller's model of each axis: per-axis constants
+            axes = replace(axes, controller_lists=tuple(
+                (k, tuple(_number(src, f"[controller].{k}[{a}]", v) for a, v in enumerate(vs)))
+                for k, vs in ctrl_lists.items()))
+    ctrl = _section(src, "controller", ctrl_data, Controller, p.controller)
     if controller is not None:
         ctrl = replace(ctrl, name=controller)
     four = _section(src, "4ch", data.get("4ch", {}), FourChannel, p.four_channel)
@@ -451,7 +460,7 @@ def config_to_toml(cfg: Config, header: str = "", folder: Path | None = None) ->
     if p.axes.plant == "planar2":
         section("arm", p.axes.arm)
     section("plant", p.plant, lists=p.axes.plant_lists)
-    section("controller", p.controller)
+    section("controller", p.controller, lists=p.axes.controller_lists)
     section("4ch", p.four_channel, "derived from [controller], eq. 21",
             four_channel_gains(p))
     section("smc_fc", p.friction_comp, "the plant's f_coulomb",

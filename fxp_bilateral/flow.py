@@ -136,7 +136,7 @@ def _compare(pipe: Pipeline, tmp: Path, log: Log) -> Comparison:
         if n == own:
             continue
         other = pipeline_for(pipe.cfg, n)
-        try:  # a controller this configuration cannot build (e.g. per-axis constants)
+        try:  # a controller this configuration cannot build (e.g. a table per axis)
             _ = other.graph
         except UserError as e:
             log(f"  {n} left out: {e}")

@@ -48,7 +48,8 @@ TABLES: tuple[tuple[str, str, type], ...] = (
 )
 
 #: fields a config does not spell as keys (the per-axis lists, parsed from other keys)
-INTERNAL = {(Scenario, "per_axis"), (Axes, "plant_lists"), (Axes, "arm")}
+INTERNAL = {(Scenario, "per_axis"), (Axes, "plant_lists"), (Axes, "controller_lists"),
+            (Axes, "arm")}
 
 #: the paper's symbol of each field ("—": a choice of this tool, not in the paper)
 SYMBOL: dict[tuple[type, str], str] = {
@@ -152,9 +153,13 @@ def section() -> str:
                 "key take a number (every axis) or a list of n values (axis 0 first; `x_w` "
                 "`\"none\"`: that axis has no wall); a trajectory point's target may be a list "
                 "of n targets (the durations are shared). `p.axis(k)` is axis k's single-axis "
-                "`Params`. The controller is one graph on every axis: a per-axis value that "
-                "would change one of its constants (a mass its model follows) is refused; "
-                "give `[controller] m_m_nom`/`m_s_nom` (`[smc_fc] F_c`).", ""]
+                "`Params`; `[controller] " + "`, `".join(params.CONTROLLER_AXIS_KEYS)
+                + "` may be lists too (the controller's model of each axis). The controller "
+                "is one graph on every axis: a constant that a per-axis value changes (a mass "
+                "its model follows, a friction it compensates) is a per-axis constant (a small "
+                "ROM indexed by the axis in the HDL, an array in C and HLS C++); a per-axis "
+                "value that would change more (an operation, a table's entries) is refused.",
+                ""]
         elif cls is Scenario:
             lines += ["`p.scenario(NAME).name` is the table's NAME (`all` is reserved); the "
                       "built-in scenarios are replaced by a table of the same name.", ""]

@@ -92,6 +92,9 @@ AXIS_PLANTS = ("independent", "planar2")
 
 #: the ``[plant]`` keys a config may give per axis (a list of n values)
 PLANT_AXIS_KEYS = ("m_m", "m_s", "f_coulomb")
+#: the ``[controller]`` keys a config may give per axis (the controller's model of each axis:
+#: per-axis constants of the one datapath)
+CONTROLLER_AXIS_KEYS = ("m_m_nom", "m_s_nom")
 
 
 @dataclass(frozen=True)
@@ -129,6 +132,8 @@ class Axes:
     plant: str = "independent"
     #: per-axis ``[plant]`` values given as lists: (key, (axis 0, …, axis n−1)) pairs
     plant_lists: tuple[tuple[str, tuple[float, ...]], ...] = ()
+    #: per-axis ``[controller]`` values given as lists: (key, (axis 0, …, axis n−1)) pairs
+    controller_lists: tuple[tuple[str, tuple[float, ...]], ...] = ()
     arm: Arm = field(default_factory=Arm)  #: the arm of ``plant = "planar2"``
 
 
@@ -252,8 +257,10 @@ class Params:
         if self.axes.n == 1:
             return self
         plant = replace(self.plant, **{key: vals[k] for key, vals in self.axes.plant_lists})
-        return replace(self, plant=plant, scenarios=tuple(s.axis(k) for s in self.scenarios),
-                       axes=Axes())
+        per: dict[str, Any] = {key: vals[k] for key, vals in self.axes.controller_lists}
+        ctrl = replace(self.controller, **per)
+        return replace(self, plant=plant, controller=ctrl,
+                       scenarios=tuple(s.axis(k) for s in self.scenarios), axes=Axes())
 
     # --- derived quantities -------------------------------------------------------------
     @property

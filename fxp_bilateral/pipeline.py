@@ -23,6 +23,7 @@ from .engines.sim import FloatController, RunResult, axis_runs, simulate
 from .errors import UserError
 from .fixedpoint.design import Design, resolve_design
 from .load import builtin_config, controller_graph, load_run
+from .model.axes import AxisMismatch, at_axis, merge_axes
 from .model.graph import Graph
 from .netlist.lowering import lower
 from .netlist.netlist import Netlist
@@ -50,20 +51,21 @@ class Pipeline:
     @cached_property
     def graph(self) -> Graph:
         """The controller's dataflow graph, built from the parameters: one graph on every
-        axis (``[axes] n``), refused when an axis's parameters would change its constants."""
+        axis (``[axes] n``), where a constant an axis's parameters change is a per-axis
+        constant (:mod:`.model.axes`); refused when an axis's parameters would change more
+        than constants (an operation, a table)."""
         p = self.cfg.params
         g = self._built if self._built is not None else controller_graph(p)
-        for k in range(p.axes.n if p.axes.n > 1 else 0):
-            gk = controller_graph(p.axis(k))
-            if gk != g:
-                diff = next((a.name for a, b in zip(g, gk, strict=False) if a != b), "?")
-                raise UserError(
-                    f"{self.cfg.source}: axis {k}'s [plant] values change the controller's "
-                    f"constant {diff}: every axis runs one controller (one datapath); give "
-                    "the controller's model explicitly ([controller] m_m_nom, m_s_nom; "
-                    "[smc_fc] F_c) or the same plant value on every axis")
-        return g
-
+        if p.axes.n == 1:
+            return g
+        graphs = [g] + [controller_graph(p.axis(k)) for k in range(1, p.axes.n)]
+        try:
+            return merge_axes(graphs)
+        except AxisMismatch as e:
+            raise UserError(f"{self.cfg.source}: {e}; every axis runs one controller (one "
+                            "datapath): give every axis the same value of what changes it, or "
+                            "scale one table by a constant (a constant may differ per axis)"
+                            ) from None
     @cached_property
     def float_model(self) -> FloatController:
         return FloatController(self.graph)
@@ -95,11 +97,12 @@ class Pipeline:
                              axes=self.cfg.params.axes.n)
 
     # --- related runs -------------------------------------------------------------------------
-    def with_params(self, params: Params) -> Pipeline:
+    def with_params(self, params: Params, axis: int = 0) -> Pipeline:
         """The same graph and design on other plant and scenario parameters (one axis of a
-        device, a joint at its pose): the one datapath of every axis."""
-        other = Pipeline(dataclasses.replace(self.cfg, params=params), self.graph)
-        other.__dict__["design"] = self.design  # the cached property, set
+        device, a joint at its pose): the one datapath of every axis, its per-axis
+        constants at their values on ``axis``."""
+        other = Pipeline(dataclasses.replace(self.cfg, params=params), at_axis(self.graph, axis))
+        other.__dict__["design"] = self.design.at_axis(axis)  # the cached property, set
         return other
 
     def for_controller(self, name: str) -> Pipeline:

@@ -56,7 +56,7 @@ class Run(Protocol):
         """Fixed-point closed loops of the design, every axis of each scenario."""
         ...
 
-    def with_params(self, params: Params) -> Run:
+    def with_params(self, params: Params, axis: int = 0) -> Run:
         """The same graph and design on other plant and scenario parameters (one axis of a
         device, a joint at its pose)."""
         ...

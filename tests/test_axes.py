@@ -74,17 +74,19 @@ def test_axes_config_round_trips_through_toml() -> None:
     doc = _doc(N, trajectory=[[0.02, "hold"], [0.14, [0.008, 0.004, "hold"]], [0.14, 0.0]],
                x_w=[0.005, "none", 0.003], seed=[1, 2, 3], K_h=[300.0, 250.0, 300.0])
     doc["plant"] = {"m_s": [0.035, 0.05, 0.03]}
-    doc["controller"] = {"m_s_nom": 0.035}
+    doc["controller"] = {"m_s_nom": 0.035, "m_m_nom": [0.035, 0.04, 0.045]}
     cfg = config_from_dict(doc, "axes.toml")
     text = config_to_toml(cfg)
     assert "[axes]\nn = 3" in text
     assert "m_s = [0.035, 0.05, 0.03]" in text
+    assert "m_m_nom = [0.035, 0.04, 0.045]" in text and "m_s_nom = 0.035" in text
     assert 'x_w = [0.005, "none", 0.003]' in text
     assert '[0.14, [0.008, 0.004, "hold"]]' in text
     again = parse_config(tomllib.loads(text), "again.toml")
     assert again.params == cfg.params
     a1 = cfg.params.axis(1)
     assert a1.axes.n == 1 and a1.plant.m_s == 0.05
+    assert a1.m_m_nom == 0.04 and a1.m_s_nom == 0.035
     tap = a1.scenario("tap")
     assert tap.x_w is None and tap.seed == 2 and tap.K_h == 250.0
     assert tap.trajectory[1] == (0.14, 0.004) and not tap.per_axis
@@ -149,6 +151,17 @@ def _per_axis_doc() -> dict[str, Any]:
     return doc
 
 
+def same_as_singles(many: Pipeline, singles: list[Pipeline], engine: str) -> Any:
+    """Axis k of ``many`` has exactly the metrics of ``singles[k]`` on ``engine``, on every
+    scenario; the n-axis simulation."""
+    sn = simulate(many, "all", engine)
+    for k, one in enumerate(singles):
+        s1 = simulate(one, "all", engine)
+        for name in ("tap", "free2"):
+            assert sn.axes[name][k].metrics == s1.metrics(name), (engine, name, k)
+    return sn
+
+
 def test_each_axis_gets_the_metrics_of_its_own_single_axis_run() -> None:
     """Different trajectories, walls, hands, noise seeds and slave masses per axis: axis k
     of the n-axis run has exactly the metrics of the single-axis config made of axis k's
@@ -157,11 +170,7 @@ def test_each_axis_gets_the_metrics_of_its_own_single_axis_run() -> None:
     many = _pipe(doc)
     singles = [_pipe(_axis_doc(doc, k)) for k in range(N)]
     for engine in ("float", "fixed"):
-        sn = simulate(many, "all", engine)
-        for k, one in enumerate(singles):
-            s1 = simulate(one, "all", engine)
-            for name in ("tap", "free2"):
-                assert sn.axes[name][k].metrics == s1.metrics(name), (engine, name, k)
+        sn = same_as_singles(many, singles, engine)
         for name in ("tap", "free2"):  # the scenario's figures: each its worst axis
             per = [t.metrics for t in sn.axes[name]]
             top = sn.metrics(name)
@@ -230,21 +239,6 @@ def test_bad_axes_config_is_one_clear_line(change: dict[str, Any], needle: str) 
     with pytest.raises(UserError) as e:
         config_from_dict(doc, "bad.toml")
     assert needle in str(e.value) and "\n" not in str(e.value)
-
-
-def test_an_axis_whose_plant_would_change_the_controller_is_refused(tmp_path: Path) -> None:
-    """One datapath: a per-axis mass that the controller's model would follow (m_s_nom not
-    given) is refused, naming the constant and the fix; every command that needs the graph
-    says so in one line and writes nothing."""
-    path = tmp_path / "bad.toml"
-    path.write_text('[axes]\nn = 2\n[plant]\nm_s = [0.035, 0.05]\n')
-    out = tmp_path / "fig.png"
-    r = subprocess.run([exe(), "simulate", "--config", str(path), "--plot", str(out)],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 2 and r.stdout == ""
-    assert "axis 1's [plant] values change the controller's constant" in r.stderr
-    assert "m_s_nom" in r.stderr and len(r.stderr.strip().splitlines()) == 1
-    assert not out.exists()
 
 
 def test_axes_beyond_the_period_are_refused_in_one_line(tmp_path: Path) -> None:
@@ -385,7 +379,7 @@ def _axes_set(pipe: Pipeline, steps: int, seed: int = 3) -> Any:
 
     n = pipe.cfg.params.axes.n
     codes = [stress_codes(steps, seed=seed + k) for k in range(n)]
-    out, oc, of, _ = open_loop(pipe.design, codes)
+    out, oc, of, _ = open_loop(pipe.design, codes, axes=range(n))
     per = [VectorSet("axes", "stress", codes[k], out[k], of[k], oc[k]) for k in range(n)]
     return dataclasses.replace(per[0], axes=tuple(per[1:]))
 

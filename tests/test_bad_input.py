@@ -64,6 +64,19 @@ def build(p):
     return GraphBuilder().build([])
 """
 #: (id, files to create, arguments, text the error line must contain); {d} is the folder
+#: a controller whose friction table follows each axis's f_coulomb: refused (one datapath)
+AXIS_TABLE = """from fxp_bilateral.controllers import GraphBuilder, Op
+def build(p):
+    b = GraphBuilder()
+    b.input("pos_m", p.sensors.adc_bits, "in")
+    b.input("pos_s", p.sensors.adc_bits, "in")
+    b.op("e", Op.SUB, "pos_m", "pos_s")
+    b.lut("fr", "e", [0.0, p.plant.f_coulomb, 1.0], x_min=0.0, x_max=2.0)
+    b.output("dac_m", Op.NEG, "fr", bits=p.sensors.dac_bits)
+    b.output("dac_s", Op.NEG, "e", bits=p.sensors.dac_bits)
+    return b.build(["dac_m", "dac_s"])
+"""
+
 CASES: list[tuple[str, dict[str, str], list[str], str]] = [
     ("toml-syntax", {"c.toml": "[plant\nm_m = 1"}, ["simulate", "--config", "{d}/c.toml"],
      "invalid TOML"),
@@ -127,11 +140,19 @@ CASES: list[tuple[str, dict[str, str], list[str], str]] = [
      ["simulate", "--config", "{d}/c.toml"], "K_e"),
     ("scenario-all", {"c.toml": f"[scenarios.all]\n{TRAJ}\n"},
      ["simulate", "--config", "{d}/c.toml"], "reserved"),
+    ("axes-controller-list-length",
+     {"c.toml": "[axes]\nn = 3\n[controller]\nm_m_nom = [0.035, 0.04]\n"},
+     ["simulate", "--config", "{d}/c.toml"], "[controller].m_m_nom has 2 values but [axes] n = 3"),
+    ("axes-controller-list-bad", {"c.toml": "[axes]\nn = 2\n[controller]\nm_s_nom = [0.035, -1]\n"},
+     ["simulate", "--config", "{d}/c.toml"], "[controller].m_s_nom[1]"),
+    ("controller-list-one-axis", {"c.toml": "[controller]\nm_s_nom = [0.035, 0.04]\n"},
+     ["simulate", "--config", "{d}/c.toml"], "[controller].m_s_nom is a list but [axes] n = 1"),
     ("axes-list-length", {"c.toml": "[axes]\nn = 3\n[plant]\nm_s = [0.035, 0.04]\n"},
      ["simulate", "--config", "{d}/c.toml"], "[plant].m_s has 2 values but [axes] n = 3"),
-    ("axes-constant-per-axis", {"c.toml": "[axes]\nn = 2\n[plant]\nm_s = [0.035, 0.05]\n"},
+    ("axes-table-per-axis", {"c.toml": '[controller]\nname = "ctl.py:build"\n[axes]\nn = 2\n'
+                             "[plant]\nf_coulomb = [0.05, 0.1]\n", "ctl.py": AXIS_TABLE},
      ["generate", "verilog", "--config", "{d}/c.toml", "--out", "{d}/gen"],
-     "change the controller's constant"),
+     "differs from axis 0's at node fr_tab (its table's entries)"),
     ("axes-over-the-period", {"c.toml": "[axes]\nn = 40\n[hardware]\ndsp = 1\n"},
      ["generate", "vhdl", "--config", "{d}/c.toml", "--out", "{d}/gen"], "at most 30 axes fit"),
     ("arm-at-its-singularity", {"c.toml": '[axes]\nplant = "planar2"\n[arm]\nq2 = 0.0\n'},

@@ -177,7 +177,7 @@ def controller_ss(graph: Graph, consts: Mapping[str, float],
                 taken.append((n.name, what))
             else:  # pragma: no cover - every op is handled above
                 raise ValueError(f"node {n.name}: unknown op {n.op}")
-    nxt = np.array([form[graph.source_of(graph[r]).name] for r in regs]).reshape(nx, width)
+    nxt = np.array([form[graph[r].args[0]] for r in regs]).reshape(nx, width)
     out = np.array([form[o] for o in graph.outputs]).reshape(len(graph.outputs), width)
     keep = _needed_states(nxt[:, :nx], out[:, :nx])
     A = nxt[np.ix_(keep, keep)]

@@ -366,7 +366,7 @@ def operating_point(pipe: Run, sc: Scenario) -> tuple[float, dict[str, float]]:
 def axis_pipeline(pipe: Run, k: int) -> Run:
     """The single-axis pipeline of axis ``k`` of a device of several axes: the axis's plant
     and scenario values, the device's one controller graph and design."""
-    return pipe.with_params(pipe.cfg.params.axis(k))
+    return pipe.with_params(pipe.cfg.params.axis(k), k)
 
 
 @dataclass(frozen=True)
@@ -459,10 +459,10 @@ def _arm_joints(pipe: Run) -> list[tuple[Run, ArmJoint]]:
             if not linear:
                 codes = runs[(sc.name, k)].codes
                 assert codes is not None
-                points[sc.name] = ((i + 1) * Ts, values_at_end(pipe.float_model,
-                                                               codes[: i + 1]))
+                points[sc.name] = ((i + 1) * Ts, values_at_end(
+                    pipe.float_model.at_axis(k), codes[: i + 1]))
         walls = [s for s in scs if s.x_w is not None]
         ref = (walls or scs)[0].name
         params = dataclasses.replace(plants[ref], scenarios=tuple(scs))
-        out.append((pipe.with_params(params), ArmJoint(tuple(poses), plants, points)))
+        out.append((pipe.with_params(params, k), ArmJoint(tuple(poses), plants, points)))
     return out

@@ -59,7 +59,8 @@ def compare_with_float(float_model: FloatController, fixed: Sequence[RunResult],
     LSB, force DAC LSB: a step counts when either motor's difference exceeds it)."""
     codes = [r.codes for r in fixed]
     assert all(c is not None for c in codes)
-    dac_float, _, _, _ = open_loop(float_model, codes)  # type: ignore[arg-type]
+    dac_float, _, _, _ = open_loop(float_model, codes,  # type: ignore[arg-type]
+                                    axes=[r.axis for r in fixed])
     out: dict[tuple[str, int], dict[str, Any]] = {}
     for fx, fl, df in zip(fixed, ref, dac_float, strict=True):
         assert fx.codes is not None and fl.codes is not None and fx.dac is not None

@@ -145,7 +145,8 @@ def divergence(design: Design, float_model: FloatController, runs: Sequence[RunR
     g = design.graph
     codes = [r.codes for r in runs]
     assert all(c is not None for c in codes)
-    d = diff_nodes(design, float_model, codes)  # type: ignore[arg-type]
+    d = diff_nodes(design, float_model, codes,  # type: ignore[arg-type]
+                   axes=[r.axis for r in runs])
     splits = [s for b, r in enumerate(runs)
               if (s := _split(design, float_model, g, r, d.first_split[b], d.split_steps[b]))]
     rows = []
@@ -178,8 +179,9 @@ def _split(design: Design, float_model: FloatController, g: Graph, r: RunResult,
     assert r.codes is not None
     head = [r.codes[: k + 1]]
     want = [node.name, *args]
-    fx = real_values(design, want, record_nodes(design, head, want)[0][-1:])[0]
-    fl = record_nodes(float_model, head, want)[0][-1]
+    ax = [r.axis]
+    fx = real_values(design, want, record_nodes(design, head, want, ax)[0][-1:])[0]
+    fl = record_nodes(float_model, head, want, ax)[0][-1]
     ops = tuple(Operand(a, float(fx[i + 1]), float(fl[i + 1])) for i, a in enumerate(args))
     if g.is_boolean(node.name):
         vx: bool | int = bool(fx[0])

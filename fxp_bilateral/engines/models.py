@@ -24,9 +24,17 @@ class Arithmetic(StrEnum):
 
 @dataclass(frozen=True)
 class FloatController:
-    """The float64 reference: exact constants, float DAC model (round half up)."""
+    """The float64 reference: exact constants, float DAC model (round half up); ``axis``:
+    which axis's values its per-axis constants take."""
 
     graph: Graph
+    axis: int = 0
+
+    def at_axis(self, k: int) -> FloatController:
+        """The same controller on axis ``k`` of the device (its per-axis constants' values
+        there)."""
+        return self if k == self.axis or not self.graph.per_axis else FloatController(
+            self.graph, k)
 
     @property
     def arithmetic(self) -> Arithmetic:
@@ -37,7 +45,9 @@ class FloatController:
         return True
 
     def const_row(self) -> np.ndarray:
-        return np.array([n.value for n in self.graph.consts], dtype=np.float64)
+        a = self.axis
+        return np.array([n.value if n.axis_values is None else n.axis_values[a]
+                         for n in self.graph.consts], dtype=np.float64)
 
     def type_table(self) -> np.ndarray:
         """None to read: the float program has no per-instruction table."""
@@ -49,14 +59,21 @@ class FloatController:
 
 @dataclass(frozen=True)
 class FixedController:
-    """A fixed-point design, bit-accurate: its netlist's constants and cell steps."""
+    """A fixed-point design, bit-accurate: its netlist's constants and cell steps; ``axis``:
+    which axis's raw integers its per-axis constants take (one netlist for every axis)."""
 
     design: Design
     netlist: Netlist
+    axis: int = 0
 
     @classmethod
-    def of(cls, design: Design) -> FixedController:
-        return cls(design, lower(design))
+    def of(cls, design: Design, axis: int = 0) -> FixedController:
+        return cls(design, lower(design), axis)
+
+    def at_axis(self, k: int) -> FixedController:
+        """The same design on axis ``k`` of the device."""
+        return self if k == self.axis or not self.netlist.per_axis else FixedController(
+            self.design, self.netlist, k)
 
     @property
     def graph(self) -> Graph:
@@ -77,7 +94,7 @@ class FixedController:
         return lower_programs(self.netlist, self.graph)
 
     def const_row(self) -> np.ndarray:
-        return const_row(self.netlist)
+        return const_row(self.netlist, self.axis)
 
     def type_table(self) -> np.ndarray:
         return self.lowered.table

@@ -185,9 +185,10 @@ def _lower_programs(nl: Netlist, graph: Graph) -> Lowered:
                    tuple(rom), nxt, tuple(cells))
 
 
-def const_row(nl: Netlist) -> np.ndarray:
-    """The constants' raw integers in graph order (the engine's constant slots)."""
-    vals = [k.raw for k in nl.consts]
+def const_row(nl: Netlist, axis: int = 0) -> np.ndarray:
+    """The constants' raw integers on ``axis`` in graph order (the engine's constant
+    slots)."""
+    vals = [k.raw_at(axis) for k in nl.consts]
     return np.array(vals, dtype=np.int64 if nl.fits_int64 else object)
 
 

@@ -27,7 +27,8 @@ from .program import Lowered, Program
 
 __all__ = ["Arithmetic", "FixedController", "FloatController", "Model", "Run", "RunResult",
            "axis_runs", "simulate",
-           "simulate_vs_float", "open_loop", "open_loop_batch", "STAT_FIELDS", "PHYS_FIELDS"]
+           "simulate_vs_float", "open_loop", "open_loop_batch", "on_axes", "STAT_FIELDS",
+           "PHYS_FIELDS"]
 
 #: names of the per-run metric accumulators S[b, :] written by the kernels
 STAT_FIELDS = tuple(f.name.lower() for f in physics.St)
@@ -41,7 +42,7 @@ PHYS_FIELDS = ("x_m", "x_s", "f_h", "f_e", "v_m", "v_s")
 @dataclass(frozen=True)
 class Run:
     """One closed-loop run: parameters, scenario and controller implementation (a design
-    stands for its bit-accurate model)."""
+    stands for its bit-accurate model), on axis ``axis`` (its per-axis constants)."""
 
     params: Params
     scenario: Scenario
@@ -55,7 +56,8 @@ class Run:
                  axis: int = 0, arm: Arm | None = None) -> None:
         object.__setattr__(self, "params", params)
         object.__setattr__(self, "scenario", scenario)
-        object.__setattr__(self, "model", as_model(model))
+        # axis k runs its per-axis constants (the model's values there)
+        object.__setattr__(self, "model", as_model(model).at_axis(axis))
         object.__setattr__(self, "axis", axis)
         object.__setattr__(self, "arm", arm)
 
@@ -165,7 +167,7 @@ def _wide(models: Sequence[Model], steps: int | None) -> Netlist | None:
     intermediates exceed 62 bits but whose words fit int64, under ``FXPB_KERNEL`` auto (when
     it pays: :func:`.kernel.wide_pays`; ``steps`` None: not weighed) or design; else None."""
     m0 = models[0]
-    if (not isinstance(m0, FixedController) or m0.exact_int64
+    if (not isinstance(m0, FixedController) or m0.exact_int64 or m0.netlist.per_axis
             or kernel_kind() not in ("auto", "design")
             or wide_rows(m0.netlist, m0.lowered) is None):
         return None
@@ -466,7 +468,7 @@ def simulate_vs_float(runs: Sequence[Run], float_model: FloatController,
         REFI = np.array([names.index(r.key) for r in part], dtype=np.int64)
         B = len(part)
         ctl = _ctl([r.model for r in part], prog, exact64, wide is not None)
-        fctl = _ctl([float_model] * B, prog, True)
+        fctl = _ctl([float_model.at_axis(r.axis) for r in part], prog, True)  # each run's axis
         eng = (wide_kernel(prog, wide) if wide is not None
                else _compiled(eng, prog, ctl, int(plant.NSTEPS.sum()),
                               _lowered([r.model for r in part])))
@@ -509,14 +511,27 @@ def _dispatch(fn: Callable[..., None], B: int, parallel: bool, head: tuple[Any, 
             f.result()
 
 
-def open_loop(model: Model | Design, codes: Sequence[np.ndarray], track_ranges: bool = False
+def on_axes(model: Model | Design, n: int, axes: Sequence[int] | None) -> list[Model]:
+    """``n`` runs of one controller, run b on axis ``axes[b]`` (its per-axis constants;
+    None: every run on axis 0)."""
+    m = as_model(model)
+    if axes is None:
+        return [m] * n
+    if len(axes) != n:
+        raise ValueError(f"{len(axes)} axes for {n} runs")
+    return [m.at_axis(k) for k in axes]
+
+
+def open_loop(model: Model | Design, codes: Sequence[np.ndarray], track_ranges: bool = False,
+              axes: Sequence[int] | None = None
               ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray | None]:
-    """Run the controller alone on recorded ADC codes: one (N, 2) array per run.
+    """Run the controller alone on recorded ADC codes: one (N, 2) array per run, run b on
+    axis ``axes[b]`` of the device (None: axis 0).
 
     Returns the DAC codes per run, overflow counts (B, nq), first overflow steps (B, nq) and
     (optionally) node ranges (B, n_nodes, 2).
     """
-    return open_loop_batch([model] * len(codes), codes, track_ranges)
+    return open_loop_batch(on_axes(model, len(codes), axes), codes, track_ranges)
 
 
 def open_loop_batch(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
@@ -601,13 +616,14 @@ def fast_engine(model: Model | Design) -> bool:
     return m.exact_int64 or _wide([m], None) is not None
 
 
-def record_nodes(model: Model | Design, codes: Sequence[np.ndarray], nodes: Sequence[str]
-                 ) -> list[np.ndarray]:
-    """The controller fed ``codes`` (open loop: one (N, n_inputs) array per run), recording
+def record_nodes(model: Model | Design, codes: Sequence[np.ndarray], nodes: Sequence[str],
+                 axes: Sequence[int] | None = None) -> list[np.ndarray]:
+    """The controller fed ``codes`` (open loop: one (N, n_inputs) array per run, run b on axis
+    ``axes[b]``), recording
     the named nodes at every step: one (N, len(nodes)) array per run, the raw integers of a
     fixed-point design (int64, or Python integers on the exact engine), real values of the
     float reference (a register: the value it holds during the step)."""
-    ob = _open_batch([model] * len(codes), codes)
+    ob = _open_batch(on_axes(model, len(codes), axes), codes)
     g = ob.prog.graph
     idx = {n.name: i for i, n in enumerate(g)}
     NODES = np.array([idx[n] for n in nodes], dtype=np.int64)
@@ -649,10 +665,11 @@ class NodeDiffs:
 
 
 def diff_nodes(design: Design, float_model: FloatController,
-               codes: Sequence[np.ndarray]) -> NodeDiffs:
+               codes: Sequence[np.ndarray], axes: Sequence[int] | None = None) -> NodeDiffs:
     """The fixed-point design and the float reference controller fed the same ``codes``
-    (open loop, each from its own reset), compared at every step and node."""
-    ob = _open_batch([design] * len(codes), codes)
+    (open loop, each from its own reset; run b on axis ``axes[b]``), compared at every step
+    and node."""
+    ob = _open_batch(on_axes(design, len(codes), axes), codes)
     g = ob.prog.graph
     LSB = np.zeros(len(g))
     for j, n in enumerate(g):
@@ -661,7 +678,7 @@ def diff_nodes(design: Design, float_model: FloatController,
         elif n.op not in (Op.TABLE, Op.INPUT):
             LSB[j] = float(design.fx(n.name).lsb)
     B = len(codes)
-    fctl = _ctl([float_model] * B, ob.prog, True)
+    fctl = _ctl(on_axes(float_model, B, axes), ob.prog, True)
     acc = _acc(B, ob.prog, Arithmetic.FIXED, ob.exact64, False)
     D, AT = np.zeros((B, len(g))), np.full((B, len(g)), -1, dtype=np.int64)
     PEAK = np.zeros((B, len(g)))

@@ -217,10 +217,11 @@ def _optimize(pipe: Run, tolerance: Tolerance, cost_kind: str, names: list[str],
     # verify on the stress set: which nodes extreme codes drive into overflow
     codes = stress_codes(bits=pipe.cfg.params.sensors.adc_bits)
     stress: dict[str, list[str]] = {}
+    n_axes = pipe.cfg.params.axes.n if pipe.graph.per_axis else 1  # every axis's constants
     for label, c in (("uniform", start), ("optimised", best)):
-        _, oc, _, _ = open_loop(c.design, [codes])
-        stress[label] = [n.name for n, k in zip(c.design.graph.quantized, oc[0], strict=True)
-                         if k]
+        _, oc, _, _ = open_loop(c.design, [codes] * n_axes, axes=range(n_axes))
+        stress[label] = [n.name for n, k in zip(c.design.graph.quantized, oc.sum(axis=0),
+                                                strict=True) if k]
     # the tolerance searched with (zero overflows): the written config and its header agree
     return OptResult(cost_kind, s.tol, tuple(names), uniform_wl, start, best, rounds,
                      s.evaluations, time.perf_counter() - t0, stress)

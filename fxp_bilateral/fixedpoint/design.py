@@ -26,6 +26,7 @@ from functools import cached_property
 from typing import Any
 
 from ..errors import UserError
+from ..model.axes import at_axis
 from ..model.graph import Graph, Op
 from .fxtype import FxType, Overflow, Round, parse_type, quantize_fraction
 
@@ -205,6 +206,21 @@ class Design:
         return out
 
     @cached_property
+    def axis_const_raw(self) -> dict[str, tuple[int, ...]]:
+        """Per-axis constants (:attr:`Graph.per_axis`): their raw integer on every axis."""
+        return {n.name: tuple(quantize_fraction(Fraction(v), self.fx(n.name), Round.HALF_EVEN,
+                                                Overflow.SATURATE)[0]
+                              for v in n.axis_values or ())
+                for n in self.graph.per_axis}
+
+    def at_axis(self, k: int) -> Design:
+        """This design on axis ``k`` of the device: the same types, every per-axis constant
+        its value there (this design itself when none is per axis)."""
+        if not self.graph.per_axis:
+            return self
+        return Design(at_axis(self.graph, k), self.types, self.name)
+
+    @cached_property
     def table_raw(self) -> dict[str, tuple[int, ...]]:
         """Raw integers of the tables' entries: round-half-even, saturate (as constants)."""
         out = {}
@@ -216,14 +232,16 @@ class Design:
         return out
 
     def const_error(self, name: str) -> tuple[float, float]:
-        """(absolute, relative) quantization error of a constant; of a table: its entries'
-        largest absolute error and the largest relative one."""
+        """(absolute, relative) quantization error of a constant; of a table or a per-axis
+        constant: its entries' largest absolute error and the largest relative one."""
         n = self.graph[name]
         lsb = self.fx(name).lsb
-        if n.table is not None:
+        vals = n.table if n.table is not None else n.axis_values
+        if vals is not None:  # a table, or a constant per axis: the largest errors
+            raws = self.table_raw[name] if n.table is not None else self.axis_const_raw[name]
             errs = [float(Fraction(r) * lsb - Fraction(v))
-                    for r, v in zip(self.table_raw[name], n.table, strict=True)]
-            rel = [e / v for e, v in zip(errs, n.table, strict=True) if v]
+                    for r, v in zip(raws, vals, strict=True)]
+            rel = [e / v for e, v in zip(errs, vals, strict=True) if v]
             return max(errs, key=abs), max(rel, key=abs, default=0.0)
         assert n.value is not None
         q = Fraction(self.const_raw[name]) * lsb
@@ -243,16 +261,18 @@ class Design:
         for n in self.graph.consts:
             assert n.value is not None
             t = self.fx(n.name)
-            _, ovf = quantize_fraction(Fraction(n.value), t, Round.HALF_EVEN, Overflow.SATURATE)
-            if ovf:
-                raise UserError(
-                    f"constant {n.name} = {n.value:.6g} cannot be represented in {t} "
-                    f"(range {float(t.min_value):.6g}..{float(t.max_value):.6g}); "
-                    "widen its type in [types.nodes]")
-            if self.const_raw[n.name] == 0 and n.value != 0:
-                raise UserError(
-                    f"constant {n.name} = {n.value:.6g} quantizes to 0 in {t}; give it more "
-                    "fraction bits in [types.nodes]")
+            for k, v in enumerate(n.axis_values or (n.value,)):
+                on = f" (axis {k})" if n.axis_values else ""
+                raw, ovf = quantize_fraction(Fraction(v), t, Round.HALF_EVEN, Overflow.SATURATE)
+                if ovf:
+                    raise UserError(
+                        f"constant {n.name} = {v:.6g}{on} cannot be represented in {t} "
+                        f"(range {float(t.min_value):.6g}..{float(t.max_value):.6g}); "
+                        "widen its type in [types.nodes]")
+                if raw == 0 and v != 0:
+                    raise UserError(
+                        f"constant {n.name} = {v:.6g}{on} quantizes to 0 in {t}; give it more "
+                        "fraction bits in [types.nodes]")
 
     # --- identity ---------------------------------------------------------------------------------
     def canonical(self) -> list[dict[str, Any]]:
@@ -268,7 +288,8 @@ class Design:
                 if n.quantizes:
                     row["round"], row["overflow"] = t.rnd.value, t.ovf.value
             if n.op is Op.CONST:
-                row["raw"] = self.const_raw[n.name]
+                row["raw"] = (list(self.axis_const_raw[n.name]) if n.axis_values else
+                              self.const_raw[n.name])
             if n.op is Op.TABLE:
                 row["raw"] = list(self.table_raw[n.name])
             rows.append(row)
@@ -308,8 +329,8 @@ def resolve_design(graph: Graph, table: Mapping[str, Any], src: str,
         if n.op in (Op.CONST, Op.TABLE):
             if fx is None:
                 w = wl or tc.const_wl
-                fx = (_table_type(n.table, w) if n.table is not None else
-                      _const_type(n.value or 0.0, w))
+                vals = n.table if n.table is not None else n.axis_values
+                fx = _table_type(vals, w) if vals else _const_type(n.value or 0.0, w)
             types[n.name] = NodeType(fx, Round.HALF_EVEN, Overflow.SATURATE)
             continue
         if fx is None:

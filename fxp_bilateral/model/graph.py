@@ -9,7 +9,9 @@ Cells (``Op``) and what they compute, exactly, before the node's own quantizatio
 op        operands      exact result
 ========  ============  ============================================================
 INPUT     —             an I/O value (ADC code), given per step
-CONST     —             ``value`` (a real number; quantized once to the node's type)
+CONST     —             ``value`` (a real number; quantized once to the node's type);
+                        with ``axis_values`` one value per axis of an ``[axes] n`` device
+                        (``value`` is axis 0's): a small ROM indexed by the axis
 TABLE     —             ``table`` (real numbers on a uniform grid; quantized once, like
                         constants, to the node's type): read only by TVAL, TDELTA, TFRAC
 DELAY     src           src's value of the previous step (a state register, same type as
@@ -139,7 +141,10 @@ class Node:
     name: str
     op: Op
     args: tuple[str, ...] = ()
-    value: float | None = None  #: CONST only: the exact real value
+    value: float | None = None  #: CONST only: the exact real value (axis 0's)
+    #: CONST only: the value on each axis of a device (axis_values[0] == value), or None:
+    #: the same on every axis
+    axis_values: tuple[float, ...] | None = None
     table: tuple[float, ...] | None = None  #: TABLE only: the exact entries (N ≥ 2)
     prime: bool = False  #: DELAY only: first step outputs the source's current value
     group: str = ""  #: a design group, e.g. "velocity", "observer", "const"
@@ -153,6 +158,11 @@ class Node:
             raise ValueError(f"node {self.name}: only CONST nodes carry a value")
         if (self.op is Op.TABLE) != (self.table is not None):
             raise ValueError(f"node {self.name}: only TABLE nodes carry a table")
+        if self.axis_values is not None and (
+                self.op is not Op.CONST or len(self.axis_values) < 2
+                or self.axis_values[0] != self.value):
+            raise ValueError(f"node {self.name}: axis_values are a CONST's values on two or "
+                             "more axes, the first its value")
 
     @property
     def quantizes(self) -> bool:
@@ -301,13 +311,17 @@ class Graph:
     def tables(self) -> tuple[Node, ...]:
         return self.of(Op.TABLE)
 
+    @property
+    def per_axis(self) -> tuple[Node, ...]:
+        """The constants whose value differs between the axes (:mod:`.axes`)."""
+        return tuple(n for n in self.nodes if n.axis_values is not None)
+
     def is_decision(self, name: str) -> bool:
         """A discrete decision: a Boolean, or the segment a table on breakpoints chose."""
         return self.is_boolean(name) or self[name].op is Op.SEG
 
     def is_boolean(self, name: str) -> bool:
-        """Whether a node's value is a Boolean (a comparison, AND/OR/NOT, or a register of
-        one)."""
+        """Whether a node's value is a Boolean (a comparison, AND/OR/NOT, or its register)."""
         n = self[name]
         while n.op is Op.DELAY:
             n = self[n.args[0]]
@@ -317,9 +331,6 @@ class Graph:
     def quantized(self) -> tuple[Node, ...]:
         """Nodes that quantize, in graph order: the order of the overflow flag bits."""
         return tuple(n for n in self.nodes if n.quantizes)
-
-    def source_of(self, delay: Node) -> Node:
-        return self[delay.args[0]]
 
     def type_owner(self, name: str) -> str:
         """The node whose type ``name`` carries (a DELAY holds its source's type)."""

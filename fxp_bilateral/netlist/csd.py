@@ -83,10 +83,13 @@ class ShiftAdd:
 
 def shift_add_of(nl: Netlist, c: Cell) -> ShiftAdd | None:
     """The shift-add of a product (a cell whose program multiplies, :func:`.ir.products`) by
-    one non-zero constant (None: a product of two variables, or by 0)."""
+    one non-zero constant (None: a product of two variables, or by 0, or by a per-axis
+    constant: the axes' values share one multiplier)."""
     a, b = c.operands
     if (a.kind is Kind.CONST) == (b.kind is Kind.CONST):
         return None
     i, k = (1, a.src) if a.kind is Kind.CONST else (0, b.src)
-    raw = next(x.raw for x in nl.consts if x.name == k)
-    return ShiftAdd(c.name, i, k, signed_digits(raw)) if raw else None
+    const = next(x for x in nl.consts if x.name == k)
+    if const.per_axis:
+        return None
+    return ShiftAdd(c.name, i, k, signed_digits(const.raw)) if const.raw else None

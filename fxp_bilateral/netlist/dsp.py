@@ -69,8 +69,12 @@ class Product:
             "dsp48e" if self.dsp48e else "logic")
 
 
-def _const_width(raw: int) -> int:
-    """Signed bits of a constant multiplier without its trailing zeros (0: ±2^k, a shift)."""
+def _const_width(raws: tuple[int, ...]) -> int:
+    """Signed bits of a constant multiplier without its trailing zeros (0: ±2^k, a shift);
+    a per-axis constant (several raws, a ROM of the axes): a multiplier of them all."""
+    if len(raws) > 1:
+        return signed_bits(*raws)
+    raw = raws[0]
     if raw == 0:
         return 0
     while raw % 2 == 0:
@@ -78,7 +82,7 @@ def _const_width(raw: int) -> int:
     return 0 if raw in (1, -1) else signed_bits(raw)
 
 
-def _operand_width(nl: Netlist, o: Operand, consts: dict[str, int]) -> int:
+def _operand_width(nl: Netlist, o: Operand, consts: dict[str, tuple[int, ...]]) -> int:
     """Bits a multiplier needs for an operand (module doc)."""
     if o.kind is Kind.CONST:
         return _const_width(consts[o.src])
@@ -95,14 +99,14 @@ def _operand_width(nl: Netlist, o: Operand, consts: dict[str, int]) -> int:
     return max(1, o.word.signed_width - zeros)
 
 
-def _widths(nl: Netlist, c: Cell, consts: dict[str, int]) -> tuple[int, int]:
+def _widths(nl: Netlist, c: Cell, consts: dict[str, tuple[int, ...]]) -> tuple[int, int]:
     a, b = c.operands
     return _operand_width(nl, a, consts), _operand_width(nl, b, consts)
 
 
 def product_dsp48e(nl: Netlist, c: Cell) -> int:
     """DSP48E slices of one product on a multiplier (module doc)."""
-    wa, wb = _widths(nl, c, {k.name: k.raw for k in nl.consts})
+    wa, wb = _widths(nl, c, {k.name: k.raws for k in nl.consts})
     return 0 if min(wa, wb) <= 1 else dsp48e_count(wa, wb)
 
 
@@ -127,7 +131,7 @@ def shift_adds(nl: Netlist, const_mult: str = "dsp") -> dict[str, ShiftAdd]:
 def products(nl: Netlist, const_mult: str = "dsp") -> list[Product]:
     """Every product of the netlist with its widths and slices (shift-adds: 0 slices)."""
     out = []
-    consts = {k.name: k.raw for k in nl.consts}
+    consts = {k.name: k.raws for k in nl.consts}
     sas = shift_adds(nl, const_mult)
     for c in ir_products(nl):
         a, b = c.operands

@@ -122,12 +122,14 @@ def execute(p: Prim, st: State, tmps: dict[str, int], rom: dict[str, tuple[int, 
             assert_never(p)
 
 
-def run(nl: Netlist, codes: Sequence[Sequence[int]]) -> tuple[list[tuple[int, ...]], State]:
-    """The controller on input codes (one row per step: every input's code): the output
-    codes per step and the final state (sticky flags: first step and count per bit)."""
+def run(nl: Netlist, codes: Sequence[Sequence[int]], axis: int = 0
+        ) -> tuple[list[tuple[int, ...]], State]:
+    """The controller on input codes (one row per step: every input's code), on ``axis`` of
+    the device (its per-axis constants): the output codes per step and the final state
+    (sticky flags: first step and count per bit)."""
     st = State()
     for c in nl.consts:
-        st.values[c.name] = c.raw
+        st.values[c.name] = c.raw_at(axis)
     for r in nl.registers:
         st.values[r.name] = r.reset
     progs = {p.name: p for p in programs(nl)}

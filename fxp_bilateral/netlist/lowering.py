@@ -79,9 +79,10 @@ def _lower(d: Design) -> Netlist:
         assert n.value is not None
         w = Word.of(d.fx(n.name))
         raw = d.const_raw[n.name]
+        raws = d.axis_const_raw.get(n.name, ())  # a per-axis constant: every axis's raw
         words[n.name] = w
-        bounds[n.name] = (raw, raw)
-        consts.append(Const(n.name, w, raw, n.value, n.doc))
+        bounds[n.name] = (min(raws or (raw,)), max(raws or (raw,)))
+        consts.append(Const(n.name, w, raw, n.value, n.doc, raws, n.axis_values or ()))
     tables = []
     for n in g.tables:
         assert n.table is not None

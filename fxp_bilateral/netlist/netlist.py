@@ -8,7 +8,8 @@ of it on purpose: it recomputes the arithmetic from the graph and the types.)
 
 Values. Every value is a two's complement or unsigned integer word (:class:`Word`): ``raw``
 with ``value = raw · 2^−frac``. There are four kinds: the inputs (ADC codes, integers), the
-constants (raw integers, quantized once, round-half-even), the registers (a previous
+constants (raw integers, quantized once, round-half-even; a per-axis constant has one per
+axis of the device, and every bound below holds on every axis), the registers (a previous
 period's value of a cell, reset to 0) and the cells (operations, each quantizing its result).
 
 The arithmetic of one cell, exactly as every target computes it:
@@ -138,13 +139,29 @@ class Const:
 
     name: str
     word: Word
-    raw: int
-    value: float  #: the exact real value it stands for
+    raw: int  #: axis 0's raw integer
+    value: float  #: the exact real value it stands for (axis 0's)
     doc: str = ""
+    #: a per-axis constant: its raw integer on every axis (a ROM indexed by the axis), else ()
+    axis_raws: tuple[int, ...] = ()
+    axis_values: tuple[float, ...] = ()  #: and the exact values
 
     @property
     def quantized(self) -> Fraction:
         return Fraction(self.raw) * Fraction(2) ** (-self.word.frac)
+
+    @property
+    def per_axis(self) -> bool:
+        return bool(self.axis_raws)
+
+    def raw_at(self, axis: int) -> int:
+        """The raw integer on ``axis`` (a constant of every axis: its one raw)."""
+        return self.axis_raws[axis] if self.axis_raws else self.raw
+
+    @property
+    def raws(self) -> tuple[int, ...]:
+        """Every raw integer it takes (one, or one per axis)."""
+        return self.axis_raws or (self.raw,)
 
 
 @dataclass(frozen=True)
@@ -442,6 +459,11 @@ class Netlist:
         names = [v.name for group in (self.inputs, self.consts, self.tables, self.registers,
                                       self.cells, self.logic) for v in group]
         return frozenset(n for n in names if n not in read)
+
+    @cached_property
+    def per_axis(self) -> tuple[Const, ...]:
+        """The constants that differ between the axes (a ROM indexed by the axis)."""
+        return tuple(k for k in self.consts if k.per_axis)
 
     @cached_property
     def max_work_bits(self) -> int:

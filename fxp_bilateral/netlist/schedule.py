@@ -99,6 +99,7 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
     done: set[int] = set()
     heights = _heights(nl)
     progs = {p.name: p for p in programs(nl)}
+    per_axis = frozenset(k.name for k in nl.per_axis)  # read through an axis multiplexer
     slots: dict[str, Slot] = {}
     units = [_UnitBuild(i) for i in range(n_units or 0)]
     swapped: set[str] = set()
@@ -121,7 +122,7 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
                 times = [ready[o.src] for o in st.operands
                          if o.kind not in (Kind.CONST, Kind.TABLE)]
                 s, lv = max(times or [(1, 0)])
-                cost = cell_levels(progs[st.name])
+                cost = cell_levels(progs[st.name], per_axis)
                 slot = Slot(s, lv + cost) if lv + cost <= max_levels else Slot(s + 1, cost)
                 slots[st.name] = slot
                 ready[st.name] = (slot.stage, slot.level)
@@ -155,7 +156,7 @@ def list_schedule(nl: Netlist, n_units: int | None, max_levels: int = MAX_LEVELS
                 if sw:
                     swapped.add(c.name)
             assert isinstance(c, Cell)
-            level = cell_levels(progs[c.name])  # the product's quantizer
+            level = cell_levels(progs[c.name], per_axis)  # the product's quantizer
             slots[c.name] = Slot(t + 1, level, t, None if unit is None else unit.index)
             ready[c.name] = (t + 1, level)
             done.add(i)

@@ -21,7 +21,9 @@ more, truncation, wrapping and exact shifts none. A primitive of constants only 
 (0). A cell's levels are the longest path through its program (:func:`cell_levels`): an add,
 comparison or select 1, abs, min and max 2, a clamp 3 (a comparison, then two
 selects), sign 3, a table read 7 (the index's two clamps, the grid point's limit, the ROM
-read), a segment of N breakpoints 1 + ⌈log2(N − 1)⌉, plus its quantizer's. A stage chains
+read), a segment of N breakpoints 1 + ⌈log2(N − 1)⌉, plus its quantizer's. A constant that
+differs between the axes of a several-axis datapath is a multiplexer of the axes' values
+(one level) where a stage reads it. A stage chains
 cells up to ``max_levels`` levels; the hardware report measures the real depth of the
 synthesized netlist in LUTs and carry cells.
 """
@@ -85,12 +87,15 @@ def prim_levels(p: Prim) -> int:
             assert_never(p)
 
 
-def cell_levels(prog: CellProgram) -> int:
+def cell_levels(prog: CellProgram, per_axis: frozenset[str] = frozenset()) -> int:
     """The longest path through a cell's program, its quantizer included (module doc): its
-    operands arrive at level 0, a value of constants only is folded."""
+    operands arrive at level 0, a value of constants only is folded; a per-axis constant
+    (``per_axis``) arrives at level 1 (its multiplexer of the axes, from the stage's axis)."""
     at: dict[str, int | None] = {}
 
     def arrival(r: Ref) -> int | None:
+        if isinstance(r, Val) and r.name in per_axis:
+            return 1
         if isinstance(r, Lit) or (isinstance(r, Val) and r.kind in (Kind.CONST, Kind.TABLE)):
             return None  # a constant
         return 0 if isinstance(r, Val) else at[r.name]

@@ -83,9 +83,12 @@ class ConstRow:
     abs_error: float
     rel_error: float  #: quantized / value − 1
     entries: int | None = None  #: a table's entry count (None: a constant)
+    axis: int | None = None  #: a per-axis constant: the axis of this row (None: every axis)
 
     def to_json(self) -> dict[str, Any]:
         out = dict(self.__dict__)
+        if self.axis is None:
+            del out["axis"]
         if self.entries is None:
             del out["entries"]
         else:
@@ -190,10 +193,14 @@ def design_of(pipe: Pipeline, with_fixed: bool = True) -> DesignReport:
     consts = []
     for n in d.graph.consts:
         assert n.value is not None
-        err, rel = d.const_error(n.name)
         ft = d.fx(n.name)
-        consts.append(ConstRow(n.name, n.value, str(ft), d.const_raw[n.name],
-                               float(d.const_raw[n.name] * ft.lsb), err, rel))
+        for k in range(len(n.axis_values or (0,))):  # a per-axis constant: a row per axis
+            dk = d.at_axis(k) if n.axis_values else d
+            err, rel = dk.const_error(n.name)
+            raw = dk.const_raw[n.name]
+            consts.append(ConstRow(n.name, dk.graph[n.name].value or 0.0, str(ft), raw,
+                                   float(raw * ft.lsb), err, rel,
+                                   axis=k if n.axis_values else None))
     for n in d.graph.tables:
         assert n.table is not None
         err, rel = d.const_error(n.name)
@@ -241,7 +248,8 @@ def format_design(rep: DesignReport) -> str:
                      "" if n.overflow_count is None else str(n.overflow_count)))
     lines += table(rows, "lllllrr") + [""]
     rows = [("constant", "type", "value", "quantized", "rel err")]
-    rows += [(c.name, c.type, f"{c.value:.8g}", f"{c.quantized:.8g}", f"{c.rel_error:.2e}")
+    rows += [(c.name + ("" if c.axis is None else f" (axis {c.axis})"), c.type,
+              f"{c.value:.8g}", f"{c.quantized:.8g}", f"{c.rel_error:.2e}")
              for c in rep.constants]
     lines += table(rows, "llrrr") + [""]
     rows = [("product", "operands", "widths", "CSD digits", "DSP48E", "")]

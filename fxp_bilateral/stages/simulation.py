@@ -223,9 +223,11 @@ def node_values(runs: Sequence[RunResult], names: Sequence[str]
     model = as_model(runs[0].run.model)
     check_nodes(model.graph, names)
     codes = [r.codes for r in runs]
-    raw = record_nodes(model, codes, names)  # type: ignore[arg-type]
+    axes = [r.axis for r in runs]
+    raw = record_nodes(model, codes, names, axes)  # type: ignore[arg-type]
     out: dict[tuple[str, int], dict[str, np.ndarray]] = {}
-    flt = (record_nodes(FloatController(model.graph), codes, names)  # type: ignore[arg-type]
+    flt = (record_nodes(FloatController(model.graph), codes, names,  # type: ignore[arg-type]
+                        axes)
            if isinstance(model, FixedController) else None)
     for b, r in enumerate(runs):
         vals = real_values(model, names, raw[b])

@@ -90,12 +90,13 @@ class CEmitter:
     def __init__(self, nl: Netlist) -> None:
         self.nl = nl
         self.wide = not nl.fits_int64
+        self.per_axis = {k.name for k in nl.per_axis}
         self._inline: dict[str, str] = {}  #: the cell's Boolean temporaries, as expressions
 
     def ref(self, name: str) -> str:
         k = self.nl.kind(name)
-        if k is Kind.CONST:
-            return f"FXPB_K_{name}"
+        if k is Kind.CONST:  # a per-axis constant: its entry of the axis the step computes
+            return f"FXPB_K_{name}[axis]" if name in self.per_axis else f"FXPB_K_{name}"
         if k is Kind.REGISTER:
             return f"s->{name}"
         if k is Kind.INPUT:
@@ -233,6 +234,7 @@ class CTarget(Target):
         e = CEmitter(nl)
         nq = nl.n_flags
         ins, outs = nl.inputs, nl.outputs
+        axis_arg = ["int axis"] if nl.per_axis else []  # per-axis constants: which axis
         ctx = {
             "header": header_lines(nl, self.options, "Bit-accurate fixed-point controller "
                                    "(C99)."),
@@ -245,7 +247,12 @@ class CTarget(Target):
             "registers": [(r.name, e.store_type(r.name), str(r.word), r.doc)
                           for r in nl.registers],
             "consts": [(k.name, int_literal(k.raw), str(k.word), k.doc, k.value)
-                       for k in nl.consts],
+                       for k in nl.consts if not k.per_axis],
+            # a per-axis constant: an array indexed by the axis (a ROM of the axes)
+            "axis_consts": [(k.name, "fxpb_i128" if not all(
+                -(2**63) <= r < 2**63 for r in k.raws) else "int64_t",
+                [int_literal(r) for r in k.raws], str(k.word), k.doc,
+                ", ".join(f"{v:.9g}" for v in k.axis_values)) for k in nl.per_axis],
             "locals": [(c.name, e.store_type(c.name)) for c in nl.computing],
             "tables": e.tables(),
             "body": self._body(e),
@@ -257,13 +264,14 @@ class CTarget(Target):
             "io_docs": [(i.name, i.word.width, i.doc or "input code") for i in ins]
             + [(o, nl.cell(o).out.width, nl.cell(o).doc or "output code") for o in outs],
             "columns": vector_columns(nl),
-            "step_sig": wrap_call("int fxpb_step", ["fxpb_state_t *s"]
+            "step_sig": wrap_call("int fxpb_step", ["fxpb_state_t *s", *axis_arg]
                                   + [f"int32_t {i.name}" for i in ins]
                                   + [f"int32_t *{o}" for o in outs]),
-            "compute_sig": wrap_call("static void fxpb_compute", ["fxpb_state_t *s"]
+            "compute_sig": wrap_call("static void fxpb_compute", ["fxpb_state_t *s", *axis_arg]
                                      + [f"int32_t {i.name}" for i in ins]
                                      + [f"int32_t *{o}" for o in outs] + ["int *sat"]),
-            "compute_call": wrap_call("fxpb_compute", ["s", *(i.name for i in ins), *outs,
+            "compute_call": wrap_call("fxpb_compute", ["s", *(["axis"] if axis_arg else []),
+                                                       *(i.name for i in ins), *outs,
                                                        "&sat"], ";", indent=4),
             "tb_call": wrap_call("fxpb_step", ["&s"] + [f"(int32_t)in[{k}]"
                                                          for k in range(len(ins))]
@@ -272,7 +280,7 @@ class CTarget(Target):
         }
         if self.options.axes > 1:
             ctx["axes_call"] = wrap_call(
-                "sat |= (uint64_t)fxpb_step", ["&s[a]"]
+                "sat |= (uint64_t)fxpb_step", ["&s[a]", *(["a"] if axis_arg else [])]
                 + [f"in[a][{k}]" for k in range(len(ins))]
                 + [f"&out[a][{k}]" for k in range(len(outs))], " << a;", indent=8)
             ctx["tb_call"] = ["        (void)fxpb_step_axes(s, (const int32_t(*)[N_IN])in, got);"]

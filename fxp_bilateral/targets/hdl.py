@@ -196,6 +196,8 @@ def _value(nl: Netlist, sched: Schedule, name: str, stage: int) -> tuple[str, Sr
     k = nl.kind(name)
     if k is Kind.INPUT:
         return f"r_{name}", Src.INPUT
+    if k is Kind.CONST and nl[name].per_axis:  # type: ignore[union-attr]
+        return const_at_stage(name, stage), Src.CONST  # the entry of the stage's axis
     if k in (Kind.CONST, Kind.TABLE):  # a table is read through its cells' ROMs
         return f"K_{name}", Src.CONST
     if k is Kind.REGISTER:
@@ -203,6 +205,17 @@ def _value(nl: Netlist, sched: Schedule, name: str, stage: int) -> tuple[str, Sr
         assert isinstance(reg, Register)
         return (f"v_{name}_{stage}", Src.PRIMED) if reg.prime else (f"s_{name}", Src.STATE)
     return (f"q_{name}", Src.COMB) if sched.stage_of(name) == stage else (f"n_{name}", Src.REG)
+
+
+def const_at_stage(name: str, stage: int) -> str:
+    """A per-axis constant as stage ``stage`` reads it: the entry of the axis in that stage
+    (a multiplexer of the constants ``KA_<name>_<axis>``)."""
+    return f"KS_{name}_{stage}"
+
+
+def const_of_axis(name: str, axis: int) -> str:
+    """A per-axis constant's value on ``axis``."""
+    return f"KA_{name}_{axis}"
 
 
 def _registered(nl: Netlist, sched: Schedule) -> set[str]:

@@ -30,6 +30,18 @@ def state_load_stage(plan: PlanView, reg: Register) -> int | None:
     return max(0, min(min(reads) - 1, plan.sched.stage_of(reg.src)))
 
 
+def axis_const_reads(plan: PlanView) -> dict[str, list[int]]:
+    """Per per-axis constant, the stages that read it (each reads it through a multiplexer
+    of the axes' values, driven by that stage's axis index)."""
+    out: dict[str, list[int]] = {k.name: [] for k in plan.nl.per_axis}
+    for cp in plan.cells:
+        at = cp.product_stage if cp.product_stage is not None else cp.stage
+        for o in cp.cell.operands:
+            if o.src in out and at not in out[o.src]:
+                out[o.src].append(at)
+    return {k: sorted(v) for k, v in out.items()}
+
+
 def input_reads(plan: PlanView, name: str) -> list[int]:
     return [cp.product_stage if cp.product_stage is not None else cp.stage
             for cp in plan.cells for o in cp.cell.operands if o.src == name]

@@ -111,6 +111,9 @@ def check_identifiers(plan: PlanView) -> None:
         names += [f"{pre}_{o}" for o in nl.outputs for pre in ("om", "y")]
         names += [f"sticky_{a}" for a in range(plan.axes)]
         names += [f"at_{k}_{a}" for k in range(1, plan.S + 1) for a in range(plan.axes)]
+        names += [f"KA_{k.name}_{a}" for k in nl.per_axis for a in range(len(k.axis_raws))]
+        names += sorted({r.ident for cp in plan.cells for r in cp.reads
+                         if r.ident.startswith("KS_")})
     names += [f"r_{i.name}" for i in nl.inputs] + [f"K_{k.name}" for k in nl.consts]
     names += [f"s_{r.name}" for r in nl.registers] + [f"o_{o}" for o in nl.outputs]
     names += [p.ident for p in plan.primed]

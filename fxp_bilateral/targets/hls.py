@@ -181,6 +181,31 @@ def rom_arrays(nl: Netlist) -> list[tuple[str, str, int, list[str], str]]:
     return out
 
 
+def const_decls(nl: Netlist) -> list[tuple[str, str, str]]:
+    """(type, name, initializer) of every constant, built from its raw word; a per-axis
+    constant: an array of the axes, indexed by the axis loop's a (a ROM of the axes)."""
+    out = []
+    for k in nl.consts:
+        word = f"ap_{'' if k.word.signed else 'u'}int<{k.word.width}>"
+        inits = [f"fxpb_from_raw<{_tname(k.name)}>({word}({int_literal(r, k.word.signed)}))"
+                 for r in k.raws]
+        if k.per_axis:
+            out.append((_tname(k.name), f"K_{k.name}[FXPB_N_AXES]",
+                        "{" + ", ".join(inits) + "}"))
+        else:
+            out.append((_tname(k.name), f"K_{k.name}", inits[0]))
+    return out
+
+
+def const_comments(nl: Netlist) -> list[str]:
+    """A comment line per constant: its word, raw integer(s) and value(s)."""
+    return [f"{k.word} = {k.raw}·2^{-k.word.frac} ~ {k.value:.9g}: {k.doc}"
+            if not k.per_axis else
+            f"{k.word} per axis = {', '.join(map(str, k.raws))}·2^{-k.word.frac} ~ "
+            f"{', '.join(f'{v:.9g}' for v in k.axis_values)}: {k.doc}"
+            for k in nl.consts]
+
+
 class HlsEmitter:
     """Names, types, literals and statements of the HLS C++ code of a netlist."""
 
@@ -189,6 +214,7 @@ class HlsEmitter:
         #: the state's index: several axis pairs keep every register, primed and sticky
         #: per axis, in arrays indexed by the axis loop's a
         self.ax = "[a]" if axes > 1 else ""
+        self.per_axis = {k.name for k in nl.per_axis}  # per-axis constants (axes > 1)
         check_hls_names(nl)
 
     # --- names ------------------------------------------------------------------------------
@@ -198,8 +224,8 @@ class HlsEmitter:
 
     def ref(self, name: str) -> str:
         k = self.nl.kind(name)
-        if k is Kind.CONST:
-            return f"K_{name}"
+        if k is Kind.CONST:  # a per-axis constant: its entry of the axis loop's axis a
+            return f"K_{name}[a]" if name in self.per_axis else f"K_{name}"
         if k is Kind.REGISTER:
             return f"reg_{name}{self.ax}"
         return f"n_{name}"
@@ -221,20 +247,6 @@ class HlsEmitter:
     def roms(self) -> list[tuple[str, str, int, list[str], str]]:
         """Every ROM a table read reads (:func:`rom_arrays`)."""
         return rom_arrays(self.nl)
-
-    def consts(self) -> list[tuple[str, str, str]]:
-        """(type, name, initializer) of every constant, built from its raw word."""
-        out = []
-        for k in self.nl.consts:
-            word = f"ap_{'' if k.word.signed else 'u'}int<{k.word.width}>"
-            lit = int_literal(k.raw, k.word.signed)
-            out.append((self.tname(k.name), f"K_{k.name}",
-                        f"fxpb_from_raw<{self.tname(k.name)}>({word}({lit}))"))
-        return out
-
-    def const_comments(self) -> list[str]:
-        return [f"{k.word} = {k.raw}·2^{-k.word.frac} ~ {k.value:.9g}: {k.doc}"
-                for k in self.nl.consts]
 
     # --- statements: the cell programs (netlist/ir.py), primitive by primitive -----------------
     def spell(self, r: Ref) -> str:
@@ -376,9 +388,9 @@ class HlsTarget(Target):
                                  + [f"&got[{k}]" for k in range(len(nl.outputs))]
                                  + ["&got_flags", "k == 0"], ";", indent=8),
             "typedefs": e.typedefs(),
-            "consts": e.consts(),
+            "consts": const_decls(nl),
             "roms": e.roms(),
-            "const_comments": e.const_comments(),
+            "const_comments": const_comments(nl),
             "registers": [(e.tname(r.name), f"reg_{r.name}", f"{r.word}: {r.doc}")
                           for r in nl.registers],
             "inputs": [(e.tname(i.name), f"n_{i.name}", i.name) for i in nl.inputs],

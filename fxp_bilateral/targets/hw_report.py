@@ -47,7 +47,7 @@ from ..netlist.ir import products, roms
 from ..netlist.netlist import Netlist
 from .base import TargetOptions
 from .hdl import HdlPlan
-from .hdl_axes import axes_fit
+from .hdl_axes import axes_fit, axis_const_reads
 from .nodemap import NodeMap, ordered_unique
 from .verilog import VerilogTarget
 from .yosys import (
@@ -156,8 +156,11 @@ class HwReport:
     axes_latency_cycles: int = 0  #: L + (n - 1)·II: start to done of all axes
     lutram: int = 0  #: LUT RAM cells (RAM32M, RAM64M, RAMnnX1D, ...): the per-axis memories
     bram: int = 0  #: block RAM cells (RAMB*)
+    #: the per-axis constants (axis_const_rows): a multiplexer of the axes' values per read
+    axis_consts: list[dict[str, Any]] = field(default_factory=list)
 
-    AXES_KEYS = ("axes", "axis_interval", "axes_latency_cycles", "lutram", "bram")
+    AXES_KEYS = ("axes", "axis_interval", "axes_latency_cycles", "lutram", "bram",
+                 "axis_consts")
 
     @property
     def fam(self) -> Family:
@@ -292,8 +295,20 @@ def format_hw_report(rep: HwReport) -> str:
             f"per-axis memories: {rep.lutram} LUT RAM cell(s), {rep.bram} block RAM(s) "
             "(state registers, output codes); the sticky flags and one run-since-reset "
             "bit per axis in FFs",
+            *(f"per-axis constant {c['name']}: {len(c['raws'])} values of {c['width']} bits, "
+              f"read in stage(s) {', '.join(map(str, c['stages']))} through a multiplexer "
+              "of the axes (a LUT ROM indexed by the stage's axis)" for c in rep.axis_consts),
         ]
     return "\n".join(lines)
+
+
+def axis_const_rows(plan: HdlPlan) -> list[dict[str, Any]]:
+    """Each per-axis constant: its word, its raw integer on every axis and the stages that
+    read it — at each a multiplexer of the axes' values (a small ROM indexed by the stage's
+    axis: LUTs)."""
+    reads = axis_const_reads(plan)
+    return [{"name": k.name, "width": k.word.width, "raws": list(k.axis_raws),
+             "stages": reads[k.name], "kind": "LUT ROM"} for k in plan.nl.per_axis]
 
 
 def rom_rows(nl: Netlist) -> list[dict[str, Any]]:
@@ -511,7 +526,8 @@ def hw_report(nl: Netlist, opts: TargetOptions, yosys: Yosys | None = None,
         dsp_packed=int(fig["dsp_packed"]), critical_path=nodes, path_model_levels=model,
         const_mult=opts.const_mult, shift_adds=len(plan.shift_adds),
         shift_add_adders=sum(s.adders for s in plan.shift_adds.values()),
-        roms=rom_rows(nl), axes=plan.axes, axis_interval=plan.ii if plan.axes > 1 else 0,
+        roms=rom_rows(nl), axis_consts=axis_const_rows(plan),
+        axes=plan.axes, axis_interval=plan.ii if plan.axes > 1 else 0,
         axes_latency_cycles=plan.axes_latency,
         lutram=sum(v for k, v in n.items() if k.startswith("RAM") and not k.startswith("RAMB")),
         bram=sum(v for k, v in n.items() if k.startswith("RAMB")))

@@ -14,8 +14,8 @@ from ..netlist.ir import Rom as IrRom
 from ..netlist.ir import roms as ir_roms
 from ..netlist.netlist import BOOL, Cell, Logic
 from ..netlist.steps import Saturate
-from .hdl import HdlPlan
-from .hdl_axes import dead_values, state_load_stage
+from .hdl import HdlPlan, const_at_stage, const_of_axis
+from .hdl_axes import axis_const_reads, dead_values, state_load_stage
 from .hdl_parts import CellPlan, Read
 from .hdl_ports import primed_first_read_by
 from .rtl import (
@@ -609,13 +609,21 @@ def build(plan: HdlPlan) -> Module:
             if c.name not in plan.shift_adds or i == plan.shift_adds[c.name].operand}
     consts = tuple(Const(f"K_{k.name}", k.word.width, k.raw, f"{k.word} = {k.raw}·2^"
                          f"{-k.word.frac} ~ {k.value:.9g}: {k.doc}")
-                   for k in nl.consts if k.name in read)  # a shift-add spells its constant
+                   for k in nl.consts if k.name in read and not k.per_axis)  # a shift-add
+    # spells its constant; a per-axis constant is one per axis, read by the stage's axis
+    consts += tuple(Const(const_of_axis(k.name, a), k.word.width, r,
+                          f"{k.word} = {r}·2^{-k.word.frac} ~ {v:.9g} on axis {a}: {k.doc}")
+                    for k in nl.per_axis if k.name in read
+                    for a, (r, v) in enumerate(zip(k.axis_raws, k.axis_values, strict=True)))
     roms = tuple(table_rom(r) for r in ir_roms(nl))  # each once, shared by its readers
     if plan.axes == 1:
+        if nl.per_axis:
+            raise ValueError("per-axis constants need a datapath of several axes")
         return Module(consts, tuple(_registers(plan)), tuple(_body(plan)), _process(plan),
                       roms)
     proc = _process(plan)
-    regs, mems, body, run = _axes_parts(plan, _body(plan), list(proc.run))
+    regs, mems, body, run = _axes_parts(plan, _axis_consts(plan) + _body(plan),
+                                        list(proc.run))
     outs = {f"o_{o}" for o in nl.outputs}
     read = {r.ident for cp in plan.cells for r in cp.reads} | {p.src for p in plan.primed}
     read |= {f"n_{o}" for o in nl.outputs}
@@ -650,6 +658,24 @@ def build(plan: HdlPlan) -> Module:
                 if (n := r.sig.name) in live and live[n] else r for r in keep]
     return Module(consts, tuple(keep + regs), tuple(body),
                   Process(reset, tuple(run)), roms, tuple(mems))
+
+
+def _axis_consts(plan: HdlPlan) -> list[Stmt]:
+    """Several axes: each per-axis constant as each stage reads it, the entry of the axis
+    in that stage (a multiplexer of the axes' constants: a small ROM indexed by the axis)."""
+    out = list[Stmt]()
+    per_axis = {k.name: k for k in plan.nl.per_axis}
+    for name, stages in axis_const_reads(plan).items():
+        k = per_axis[name]
+        arms = tuple(const_of_axis(name, a) for a in range(len(k.axis_raws)))
+        for at in stages:
+            if not out:
+                out += [Blank(), Comment("per-axis constants: the entry of the axis in the "
+                                         "stage that reads them")]
+            out.append(Assign(Sig(const_at_stage(name, at), k.word.width),
+                              AxisPick(axis_at(at), plan.aw, arms),
+                              f"{name} of the axis in stage {at}"))
+    return out
 
 
 def _loaded(items: tuple[Clocked, ...]) -> set[str]:

@@ -49,14 +49,15 @@ def check_sets(design: Design, sets: Sequence[VectorSet]) -> None:
     fits = lower(design).fits_int64
     if fits and every:
         with use_kernel("table"):
-            out, OC, OF, _ = open_loop(design, [v.codes for _, _, v in every])
+            out, OC, OF, _ = open_loop(design, [v.codes for _, _, v in every],
+                                       axes=[k for _, k, _ in every])
         for (name, k, v), o, oc, of in zip(every, out, OC, OF, strict=True):
             _same(design, v, name, k, o, of, oc, "the table interpreter")
     for name, k, v in every:
         if v.kind != "stress":
             continue
         n = min(v.steps, REFERENCE_STEPS) if fits else v.steps
-        dac, st = fixed_run(design, [(int(a), int(b)) for a, b in v.codes[:n]])
+        dac, st = fixed_run(design.at_axis(k), [(int(a), int(b)) for a, b in v.codes[:n]])
         q = design.graph.quantized
         first = np.array([st.overflow_first.get(m.name, -1) for m in q], dtype=np.int64)
         counts = np.array([st.overflow_counts.get(m.name, 0) for m in q], dtype=np.int64)

@@ -59,7 +59,7 @@ def sets_from_runs(cfg: Config, design: Design, runs: Sequence[RunResult],
         n = cfg.params.axes.n
         codes = [stress_codes(bits=cfg.params.sensors.adc_bits, seed=STRESS_SEED + k)
                  for k in range(n)]
-        out, OC, OF, _ = open_loop(design, codes)
+        out, OC, OF, _ = open_loop(design, codes, axes=range(n))  # axis k: its constants
         per = [VectorSet(STRESS, "stress", codes[k], out[k], OF[k], OC[k]) for k in range(n)]
         sets.append(dataclasses.replace(per[0], axes=tuple(per[1:])))
     return sets
@@ -68,7 +68,8 @@ def sets_from_runs(cfg: Config, design: Design, runs: Sequence[RunResult],
 def metadata(cfg: Config, design: Design, float_model: FloatController,
              sets: Sequence[VectorSet], texts: dict[str, str]) -> dict[str, Any]:
     every = [v for s in sets for v in s.every_axis]
-    float_dac, _, _, _ = open_loop(float_model, [v.codes for v in every])
+    axes = [k for s in sets for k in range(len(s.every_axis))]
+    float_dac, _, _, _ = open_loop(float_model, [v.codes for v in every], axes=axes)
     by_set: dict[str, list[np.ndarray]] = {}
     for v, fd in zip(every, float_dac, strict=True):
         by_set.setdefault(v.name, []).append(fd)
