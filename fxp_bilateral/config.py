@@ -27,6 +27,7 @@ from .params import (
     CONTROLLER_AXIS_KEYS,
     DEFAULT_SCENARIOS,
     PLANT_AXIS_KEYS,
+    SMC_FC_AXIS_KEYS,
     Arm,
     Axes,
     Controller,
@@ -313,7 +314,15 @@ def parse_config(data: dict[str, Any], src: str = "<dict>",
     if controller is not None:
         ctrl = replace(ctrl, name=controller)
     four = _section(src, "4ch", data.get("4ch", {}), FourChannel, p.four_channel)
-    fcomp = _section(src, "smc_fc", data.get("smc_fc", {}), FrictionComp, p.friction_comp)
+    fc_data = data.get("smc_fc", {})
+    if isinstance(fc_data, dict):
+        fc_data, fc_lists = _lists(src, "smc_fc", fc_data, SMC_FC_AXIS_KEYS, axes.n)
+        if fc_lists:
+            axes = replace(axes, smc_fc_lists=tuple(
+                (k, tuple(_number(src, f"[smc_fc].{k}[{a}]", v, allow_zero=True)
+                          for a, v in enumerate(vs)))
+                for k, vs in fc_lists.items()))
+    fcomp = _section(src, "smc_fc", fc_data, FrictionComp, p.friction_comp)
     if not fcomp.f_off < fcomp.f_on:
         raise UserError(f"{src}: [smc_fc] f_off = {fcomp.f_off:g} must be below f_on = "
                         f"{fcomp.f_on:g} (the contact detector's hysteresis)")
@@ -464,7 +473,7 @@ def config_to_toml(cfg: Config, header: str = "", folder: Path | None = None) ->
     section("4ch", p.four_channel, "derived from [controller], eq. 21",
             four_channel_gains(p))
     section("smc_fc", p.friction_comp, "the plant's f_coulomb",
-            {"F_c": p.plant.f_coulomb})
+            {"F_c": p.plant.f_coulomb}, lists=p.axes.smc_fc_lists)
     section("sensors", p.sensors)
     section("hardware", p.hardware)
     section("tolerance", p.tolerance)

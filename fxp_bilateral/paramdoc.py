@@ -49,7 +49,7 @@ TABLES: tuple[tuple[str, str, type], ...] = (
 
 #: fields a config does not spell as keys (the per-axis lists, parsed from other keys)
 INTERNAL = {(Scenario, "per_axis"), (Axes, "plant_lists"), (Axes, "controller_lists"),
-            (Axes, "arm")}
+            (Axes, "smc_fc_lists"), (Axes, "arm")}
 
 #: the paper's symbol of each field ("—": a choice of this tool, not in the paper)
 SYMBOL: dict[tuple[type, str], str] = {
@@ -154,6 +154,7 @@ def section() -> str:
                 "`\"none\"`: that axis has no wall); a trajectory point's target may be a list "
                 "of n targets (the durations are shared). `p.axis(k)` is axis k's single-axis "
                 "`Params`; `[controller] " + "`, `".join(params.CONTROLLER_AXIS_KEYS)
+                + "` and `[smc_fc] " + "`, `".join(params.SMC_FC_AXIS_KEYS)
                 + "` may be lists too (the controller's model of each axis). The controller "
                 "is one graph on every axis: a constant that a per-axis value changes (a mass "
                 "its model follows, a friction it compensates) is a per-axis constant (a small "

@@ -95,6 +95,8 @@ PLANT_AXIS_KEYS = ("m_m", "m_s", "f_coulomb")
 #: the ``[controller]`` keys a config may give per axis (the controller's model of each axis:
 #: per-axis constants of the one datapath)
 CONTROLLER_AXIS_KEYS = ("m_m_nom", "m_s_nom")
+#: the ``[smc_fc]`` keys a config may give per axis
+SMC_FC_AXIS_KEYS = ("F_c",)
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,7 @@ class Axes:
     plant_lists: tuple[tuple[str, tuple[float, ...]], ...] = ()
     #: per-axis ``[controller]`` values given as lists: (key, (axis 0, …, axis n−1)) pairs
     controller_lists: tuple[tuple[str, tuple[float, ...]], ...] = ()
+    smc_fc_lists: tuple[tuple[str, tuple[float, ...]], ...] = ()  #: and ``[smc_fc]``'s
     arm: Arm = field(default_factory=Arm)  #: the arm of ``plant = "planar2"``
 
 
@@ -259,7 +262,9 @@ class Params:
         plant = replace(self.plant, **{key: vals[k] for key, vals in self.axes.plant_lists})
         per: dict[str, Any] = {key: vals[k] for key, vals in self.axes.controller_lists}
         ctrl = replace(self.controller, **per)
-        return replace(self, plant=plant, controller=ctrl,
+        per = {key: vals[k] for key, vals in self.axes.smc_fc_lists}
+        fcomp = replace(self.friction_comp, **per)
+        return replace(self, plant=plant, controller=ctrl, friction_comp=fcomp,
                        scenarios=tuple(s.axis(k) for s in self.scenarios), axes=Axes())
 
     # --- derived quantities -------------------------------------------------------------

@@ -56,16 +56,21 @@ class Pipeline:
         than constants (an operation, a table)."""
         p = self.cfg.params
         g = self._built if self._built is not None else controller_graph(p)
-        if p.axes.n == 1:
-            return g
-        graphs = [g] + [controller_graph(p.axis(k)) for k in range(1, p.axes.n)]
-        try:
-            return merge_axes(graphs)
-        except AxisMismatch as e:
-            raise UserError(f"{self.cfg.source}: {e}; every axis runs one controller (one "
-                            "datapath): give every axis the same value of what changes it, or "
-                            "scale one table by a constant (a constant may differ per axis)"
-                            ) from None
+        if p.axes.n > 1:
+            graphs = [g] + [controller_graph(p.axis(k)) for k in range(1, p.axes.n)]
+            try:
+                g = merge_axes(graphs)
+            except AxisMismatch as e:
+                raise UserError(f"{self.cfg.source}: {e}; every axis runs one controller (one "
+                                "datapath): give every axis the same value of what changes it, "
+                                "or scale one table by a constant (a constant may differ per "
+                                "axis)") from None
+        for n in g.per_axis:  # a builder's list of values: one per axis
+            if len(n.axis_values or ()) != p.axes.n:
+                raise UserError(f"{self.cfg.source}: constant {n.name} has "
+                                f"{len(n.axis_values or ())} values (one per axis) but [axes] "
+                                f"n = {p.axes.n}; give {p.axes.n} values or one number")
+        return g
     @cached_property
     def float_model(self) -> FloatController:
         return FloatController(self.graph)

@@ -75,6 +75,7 @@ def test_axes_config_round_trips_through_toml() -> None:
                x_w=[0.005, "none", 0.003], seed=[1, 2, 3], K_h=[300.0, 250.0, 300.0])
     doc["plant"] = {"m_s": [0.035, 0.05, 0.03]}
     doc["controller"] = {"m_s_nom": 0.035, "m_m_nom": [0.035, 0.04, 0.045]}
+    doc["smc_fc"] = {"F_c": [0.0, 0.01, 0.02]}
     cfg = config_from_dict(doc, "axes.toml")
     text = config_to_toml(cfg)
     assert "[axes]\nn = 3" in text
@@ -86,7 +87,7 @@ def test_axes_config_round_trips_through_toml() -> None:
     assert again.params == cfg.params
     a1 = cfg.params.axis(1)
     assert a1.axes.n == 1 and a1.plant.m_s == 0.05
-    assert a1.m_m_nom == 0.04 and a1.m_s_nom == 0.035
+    assert a1.m_m_nom == 0.04 and a1.m_s_nom == 0.035 and a1.friction_comp.F_c == 0.01
     tap = a1.scenario("tap")
     assert tap.x_w is None and tap.seed == 2 and tap.K_h == 250.0
     assert tap.trajectory[1] == (0.14, 0.004) and not tap.per_axis
@@ -626,11 +627,13 @@ def test_a_controller_the_config_cannot_run_is_named_in_the_comparison(tmp_path:
     only; compare.txt, compare.json and the report name it and why."""
     from fxp_bilateral.flow import _compare
 
-    pipe = _pipe(_per_axis_doc())  # f_coulomb per axis: smc_fc's F_c would differ per axis
+    doc = _per_axis_doc()
+    doc["smc_fc"] = {"F_c": 2e30}  # only smc_fc reads it: a constant no type can hold
+    pipe = _pipe(doc)
     cmp = _compare(pipe, tmp_path, lambda s: None)
     assert [c.name for c in cmp.controllers] == ["smc", "4ch"]
     (name, why), = cmp.left_out
-    assert name == "smc_fc" and "constant F_c" in why
+    assert name == "smc_fc" and "constant F_c = 2e+30" in why
     assert f"left out: smc_fc: {why}" in (tmp_path / "compare.txt").read_text()
     assert json.loads((tmp_path / "compare.json").read_text())["left_out"] == {"smc_fc": why}
 

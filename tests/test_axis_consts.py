@@ -35,11 +35,12 @@ from .test_axes import _axis_doc, _doc, same_as_singles
 from .test_bad_input import AXIS_TABLE, exe
 
 #: the slave's mass on each axis; the controller's model follows it (no m_s_nom)
-M_S = [0.035, 0.05]
+M_S = [0.035, 0.05, 0.03]
+N = len(M_S)
 
 
 def _mass_doc(**extra: Any) -> dict[str, Any]:
-    doc = _doc(2)
+    doc = _doc(N)
     doc["plant"] = {"m_s": list(M_S)}
     doc.update(extra)
     return doc
@@ -84,13 +85,13 @@ def test_each_axis_runs_its_own_constants_as_its_single_axis_config() -> None:
     doc = _mass_doc()
     many = _pipe(doc)
     assert {n.name for n in many.graph.per_axis} == {"gm_s", "hm_s"}
-    singles = [_pipe(_axis_doc(doc, k)) for k in range(2)]
+    singles = [_pipe(_axis_doc(doc, k)) for k in range(N)]
     for k, one in enumerate(singles):
         assert at_axis(many.graph, k) == one.graph
     for engine in ("float", "fixed"):
         same_as_singles(many, singles, engine)
     tap = [t.metrics["pos_err_rms_um"] for t in simulate(many, "tap", "fixed").axes["tap"]]
-    assert tap[0] != tap[1]  # the masses differ, and so do the axes
+    assert len(set(tap)) == N  # the masses differ, and so do the axes
 
 
 def test_the_engines_and_the_reference_agree_per_axis() -> None:
@@ -99,14 +100,14 @@ def test_the_engines_and_the_reference_agree_per_axis() -> None:
     codes, integer by integer; axis 1 differs from axis 0's constants."""
     pipe = _pipe(_mass_doc())
     codes = stress_codes(1500, seed=5)
-    out, *_ = open_loop(pipe.design, [codes, codes], axes=[0, 1])
+    out, *_ = open_loop(pipe.design, [codes] * N, axes=range(N))
     rows = [(int(a), int(b)) for a, b in codes]
-    for k in range(2):
+    for k in range(N):
         ref, _ = fixed_run(pipe.design.at_axis(k), rows)
         assert np.array_equal(np.array(ref, dtype=np.int64).reshape(out[k].shape), out[k])
         got, _ = ir_python.run(pipe.netlist, rows, axis=k)
         assert np.array_equal(np.array(got), out[k])
-    assert not np.array_equal(out[0], out[1])
+    assert not np.array_equal(out[0], out[1]) and not np.array_equal(out[0], out[2])
 
 
 def test_the_design_keeps_one_type_and_reports_every_axis() -> None:
@@ -115,14 +116,15 @@ def test_the_design_keeps_one_type_and_reports_every_axis() -> None:
     pipe = _pipe(_mass_doc(types={"default": {"wl": 24, "const_wl": 18}}))
     d = pipe.design
     # the type holds every axis's value (12.5 on axis 1 needs the IWL 8.75 has too)
-    assert d.axis_const_raw["gm_s"] == (71680, 102400)
+    assert d.fx("gm_s").iwl == 5  # 7.5 alone would take IWL 4
+    assert d.axis_const_raw["gm_s"] == (71680, 102400, 61440)
     k = next(k for k in pipe.netlist.consts if k.name == "gm_s")
-    assert k.raws == (71680, 102400) and k.raw_at(1) == 102400
+    assert k.raws == (71680, 102400, 61440) and k.raw_at(1) == 102400
     rep = design_of(pipe)
     rows = [c for c in rep.constants if c.name == "gm_s"]
-    assert [(c.axis, c.value) for c in rows] == [(0, 250 * M_S[0]), (1, 250 * M_S[1])]
+    assert [(c.axis, c.value) for c in rows] == [(a, 250 * m) for a, m in enumerate(M_S)]
     assert "gm_s (axis 1)" in format_design(rep)
-    assert d.hash != _pipe({**_mass_doc(), "plant": {"m_s": [0.035, 0.051]}}).design.hash
+    assert d.hash != _pipe({**_mass_doc(), "plant": {"m_s": [0.035, 0.051, 0.03]}}).design.hash
 
 
 def test_a_changed_table_is_refused_in_one_line(tmp_path: Path) -> None:
@@ -148,10 +150,12 @@ def _plant_axis0(name: str, src: Path, target_name: str, const: str) -> None:
     if target_name in ("c", "hls"):
         path = src / ("fxpb_controller.c" if target_name == "c" else "fxpb_top.cpp")
         text = path.read_text()
-        pat = re.compile(rf"(K_{const}\[FXPB_N_AXES\] = \{{ ?)(.+?), (.+?)( ?\}};)")
-        m = pat.search(text)
+        m = re.search(rf"K_{const}\[FXPB_N_AXES\] = \{{ ?(.+?) ?\}};", text)
         assert m is not None, name
-        path.write_text(text[:m.start()] + f"{m[1]}{m[2]}, {m[2]}{m[4]}" + text[m.end():])
+        entries = m[1].split(", ")  # an entry holds no ", "
+        assert len(entries) == N, entries
+        entries[1] = entries[0]
+        path.write_text(text[:m.start(1)] + ", ".join(entries) + text[m.end(1):])
         return
     path = src / ("fxpb_top.v" if target_name == "verilog" else "fxpb_top.vhd")
     text = path.read_text()
@@ -163,10 +167,10 @@ def _plant_axis0(name: str, src: Path, target_name: str, const: str) -> None:
 
 
 def _axes_set(pipe: Pipeline, steps: int) -> VectorSet:
-    codes = [stress_codes(steps, seed=11 + k) for k in range(2)]
-    out, oc, of, _ = open_loop(pipe.design, codes, axes=[0, 1])
-    per = [VectorSet("axes", "stress", codes[k], out[k], of[k], oc[k]) for k in range(2)]
-    return dataclasses.replace(per[0], axes=(per[1],))
+    codes = [stress_codes(steps, seed=11 + k) for k in range(N)]
+    out, oc, of, _ = open_loop(pipe.design, codes, axes=range(N))
+    per = [VectorSet("axes", "stress", codes[k], out[k], of[k], oc[k]) for k in range(N)]
+    return dataclasses.replace(per[0], axes=tuple(per[1:]))
 
 
 @pytest.mark.parametrize("dsp", [0, 1])
@@ -212,7 +216,7 @@ def test_the_c_step_takes_the_axis_and_refuses_another(tmp_path: Path) -> None:
     (tmp_path / "main.c").write_text(
         '#include "fxpb_controller.h"\n#include <string.h>\n'
         "int main(void) { fxpb_state_t s, t; int32_t a = 5, b = 7; fxpb_init(&s); t = s;\n"
-        "  if (fxpb_step(&s, 2, 100, -100, &a, &b) != -1) return 3;\n"
+        f"  if (fxpb_step(&s, {N}, 100, -100, &a, &b) != -1) return 3;\n"
         "  if (fxpb_step(&s, -1, 100, -100, &a, &b) != -1) return 4;\n"
         "  if (a != 5 || b != 7 || memcmp(&s, &t, sizeof s)) return 5;\n"
         "  return fxpb_step(&s, 1, 100, -100, &a, &b) < 0; }\n")
@@ -234,3 +238,51 @@ def test_built_ins_no_longer_refuse_a_per_axis_mass() -> None:
             assert pipe.graph.per_axis, name
         except UserError as e:  # pragma: no cover - the failure message is the finding
             pytest.fail(f"{name}: {e}")
+    # the friction the compensation assumes, given per axis: its constants per axis
+    doc["smc_fc"] = {"F_c": [0.02, 0.05]}
+    doc["plant"] = {"f_coulomb": 0.03}
+    pipe = Pipeline(config_from_dict(copy.deepcopy(doc), "axes.toml", controller="smc_fc"))
+    assert {"F_c", "k_fc"} <= {n.name for n in pipe.graph.per_axis}
+    assert pipe.graph["F_c"].axis_values == (0.02, 0.05)
+
+
+#: a user's PD whose stiffness is given per axis (the builder's list of values)
+LIST_PD = """from fxp_bilateral.controllers import GraphBuilder, Op
+def build(p):
+    b = GraphBuilder()
+    b.input("pos_m", p.sensors.adc_bits, "in")
+    b.input("pos_s", p.sensors.adc_bits, "in")
+    b.const("lsb", p.LSB_x, "m per code")
+    b.const("gain", [150.0, 120.0, 90.0], "K per axis [N/m]")
+    b.const("per_n", 1.0 / p.LSB_f, "codes per N")
+    b.op("x_m", Op.MUL, "lsb", "pos_m")
+    b.op("x_s", Op.MUL, "lsb", "pos_s")
+    b.op("e", Op.SUB, "x_m", "x_s")
+    b.op("f", Op.MUL, "gain", "e")
+    b.op("nf", Op.NEG, "f")
+    b.output("force_m", Op.MUL, "per_n", "nf", bits=p.sensors.dac_bits)
+    b.output("force_s", Op.MUL, "per_n", "f", bits=p.sensors.dac_bits)
+    return b.build(["force_m", "force_s"])
+"""
+
+
+def test_the_builder_takes_a_value_per_axis(tmp_path: Path) -> None:
+    """``b.const(name, [v0, v1, v2])`` is a per-axis constant: each axis's force is its own
+    gain times its error (open loop, integer for integer against the quantized gains), and
+    a list whose length is not [axes] n is refused in one line."""
+    (tmp_path / "pd.py").write_text(LIST_PD)
+    doc = {"controller": {"name": str(tmp_path / "pd.py") + ":build"}, "axes": {"n": 3}}
+    pipe = _pipe(doc)
+    assert [n.name for n in pipe.graph.per_axis] == ["gain"]
+    k = next(c for c in pipe.netlist.consts if c.name == "gain")
+    assert k.axis_values == (150.0, 120.0, 90.0) and len(set(k.raws)) == 3
+    codes = np.array([[400, -400]] * 3, dtype=np.int32)
+    out, *_ = open_loop(pipe.design, [codes] * 3, axes=[0, 1, 2])
+    f = [int(o[-1, 1]) for o in out]
+    assert f[0] > f[1] > f[2] > 0
+    ratio = [x / f[0] for x in f]
+    assert abs(ratio[1] - 0.8) < 0.01 and abs(ratio[2] - 0.6) < 0.01
+    for n in (1, 2):
+        bad = dict(doc, axes={"n": n})
+        with pytest.raises(UserError, match=rf"constant gain has 3 values .* \[axes\] n = {n}"):
+            _ = _pipe(bad).graph

@@ -48,21 +48,20 @@ class GraphBuilder:
         _check_bits(name, bits)
         return self._add(Node(name, Op.INPUT, group="io", io=IoFormat(bits), doc=doc))
 
-    def const(self, name: str, value: float, doc: str = "") -> str:
+    def const(self, name: str, value: float | Sequence[float], doc: str = "") -> str:
         """A constant: its exact real value, 0 or 2^-100 ≤ |value| ≤ 2^100 (a design quantizes
         it once, to a type of its own: docs/reference.md). Zero is a constant
-        too (a select's "else 0", a comparison with 0)."""
-        try:
-            v = float(value)
-        except (TypeError, ValueError):
-            raise GraphError(f"constant {name}: value {value!r} is not a number") from None
-        if not math.isfinite(v):
-            raise GraphError(f"constant {name} = {v}: not finite; check the parameters it is "
-                             "computed from")
-        if v != 0.0 and not 2.0**-100 <= abs(v) <= 2.0**100:
-            raise GraphError(f"constant {name} = {v:g}: outside 2^-100..2^100 in magnitude "
-                             "(both ends included); rescale the units it is in")
-        return self._add(Node(name, Op.CONST, value=v, group="const", doc=doc))
+        too (a select's "else 0", a comparison with 0). A list of values: one per axis of an
+        ``[axes] n`` device (n of them, axis 0 first): a per-axis constant, one type
+        holding every value (a small ROM indexed by the axis in the HDL)."""
+        many = isinstance(value, Sequence) and not isinstance(value, str)
+        vals = [_const_value(name, v) for v in (value if many else [value])]  # type: ignore[union-attr]
+        if many and len(vals) < 2:
+            raise GraphError(f"constant {name}: a list needs one value per axis (2 or more); "
+                             "give one number for every axis")
+        per = tuple(vals) if many and any(v != vals[0] for v in vals) else None
+        return self._add(Node(name, Op.CONST, value=vals[0], axis_values=per, group="const",
+                              doc=doc))
 
     def delay(self, name: str, src: str, prime: bool = False, doc: str = "") -> str:
         """A register: ``src`` of the previous step (0 after reset; ``prime``: the first
@@ -217,3 +216,18 @@ def _cycle_message(todo: list[Node], ready: set[str]) -> str:
                 f"then; use delay({primed[0]!r}, ..., prime=False) in a loop (0 after reset), "
                 "or prime a register outside it")
     return (f"cycle without a register: {loop}; break it with a delay() (a register)")
+
+
+def _const_value(name: str, value: object) -> float:
+    """A constant's value as a float, checked (finite, 0 or within 2^-100..2^100)."""
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise GraphError(f"constant {name}: value {value!r} is not a number") from None
+    if not math.isfinite(v):
+        raise GraphError(f"constant {name} = {v}: not finite; check the parameters it is "
+                         "computed from")
+    if v != 0.0 and not 2.0**-100 <= abs(v) <= 2.0**100:
+        raise GraphError(f"constant {name} = {v:g}: outside 2^-100..2^100 in magnitude "
+                         "(both ends included); rescale the units it is in")
+    return v
