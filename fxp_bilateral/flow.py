@@ -157,7 +157,7 @@ def _vectors(pipe: Pipeline, tmp: Path, log: Log) -> Vectors:
     folder = make_marked_dir(tmp / "vectors")  # later `vectors` runs may replace it
     for name, data in v.files.items():
         (folder / name).write_bytes(data)
-    log(f"  {len(v.sets)} sets, {v.total_bytes / 1e6:.1f} MB")
+    log(f"  {len(v.sets)} sets, {v.total_bytes / 1e6:.1f} MB; {v.coverage.summary()}")
     return v
 
 
@@ -302,7 +302,7 @@ def _build(pipe: Pipeline, tmp: Path, out: Path, tol: Tolerance, do_verify: bool
     split = ([fixed.divergence.lines()[0]] if not fixed.verdict.ok and fixed.divergence
              and fixed.divergence.first is not None else [])
     table = "\n".join([fixed.verdict.line(), *split, summary(checks, hw, pnr),
-                       *closing_lines(analyses, cmp)])
+                       "vectors " + vec.coverage.summary(), *closing_lines(analyses, cmp)])
     (tmp / "summary.txt").write_text(table + "\n")
     res = FlowResult(out, config_text, flt, fixed, rep, analyses[0] if analyses else None, cmp,
                      vec, gen, hw, checks, tuple(notes), table, pnr, analyses)

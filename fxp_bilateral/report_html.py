@@ -1,9 +1,9 @@
 """``report.html`` of the main job: one self-contained page (figures embedded as data URIs,
 no script, no network) built from the stages' results: the verdict, the Fig. 7 pair, the
 fixed-point figures, the design table, the stability and transparency analysis, the
-controllers side by side, the hardware report, the verification table and links to every
-file of the output folder. The layout is the template ``templates/report/report.html.j2``;
-every string in it is made here."""
+controllers side by side, the hardware report, the verification table, the vector coverage
+and links to every file of the output folder. The layout is the template
+``templates/report/report.html.j2``; every string in it is made here."""
 
 from __future__ import annotations
 
@@ -251,6 +251,25 @@ def _verify_section(res: FlowResult) -> Section:
                            frozenset({3}))),))
 
 
+def _coverage_section(res: FlowResult) -> Section:
+    """What the golden vectors exercise: per cell that can overflow its steps above and below
+    its range, per Boolean its steps true and false (meta.json ``coverage``)."""
+    cov = res.vectors.coverage
+
+    def cell(c: int | None) -> str:
+        return "unreachable" if c is None else ("NOT covered" if c == 0 else f"{c:,}")
+    rows = tuple((n, "saturate/wrap", cell(h), cell(lo)) for n, h, lo in cov.cells)
+    rows += tuple((n, "Boolean", cell(t), cell(f)) for n, t, f in cov.booleans)
+    return Section("coverage", "Vector coverage", (
+        cov.summary(), "steps of all vector sets of every axis in which a cell's rounded result "
+        "passed its range above (high) or below (low), or a Boolean was true or false; "
+        "unreachable: proven impossible by the range analysis; NOT covered: reachable as "
+        "far as the analysis tells, taken by no step (a fault there passes every testbench)"),
+        (), (("every cell that can overflow and every Boolean",
+              Table(("node", "kind", "high / true", "low / false"), rows,
+                    frozenset({2, 3}))),))
+
+
 def _files_section(res: FlowResult, folder: Path) -> Section:
     rows = []
     for t, files in res.generated.files.items():
@@ -318,7 +337,7 @@ def sections(res: FlowResult, folder: Path) -> list[Section]:
                       _figures(folder, ("compare.png", "controllers side by side",
                                         "one line style per controller")), (), cmp.table())
     return [verdict, fig7, design, _analysis_section(res, folder), compare, _hw_section(res),
-            _verify_section(res), _files_section(res, folder)]
+            _verify_section(res), _coverage_section(res), _files_section(res, folder)]
 
 
 def render_report(res: FlowResult, folder: Path) -> str:

@@ -163,7 +163,7 @@ class _Fixed:
     def quantize(self, r: np.ndarray, j: int) -> list[Stmt]:
         """AddBias, ShiftRight / ShiftLeft, CheckRange and Saturate / Wrap (netlist/steps.py)."""
         fl = int(r[PIns.FLAG])
-        flag: list[Stmt] = [f"OC[b, {fl}] += 1",
+        flag: list[Stmt] = [f"OC[b, {fl}] += 1", block("if t > hi:", f"OH[b, {fl}] += 1"),
                             block(f"if OF[b, {fl}] < 0:", f"OF[b, {fl}] = k")]
         if self.T is None:
             tb = f"T[b, {j}, {int(PCol.BIAS)}]"
@@ -194,6 +194,7 @@ class _Fixed:
             lo, hi = int(T[j, PCol.LO]), int(T[j, PCol.HI])
             fit = (f"t = ((t - ({lo})) & {hi - lo}) + ({lo})" if int(T[j, PCol.WRAP])
                    else f"t = {hi} if t > {hi} else {lo}")
+            flag[1] = block(f"if t > {hi}:", f"OH[b, {fl}] += 1")
             out.append(block(f"if t > {hi} or t < {lo}:", flag, fit))
         return out
 
@@ -291,6 +292,7 @@ class _Wide(_Fixed):
             else:
                 fit = [f"tl = {W.ulit(hi)} if {over} else {W.ulit(lo)}"]
             out.append(block(f"if {over} or {under}:", f"OC[b, {fl}] += 1",
+                             block(f"if {over}:", f"OH[b, {fl}] += 1"),
                              block(f"if OF[b, {fl}] < 0:", f"OF[b, {fl}] = k"), fit))
         return out
 
@@ -397,7 +399,7 @@ def step_sources(prog: Program, fixed: np.ndarray, T: np.ndarray | None = None,
         "def _step_fixed(prog, ctl, b, V, k, acc):",
         '"""One controller step, bit-accurate (generated, kernel.py): the values in',
         'locals, loaded first and stored back at the end."""',
-        "T = ctl.T", "ROM = ctl.ROM", "OC = acc.OC", "OF = acc.OF", "sat = 0",
+        "T = ctl.T", "ROM = ctl.ROM", "OC = acc.OC", "OH = acc.OH", "OF = acc.OF", "sat = 0",
         load_fixed, body_fixed, store_x, "return sat")
     step_float = block(
         "def _step_float(prog, ctl, b, V, k):",

@@ -353,6 +353,7 @@ def _acc(B: int, prog: Program, arithmetic: Arithmetic, exact64: bool, track: bo
     nq, nn = len(prog.graph.quantized), slots or len(prog.graph)
     dtype = np.float64 if arithmetic is Arithmetic.FLOAT else (np.int64 if exact64 else object)
     return vm.Acc(np.zeros((B, len(physics.St))), np.zeros((B, nq), dtype=np.int64),
+                  np.zeros((B, nq), dtype=np.int64),
                   np.full((B, nq), -1, dtype=np.int64),
                   _range_init(B, nn if track else 1, arithmetic, exact64),
                   np.zeros((B, nn if last else 1), dtype=dtype))
@@ -541,14 +542,14 @@ def open_loop_batch(models: Sequence[Model | Design], codes: Sequence[np.ndarray
 
     Returns the output codes per run, overflow counts (B, nq), first overflow steps (B, nq)
     and (optionally) node ranges (B, n_nodes, 2)."""
-    outs, OC, OF, R, _ = _open_loop(models, codes, track_ranges)
+    outs, OC, OF, R, _, _ = _open_loop(models, codes, track_ranges)
     return outs, OC, OF, R
 
 
 def values_at_end(model: Model | Design, codes: np.ndarray) -> dict[str, float]:
     """Every node's value at the last step of the controller fed ``codes`` (open loop; the
     raw integers of a fixed-point design, real values of the float reference)."""
-    *_, last = _open_loop([model], [codes], False)
+    *_, last, _ = _open_loop([model], [codes], False)
     return {n.name: float(v) for n, v in zip(as_model(model).graph, last[0], strict=True)}
 
 
@@ -595,7 +596,7 @@ def _open_batch(models: Sequence[Model | Design], codes: Sequence[np.ndarray]) -
 def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
                track_ranges: bool
                ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray | None,
-                          np.ndarray]:
+                          np.ndarray, np.ndarray]:
     ob = _open_batch(models, codes)
     prog, B, steps = ob.prog, len(codes), ob.steps
     arithmetic = ob.models[0].arithmetic
@@ -606,7 +607,17 @@ def _open_loop(models: Sequence[Model | Design], codes: Sequence[np.ndarray],
     _dispatch(fn, B, ob.exact64, (*ob.head, track_ranges), (OUT, acc))
     nn = len(prog.graph)
     return ([OUT[b, : steps[b]].copy() for b in range(B)], acc.OC, acc.OF,
-            acc.R[:, :nn] if track_ranges else None, acc.LAST[:, :nn])
+            acc.R[:, :nn] if track_ranges else None, acc.LAST[:, :nn], acc.OH)
+
+
+def overflow_sides(model: Model | Design, codes: Sequence[np.ndarray],
+                   axes: Sequence[int] | None = None, track_ranges: bool = False
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The controller fed ``codes`` (open loop, run b on axis ``axes[b]``): per run and cell
+    (B, nq) the steps its result passed its range above (saturated or wrapped high) and below,
+    and (``track_ranges``) every node's range (B, n_nodes, 2)."""
+    _, OC, _, R, _, OH = _open_loop(on_axes(model, len(codes), axes), codes, track_ranges)
+    return OH, OC - OH, R
 
 
 def fast_engine(model: Model | Design) -> bool:

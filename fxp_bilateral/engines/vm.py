@@ -173,9 +173,10 @@ Prog = namedtuple("Prog", "ins upd io fins")
 #: a batch's controllers: initial values V0[b, slot] (constants), cell tables T[b, row, col],
 #: the tables' entries ROM[b, :] (per table: its N entries, then its N − 1 steps)
 Ctl = namedtuple("Ctl", "V0 T ROM")
-#: accumulators: metrics S, overflow counts OC and first overflow steps OF per cell, node
-#: ranges R[b, slot, 2], and every node's value at the last step LAST[b, slot]
-Acc = namedtuple("Acc", "S OC OF R LAST")
+#: accumulators: metrics S, overflow counts OC (of them OH above the range: the rest below)
+#: and first overflow steps OF per cell, node ranges R[b, slot, 2], and every node's value at
+#: the last step LAST[b, slot]
+Acc = namedtuple("Acc", "S OC OH OF R LAST")
 
 
 @_jit
@@ -189,6 +190,7 @@ def _step_fixed(prog, ctl, b, V, k, acc):
     PROG = prog.ins
     T = ctl.T
     OC = acc.OC
+    OH = acc.OH
     OF = acc.OF
     sat = 0
     for i in range(PROG.shape[0]):
@@ -265,6 +267,8 @@ def _step_fixed(prog, ctl, b, V, k, acc):
                 if t > hi or t < lo:
                     fl = PROG[i, PIns.FLAG]
                     OC[b, fl] += 1
+                    if t > hi:
+                        OH[b, fl] += 1
                     if OF[b, fl] < 0:
                         OF[b, fl] = k
                     if T[b, j, PCol.WRAP] == 0:

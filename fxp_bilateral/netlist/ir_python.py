@@ -45,6 +45,7 @@ class State:
     values: dict[str, int] = field(default_factory=dict)
     first: dict[int, int] = field(default_factory=dict)
     counts: dict[int, int] = field(default_factory=dict)
+    high: dict[int, int] = field(default_factory=dict)  #: of the counts, those above the range
     sat: bool = False
 
 
@@ -110,6 +111,8 @@ def execute(p: Prim, st: State, tmps: dict[str, int], rom: dict[str, tuple[int, 
             t = rd(a)
             if check is not None and (t < check.lo or t > check.hi):
                 st.counts[check.flag] = st.counts.get(check.flag, 0) + 1
+                if t > check.hi:
+                    st.high[check.flag] = st.high.get(check.flag, 0) + 1
                 st.first.setdefault(check.flag, k)
                 if isinstance(fit, Saturate):
                     t = fit.hi if t > fit.hi else fit.lo

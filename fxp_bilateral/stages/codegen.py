@@ -12,6 +12,7 @@ from ..errors import UserError
 from ..fileio import make_parent
 from ..pipeline import Pipeline
 from ..targets.base import SetResult
+from ..targets.coverage import Coverage
 from ..targets.registry import target as target_class
 from ..targets.vectors import META, render, sets_from_runs, write_vectors
 from ..targets.writer import expand_targets, render_target, write_rendered
@@ -48,6 +49,11 @@ class Vectors:
     @property
     def total_bytes(self) -> int:
         return sum(len(b) for b in self.files.values())
+
+    @property
+    def coverage(self) -> Coverage:
+        """What the sets exercise (``meta.json`` ``coverage``)."""
+        return Coverage.from_json(self.meta.get("coverage", {}))
 
     def to_json(self) -> dict[str, Any]:
         return self.meta
@@ -159,9 +165,9 @@ class Verification:
         lines = table(rows, "llllrl", gap=1)
         partial = sorted({r.tool for r in self.results if r.passed and not r.complete})
         if partial:
-            lines.append(f"({', '.join(partial)}: the stress set in full and the first steps "
-                         "of each scenario; the other simulators ran every step; --full for "
-                         "all)")
+            lines.append(f"({', '.join(partial)}: the stress and directed sets in full and the "
+                         "first steps of each scenario; the other simulators ran every step; "
+                         "--full for all)")
         if self.ap_types is not None:
             lines.append(self.ap_types.line())
         return "\n".join(lines)

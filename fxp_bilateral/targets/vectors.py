@@ -14,7 +14,9 @@ VHDL with ``textio.read`` and a small hex parser.
 Scenario sets are recorded from the closed-loop fixed-point run of the scenario; the
 ``stress`` set is the controller in open loop on seeded random and extreme input codes
 (full-scale steps, ±32768/32767 jumps, long holds at the rails), so that saturation and
-overflow paths and the flags are exercised. ``meta.json`` holds the config and types with
+overflow paths and the flags are exercised; the ``directed`` set (open loop too) is searched
+for the sides the others leave uncovered (:mod:`.coverage`, :mod:`.directed`). ``meta.json``
+holds the coverage of all the sets, the config and types with
 their hashes, step counts, SHA-256 checksums of the data files, the package and numpy versions,
 and the float reference's statistics on the same inputs (max/RMS in DAC LSB).
 """
@@ -39,15 +41,22 @@ from ..engines.stimulus import stress_codes as stress_codes  # meta.json names i
 from ..errors import UserError
 from ..fileio import write_folder
 from ..fixedpoint.design import Design
+from .coverage import Coverage, coverage
+from .directed import directed_sets
 from .vector_check import check_sets
 from .vector_set import VectorSet
 
 META = "meta.json"
 STRESS = "stress"
+DIRECTED = "directed"
+#: the kinds of open-loop sets (short: every simulator runs them in full)
+OPEN_LOOP = ("stress", "directed")
 def sets_from_runs(cfg: Config, design: Design, runs: Sequence[RunResult],
-                   stress: bool = True) -> list[VectorSet]:
+                   stress: bool = True, directed: bool = True) -> list[VectorSet]:
     """Vector sets from recorded fixed closed-loop runs (every axis of a scenario in one
-    set), plus the stress set (axis k: the stress codes of seed + k)."""
+    set), plus the stress set (axis k: the stress codes of seed + k), plus (``directed``)
+    the directed set for the sides the others leave uncovered (:mod:`.directed`; none when
+    nothing is left or the search finds none)."""
     by: dict[str, list[VectorSet]] = {}
     for r in runs:
         assert r.codes is not None and r.dac is not None
@@ -62,13 +71,38 @@ def sets_from_runs(cfg: Config, design: Design, runs: Sequence[RunResult],
         out, OC, OF, _ = open_loop(design, codes, axes=range(n))  # axis k: its constants
         per = [VectorSet(STRESS, "stress", codes[k], out[k], OF[k], OC[k]) for k in range(n)]
         sets.append(dataclasses.replace(per[0], axes=tuple(per[1:])))
+    if directed:
+        sets += directed_vector_sets(cfg, design, sets)
     return sets
+
+
+def set_coverage(design: Design, sets: Sequence[VectorSet]) -> Coverage:
+    """The coverage of vector sets (every axis of every set, axis k its constants)."""
+    every = [(k, v) for s in sets for k, v in enumerate(s.every_axis)]
+    return coverage(design, [v.codes for _, v in every], [k for k, _ in every])
+
+
+def directed_vector_sets(cfg: Config, design: Design, sets: Sequence[VectorSet]
+                         ) -> list[VectorSet]:
+    """The directed sets (open loop, each from reset, the same codes on every axis) for what
+    ``sets`` leave uncovered: ``directed``, ``directed2`` … (none when nothing is left)."""
+    missing = set_coverage(design, sets).uncovered()
+    n = cfg.params.axes.n
+    out_sets = []
+    for i, (codes, _) in enumerate(directed_sets(design, missing,
+                                                 cfg.params.sensors.adc_bits, n)):
+        name = DIRECTED if i == 0 else f"{DIRECTED}{i + 1}"
+        out, OC, OF, _ = open_loop(design, [codes] * n, axes=range(n))
+        per = [VectorSet(name, "directed", codes, out[k], OF[k], OC[k]) for k in range(n)]
+        out_sets.append(dataclasses.replace(per[0], axes=tuple(per[1:])))
+    return out_sets
 
 
 def metadata(cfg: Config, design: Design, float_model: FloatController,
              sets: Sequence[VectorSet], texts: dict[str, str]) -> dict[str, Any]:
     every = [v for s in sets for v in s.every_axis]
     axes = [k for s in sets for k in range(len(s.every_axis))]
+    cov = set_coverage(design, sets)
     float_dac, _, _, _ = open_loop(float_model, [v.codes for v in every], axes=axes)
     by_set: dict[str, list[np.ndarray]] = {}
     for v, fd in zip(every, float_dac, strict=True):
@@ -104,6 +138,9 @@ def metadata(cfg: Config, design: Design, float_model: FloatController,
                     "trajectory": [[d, "hold" if x is None else x] for d, x in sc.trajectory]}
                    for sc in (sc0.axis(k) for k in range(len(vs)))]
             entry["scenario"] = per[0] if len(per) == 1 else per  # several axes: each axis
+        elif s.kind == "directed":
+            entry["directed"] = {"generator": "fxp_bilateral.targets.directed.directed_codes",
+                                 "for": "the sides the other sets leave uncovered (coverage)"}
         else:
             entry["stress"] = {"generator": "fxp_bilateral.targets.vectors.stress_codes",
                                "seed": STRESS_SEED}
@@ -121,6 +158,8 @@ def metadata(cfg: Config, design: Design, float_model: FloatController,
                   for n in design.canonical()},
         "config": config_to_toml(cfg),
         "sets": out_sets,
+        "coverage": cov.to_json(),
+        "coverage_uncovered": cov.uncovered(),
         **({"axes": cfg.params.axes.n} if cfg.params.axes.n > 1 else {}),
     }
 

@@ -28,7 +28,7 @@ from ..netlist.netlist import Netlist
 from ..toolchain import require_ap_types, require_tool
 from .base import SetResult, Target, TargetOptions, Testbench
 from .registry import target
-from .vectors import STRESS, check_vector_files, read_meta
+from .vectors import OPEN_LOOP, check_vector_files, read_meta
 
 
 class Pipeline(Protocol):
@@ -179,14 +179,15 @@ def verify(pipe: Pipeline, names: Sequence[str], vectors_dir: Path,
             runs: list[tuple | SetResult] = []  # type: ignore[type-arg]
             for (name, tb, _, _), cmd in zip(builds, cmds, strict=True):
                 for set_name, s in meta["sets"].items():
-                    if tb.stress_only and set_name != STRESS:
+                    open_loop = s.get("kind") in OPEN_LOOP  # stress, directed: short
+                    if tb.stress_only and not open_loop:
                         continue
                     if isinstance(cmd, str):  # every set of a testbench that did not build
                         runs.append(SetResult(name, tb.name, set_name, False, 0,
                                               int(s["steps"]), cmd))
                         continue
-                    limit = None if full else tb.steps_for(
-                        set_name, set_name == STRESS, pipe.target_options.dsp > 0)
+                    limit = None if full or s.get("kind") == "directed" else tb.steps_for(
+                        set_name, open_loop, pipe.target_options.dsp > 0)  # directed: all
                     runs.append((cmd, tb, name, set_name, vectors_dir / s["file"],
                                  int(s["steps"]), limit))
             log(f"  running {sum(not isinstance(r, SetResult) for r in runs)} vector sets ...")
