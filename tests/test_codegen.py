@@ -49,11 +49,12 @@ def test_default_design_passes_every_committed_vector_set(target: str) -> None:
     meta = read_meta(VECTORS)
     tool = {"c": "gcc", "hls": "g++"}[target]
     expect = {(target, tool, n, s["steps"]) for n, s in meta["sets"].items()}
-    if target == "c":
-        expect.add(("c", "gcc-sanitize", "stress", meta["sets"]["stress"]["steps"]))
+    if target == "c":  # the sanitizer runs the open-loop sets: stress and directed
+        expect |= {("c", "gcc-sanitize", n, s["steps"]) for n, s in meta["sets"].items()
+                   if s["kind"] in ("stress", "directed")}
     assert {(r.target, r.tool, r.vector_set, r.steps) for r in res} == expect
     assert all(r.passed for r in res), [r.message for r in res if not r.passed]
-    assert {"free", "soft", "hard", "stress"} <= set(meta["sets"])
+    assert {"free", "soft", "hard", "stress", "directed"} <= set(meta["sets"])
 
 
 @pytest.mark.parametrize("target", TARGETS)

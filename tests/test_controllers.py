@@ -326,8 +326,8 @@ def test_flow_verify_is_bit_exact_on_every_target(flow_run: tuple[str, Path, str
     assert all(r["passed"] for r in res["results"])
     # the verilator run covers every step of every set, integer by integer in its testbench
     ver = [r for r in res["results"] if r["tool"] == "verilator"]
-    assert all(r["steps"] == r["set_steps"] for r in ver) and len(ver) == 4
     meta = json.loads((out / "vectors" / "meta.json").read_text())
+    assert all(r["steps"] == r["set_steps"] for r in ver) and len(ver) == len(meta["sets"])
     g = load_config(None, controller=ref)
     graph = build_graph(g.params)
     assert meta["columns"] == [*(n.name for n in graph.inputs), *graph.outputs, "flags"]

@@ -281,10 +281,11 @@ def test_vectors_generate_and_verify_use_their_default_folders_after_flow(
     monkeypatch.chdir(tmp_path)
     code, _, err = run("vectors", "--scenario", "free")
     assert code == 0, err
-    assert json.loads((tmp_path / "build" / "vectors" / "meta.json").read_text())["sets"].keys() \
-        == {"free", "stress"}
+    sets = json.loads((tmp_path / "build" / "vectors" / "meta.json").read_text())["sets"]
+    assert {"free", "stress"} <= sets.keys() and all(
+        n in ("free", "stress") or sets[n]["kind"] == "directed" for n in sets)
     code, _, err = run("generate", "all")
     assert code == 0, err
     if shutil.which("gcc"):
         code, out, err = run("verify", "c")
-        assert code == 0 and "all passed: 2 runs" in out, (out, err)
+        assert code == 0 and f"all passed: {len(sets)} runs" in out, (out, err)

@@ -165,9 +165,9 @@ class Verification:
         lines = table(rows, "llllrl", gap=1)
         partial = sorted({r.tool for r in self.results if r.passed and not r.complete})
         if partial:
-            lines.append(f"({', '.join(partial)}: the stress and directed sets in full and the "
-                         "first steps of each scenario; the other simulators ran every step; "
-                         "--full for all)")
+            lines.append(f"({', '.join(partial)}: the stress set in full and the first steps "
+                         "of each scenario and directed set; the other simulators ran every "
+                         "step; --full for all)")
         if self.ap_types is not None:
             lines.append(self.ap_types.line())
         return "\n".join(lines)
