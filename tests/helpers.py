@@ -42,7 +42,7 @@ def write_stress_vectors(pipe: Pipeline, out: Path) -> None:
     """The stress set alone (open loop) as a vector folder of the pipeline's design."""
     d = pipe.design
     write_vectors(out, render(pipe.cfg, d, pipe.float_model,
-                              sets_from_runs(pipe.cfg, d, [], stress=True)))
+                              sets_from_runs(pipe.cfg, d, [], stress=True, directed=False)))
 
 
 def corrupt(vs: VectorSet, k: int, flag: bool) -> str:

@@ -151,7 +151,7 @@ def test_verify_cli_on_a_users_generated_folder(tmp_path: Path) -> None:
                                  str(tmp_path / "gen"), "--json"])
     assert r.exit_code == 0, r.output
     data = json.loads(r.stdout)
-    assert data["passed"] and len(data["results"]) == 4
+    assert data["passed"] and len(data["results"]) == len(read_meta(VECTORS)["sets"])
     # a user's edit (k_p off by one LSB): the hash check still passes, the vectors catch it
     c = tmp_path / "gen" / "c" / "fxpb_controller.c"
     text = c.read_text()

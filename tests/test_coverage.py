@@ -22,8 +22,9 @@ from fxp_bilateral.load import config_from_dict
 from fxp_bilateral.model.builder import GraphBuilder
 from fxp_bilateral.model.graph import Op
 from fxp_bilateral.netlist import ir_python
+from fxp_bilateral.netlist.reach import ranges
 from fxp_bilateral.pipeline import Pipeline
-from fxp_bilateral.targets.coverage import Coverage, ranges, reachable
+from fxp_bilateral.targets.coverage import Coverage, reachable
 from fxp_bilateral.targets.directed import hits, segments
 from fxp_bilateral.targets.verify import required_tools, run_set, write_target
 

@@ -239,7 +239,7 @@ def test_report_html_renders_its_sections_and_images_in_headless_chromium(
     assert all(w > 300 and h > 200 and done for w, h, done in info["images"]), info
     ids = [s for s, _ in info["sections"]]
     assert ids == ["verdict", "fig7", "design", "stability", "compare", "hardware",
-                   "verification", "files"], ids
+                   "verification", "coverage", "files"], ids
     assert all(h > 50 for _, h in info["sections"]), info
     assert info["rows"] >= len([n for n in res.design.nodes if n.op != "const"])
     shot = tmp_path / "report.png"

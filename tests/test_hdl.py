@@ -57,11 +57,14 @@ def test_default_design_is_bit_exact_on_every_committed_vector_set(target: str) 
     for tb in target_class(target).testbenches():
         for name, s in sets.items():
             n = s["steps"] if tb.max_steps is None or name == "stress" else tb.max_steps
+            if s["kind"] == "directed":  # the event-driven simulators: its first 2,000 steps
+                n = s["steps"] if tb.directed_steps is None else min(2_000, s["steps"])
             want.add((tb.name, name, n))
     assert {(r.tool, r.vector_set, r.steps) for r in res} == want
     if target == "verilog":  # every step of every set in at least one simulator
         assert {r.vector_set for r in res if r.tool == "verilator" and r.complete} == set(sets)
-    assert all(min(20_000, r.total) <= r.steps for r in res)
+    assert all(min(2_000 if sets[r.vector_set]["kind"] == "directed" else 20_000, r.total)
+               <= r.steps for r in res)
 
 
 @pytest.fixture(scope="module")

@@ -146,7 +146,9 @@ class Testbench:
     max_steps: ClassVar[int | None] = None
     max_steps_shared: ClassVar[int | None] = None
     stress_steps_shared: ClassVar[int | None] = None
-    stress_only: ClassVar[bool] = False  #: runs the stress set only (e.g. sanitizer builds)
+    #: steps of a directed set (None: all); the event-driven simulators run its first ones
+    directed_steps: ClassVar[int | None] = None
+    stress_only: ClassVar[bool] = False  #: runs the open-loop sets only (e.g. sanitizer builds)
     timeout_s: ClassVar[float] = 1800.0
 
     def build(self, src: Path, work: Path, tools: dict[str, str]) -> list[str]:
@@ -154,8 +156,11 @@ class Testbench:
         returns the command prefix that runs it. UserError on a build failure."""
         raise NotImplementedError
 
-    def steps_for(self, set_name: str, stress: bool, shared: bool) -> int | None:
-        """Steps of a set this testbench runs (None: all) under the policy above."""
+    def steps_for(self, set_name: str, stress: bool, shared: bool, kind: str = "") -> int | None:
+        """Steps of a set this testbench runs (None: all) under the policy above (a directed
+        set: ``directed_steps``)."""
+        if kind == "directed":
+            return self.directed_steps
         if shared:
             return self.stress_steps_shared if stress else self.max_steps_shared
         return None if stress else self.max_steps

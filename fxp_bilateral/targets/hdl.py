@@ -354,11 +354,13 @@ class EventDrivenTestbench(Testbench):
     """The step policy of the event-driven simulators (Icarus, GHDL): the stress set and the
     first 20,000 steps of each scenario; on a resource-shared datapath, whose shared
     registers change every cycle, 6,000 steps of each scenario (the scenarios start with
-    5,000 steps at rest) and 2,000 of the stress set."""
+    5,000 steps at rest) and 2,000 of the stress set; the first 2,000 steps of a directed
+    set (Verilator, the C and the HLS C++ run all of it)."""
 
     max_steps = 20_000
     max_steps_shared = 6_000
     stress_steps_shared = 2_000
+    directed_steps = 2_000
 
 
 def bits(v: int, width: int) -> str:

@@ -186,8 +186,9 @@ def verify(pipe: Pipeline, names: Sequence[str], vectors_dir: Path,
                         runs.append(SetResult(name, tb.name, set_name, False, 0,
                                               int(s["steps"]), cmd))
                         continue
-                    limit = None if full else tb.steps_for(  # directed: like a scenario
-                        set_name, s.get("kind") == "stress", pipe.target_options.dsp > 0)
+                    limit = None if full else tb.steps_for(
+                        set_name, s.get("kind") == "stress", pipe.target_options.dsp > 0,
+                        str(s.get("kind", "")))
                     runs.append((cmd, tb, name, set_name, vectors_dir / s["file"],
                                  int(s["steps"]), limit))
             log(f"  running {sum(not isinstance(r, SetResult) for r in runs)} vector sets ...")
