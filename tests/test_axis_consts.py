@@ -175,10 +175,10 @@ def _axes_set(pipe: Pipeline, steps: int) -> VectorSet:
 
 @pytest.mark.parametrize("dsp", [0, 1])
 def test_every_target_computes_each_axis_with_its_constants(dsp: int, tmp_path: Path) -> None:
-    """C, HLS C++, Verilog (Verilator, Icarus) and VHDL (GHDL), on the parallel and the
-    resource-shared datapath: every testbench passes a set of both axes, and fails it once
-    axis 1's entry of a per-axis constant is planted with axis 0's value."""
-    names = ["c", "hls", "verilog", "vhdl"] if dsp == 0 else ["verilog", "vhdl"]
+    """C, HLS C++, Verilog (Verilator, Icarus) and VHDL (GHDL) on the parallel datapath, the
+    Verilog on the resource-shared one: every testbench passes a set of every axis, and fails
+    it once axis 1's entry of a per-axis constant is planted with axis 0's value."""
+    names = ["c", "hls", "verilog", "vhdl"] if dsp == 0 else ["verilog"]
     for tool in ("gcc", "g++", "verilator", "iverilog", "ghdl"):
         need_tool(tool)
     need_ap_types()

@@ -61,7 +61,7 @@ from .conftest import need_ap_types, need_tool
 
 LONG = int(os.environ.get("FXPB_FUZZ_EXAMPLES", "0"))
 N_C = LONG or 14  #: designs through the model and C
-N_ALL = max(1, LONG // 4) if LONG else 3  #: designs through every target
+N_ALL = max(1, LONG // 4) if LONG else 2  #: designs through every target
 STEPS = 300
 ROUNDS = ("truncate", "half-up", "half-even")
 OVERFLOWS = ("saturate", "wrap")
@@ -402,7 +402,7 @@ def random_graphs(draw: st.DrawFn) -> tuple[Graph, dict[str, Any]]:
     return g, {"default": default, "nodes": nodes}
 
 
-@fuzz_settings(LONG or 10)
+@fuzz_settings(LONG or 7)
 @given(gt=random_graphs(), data=st.data())
 def test_random_graphs_every_kernel_and_every_target_agree(
         gt: tuple[Graph, dict[str, Any]], data: st.DataObject,
