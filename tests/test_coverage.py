@@ -86,9 +86,11 @@ def test_the_range_analysis_proves_what_no_input_reaches() -> None:
     from fxp_bilateral.fixedpoint.design import resolve_design
     from fxp_bilateral.netlist.lowering import lower
 
-    types = {"default": {"wl": 20, "const_wl": 18},
-             "nodes": {"z": "<±20,12>", "e": "<±20,10>", "d": "<±20,10>"}}
-    for k, filt in ((0.25, True), (1.5, False)):
+    base = {"default": {"wl": 20, "const_wl": 18},
+            "nodes": {"z": "<±20,12>", "e": "<±20,10>", "d": "<±20,10>"}}
+    wrap = copy.deepcopy(base)  # a wrapping e could turn the move around: no filter
+    wrap["nodes"]["e"] = {"type": "<±20,10>", "overflow": "wrap"}
+    for k, filt, types in ((0.25, True, base), (1.5, False, base), (0.25, False, wrap)):
         d = resolve_design(_filter_graph(k), types, "t", float_ranges=lambda: {
             n: (-300.0, 300.0) for n in ("e", "d", "z", "c", "one", "dac_m", "dac_s")})
         nl = lower(d)

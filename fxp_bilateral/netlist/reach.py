@@ -107,6 +107,8 @@ def _filter_range(nl: Netlist, c: Cell, rng: dict[str, tuple[int, int]]
     ks = [_real(k.word, r) for r in k.raws]
     if not all(0 < x <= 1 for x in ks):
         return None
+    if any(v.check is not None and not isinstance(v.fit, Saturate) for v in (e, d)):
+        return None  # a wrap could turn the move around: only saturation shortens it
     x = e.operands[0].src
     xw = nl.word(x)
     lsb = [_real(w, 1) for w in (e.out, d.out, c.out)]
