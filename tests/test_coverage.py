@@ -216,3 +216,45 @@ def test_coverage_round_trips_through_meta(bad: str) -> None:
     assert again == cov and again.uncovered() == ["b high", "p false"]
     assert again.sides == (5, 3, 1)
     assert bad in json.dumps(cov.to_json())
+
+
+def test_a_per_axis_clamp_limit_is_a_range_and_a_wrong_proof_is_refused() -> None:
+    """Was (an independent review): a clamp's limit per axis, [1, 3], gave the exact range
+    of clamp(|x| + 5) as 3 … 3, so y = c − 3 (unsigned) was 'impossible' below 0 while axis 0
+    takes it on every step; now the corners bound it, and coverage refuses, loudly, a side
+    the analysis calls impossible that a run takes."""
+    from fxp_bilateral.errors import ToolFailure
+    from fxp_bilateral.fixedpoint.design import resolve_design
+    from fxp_bilateral.netlist.lowering import lower
+    from fxp_bilateral.targets import coverage as cov_mod
+
+    b = GraphBuilder()
+    b.input("pos_m", 8, "x")
+    b.input("pos_s", 8, "u")
+    b.const("five", 5.0)
+    b.const("three", 3.0)
+    b.const("lim", [1.0, 3.0])
+    b.op("ax", Op.ABS, "pos_m")
+    b.op("a", Op.ADD, "ax", "five")
+    b.op("c", Op.CLAMP, "a", "lim")
+    b.op("y", Op.SUB, "c", "three")
+    b.output("dac_m", Op.ADD, "y", "pos_s", bits=16)
+    b.output("dac_s", Op.NEG, "pos_s", bits=16)
+    types = {"default": {"wl": 20, "const_wl": 18},
+             "nodes": {"y": "<+20,10>", "a": "<±20,10>", "ax": "<±20,10>", "c": "<±20,10>"}}
+    d = resolve_design(b.build(["dac_m", "dac_s"]), types, "t", float_ranges=lambda: {
+        n: (-300.0, 300.0) for n in ("ax", "a", "c", "y", "dac_m", "dac_s")})
+    nl = lower(d)
+    rng, cells, _ = ranges(nl)
+    assert rng["c"] == (1 << 10, 3 << 10) and cells["y"] == (False, True)
+    codes = np.zeros((10, 2), dtype=np.int32)
+    got = cov_mod.coverage(d, [codes, codes], [0, 1])
+    assert ("y", None, 10) in got.cells
+    real = cov_mod.ranges
+    try:  # the old, wrong proof: the same runs are refused, naming the side
+        cov_mod.ranges = lambda n: (real(n)[0], {**real(n)[1], "y": (False, False)},
+                                    real(n)[2])
+        with pytest.raises(ToolFailure, match=r"y low \(10 steps\) impossible"):
+            cov_mod.coverage(d, [codes, codes], [0, 1])
+    finally:
+        cov_mod.ranges = real

@@ -114,10 +114,13 @@ def exact_range(op: Op, ops: Sequence[Range], table: Sequence[int] = ()
     if op is Op.SUB:
         return A[0] - B[1], A[1] - B[0], (*A, *B, A[0] - B[1], A[1] - B[0])
     if op is Op.CLAMP:
-        # min(max(a, −lim), lim) with lim > 0 lies in [max(a_lo, −lim), min(a_hi, lim)];
-        # the exact word holds a, ±lim as well
-        lo = min(max(A[0], -B[1]), B[1])
-        hi = max(min(A[1], B[1]), -B[1])
+        # min(max(a, −lim), lim), lim > 0, is monotone in a, and in lim for each sign of a
+        # (a per-axis limit is a range): the extremes are at the corners; the exact word
+        # holds a, ±lim as well
+        def clamp(a: int, b: int) -> int:
+            return min(max(a, -b), b)
+        lo = min(clamp(A[0], B[0]), clamp(A[0], B[1]))
+        hi = max(clamp(A[1], B[0]), clamp(A[1], B[1]))
         return lo, hi, (*A, *B, -B[0], -B[1])
     if op is Op.MIN:
         return min(A[0], B[0]), min(A[1], B[1]), (*A, *B)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..engines.sim import overflow_sides, record_nodes
+from ..errors import ToolFailure
 from ..fixedpoint.design import Design
 from ..netlist.lowering import lower
 from ..netlist.netlist import Netlist
@@ -118,6 +119,14 @@ def coverage(design: Design, codes: Sequence[np.ndarray], axes: Sequence[int]
             for j, n in enumerate(names):
                 true[n] += int(np.count_nonzero(np.asarray(rec[:, j], dtype=np.int64)))
     false = {n: steps - true[n] for n in names}
+    proof = [f"{n} {s} ({c} steps)" for n, (h, lo) in cells.items()
+             for s, ok, c in (("high", h, high[n]), ("low", lo, low[n])) if not ok and c]
+    proof += [f"{n} {s} ({c} steps)" for n, (t, f) in bools.items()
+              for s, ok, c in (("true", t, true[n]), ("false", f, false[n])) if not ok and c]
+    if proof:  # the analysis called a side impossible that a run took: its defect, loud
+        raise ToolFailure(f"the range analysis proves {', '.join(proof)} impossible, yet the "
+                          "runs take it; this is a defect of fxp-bilateral (please report it "
+                          "with the config)")
     return _from(cells, bools, {**high, **{f"~{n}": v for n, v in low.items()}}, true, false)
 
 

@@ -34,7 +34,7 @@ def segments(bits: int, n_inputs: int, seed: int = SEED) -> list[np.ndarray]:
     """The candidate segments: (steps, n_inputs) int32 input codes each, SEGMENT steps (a
     long hold: LONG)."""
     top, bot = (1 << (bits - 1)) - 1, -(1 << (bits - 1))
-    levels = [bot, bot // 2, -(1 << (bits - 5)), 0, 1 << (bits - 5), top // 2, top]
+    levels = [bot, bot // 2, -(top >> 4), 0, top >> 4, top // 2, top]
     k = np.arange(SEGMENT)
     rs = np.random.default_rng(seed)
     out: list[np.ndarray] = []

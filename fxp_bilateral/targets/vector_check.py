@@ -10,10 +10,11 @@ against two other computations of the same controller on the same input codes:
   its int64 path;
 * the **node-by-node reference** (:func:`fxp_bilateral.engines.reference.fixed_run`: the graph
   walked on Python integers with :func:`~fxp_bilateral.fixedpoint.fxtype.requantize`) on the
-  stress set of every axis: its first :data:`REFERENCE_STEPS` steps, which sample every kind
-  of input the set holds (walks, both rails, full-scale steps and jumps, uniform random
-  codes), or every step of it for an exact design (intermediates above 62 bits, whose
-  interpreter runs on Python integers: there the reference is the only other engine).
+  stress and directed sets of every axis: their first :data:`REFERENCE_STEPS` steps (the
+  stress set's sample every kind of input it holds: walks, both rails, full-scale steps and
+  jumps, uniform random codes), or every step for an exact design (intermediates above 62
+  bits, whose interpreter runs on Python integers: there the reference is the only other
+  engine).
 
 DAC codes, first overflow steps and overflow counts must be equal, integer by integer; a
 difference is a defect of the tool, and the vectors are not written
@@ -54,7 +55,7 @@ def check_sets(design: Design, sets: Sequence[VectorSet]) -> None:
         for (name, k, v), o, oc, of in zip(every, out, OC, OF, strict=True):
             _same(design, v, name, k, o, of, oc, "the table interpreter")
     for name, k, v in every:
-        if v.kind != "stress":
+        if v.kind not in ("stress", "directed"):  # the open-loop sets
             continue
         n = min(v.steps, REFERENCE_STEPS) if fits else v.steps
         dac, st = fixed_run(design.at_axis(k), [(int(a), int(b)) for a, b in v.codes[:n]])
