@@ -81,16 +81,6 @@ class Coverage:
                    tuple((n, val(d["true"]), val(d["false"])) for n, d in data.items()
                          if "true" in d))
 
-    def add(self, other: Coverage) -> Coverage:
-        """The counts of both (one netlist's)."""
-        def plus(a: Count, b: Count) -> Count:
-            return None if a is None else a + (b or 0)
-        return Coverage(
-            tuple((n, plus(h, h2), plus(low, l2)) for (n, h, low), (_, h2, l2)
-                  in zip(self.cells, other.cells, strict=True)),
-            tuple((n, plus(t, t2), plus(f, f2)) for (n, t, f), (_, t2, f2)
-                  in zip(self.booleans, other.booleans, strict=True)))
-
 
 def reachable(nl: Netlist) -> tuple[dict[str, tuple[bool, bool]], dict[str, tuple[bool, bool]]]:
     """Per cell that can overflow, whether it can pass its range (above, below); per Boolean
@@ -102,38 +92,45 @@ def reachable(nl: Netlist) -> tuple[dict[str, tuple[bool, bool]], dict[str, tupl
 def coverage(design: Design, codes: Sequence[np.ndarray], axes: Sequence[int]
              ) -> Coverage:
     """The coverage of the design's controller fed ``codes`` (open loop, run b from reset on
-    axis ``axes[b]``), every run's steps counted together."""
+    axis ``axes[b]``), every run's steps counted together; a ToolFailure when a run takes a
+    side the range analysis proves impossible (its defect, reported loudly)."""
     nl = lower(design)
     cells, bools = reachable(nl)
-    if not codes:
-        return _from(cells, bools, {}, {}, {})
-    OH, OL, _ = overflow_sides(design, codes, axes)
-    flags = {c.name: c.flag for c in nl.cells}
-    high = {n: int(OH[:, flags[n]].sum()) for n in cells}
-    low = {n: int(OL[:, flags[n]].sum()) for n in cells}
-    names = list(bools)
-    true: dict[str, int] = dict.fromkeys(names, 0)
-    steps = sum(len(c) for c in codes)
-    if names:
-        for rec in record_nodes(design, codes, names, axes):
-            for j, n in enumerate(names):
-                true[n] += int(np.count_nonzero(np.asarray(rec[:, j], dtype=np.int64)))
-    false = {n: steps - true[n] for n in names}
-    proof = [f"{n} {s} ({c} steps)" for n, (h, lo) in cells.items()
-             for s, ok, c in (("high", h, high[n]), ("low", lo, low[n])) if not ok and c]
-    proof += [f"{n} {s} ({c} steps)" for n, (t, f) in bools.items()
-              for s, ok, c in (("true", t, true[n]), ("false", f, false[n])) if not ok and c]
-    if proof:  # the analysis called a side impossible that a run took: its defect, loud
-        raise ToolFailure(f"the range analysis proves {', '.join(proof)} impossible, yet the "
-                          "runs take it; this is a defect of fxp-bilateral (please report it "
-                          "with the config)")
-    return _from(cells, bools, {**high, **{f"~{n}": v for n, v in low.items()}}, true, false)
+    high: dict[str, int] = {}
+    low: dict[str, int] = {}
+    true: dict[str, int] = {}
+    false: dict[str, int] = {}
+    if codes:
+        OH, OL, _ = overflow_sides(design, codes, axes)
+        flags = {c.name: c.flag for c in nl.cells}
+        high = {n: int(OH[:, flags[n]].sum()) for n in cells}
+        low = {n: int(OL[:, flags[n]].sum()) for n in cells}
+        names = list(bools)
+        true = dict.fromkeys(names, 0)
+        if names:
+            for rec in record_nodes(design, codes, names, axes):
+                for j, n in enumerate(names):
+                    true[n] += int(np.count_nonzero(np.asarray(rec[:, j], dtype=np.int64)))
+        steps = sum(len(c) for c in codes)
+        false = {n: steps - true[n] for n in names}
+    cell_rows, wrong = _rows(cells, high, low, ("high", "low"))
+    bool_rows, wrong_b = _rows(bools, true, false, ("true", "false"))
+    if wrong + wrong_b:
+        raise ToolFailure(f"the range analysis proves {', '.join(wrong + wrong_b)} impossible, "
+                          "yet the runs take it; this is a defect of fxp-bilateral (please "
+                          "report it with the config)")
+    return Coverage(cell_rows, bool_rows)
 
 
-def _from(cells: dict[str, tuple[bool, bool]], bools: dict[str, tuple[bool, bool]],
-          counts: dict[str, int], true: dict[str, int], false: dict[str, int]) -> Coverage:
-    return Coverage(
-        tuple((n, counts.get(n, 0) if hi else None, counts.get(f"~{n}", 0) if lo else None)
-              for n, (hi, lo) in cells.items()),
-        tuple((n, true.get(n, 0) if t else None, false.get(n, 0) if f else None)
-              for n, (t, f) in bools.items()))
+def _rows(reach: dict[str, tuple[bool, bool]], first: dict[str, int], second: dict[str, int],
+          sides: tuple[str, str]) -> tuple[tuple[tuple[str, Count, Count], ...], list[str]]:
+    """Per node its two sides' counts (None where proven impossible), and the impossible
+    sides a run took anyway."""
+    rows, wrong = [], []
+    for n, oks in reach.items():
+        counts = (first.get(n, 0), second.get(n, 0))
+        wrong += [f"{n} {s} ({c} steps)" for s, ok, c in zip(sides, oks, counts, strict=True)
+                  if not ok and c]
+        hi, lo = (c if ok else None for ok, c in zip(oks, counts, strict=True))
+        rows.append((n, hi, lo))
+    return tuple(rows), wrong
